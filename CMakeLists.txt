@@ -1,0 +1,61 @@
+cmake_minimum_required(VERSION 3.16)
+project(granular_langevin CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+if(NOT CMAKE_BUILD_TYPE)
+  set(CMAKE_BUILD_TYPE Release)  # the engine's tests run 1e8-event checks
+endif()
+
+find_package(catkin REQUIRED COMPONENTS roscpp std_msgs rosbag)
+find_package(Eigen3 REQUIRED)
+find_package(yaml-cpp REQUIRED)
+find_package(nlohmann_json REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
+
+catkin_package(
+  INCLUDE_DIRS include
+  LIBRARIES granular_langevin_core
+  CATKIN_DEPENDS roscpp std_msgs rosbag
+)
+
+# ---- ROS-free core: engine, boundaries, scenes, integrals (Eigen, yaml-cpp, pcg, json only) ----
+add_library(granular_langevin_core
+  src/core/scene.cpp
+  src/core/plate.cpp
+  src/core/com_integrals.cpp
+  src/core/engine1d.cpp
+  src/core/run.cpp
+)
+target_include_directories(granular_langevin_core PUBLIC include)
+target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen)
+target_compile_options(granular_langevin_core PRIVATE -Wall -Wextra)
+
+# ---- tools ----
+add_executable(simulate src/tools/simulate.cpp)
+target_link_libraries(simulate granular_langevin_core CLI11::CLI11)
+
+find_package(benchmark QUIET)
+if(benchmark_FOUND)
+  add_executable(bench_engine bench/bench_engine.cpp)
+  target_link_libraries(bench_engine granular_langevin_core benchmark::benchmark)
+endif()
+
+install(TARGETS granular_langevin_core simulate
+  ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
+  RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY include/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
+install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+
+# ---- tests: ROS-free gtests of the core ----
+if(CATKIN_ENABLE_TESTING)
+  catkin_add_gtest(test_core
+    test/core/test_scene.cpp
+    test/core/test_plate.cpp
+    test/core/test_engine1d.cpp
+    WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  target_link_libraries(test_core granular_langevin_core)
+endif()

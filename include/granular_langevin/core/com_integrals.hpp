@@ -1,0 +1,71 @@
+// Exact event-based time integrals of the centre of mass (PHYSICS.md section 3.1).
+//
+// Pair collisions conserve momentum, so between two *boundary* events Z(t) is one parabola and
+// the total kinetic energy K(t) is a parabola minus the step losses of the pair collisions in
+// between. The integrals of Z, Z^2, V_z^2, K and the lock-in integral of Z e^{i omega t} are
+// therefore closed-form and updated only at boundary events; a pair collision costs two adds.
+// A particle riding a vibrating plate (locked) adds a sinusoid, also integrated in closed form.
+#pragma once
+
+#include <complex>
+
+namespace granular_langevin::core {
+
+// Running integrals over time; differences of two snapshots give one block's integrals.
+struct ComMoments {
+  double time = 0.0;                // integrated time [time]
+  double Z = 0.0;                   // int (Z - shift) dt
+  double Z2 = 0.0;                  // int (Z - shift)^2 dt
+  double V2 = 0.0;                  // int V_z^2 dt
+  double K = 0.0;                   // int K dt, total kinetic energy (all components)
+  std::complex<double> Z_phasor{};  // int (Z - shift) e^{i omega t} dt   (plate scenes only)
+  std::complex<double> phasor{};    // int e^{i omega t} dt                 (plate scenes only)
+
+  ComMoments& operator-=(const ComMoments& o);
+};
+ComMoments operator-(ComMoments a, const ComMoments& b);
+
+// Closed-form J_k = int_0^D s^k e^{i w s} ds for k = 0, 1, 2 (Taylor series when |w D| < 1).
+void exp_moments(double w, double D, std::complex<double> J[3]);
+
+class ComIntegrals {
+ public:
+  // omega = 0: no plate, no lock-in (its work is left out, not computed and discarded).
+  ComIntegrals(long N, double mass, double gravity, double omega, double plate_amplitude);
+
+  // State at time t from the particle arrays: sum of the heights of the free particles plus the
+  // mean height of locked ones (their sinusoid is added separately), total momentum and kinetic
+  // energy of the free particles, and how many ride the plate.
+  void reset_state(double t, double sum_z, double P_free, double K_free, int n_locked);
+
+  void advance_to(double t);                       // integrate [t_ref, t]
+  void add_loss(double loss, double t) {           // a pair collision at t >= t_ref
+    loss_sum_ += loss;
+    loss_moment_ += loss * (t - t_ref_);
+  }
+  void add_jump(double dP, double dK) {            // boundary impulse at t_ref
+    P_ += dP;
+    K_ += dK;
+  }
+  void shift_time(double dt) { t_ref_ -= dt; }     // the engine rebased its clock by dt
+  void set_shift(double z_shift);                  // new reference height for the moments
+  void clear() { moments_ = ComMoments{}; }
+
+  double Z(double t) const;   // centre-of-mass height [length]
+  double V(double t) const;   // centre-of-mass vertical velocity [length/time]
+  const ComMoments& moments() const { return moments_; }
+  double shift() const { return shift_; }
+
+ private:
+  long N_;
+  double m_, g_, omega_, A0_;
+  double M_;
+  // State at t_ref: sum of z (free, plus locked means), momentum and kinetic energy of free ones.
+  double t_ref_ = 0.0, sum_z_ = 0.0, P_ = 0.0, K_ = 0.0;
+  int n_locked_ = 0;
+  double loss_sum_ = 0.0, loss_moment_ = 0.0;
+  double shift_ = 0.0;
+  ComMoments moments_;
+};
+
+}  // namespace granular_langevin::core

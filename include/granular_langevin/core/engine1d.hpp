@@ -1,0 +1,122 @@
+// Exact event-driven engine for a column of N inelastic hard rods under gravity on a vibrating
+// plate, a thermal wall or a static floor (PHYSICS.md sections 1, 3, 5, 7).
+//
+// Rods are kept in the freely falling frame: rod i is z_i(t) = b_i + u_i t - g t^2 / 2 in the
+// engine's local time t, so a pair prediction is one division and a collision four updates.
+// The local clock is rebased (by whole plate periods when there is a plate) so that t stays small.
+#pragma once
+
+#include <memory>
+#include <vector>
+
+#include "granular_langevin/core/collapse_detector.hpp"
+#include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/event_tree.hpp"
+#include "granular_langevin/core/plate.hpp"
+#include "granular_langevin/core/random.hpp"
+#include "granular_langevin/core/scene.hpp"
+#include "granular_langevin/core/tallies.hpp"
+
+namespace granular_langevin::core {
+
+enum class StopReason { None, Collapsed, MaxEvents, MaxWallTime };
+const char* to_string(StopReason reason);
+
+// What one processed event was (for tests and tools that follow the run event by event).
+enum class EventKind { Pair, Wall, BandEntry, Detach, Stopped };
+
+class Engine1D {
+ public:
+  explicit Engine1D(const Scene& scene);
+
+  // Process every event up to absolute time t_end (then the clock reads t_end). Returns false if
+  // the run stopped early: collapse, max_events or max_wall_seconds (see stop_reason()).
+  bool advance_to(double t_end);
+  // Process exactly the next event, whenever it is; Stopped if the run cannot go on.
+  EventKind step();
+
+  // Averaging: zero the moments and tallies and take Z(now) as the reference height.
+  void start_averaging();
+  ComMoments moments();          // integrals since start_averaging(), up to now
+  Tallies tallies() const { return tallies_; }  // since start_averaging()
+
+  double time() const { return base_time() + now_; }  // absolute simulated time
+  long N() const { return N_; }
+  const Scene& scene() const { return scene_; }
+  const Plate* plate() const { return plate_.get(); }
+  double plate_phase() const;    // omega t mod 2 pi [rad], 0 without a plate
+  bool locked() const { return locked_; }
+
+  double z(long i) const;        // rod centre height at the current time [length]
+  double v(long i) const;        // rod velocity at the current time [length/time]
+  double Z() const { return integ_.Z(now_); }
+  double z_shift() const { return integ_.shift(); }  // reference height of the moments [length]
+  double V() const { return integ_.V(now_); }
+  double kinetic_energy() const;  // from the rods, not from the integrals [energy]
+  double total_energy() const;    // kinetic + m g z summed over rods [energy]
+
+  // Energy audit over the whole run: (E_now - E_0) - (wall input - pair loss), relative to the
+  // largest of |E_0|, |E_now|, the input and the loss. Round-off level when all is well.
+  double energy_residual() const;
+  double min_gap() const { return min_gap_; }              // smallest pair gap seen [length]
+  double min_plate_clearance() const { return min_clear_; }  // rod bottom minus wall [length]
+
+  bool collapsed() const { return detector_.collapsed(); }
+  StopReason stop_reason() const { return stop_; }
+  long long events() const { return events_; }            // all processed events
+  long long collisions() const;                           // pair + wall collisions
+
+ private:
+  enum class BoundaryEvent { WallHit, PlateHit, BandEntry, Detach };
+  EventKind process_next_event();  // the next event in the tree, whose time is known to be due
+  double base_time() const;
+  double phase_at(double t_local) const;
+  int boundary_slot() const { return N_ - 1; }
+
+  void predict_pair(int i);      // slot i: rods i and i + 1
+  void predict_boundary();       // slot N-1: rod 0 against the bottom
+  void predict_all();
+  void pair_collision(int i);
+  EventKind boundary_collision();
+  void wall_impact(double z_wall, double wall_velocity);
+  void lock_to_plate();
+  void release_from_plate();
+  void set_rod(int i, double z, double v);
+  void rebase();
+  void resync_integrals();
+  void start_clock();
+
+  Scene scene_;
+  long N_;
+  double m_, d_, g_, r_;
+  std::unique_ptr<Plate> plate_;
+  double wall_kT_over_m_ = 0.0;   // thermal wall k T0 / m [length^2/time^2]
+  double floor_e_ = 1.0;          // static floor restitution
+  Rng wall_rng_;
+
+  std::vector<double> b_, u_;     // free-fall-frame intercept [length] and velocity [length/time]
+  std::vector<double> last_collision_;  // local time of each rod's last pair collision (TC model)
+  std::vector<double> scratch_z_, scratch_v_;  // rebase workspace
+  EventTree tree_;
+  BoundaryEvent boundary_event_ = BoundaryEvent::WallHit;
+
+  double now_ = 0.0;              // local time [time]
+  long long period_count_ = 0;    // plate periods folded into the base time
+  double base_offset_ = 0.0;      // non-plate base time [time]
+  long long events_ = 0, events_at_rebase_ = 0;
+  long long rebase_every_;        // events between rebases
+  double rebase_after_;           // local time that forces a rebase [time]
+
+  bool locked_ = false;           // rod 0 rides the plate
+  double lock_time_ = 0.0, lock_energy_ = 0.0;
+
+  ComIntegrals integ_;
+  Tallies tallies_, tallies_before_averaging_;
+  double energy_0_ = 0.0;
+  double min_gap_, min_clear_;
+  CollapseDetector detector_;
+  StopReason stop_ = StopReason::None;
+  double wall_start_ = 0.0;       // steady-clock seconds at construction
+};
+
+}  // namespace granular_langevin::core

@@ -1,0 +1,60 @@
+// Sinusoidally vibrating plate z0(t) = A0 sin(omega t) and the guaranteed first-root time of
+// impact of a particle in free flight above it (PHYSICS.md section 5).
+//
+// Hand-written because it is the product: no library root finder guarantees the *first* root of
+// a parabola minus a sinusoid, and a missed root lets a particle fall through the plate.
+#pragma once
+
+#include <cmath>
+
+namespace granular_langevin::core {
+
+class Plate {
+ public:
+  Plate(double amplitude, double omega, double gravity, double restitution);
+
+  double amplitude() const { return A0_; }            // A0 [length]
+  double omega() const { return omega_; }             // [rad / time]
+  double Gamma() const { return Gamma_; }             // A0 omega^2 / g
+  double restitution() const { return e_w_; }         // e_w
+  double period() const { return period_; }           // 2 pi / omega [time]
+  double detach_phase() const { return detach_phase_; }  // asin(1/Gamma) [rad]
+  double lock_speed() const { return lock_speed_; }   // w_lock = 1e-8 A0 omega [length/time]
+
+  double height(double phase) const { return A0_ * std::sin(phase); }             // z0
+  double velocity(double phase) const { return A0_ * omega_ * std::cos(phase); }  // v0
+
+  // First s >= 0 at which the gap h(s) = h0 + v s - g s^2/2 - A0 sin(phase0 + omega s) closes
+  // with the particle approaching the plate. h0 is the particle's bottom height above the plate's
+  // mean position [length], v its velocity [length/time], phase0 = omega t mod 2 pi. Always
+  // finite: a falling particle reaches the band's floor -A0.
+  double time_of_impact(double h0, double v, double phase0) const;
+
+  // Time until the particle's bottom descends to the band's top +A0 (0 if it is inside the band):
+  // no impact can happen earlier, so an engine may defer the exact search until then.
+  double band_entry_time(double h0, double v) const;
+
+  // Post-impact velocity v' = (1 + e_w) v0 - e_w v.
+  double bounce(double v, double plate_velocity) const {
+    return (1.0 + e_w_) * plate_velocity - e_w_ * v;
+  }
+
+  // Smallest s > 0 with omega (t + s) = detach_phase mod 2 pi, given phase0 = omega t mod 2 pi:
+  // the upward crossing of sin = 1/Gamma where a particle resting on the plate lifts off.
+  // Infinite when Gamma <= 1 (the plate never accelerates downward faster than g).
+  double time_to_detach(double phase0) const;
+
+ private:
+  double A0_, omega_, g_, e_w_;
+  double Gamma_, period_, detach_phase_, lock_speed_;
+};
+
+// Time until a particle at height h0 >= 0 above a fixed wall, moving with v, falls onto it.
+inline double fall_time(double h0, double v, double g) {
+  if (h0 < 0.0) h0 = 0.0;
+  const double root = std::sqrt(v * v + 2.0 * g * h0);
+  // Two algebraically equal forms, each free of cancellation on its side of v = 0.
+  return v >= 0.0 ? (v + root) / g : 2.0 * h0 / (root - v);
+}
+
+}  // namespace granular_langevin::core

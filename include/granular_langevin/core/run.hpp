@@ -1,0 +1,66 @@
+// One batch run of a scene: warm-up, then `blocks` equal averaging blocks. Every averaged
+// quantity comes with its batch-means standard error; plate quantities exist only for plate
+// scenes (std::optional), so a thermal-wall scene neither computes nor reports them.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <optional>
+#include <string>
+
+#include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/scene.hpp"
+#include "granular_langevin/core/tallies.hpp"
+
+namespace granular_langevin::core {
+
+struct Estimate {
+  double value = 0.0;
+  double error = 0.0;  // standard error from batch means (NaN with fewer than two blocks)
+};
+
+struct PlateSummary {
+  Estimate zeta;        // COM response amplitude over A0 (lock-in, no bias correction)
+  Estimate theta;       // COM response phase [rad]
+  Estimate P_b;         // plate power sum J v0 / T [energy/time]
+  Estimate P_b_scaled;  // P_b / (M g A0 omega)
+  double omega_hat = 0.0;          // omega c / g
+  double A0_omega_over_c = 0.0;    // A0 omega / c
+  double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) int (Z - Zbar) {sin, cos} omega t dt [length]
+};
+
+struct RunSummary {
+  Scene scene;
+  double sim_time = 0.0;       // averaged simulated time [time]
+  double wall_seconds = 0.0;
+  long long events = 0, collisions = 0;
+  bool collapsed = false;
+  std::string stop_reason = "none";
+  int blocks_completed = 0;
+
+  Estimate E_K;                // time-averaged kinetic energy per particle [energy]
+  Estimate Z_mean;             // <Z> [length]
+  Estimate Z_var;              // Var Z [length^2]
+  Estimate K_CM;               // (M/2) <V_z^2> [energy]
+  Estimate wall_force;         // mean force of the bottom on the particles [force]
+  Estimate pair_flux;          // pair impulse per time [force]
+  Estimate energy_input_rate;  // wall input per time [energy/time]
+  Estimate dissipation_rate;   // pair loss per time [energy/time]
+  Estimate virial_residual;    // (2<K_z> - M g <Z> + wall and pair virials) / (M g <Z>)
+  double c = 0.0;              // thermal velocity sqrt(2 E_K / m) [length/time]
+  double energy_residual = 0.0;
+  double min_separation = 0.0;  // smallest centre distance seen, in units of d
+  double min_wall_clearance = 0.0;  // smallest bottom-to-wall gap seen, in units of d
+  std::optional<PlateSummary> plate;
+
+  // Totals over the averaging time, for identities checked by tests.
+  ComMoments moments;
+  Tallies tallies;
+  double Z_start = 0.0, V_start = 0.0, Z_end = 0.0, V_end = 0.0;
+  double phase_start = 0.0, phase_end = 0.0;
+};
+
+RunSummary run_scene(const Scene& scene);
+nlohmann::json to_json(const RunSummary& summary);
+
+}  // namespace granular_langevin::core

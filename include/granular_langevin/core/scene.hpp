@@ -1,0 +1,61 @@
+// Scene: everything that defines one run, validated once at load time.
+//
+// Units: the scene chooses mass m, diameter d and gravity g (defaults 1); every other value is
+// in those units (time in sqrt(d/g) when d = g = 1). Bad input throws SceneError naming the key
+// and the allowed range, so no engine is ever built from an invalid scene.
+#pragma once
+
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+
+namespace granular_langevin::core {
+
+struct SceneError : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+enum class BoundaryType { VibratingPlate, ThermalWall, Floor };
+
+const char* to_string(BoundaryType type);
+
+struct BoundarySpec {
+  BoundaryType type = BoundaryType::Floor;
+  // vibrating_plate: z0(t) = amplitude * sin(omega * t); Gamma = amplitude * omega^2 / g.
+  double Gamma = 0.0;        // dimensionless peak plate acceleration over g
+  double amplitude = 0.0;    // A0 [length]
+  double omega = 0.0;        // angular frequency [rad / time]
+  // vibrating_plate and floor: normal restitution of particle-wall impacts (e_w).
+  double restitution = 1.0;  // dimensionless, (0, 1]
+  // thermal_wall: k_B T0 of the wall [energy]; Lambda = k_B T0 / (m g d) is the same thing.
+  double temperature = 0.0;
+
+  double period() const;  // plate period 2 pi / omega [time]; 0 without a plate
+};
+
+struct Scene {
+  int dimension = 1;
+  long N = 0;
+  double restitution = 1.0;      // pair normal restitution r, (0, 1]
+  double duration = 0.0;         // simulated time that is averaged over, after warm-up [time]
+  double warmup = 0.0;           // simulated time discarded before averaging [time]
+  std::uint64_t seed = 1;
+  double mass = 1.0;             // m [mass]
+  double diameter = 1.0;         // d [length]
+  double gravity = 1.0;          // g [length / time^2]
+  BoundarySpec boundary;
+  double initial_temperature = 0.0;  // k_B T of the initial Maxwellian [energy]; 0 = derived
+  double tc = 0.0;               // TC-model duration t_c [time]; 0 = off (plain inelastic)
+  long long max_events = 0;      // hard stop after this many events; 0 = none
+  double max_wall_seconds = 0.0; // hard stop after this wall time [s]; 0 = none
+  int blocks = 32;               // batch-means blocks for standard errors
+
+  // The boundary's own time scale: plate period, or sqrt(k T0 / m) / g, or the initial one.
+  double time_scale() const;
+};
+
+// Parse and validate. `source` names the input in messages (a file path, "<string>").
+Scene load_scene_yaml(const std::string& yaml_text, const std::string& source = "<string>");
+Scene load_scene_file(const std::string& path);
+
+}  // namespace granular_langevin::core

@@ -1,0 +1,41 @@
+# Shared by scripts/test and scripts/demo: install what is missing, build the catkin workspace.
+# Sourced, not run. Everything ROS uses Debian's /usr/bin/python3 (pyenv's has no ROS modules).
+set -euo pipefail
+
+REPO_ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+WS="$REPO_ROOT/.catkin_ws"
+export PATH="/usr/bin:$PATH"
+
+DEBIAN_PACKAGES=(
+  build-essential cmake pkg-config
+  catkin ros-core-dev ros-base-dev python3-rostest python3-roslaunch python3-rosbag rosbash
+  libeigen3-dev libfftw3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libpcg-cpp-dev
+  googletest libgtest-dev libbenchmark-dev python3-matplotlib
+)
+
+ensure_packages() {
+  local missing=()
+  for p in "${DEBIAN_PACKAGES[@]}"; do
+    dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+  done
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "== installing: ${missing[*]}"
+    if [ "$(id -u)" -ne 0 ]; then echo "need root to apt-get install ${missing[*]}" >&2; exit 1; fi
+    apt-get update
+    DEBIAN_FRONTEND=noninteractive apt-get install -y --no-install-recommends "${missing[@]}"
+  fi
+}
+
+build_workspace() {
+  mkdir -p "$WS/src"
+  [ -L "$WS/src/granular_langevin" ] || ln -sfn "$REPO_ROOT" "$WS/src/granular_langevin"
+  (cd "$WS" && catkin_make -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
+      -j"$(nproc)" "$@")
+}
+
+source_workspace() {
+  set +u
+  # shellcheck disable=SC1091
+  source "$WS/devel/setup.bash"
+  set -u
+}

@@ -1,0 +1,414 @@
+#include "granular_langevin/core/engine1d.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+namespace granular_langevin::core {
+
+namespace {
+constexpr double kNever = EventTree::kNever;
+constexpr double kTwoPi = 2.0 * M_PI;
+
+double steady_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+}  // namespace
+
+const char* to_string(StopReason reason) {
+  switch (reason) {
+    case StopReason::None: return "none";
+    case StopReason::Collapsed: return "collapsed";
+    case StopReason::MaxEvents: return "max_events";
+    case StopReason::MaxWallTime: return "max_wall_seconds";
+  }
+  return "?";
+}
+
+Engine1D::Engine1D(const Scene& scene)
+    : scene_(scene),
+      N_(scene.N),
+      m_(scene.mass),
+      d_(scene.diameter),
+      g_(scene.gravity),
+      r_(scene.restitution),
+      wall_rng_(make_rng(scene.seed, 2)),
+      tree_(static_cast<int>(scene.N)),
+      integ_(scene.N, scene.mass, scene.gravity,
+             scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
+             scene.boundary.amplitude),
+      min_gap_(std::numeric_limits<double>::infinity()),
+      min_clear_(std::numeric_limits<double>::infinity()) {
+  const BoundarySpec& bs = scene.boundary;
+  double floor_height = 0.0;  // lowest point the rods' bottoms start above
+  switch (bs.type) {
+    case BoundaryType::VibratingPlate:
+      plate_ = std::make_unique<Plate>(bs.amplitude, bs.omega, g_, bs.restitution);
+      floor_height = bs.amplitude;
+      break;
+    case BoundaryType::ThermalWall: wall_kT_over_m_ = bs.temperature / m_; break;
+    case BoundaryType::Floor: floor_e_ = bs.restitution; break;
+  }
+
+  // Initial state: an ideal isothermal column at the initial temperature (the exact 1D
+  // equilibrium of section 4.1): point heights are sorted exponentials, rods stacked on them.
+  Rng init = make_rng(scene.seed, 1);
+  const double kT = scene.initial_temperature;
+  const double ell = kT / (m_ * g_);
+  std::vector<double> y(N_);
+  for (auto& yi : y) yi = -ell * std::log(uniform_open_closed(init));
+  std::sort(y.begin(), y.end());
+  b_.resize(N_);
+  u_.resize(N_);
+  for (long i = 0; i < N_; ++i) {
+    b_[i] = floor_height + y[i] + (double(i) + 0.5) * d_;
+    u_[i] = std::sqrt(kT / m_) * standard_normal(init);
+  }
+  if (scene.tc > 0.0) last_collision_.assign(N_, -std::numeric_limits<double>::infinity());
+
+  rebase_every_ = std::max<long long>(1 << 16, 8LL * N_);
+  // Rebase at least every few plate periods (or thermal times c/g) so that the free-fall
+  // frame's g t^2 / 2 never grows beyond the column's own height scale.
+  const double thermal_time = std::sqrt(kT / m_) / g_;
+  rebase_after_ = plate_ ? 4.0 * plate_->period() : thermal_time;
+  energy_0_ = total_energy();
+  wall_start_ = steady_seconds();
+  rebase();
+}
+
+double Engine1D::base_time() const {
+  return plate_ ? double(period_count_) * plate_->period() : base_offset_;
+}
+
+double Engine1D::phase_at(double t_local) const {
+  if (!plate_) return 0.0;
+  const double p = std::fmod(plate_->omega() * t_local, kTwoPi);
+  return p < 0.0 ? p + kTwoPi : p;
+}
+
+double Engine1D::plate_phase() const { return phase_at(now_); }
+
+double Engine1D::z(long i) const {
+  if (locked_ && i == 0) return plate_->height(phase_at(now_)) + 0.5 * d_;
+  return b_[i] + now_ * (u_[i] - 0.5 * g_ * now_);
+}
+
+double Engine1D::v(long i) const {
+  if (locked_ && i == 0) return plate_->velocity(phase_at(now_));
+  return u_[i] - g_ * now_;
+}
+
+void Engine1D::set_rod(int i, double z, double v) {
+  u_[i] = v + g_ * now_;
+  b_[i] = z - now_ * (u_[i] - 0.5 * g_ * now_);
+}
+
+double Engine1D::kinetic_energy() const {
+  double K = 0.0;
+  for (long i = 0; i < N_; ++i) K += 0.5 * m_ * v(i) * v(i);
+  return K;
+}
+
+double Engine1D::total_energy() const {
+  double U = 0.0;
+  for (long i = 0; i < N_; ++i) U += m_ * g_ * z(i);
+  return kinetic_energy() + U;
+}
+
+long long Engine1D::collisions() const {
+  return tallies_before_averaging_.pair_collisions + tallies_.pair_collisions +
+         tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
+}
+
+double Engine1D::energy_residual() const {
+  Tallies life = tallies_before_averaging_;
+  life += tallies_;
+  const double E = total_energy();
+  const double scale = std::max({std::abs(energy_0_), std::abs(E), std::abs(life.wall_input),
+                                 life.pair_loss});
+  return ((E - energy_0_) - (life.wall_input - life.pair_loss)) / scale;
+}
+
+// ---------------------------------------------------------------------------------------------
+// Predictions
+
+void Engine1D::predict_pair(int i) {
+  double t;
+  if (locked_ && i == 0) {
+    // Rod 1 against rod 0 riding the plate: the plate raised by one rod length.
+    t = now_ + plate_->time_of_impact(z(1) - 1.5 * d_, v(1), phase_at(now_));
+  } else {
+    const double w = u_[i] - u_[i + 1];  // approach speed, frame-independent
+    if (!(w > 0.0)) {
+      t = kNever;
+    } else {
+      t = (b_[i + 1] - b_[i] - d_) / w;  // gap(t) = (b_{i+1} - b_i - d) - w t
+      if (t < now_) t = now_;
+    }
+  }
+  tree_.set(i, t);
+}
+
+void Engine1D::predict_boundary() {
+  double t;
+  if (locked_) {
+    boundary_event_ = BoundaryEvent::Detach;
+    t = now_ + plate_->time_to_detach(phase_at(now_));
+  } else if (plate_) {
+    const double h0 = z(0) - 0.5 * d_, v0 = v(0);
+    const double entry = plate_->band_entry_time(h0, v0);
+    if (entry > 0.0) {
+      // Cheap: no impact is possible before the rod enters the band |z - d/2| <= A0.
+      boundary_event_ = BoundaryEvent::BandEntry;
+      t = now_ + entry;
+    } else {
+      boundary_event_ = BoundaryEvent::PlateHit;
+      t = now_ + plate_->time_of_impact(h0, v0, phase_at(now_));
+    }
+  } else {
+    boundary_event_ = BoundaryEvent::WallHit;
+    t = now_ + fall_time(z(0) - 0.5 * d_, v(0), g_);
+  }
+  tree_.set(boundary_slot(), t);
+}
+
+void Engine1D::predict_all() {
+  for (int i = 0; i + 1 < N_; ++i) predict_pair(i);
+  predict_boundary();
+}
+
+// ---------------------------------------------------------------------------------------------
+// Events
+
+bool Engine1D::advance_to(double t_end) {
+  if (stop_ != StopReason::None) return false;
+  for (;;) {
+    const double target = t_end - base_time();  // local; changes when a rebase folds time
+    if (!(tree_.min_time() <= target)) {
+      if (target > now_) now_ = target;
+      return true;
+    }
+    if (process_next_event() == EventKind::Stopped || stop_ != StopReason::None) return false;
+  }
+}
+
+EventKind Engine1D::step() {
+  if (stop_ != StopReason::None) return EventKind::Stopped;
+  return process_next_event();
+}
+
+EventKind Engine1D::process_next_event() {
+  const double t = tree_.min_time();
+  if (!(t < kNever) || detector_.step(t - now_)) {
+    stop_ = StopReason::Collapsed;  // no finite event left, or events piling up at one instant
+    return EventKind::Stopped;
+  }
+  now_ = t;
+  ++events_;
+  const int slot = tree_.min_slot();
+  EventKind kind = EventKind::Pair;
+  if (slot == boundary_slot()) kind = boundary_collision();
+  else pair_collision(slot);
+
+  if (events_ - events_at_rebase_ >= rebase_every_ || now_ >= rebase_after_) {
+    rebase();
+    if (scene_.max_wall_seconds > 0.0 &&
+        steady_seconds() - wall_start_ > scene_.max_wall_seconds) {
+      stop_ = StopReason::MaxWallTime;
+    }
+  }
+  if (scene_.max_events > 0 && events_ >= scene_.max_events) stop_ = StopReason::MaxEvents;
+  return kind;
+}
+
+void Engine1D::pair_collision(int i) {
+  if (locked_ && i == 0) release_from_plate();  // rod 1 knocks rod 0 off the plate
+  const double t = now_;
+  const double ui = u_[i], uj = u_[i + 1];
+  const double w = ui - uj;
+  const double gap = (b_[i + 1] - b_[i] - d_) - w * t;
+  if (gap < min_gap_) min_gap_ = gap;
+  if (w > 0.0) {
+    double r = r_;
+    if (!last_collision_.empty()) {
+      // TC model: a collision within t_c of either rod's previous one is elastic.
+      if (t - last_collision_[i] < scene_.tc || t - last_collision_[i + 1] < scene_.tc) r = 1.0;
+      last_collision_[i] = last_collision_[i + 1] = t;
+    }
+    const double delta = 0.5 * (1.0 + r) * w;
+    u_[i] = ui - delta;
+    u_[i + 1] = uj + delta;
+    b_[i] += delta * t;
+    b_[i + 1] = b_[i] + d_ + (u_[i] - u_[i + 1]) * t;  // snap to contact
+    const double loss = 0.25 * m_ * (1.0 - r * r) * w * w;
+    tallies_.pair_loss += loss;
+    tallies_.pair_impulse += m_ * delta;
+    tallies_.pair_virial += d_ * m_ * delta;
+    ++tallies_.pair_collisions;
+    integ_.add_loss(loss, t);
+  }
+  // Re-predict the three pairs (or the boundary) whose rods changed.
+  if (i > 0) predict_pair(i - 1);
+  else predict_boundary();
+  predict_pair(i);
+  if (i + 2 < N_) predict_pair(i + 1);
+}
+
+EventKind Engine1D::boundary_collision() {
+  switch (boundary_event_) {
+    case BoundaryEvent::BandEntry:
+      // Now inside the band: the exact search, started from here (never the cheap test again,
+      // which round-off could re-trigger at the same instant).
+      boundary_event_ = BoundaryEvent::PlateHit;
+      tree_.set(boundary_slot(),
+                now_ + plate_->time_of_impact(z(0) - 0.5 * d_, v(0), phase_at(now_)));
+      return EventKind::BandEntry;
+    case BoundaryEvent::Detach:
+      release_from_plate();
+      predict_boundary();
+      if (N_ > 1) predict_pair(0);
+      return EventKind::Detach;
+    case BoundaryEvent::PlateHit: {
+      const double phase = phase_at(now_);
+      wall_impact(plate_->height(phase), plate_->velocity(phase));
+      return EventKind::Wall;
+    }
+    case BoundaryEvent::WallHit: wall_impact(0.0, 0.0); return EventKind::Wall;
+  }
+  return EventKind::Wall;
+}
+
+void Engine1D::wall_impact(double z_wall, double wall_velocity) {
+  const double zc = z_wall + 0.5 * d_;  // rod centre at contact
+  const double clearance = z(0) - zc;
+  if (clearance < min_clear_) min_clear_ = clearance;
+  const double vin = v(0);
+  if (!(vin < wall_velocity)) {  // not approaching (round-off): nothing happens
+    predict_boundary();
+    return;
+  }
+  double vout;
+  bool lock = false;
+  if (plate_) {
+    vout = plate_->bounce(vin, wall_velocity);
+    if (vout - wall_velocity < plate_->lock_speed()) {
+      // Chattering guard (PHYSICS.md section 5): ride the plate while it pushes (sin <= 1/Gamma
+      // and the lift-off is not this very instant); otherwise leave at w_lock so that round-off
+      // cannot bring the rod back at the same instant.
+      const double phase = phase_at(now_);
+      lock = std::sin(phase) <= 1.0 / plate_->Gamma() &&
+             plate_->time_to_detach(phase) > 1e-9 * plate_->period();
+      vout = wall_velocity + (lock ? 0.0 : plate_->lock_speed());
+    }
+  } else if (wall_kT_over_m_ > 0.0) {
+    vout = thermal_wall_speed(wall_rng_, wall_kT_over_m_);
+  } else {
+    vout = -floor_e_ * vin;
+  }
+  integ_.advance_to(now_);
+  const double J = m_ * (vout - vin);
+  const double dK = 0.5 * m_ * (vout * vout - vin * vin);
+  tallies_.wall_input += dK;
+  tallies_.wall_impulse += J;
+  tallies_.wall_work += J * wall_velocity;
+  tallies_.wall_virial += zc * J;
+  ++tallies_.wall_collisions;
+  set_rod(0, zc, vout);
+  integ_.add_jump(J, dK);
+  if (lock) lock_to_plate();
+  predict_boundary();
+  if (N_ > 1) predict_pair(0);
+}
+
+void Engine1D::lock_to_plate() {
+  lock_energy_ = 0.5 * m_ * v(0) * v(0) + m_ * g_ * z(0);
+  lock_time_ = now_;
+  locked_ = true;
+  resync_integrals();
+}
+
+void Engine1D::release_from_plate() {
+  const double phase = phase_at(now_);
+  const double zc = plate_->height(phase) + 0.5 * d_, vw = plate_->velocity(phase);
+  const double phase_lock = phase_at(lock_time_);
+  const double v_lock = plate_->velocity(phase_lock);
+  const double E = 0.5 * m_ * vw * vw + m_ * g_ * zc;
+  // While riding, the plate's normal force m (g + a0) did all the work on the rod.
+  const double duration = now_ - lock_time_, w = plate_->omega(), A0 = plate_->amplitude();
+  const double int_sin = (std::cos(phase_lock) - std::cos(phase)) / w;
+  const double int_sin2 = 0.5 * duration - (std::sin(2 * phase) - std::sin(2 * phase_lock)) / (4 * w);
+  tallies_.wall_input += E - lock_energy_;
+  tallies_.wall_work += E - lock_energy_;
+  tallies_.wall_impulse += m_ * (vw - v_lock) + m_ * g_ * duration;
+  tallies_.wall_virial += m_ * (g_ * A0 * int_sin + 0.5 * d_ * g_ * duration -
+                                A0 * A0 * w * w * int_sin2 - 0.5 * d_ * A0 * w * w * int_sin);
+  locked_ = false;
+  set_rod(0, zc, vw);
+  resync_integrals();
+}
+
+void Engine1D::resync_integrals() {
+  integ_.advance_to(now_);
+  double sum_z = 0.0, P = 0.0, K = 0.0;
+  for (long i = locked_ ? 1 : 0; i < N_; ++i) {
+    const double vi = v(i);
+    sum_z += z(i);
+    P += m_ * vi;
+    K += 0.5 * m_ * vi * vi;
+  }
+  if (locked_) sum_z += 0.5 * d_;  // the locked rod's mean height; its sinusoid is added there
+  integ_.reset_state(now_, sum_z, P, K, locked_ ? 1 : 0);
+}
+
+void Engine1D::rebase() {
+  integ_.advance_to(now_);
+  double offset;
+  if (plate_) {
+    const long long k = static_cast<long long>(std::floor(now_ / plate_->period()));
+    offset = double(k) * plate_->period();
+    period_count_ += k;
+  } else {
+    offset = now_;
+    base_offset_ += offset;
+  }
+  std::vector<double>& zs = scratch_z_;
+  std::vector<double>& vs = scratch_v_;
+  zs.resize(N_);
+  vs.resize(N_);
+  for (long i = 0; i < N_; ++i) zs[i] = z(i), vs[i] = v(i);
+  now_ -= offset;
+  for (long i = 0; i < N_; ++i) set_rod(static_cast<int>(i), zs[i], vs[i]);
+  lock_time_ -= offset;
+  for (auto& t : last_collision_) t -= offset;
+
+  // Invariants, checked here rather than per event: no overlap, no rod below the bottom.
+  for (long i = 0; i + 1 < N_; ++i) min_gap_ = std::min(min_gap_, zs[i + 1] - zs[i] - d_);
+  const double bottom = plate_ ? plate_->height(phase_at(now_)) : 0.0;
+  min_clear_ = std::min(min_clear_, zs[0] - 0.5 * d_ - bottom);
+
+  double K = 0.0;
+  for (long i = 0; i < N_; ++i) K += 0.5 * m_ * vs[i] * vs[i];
+  double c_over_g = std::sqrt(2.0 * K / (N_ * m_)) / g_;
+  if (!(c_over_g > 0.0)) c_over_g = rebase_after_;  // a column at rest: use the boundary's scale
+  detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
+
+  resync_integrals();
+  predict_all();
+  events_at_rebase_ = events_;
+}
+
+void Engine1D::start_averaging() {
+  integ_.advance_to(now_);
+  integ_.clear();
+  integ_.set_shift(Z());
+  tallies_before_averaging_ += tallies_;
+  tallies_ = Tallies{};
+}
+
+ComMoments Engine1D::moments() {
+  integ_.advance_to(now_);
+  return integ_.moments();
+}
+
+}  // namespace granular_langevin::core

@@ -1,0 +1,187 @@
+#include "granular_langevin/core/run.hpp"
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "granular_langevin/core/engine1d.hpp"
+
+namespace granular_langevin::core {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+enum Obs { kEK, kZmean, kZvar, kKCM, kForce, kFlux, kInput, kDiss, kVirial,
+           kZeta, kTheta, kPb, kPbScaled, kLockX, kLockY, kCount };
+using Values = std::array<double, kCount>;
+
+// Every averaged quantity from one stretch of integrals and tallies (a block, or the whole run).
+Values observe(const ComMoments& I, const Tallies& T, double shift, const Scene& s) {
+  Values x;
+  x.fill(kNaN);
+  const double t = I.time;
+  if (!(t > 0.0)) return x;
+  const double M = s.N * s.mass, g = s.gravity;
+  const double dz = I.Z / t;  // <Z> - shift
+  x[kEK] = I.K / (t * s.N);
+  x[kZmean] = shift + dz;
+  x[kZvar] = I.Z2 / t - dz * dz;
+  x[kKCM] = 0.5 * M * I.V2 / t;
+  x[kForce] = T.wall_impulse / t;
+  x[kFlux] = T.pair_impulse / t;
+  x[kInput] = T.wall_input / t;
+  x[kDiss] = T.pair_loss / t;
+  // Virial (z): 2 <K_z> - M g <Z> + (wall + pair virials) / T = 0 in steady state (1D: K_z = K).
+  x[kVirial] = (2.0 * I.K / t - M * g * x[kZmean] + (T.wall_virial + T.pair_virial) / t) /
+               (M * g * x[kZmean]);
+  if (s.boundary.type == BoundaryType::VibratingPlate) {
+    const double A0 = s.boundary.amplitude, w = s.boundary.omega;
+    const double X = 2.0 / t * (I.Z_phasor.imag() - dz * I.phasor.imag());
+    const double Y = 2.0 / t * (I.Z_phasor.real() - dz * I.phasor.real());
+    x[kLockX] = X;
+    x[kLockY] = Y;
+    x[kZeta] = std::hypot(X, Y) / A0;
+    x[kTheta] = std::atan2(Y, X);
+    x[kPb] = T.wall_work / t;
+    x[kPbScaled] = x[kPb] / (M * g * A0 * w);
+  }
+  return x;
+}
+
+Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
+  Estimate e{total, kNaN};
+  const std::size_t n = blocks.size();
+  if (n < 2) return e;
+  double mean = 0.0;
+  for (const auto& b : blocks) mean += b[k];
+  mean /= double(n);
+  double ss = 0.0;
+  for (const auto& b : blocks) ss += (b[k] - mean) * (b[k] - mean);
+  e.error = std::sqrt(ss / double(n - 1) / double(n));
+  return e;
+}
+
+}  // namespace
+
+RunSummary run_scene(const Scene& scene) {
+  if (scene.dimension != 1) throw SceneError("dimension " + std::to_string(scene.dimension) +
+                                             " is not supported by this engine");
+  const auto wall0 = std::chrono::steady_clock::now();
+  Engine1D engine(scene);
+  RunSummary out;
+  out.scene = scene;
+
+  bool running = engine.advance_to(scene.warmup);
+  engine.start_averaging();
+  out.Z_start = engine.Z();
+  out.V_start = engine.V();
+  out.phase_start = engine.plate_phase();
+
+  std::vector<Values> block_values;
+  ComMoments previous_moments;
+  Tallies previous_tallies;
+  const double block = scene.duration / scene.blocks;
+  for (int k = 1; running && k <= scene.blocks; ++k) {
+    running = engine.advance_to(scene.warmup + k * block);
+    if (!running) break;  // a block cut short (collapse, limits) is not averaged
+    const ComMoments m = engine.moments();
+    const Tallies t = engine.tallies();
+    block_values.push_back(observe(m - previous_moments, t - previous_tallies, engine.z_shift(), scene));
+    previous_moments = m;
+    previous_tallies = t;
+  }
+  out.blocks_completed = static_cast<int>(block_values.size());
+  out.moments = previous_moments;
+  out.tallies = previous_tallies;
+  out.Z_end = engine.Z();
+  out.V_end = engine.V();
+  out.phase_end = engine.plate_phase();
+
+  out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  out.sim_time = out.moments.time;
+  out.events = engine.events();
+  out.collisions = engine.collisions();
+  out.collapsed = engine.collapsed();
+  out.stop_reason = to_string(engine.stop_reason());
+  out.energy_residual = engine.energy_residual();
+  out.min_separation = (scene.diameter + engine.min_gap()) / scene.diameter;
+  out.min_wall_clearance = engine.min_plate_clearance() / scene.diameter;
+
+  const Values total = observe(out.moments, out.tallies, engine.z_shift(), scene);
+  const auto est = [&](int k) { return with_error(total[k], block_values, k); };
+  out.E_K = est(kEK);
+  out.Z_mean = est(kZmean);
+  out.Z_var = est(kZvar);
+  out.K_CM = est(kKCM);
+  out.wall_force = est(kForce);
+  out.pair_flux = est(kFlux);
+  out.energy_input_rate = est(kInput);
+  out.dissipation_rate = est(kDiss);
+  out.virial_residual = est(kVirial);
+  out.c = std::sqrt(2.0 * total[kEK] / scene.mass);
+  if (scene.boundary.type == BoundaryType::VibratingPlate) {
+    PlateSummary p;
+    p.zeta = est(kZeta);
+    p.theta = est(kTheta);
+    p.P_b = est(kPb);
+    p.P_b_scaled = est(kPbScaled);
+    p.lockin_X = total[kLockX];
+    p.lockin_Y = total[kLockY];
+    p.omega_hat = scene.boundary.omega * out.c / scene.gravity;
+    p.A0_omega_over_c = scene.boundary.amplitude * scene.boundary.omega / out.c;
+    out.plate = p;
+  }
+  return out;
+}
+
+nlohmann::json to_json(const RunSummary& s) {
+  using nlohmann::json;
+  json j;
+  const auto put = [&j](const std::string& key, const Estimate& e) {
+    j[key] = e.value;
+    j[key + "_err"] = e.error;
+  };
+  j["dimension"] = s.scene.dimension;
+  j["N"] = s.scene.N;
+  j["restitution"] = s.scene.restitution;
+  j["boundary"] = to_string(s.scene.boundary.type);
+  j["seed"] = s.scene.seed;
+  j["sim_time"] = s.sim_time;
+  j["warmup"] = s.scene.warmup;
+  j["wall_seconds"] = s.wall_seconds;
+  j["events"] = s.events;
+  j["collisions"] = s.collisions;
+  j["events_per_wall_second"] = s.wall_seconds > 0.0 ? double(s.events) / s.wall_seconds : 0.0;
+  j["collapsed"] = s.collapsed;
+  j["stop_reason"] = s.stop_reason;
+  j["blocks"] = s.blocks_completed;
+  put("E_K", s.E_K);
+  put("Z_mean", s.Z_mean);
+  put("Z_var", s.Z_var);
+  put("K_CM", s.K_CM);
+  put("wall_force", s.wall_force);
+  put("pair_flux", s.pair_flux);
+  put("energy_input_rate", s.energy_input_rate);
+  put("dissipation_rate", s.dissipation_rate);
+  put("virial_residual", s.virial_residual);
+  j["c"] = s.c;
+  j["energy_residual"] = s.energy_residual;
+  j["min_separation"] = s.min_separation;
+  j["min_wall_clearance"] = s.min_wall_clearance;
+  if (s.plate) {
+    const PlateSummary& p = *s.plate;
+    j["Gamma"] = s.scene.boundary.Gamma;
+    put("zeta", p.zeta);
+    put("theta", p.theta);
+    put("P_b", p.P_b);
+    put("P_b_scaled", p.P_b_scaled);
+    j["omega_hat"] = p.omega_hat;
+    j["A0_omega_over_c"] = p.A0_omega_over_c;
+  }
+  return j;
+}
+
+}  // namespace granular_langevin::core

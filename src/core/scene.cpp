@@ -1,0 +1,225 @@
+#include "granular_langevin/core/scene.hpp"
+
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <fstream>
+#include <limits>
+#include <set>
+#include <sstream>
+
+namespace granular_langevin::core {
+
+const char* to_string(BoundaryType type) {
+  switch (type) {
+    case BoundaryType::VibratingPlate: return "vibrating_plate";
+    case BoundaryType::ThermalWall: return "thermal_wall";
+    case BoundaryType::Floor: return "floor";
+  }
+  return "?";
+}
+
+double BoundarySpec::period() const {
+  return type == BoundaryType::VibratingPlate ? 2.0 * M_PI / omega : 0.0;
+}
+
+double Scene::time_scale() const {
+  switch (boundary.type) {
+    case BoundaryType::VibratingPlate: return boundary.period();
+    case BoundaryType::ThermalWall: return std::sqrt(boundary.temperature / mass) / gravity;
+    case BoundaryType::Floor: return std::sqrt(initial_temperature / mass) / gravity;
+  }
+  return 1.0;
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Reads the keys of one YAML map, checking type and range, and rejects the keys it never read.
+class MapReader {
+ public:
+  MapReader(const YAML::Node& node, std::string prefix, std::string source)
+      : node_(node), prefix_(std::move(prefix)), source_(std::move(source)) {
+    if (!node_.IsMap()) fail(prefix_.empty() ? "scene" : prefix_, "must be a YAML map");
+  }
+
+  bool has(const std::string& key) const { return static_cast<bool>(node_[key]); }
+
+  // A real number in [lo, hi] (or (lo, hi] etc.: open ends are given by the flags).
+  double real(const std::string& key, double fallback, double lo, double hi, bool lo_open = false,
+              bool hi_open = false, bool required = false) {
+    seen_.insert(key);
+    const YAML::Node value = node_[key];
+    if (!value) {
+      if (required) fail(key, "is required; allowed range " + range(lo, hi, lo_open, hi_open));
+      return fallback;
+    }
+    double x = 0.0;
+    try {
+      x = value.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(key, "must be a number in " + range(lo, hi, lo_open, hi_open));
+    }
+    const bool below = lo_open ? !(x > lo) : !(x >= lo);
+    const bool above = hi_open ? !(x < hi) : !(x <= hi);
+    if (std::isnan(x) || below || above) {
+      std::ostringstream os;
+      os << "= " << x << " is outside the allowed range " << range(lo, hi, lo_open, hi_open);
+      fail(key, os.str());
+    }
+    return x;
+  }
+
+  long long integer(const std::string& key, long long fallback, long long lo, long long hi,
+                    bool required = false) {
+    seen_.insert(key);
+    const YAML::Node value = node_[key];
+    const std::string allowed = "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    if (!value) {
+      if (required) fail(key, "is required; allowed: " + allowed);
+      return fallback;
+    }
+    double x = 0.0;
+    try {
+      x = value.as<double>();
+    } catch (const YAML::Exception&) {
+      fail(key, "must be " + allowed);
+    }
+    if (std::isnan(x) || x != std::floor(x) || x < static_cast<double>(lo) ||
+        x > static_cast<double>(hi)) {
+      std::ostringstream os;
+      os << "= " << value.Scalar() << " is not " << allowed;
+      fail(key, os.str());
+    }
+    return static_cast<long long>(x);
+  }
+
+  std::string text(const std::string& key, const std::set<std::string>& allowed) {
+    seen_.insert(key);
+    const YAML::Node value = node_[key];
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : " | ") + a;
+    if (!value || !value.IsScalar()) fail(key, "is required; one of: " + list);
+    const std::string s = value.Scalar();
+    if (!allowed.count(s)) fail(key, "= '" + s + "' is not one of: " + list);
+    return s;
+  }
+
+  YAML::Node child(const std::string& key) {
+    seen_.insert(key);
+    if (!node_[key]) fail(key, "is required (a map)");
+    return node_[key];
+  }
+
+  void reject_unknown() const {
+    for (const auto& kv : node_) {
+      const std::string key = kv.first.as<std::string>();
+      if (!seen_.count(key)) fail(key, "is not a known key here");
+    }
+  }
+
+  [[noreturn]] void fail(const std::string& key, const std::string& what) const {
+    throw SceneError(source_ + ": '" + (prefix_.empty() ? key : prefix_ + "." + key) + "' " + what);
+  }
+
+  const std::string& source() const { return source_; }
+
+ private:
+  static std::string range(double lo, double hi, bool lo_open, bool hi_open) {
+    std::ostringstream os;
+    os << (lo_open ? "(" : "[") << lo << ", " << hi << (hi_open ? ")" : "]");
+    return os.str();
+  }
+
+  YAML::Node node_;
+  std::string prefix_;
+  std::string source_;
+  std::set<std::string> seen_;
+};
+
+BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
+  MapReader b(top.child("boundary"), "boundary", top.source());
+  BoundarySpec spec;
+  const std::string type = b.text("type", {"vibrating_plate", "thermal_wall", "floor"});
+  const double g = scene.gravity;
+  if (type == "vibrating_plate") {
+    spec.type = BoundaryType::VibratingPlate;
+    // Exactly two of Gamma, amplitude, omega fix the plate; the third follows from Gamma = A w^2/g.
+    const int given = b.has("Gamma") + b.has("amplitude") + b.has("omega");
+    if (given != 2) b.fail("Gamma", "/ amplitude / omega: give exactly two of the three");
+    spec.Gamma = b.real("Gamma", 0.0, 0.0, kInf, true, true);
+    spec.amplitude = b.real("amplitude", 0.0, 0.0, kInf, true, true);
+    spec.omega = b.real("omega", 0.0, 0.0, kInf, true, true);
+    if (spec.Gamma == 0.0) spec.Gamma = spec.amplitude * spec.omega * spec.omega / g;
+    else if (spec.amplitude == 0.0) spec.amplitude = spec.Gamma * g / (spec.omega * spec.omega);
+    else spec.omega = std::sqrt(spec.Gamma * g / spec.amplitude);
+    spec.restitution = b.real("restitution", 1.0, 0.0, 1.0, true, false);
+  } else if (type == "thermal_wall") {
+    spec.type = BoundaryType::ThermalWall;
+    if (b.has("temperature") == b.has("Lambda"))
+      b.fail("temperature", "/ Lambda: give exactly one (k_B T0, or Lambda = k_B T0/(m g d))");
+    spec.temperature = b.real("temperature", 0.0, 0.0, kInf, true, true);
+    const double lambda = b.real("Lambda", 0.0, 0.0, kInf, true, true);
+    if (lambda > 0.0) spec.temperature = lambda * scene.mass * g * scene.diameter;
+  } else {
+    spec.type = BoundaryType::Floor;
+    spec.restitution = b.real("restitution", 1.0, 0.0, 1.0, true, false);
+  }
+  b.reject_unknown();
+  return spec;
+}
+
+}  // namespace
+
+Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml_text);
+  } catch (const YAML::Exception& e) {
+    throw SceneError(source + ": not valid YAML: " + e.what());
+  }
+  MapReader top(root, "", source);
+  Scene s;
+  s.dimension = static_cast<int>(top.integer("dimension", 1, 1, 1, true));
+  s.N = static_cast<long>(top.integer("N", 0, 1, 100000000, true));
+  s.restitution = top.real("restitution", 1.0, 0.0, 1.0, true, false, true);
+  s.duration = top.real("duration", 0.0, 0.0, kInf, true, true, true);
+  s.warmup = top.real("warmup", 0.0, 0.0, kInf, false, true);
+  s.seed = static_cast<std::uint64_t>(top.integer("seed", 1, 0, (1LL << 53)));
+  s.mass = top.real("mass", 1.0, 0.0, kInf, true, true);
+  s.diameter = top.real("diameter", 1.0, 0.0, kInf, true, true);
+  s.gravity = top.real("gravity", 1.0, 0.0, kInf, true, true);
+  s.tc = top.real("tc", 0.0, 0.0, kInf, false, true);
+  s.max_events = top.integer("max_events", 0, 0, (1LL << 62));
+  s.max_wall_seconds = top.real("max_wall_seconds", 0.0, 0.0, kInf, false, true);
+  s.blocks = static_cast<int>(top.integer("blocks", 32, 2, 100000));
+  s.initial_temperature = top.real("initial_temperature", 0.0, 0.0, kInf, false, true);
+  s.boundary = read_boundary(top, s);
+  top.reject_unknown();
+
+  if (s.initial_temperature == 0.0) {
+    // Start near the steady state so that warm-up is short: the wall temperature, or for a
+    // plate the kinetic energy scale m (A0 w)^2 of its stroke times N, or m g d for a floor.
+    switch (s.boundary.type) {
+      case BoundaryType::ThermalWall: s.initial_temperature = s.boundary.temperature; break;
+      case BoundaryType::VibratingPlate: {
+        const double v = s.boundary.amplitude * s.boundary.omega;
+        s.initial_temperature = s.mass * v * v * 4.0;
+        break;
+      }
+      case BoundaryType::Floor: s.initial_temperature = s.mass * s.gravity * s.diameter; break;
+    }
+  }
+  return s;
+}
+
+Scene load_scene_file(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw SceneError(path + ": cannot open scene file");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  return load_scene_yaml(buffer.str(), path);
+}
+
+}  // namespace granular_langevin::core

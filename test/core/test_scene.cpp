@@ -1,0 +1,57 @@
+#include <gtest/gtest.h>
+
+#include "granular_langevin/core/scene.hpp"
+
+namespace core = granular_langevin::core;
+
+namespace {
+const char* kGood = R"(
+dimension: 1
+N: 10
+restitution: 0.9
+duration: 100
+boundary: {type: vibrating_plate, Gamma: 10, omega: 2}
+)";
+
+std::string error_of(const std::string& yaml) {
+  try {
+    core::load_scene_yaml(yaml, "t.yaml");
+  } catch (const core::SceneError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+std::string replace(std::string s, const std::string& from, const std::string& to) {
+  s.replace(s.find(from), from.size(), to);
+  return s;
+}
+}  // namespace
+
+TEST(Scene, GoodSceneDerivesThePlateAmplitude) {
+  const core::Scene s = core::load_scene_yaml(kGood);
+  EXPECT_EQ(s.N, 10);
+  EXPECT_DOUBLE_EQ(s.boundary.amplitude, 10.0 / 4.0);  // A0 = Gamma g / omega^2
+  EXPECT_DOUBLE_EQ(s.boundary.restitution, 1.0);
+}
+
+TEST(Scene, EveryBadValueNamesItsKeyAndRange) {
+  EXPECT_NE(error_of(replace(kGood, "N: 10", "N: 0")).find("'N'"), std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "N: 10", "N: 2.5")).find("integer"), std::string::npos);
+  const std::string r = error_of(replace(kGood, "restitution: 0.9", "restitution: 1.2"));
+  EXPECT_NE(r.find("'restitution'"), std::string::npos);
+  EXPECT_NE(r.find("(0, 1]"), std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "restitution: 0.9", "restitution: .nan")).find("restitution"),
+            std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: -1")).find("'boundary.Gamma'"),
+            std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: 0")).find("'boundary.Gamma'"),
+            std::string::npos);
+  EXPECT_NE(error_of(std::string(kGood) + "colour: red\n").find("'colour' is not a known key"),
+            std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "omega: 2", "temperature: 2")).find("boundary.temperature"),
+            std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "duration: 100", "")).find("'duration' is required"),
+            std::string::npos);
+  EXPECT_NE(error_of("[1, 2]").find("map"), std::string::npos);
+}

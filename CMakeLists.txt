@@ -57,5 +57,5 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_plate.cpp
     test/core/test_engine1d.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
-  target_link_libraries(test_core granular_langevin_core)
+  target_link_libraries(test_core granular_langevin_core gtest_main)
 endif()

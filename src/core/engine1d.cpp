@@ -68,10 +68,7 @@ Engine1D::Engine1D(const Scene& scene)
   if (scene.tc > 0.0) last_collision_.assign(N_, -std::numeric_limits<double>::infinity());
 
   rebase_every_ = std::max<long long>(1 << 16, 8LL * N_);
-  // Rebase at least every few plate periods (or thermal times c/g) so that the free-fall
-  // frame's g t^2 / 2 never grows beyond the column's own height scale.
-  const double thermal_time = std::sqrt(kT / m_) / g_;
-  rebase_after_ = plate_ ? 4.0 * plate_->period() : thermal_time;
+  rebase_after_ = plate_ ? 4.0 * plate_->period() : std::sqrt(kT / m_) / g_;
   energy_0_ = total_energy();
   wall_start_ = steady_seconds();
   rebase();
@@ -127,7 +124,7 @@ double Engine1D::energy_residual() const {
   const double E = total_energy();
   const double scale = std::max({std::abs(energy_0_), std::abs(E), std::abs(life.wall_input),
                                  life.pair_loss});
-  return ((E - energy_0_) - (life.wall_input - life.pair_loss)) / scale;
+  return ((E - energy_0_) - (life.wall_input - life.pair_loss + life.snap_energy)) / scale;
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -245,6 +242,7 @@ void Engine1D::pair_collision(int i) {
     tallies_.pair_loss += loss;
     tallies_.pair_impulse += m_ * delta;
     tallies_.pair_virial += d_ * m_ * delta;
+    tallies_.snap_energy -= m_ * g_ * gap;
     ++tallies_.pair_collisions;
     integ_.add_loss(loss, t);
   }
@@ -313,7 +311,9 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
   tallies_.wall_impulse += J;
   tallies_.wall_work += J * wall_velocity;
   tallies_.wall_virial += zc * J;
+  tallies_.snap_energy -= m_ * g_ * clearance;
   ++tallies_.wall_collisions;
+  if (vout > 0.0) max_height_ = std::max(max_height_, zc + 0.5 * vout * vout / g_);  // apex
   set_rod(0, zc, vout);
   integ_.add_jump(J, dK);
   if (lock) lock_to_plate();
@@ -386,16 +386,31 @@ void Engine1D::rebase() {
   for (long i = 0; i + 1 < N_; ++i) min_gap_ = std::min(min_gap_, zs[i + 1] - zs[i] - d_);
   const double bottom = plate_ ? plate_->height(phase_at(now_)) : 0.0;
   min_clear_ = std::min(min_clear_, zs[0] - 0.5 * d_ - bottom);
+  max_height_ = std::max(max_height_, zs[N_ - 1]);
 
   double K = 0.0;
   for (long i = 0; i < N_; ++i) K += 0.5 * m_ * vs[i] * vs[i];
   double c_over_g = std::sqrt(2.0 * K / (N_ * m_)) / g_;
   if (!(c_over_g > 0.0)) c_over_g = rebase_after_;  // a column at rest: use the boundary's scale
   detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
+  // Next rebase after about c/g (at least four plate periods): the free-fall frame's g t^2 / 2
+  // then stays below the column's own height scale c^2 / g, and a hot sparse column (few
+  // events per period) does not pay an O(N) rebase per event.
+  rebase_after_ = plate_ ? std::max(4.0 * plate_->period(), c_over_g) : c_over_g;
 
   resync_integrals();
   predict_all();
   events_at_rebase_ = events_;
+}
+
+void Engine1D::set_particle(long i, double z, double v) {
+  if (locked_ && i == 0) locked_ = false;
+  set_rod(static_cast<int>(i), z, v);
+  Tallies life = tallies_before_averaging_;
+  life += tallies_;
+  energy_0_ = total_energy() - (life.wall_input - life.pair_loss + life.snap_energy);
+  resync_integrals();
+  predict_all();
 }
 
 void Engine1D::start_averaging() {

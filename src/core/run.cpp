@@ -109,6 +109,7 @@ RunSummary run_scene(const Scene& scene) {
   out.energy_residual = engine.energy_residual();
   out.min_separation = (scene.diameter + engine.min_gap()) / scene.diameter;
   out.min_wall_clearance = engine.min_plate_clearance() / scene.diameter;
+  out.max_height = engine.max_height() / scene.diameter;
 
   const Values total = observe(out.moments, out.tallies, engine.z_shift(), scene);
   const auto est = [&](int k) { return with_error(total[k], block_values, k); };
@@ -135,6 +136,11 @@ RunSummary run_scene(const Scene& scene) {
     out.plate = p;
   }
   return out;
+}
+
+double RunSummary::position_resolution() const {
+  return 64.0 * std::numeric_limits<double>::epsilon() *
+         std::max(max_height, scene.boundary.amplitude / scene.diameter);
 }
 
 nlohmann::json to_json(const RunSummary& s) {
@@ -169,8 +175,11 @@ nlohmann::json to_json(const RunSummary& s) {
   put("virial_residual", s.virial_residual);
   j["c"] = s.c;
   j["energy_residual"] = s.energy_residual;
+  j["snap_energy"] = s.tallies.snap_energy;
   j["min_separation"] = s.min_separation;
   j["min_wall_clearance"] = s.min_wall_clearance;
+  j["max_height"] = s.max_height;
+  j["position_resolution"] = s.position_resolution();
   if (s.plate) {
     const PlateSummary& p = *s.plate;
     j["Gamma"] = s.scene.boundary.Gamma;

@@ -1,8 +1,304 @@
+// 1D engine against exact oracles (PHYSICS.md sections 4.1, 4.3, 4.4), energy conservation,
+// inelastic collapse, and the stiff and extreme cases of the engine issue.
 #include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <complex>
+
+#include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/engine1d.hpp"
+#include "granular_langevin/core/random.hpp"
 #include "granular_langevin/core/run.hpp"
-TEST(EngineSmoke, Runs) {
-  auto s = granular_langevin::core::load_scene_file("config/scenes/thermal_1d_equilibrium.yaml");
-  s.duration = 100;
-  auto r = granular_langevin::core::run_scene(s);
-  EXPECT_GT(r.events, 0);
+
+namespace core = granular_langevin::core;
+
+namespace {
+
+constexpr double kSigmas = 5.0;
+
+#define EXPECT_WITHIN_SIGMAS(estimate, exact)                                              \
+  do {                                                                                     \
+    const core::Estimate e_ = (estimate);                                                  \
+    EXPECT_LT(std::abs(e_.value - (exact)), kSigmas * e_.error)                            \
+        << #estimate << " = " << e_.value << " +- " << e_.error << ", exact " << (exact);  \
+    EXPECT_GT(e_.error, 0.0);                                                              \
+  } while (0)
+
+core::Scene plate_scene(long N, double r, double Gamma, double duration) {
+  core::Scene s;
+  s.N = N;
+  s.restitution = r;
+  s.duration = duration;
+  s.warmup = duration / 10;
+  s.boundary.type = core::BoundaryType::VibratingPlate;
+  s.boundary.Gamma = Gamma;
+  s.boundary.omega = 1.0;
+  s.boundary.amplitude = Gamma;  // g = omega = 1
+  s.initial_temperature = 4.0 * Gamma * Gamma;
+  return s;
+}
+
+core::Scene thermal_scene(long N, double T0, double duration) {
+  core::Scene s;
+  s.N = N;
+  s.restitution = 1.0;
+  s.duration = duration;
+  s.warmup = 100.0;
+  s.boundary.type = core::BoundaryType::ThermalWall;
+  s.boundary.temperature = T0;
+  s.initial_temperature = T0;
+  return s;
+}
+
+// Invariants every run must keep unless it was flagged as collapsed. Positions carry an absolute
+// round-off of a few ulps of the column's height, so overlaps are allowed only at that level.
+void expect_clean(const core::RunSummary& r, const std::string& what) {
+  if (r.collapsed) return;
+  const double resolution = r.position_resolution();
+  EXPECT_GE(r.min_separation, 1.0 - 1e-9 - resolution)
+      << what << ": 1 - min_separation = " << 1.0 - r.min_separation << ", max height "
+      << r.max_height;
+  EXPECT_GE(r.min_wall_clearance, -1e-9 - resolution) << what << ", max height " << r.max_height;
+  EXPECT_LT(std::abs(r.energy_residual), 1e-9) << what;
+}
+
+}  // namespace
+
+// ---- Exact equilibrium of elastic rods on a thermal wall (section 4.1) ----------------------
+
+TEST(ThermalWall1D, ElasticRodsMatchTheExactEquilibrium) {
+  for (double T0 : {1.0, 0.5}) {
+    const core::RunSummary r = core::run_scene(thermal_scene(10, T0, 2e5));
+    const double ell = T0;  // k T0 / (m g)
+    EXPECT_WITHIN_SIGMAS(r.Z_mean, ell + 10 * 0.5);
+    EXPECT_WITHIN_SIGMAS(r.Z_var, ell * ell / 10);
+    EXPECT_WITHIN_SIGMAS(r.K_CM, T0 / 2);
+    EXPECT_WITHIN_SIGMAS(r.E_K, T0 / 2);
+    EXPECT_WITHIN_SIGMAS(r.pair_flux, 10 * 9 / 2.0);  // m g N (N - 1) / 2
+    EXPECT_WITHIN_SIGMAS(r.wall_force, 10.0);         // N m g
+    EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
+    EXPECT_FALSE(r.plate.has_value());  // a thermal-wall run computes no plate terms
+    expect_clean(r, "thermal T0=" + std::to_string(T0));
+  }
+}
+
+TEST(ThermalWall1D, ContactDensityMatchesTheLowestOrderStatistic) {
+  // Rod 1's gap y = z_1 - d/2 is the minimum of N exponentials of mean l: P(y < delta) =
+  // 1 - exp(-N delta / l), whose delta -> 0 limit is the contact density N / l.
+  core::Engine1D engine(thermal_scene(10, 1.0, 1e9));
+  engine.advance_to(100.0);
+  const double delta = 0.05, dt = 0.37;
+  const int blocks = 40, per_block = 20000;
+  double sum = 0.0, sum2 = 0.0;
+  for (int b = 0; b < blocks; ++b) {
+    int inside = 0;
+    for (int k = 0; k < per_block; ++k) {
+      engine.advance_to(engine.time() + dt);
+      inside += (engine.z(0) - 0.5 < delta);
+    }
+    const double p = double(inside) / per_block;
+    sum += p, sum2 += p * p;
+  }
+  const double mean = sum / blocks;
+  const double err = std::sqrt((sum2 / blocks - mean * mean) / (blocks - 1));
+  const double exact = 1.0 - std::exp(-10 * delta);
+  EXPECT_LT(std::abs(mean - exact), kSigmas * err) << mean << " +- " << err << " vs " << exact;
+  EXPECT_NEAR(exact / delta, 10.0, 2.5);  // the bin average approaches N / l = 10
+}
+
+TEST(ThermalWall1D, FluxSamplingHasTheExactMoments) {
+  core::Rng rng = core::make_rng(7, 3);
+  const double T = 2.0;
+  const int n = 2000000;
+  double s1 = 0, s2 = 0, s3 = 0, s4 = 0;
+  for (int k = 0; k < n; ++k) {
+    const double v = core::thermal_wall_speed(rng, T);
+    ASSERT_GT(v, 0.0);
+    s1 += v, s2 += v * v, s3 += v * v * v, s4 += v * v * v * v;
+  }
+  const double m1 = s1 / n, m2 = s2 / n, m3 = s3 / n, m4 = s4 / n;
+  EXPECT_LT(std::abs(m1 - std::sqrt(M_PI * T / 2)), kSigmas * std::sqrt((m2 - m1 * m1) / n));
+  EXPECT_LT(std::abs(m2 - 2 * T), kSigmas * std::sqrt((m4 - m2 * m2) / n));
+  // Time-averaged <v^2> = E[v^3] / (3 E[v]) = T (the |N(0, T)| bug would give 2T/3).
+  EXPECT_NEAR(m3 / (3 * m1), T, 0.01 * T);
+}
+
+// ---- Identities of section 4.4 on vibrated runs ----------------------------------------------
+
+TEST(Vibrated1D, SteadyStateIdentities) {
+  for (auto [N, Gamma] : {std::pair{10L, 40.0}, {100L, 160.0}}) {
+    const core::RunSummary r = core::run_scene(plate_scene(N, 0.99, Gamma, N == 10 ? 2e7 : 1e5));
+    ASSERT_FALSE(r.collapsed);
+    ASSERT_TRUE(r.plate.has_value());
+    const std::string what = "N=" + std::to_string(N);
+    EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));  // <F_b> = M g
+    // Energy input = dissipation, up to the change of total energy over the run.
+    const core::Estimate balance{r.energy_input_rate.value - r.dissipation_rate.value,
+                                 std::hypot(r.energy_input_rate.error, r.dissipation_rate.error)};
+    EXPECT_WITHIN_SIGMAS(balance, 0.0);
+    EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
+    EXPECT_WITHIN_SIGMAS(r.pair_flux, N * (N - 1) / 2.0);
+    // With e_w = 1 the plate work sum J v0 is exactly the energy given to the rods.
+    EXPECT_NEAR(r.tallies.wall_work, r.tallies.wall_input, 1e-9 * std::abs(r.tallies.wall_input));
+    expect_clean(r, what);
+
+    // P_b from the lock-in quadrature Y plus the boundary term equals the impulse sum (3.2).
+    const double M = N, A0 = Gamma, w = 1.0, T = r.sim_time;
+    const double Zbar = r.Z_mean.value;
+    const auto boundary = [&](double Z, double V, double phase) {
+      return M * V * A0 * w * std::cos(phase) + M * (Z - Zbar) * A0 * w * w * std::sin(phase) +
+             M * A0 * std::sin(phase);
+    };
+    const double Pb_lockin = -0.5 * M * w * w * w * A0 * r.plate->lockin_Y +
+                             (boundary(r.Z_end, r.V_end, r.phase_end) -
+                              boundary(r.Z_start, r.V_start, r.phase_start)) / T;
+    EXPECT_NEAR(Pb_lockin, r.plate->P_b.value, 1e-9 * r.plate->P_b.value) << what;
+  }
+}
+
+TEST(Vibrated1D, ElasticFloorConservesEnergyOver1e8Collisions) {
+  core::Scene s;
+  s.N = 10;
+  s.restitution = 1.0;
+  s.duration = 1e300;
+  s.boundary.type = core::BoundaryType::Floor;
+  s.initial_temperature = 1.0;
+  s.max_events = 100000000;
+  core::Engine1D engine(s);
+  EXPECT_FALSE(engine.advance_to(1e300));
+  EXPECT_EQ(engine.stop_reason(), core::StopReason::MaxEvents);
+  EXPECT_GE(engine.collisions(), 99000000);
+  EXPECT_LT(std::abs(engine.energy_residual()), 1e-9);
+  EXPECT_GE(engine.min_gap(), -1e-9);
+}
+
+// ---- Exact integrals ------------------------------------------------------------------------
+
+TEST(ComIntegrals, ExpMomentsMatchQuadratureOnBothSidesOfTheSeriesSwitch) {
+  for (double w : {0.0, 1e-6, 0.3, 0.999, 1.001, 7.0}) {
+    const double D = 1.0;
+    std::complex<double> J[3];
+    core::exp_moments(w, D, J);
+    for (int k = 0; k < 3; ++k) {
+      std::complex<double> q = 0;  // composite Simpson, 20001 points
+      const int n = 20000;
+      for (int j = 0; j <= n; ++j) {
+        const double s = D * j / n;
+        const double wt = (j == 0 || j == n) ? 1 : (j % 2 ? 4 : 2);
+        q += wt * std::pow(s, k) * std::polar(1.0, w * s);
+      }
+      q *= D / n / 3;
+      EXPECT_LT(std::abs(J[k] - q), 1e-12) << "w=" << w << " k=" << k;
+    }
+  }
+}
+
+TEST(ComIntegrals, EventIntegralsEqualFineSamplingOfTheSameRun) {
+  core::Engine1D engine(plate_scene(10, 0.99, 40.0, 1e9));
+  engine.advance_to(500.0);
+  engine.start_averaging();
+  const double shift = engine.z_shift();
+  double sumZ = 0, sumZ2 = 0, sumV2 = 0, sumK = 0;
+  const int n = 400000;
+  const double dt = 0.05;
+  for (int k = 0; k < n; ++k) {  // midpoint rule over the same stretch
+    engine.advance_to(500.0 + (k + 0.5) * dt);
+    const double Z = engine.Z() - shift, V = engine.V();
+    sumZ += Z, sumZ2 += Z * Z, sumV2 += V * V, sumK += engine.kinetic_energy();
+  }
+  engine.advance_to(500.0 + n * dt);
+  const core::ComMoments m = engine.moments();
+  EXPECT_NEAR(m.time, n * dt, 1e-9);
+  EXPECT_NEAR(m.Z / m.time, sumZ / n, 1e-3 * std::abs(sumZ / n) + 1e-3);
+  EXPECT_NEAR(m.Z2 / m.time, sumZ2 / n, 2e-3 * sumZ2 / n);
+  EXPECT_NEAR(m.V2 / m.time, sumV2 / n, 2e-3 * sumV2 / n);
+  EXPECT_NEAR(m.K / m.time, sumK / n, 2e-3 * sumK / n);
+}
+
+// ---- Inelastic collapse (section 7) --------------------------------------------------------
+
+TEST(Collapse, StrongInelasticityIsFlaggedWithinSeconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const core::RunSummary r = core::run_scene(plate_scene(100, 0.8, 160.0, 1e7));
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_TRUE(r.collapsed);
+  EXPECT_EQ(r.stop_reason, "collapsed");
+  EXPECT_LT(wall, 10.0);
+}
+
+TEST(Collapse, NearlyElasticColumnIsNotFlagged) {
+  core::Scene s = plate_scene(100, 0.99, 160.0, 1e6);
+  const core::RunSummary r = core::run_scene(s);
+  EXPECT_FALSE(r.collapsed);
+  EXPECT_GT(r.events, 10000000);
+  expect_clean(r, "N=100 r=0.99");
+}
+
+TEST(Collapse, TCModelKeepsAStronglyInelasticColumnRunning) {
+  core::Scene s = plate_scene(100, 0.8, 160.0, 2e4);
+  s.tc = 1e-4 * 2 * M_PI;  // t_c = 1e-4 plate periods
+  const core::RunSummary r = core::run_scene(s);
+  EXPECT_FALSE(r.collapsed);
+  expect_clean(r, "TC model");
+}
+
+// ---- Stiff and extreme cases: each completes cleanly or is flagged, never hangs ---------------
+
+struct ExtremeCase {
+  const char* name;
+  long N;
+  double r, Gamma, amplitude;
+};
+
+class Extreme1D : public ::testing::TestWithParam<ExtremeCase> {};
+
+TEST_P(Extreme1D, CompletesCleanlyOrIsFlagged) {
+  const ExtremeCase c = GetParam();
+  core::Scene s = plate_scene(c.N, c.r, c.Gamma, 1.0);
+  if (c.amplitude > 0) {  // fix A0 and Gamma: omega follows (g = 1)
+    s.boundary.amplitude = c.amplitude;
+    s.boundary.omega = std::sqrt(c.Gamma / c.amplitude);
+    s.initial_temperature = 4.0 * c.Gamma * c.amplitude;
+  }
+  // Run to 5e6 events (or collapse): far past the transient into the steady state.
+  s.duration = 1e12 * s.boundary.period();
+  s.warmup = 0.0;
+  s.max_events = 5000000;
+  const auto t0 = std::chrono::steady_clock::now();
+  const core::RunSummary r = core::run_scene(s);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  RecordProperty("outcome", r.collapsed ? "collapsed" : r.stop_reason);
+  RecordProperty("events", std::to_string(r.events));
+  EXPECT_TRUE(r.stop_reason == "collapsed" || r.stop_reason == "max_events") << r.stop_reason;
+  if (!r.collapsed) EXPECT_EQ(r.events, s.max_events);
+  expect_clean(r, c.name);
+  EXPECT_LT(wall, 120.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Stiff, Extreme1D,
+    ::testing::Values(ExtremeCase{"r0_9999", 100, 0.9999, 160, 0},
+                      ExtremeCase{"r0_8", 100, 0.8, 160, 0},
+                      ExtremeCase{"Gamma10", 100, 0.99, 10, 0},
+                      ExtremeCase{"Gamma2560", 100, 0.99, 2560, 0},
+                      ExtremeCase{"Gamma1e5", 100, 0.99, 1e5, 0},
+                      ExtremeCase{"N1", 1, 0.99, 160, 0},
+                      ExtremeCase{"N10", 10, 0.99, 160, 0},
+                      ExtremeCase{"N1000", 1000, 0.99, 160, 0},
+                      ExtremeCase{"N10000", 10000, 0.99, 160, 0},
+                      ExtremeCase{"A0_1em6", 100, 0.99, 160, 1e-6},
+                      ExtremeCase{"A0_1", 100, 0.99, 160, 1.0}),
+    [](const auto& info) { return std::string(info.param.name); });
+
+TEST(Extreme1D, TenRodsForTenMillionPlatePeriods) {
+  core::Scene s = plate_scene(10, 0.99, 160.0, 1.0);
+  s.duration = 1e7 * s.boundary.period();
+  s.warmup = 0.0;
+  s.blocks = 10;
+  const core::RunSummary r = core::run_scene(s);
+  ASSERT_FALSE(r.collapsed);
+  EXPECT_NEAR(r.sim_time, s.duration, 1e-6 * s.duration);
+  EXPECT_WITHIN_SIGMAS(r.wall_force, 10.0);
+  expect_clean(r, "1e7 periods");
 }

@@ -49,7 +49,10 @@ TEST(Scene, EveryBadValueNamesItsKeyAndRange) {
             std::string::npos);
   EXPECT_NE(error_of(std::string(kGood) + "colour: red\n").find("'colour' is not a known key"),
             std::string::npos);
-  EXPECT_NE(error_of(replace(kGood, "omega: 2", "temperature: 2")).find("boundary.temperature"),
+  EXPECT_NE(error_of(replace(kGood, "omega: 2", "omega: 2, temperature: 2"))
+                .find("'boundary.temperature' is not a known key"),
+            std::string::npos);  // a plate scene takes no thermal-wall keys
+  EXPECT_NE(error_of(replace(kGood, "omega: 2", "amplitude: 1, omega: 2")).find("exactly two"),
             std::string::npos);
   EXPECT_NE(error_of(replace(kGood, "duration: 100", "")).find("'duration' is required"),
             std::string::npos);

@@ -35,6 +35,10 @@ class Engine1D {
   // Process exactly the next event, whenever it is; Stopped if the run cannot go on.
   EventKind step();
 
+  // Place rod i at height z [length] with velocity v [length/time] now (tests, scripted starts);
+  // the caller keeps the column ordered and above the bottom.
+  void set_particle(long i, double z, double v);
+
   // Averaging: zero the moments and tallies and take Z(now) as the reference height.
   void start_averaging();
   ComMoments moments();          // integrals since start_averaging(), up to now
@@ -55,11 +59,15 @@ class Engine1D {
   double kinetic_energy() const;  // from the rods, not from the integrals [energy]
   double total_energy() const;    // kinetic + m g z summed over rods [energy]
 
-  // Energy audit over the whole run: (E_now - E_0) - (wall input - pair loss), relative to the
+  // Energy audit over the whole run: (E_now - E_0) - (wall input - pair loss + snap), relative to the
   // largest of |E_0|, |E_now|, the input and the loss. Round-off level when all is well.
   double energy_residual() const;
   double min_gap() const { return min_gap_; }              // smallest pair gap seen [length]
   double min_plate_clearance() const { return min_clear_; }  // rod bottom minus wall [length]
+  // Highest rod centre seen (top rod at rebases, rod 0's apex after each wall impact)
+  // [length]: positions carry a round-off of a few ulps of
+  // this, which bounds how well gaps and clearances can be resolved.
+  double max_height() const { return max_height_; }
 
   bool collapsed() const { return detector_.collapsed(); }
   StopReason stop_reason() const { return stop_; }
@@ -114,6 +122,7 @@ class Engine1D {
   Tallies tallies_, tallies_before_averaging_;
   double energy_0_ = 0.0;
   double min_gap_, min_clear_;
+  double max_height_ = 0.0;
   CollapseDetector detector_;
   StopReason stop_ = StopReason::None;
   double wall_start_ = 0.0;       // steady-clock seconds at construction

@@ -51,6 +51,10 @@ struct RunSummary {
   double energy_residual = 0.0;
   double min_separation = 0.0;  // smallest centre distance seen, in units of d
   double min_wall_clearance = 0.0;  // smallest bottom-to-wall gap seen, in units of d
+  double max_height = 0.0;          // highest particle centre seen, in units of d
+  // Resolution of positions: 64 ulps of the largest height or plate amplitude, in units of d.
+  // Overlaps and clearances below this are round-off, not physics.
+  double position_resolution() const;
   std::optional<PlateSummary> plate;
 
   // Totals over the averaging time, for identities checked by tests.

@@ -11,6 +11,9 @@ struct Tallies {
   double wall_impulse = 0.0;   // sum of J_z given by the wall (mean force = this / time) [momentum]
   double wall_work = 0.0;      // plate work sum J v0, P_b = this / time (plate scenes) [energy]
   double wall_virial = 0.0;    // sum of z_centre J_z at wall contacts [length momentum]
+  // Potential energy moved by snapping particles onto contact (gaps of a few ulps of the
+  // heights): part of the collision rule, kept so that the energy audit closes exactly.
+  double snap_energy = 0.0;    // [energy]
   long long pair_collisions = 0;
   long long wall_collisions = 0;
 
@@ -24,6 +27,7 @@ struct Tallies {
     op(wall_impulse, o.wall_impulse);
     op(wall_work, o.wall_work);
     op(wall_virial, o.wall_virial);
+    op(snap_energy, o.snap_energy);
     op(pair_collisions, o.pair_collisions);
     op(wall_collisions, o.wall_collisions);
     return *this;

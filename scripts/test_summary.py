@@ -1,0 +1,24 @@
+"""Count gtest/rostest results in catkin's JUnit XML files; print 'N passed, N failed'."""
+import glob
+import sys
+import xml.etree.ElementTree as ET
+
+passed = failed = skipped = 0
+for path in glob.glob(sys.argv[1] + "/**/*.xml", recursive=True):
+    try:
+        root = ET.parse(path).getroot()
+    except ET.ParseError:
+        print(f"unreadable result file: {path}")
+        failed += 1
+        continue
+    cases = root.iter("testcase")
+    for case in cases:
+        if case.find("failure") is not None or case.find("error") is not None:
+            failed += 1
+            print(f"FAILED: {case.get('classname')}.{case.get('name')}  ({path})")
+        elif case.find("skipped") is not None or case.get("status") == "notrun":
+            skipped += 1
+        else:
+            passed += 1
+print(f"{passed} passed, {failed} failed" + (f", {skipped} skipped" if skipped else ""))
+sys.exit(0 if failed == 0 and passed > 0 else 1)

@@ -130,7 +130,9 @@ double Engine1D::energy_residual() const {
 // ---------------------------------------------------------------------------------------------
 // Predictions
 
-void Engine1D::predict_pair(int i) {
+void Engine1D::predict_pair(int i) { tree_.set(i, pair_time(i)); }
+
+double Engine1D::pair_time(int i) const {
   double t;
   if (locked_ && i == 0) {
     // Rod 1 against rod 0 riding the plate: the plate raised by one rod length.
@@ -144,7 +146,7 @@ void Engine1D::predict_pair(int i) {
       if (t < now_) t = now_;
     }
   }
-  tree_.set(i, t);
+  return t;
 }
 
 void Engine1D::predict_boundary() {
@@ -153,15 +155,20 @@ void Engine1D::predict_boundary() {
     boundary_event_ = BoundaryEvent::Detach;
     t = now_ + plate_->time_to_detach(phase_at(now_));
   } else if (plate_) {
+    // Defer the exact search to a cheap lower bound on the impact time: no impact before the rod
+    // enters the band |z - d/2| <= A0, nor before the gap, closing at most at v - A0 omega, can
+    // close. In a dense column rod 1 usually strikes rod 0 first, and the search is never needed.
+    const double phase = phase_at(now_);
     const double h0 = z(0) - 0.5 * d_, v0 = v(0);
-    const double entry = plate_->band_entry_time(h0, v0);
-    if (entry > 0.0) {
-      // Cheap: no impact is possible before the rod enters the band |z - d/2| <= A0.
-      boundary_event_ = BoundaryEvent::BandEntry;
-      t = now_ + entry;
+    const double gap = h0 - plate_->height(phase);
+    const double bound = std::max(plate_->band_entry_time(h0, v0),
+                                  plate_->impact_lower_bound(gap, v0));
+    if (bound > 0.0) {
+      boundary_event_ = BoundaryEvent::ImpactCheck;
+      t = now_ + bound;
     } else {
       boundary_event_ = BoundaryEvent::PlateHit;
-      t = now_ + plate_->time_of_impact(h0, v0, phase_at(now_));
+      t = now_ + plate_->time_of_impact(h0, v0, phase);
     }
   } else {
     boundary_event_ = BoundaryEvent::WallHit;
@@ -246,22 +253,26 @@ void Engine1D::pair_collision(int i) {
     ++tallies_.pair_collisions;
     integ_.add_loss(loss, t);
   }
-  // Re-predict the three pairs (or the boundary) whose rods changed.
-  if (i > 0) predict_pair(i - 1);
+  // Re-predict the three pairs (or the boundary) whose rods changed, as one contiguous range of
+  // leaves so that their shared ancestors in the event tree are repaired once.
+  double times[3];
+  int first = i, count = 0;
+  if (i > 0) first = i - 1, times[count++] = pair_time(i - 1);
   else predict_boundary();
-  predict_pair(i);
-  if (i + 2 < N_) predict_pair(i + 1);
+  times[count++] = pair_time(i);
+  if (i + 2 < N_) times[count++] = pair_time(i + 1);
+  tree_.set_range(first, times, count);
 }
 
 EventKind Engine1D::boundary_collision() {
   switch (boundary_event_) {
-    case BoundaryEvent::BandEntry:
-      // Now inside the band: the exact search, started from here (never the cheap test again,
-      // which round-off could re-trigger at the same instant).
+    case BoundaryEvent::ImpactCheck:
+      // The lower bound is reached: the exact search, started from here (never the cheap bound
+      // again, which round-off could re-trigger at the same instant).
       boundary_event_ = BoundaryEvent::PlateHit;
       tree_.set(boundary_slot(),
                 now_ + plate_->time_of_impact(z(0) - 0.5 * d_, v(0), phase_at(now_)));
-      return EventKind::BandEntry;
+      return EventKind::ImpactCheck;
     case BoundaryEvent::Detach:
       release_from_plate();
       predict_boundary();

@@ -27,30 +27,34 @@ struct Gap {
     trig(s, sn, cs);
     return h0 + s * (v - 0.5 * g * s) - A0 * sn;
   }
-  double dh(double s) const {
+  // h and h' from one sin/cos pair (the cost of a search is its trigonometry).
+  void h_dh(double s, double& value, double& slope) const {
     double sn, cs;
     trig(s, sn, cs);
-    return v - g * s - A0 * omega * cs;
+    value = h0 + s * (v - 0.5 * g * s) - A0 * sn;
+    slope = v - g * s - A0 * omega * cs;
   }
-  double d2h(double s) const {
+  // h' and h'' likewise, for locating an extremum.
+  void dh_d2h(double s, double& value, double& slope) const {
     double sn, cs;
     trig(s, sn, cs);
-    return -g + A0 * omega * omega * sn;
+    value = v - g * s - A0 * omega * cs;
+    slope = -g + A0 * omega * omega * sn;
   }
 };
 
 // Root of f on [lo, hi] with f(lo) > 0 >= f(hi), by Newton steps kept inside the bracket
-// (falling back to bisection). Returns the bracket end on the positive side, so that the
-// particle is reported just before contact and is then snapped onto it.
-template <class F, class DF>
-double bracketed_newton(const F& f, const DF& df, double lo, double hi, double tol) {
+// (falling back to bisection); f_df(x, f, f') evaluates both. Returns the bracket end on the
+// positive side, so that the particle is reported just before contact and then snapped onto it.
+template <class FDF>
+double bracketed_newton(const FDF& f_df, double lo, double hi, double tol) {
   double x = 0.5 * (lo + hi);
   for (int it = 0; it < kMaxIterations && hi - lo > tol; ++it) {
-    const double fx = f(x);
+    double fx, d;
+    f_df(x, fx, d);
     if (fx > 0.0) lo = x;
     else hi = x;
     if (fx == 0.0) return x;
-    const double d = df(x);
     double next = (d != 0.0) ? x - fx / d : 0.5 * (lo + hi);
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
     x = next;
@@ -102,15 +106,20 @@ double Plate::time_of_impact(double h0, double v, double phase0) const {
   }
 
   const auto h = [&](double s) { return gap.h(s); };
-  const auto dh = [&](double s) { return gap.dh(s); };
-  const auto d2h = [&](double s) { return gap.d2h(s); };
+  const auto h_dh = [&](double s, double& f, double& df) { gap.h_dh(s, f, df); };
+  const auto root = [&](double p, double q) { return bracketed_newton(h_dh, p, q, tol); };
   // Zero of h' on a piece where h' is monotone and changes sign.
   const auto extremum = [&](double p, double q, double dp) {
     // bracketed_newton wants f(lo) > 0: orient by the sign of h' at p.
-    if (dp > 0.0) return bracketed_newton(dh, d2h, p, q, tol);
-    const auto neg = [&](double s) { return -gap.dh(s); };
-    const auto dneg = [&](double s) { return -gap.d2h(s); };
-    return bracketed_newton(neg, dneg, p, q, tol);
+    if (dp > 0.0)
+      return bracketed_newton([&](double s, double& f, double& df) { gap.dh_d2h(s, f, df); },
+                              p, q, tol);
+    return bracketed_newton(
+        [&](double s, double& f, double& df) {
+          gap.dh_d2h(s, f, df);
+          f = -f, df = -df;
+        },
+        p, q, tol);
   };
 
   // 2-3. Split each window at the zeros of h'' (phases asin(1/Gamma) and pi - asin(1/Gamma)),
@@ -130,7 +139,8 @@ double Plate::time_of_impact(double h0, double v, double phase0) const {
       if (theta0 >= cycle + alpha) which = 1;
       if (which == 1 && theta0 >= cycle + M_PI - alpha) which = 0, cycle += kTwoPi;
     }
-    double p = w0, hp = h(p), dp = dh(p);
+    double p = w0, hp, dp;
+    gap.h_dh(p, hp, dp);
     while (p < w1) {
       double q = w1;
       if (has_inflections) {
@@ -140,20 +150,21 @@ double Plate::time_of_impact(double h0, double v, double phase0) const {
         which ^= 1;
         if (!(q > p)) continue;  // a breakpoint at p itself: take the next one
       }
-      const double hq = h(q), dq = dh(q);
+      double hq, dq;
+      gap.h_dh(q, hq, dq);
       if (dp <= 0.0 && dq <= 0.0) {  // h decreasing on [p, q]
-        if (hq <= 0.0) return hp > 0.0 ? bracketed_newton(h, dh, p, q, tol) : p;
+        if (hq <= 0.0) return hp > 0.0 ? root(p, q) : p;
       } else if (dp >= 0.0 && dq >= 0.0) {
         // h increasing: no approach here (this also skips the trivial root right after a bounce)
       } else if (dp > 0.0) {  // rises then falls
         if (hq <= 0.0) {
-          if (hp > 0.0) return bracketed_newton(h, dh, p, q, tol);
+          if (hp > 0.0) return root(p, q);
           const double m = extremum(p, q, dp);
-          return h(m) > 0.0 ? bracketed_newton(h, dh, m, q, tol) : m;
+          return h(m) > 0.0 ? root(m, q) : m;
         }
       } else {  // falls then rises: the minimum is inside
         const double m = extremum(p, q, dp);
-        if (h(m) <= 0.0) return hp > 0.0 ? bracketed_newton(h, dh, p, m, tol) : p;
+        if (h(m) <= 0.0) return hp > 0.0 ? root(p, m) : p;
       }
       p = q, hp = hq, dp = dq;
     }

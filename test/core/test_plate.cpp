@@ -123,13 +123,23 @@ TEST(PlateTimeOfImpact, MatchesBruteForceOnRandomStates) {
   RecordProperty("worst_relative_disagreement", std::to_string(worst));
 }
 
-TEST(PlateTimeOfImpact, BandEntryIsALowerBound) {
+TEST(PlateTimeOfImpact, CheapBoundsNeverExceedTheImpactTime) {
   const core::Plate plate(160.0, 1.0, 1.0, 1.0);
-  for (double h0 : {200.0, 1000.0, 1e5}) {
-    for (double v : {-300.0, 0.0, 300.0}) {
-      EXPECT_LE(plate.band_entry_time(h0, v), plate.time_of_impact(h0, v, 0.3));
-    }
+  std::mt19937_64 rng(99);
+  std::uniform_real_distribution<double> U(0.0, 1.0);
+  int positive = 0;
+  for (int k = 0; k < 2000; ++k) {
+    const double phase = 2 * M_PI * U(rng);
+    const double h0 = 160 * std::sin(phase) + 400 * U(rng) * U(rng) * U(rng);
+    const double v = (2 * U(rng) - 1) * 400;
+    const double s = plate.time_of_impact(h0, v, phase);
+    const double entry = plate.band_entry_time(h0, v);
+    const double bound = plate.impact_lower_bound(h0 - 160 * std::sin(phase), v);
+    EXPECT_LE(entry, s * (1 + 1e-12));
+    EXPECT_LE(bound, s * (1 + 1e-12));
+    positive += bound > 0.0;
   }
+  EXPECT_GT(positive, 1000);  // the bound is informative, not trivially zero
 }
 
 // Period-1 bouncing ball (e = 0.5, Gamma = 1.3): cos(phi) = pi (1 - e) / ((1 + e) Gamma), relative

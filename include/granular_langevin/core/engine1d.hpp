@@ -23,7 +23,7 @@ enum class StopReason { None, Collapsed, MaxEvents, MaxWallTime };
 const char* to_string(StopReason reason);
 
 // What one processed event was (for tests and tools that follow the run event by event).
-enum class EventKind { Pair, Wall, BandEntry, Detach, Stopped };
+enum class EventKind { Pair, Wall, ImpactCheck, Detach, Stopped };
 
 class Engine1D {
  public:
@@ -75,12 +75,13 @@ class Engine1D {
   long long collisions() const;                           // pair + wall collisions
 
  private:
-  enum class BoundaryEvent { WallHit, PlateHit, BandEntry, Detach };
+  enum class BoundaryEvent { WallHit, PlateHit, ImpactCheck, Detach };
   EventKind process_next_event();  // the next event in the tree, whose time is known to be due
   double base_time() const;
   double phase_at(double t_local) const;
   int boundary_slot() const { return N_ - 1; }
 
+  double pair_time(int i) const; // predicted collision time of rods i and i + 1 (local)
   void predict_pair(int i);      // slot i: rods i and i + 1
   void predict_boundary();       // slot N-1: rod 0 against the bottom
   void predict_all();

@@ -1,71 +1,111 @@
-// Tournament (winner) tree over a fixed set of event slots: O(log n) update, O(1) minimum.
+// Minimum tree over a fixed set of event slots with fan-out 16: O(log16 n) update and pop.
 //
-// Hand-written because it is the engine's hot path: in 1D each slot is one neighbour pair (plus
+// Hand-written because it is the engine's hot path. In 1D each slot is one neighbour pair (plus
 // one boundary slot), so no invalidation counters or heap handles are needed, and a pair
-// collision rewrites three adjacent leaves whose paths to the root mostly coincide.
+// collision rewrites three adjacent leaves, which almost always share one group of 16: one
+// SIMD group minimum per level repairs all three. Measured on the N = 100, r = 0.99, Gamma = 160
+// column: a binary winner tree spent ~60 % of the run in its walks to the root (7.8 M events/s);
+// see README for the figures with this tree.
 #pragma once
 
 #include <cstdint>
 #include <limits>
 #include <vector>
 
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
+
 namespace granular_langevin::core {
 
 class EventTree {
  public:
   static constexpr double kNever = std::numeric_limits<double>::infinity();
+  static constexpr int kFan = 16;
 
   explicit EventTree(int slots = 1) { resize(slots); }
 
   void resize(int slots) {
     slots_ = slots < 1 ? 1 : slots;
-    leaves_ = 1;
-    while (leaves_ < slots_) leaves_ <<= 1;
-    nodes_.assign(2 * static_cast<std::size_t>(leaves_), Node{kNever, 0});
-    for (int i = 0; i < leaves_; ++i) nodes_[leaves_ + i].slot = i;
-    for (int n = leaves_ - 1; n >= 1; --n) pull(n);
+    levels_.clear();
+    int size = slots_;
+    for (;;) {
+      const int padded = (size + kFan - 1) / kFan * kFan;
+      levels_.emplace_back(padded, kNever);
+      size = padded / kFan;
+      if (size == 1) break;
+    }
+    levels_.emplace_back(1, kNever);  // the root
   }
 
   int slots() const { return slots_; }
-  double min_time() const { return nodes_[1].time; }
-  int min_slot() const { return nodes_[1].slot; }
-  double time(int slot) const { return nodes_[leaves_ + slot].time; }
+  double min_time() const { return levels_.back()[0]; }
+  double time(int slot) const { return levels_[0][slot]; }
 
-  // Walk up carrying the candidate winner in registers (no reload of the node just written);
-  // the minimum time is tie-independent, only the slot index needs pull()'s tie rule (left wins).
-  // It stops at the first node whose winner is unchanged: its ancestors are then unchanged too,
-  // so most updates (events far in the future) end after a level or two (measured: 7.1 M vs
-  // 5.1 M events/s for a fixed walk to the root, N = 100).
-  void set(int slot, double time) {
-    int n = leaves_ + slot;
-    nodes_[n].time = time;
-    double cur_time = time;
-    int cur_slot = slot;
-    while (n > 1) {
-      const Node sib = nodes_[n ^ 1];
-      const bool sib_wins = (n & 1) ? !(cur_time < sib.time) : (sib.time < cur_time);
-      cur_slot = sib_wins ? sib.slot : cur_slot;
-      cur_time = sib.time < cur_time ? sib.time : cur_time;
-      n >>= 1;
-      if (nodes_[n].slot == cur_slot && nodes_[n].time == cur_time) break;
-      nodes_[n].time = cur_time;
-      nodes_[n].slot = cur_slot;
+  // Slot of the earliest event (the lowest slot among equal times, so runs are deterministic).
+  int min_slot() const {
+    const double m = min_time();
+    int idx = 0;
+    for (int k = int(levels_.size()) - 2; k >= 0; --k)
+      idx = idx * kFan + group_argmin(&levels_[k][idx * kFan], m);
+    return idx;
+  }
+
+  void set(int slot, double time) { set_range(slot, &time, 1); }
+
+  // Set the contiguous leaves [first, first + count) and repair their groups level by level,
+  // stopping at the first level where no group's minimum changed (its ancestors are unchanged).
+  void set_range(int first, const double* times, int count) {
+    double* leaf = levels_[0].data();
+    for (int k = 0; k < count; ++k) leaf[first + k] = times[k];
+    int lo = first, hi = first + count - 1;
+    for (std::size_t k = 0; k + 1 < levels_.size(); ++k) {
+      lo /= kFan, hi /= kFan;
+      const double* below = levels_[k].data();
+      double* above = levels_[k + 1].data();
+      bool changed = false;
+      for (int g = lo; g <= hi; ++g) {
+        const double m = group_min(below + g * kFan);
+        changed |= (above[g] != m);
+        above[g] = m;
+      }
+      if (!changed) break;
     }
   }
 
  private:
-  struct Node {
-    double time;
-    int slot;
-  };
-  void pull(int n) {
-    const Node& a = nodes_[2 * n];
-    const Node& b = nodes_[2 * n + 1];
-    nodes_[n] = (b.time < a.time) ? b : a;
+  static double group_min(const double* p) {
+#if defined(__SSE2__)
+    __m128d a = _mm_min_pd(_mm_loadu_pd(p), _mm_loadu_pd(p + 2));
+    __m128d b = _mm_min_pd(_mm_loadu_pd(p + 4), _mm_loadu_pd(p + 6));
+    __m128d c = _mm_min_pd(_mm_loadu_pd(p + 8), _mm_loadu_pd(p + 10));
+    __m128d d = _mm_min_pd(_mm_loadu_pd(p + 12), _mm_loadu_pd(p + 14));
+    a = _mm_min_pd(_mm_min_pd(a, b), _mm_min_pd(c, d));
+    return _mm_cvtsd_f64(_mm_min_sd(a, _mm_unpackhi_pd(a, a)));
+#else
+    double m = p[0];
+    for (int k = 1; k < kFan; ++k) m = p[k] < m ? p[k] : m;
+    return m;
+#endif
   }
 
-  int slots_ = 1, leaves_ = 1;
-  std::vector<Node> nodes_;
+  // First index in the group holding m (m is known to be there).
+  static int group_argmin(const double* p, double m) {
+#if defined(__SSE2__)
+    const __m128d mm = _mm_set1_pd(m);
+    unsigned mask = 0;
+    for (int k = 0; k < kFan; k += 2)
+      mask |= unsigned(_mm_movemask_pd(_mm_cmpeq_pd(_mm_loadu_pd(p + k), mm))) << k;
+    return __builtin_ctz(mask | (1u << kFan));
+#else
+    for (int k = 0; k < kFan; ++k)
+      if (p[k] == m) return k;
+    return 0;
+#endif
+  }
+
+  int slots_ = 1;
+  std::vector<std::vector<double>> levels_;  // levels_[0]: leaves; back(): the root
 };
 
 }  // namespace granular_langevin::core

@@ -9,6 +9,14 @@
 
 namespace granular_langevin::core {
 
+// Time until a particle at height h0 >= 0 above a fixed wall, moving with v, falls onto it.
+inline double fall_time(double h0, double v, double g) {
+  if (h0 < 0.0) h0 = 0.0;
+  const double root = std::sqrt(v * v + 2.0 * g * h0);
+  // Two algebraically equal forms, each free of cancellation on its side of v = 0.
+  return v >= 0.0 ? (v + root) / g : 2.0 * h0 / (root - v);
+}
+
 class Plate {
  public:
   Plate(double amplitude, double omega, double gravity, double restitution);
@@ -34,6 +42,12 @@ class Plate {
   // no impact can happen earlier, so an engine may defer the exact search until then.
   double band_entry_time(double h0, double v) const;
 
+  // Lower bound on the impact time from the actual gap [length] >= 0: the plate moves at most at
+  // A0 omega, so the gap closes no earlier than the parabola gap + (v - A0 omega) s - g s^2 / 2.
+  double impact_lower_bound(double gap, double v) const {
+    return fall_time(gap, v - A0_ * omega_, g_);
+  }
+
   // Post-impact velocity v' = (1 + e_w) v0 - e_w v.
   double bounce(double v, double plate_velocity) const {
     return (1.0 + e_w_) * plate_velocity - e_w_ * v;
@@ -48,13 +62,5 @@ class Plate {
   double A0_, omega_, g_, e_w_;
   double Gamma_, period_, detach_phase_, lock_speed_;
 };
-
-// Time until a particle at height h0 >= 0 above a fixed wall, moving with v, falls onto it.
-inline double fall_time(double h0, double v, double g) {
-  if (h0 < 0.0) h0 = 0.0;
-  const double root = std::sqrt(v * v + 2.0 * g * h0);
-  // Two algebraically equal forms, each free of cancellation on its side of v = 0.
-  return v >= 0.0 ? (v + root) / g : 2.0 * h0 / (root - v);
-}
 
 }  // namespace granular_langevin::core

@@ -56,6 +56,9 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_scene.cpp
     test/core/test_plate.cpp
     test/core/test_engine1d.cpp
+    test/core/test_simulate_cli.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)
+  add_dependencies(test_core simulate)
+  target_compile_definitions(test_core PRIVATE SIMULATE_EXE="$<TARGET_FILE:simulate>")
 endif()

@@ -3,7 +3,7 @@
 dimension: 1
 N: 100
 restitution: 0.99
-duration: 2.0e5      # averaged simulated time (about 3.2e4 plate periods)
+duration: 2.0e6      # averaged simulated time (about 3.2e5 plate periods)
 warmup: 2.0e4
 seed: 1
 boundary:

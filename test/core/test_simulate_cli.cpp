@@ -1,0 +1,71 @@
+// The batch CLI contract: `simulate SCENE.yaml --json` prints one JSON object with the keys
+// other tools rely on; a bad scene gets one message naming the key and exit status 2.
+#include <gtest/gtest.h>
+
+#include <array>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <sys/wait.h>
+
+namespace {
+
+struct Result {
+  int status;
+  std::string out;
+};
+
+Result run(const std::string& args) {
+  const std::string cmd = std::string(SIMULATE_EXE) + " " + args + " 2>&1";
+  std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
+  std::string out;
+  std::array<char, 4096> buf;
+  while (fgets(buf.data(), buf.size(), pipe.get())) out += buf.data();
+  const int raw = pclose(pipe.release());
+  return {WEXITSTATUS(raw), out};
+}
+
+std::string write_scene(const std::string& name, const std::string& text) {
+  const std::string path = ::testing::TempDir() + name;
+  std::ofstream(path) << text;
+  return path;
+}
+
+}  // namespace
+
+TEST(SimulateCli, PlateSceneJsonHasTheContractKeys) {
+  const Result r = run("config/scenes/vibrated_1d_fig3.yaml --duration 2000 --seed 3 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"dimension", "N", "sim_time", "wall_seconds", "events",
+                          "events_per_wall_second", "E_K", "Z_mean", "Z_var", "K_CM", "collapsed",
+                          "energy_residual", "zeta", "theta", "P_b"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["N"], 100);
+  EXPECT_EQ(j["seed"], 3);
+  EXPECT_NEAR(j["sim_time"].get<double>(), 2000.0, 1e-6);
+}
+
+TEST(SimulateCli, ThermalSceneLeavesOutPlateFields) {
+  const Result r = run("config/scenes/thermal_1d_equilibrium.yaml --duration 1000 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"zeta", "theta", "P_b", "Gamma", "omega_hat"})
+    EXPECT_FALSE(j.contains(key)) << key;
+  EXPECT_TRUE(j.contains("E_K"));
+}
+
+TEST(SimulateCli, BadValuesExitTwoNamingTheKey) {
+  const std::string base = "dimension: 1\nduration: 10\nboundary: {type: floor}\n";
+  for (auto [text, key] : {std::pair{base + "N: 0\nrestitution: 1\n", "'N'"},
+                           {base + "N: 5\nrestitution: 1.5\n", "'restitution'"},
+                           {base + "N: 5\nrestitution: .nan\n", "'restitution'"},
+                           {base + "N: 5\nrestitution: 1\nspeed: 3\n", "'speed'"}}) {
+    const Result r = run(write_scene("bad.yaml", text) + " --json");
+    EXPECT_EQ(r.status, 2) << r.out;
+    EXPECT_NE(r.out.find(key), std::string::npos) << r.out;
+  }
+  EXPECT_EQ(run("/nonexistent.yaml").status, 2);
+}

@@ -102,6 +102,7 @@ RunSummary run_scene(const Scene& scene) {
 
   out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   out.sim_time = out.moments.time;
+  out.end_time = engine.time();
   out.events = engine.events();
   out.collisions = engine.collisions();
   out.collapsed = engine.collapsed();
@@ -157,6 +158,7 @@ nlohmann::json to_json(const RunSummary& s) {
   j["seed"] = s.scene.seed;
   j["sim_time"] = s.sim_time;
   j["warmup"] = s.scene.warmup;
+  j["end_time"] = s.end_time;
   j["wall_seconds"] = s.wall_seconds;
   j["events"] = s.events;
   j["collisions"] = s.collisions;

@@ -32,6 +32,7 @@ struct PlateSummary {
 struct RunSummary {
   Scene scene;
   double sim_time = 0.0;       // averaged simulated time [time]
+  double end_time = 0.0;       // simulated time the run reached, warm-up included [time]
   double wall_seconds = 0.0;
   long long events = 0, collisions = 0;
   bool collapsed = false;

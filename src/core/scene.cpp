@@ -23,15 +23,6 @@ double BoundarySpec::period() const {
   return type == BoundaryType::VibratingPlate ? 2.0 * M_PI / omega : 0.0;
 }
 
-double Scene::time_scale() const {
-  switch (boundary.type) {
-    case BoundaryType::VibratingPlate: return boundary.period();
-    case BoundaryType::ThermalWall: return std::sqrt(boundary.temperature / mass) / gravity;
-    case BoundaryType::Floor: return std::sqrt(initial_temperature / mass) / gravity;
-  }
-  return 1.0;
-}
-
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();

@@ -49,9 +49,6 @@ struct Scene {
   long long max_events = 0;      // hard stop after this many events; 0 = none
   double max_wall_seconds = 0.0; // hard stop after this wall time [s]; 0 = none
   int blocks = 32;               // batch-means blocks for standard errors
-
-  // The boundary's own time scale: plate period, or sqrt(k T0 / m) / g, or the initial one.
-  double time_scale() const;
 };
 
 // Parse and validate. `source` names the input in messages (a file path, "<string>").

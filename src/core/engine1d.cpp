@@ -118,7 +118,8 @@ long long Engine1D::collisions() const {
          tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
 }
 
-double Engine1D::energy_residual() const {
+double Engine1D::energy_residual() {
+  credit_locked_interval();  // a ride in progress has done work not yet tallied
   Tallies life = tallies_before_averaging_;
   life += tallies_;
   const double E = total_energy();
@@ -339,7 +340,8 @@ void Engine1D::lock_to_plate() {
   resync_integrals();
 }
 
-void Engine1D::release_from_plate() {
+void Engine1D::credit_locked_interval() {
+  if (!locked_) return;
   const double phase = phase_at(now_);
   const double zc = plate_->height(phase) + 0.5 * d_, vw = plate_->velocity(phase);
   const double phase_lock = phase_at(lock_time_);
@@ -354,8 +356,15 @@ void Engine1D::release_from_plate() {
   tallies_.wall_impulse += m_ * (vw - v_lock) + m_ * g_ * duration;
   tallies_.wall_virial += m_ * (g_ * A0 * int_sin + 0.5 * d_ * g_ * duration -
                                 A0 * A0 * w * w * int_sin2 - 0.5 * d_ * A0 * w * w * int_sin);
+  lock_time_ = now_;  // the rest of the ride is credited from here
+  lock_energy_ = E;
+}
+
+void Engine1D::release_from_plate() {
+  credit_locked_interval();
+  const double phase = phase_at(now_);
   locked_ = false;
-  set_rod(0, zc, vw);
+  set_rod(0, plate_->height(phase) + 0.5 * d_, plate_->velocity(phase));
   resync_integrals();
 }
 
@@ -424,7 +433,13 @@ void Engine1D::set_particle(long i, double z, double v) {
   predict_all();
 }
 
+Tallies Engine1D::tallies() {
+  credit_locked_interval();
+  return tallies_;
+}
+
 void Engine1D::start_averaging() {
+  credit_locked_interval();
   integ_.advance_to(now_);
   integ_.clear();
   integ_.set_shift(Z());

@@ -194,26 +194,44 @@ TEST(ComIntegrals, ExpMomentsMatchQuadratureOnBothSidesOfTheSeriesSwitch) {
   }
 }
 
-TEST(ComIntegrals, EventIntegralsEqualFineSamplingOfTheSameRun) {
-  core::Engine1D engine(plate_scene(10, 0.99, 40.0, 1e9));
-  engine.advance_to(500.0);
+// Exact integrals against a midpoint-rule sampling of the same trajectory.
+void expect_integrals_match_sampling(core::Engine1D& engine, double t0, int n, double dt) {
+  engine.advance_to(t0);
   engine.start_averaging();
   const double shift = engine.z_shift();
   double sumZ = 0, sumZ2 = 0, sumV2 = 0, sumK = 0;
-  const int n = 400000;
-  const double dt = 0.05;
-  for (int k = 0; k < n; ++k) {  // midpoint rule over the same stretch
-    engine.advance_to(500.0 + (k + 0.5) * dt);
+  for (int k = 0; k < n; ++k) {
+    engine.advance_to(t0 + (k + 0.5) * dt);
     const double Z = engine.Z() - shift, V = engine.V();
     sumZ += Z, sumZ2 += Z * Z, sumV2 += V * V, sumK += engine.kinetic_energy();
   }
-  engine.advance_to(500.0 + n * dt);
+  engine.advance_to(t0 + n * dt);
   const core::ComMoments m = engine.moments();
-  EXPECT_NEAR(m.time, n * dt, 1e-9);
-  EXPECT_NEAR(m.Z / m.time, sumZ / n, 1e-3 * std::abs(sumZ / n) + 1e-3);
+  EXPECT_NEAR(m.time, n * dt, 1e-9 * n * dt);
+  EXPECT_NEAR(m.Z / m.time, sumZ / n, 1e-3 * std::sqrt(sumZ2 / n));
   EXPECT_NEAR(m.Z2 / m.time, sumZ2 / n, 2e-3 * sumZ2 / n);
   EXPECT_NEAR(m.V2 / m.time, sumV2 / n, 2e-3 * sumV2 / n);
   EXPECT_NEAR(m.K / m.time, sumK / n, 2e-3 * sumK / n);
+}
+
+TEST(ComIntegrals, EventIntegralsEqualFineSamplingOfTheSameRun) {
+  core::Engine1D engine(plate_scene(10, 0.99, 40.0, 1e9));
+  expect_integrals_match_sampling(engine, 500.0, 400000, 0.05);
+}
+
+TEST(ComIntegrals, RodRidingThePlateEntersTheIntegralsExactly) {
+  // e_w = 0.5, Gamma = 1.1: the ball chatters, locks and rides the plate much of the time, where
+  // Z, V and K carry the plate's sinusoid (the closed-form locked terms of ComIntegrals), and the
+  // plate's work during a ride in progress must be in the audit whenever it is read.
+  core::Scene s = plate_scene(1, 0.9, 1.1, 1e9);
+  s.boundary.restitution = 0.5;
+  s.initial_temperature = 1e-3;
+  core::Engine1D engine(s);
+  int detaches = 0;
+  for (int k = 0; k < 20000 && detaches < 5; ++k) detaches += engine.step() == core::EventKind::Detach;
+  ASSERT_GE(detaches, 5) << "the scene no longer exercises the locked state";
+  expect_integrals_match_sampling(engine, engine.time(), 200000, 0.002);
+  EXPECT_LT(std::abs(engine.energy_residual()), 1e-9);
 }
 
 // ---- Inelastic collapse (section 7) --------------------------------------------------------

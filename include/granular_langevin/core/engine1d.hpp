@@ -42,7 +42,7 @@ class Engine1D {
   // Averaging: zero the moments and tallies and take Z(now) as the reference height.
   void start_averaging();
   ComMoments moments();          // integrals since start_averaging(), up to now
-  Tallies tallies() const { return tallies_; }  // since start_averaging()
+  Tallies tallies();              // since start_averaging(), a ride in progress credited
 
   double time() const { return base_time() + now_; }  // absolute simulated time
   long N() const { return N_; }
@@ -61,7 +61,7 @@ class Engine1D {
 
   // Energy audit over the whole run: (E_now - E_0) - (wall input - pair loss + snap), relative to the
   // largest of |E_0|, |E_now|, the input and the loss. Round-off level when all is well.
-  double energy_residual() const;
+  double energy_residual();
   double min_gap() const { return min_gap_; }              // smallest pair gap seen [length]
   double min_plate_clearance() const { return min_clear_; }  // rod bottom minus wall [length]
   // Highest rod centre seen (top rod at rebases, rod 0's apex after each wall impact)
@@ -90,6 +90,7 @@ class Engine1D {
   void wall_impact(double z_wall, double wall_velocity);
   void lock_to_plate();
   void release_from_plate();
+  void credit_locked_interval();  // tally the plate's work on a riding rod up to now
   void set_rod(int i, double z, double v);
   void rebase();
   void resync_integrals();

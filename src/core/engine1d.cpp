@@ -249,7 +249,6 @@ void Engine1D::pair_collision(int i) {
     const double loss = 0.25 * m_ * (1.0 - r * r) * w * w;
     tallies_.pair_loss += loss;
     tallies_.pair_impulse += m_ * delta;
-    tallies_.pair_virial += d_ * m_ * delta;
     tallies_.snap_energy -= m_ * g_ * gap;
     ++tallies_.pair_collisions;
     integ_.add_loss(loss, t);
@@ -435,7 +434,9 @@ void Engine1D::set_particle(long i, double z, double v) {
 
 Tallies Engine1D::tallies() {
   credit_locked_interval();
-  return tallies_;
+  Tallies t = tallies_;
+  t.pair_virial = d_ * t.pair_impulse;  // in 1D every pair contact is exactly d apart
+  return t;
 }
 
 void Engine1D::start_averaging() {

@@ -168,14 +168,20 @@ void Engine1D::predict_boundary() {
       boundary_event_ = BoundaryEvent::ImpactCheck;
       t = now_ + bound;
     } else {
-      boundary_event_ = BoundaryEvent::PlateHit;
-      t = now_ + plate_->time_of_impact(h0, v0, phase);
+      schedule_plate_search();
+      return;
     }
   } else {
     boundary_event_ = BoundaryEvent::WallHit;
     t = now_ + fall_time(z(0) - 0.5 * d_, v(0), g_);
   }
   tree_.set(boundary_slot(), t);
+}
+
+void Engine1D::schedule_plate_search() {
+  boundary_event_ = BoundaryEvent::PlateHit;
+  tree_.set(boundary_slot(),
+            now_ + plate_->time_of_impact(z(0) - 0.5 * d_, v(0), phase_at(now_)));
 }
 
 void Engine1D::predict_all() {
@@ -269,9 +275,7 @@ EventKind Engine1D::boundary_collision() {
     case BoundaryEvent::ImpactCheck:
       // The lower bound is reached: the exact search, started from here (never the cheap bound
       // again, which round-off could re-trigger at the same instant).
-      boundary_event_ = BoundaryEvent::PlateHit;
-      tree_.set(boundary_slot(),
-                now_ + plate_->time_of_impact(z(0) - 0.5 * d_, v(0), phase_at(now_)));
+      schedule_plate_search();
       return EventKind::ImpactCheck;
     case BoundaryEvent::Detach:
       release_from_plate();

@@ -84,6 +84,7 @@ class Engine1D {
   double pair_time(int i) const; // predicted collision time of rods i and i + 1 (local)
   void predict_pair(int i);      // slot i: rods i and i + 1
   void predict_boundary();       // slot N-1: rod 0 against the bottom
+  void schedule_plate_search();  // boundary slot: the exact plate time of impact from now
   void predict_all();
   void pair_collision(int i);
   EventKind boundary_collision();

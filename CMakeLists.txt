@@ -27,6 +27,7 @@ add_library(granular_langevin_core
   src/core/plate.cpp
   src/core/com_integrals.cpp
   src/core/engine1d.cpp
+  src/core/engine2d.cpp
   src/core/run.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)

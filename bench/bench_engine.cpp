@@ -1,4 +1,5 @@
-// Events per wall second of the 1D engine (PHYSICS.md scenes: Gamma = 160, r = 0.99 and 0.9999).
+// Events per wall second of the 1D engine (PHYSICS.md scenes: Gamma = 160, r = 0.99 and 0.9999)
+// and of the 2D engine (issue 3's thermal-wall scenes), with where the 2D work goes.
 // Run: rosrun granular_langevin bench_engine --benchmark_repetitions=5
 //        --benchmark_report_aggregates_only=true   (quote the medians)
 #include <benchmark/benchmark.h>
@@ -6,6 +7,7 @@
 #include <string>
 
 #include "granular_langevin/core/engine1d.hpp"
+#include "granular_langevin/core/engine2d.hpp"
 
 namespace core = granular_langevin::core;
 
@@ -45,7 +47,56 @@ void BM_Vibrated1D(benchmark::State& state) {
   state.counters["collapsed"] = engine.collapsed();
 }
 
+// 2D disks on a thermal wall, Lambda = 1000, L_hat = 10 (the paper's Figs. 6-11 geometry).
+core::Scene thermal_2d_scene(long N, double r) {
+  core::Scene s;
+  s.dimension = 2;
+  s.N = N;
+  s.restitution = r;
+  s.duration = 1e300;
+  s.width = 10.0;
+  s.boundary.type = core::BoundaryType::ThermalWall;
+  s.boundary.temperature = 1000.0;
+  s.initial_temperature = 1000.0;
+  return s;
+}
+
+void BM_Thermal2D(benchmark::State& state) {
+  const long N = state.range(0);
+  const double r = state.range(1) / 10000.0;
+  core::Engine2D engine(thermal_2d_scene(N, r));
+  engine.advance_to(300.0);  // warm-up: the cluster forms within ~100 time units
+  if (engine.collapsed()) {
+    state.SkipWithError("inelastic collapse during warm-up (flagged by the engine)");
+    return;
+  }
+  const long long events0 = engine.events(), collisions0 = engine.collisions();
+  const core::Engine2D::WorkCounts w0 = engine.work();
+  for (auto _ : state) {
+    if (engine.step() == core::EventKind::Stopped) {
+      state.SkipWithError(("stopped: " + std::string(core::to_string(engine.stop_reason()))).c_str());
+      break;
+    }
+  }
+  const double events = double(engine.events() - events0);
+  const double collisions = double(engine.collisions() - collisions0);
+  const core::Engine2D::WorkCounts& w = engine.work();
+  state.counters["events_per_s"] = benchmark::Counter(events, benchmark::Counter::kIsRate);
+  state.counters["collisions_per_s"] = benchmark::Counter(collisions, benchmark::Counter::kIsRate);
+  state.counters["crossings_per_collision"] = double(w.cell_crossings - w0.cell_crossings) / collisions;
+  state.counters["pair_tests_per_event"] = double(w.pair_tests - w0.pair_tests) / events;
+  state.counters["stale_per_event"] = double(w.stale - w0.stale) / events;
+  state.counters["recuts"] = double(w.recuts - w0.recuts);
+  state.counters["cells"] = engine.cells();
+}
+
 }  // namespace
+
+BENCHMARK(BM_Thermal2D)
+    ->ArgNames({"N", "r_x1e4"})
+    ->Args({1000, 9900})->Args({200, 9990})
+    ->Iterations(5000000)
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK(BM_Vibrated1D)
     ->ArgNames({"N", "r9999"})

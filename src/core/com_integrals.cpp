@@ -10,6 +10,7 @@ ComMoments& ComMoments::operator-=(const ComMoments& o) {
   Z2 -= o.Z2;
   V2 -= o.V2;
   K -= o.K;
+  Kx -= o.Kx;
   Z_phasor -= o.Z_phasor;
   phasor -= o.phasor;
   return *this;
@@ -44,13 +45,15 @@ ComIntegrals::ComIntegrals(long N, double mass, double gravity, double omega,
     : N_(N), m_(mass), g_(gravity), omega_(omega), A0_(plate_amplitude), M_(N * mass) {}
 
 void ComIntegrals::reset_state(double t, double sum_z, double P_free, double K_free,
-                               int n_locked) {
+                               int n_locked, double K_x) {
   t_ref_ = t;
   sum_z_ = sum_z;
   P_ = P_free;
   K_ = K_free;
   n_locked_ = n_locked;
   loss_sum_ = loss_moment_ = 0.0;
+  Kx_ = K_x;
+  kx_sum_ = kx_moment_ = 0.0;
 }
 
 void ComIntegrals::set_shift(double z_shift) { shift_ = z_shift; }
@@ -89,6 +92,7 @@ void ComIntegrals::advance_to(double t) {
   // K(s) = K - g P s + n_free m g^2 s^2 / 2, minus each loss from its own time on.
   I.K += K_ * D - g_ * P_ * D2 / 2.0 + n_free * m_ * g_ * g_ * D3 / 6.0 -
          (loss_sum_ * D - loss_moment_);
+  I.Kx += Kx_ * D + (kx_sum_ * D - kx_moment_);
 
   if (omega_ > 0.0) {
     std::complex<double> J[3], J2[3];
@@ -117,6 +121,8 @@ void ComIntegrals::advance_to(double t) {
   P_ -= n_free * m_ * g_ * D;
   t_ref_ = t;
   loss_sum_ = loss_moment_ = 0.0;
+  Kx_ += kx_sum_;
+  kx_sum_ = kx_moment_ = 0.0;
 }
 
 }  // namespace granular_langevin::core

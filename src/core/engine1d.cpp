@@ -9,11 +9,6 @@ namespace granular_langevin::core {
 
 namespace {
 constexpr double kNever = EventTree::kNever;
-constexpr double kTwoPi = 2.0 * M_PI;
-
-double steady_seconds() {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
-}
 }  // namespace
 
 const char* to_string(StopReason reason) {
@@ -33,23 +28,16 @@ Engine1D::Engine1D(const Scene& scene)
       d_(scene.diameter),
       g_(scene.gravity),
       r_(scene.restitution),
-      wall_rng_(make_rng(scene.seed, 2)),
+      bottom_(scene),
+      plate_(bottom_.plate()),
       tree_(static_cast<int>(scene.N)),
+      clock_(scene.boundary.period()),
       integ_(scene.N, scene.mass, scene.gravity,
              scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
              scene.boundary.amplitude),
       min_gap_(std::numeric_limits<double>::infinity()),
       min_clear_(std::numeric_limits<double>::infinity()) {
-  const BoundarySpec& bs = scene.boundary;
-  double floor_height = 0.0;  // lowest point the rods' bottoms start above
-  switch (bs.type) {
-    case BoundaryType::VibratingPlate:
-      plate_ = std::make_unique<Plate>(bs.amplitude, bs.omega, g_, bs.restitution);
-      floor_height = bs.amplitude;
-      break;
-    case BoundaryType::ThermalWall: wall_kT_over_m_ = bs.temperature / m_; break;
-    case BoundaryType::Floor: floor_e_ = bs.restitution; break;
-  }
+  const double floor_height = -bottom_.lowest();  // the rods' bottoms start above +A0 or 0
 
   // Initial state: an ideal isothermal column at the initial temperature (the exact 1D
   // equilibrium of section 4.1): point heights are sorted exponentials, rods stacked on them.
@@ -72,16 +60,6 @@ Engine1D::Engine1D(const Scene& scene)
   energy_0_ = total_energy();
   wall_start_ = steady_seconds();
   rebase();
-}
-
-double Engine1D::base_time() const {
-  return plate_ ? double(period_count_) * plate_->period() : base_offset_;
-}
-
-double Engine1D::phase_at(double t_local) const {
-  if (!plate_) return 0.0;
-  const double p = std::fmod(plate_->omega() * t_local, kTwoPi);
-  return p < 0.0 ? p + kTwoPi : p;
 }
 
 double Engine1D::plate_phase() const { return phase_at(now_); }
@@ -122,10 +100,7 @@ double Engine1D::energy_residual() {
   credit_locked_interval();  // a ride in progress has done work not yet tallied
   Tallies life = tallies_before_averaging_;
   life += tallies_;
-  const double E = total_energy();
-  const double scale = std::max({std::abs(energy_0_), std::abs(E), std::abs(life.wall_input),
-                                 life.pair_loss});
-  return ((E - energy_0_) - (life.wall_input - life.pair_loss + life.snap_energy)) / scale;
+  return audit_residual(energy_0_, total_energy(), life);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -156,21 +131,9 @@ void Engine1D::predict_boundary() {
     boundary_event_ = BoundaryEvent::Detach;
     t = now_ + plate_->time_to_detach(phase_at(now_));
   } else if (plate_) {
-    // Defer the exact search to a cheap lower bound on the impact time: no impact before the rod
-    // enters the band |z - d/2| <= A0, nor before the gap, closing at most at v - A0 omega, can
-    // close. In a dense column rod 1 usually strikes rod 0 first, and the search is never needed.
-    const double phase = phase_at(now_);
-    const double h0 = z(0) - 0.5 * d_, v0 = v(0);
-    const double gap = h0 - plate_->height(phase);
-    const double bound = std::max(plate_->band_entry_time(h0, v0),
-                                  plate_->impact_lower_bound(gap, v0));
-    if (bound > 0.0) {
-      boundary_event_ = BoundaryEvent::ImpactCheck;
-      t = now_ + bound;
-    } else {
-      schedule_plate_search();
-      return;
-    }
+    const Plate::ImpactPlan plan = plate_->plan_impact(z(0) - 0.5 * d_, v(0), phase_at(now_));
+    boundary_event_ = plan.exact ? BoundaryEvent::PlateHit : BoundaryEvent::ImpactCheck;
+    t = now_ + plan.time;
   } else {
     boundary_event_ = BoundaryEvent::WallHit;
     t = now_ + fall_time(z(0) - 0.5 * d_, v(0), g_);
@@ -195,7 +158,7 @@ void Engine1D::predict_all() {
 bool Engine1D::advance_to(double t_end) {
   if (stop_ != StopReason::None) return false;
   for (;;) {
-    const double target = t_end - base_time();  // local; changes when a rebase folds time
+    const double target = t_end - clock_.base();  // local; changes when a rebase folds time
     if (!(tree_.min_time() <= target)) {
       if (target > now_) now_ = target;
       return true;
@@ -301,33 +264,21 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
     predict_boundary();
     return;
   }
-  double vout;
+  double vout = bottom_.rebound(vin, wall_velocity);
   bool lock = false;
-  if (plate_) {
-    vout = plate_->bounce(vin, wall_velocity);
-    if (vout - wall_velocity < plate_->lock_speed()) {
-      // Chattering guard (PHYSICS.md section 5): ride the plate while it pushes (sin <= 1/Gamma
-      // and the lift-off is not this very instant); otherwise leave at w_lock so that round-off
-      // cannot bring the rod back at the same instant.
-      const double phase = phase_at(now_);
-      lock = std::sin(phase) <= 1.0 / plate_->Gamma() &&
-             plate_->time_to_detach(phase) > 1e-9 * plate_->period();
-      vout = wall_velocity + (lock ? 0.0 : plate_->lock_speed());
-    }
-  } else if (wall_kT_over_m_ > 0.0) {
-    vout = thermal_wall_speed(wall_rng_, wall_kT_over_m_);
-  } else {
-    vout = -floor_e_ * vin;
+  if (plate_ && vout - wall_velocity < plate_->lock_speed()) {
+    // Chattering guard (PHYSICS.md section 5): ride the plate while it pushes (sin <= 1/Gamma
+    // and the lift-off is not this very instant); otherwise leave at w_lock so that round-off
+    // cannot bring the rod back at the same instant.
+    const double phase = phase_at(now_);
+    lock = std::sin(phase) <= 1.0 / plate_->Gamma() &&
+           plate_->time_to_detach(phase) > 1e-9 * plate_->period();
+    vout = wall_velocity + (lock ? 0.0 : plate_->lock_speed());
   }
   integ_.advance_to(now_);
   const double J = m_ * (vout - vin);
   const double dK = 0.5 * m_ * (vout * vout - vin * vin);
-  tallies_.wall_input += dK;
-  tallies_.wall_impulse += J;
-  tallies_.wall_work += J * wall_velocity;
-  tallies_.wall_virial += zc * J;
-  tallies_.snap_energy -= m_ * g_ * clearance;
-  ++tallies_.wall_collisions;
+  tally_wall_impact(tallies_, m_, g_, vin, vout, zc, wall_velocity, clearance);
   if (vout > 0.0) max_height_ = std::max(max_height_, zc + 0.5 * vout * vout / g_);  // apex
   set_rod(0, zc, vout);
   integ_.add_jump(J, dK);
@@ -386,15 +337,7 @@ void Engine1D::resync_integrals() {
 
 void Engine1D::rebase() {
   integ_.advance_to(now_);
-  double offset;
-  if (plate_) {
-    const long long k = static_cast<long long>(std::floor(now_ / plate_->period()));
-    offset = double(k) * plate_->period();
-    period_count_ += k;
-  } else {
-    offset = now_;
-    base_offset_ += offset;
-  }
+  const double offset = clock_.fold(now_);
   std::vector<double>& zs = scratch_z_;
   std::vector<double>& vs = scratch_v_;
   zs.resize(N_);
@@ -431,7 +374,7 @@ void Engine1D::set_particle(long i, double z, double v) {
   set_rod(static_cast<int>(i), z, v);
   Tallies life = tallies_before_averaging_;
   life += tallies_;
-  energy_0_ = total_energy() - (life.wall_input - life.pair_loss + life.snap_energy);
+  energy_0_ = total_energy() - life.energy_gain();
   resync_integrals();
   predict_all();
 }

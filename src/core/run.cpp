@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "granular_langevin/core/engine1d.hpp"
+#include "granular_langevin/core/engine2d.hpp"
 
 namespace granular_langevin::core {
 
@@ -14,7 +15,7 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-enum Obs { kEK, kZmean, kZvar, kKCM, kForce, kFlux, kInput, kDiss, kVirial,
+enum Obs { kEK, kEKx, kEKz, kZmean, kZvar, kKCM, kForce, kFlux, kInput, kDiss, kVirial,
            kZeta, kTheta, kPb, kPbScaled, kLockX, kLockY, kCount };
 using Values = std::array<double, kCount>;
 
@@ -27,6 +28,8 @@ Values observe(const ComMoments& I, const Tallies& T, double shift, const Scene&
   const double M = s.N * s.mass, g = s.gravity;
   const double dz = I.Z / t;  // <Z> - shift
   x[kEK] = I.K / (t * s.N);
+  x[kEKx] = I.Kx / (t * s.N);
+  x[kEKz] = (I.K - I.Kx) / (t * s.N);
   x[kZmean] = shift + dz;
   x[kZvar] = I.Z2 / t - dz * dz;
   x[kKCM] = 0.5 * M * I.V2 / t;
@@ -35,7 +38,7 @@ Values observe(const ComMoments& I, const Tallies& T, double shift, const Scene&
   x[kInput] = T.wall_input / t;
   x[kDiss] = T.pair_loss / t;
   // Virial (z): 2 <K_z> - M g <Z> + (wall + pair virials) / T = 0 in steady state (1D: K_z = K).
-  x[kVirial] = (2.0 * I.K / t - M * g * x[kZmean] + (T.wall_virial + T.pair_virial) / t) /
+  x[kVirial] = (2.0 * (I.K - I.Kx) / t - M * g * x[kZmean] + (T.wall_virial + T.pair_virial) / t) /
                (M * g * x[kZmean]);
   if (s.boundary.type == BoundaryType::VibratingPlate) {
     const double A0 = s.boundary.amplitude, w = s.boundary.omega;
@@ -64,13 +67,10 @@ Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
   return e;
 }
 
-}  // namespace
-
-RunSummary run_scene(const Scene& scene) {
-  if (scene.dimension != 1) throw SceneError("dimension " + std::to_string(scene.dimension) +
-                                             " is not supported by this engine");
-  const auto wall0 = std::chrono::steady_clock::now();
-  Engine1D engine(scene);
+// Warm-up, blocks, summary: the same for both engines (they share this interface).
+template <class Engine>
+RunSummary run_engine(const Scene& scene, std::chrono::steady_clock::time_point wall0) {
+  Engine engine(scene);
   RunSummary out;
   out.scene = scene;
 
@@ -115,6 +115,10 @@ RunSummary run_scene(const Scene& scene) {
   const Values total = observe(out.moments, out.tallies, engine.z_shift(), scene);
   const auto est = [&](int k) { return with_error(total[k], block_values, k); };
   out.E_K = est(kEK);
+  if (scene.dimension == 2) {
+    out.E_K_x = est(kEKx);
+    out.E_K_z = est(kEKz);
+  }
   out.Z_mean = est(kZmean);
   out.Z_var = est(kZvar);
   out.K_CM = est(kKCM);
@@ -137,6 +141,19 @@ RunSummary run_scene(const Scene& scene) {
     out.plate = p;
   }
   return out;
+}
+
+}  // namespace
+
+RunSummary run_scene(const Scene& scene) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  if (scene.dimension == 2) return run_engine<Engine2D>(scene, wall0);
+  return run_engine<Engine1D>(scene, wall0);
+}
+
+double bromberg_meerson_lambda(const Scene& s) {
+  return 0.5 * std::sqrt(M_PI) * (double(s.N) * s.diameter / s.width) *
+         std::sqrt(1.0 - s.restitution * s.restitution);
 }
 
 double RunSummary::position_resolution() const {
@@ -167,6 +184,15 @@ nlohmann::json to_json(const RunSummary& s) {
   j["stop_reason"] = s.stop_reason;
   j["blocks"] = s.blocks_completed;
   put("E_K", s.E_K);
+  if (s.scene.dimension == 2) {
+    j["L_hat"] = s.scene.width / s.scene.diameter;
+    put("E_K_x", s.E_K_x);
+    put("E_K_z", s.E_K_z);
+    if (s.scene.boundary.type == BoundaryType::ThermalWall) {
+      j["Lambda"] = s.scene.boundary.temperature / (s.scene.mass * s.scene.gravity * s.scene.diameter);
+      j["lambda"] = bromberg_meerson_lambda(s.scene);
+    }
+  }
   put("Z_mean", s.Z_mean);
   put("Z_var", s.Z_var);
   put("K_CM", s.K_CM);

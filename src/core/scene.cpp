@@ -172,7 +172,7 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   }
   MapReader top(root, "", source);
   Scene s;
-  s.dimension = static_cast<int>(top.integer("dimension", 1, 1, 1, true));
+  s.dimension = static_cast<int>(top.integer("dimension", 1, 1, 2, true));
   s.N = static_cast<long>(top.integer("N", 0, 1, 100000000, true));
   s.restitution = top.real("restitution", 1.0, 0.0, 1.0, true, false, true);
   s.duration = top.real("duration", 0.0, 0.0, kInf, true, true, true);
@@ -186,8 +186,21 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   s.max_wall_seconds = top.real("max_wall_seconds", 0.0, 0.0, kInf, false, true);
   s.blocks = static_cast<int>(top.integer("blocks", 32, 2, 100000));
   s.initial_temperature = top.real("initial_temperature", 0.0, 0.0, kInf, false, true);
+  if (s.dimension == 2) {
+    // L >= d: a narrower box would overlap each disk with its own periodic image.
+    if (top.has("width") == top.has("L_hat"))
+      top.fail("width", "/ L_hat: a 2D scene needs exactly one (L, or L_hat = L/d, >= 1)");
+    const double L_hat = top.real("L_hat", 0.0, 1.0, kInf, false, true);
+    s.width = top.real("width", L_hat * s.diameter, s.diameter, kInf, false, true);
+  }
   s.boundary = read_boundary(top, s);
-  top.reject_unknown();
+  top.reject_unknown();  // so width / L_hat in a 1D scene are named as unknown there
+  if (s.dimension == 2 && s.boundary.type == BoundaryType::VibratingPlate &&
+      s.boundary.restitution != 1.0) {
+    // A disk pressed onto the plate with e_w < 1 chatters; riding the plate is modelled in 1D only.
+    throw SceneError(source + ": 'boundary.restitution' = " + std::to_string(s.boundary.restitution) +
+                     " is not allowed in 2D plate scenes; allowed range [1, 1]");
+  }
 
   if (s.initial_temperature == 0.0) {
     // Start near the steady state so that warm-up is short: the wall temperature, or for a

@@ -18,6 +18,7 @@ struct ComMoments {
   double Z2 = 0.0;                  // int (Z - shift)^2 dt
   double V2 = 0.0;                  // int V_z^2 dt
   double K = 0.0;                   // int K dt, total kinetic energy (all components)
+  double Kx = 0.0;                  // int K_x dt, its horizontal part (2D; 0 in 1D)
   std::complex<double> Z_phasor{};  // int (Z - shift) e^{i omega t} dt   (plate scenes only)
   std::complex<double> phasor{};    // int e^{i omega t} dt                 (plate scenes only)
 
@@ -35,13 +36,19 @@ class ComIntegrals {
 
   // State at time t from the particle arrays: sum of the heights of the free particles plus the
   // mean height of locked ones (their sinusoid is added separately), total momentum and kinetic
-  // energy of the free particles, and how many ride the plate.
-  void reset_state(double t, double sum_z, double P_free, double K_free, int n_locked);
+  // energy of the free particles, how many ride the plate, and the horizontal kinetic energy
+  // (2D; it changes only in pair collisions, since no wall touches v_x).
+  void reset_state(double t, double sum_z, double P_free, double K_free, int n_locked,
+                   double K_x = 0.0);
 
   void advance_to(double t);                       // integrate [t_ref, t]
   void add_loss(double loss, double t) {           // a pair collision at t >= t_ref
     loss_sum_ += loss;
     loss_moment_ += loss * (t - t_ref_);
+  }
+  void add_kx_change(double dKx, double t) {       // a 2D pair collision moved K_x by dKx
+    kx_sum_ += dKx;
+    kx_moment_ += dKx * (t - t_ref_);
   }
   void add_jump(double dP, double dK) {            // boundary impulse at t_ref
     P_ += dP;
@@ -64,6 +71,7 @@ class ComIntegrals {
   double t_ref_ = 0.0, sum_z_ = 0.0, P_ = 0.0, K_ = 0.0;
   int n_locked_ = 0;
   double loss_sum_ = 0.0, loss_moment_ = 0.0;
+  double Kx_ = 0.0, kx_sum_ = 0.0, kx_moment_ = 0.0;
   double shift_ = 0.0;
   ComMoments moments_;
 };

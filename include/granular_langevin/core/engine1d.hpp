@@ -11,6 +11,7 @@
 
 #include "granular_langevin/core/collapse_detector.hpp"
 #include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/engine_common.hpp"
 #include "granular_langevin/core/event_tree.hpp"
 #include "granular_langevin/core/plate.hpp"
 #include "granular_langevin/core/random.hpp"
@@ -18,12 +19,6 @@
 #include "granular_langevin/core/tallies.hpp"
 
 namespace granular_langevin::core {
-
-enum class StopReason { None, Collapsed, MaxEvents, MaxWallTime };
-const char* to_string(StopReason reason);
-
-// What one processed event was (for tests and tools that follow the run event by event).
-enum class EventKind { Pair, Wall, ImpactCheck, Detach, Stopped };
 
 class Engine1D {
  public:
@@ -44,10 +39,10 @@ class Engine1D {
   ComMoments moments();          // integrals since start_averaging(), up to now
   Tallies tallies();              // since start_averaging(), a ride in progress credited
 
-  double time() const { return base_time() + now_; }  // absolute simulated time
+  double time() const { return clock_.base() + now_; }  // absolute simulated time
   long N() const { return N_; }
   const Scene& scene() const { return scene_; }
-  const Plate* plate() const { return plate_.get(); }
+  const Plate* plate() const { return plate_; }
   double plate_phase() const;    // omega t mod 2 pi [rad], 0 without a plate
   bool locked() const { return locked_; }
 
@@ -77,8 +72,7 @@ class Engine1D {
  private:
   enum class BoundaryEvent { WallHit, PlateHit, ImpactCheck, Detach };
   EventKind process_next_event();  // the next event in the tree, whose time is known to be due
-  double base_time() const;
-  double phase_at(double t_local) const;
+  double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
   int boundary_slot() const { return N_ - 1; }
 
   double pair_time(int i) const; // predicted collision time of rods i and i + 1 (local)
@@ -100,10 +94,8 @@ class Engine1D {
   Scene scene_;
   long N_;
   double m_, d_, g_, r_;
-  std::unique_ptr<Plate> plate_;
-  double wall_kT_over_m_ = 0.0;   // thermal wall k T0 / m [length^2/time^2]
-  double floor_e_ = 1.0;          // static floor restitution
-  Rng wall_rng_;
+  Bottom bottom_;
+  const Plate* plate_;            // the bottom's plate, or null
 
   std::vector<double> b_, u_;     // free-fall-frame intercept [length] and velocity [length/time]
   std::vector<double> last_collision_;  // local time of each rod's last pair collision (TC model)
@@ -112,8 +104,7 @@ class Engine1D {
   BoundaryEvent boundary_event_ = BoundaryEvent::WallHit;
 
   double now_ = 0.0;              // local time [time]
-  long long period_count_ = 0;    // plate periods folded into the base time
-  double base_offset_ = 0.0;      // non-plate base time [time]
+  LocalClock clock_;
   long long events_ = 0, events_at_rebase_ = 0;
   long long rebase_every_;        // events between rebases
   double rebase_after_;           // local time that forces a rebase [time]

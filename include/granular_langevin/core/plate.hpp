@@ -5,6 +5,7 @@
 // a parabola minus a sinusoid, and a missed root lets a particle fall through the plate.
 #pragma once
 
+#include <algorithm>
 #include <cmath>
 
 namespace granular_langevin::core {
@@ -46,6 +47,21 @@ class Plate {
   // A0 omega, so the gap closes no earlier than the parabola gap + (v - A0 omega) s - g s^2 / 2.
   double impact_lower_bound(double gap, double v) const {
     return fall_time(gap, v - A0_ * omega_, g_);
+  }
+
+  // The next boundary event of a free particle (bottom h0 above the plate's mean position,
+  // velocity v, plate phase phase0): a cheap lower bound on the impact time while one is
+  // positive (exact = false: plan again then), else the exact time of impact. In a dense
+  // column another particle usually strikes first, and the exact search is never needed.
+  struct ImpactPlan {
+    double time;  // from now [time]
+    bool exact;
+  };
+  ImpactPlan plan_impact(double h0, double v, double phase0) const {
+    const double bound = std::max(band_entry_time(h0, v),
+                                  impact_lower_bound(h0 - height(phase0), v));
+    if (bound > 0.0) return {bound, false};
+    return {time_of_impact(h0, v, phase0), true};
   }
 
   // Post-impact velocity v' = (1 + e_w) v0 - e_w v.

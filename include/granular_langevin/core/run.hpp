@@ -40,6 +40,7 @@ struct RunSummary {
   int blocks_completed = 0;
 
   Estimate E_K;                // time-averaged kinetic energy per particle [energy]
+  Estimate E_K_x, E_K_z;       // its horizontal and vertical parts (2D only) [energy]
   Estimate Z_mean;             // <Z> [length]
   Estimate Z_var;              // Var Z [length^2]
   Estimate K_CM;               // (M/2) <V_z^2> [energy]
@@ -65,7 +66,12 @@ struct RunSummary {
   double phase_start = 0.0, phase_end = 0.0;
 };
 
-RunSummary run_scene(const Scene& scene);
+RunSummary run_scene(const Scene& scene);  // 1D or 2D by scene.dimension
+
+// Bromberg-Livne-Meerson lambda = (sqrt(pi)/2) N_h sqrt(1 - r^2), N_h = N d / L (PHYSICS.md
+// section 2.2; 2D scenes). Density inversion at the wall above lambda_c = 1.0656859208.
+double bromberg_meerson_lambda(const Scene& scene);
+constexpr double kLambdaCritical = 1.0656859208;
 nlohmann::json to_json(const RunSummary& summary);
 
 }  // namespace granular_langevin::core

@@ -34,7 +34,7 @@ struct BoundarySpec {
 };
 
 struct Scene {
-  int dimension = 1;
+  int dimension = 1;             // 1: rods in a column; 2: disks, periodic in x
   long N = 0;
   double restitution = 1.0;      // pair normal restitution r, (0, 1]
   double duration = 0.0;         // simulated time that is averaged over, after warm-up [time]
@@ -43,6 +43,7 @@ struct Scene {
   double mass = 1.0;             // m [mass]
   double diameter = 1.0;         // d [length]
   double gravity = 1.0;          // g [length / time^2]
+  double width = 0.0;            // 2D: periodic width L [length] (scene key width, or L_hat = L/d)
   BoundarySpec boundary;
   double initial_temperature = 0.0;  // k_B T of the initial Maxwellian [energy]; 0 = derived
   double tc = 0.0;               // TC-model duration t_c [time]; 0 = off (plain inelastic)

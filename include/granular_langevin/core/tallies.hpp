@@ -1,6 +1,9 @@
 // Event tallies shared by the 1D and 2D engines: sums over collisions, differenced per block.
 #pragma once
 
+#include <algorithm>
+#include <cmath>
+
 namespace granular_langevin::core {
 
 struct Tallies {
@@ -32,6 +35,9 @@ struct Tallies {
     op(wall_collisions, o.wall_collisions);
     return *this;
   }
+  // Energy the books say the particles gained: wall input - pair loss + snap [energy].
+  double energy_gain() const { return wall_input - pair_loss + snap_energy; }
+
   Tallies& operator-=(const Tallies& o) {
     return combine(o, [](auto& a, auto b) { a -= b; });
   }
@@ -41,5 +47,13 @@ struct Tallies {
 };
 
 inline Tallies operator-(Tallies a, const Tallies& b) { return a -= b; }
+
+// Energy audit of a whole run: (E - E0) - the books' gain, relative to the largest of |E0|, |E|,
+// the wall input and the pair loss. Round-off level when every event was tallied.
+inline double audit_residual(double E0, double E, const Tallies& life) {
+  const double scale = std::max({std::abs(E0), std::abs(E), std::abs(life.wall_input),
+                                 life.pair_loss});
+  return ((E - E0) - life.energy_gain()) / scale;
+}
 
 }  // namespace granular_langevin::core

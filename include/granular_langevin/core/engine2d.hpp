@@ -1,0 +1,173 @@
+// Exact event-driven engine for N inelastic hard disks under gravity, periodic in x with width L
+// and unbounded in height, above a thermal wall, a vibrating plate or a static floor
+// (PHYSICS.md sections 1, 3, 4.2-4.4, 5, 7).
+//
+// Hand-written because it is the product. The scheme, chosen by measurement (README):
+//  - Free-fall frame: disk i is x = x0 + vx t, z = z0 + u t - g t^2 / 2 in the local time t, so
+//    nothing is updated between a disk's own events, and gravity cancels in every pair: a pair
+//    prediction is a straight-line ray-circle test.
+//  - One event per disk (Smallenburg's single-event scheme) in the 16-ary event tree: the earliest
+//    of its best pair collision, its next cell crossing and its next wall event. A pair event is
+//    valid while the partner's collision counter is unchanged; a stale one is re-predicted when
+//    it comes due. Every pair's next collision is held by at least one of the two disks.
+//  - Neighbour cells that follow the density: rows of height >= d are re-cut at every rebase
+//    from the sorted heights so that each cell holds about one disk, and each row has its own
+//    column count, so a dense cluster gets d-sized cells while the hot dilute layers get a few
+//    wide cells (fewer crossings). The top row reaches to infinity, so no height is too large.
+//    A cell that fills up early asks for an early re-cut.
+//  - Periodic images: a disk stays in its cell until its next cell event, so the images that can
+//    touch it before then are exactly those of the cells listed as neighbours, each with its own
+//    x shift; a box narrower than three cells lists the same cell with shifts -L, 0, +L. Every
+//    image the relative x-motion can sweep before the horizon is tested, none is missed.
+//    Wrapping x back into [0, L) bumps the disk's collision counter (its image shifts changed).
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "granular_langevin/core/collapse_detector.hpp"
+#include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/engine_common.hpp"
+#include "granular_langevin/core/event_tree.hpp"
+#include "granular_langevin/core/plate.hpp"
+#include "granular_langevin/core/random.hpp"
+#include "granular_langevin/core/scene.hpp"
+#include "granular_langevin/core/tallies.hpp"
+
+namespace granular_langevin::core {
+
+class Engine2D {
+ public:
+  explicit Engine2D(const Scene& scene);
+
+  // Process every event up to absolute time t_end (then the clock reads t_end). Returns false if
+  // the run stopped early: collapse, max_events or max_wall_seconds (see stop_reason()).
+  bool advance_to(double t_end);
+  // Process exactly the next event (stale predictions are renewed on the way, not counted).
+  EventKind step();
+
+  // Place disk i at (x, z) [length] with velocity (vx, vz) [length/time] now (tests, scripted
+  // starts); the caller keeps the disks apart and above the bottom. Re-cuts the cells.
+  void set_particle(long i, double x, double z, double vx, double vz);
+
+  void start_averaging();  // zero moments and tallies; take Z(now) as the reference height
+  ComMoments moments();    // integrals since start_averaging(), up to now
+  Tallies tallies() const { return tallies_; }
+
+  double time() const { return clock_.base() + now_; }  // absolute simulated time
+  long N() const { return N_; }
+  const Scene& scene() const { return scene_; }
+  const Plate* plate() const { return plate_; }
+  double plate_phase() const { return phase_at(now_); }
+  double width() const { return L_; }  // L [length]
+
+  double x(long i) const;   // in [0, L) [length]
+  double z(long i) const;   // [length]
+  double vx(long i) const { return body_[i].vx; }
+  double vz(long i) const { return body_[i].u - g_ * now_; }
+  double Z() const { return integ_.Z(now_); }
+  double z_shift() const { return integ_.shift(); }
+  double V() const { return integ_.V(now_); }
+  double kinetic_energy() const;  // from the disks [energy]
+  double total_energy() const;    // kinetic + m g z [energy]
+  double momentum_x() const;      // total P_x, conserved exactly by every event [momentum]
+
+  double energy_residual();  // as Engine1D: round-off level when all is well
+  double min_gap() const { return min_gap_; }  // smallest centre distance minus d seen [length]
+  double min_plate_clearance() const { return min_clear_; }  // bottom of a disk minus wall [length]
+  double max_height() const { return max_height_; }          // highest centre seen [length]
+
+  bool collapsed() const { return detector_.collapsed(); }
+  StopReason stop_reason() const { return stop_; }
+  long long events() const { return events_; }  // pair, wall, cell and impact-check events
+  long long collisions() const;                 // pair + wall collisions
+
+  // Where the work goes (benchmarks): cell crossings, stale predictions renewed, pair tests,
+  // cell re-cuts, and the current grid.
+  struct WorkCounts {
+    long long cell_crossings = 0, stale = 0, pair_tests = 0, recuts = 0;
+  };
+  const WorkCounts& work() const { return work_; }
+  int rows() const { return static_cast<int>(row_cols_.size()); }
+  int cells() const { return static_cast<int>(members_.size()); }
+
+ private:
+  // x = x0 + vx t, z = z0 + u t - g t^2 / 2 in local time t (u is vz at t = 0).
+  struct Body {
+    double x0, z0, vx, u;
+  };
+  enum class Due : std::uint8_t { Pair, Cell, Wall, WallCheck };
+  // Each disk's three candidate events; the earliest sits in the event tree.
+  struct Plan {
+    double t_pair, t_cell, t_wall;  // local times
+    int partner;                    // -1: none
+    std::uint32_t partner_count;    // partner's collision counter at prediction
+    double shift;                   // x shift of the partner's image [length]
+    std::int8_t cell_exit;          // 0 up, 1 down, 2 right, 3 left
+    bool wall_exact;                // false: t_wall is a lower bound (plate), check then
+    Due due;
+  };
+
+  EventKind process_next_event();
+  double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
+
+  void predict_pairs(int i);  // best pair of disk i from its neighbour cells
+  void predict_cell(int i);
+  void predict_wall(int i);
+  void schedule(int i);       // push the earliest of the three into the tree
+  void predict_all(int i) { predict_wall(i), predict_cell(i), predict_pairs(i), schedule(i); }
+
+  void pair_collision(int i, int j, double shift);
+  void wall_collision(int i);
+  void cell_crossing(int i);
+
+  int cell_of(double x, double z) const;
+  void insert(int i, int cell);
+  void remove(int i);
+  void recut_cells();           // density-following rows and columns from the current heights
+  void rebase();
+  void resync_integrals();
+  void check_invariants();      // overlap and clearance over neighbour pairs (at rebases)
+
+  Scene scene_;
+  long N_;
+  double m_, d_, g_, r_, L_;
+  Bottom bottom_;
+  const Plate* plate_;  // the bottom's plate, or null
+
+  std::vector<Body> body_;
+  std::vector<Plan> plan_;
+  std::vector<std::uint32_t> count_;       // collision counters (and wraps)
+  std::vector<double> last_collision_;     // TC model: local time of each disk's last collision
+  EventTree tree_;
+
+  // Cells: row k spans [row_lo_[k], row_lo_[k + 1]) (row_lo_[0] = -inf, the last row is
+  // unbounded above), with row_cols_[k] columns of width row_width_[k] starting at cell
+  // row_first_[k]. Each cell lists its neighbour (cell, x shift) pairs.
+  std::vector<double> row_lo_, row_width_;
+  std::vector<int> row_cols_, row_first_;
+  std::vector<int> cell_row_;
+  std::vector<std::vector<int>> members_;
+  std::vector<int> nbr_begin_, nbr_cell_;
+  std::vector<double> nbr_shift_;
+  std::vector<int> cell_, slot_;           // each disk's cell and index in it
+  bool recut_requested_ = false;
+
+  double now_ = 0.0;  // local time [time]
+  LocalClock clock_;
+  long long events_ = 0, events_at_rebase_ = 0;
+  long long rebase_every_;
+  double rebase_after_;
+
+  ComIntegrals integ_;
+  Tallies tallies_, tallies_before_averaging_;
+  double energy_0_ = 0.0;
+  double min_gap_, min_clear_, max_height_ = 0.0;
+  CollapseDetector detector_;
+  StopReason stop_ = StopReason::None;
+  double wall_start_ = 0.0;
+  WorkCounts work_;
+};
+
+}  // namespace granular_langevin::core

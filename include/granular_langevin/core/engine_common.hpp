@@ -1,0 +1,109 @@
+// Pieces both engines share: why a run stopped, what an event was, the engine-local clock, the
+// wall-clock stop and the bookkeeping of one bottom-wall impact.
+#pragma once
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "granular_langevin/core/plate.hpp"
+#include "granular_langevin/core/random.hpp"
+#include "granular_langevin/core/scene.hpp"
+#include "granular_langevin/core/tallies.hpp"
+
+namespace granular_langevin::core {
+
+enum class StopReason { None, Collapsed, MaxEvents, MaxWallTime };
+const char* to_string(StopReason reason);
+
+// What one processed event was (for tests and tools that follow a run event by event).
+// Cell: a 2D particle crossed into another neighbour cell (no physics happens).
+enum class EventKind { Pair, Wall, ImpactCheck, Detach, Cell, Stopped };
+
+inline double steady_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// The engines keep trajectories in a local time that is folded back to ~0 now and then, so that
+// g t^2 / 2 stays near the heights it is added to. With a plate the clock folds by whole plate
+// periods, so the plate phase omega t_local is the lab phase and never needs sin(omega t_large).
+class LocalClock {
+ public:
+  explicit LocalClock(double plate_period = 0.0) : period_(plate_period) {}
+
+  double base() const { return period_ > 0.0 ? double(periods_) * period_ : offset_; }  // [time]
+
+  // Fold at local time `now`; returns the offset to subtract from every local time.
+  double fold(double now) {
+    if (period_ > 0.0) {
+      const long long k = static_cast<long long>(std::floor(now / period_));
+      periods_ += k;
+      return double(k) * period_;
+    }
+    offset_ += now;
+    return now;
+  }
+
+  // Plate phase omega t_local mod 2 pi [rad] (0 without a plate).
+  double phase(double t_local, double omega) const {
+    if (!(period_ > 0.0)) return 0.0;
+    const double p = std::fmod(omega * t_local, 2.0 * M_PI);
+    return p < 0.0 ? p + 2.0 * M_PI : p;
+  }
+
+ private:
+  double period_;
+  long long periods_ = 0;  // whole plate periods folded into the base time
+  double offset_ = 0.0;    // folded time without a plate [time]
+};
+
+// The scene's bottom wall and its impact law for the normal velocity (riding the plate is the
+// 1D engine's own business). Its random stream is the scene seed's stream 2.
+class Bottom {
+ public:
+  Bottom(const Scene& scene)
+      : rng_(make_rng(scene.seed, 2)) {
+    const BoundarySpec& b = scene.boundary;
+    switch (b.type) {
+      case BoundaryType::VibratingPlate:
+        plate_ = std::make_unique<Plate>(b.amplitude, b.omega, scene.gravity, b.restitution);
+        break;
+      case BoundaryType::ThermalWall: kT_over_m_ = b.temperature / scene.mass; break;
+      case BoundaryType::Floor: floor_e_ = b.restitution; break;
+    }
+  }
+
+  const Plate* plate() const { return plate_.get(); }
+  // Lowest height the wall surface reaches: -A0 for a plate, else 0 [length].
+  double lowest() const { return plate_ ? -plate_->amplitude() : 0.0; }
+
+  // Normal velocity after an impact at vin on a wall moving at wall_velocity: the plate's
+  // bounce, a draw from the thermal wall's flux law, or the floor's -e vin.
+  double rebound(double vin, double wall_velocity) {
+    if (plate_) return plate_->bounce(vin, wall_velocity);
+    if (kT_over_m_ > 0.0) return thermal_wall_speed(rng_, kT_over_m_);
+    return -floor_e_ * vin;
+  }
+
+ private:
+  std::unique_ptr<Plate> plate_;
+  double kT_over_m_ = 0.0;  // thermal wall k T0 / m [length^2/time^2]; 0 = no thermal wall
+  double floor_e_ = 1.0;    // static floor restitution
+  Rng rng_;
+};
+
+// Tally one impact on the bottom wall: a particle of mass m arrives at vin and leaves at vout
+// (normal components) with its centre at z_contact; the wall moves at wall_velocity; the particle
+// was snapped onto contact from `clearance` above it (a few ulps), which moved m g clearance.
+inline void tally_wall_impact(Tallies& t, double m, double g, double vin, double vout,
+                              double z_contact, double wall_velocity, double clearance) {
+  const double J = m * (vout - vin);
+  t.wall_input += 0.5 * m * (vout * vout - vin * vin);
+  t.wall_impulse += J;
+  t.wall_work += J * wall_velocity;
+  t.wall_virial += z_contact * J;
+  t.snap_energy -= m * g * clearance;
+  ++t.wall_collisions;
+}
+
+}  // namespace granular_langevin::core

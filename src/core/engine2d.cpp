@@ -1,0 +1,552 @@
+#include "granular_langevin/core/engine2d.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+namespace granular_langevin::core {
+
+namespace {
+constexpr double kNever = EventTree::kNever;
+constexpr double kInf = std::numeric_limits<double>::infinity();
+// Cells are at least d (1 + kCellMargin) on a side, and neighbour ranges reach d (1 +
+// kCellMargin / 2): a partner within d is found even if round-off put a disk on the wrong
+// side of a cell edge, and a cell of exactly d (L = 10 d) does not pull in a fourth column.
+constexpr double kCellMargin = 1e-6;
+// Disks per cell the re-cut aims at; measured on the N = 1000 and N = 200 scenes
+// (README): 1 is fastest, 2 costs ~25 % in pair tests, 0.5 ~15 % in crossings.
+constexpr double kTargetPerCell = 1.0;
+constexpr std::size_t kOverfull = 24;  // a cell this full asks for an early re-cut
+
+long floor_div(long j, long n) { return j >= 0 ? j / n : -((-j + n - 1) / n); }
+}  // namespace
+
+Engine2D::Engine2D(const Scene& scene)
+    : scene_(scene),
+      N_(scene.N),
+      m_(scene.mass),
+      d_(scene.diameter),
+      g_(scene.gravity),
+      r_(scene.restitution),
+      L_(scene.width),
+      bottom_(scene),
+      plate_(bottom_.plate()),
+      tree_(static_cast<int>(scene.N)),
+      clock_(scene.boundary.period()),
+      integ_(scene.N, scene.mass, scene.gravity,
+             scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
+             scene.boundary.amplitude),
+      min_gap_(kInf),
+      min_clear_(kInf) {
+  if (scene.dimension != 2 || !(L_ >= d_))
+    throw SceneError("Engine2D needs a 2D scene with width >= diameter");
+  body_.resize(N_);
+  plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0, true, Due::Wall});
+  count_.assign(N_, 0);
+  cell_.assign(N_, -1);
+  slot_.assign(N_, -1);
+  if (scene.tc > 0.0) last_collision_.assign(N_, -kInf);
+
+  // Initial state: a loose lattice (spacing >= 1.1 d) whose rows spread over about twice the
+  // isothermal scale height kT/(m g), Maxwellian velocities, then P_x = 0 exactly as the paper
+  // requires (no wall changes v_x, so P_x stays 0 to round-off).
+  Rng init = make_rng(scene.seed, 1);
+  const double kT = scene.initial_temperature;
+  const long per_row = std::max(1L, static_cast<long>(L_ / (1.1 * d_)));
+  const long n_rows = (N_ + per_row - 1) / per_row;
+  const double row_gap = std::max(1.1 * d_, 2.0 * kT / (m_ * g_) / double(n_rows));
+  const double spacing = L_ / double(per_row);
+  const double bottom = -bottom_.lowest() + 0.55 * d_;  // above the plate's top, or the floor
+  const double v_th = std::sqrt(kT / m_);
+  double mean_vx = 0.0;
+  for (long i = 0; i < N_; ++i) {
+    const long row = i / per_row, col = i % per_row;
+    const double jitter = 0.08 * (uniform_open_closed(init) - 0.5);
+    Body& b = body_[i];
+    b.x0 = (double(col) + 0.5 + jitter) * spacing;
+    b.z0 = bottom + double(row) * row_gap;
+    b.vx = v_th * standard_normal(init);
+    b.u = v_th * standard_normal(init);
+    mean_vx += b.vx / double(N_);
+  }
+  for (auto& b : body_) b.vx -= mean_vx;
+
+  rebase_every_ = std::max<long long>(1 << 16, 8LL * N_);
+  rebase_after_ = plate_ ? 4.0 * plate_->period() : v_th / g_;
+  energy_0_ = total_energy();
+  wall_start_ = steady_seconds();
+  rebase();
+}
+
+double Engine2D::x(long i) const { return body_[i].x0 + body_[i].vx * now_; }
+
+double Engine2D::z(long i) const {
+  const Body& b = body_[i];
+  return b.z0 + now_ * (b.u - 0.5 * g_ * now_);
+}
+
+double Engine2D::kinetic_energy() const {
+  double K = 0.0;
+  for (long i = 0; i < N_; ++i) K += 0.5 * m_ * (body_[i].vx * body_[i].vx + vz(i) * vz(i));
+  return K;
+}
+
+double Engine2D::total_energy() const {
+  double U = 0.0;
+  for (long i = 0; i < N_; ++i) U += m_ * g_ * z(i);
+  return kinetic_energy() + U;
+}
+
+double Engine2D::momentum_x() const {
+  double P = 0.0;
+  for (const auto& b : body_) P += m_ * b.vx;
+  return P;
+}
+
+long long Engine2D::collisions() const {
+  return tallies_before_averaging_.pair_collisions + tallies_.pair_collisions +
+         tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
+}
+
+double Engine2D::energy_residual() {
+  Tallies life = tallies_before_averaging_;
+  life += tallies_;
+  return audit_residual(energy_0_, total_energy(), life);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Predictions
+
+void Engine2D::predict_wall(int i) {
+  Plan& p = plan_[i];
+  const double h0 = z(i) - 0.5 * d_, v = vz(i);
+  if (plate_) {
+    const Plate::ImpactPlan plan = plate_->plan_impact(h0, v, phase_at(now_));
+    p.t_wall = now_ + plan.time;
+    p.wall_exact = plan.exact;
+  } else {
+    p.t_wall = now_ + fall_time(h0, v, g_);
+    p.wall_exact = true;
+  }
+}
+
+void Engine2D::predict_cell(int i) {
+  Plan& p = plan_[i];
+  const int c = cell_[i], k = cell_row_[c];
+  const double zi = z(i), v = vz(i);
+  double best = kNever;
+  std::int8_t exit = -1;
+  if (k + 1 < rows()) {  // up through the row's top, if the apex lies above it
+    const double h = row_lo_[k + 1] - zi;
+    const double disc = v * v - 2.0 * g_ * h;
+    if (v > 0.0 && disc > 0.0) best = h <= 0.0 ? 0.0 : 2.0 * h / (v + std::sqrt(disc)), exit = 0;
+  }
+  if (exit != 0 && k > 0) best = fall_time(zi - row_lo_[k], v, g_), exit = 1;
+  const double vx = body_[i].vx;
+  if (vx != 0.0) {
+    const double w = row_width_[k];
+    const int col = c - row_first_[k];
+    const double edge = vx > 0.0 ? (col + 1 == row_cols_[k] ? L_ : (col + 1) * w) : col * w;
+    const double s = std::max(0.0, (edge - x(i)) / vx);
+    if (s < best) best = s, exit = vx > 0.0 ? 2 : 3;
+  }
+  p.t_cell = now_ + best;
+  p.cell_exit = exit;
+}
+
+void Engine2D::predict_pairs(int i) {
+  // Relative motion is a straight line: r(s) = dr + dv s. The earliest s >= 0 with |r| = d is
+  // rr / (sqrt(b^2 - v^2 rr) - b) with b = dr.dv < 0 and rr = |dr|^2 - d^2 (cancellation-free;
+  // 0 if they already overlap). That root is at least rr / (-2 b), which rejects most
+  // candidates before the square root and the division (a branch-free loop was 25 % slower).
+  const Body& a = body_[i];
+  const double t = now_, d2 = d_ * d_;
+  const double xi = a.x0 + a.vx * t, zi = a.z0 + a.u * t;  // g t^2 / 2 cancels in differences
+  double best = kNever, best_shift = 0.0;
+  int partner = -1;
+  long long tests = 0;
+  const int c = cell_[i];
+  for (int n = nbr_begin_[c]; n < nbr_begin_[c + 1]; ++n) {
+    const double shift = nbr_shift_[n];
+    const std::vector<int>& members = members_[nbr_cell_[n]];
+    tests += static_cast<long long>(members.size());
+    for (const int j : members) {
+      const Body& b = body_[j];
+      const double dvx = a.vx - b.vx, dvz = a.u - b.u;
+      const double dx = xi - (b.x0 + b.vx * t + shift), dz = zi - (b.z0 + b.u * t);
+      const double bb = dx * dvx + dz * dvz;
+      if (bb >= 0.0) continue;  // receding (or j == i: a disk and its own images have dv = 0)
+      const double rr = dx * dx + dz * dz - d2;
+      if (rr > -2.0 * bb * best) continue;  // cannot beat the best so far
+      const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
+      if (disc < 0.0) continue;  // passes by
+      const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(disc) - bb);
+      if (s < best) best = s, partner = j, best_shift = shift;
+    }
+  }
+  work_.pair_tests += tests;
+  Plan& p = plan_[i];
+  p.t_pair = partner < 0 ? kNever : t + best;
+  p.partner = partner;
+  p.partner_count = partner < 0 ? 0 : count_[partner];
+  p.shift = best_shift;
+}
+
+void Engine2D::schedule(int i) {
+  Plan& p = plan_[i];
+  double t = p.t_pair;
+  p.due = Due::Pair;
+  if (p.t_wall < t) t = p.t_wall, p.due = p.wall_exact ? Due::Wall : Due::WallCheck;
+  if (p.t_cell < t) t = p.t_cell, p.due = Due::Cell;
+  tree_.set(i, t);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Events
+
+bool Engine2D::advance_to(double t_end) {
+  if (stop_ != StopReason::None) return false;
+  for (;;) {
+    const double target = t_end - clock_.base();  // local; changes when a rebase folds time
+    if (!(tree_.min_time() <= target)) {
+      if (target > now_) now_ = target;
+      return true;
+    }
+    if (process_next_event() == EventKind::Stopped || stop_ != StopReason::None) return false;
+  }
+}
+
+EventKind Engine2D::step() {
+  if (stop_ != StopReason::None) return EventKind::Stopped;
+  return process_next_event();
+}
+
+EventKind Engine2D::process_next_event() {
+  int i = tree_.min_slot();
+  // Renew stale pair predictions (the partner collided since): time moves to the stale time,
+  // nothing physical happens, and the renewed prediction is valid, so this loop ends.
+  while (plan_[i].due == Due::Pair && count_[plan_[i].partner] != plan_[i].partner_count) {
+    now_ = tree_.min_time();
+    ++work_.stale;
+    predict_pairs(i);
+    schedule(i);
+    i = tree_.min_slot();
+  }
+  const double t = tree_.min_time();
+  if (!(t < kNever) || detector_.step(t - now_)) {
+    stop_ = StopReason::Collapsed;  // no finite event left, or events piling up at one instant
+    return EventKind::Stopped;
+  }
+  now_ = t;
+  ++events_;
+  EventKind kind = EventKind::Pair;
+  Plan& p = plan_[i];
+  switch (p.due) {
+    case Due::Pair: pair_collision(i, p.partner, p.shift); break;
+    case Due::Cell: cell_crossing(i); kind = EventKind::Cell; break;
+    case Due::Wall: wall_collision(i); kind = EventKind::Wall; break;
+    case Due::WallCheck:
+      // The lower bound is reached: the exact search from here (never the cheap bound again,
+      // which round-off could re-trigger at the same instant).
+      p.t_wall = now_ + plate_->time_of_impact(z(i) - 0.5 * d_, vz(i), phase_at(now_));
+      p.wall_exact = true;
+      if (p.partner >= 0 && count_[p.partner] != p.partner_count) predict_pairs(i);
+      schedule(i);
+      kind = EventKind::ImpactCheck;
+      break;
+  }
+
+  const long long since = events_ - events_at_rebase_;
+  if (since >= rebase_every_ || now_ >= rebase_after_ || (recut_requested_ && since >= N_)) {
+    rebase();
+    if (scene_.max_wall_seconds > 0.0 &&
+        steady_seconds() - wall_start_ > scene_.max_wall_seconds) {
+      stop_ = StopReason::MaxWallTime;
+    }
+  }
+  if (scene_.max_events > 0 && events_ >= scene_.max_events) stop_ = StopReason::MaxEvents;
+  return kind;
+}
+
+void Engine2D::pair_collision(int i, int j, double shift) {
+  Body& a = body_[i];
+  Body& b = body_[j];
+  const double t = now_;
+  const double dvx = a.vx - b.vx, dvz = a.u - b.u;
+  const double dx = (a.x0 - b.x0 - shift) + dvx * t, dz = (a.z0 - b.z0) + dvz * t;
+  const double dist = std::sqrt(dx * dx + dz * dz);
+  if (dist - d_ < min_gap_) min_gap_ = dist - d_;
+  const double nx = dx / dist, nz = dz / dist;  // the actual separation, not r_ij / d
+  const double vn = dvx * nx + dvz * nz;
+  if (vn < 0.0) {
+    double r = r_;
+    if (!last_collision_.empty()) {
+      // TC model: a collision within t_c of either disk's previous one is elastic.
+      if (t - last_collision_[i] < scene_.tc || t - last_collision_[j] < scene_.tc) r = 1.0;
+      last_collision_[i] = last_collision_[j] = t;
+    }
+    const double delta = 0.5 * (1.0 + r) * vn;  // < 0
+    const double jx = delta * nx, jz = delta * nz;  // velocity change of j (i gets minus)
+    const double kx_before = a.vx * a.vx + b.vx * b.vx;
+    a.vx -= jx, a.u -= jz, b.vx += jx, b.u += jz;
+    a.x0 += jx * t, a.z0 += jz * t, b.x0 -= jx * t, b.z0 -= jz * t;  // positions at t unchanged
+    const double loss = 0.25 * m_ * (1.0 - r * r) * vn * vn;
+    tallies_.pair_loss += loss;
+    tallies_.pair_impulse -= m_ * delta;
+    tallies_.pair_virial -= dz * m_ * jz;  // (z_j - z_i) J_{j,z}
+    ++tallies_.pair_collisions;
+    integ_.add_loss(loss, t);
+    integ_.add_kx_change(0.5 * m_ * (a.vx * a.vx + b.vx * b.vx - kx_before), t);
+    ++count_[i], ++count_[j];
+  }
+  predict_all(i);
+  predict_all(j);
+}
+
+void Engine2D::wall_collision(int i) {
+  double z_wall = 0.0, v_wall = 0.0;
+  if (plate_) {
+    const double phase = phase_at(now_);
+    z_wall = plate_->height(phase);
+    v_wall = plate_->velocity(phase);
+  }
+  const double zc = z_wall + 0.5 * d_;  // centre at contact
+  const double clearance = z(i) - zc;
+  if (clearance < min_clear_) min_clear_ = clearance;
+  const double vin = vz(i);
+  if (!(vin < v_wall)) {  // not approaching (round-off): nothing happens
+    predict_wall(i);
+    schedule(i);
+    return;
+  }
+  const double vout = bottom_.rebound(vin, v_wall);
+  integ_.advance_to(now_);
+  tally_wall_impact(tallies_, m_, g_, vin, vout, zc, v_wall, clearance);
+  if (vout > 0.0) max_height_ = std::max(max_height_, zc + 0.5 * vout * vout / g_);  // apex
+  Body& b = body_[i];
+  b.u = vout + g_ * now_;
+  b.z0 = zc - now_ * (b.u - 0.5 * g_ * now_);  // snapped onto contact
+  integ_.add_jump(m_ * (vout - vin), 0.5 * m_ * (vout * vout - vin * vin));
+  ++count_[i];
+  predict_all(i);
+}
+
+void Engine2D::cell_crossing(int i) {
+  ++work_.cell_crossings;
+  const int c = cell_[i], k = cell_row_[c];
+  int row = k, col = c - row_first_[k];
+  switch (plan_[i].cell_exit) {
+    case 0: row = k + 1; break;
+    case 1: row = k - 1; break;
+    case 2:
+      if (++col == row_cols_[k]) col = 0, body_[i].x0 -= L_, ++count_[i];  // wrap: images moved
+      break;
+    default:
+      if (--col < 0) col = row_cols_[k] - 1, body_[i].x0 += L_, ++count_[i];
+      break;
+  }
+  if (row != k) {
+    col = static_cast<int>(std::floor(x(i) / row_width_[row]));
+    col = std::clamp(col, 0, row_cols_[row] - 1);
+  }
+  remove(i);
+  insert(i, row_first_[row] + col);
+  predict_cell(i);
+  predict_pairs(i);
+  schedule(i);
+}
+
+// ---------------------------------------------------------------------------------------------
+// Cells
+
+int Engine2D::cell_of(double x, double z) const {
+  const int k = static_cast<int>(std::upper_bound(row_lo_.begin() + 1, row_lo_.end(), z) -
+                                 row_lo_.begin()) - 1;
+  const int col = std::clamp(static_cast<int>(std::floor(x / row_width_[k])), 0, row_cols_[k] - 1);
+  return row_first_[k] + col;
+}
+
+void Engine2D::insert(int i, int cell) {
+  std::vector<int>& m = members_[cell];
+  slot_[i] = static_cast<int>(m.size());
+  cell_[i] = cell;
+  m.push_back(i);
+  if (m.size() > kOverfull) recut_requested_ = true;
+}
+
+void Engine2D::remove(int i) {
+  std::vector<int>& m = members_[cell_[i]];
+  const int last = m.back();
+  m[slot_[i]] = last;
+  slot_[last] = slot_[i];
+  m.pop_back();
+}
+
+void Engine2D::recut_cells() {
+  ++work_.recuts;
+  std::vector<double> h(N_);
+  for (long i = 0; i < N_; ++i) h[i] = z(i);
+  std::sort(h.begin(), h.end());
+
+  const double side_min = d_ * (1.0 + kCellMargin);
+  const int nx_max = static_cast<int>(std::clamp<double>(std::floor(L_ / side_min), 1.0,
+                                                         double(std::max(1L, N_))));
+  const long m_full = std::max(1L, static_cast<long>(std::ceil(kTargetPerCell * nx_max)));
+  row_lo_.assign(1, -kInf);
+  row_cols_.clear();
+  // Rows bottom-up: each holds about kTargetPerCell disks per cell and is at least side_min
+  // high; where the disks are sparse the cells widen towards squares of the same occupancy.
+  // Every row takes at least one disk, so there are at most N rows.
+  double lo = h.empty() ? 0.0 : h[0] - 0.5 * d_;
+  long p = 0;
+  while (N_ - p > m_full) {
+    const auto top_for = [&](long m) { return std::max(0.5 * (h[p + m - 1] + h[p + m]), lo + side_min); };
+    int cols = nx_max;
+    double top = top_for(m_full);
+    if (nx_max > 1 && top - lo > 2.0 * L_ / nx_max) {
+      const double side = std::sqrt(kTargetPerCell * L_ * (top - lo) / double(m_full));
+      cols = std::clamp(static_cast<int>(L_ / side), 1, nx_max);
+      top = top_for(std::max(1L, static_cast<long>(std::ceil(kTargetPerCell * cols))));
+    }
+    row_cols_.push_back(cols);
+    row_lo_.push_back(top);
+    lo = top;
+    while (p < N_ && h[p] < top) ++p;
+  }
+  // The top row is unbounded above.
+  row_cols_.push_back(std::clamp(static_cast<int>((N_ - p) / kTargetPerCell), 1, nx_max));
+
+  const int n_rows = rows();
+  row_width_.resize(n_rows);
+  row_first_.resize(n_rows + 1);
+  row_first_[0] = 0;
+  for (int k = 0; k < n_rows; ++k) {
+    row_width_[k] = L_ / row_cols_[k];
+    row_first_[k + 1] = row_first_[k] + row_cols_[k];
+  }
+  const int n_cells = row_first_[n_rows];
+  cell_row_.resize(n_cells);
+  members_.resize(n_cells);
+  for (auto& m : members_) m.clear();
+  nbr_begin_.assign(1, 0);
+  nbr_cell_.clear();
+  nbr_shift_.clear();
+  const double reach = d_ * (1.0 + 0.5 * kCellMargin);
+  for (int k = 0; k < n_rows; ++k) {
+    for (int c = 0; c < row_cols_[k]; ++c) {
+      cell_row_[row_first_[k] + c] = k;
+      // Every (cell, image) of rows k-1..k+1 that overlaps this cell's x-range widened by d.
+      const double lo_x = c * row_width_[k] - reach, hi_x = (c + 1) * row_width_[k] + reach;
+      for (int q = std::max(0, k - 1); q <= std::min(n_rows - 1, k + 1); ++q) {
+        const long n = row_cols_[q];
+        const long j_lo = static_cast<long>(std::floor(lo_x / row_width_[q]));
+        const long j_hi = static_cast<long>(std::ceil(hi_x / row_width_[q])) - 1;
+        for (long j = j_lo; j <= j_hi; ++j) {
+          const long wrap = floor_div(j, n);
+          nbr_cell_.push_back(row_first_[q] + static_cast<int>(j - wrap * n));
+          nbr_shift_.push_back(double(wrap) * L_);
+        }
+      }
+      nbr_begin_.push_back(static_cast<int>(nbr_cell_.size()));
+    }
+  }
+  for (long i = 0; i < N_; ++i) insert(static_cast<int>(i), cell_of(x(i), z(i)));
+  recut_requested_ = false;
+}
+
+void Engine2D::check_invariants() {
+  // No overlap among neighbour pairs (any overlapping pair is in neighbouring cells), no disk
+  // below the bottom.
+  const double t = now_;
+  for (long i = 0; i < N_; ++i) {
+    const Body& a = body_[i];
+    const double xi = a.x0 + a.vx * t, zi = a.z0 + a.u * t;
+    const int c = cell_[i];
+    for (int n = nbr_begin_[c]; n < nbr_begin_[c + 1]; ++n) {
+      for (const int j : members_[nbr_cell_[n]]) {
+        if (j <= i) continue;
+        const Body& b = body_[j];
+        const double dx = xi - (b.x0 + b.vx * t + nbr_shift_[n]), dz = zi - (b.z0 + b.u * t);
+        min_gap_ = std::min(min_gap_, std::sqrt(dx * dx + dz * dz) - d_);
+      }
+    }
+  }
+  const double wall = plate_ ? plate_->height(phase_at(now_)) : 0.0;
+  for (long i = 0; i < N_; ++i) {
+    const double zi = z(i);
+    min_clear_ = std::min(min_clear_, zi - 0.5 * d_ - wall);
+    max_height_ = std::max(max_height_, zi);
+  }
+}
+
+void Engine2D::resync_integrals() {
+  integ_.advance_to(now_);
+  double sum_z = 0.0, P = 0.0, K = 0.0, Kx = 0.0;
+  for (long i = 0; i < N_; ++i) {
+    const double v = vz(i), w = body_[i].vx;
+    sum_z += z(i);
+    P += m_ * v;
+    K += 0.5 * m_ * (v * v + w * w);
+    Kx += 0.5 * m_ * w * w;
+  }
+  integ_.reset_state(now_, sum_z, P, K, 0, Kx);
+}
+
+void Engine2D::rebase() {
+  integ_.advance_to(now_);
+  const double offset = clock_.fold(now_);
+  const double t_new = now_ - offset;
+  for (long i = 0; i < N_; ++i) {
+    Body& b = body_[i];
+    double xi = x(i);
+    xi -= L_ * std::floor(xi / L_);  // into [0, L); every prediction is renewed below
+    if (!(xi < L_)) xi = 0.0;
+    const double zi = z(i), v = vz(i);
+    b.u = v + g_ * t_new;
+    b.x0 = xi - b.vx * t_new;
+    b.z0 = zi - t_new * (b.u - 0.5 * g_ * t_new);
+  }
+  now_ = t_new;
+  for (auto& t : last_collision_) t -= offset;
+
+  double c_over_g = std::sqrt(2.0 * kinetic_energy() / (N_ * m_)) / g_;
+  if (!(c_over_g > 0.0)) c_over_g = rebase_after_;  // all at rest: keep the previous scale
+  detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
+  // Next rebase after about c/g (at least four plate periods), as in 1D: g t^2 / 2 stays
+  // below the gas's own height scale c^2 / g.
+  rebase_after_ = now_ + (plate_ ? std::max(4.0 * plate_->period(), c_over_g) : c_over_g);
+
+  recut_cells();
+  check_invariants();
+  resync_integrals();
+  for (long i = 0; i < N_; ++i) predict_all(static_cast<int>(i));
+  events_at_rebase_ = events_;
+}
+
+void Engine2D::set_particle(long i, double x, double z, double vx, double vz) {
+  Body& b = body_[i];
+  b.vx = vx;
+  b.u = vz + g_ * now_;
+  b.x0 = x - vx * now_;
+  b.z0 = z - now_ * (b.u - 0.5 * g_ * now_);
+  ++count_[i];
+  Tallies life = tallies_before_averaging_;
+  life += tallies_;
+  energy_0_ = total_energy() - life.energy_gain();
+  rebase();
+}
+
+void Engine2D::start_averaging() {
+  integ_.advance_to(now_);
+  integ_.clear();
+  integ_.set_shift(Z());
+  tallies_before_averaging_ += tallies_;
+  tallies_ = Tallies{};
+}
+
+ComMoments Engine2D::moments() {
+  integ_.advance_to(now_);
+  return integ_.moments();
+}
+
+}  // namespace granular_langevin::core

@@ -19,6 +19,7 @@ constexpr double kTargetPerCell = 1.0;
 constexpr std::size_t kOverfull = 24;  // a cell this full asks for an early re-cut
 
 long floor_div(long j, long n) { return j >= 0 ? j / n : -((-j + n - 1) / n); }
+
 }  // namespace
 
 Engine2D::Engine2D(const Scene& scene)
@@ -44,7 +45,7 @@ Engine2D::Engine2D(const Scene& scene)
   plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0, true, Due::Wall});
   count_.assign(N_, 0);
   cell_.assign(N_, -1);
-  slot_.assign(N_, -1);
+  pos_.assign(N_, -1);
   if (scene.tc > 0.0) last_collision_.assign(N_, -kInf);
 
   // Initial state: a loose lattice (spacing >= 1.1 d) whose rows spread over about twice the
@@ -157,35 +158,45 @@ void Engine2D::predict_cell(int i) {
 void Engine2D::predict_pairs(int i) {
   // Relative motion is a straight line: r(s) = dr + dv s. The earliest s >= 0 with |r| = d is
   // rr / (sqrt(b^2 - v^2 rr) - b) with b = dr.dv < 0 and rr = |dr|^2 - d^2 (cancellation-free;
-  // 0 if they already overlap). That root is at least rr / (-2 b), which rejects most
-  // candidates before the square root and the division (a branch-free loop was 25 % slower).
+  // 0 if they already overlap), and it is at least rr / (-2 b). Two passes: a branch-free
+  // filter over the spans' contiguous arrays keeps the approaching, hitting candidates whose
+  // lower bound beats the disk's own wall and cell events (only a pair before those can be its
+  // next event); then the few survivors get the square root and division. Whether a neighbour
+  // approaches is a coin flip, so a branchy loop mispredicts on every other candidate, and a
+  // fully branch-free loop pays a square root and a division for each (both slower: README).
   const Body& a = body_[i];
+  Plan& p = plan_[i];
   const double t = now_, d2 = d_ * d_;
   const double xi = a.x0 + a.vx * t, zi = a.z0 + a.u * t;  // g t^2 / 2 cancels in differences
-  double best = kNever, best_shift = 0.0;
-  int partner = -1;
-  long long tests = 0;
+  const double horizon = std::min(p.t_wall, p.t_cell) - t;
+  int kept = 0;
   const int c = cell_[i];
   for (int n = nbr_begin_[c]; n < nbr_begin_[c + 1]; ++n) {
-    const double shift = nbr_shift_[n];
-    const std::vector<int>& members = members_[nbr_cell_[n]];
-    tests += static_cast<long long>(members.size());
-    for (const int j : members) {
-      const Body& b = body_[j];
-      const double dvx = a.vx - b.vx, dvz = a.u - b.u;
-      const double dx = xi - (b.x0 + b.vx * t + shift), dz = zi - (b.z0 + b.u * t);
-      const double bb = dx * dvx + dz * dvz;
-      if (bb >= 0.0) continue;  // receding (or j == i: a disk and its own images have dv = 0)
+    const Span& span = spans_[n];
+    const RowStore& row = rows_[span.row];
+    const int lo = cell_begin_[span.first_cell], hi = cell_end_[span.last_cell];
+    work_.pair_tests += hi - lo;
+    if (candidates_.size() < static_cast<std::size_t>(kept + hi - lo))
+      candidates_.resize(2 * static_cast<std::size_t>(kept + hi - lo));
+    Candidate* out = candidates_.data();
+    const double x_rel = xi - span.shift;
+    for (int q = lo; q < hi; ++q) {
+      const double dvx = a.vx - row.vx[q], dvz = a.u - row.u[q];
+      const double dx = x_rel - (row.x0[q] + row.vx[q] * t), dz = zi - (row.z0[q] + row.u[q] * t);
+      const double bb = dx * dvx + dz * dvz;  // 0 for a disk and its own images (dv = 0)
       const double rr = dx * dx + dz * dz - d2;
-      if (rr > -2.0 * bb * best) continue;  // cannot beat the best so far
       const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
-      if (disc < 0.0) continue;  // passes by
-      const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(disc) - bb);
-      if (s < best) best = s, partner = j, best_shift = shift;
+      out[kept] = Candidate{bb, rr, disc, row.id[q], span.shift};
+      kept += (bb < 0.0) & (disc >= 0.0) & (rr < -2.0 * bb * horizon);
     }
   }
-  work_.pair_tests += tests;
-  Plan& p = plan_[i];
+  double best = kNever, best_shift = 0.0;
+  int partner = -1;
+  for (int k = 0; k < kept; ++k) {
+    const Candidate& cand = candidates_[k];
+    const double s = cand.rr <= 0.0 ? 0.0 : cand.rr / (std::sqrt(cand.disc) - cand.bb);
+    if (s < best) best = s, partner = cand.disk, best_shift = cand.shift;
+  }
   p.t_pair = partner < 0 ? kNever : t + best;
   p.partner = partner;
   p.partner_count = partner < 0 ? 0 : count_[partner];
@@ -250,7 +261,8 @@ EventKind Engine2D::process_next_event() {
       // which round-off could re-trigger at the same instant).
       p.t_wall = now_ + plate_->time_of_impact(z(i) - 0.5 * d_, vz(i), phase_at(now_));
       p.wall_exact = true;
-      if (p.partner >= 0 && count_[p.partner] != p.partner_count) predict_pairs(i);
+      // Pairs were searched only up to the old bound: search again up to the new horizon.
+      predict_pairs(i);
       schedule(i);
       kind = EventKind::ImpactCheck;
       break;
@@ -298,6 +310,8 @@ void Engine2D::pair_collision(int i, int j, double shift) {
     integ_.add_loss(loss, t);
     integ_.add_kx_change(0.5 * m_ * (a.vx * a.vx + b.vx * b.vx - kx_before), t);
     ++count_[i], ++count_[j];
+    mirror(i);
+    mirror(j);
   }
   predict_all(i);
   predict_all(j);
@@ -326,6 +340,7 @@ void Engine2D::wall_collision(int i) {
   Body& b = body_[i];
   b.u = vout + g_ * now_;
   b.z0 = zc - now_ * (b.u - 0.5 * g_ * now_);  // snapped onto contact
+  mirror(i);
   integ_.add_jump(m_ * (vout - vin), 0.5 * m_ * (vout * vout - vin * vin));
   ++count_[i];
   predict_all(i);
@@ -333,24 +348,24 @@ void Engine2D::wall_collision(int i) {
 
 void Engine2D::cell_crossing(int i) {
   ++work_.cell_crossings;
-  const int c = cell_[i], k = cell_row_[c];
-  int row = k, col = c - row_first_[k];
-  switch (plan_[i].cell_exit) {
-    case 0: row = k + 1; break;
-    case 1: row = k - 1; break;
-    case 2:
-      if (++col == row_cols_[k]) col = 0, body_[i].x0 -= L_, ++count_[i];  // wrap: images moved
-      break;
-    default:
-      if (--col < 0) col = row_cols_[k] - 1, body_[i].x0 += L_, ++count_[i];
-      break;
+  const int c = cell_[i], k = cell_row_[c], cols = row_cols_[k];
+  const int col = c - row_first_[k];
+  const std::int8_t exit = plan_[i].cell_exit;
+  if ((exit == 2 && col + 1 < cols) || (exit == 3 && col > 0)) {
+    step_column(i, exit == 2 ? 1 : -1);
+  } else {
+    int row = k, to = col;
+    if (exit == 0 || exit == 1) {
+      row = exit == 0 ? k + 1 : k - 1;
+      to = std::clamp(static_cast<int>(std::floor(x(i) / row_width_[row])), 0, row_cols_[row] - 1);
+    } else {  // through x = L or x = 0: wrap; the disk's images moved, so bump its counter
+      to = exit == 2 ? 0 : cols - 1;
+      body_[i].x0 += exit == 2 ? -L_ : L_;
+      ++count_[i];
+    }
+    remove(i);
+    insert(i, row_first_[row] + to);
   }
-  if (row != k) {
-    col = static_cast<int>(std::floor(x(i) / row_width_[row]));
-    col = std::clamp(col, 0, row_cols_[row] - 1);
-  }
-  remove(i);
-  insert(i, row_first_[row] + col);
   predict_cell(i);
   predict_pairs(i);
   schedule(i);
@@ -366,20 +381,68 @@ int Engine2D::cell_of(double x, double z) const {
   return row_first_[k] + col;
 }
 
+void Engine2D::RowStore::insert(int at, int i, const Body& b) {
+  id.insert(id.begin() + at, i);
+  x0.insert(x0.begin() + at, b.x0);
+  z0.insert(z0.begin() + at, b.z0);
+  vx.insert(vx.begin() + at, b.vx);
+  u.insert(u.begin() + at, b.u);
+}
+
+void Engine2D::RowStore::erase(int at) {
+  id.erase(id.begin() + at);
+  x0.erase(x0.begin() + at);
+  z0.erase(z0.begin() + at);
+  vx.erase(vx.begin() + at);
+  u.erase(u.begin() + at);
+}
+
+void Engine2D::RowStore::swap(int p, int q) {
+  std::swap(id[p], id[q]);
+  std::swap(x0[p], x0[q]);
+  std::swap(z0[p], z0[q]);
+  std::swap(vx[p], vx[q]);
+  std::swap(u[p], u[q]);
+}
+
 void Engine2D::insert(int i, int cell) {
-  std::vector<int>& m = members_[cell];
-  slot_[i] = static_cast<int>(m.size());
+  const int k = cell_row_[cell];
+  RowStore& row = rows_[k];
+  const int at = cell_end_[cell];
+  row.insert(at, i, body_[i]);
+  for (int q = at; q < static_cast<int>(row.id.size()); ++q) pos_[row.id[q]] = q;
   cell_[i] = cell;
-  m.push_back(i);
-  if (m.size() > kOverfull) recut_requested_ = true;
+  ++cell_end_[cell];
+  for (int c = cell + 1; c < row_first_[k + 1]; ++c) ++cell_begin_[c], ++cell_end_[c];
+  if (static_cast<std::size_t>(cell_end_[cell] - cell_begin_[cell]) > kOverfull)
+    recut_requested_ = true;
 }
 
 void Engine2D::remove(int i) {
-  std::vector<int>& m = members_[cell_[i]];
-  const int last = m.back();
-  m[slot_[i]] = last;
-  slot_[last] = slot_[i];
-  m.pop_back();
+  const int cell = cell_[i], k = cell_row_[cell];
+  RowStore& row = rows_[k];
+  const int at = pos_[i];
+  row.erase(at);
+  for (int q = at; q < static_cast<int>(row.id.size()); ++q) pos_[row.id[q]] = q;
+  --cell_end_[cell];
+  for (int c = cell + 1; c < row_first_[k + 1]; ++c) --cell_begin_[c], --cell_end_[c];
+}
+
+void Engine2D::step_column(int i, int dir) {
+  // Swap the disk to the edge of its range that borders the target cell, then move the border.
+  const int cell = cell_[i];
+  RowStore& row = rows_[cell_row_[cell]];
+  const int edge = dir > 0 ? cell_end_[cell] - 1 : cell_begin_[cell];
+  const int other = row.id[edge], at = pos_[i];
+  row.swap(at, edge);
+  pos_[other] = at;
+  pos_[i] = edge;
+  if (dir > 0) --cell_end_[cell], --cell_begin_[cell + 1];
+  else ++cell_begin_[cell], ++cell_end_[cell - 1];
+  const int target = cell + dir;
+  cell_[i] = target;
+  if (static_cast<std::size_t>(cell_end_[target] - cell_begin_[target]) > kOverfull)
+    recut_requested_ = true;
 }
 
 void Engine2D::recut_cells() {
@@ -426,16 +489,14 @@ void Engine2D::recut_cells() {
   }
   const int n_cells = row_first_[n_rows];
   cell_row_.resize(n_cells);
-  members_.resize(n_cells);
-  for (auto& m : members_) m.clear();
   nbr_begin_.assign(1, 0);
-  nbr_cell_.clear();
-  nbr_shift_.clear();
+  spans_.clear();
   const double reach = d_ * (1.0 + 0.5 * kCellMargin);
   for (int k = 0; k < n_rows; ++k) {
     for (int c = 0; c < row_cols_[k]; ++c) {
       cell_row_[row_first_[k] + c] = k;
-      // Every (cell, image) of rows k-1..k+1 that overlaps this cell's x-range widened by d.
+      // Every (cell, image) of rows k-1..k+1 that overlaps this cell's x-range widened by d,
+      // as runs of adjacent cells with one shift.
       const double lo_x = c * row_width_[k] - reach, hi_x = (c + 1) * row_width_[k] + reach;
       for (int q = std::max(0, k - 1); q <= std::min(n_rows - 1, k + 1); ++q) {
         const long n = row_cols_[q];
@@ -443,14 +504,39 @@ void Engine2D::recut_cells() {
         const long j_hi = static_cast<long>(std::ceil(hi_x / row_width_[q])) - 1;
         for (long j = j_lo; j <= j_hi; ++j) {
           const long wrap = floor_div(j, n);
-          nbr_cell_.push_back(row_first_[q] + static_cast<int>(j - wrap * n));
-          nbr_shift_.push_back(double(wrap) * L_);
+          const int cell = row_first_[q] + static_cast<int>(j - wrap * n);
+          const double shift = double(wrap) * L_;
+          if (j > j_lo && spans_.back().shift == shift) spans_.back().last_cell = cell;
+          else spans_.push_back(Span{q, cell, cell, shift});
         }
       }
-      nbr_begin_.push_back(static_cast<int>(nbr_cell_.size()));
+      nbr_begin_.push_back(static_cast<int>(spans_.size()));
     }
   }
-  for (long i = 0; i < N_; ++i) insert(static_cast<int>(i), cell_of(x(i), z(i)));
+  // Fill the rows by counting sort on the cell index.
+  std::vector<int> cell_of_disk(N_), count(n_cells, 0);
+  for (long i = 0; i < N_; ++i) ++count[cell_of_disk[i] = cell_of(x(i), z(i))];
+  rows_.resize(n_rows);
+  cell_begin_.resize(n_cells);
+  cell_end_.resize(n_cells);
+  for (int k = 0; k < n_rows; ++k) {
+    int offset = 0;
+    for (int c = row_first_[k]; c < row_first_[k + 1]; ++c) {
+      cell_begin_[c] = cell_end_[c] = offset;
+      offset += count[c];
+    }
+    RowStore& row = rows_[k];
+    row.id.assign(offset, -1);
+    row.x0.resize(offset), row.z0.resize(offset), row.vx.resize(offset), row.u.resize(offset);
+  }
+  for (long i = 0; i < N_; ++i) {
+    const int c = cell_of_disk[i];
+    const int at = cell_end_[c]++;
+    rows_[cell_row_[c]].id[at] = static_cast<int>(i);
+    rows_[cell_row_[c]].set(at, body_[i]);
+    cell_[i] = c;
+    pos_[i] = at;
+  }
   recut_requested_ = false;
 }
 
@@ -463,10 +549,13 @@ void Engine2D::check_invariants() {
     const double xi = a.x0 + a.vx * t, zi = a.z0 + a.u * t;
     const int c = cell_[i];
     for (int n = nbr_begin_[c]; n < nbr_begin_[c + 1]; ++n) {
-      for (const int j : members_[nbr_cell_[n]]) {
+      const Span& span = spans_[n];
+      const std::vector<int>& members = rows_[span.row].id;
+      for (int q = cell_begin_[span.first_cell]; q < cell_end_[span.last_cell]; ++q) {
+        const int j = members[q];
         if (j <= i) continue;
         const Body& b = body_[j];
-        const double dx = xi - (b.x0 + b.vx * t + nbr_shift_[n]), dz = zi - (b.z0 + b.u * t);
+        const double dx = xi - (b.x0 + b.vx * t + span.shift), dz = zi - (b.z0 + b.u * t);
         min_gap_ = std::min(min_gap_, std::sqrt(dx * dx + dz * dz) - d_);
       }
     }

@@ -90,7 +90,7 @@ class Engine2D {
   };
   const WorkCounts& work() const { return work_; }
   int rows() const { return static_cast<int>(row_cols_.size()); }
-  int cells() const { return static_cast<int>(members_.size()); }
+  int cells() const { return static_cast<int>(cell_begin_.size()); }
 
  private:
   // x = x0 + vx t, z = z0 + u t - g t^2 / 2 in local time t (u is vz at t = 0).
@@ -123,8 +123,10 @@ class Engine2D {
   void cell_crossing(int i);
 
   int cell_of(double x, double z) const;
-  void insert(int i, int cell);
+  void insert(int i, int cell);     // at the end of the cell's range in its row
   void remove(int i);
+  void step_column(int i, int dir);  // to the next (+1) or previous (-1) cell of the same row
+  void mirror(int i) { rows_[cell_row_[cell_[i]]].set(pos_[i], body_[i]); }  // body_[i] changed
   void recut_cells();           // density-following rows and columns from the current heights
   void rebase();
   void resync_integrals();
@@ -144,14 +146,36 @@ class Engine2D {
 
   // Cells: row k spans [row_lo_[k], row_lo_[k + 1]) (row_lo_[0] = -inf, the last row is
   // unbounded above), with row_cols_[k] columns of width row_width_[k] starting at cell
-  // row_first_[k]. Each cell lists its neighbour (cell, x shift) pairs.
+  // row_first_[k]. The disks of row k sit in rows_[k] ordered by column, cell c's being
+  // [cell_begin_[c], cell_end_[c]): adjacent cells of a row form one contiguous span, so a
+  // prediction walks ~4 spans instead of ~10 cells, and each row mirrors its disks'
+  // trajectories as arrays, so a span is read from contiguous memory.
+  struct RowStore {
+    std::vector<int> id;
+    std::vector<double> x0, z0, vx, u;  // copies of body_[id[q]]
+    void insert(int at, int i, const Body& b);
+    void erase(int at);
+    void swap(int p, int q);
+    void set(int at, const Body& b) { x0[at] = b.x0, z0[at] = b.z0, vx[at] = b.vx, u[at] = b.u; }
+  };
+  struct Span {
+    int row, first_cell, last_cell;  // cells first..last (inclusive) of one row
+    double shift;                    // x shift of their images [length]
+  };
   std::vector<double> row_lo_, row_width_;
   std::vector<int> row_cols_, row_first_;
   std::vector<int> cell_row_;
-  std::vector<std::vector<int>> members_;
-  std::vector<int> nbr_begin_, nbr_cell_;
-  std::vector<double> nbr_shift_;
-  std::vector<int> cell_, slot_;           // each disk's cell and index in it
+  std::vector<RowStore> rows_;
+  std::vector<int> cell_begin_, cell_end_;
+  std::vector<int> nbr_begin_;             // each cell's spans: spans_[nbr_begin_[c] ..]
+  std::vector<Span> spans_;
+  std::vector<int> cell_, pos_;            // each disk's cell and index in its row
+  struct Candidate {
+    double bb, rr, disc;  // dr.dv, |dr|^2 - d^2, b^2 - v^2 rr
+    int disk;
+    double shift;
+  };
+  std::vector<Candidate> candidates_;      // predict_pairs' workspace (grows, never overflows)
   bool recut_requested_ = false;
 
   double now_ = 0.0;  // local time [time]

@@ -57,6 +57,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_scene.cpp
     test/core/test_plate.cpp
     test/core/test_engine1d.cpp
+    test/core/test_engine2d.cpp
     test/core/test_simulate_cli.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)

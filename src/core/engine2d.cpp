@@ -13,9 +13,10 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // kCellMargin / 2): a partner within d is found even if round-off put a disk on the wrong
 // side of a cell edge, and a cell of exactly d (L = 10 d) does not pull in a fourth column.
 constexpr double kCellMargin = 1e-6;
-// Disks per cell the re-cut aims at; measured on the N = 1000 and N = 200 scenes
-// (README): 1 is fastest, 2 costs ~25 % in pair tests, 0.5 ~15 % in crossings.
+// Disks per cell the re-cut aims at in the dense parts (kTargetPerCell) and at most in the
+// dilute parts (kDiluteOccupancy); tuned on the N = 1000 and N = 200 scenes (README).
 constexpr double kTargetPerCell = 1.0;
+constexpr double kDiluteOccupancy = 8.0;
 constexpr std::size_t kOverfull = 24;  // a cell this full asks for an early re-cut
 
 long floor_div(long j, long n) { return j >= 0 ? j / n : -((-j + n - 1) / n); }
@@ -457,20 +458,22 @@ void Engine2D::recut_cells() {
   const long m_full = std::max(1L, static_cast<long>(std::ceil(kTargetPerCell * nx_max)));
   row_lo_.assign(1, -kInf);
   row_cols_.clear();
-  // Rows bottom-up: each holds about kTargetPerCell disks per cell and is at least side_min
-  // high; where the disks are sparse the cells widen towards squares of the same occupancy.
-  // Every row takes at least one disk, so there are at most N rows.
+  // Rows bottom-up, from the local number density n of the next m_full disks: where the gas is
+  // dense (mean free path below d) a cell is side_min wide, one disk; where it is dilute,
+  // crossings outnumber collisions, and a cell grows towards kDiluteOccupancy disks, but never
+  // beyond a mean free path. Rows are at least side_min high, and each takes at least one
+  // disk, so there are at most N rows.
   double lo = h.empty() ? 0.0 : h[0] - 0.5 * d_;
   long p = 0;
   while (N_ - p > m_full) {
     const auto top_for = [&](long m) { return std::max(0.5 * (h[p + m - 1] + h[p + m]), lo + side_min); };
-    int cols = nx_max;
-    double top = top_for(m_full);
-    if (nx_max > 1 && top - lo > 2.0 * L_ / nx_max) {
-      const double side = std::sqrt(kTargetPerCell * L_ * (top - lo) / double(m_full));
-      cols = std::clamp(static_cast<int>(L_ / side), 1, nx_max);
-      top = top_for(std::max(1L, static_cast<long>(std::ceil(kTargetPerCell * cols))));
-    }
+    const double n_local = double(m_full) / (L_ * (top_for(m_full) - lo));  // [1/length^2]
+    const double mean_free_path = 1.0 / (2.0 * std::sqrt(2.0) * n_local * d_);
+    const double side = std::max(side_min, std::min(std::sqrt(kDiluteOccupancy / n_local),
+                                                     mean_free_path));
+    const int cols = std::clamp(static_cast<int>(L_ / side), 1, nx_max);
+    const long m = std::clamp(static_cast<long>(std::ceil(n_local * L_ * side)), 1L, N_ - p - 1);
+    const double top = top_for(m);
     row_cols_.push_back(cols);
     row_lo_.push_back(top);
     lo = top;

@@ -10,20 +10,13 @@
 #include "granular_langevin/core/engine1d.hpp"
 #include "granular_langevin/core/random.hpp"
 #include "granular_langevin/core/run.hpp"
+#include "test_support.hpp"
 
 namespace core = granular_langevin::core;
+using core::testing::expect_clean;
+using core::testing::kSigmas;
 
 namespace {
-
-constexpr double kSigmas = 5.0;
-
-#define EXPECT_WITHIN_SIGMAS(estimate, exact)                                              \
-  do {                                                                                     \
-    const core::Estimate e_ = (estimate);                                                  \
-    EXPECT_LT(std::abs(e_.value - (exact)), kSigmas * e_.error)                            \
-        << #estimate << " = " << e_.value << " +- " << e_.error << ", exact " << (exact);  \
-    EXPECT_GT(e_.error, 0.0);                                                              \
-  } while (0)
 
 core::Scene plate_scene(long N, double r, double Gamma, double duration) {
   core::Scene s;
@@ -49,18 +42,6 @@ core::Scene thermal_scene(long N, double T0, double duration) {
   s.boundary.temperature = T0;
   s.initial_temperature = T0;
   return s;
-}
-
-// Invariants every run must keep unless it was flagged as collapsed. Positions carry an absolute
-// round-off of a few ulps of the column's height, so overlaps are allowed only at that level.
-void expect_clean(const core::RunSummary& r, const std::string& what) {
-  if (r.collapsed) return;
-  const double resolution = r.position_resolution();
-  EXPECT_GE(r.min_separation, 1.0 - 1e-9 - resolution)
-      << what << ": 1 - min_separation = " << 1.0 - r.min_separation << ", max height "
-      << r.max_height;
-  EXPECT_GE(r.min_wall_clearance, -1e-9 - resolution) << what << ", max height " << r.max_height;
-  EXPECT_LT(std::abs(r.energy_residual), 1e-9) << what;
 }
 
 }  // namespace

@@ -1,0 +1,216 @@
+// 2D engine against exact oracles (PHYSICS.md sections 4.2, 4.4), conservation laws, periodic
+// images, and the stiff and extreme cases of the 2D engine issue.
+#include <gtest/gtest.h>
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include "granular_langevin/core/engine2d.hpp"
+#include "granular_langevin/core/run.hpp"
+#include "test_support.hpp"
+
+namespace core = granular_langevin::core;
+using core::testing::expect_clean;
+
+namespace {
+
+core::Scene thermal_2d(long N, double L_hat, double Lambda, double r, double duration) {
+  core::Scene s;
+  s.dimension = 2;
+  s.N = N;
+  s.width = L_hat;
+  s.restitution = r;
+  s.duration = duration;
+  s.warmup = duration / 20;
+  s.boundary.type = core::BoundaryType::ThermalWall;
+  s.boundary.temperature = Lambda;  // m = g = d = 1
+  s.initial_temperature = Lambda;
+  return s;
+}
+
+core::Scene floor_2d(long N, double L_hat) {
+  core::Scene s;
+  s.dimension = 2;
+  s.N = N;
+  s.width = L_hat;
+  s.duration = 1e300;
+  s.boundary.type = core::BoundaryType::Floor;
+  s.initial_temperature = 10.0;
+  return s;
+}
+
+}  // namespace
+
+// ---- Elastic disks on a thermal wall: canonical at T0 on the shell P_x = 0 (section 4.2) ----
+
+TEST(ThermalWall2D, ElasticDisksMatchTheExactEquilibrium) {
+  const long N = 20;
+  const double L = 10.0, T0 = 50.0;
+  const core::RunSummary r = core::run_scene(thermal_2d(N, L, T0, 1.0, 4e4));
+  ASSERT_FALSE(r.collapsed);
+  const double ell = T0;  // k T0 / (m g) in units of d
+  EXPECT_WITHIN_SIGMAS(r.E_K_z, 0.5 * T0);                         // <v_z^2> = T0
+  EXPECT_WITHIN_SIGMAS(r.E_K_x, 0.5 * (1.0 - 1.0 / N) * T0);       // <v_x^2> = (1 - 1/N) T0
+  EXPECT_WITHIN_SIGMAS(r.K_CM, 0.5 * T0);
+  EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));                   // M g
+  EXPECT_WITHIN_SIGMAS(r.Z_var, ell * ell / N);                    // dilute limit
+  EXPECT_WITHIN_SIGMAS(r.Z_mean, 0.5 + ell + (N - 1) * M_PI / (4.0 * L));  // first order
+  EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
+  EXPECT_NEAR(r.energy_input_rate.value, 0.0, 5.0 * r.energy_input_rate.error);
+  expect_clean(r, "elastic thermal wall");
+}
+
+TEST(ThermalWall2D, ContactDensityIsNmgOverLkT0) {
+  // Contact theorem: n(d/2+) = N m g / (L k T0) exactly; sampled in a bin 0.05 d thick (its
+  // mean sits 1e-3 below the contact value at this density scale ell = 50 d).
+  const long N = 20;
+  const double L = 10.0, T0 = 50.0, bin = 0.05;
+  core::Scene s = thermal_2d(N, L, T0, 1.0, 1.0);
+  core::Engine2D engine(s);
+  ASSERT_TRUE(engine.advance_to(200.0));
+  const int samples = 2000000, blocks = 20;
+  const double dt = 0.01;
+  double sum = 0.0, sum2 = 0.0;
+  for (int b = 0; b < blocks; ++b) {
+    long hits = 0;
+    for (int k = 0; k < samples / blocks; ++k) {
+      ASSERT_TRUE(engine.advance_to(engine.time() + dt));
+      for (long i = 0; i < N; ++i) hits += engine.z(i) < 0.5 + bin;
+    }
+    const double n = double(hits) / (samples / blocks) / (L * bin);
+    sum += n, sum2 += n * n;
+  }
+  const double mean = sum / blocks;
+  const double err = std::sqrt((sum2 / blocks - mean * mean) / (blocks - 1));
+  const double exact = N / (L * T0);
+  EXPECT_LT(std::abs(mean - exact), core::testing::kSigmas * err) << mean << " +- " << err;
+  EXPECT_LT(err, 0.05 * exact);
+}
+
+// ---- Steady-state identities for inelastic disks (section 4.4) ------------------------------
+
+TEST(ThermalWall2D, InelasticSteadyStateIdentities) {
+  const long N = 50;
+  const core::RunSummary r = core::run_scene(thermal_2d(N, 10.0, 50.0, 0.95, 4e3));
+  ASSERT_FALSE(r.collapsed);
+  EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));  // mean wall force = M g
+  // Energy input = dissipation: compare the difference with the errors of both.
+  const double diff = r.energy_input_rate.value - r.dissipation_rate.value;
+  const double err = std::hypot(r.energy_input_rate.error, r.dissipation_rate.error);
+  EXPECT_LT(std::abs(diff), 5.0 * err) << r.energy_input_rate.value << " vs " << r.dissipation_rate.value;
+  EXPECT_GT(r.dissipation_rate.value, 0.0);
+  EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
+  expect_clean(r, "r = 0.95 thermal wall");
+}
+
+TEST(Vibrated2D, PlateDrivenGasKeepsItsBooks) {
+  core::Scene s;
+  s.dimension = 2;
+  s.N = 100;
+  s.width = 10.0;
+  s.restitution = 0.95;
+  s.duration = 2000.0 * 2.0 * M_PI;
+  s.warmup = 200.0 * 2.0 * M_PI;
+  s.boundary.type = core::BoundaryType::VibratingPlate;
+  s.boundary.Gamma = 40.0;
+  s.boundary.omega = 1.0;
+  s.boundary.amplitude = 40.0;
+  s.initial_temperature = 4.0 * 40.0 * 40.0;
+  const core::RunSummary r = core::run_scene(s);
+  ASSERT_FALSE(r.collapsed);
+  ASSERT_TRUE(r.plate.has_value());
+  EXPECT_WITHIN_SIGMAS(r.wall_force, 100.0);
+  const double diff = r.plate->P_b.value - r.dissipation_rate.value;  // plate power = loss
+  EXPECT_LT(std::abs(diff), 5.0 * std::hypot(r.plate->P_b.error, r.dissipation_rate.error));
+  EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
+  expect_clean(r, "vibrated 2D");
+}
+
+// ---- Conservation on an elastic static floor -------------------------------------------------
+
+TEST(Floor2D, ElasticDisksConserveEnergyAndPxOver1e7Events) {
+  core::Engine2D engine(floor_2d(100, 10.0));
+  const double E0 = engine.total_energy(), P0 = engine.momentum_x();
+  EXPECT_LT(std::abs(P0), 1e-12);  // initial P_x = 0
+  while (engine.collisions() < 10000000) ASSERT_NE(engine.step(), core::EventKind::Stopped);
+  EXPECT_LT(std::abs(engine.total_energy() - E0) / E0, 1e-9);
+  EXPECT_LT(std::abs(engine.momentum_x() - P0), 1e-9);
+  EXPECT_LT(std::abs(engine.energy_residual()), 1e-9);
+  EXPECT_GT(engine.min_gap(), -1e-9);
+  EXPECT_GT(engine.min_plate_clearance(), -1e-9);
+}
+
+// ---- Periodic images: collisions across many widths are not missed ---------------------------
+
+TEST(PeriodicImages, FastDiskHitsTheRightImageInANarrowBox) {
+  // L = 1.5 d: B flies sideways at 100 d per time past A (both fall alike, so relative motion is
+  // straight). The first contact is with the image the sweep reaches first; with a slow vertical
+  // approach it comes after the relative motion has swept hundreds of widths.
+  struct Case {
+    double dz, vz;  // B's height above A [d] and vertical velocity relative to A
+  };
+  for (const Case c : {Case{0.75, 0.0}, Case{0.9, 0.0}, Case{0.999, 0.0}, Case{5.0, -1.0},
+                       Case{3.0, -0.37}}) {
+    core::Engine2D engine(floor_2d(2, 1.5));
+    const double L = 1.5, vx = 100.0, xa = 0.2, xb = 1.0;
+    engine.set_particle(0, xa, 500.0, 0.0, 0.0);
+    engine.set_particle(1, xb, 500.0 + c.dz, vx, c.vz);
+    // Brute force over images k: |(xb + kL - xa, dz) + (vx, vz) s| = 1, first approaching root.
+    double expected = std::numeric_limits<double>::infinity();
+    for (int k = -2000; k <= 2000; ++k) {
+      const double rx = xb + k * L - xa, rz = c.dz;
+      const double b = rx * vx + rz * c.vz, vv = vx * vx + c.vz * c.vz;
+      const double disc = b * b - vv * (rx * rx + rz * rz - 1.0);
+      if (b < 0.0 && disc >= 0.0) expected = std::min(expected, (-b - std::sqrt(disc)) / vv);
+    }
+    ASSERT_TRUE(std::isfinite(expected));
+    const double t0 = engine.time();
+    core::EventKind kind;
+    do kind = engine.step();
+    while (kind == core::EventKind::Cell);
+    ASSERT_EQ(kind, core::EventKind::Pair) << "dz = " << c.dz;
+    EXPECT_NEAR(engine.time() - t0, expected, 1e-9 * (1.0 + expected)) << "dz = " << c.dz;
+    EXPECT_NEAR(engine.momentum_x(), vx, 1e-12);
+    EXPECT_GT(engine.min_gap(), -1e-9);
+  }
+}
+
+// ---- Stiff and extreme cases: complete cleanly or get flagged, never hang --------------------
+
+struct Extreme2DCase {
+  const char* name;
+  long N;
+  double L_hat, Lambda, r;
+};
+
+class Extreme2D : public ::testing::TestWithParam<Extreme2DCase> {};
+
+TEST_P(Extreme2D, CompletesCleanlyOrIsFlagged) {
+  const Extreme2DCase c = GetParam();
+  core::Scene s = thermal_2d(c.N, c.L_hat, c.Lambda, c.r, 1e300);
+  s.warmup = 0.0;
+  s.max_events = 3000000;
+  const auto t0 = std::chrono::steady_clock::now();
+  const core::RunSummary r = core::run_scene(s);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  RecordProperty("outcome", r.collapsed ? "collapsed" : r.stop_reason);
+  EXPECT_TRUE(r.stop_reason == "collapsed" || r.stop_reason == "max_events") << r.stop_reason;
+  if (!r.collapsed) EXPECT_EQ(r.events, s.max_events);
+  expect_clean(r, c.name);
+  EXPECT_LT(wall, 60.0);
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Stiff, Extreme2D,
+    ::testing::Values(Extreme2DCase{"Lambda10", 200, 10, 10, 0.99},
+                      Extreme2DCase{"Lambda1e5", 200, 10, 1e5, 0.99},
+                      Extreme2DCase{"N2", 2, 10, 1000, 0.99},
+                      Extreme2DCase{"N1000", 1000, 10, 1000, 0.99},
+                      Extreme2DCase{"N10000", 10000, 100, 1000, 0.99},
+                      Extreme2DCase{"r0_9999", 500, 10, 1000, 0.9999},
+                      Extreme2DCase{"r0_9", 500, 10, 1000, 0.9},
+                      Extreme2DCase{"lambda8_inversion", 500, 10, 1000, 0.95},
+                      Extreme2DCase{"Lhat1_5", 100, 1.5, 1000, 0.99},
+                      Extreme2DCase{"Lhat100", 1000, 100, 1000, 0.99}),
+    [](const auto& info) { return std::string(info.param.name); });

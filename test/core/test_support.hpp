@@ -1,0 +1,37 @@
+// Assertions shared by the engine tests.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <string>
+
+#include "granular_langevin/core/run.hpp"
+
+namespace granular_langevin::core::testing {
+
+constexpr double kSigmas = 5.0;
+
+// |estimate - exact| < 5 standard errors, with a real (positive) error bar.
+#define EXPECT_WITHIN_SIGMAS(estimate, exact)                                              \
+  do {                                                                                     \
+    const ::granular_langevin::core::Estimate e_ = (estimate);                             \
+    EXPECT_LT(std::abs(e_.value - (exact)),                                                \
+              ::granular_langevin::core::testing::kSigmas * e_.error)                      \
+        << #estimate << " = " << e_.value << " +- " << e_.error << ", exact " << (exact);  \
+    EXPECT_GT(e_.error, 0.0);                                                              \
+  } while (0)
+
+// Invariants every run must keep unless it was flagged as collapsed. Positions carry an absolute
+// round-off of a few ulps of the highest height, so overlaps are allowed only at that level.
+inline void expect_clean(const RunSummary& r, const std::string& what) {
+  if (r.collapsed) return;
+  const double resolution = r.position_resolution();
+  EXPECT_GE(r.min_separation, 1.0 - 1e-9 - resolution)
+      << what << ": 1 - min_separation = " << 1.0 - r.min_separation << ", max height "
+      << r.max_height;
+  EXPECT_GE(r.min_wall_clearance, -1e-9 - resolution) << what << ", max height " << r.max_height;
+  EXPECT_LT(std::abs(r.energy_residual), 1e-9) << what;
+}
+
+}  // namespace granular_langevin::core::testing

@@ -145,7 +145,7 @@ void Engine2D::predict_cell(int i) {
   }
   if (exit != 0 && k > 0) best = fall_time(zi - row_lo_[k], v, g_), exit = 1;
   const double vx = body_[i].vx;
-  if (vx != 0.0) {
+  if (vx != 0.0 && row_cols_[k] > 1) {  // a one-column row has no x edges: x runs free there
     const double w = row_width_[k];
     const int col = c - row_first_[k];
     const double edge = vx > 0.0 ? (col + 1 == row_cols_[k] ? L_ : (col + 1) * w) : col * w;
@@ -179,6 +179,10 @@ void Engine2D::predict_pairs(int i) {
     work_.pair_tests += hi - lo;
     if (candidates_.size() < static_cast<std::size_t>(kept + hi - lo))
       candidates_.resize(2 * static_cast<std::size_t>(kept + hi - lo));
+    if (span.sweep) {
+      sweep_span(i, span, lo, hi, horizon, kept);
+      continue;
+    }
     Candidate* out = candidates_.data();
     const double x_rel = xi - span.shift;
     for (int q = lo; q < hi; ++q) {
@@ -198,10 +202,59 @@ void Engine2D::predict_pairs(int i) {
     const double s = cand.rr <= 0.0 ? 0.0 : cand.rr / (std::sqrt(cand.disc) - cand.bb);
     if (s < best) best = s, partner = cand.disk, best_shift = cand.shift;
   }
+  if (partner >= 0 && best > 0.0) {
+    // One Newton step on |dr|^2 = d^2 from the separation evaluated at the predicted time the
+    // way pair_collision will evaluate it: a root found from far away (swept images can be
+    // thousands of d off) carries an error ~ eps |dr| / |dv|, which at |dv| ~ 1e3 left overlaps
+    // of 1e-8 d; after the step the contact is exact to the round-off of the coordinates.
+    const Body& b = body_[partner];
+    const double tc = t + best, dvx = a.vx - b.vx, dvz = a.u - b.u;
+    const double dx = (a.x0 - b.x0 - best_shift) + dvx * tc, dz = (a.z0 - b.z0) + dvz * tc;
+    const double slope = 2.0 * (dx * dvx + dz * dvz);
+    if (slope < 0.0) best = std::max(0.0, best - (dx * dx + dz * dz - d_ * d_) / slope);
+  }
   p.t_pair = partner < 0 ? kNever : t + best;
   p.partner = partner;
   p.partner_count = partner < 0 ? 0 : count_[partner];
   p.shift = best_shift;
+}
+
+void Engine2D::sweep_span(int i, const Span& span, int lo, int hi, double horizon, int& kept) {
+  // x runs free in a one-column row, so the images of a pair are not fixed by cells: two disks
+  // can touch only while their heights are within d, i.e. for s in a window [s1, s2] (their
+  // relative z-motion is linear), and only the images k whose relative x-motion passes within
+  // d of k L during that window need a test. The window lies inside [0, horizon], which is
+  // finite (every disk falls back to the wall), so the image loop is bounded.
+  const Body& a = body_[i];
+  const RowStore& row = rows_[span.row];
+  const double t = now_, d2 = d_ * d_;
+  const double xi = a.x0 + a.vx * t, zi = a.z0 + a.u * t;
+  for (int q = lo; q < hi; ++q) {
+    const double dvx = a.vx - row.vx[q], dvz = a.u - row.u[q];
+    const double dx = xi - (row.x0[q] + row.vx[q] * t), dz = zi - (row.z0[q] + row.u[q] * t);
+    double s1 = 0.0, s2 = horizon;
+    if (dvz != 0.0) {
+      const double e1 = (-d_ - dz) / dvz, e2 = (d_ - dz) / dvz;
+      s1 = std::max(s1, std::min(e1, e2));
+      s2 = std::min(s2, std::max(e1, e2));
+    } else if (!(std::abs(dz) < d_)) {
+      continue;
+    }
+    if (!(s1 <= s2)) continue;
+    const double X1 = dx + dvx * s1, X2 = dx + dvx * s2;
+    const long k_lo = static_cast<long>(std::ceil((std::min(X1, X2) - d_) / L_));
+    const long k_hi = static_cast<long>(std::floor((std::max(X1, X2) + d_) / L_));
+    for (long k = k_lo; k <= k_hi; ++k) {
+      const double dxk = dx - double(k) * L_;
+      const double bb = dxk * dvx + dz * dvz;
+      const double rr = dxk * dxk + dz * dz - d2;
+      const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
+      if (!(bb < 0.0 && disc >= 0.0 && rr < -2.0 * bb * horizon)) continue;
+      if (candidates_.size() <= static_cast<std::size_t>(kept))
+        candidates_.resize(2 * static_cast<std::size_t>(kept + 1));
+      candidates_[kept++] = Candidate{bb, rr, disc, row.id[q], double(k) * L_};
+    }
+  }
 }
 
 void Engine2D::schedule(int i) {
@@ -358,6 +411,11 @@ void Engine2D::cell_crossing(int i) {
     int row = k, to = col;
     if (exit == 0 || exit == 1) {
       row = exit == 0 ? k + 1 : k - 1;
+      if (row_cols_[row] > 1 && cols == 1) {
+        // From a row where x runs free into one with columns: bring x back into [0, L).
+        const double wraps = std::floor(x(i) / L_);
+        if (wraps != 0.0) body_[i].x0 -= wraps * L_, ++count_[i];
+      }
       to = std::clamp(static_cast<int>(std::floor(x(i) / row_width_[row])), 0, row_cols_[row] - 1);
     } else {  // through x = L or x = 0: wrap; the disk's images moved, so bump its counter
       to = exit == 2 ? 0 : cols - 1;
@@ -502,6 +560,10 @@ void Engine2D::recut_cells() {
       // as runs of adjacent cells with one shift.
       const double lo_x = c * row_width_[k] - reach, hi_x = (c + 1) * row_width_[k] + reach;
       for (int q = std::max(0, k - 1); q <= std::min(n_rows - 1, k + 1); ++q) {
+        if (row_cols_[k] == 1 || row_cols_[q] == 1) {  // x runs free on one side: sweep images
+          spans_.push_back(Span{q, row_first_[q], row_first_[q + 1] - 1, 0.0, true});
+          continue;
+        }
         const long n = row_cols_[q];
         const long j_lo = static_cast<long>(std::floor(lo_x / row_width_[q]));
         const long j_hi = static_cast<long>(std::ceil(hi_x / row_width_[q])) - 1;
@@ -510,7 +572,7 @@ void Engine2D::recut_cells() {
           const int cell = row_first_[q] + static_cast<int>(j - wrap * n);
           const double shift = double(wrap) * L_;
           if (j > j_lo && spans_.back().shift == shift) spans_.back().last_cell = cell;
-          else spans_.push_back(Span{q, cell, cell, shift});
+          else spans_.push_back(Span{q, cell, cell, shift, false});
         }
       }
       nbr_begin_.push_back(static_cast<int>(spans_.size()));
@@ -558,7 +620,9 @@ void Engine2D::check_invariants() {
         const int j = members[q];
         if (j <= i) continue;
         const Body& b = body_[j];
-        const double dx = xi - (b.x0 + b.vx * t + span.shift), dz = zi - (b.z0 + b.u * t);
+        double dx = xi - (b.x0 + b.vx * t + span.shift);
+        if (span.sweep) dx -= L_ * std::round(dx / L_);  // the nearest image
+        const double dz = zi - (b.z0 + b.u * t);
         min_gap_ = std::min(min_gap_, std::sqrt(dx * dx + dz * dz) - d_);
       }
     }

@@ -7,6 +7,8 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+
+#include <cmath>
 #include <string>
 #include <sys/wait.h>
 
@@ -57,12 +59,40 @@ TEST(SimulateCli, ThermalSceneLeavesOutPlateFields) {
   EXPECT_TRUE(j.contains("E_K"));
 }
 
+TEST(SimulateCli, ThermalWall2DSceneReportsComponentsAndLambdaButNoPlate) {
+  const Result r = run("config/scenes/thermal_2d_fig6.yaml --duration 200 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"E_K", "E_K_x", "E_K_z", "lambda", "min_separation", "L_hat", "Lambda"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  for (const char* key : {"zeta", "theta", "P_b", "Gamma", "omega_hat"})
+    EXPECT_FALSE(j.contains(key)) << key;
+  EXPECT_EQ(j["dimension"], 2);
+  // lambda = (sqrt(pi)/2) (N/L_hat) sqrt(1 - r^2) with N = 200, L_hat = 10, r = 0.999.
+  EXPECT_NEAR(j["lambda"].get<double>(), 0.5 * std::sqrt(M_PI) * 20.0 * std::sqrt(1 - 0.999 * 0.999), 1e-12);
+  EXPECT_NEAR(j["E_K_x"].get<double>() + j["E_K_z"].get<double>(), j["E_K"].get<double>(),
+              1e-9 * j["E_K"].get<double>());
+}
+
+TEST(SimulateCli, Vibrated2DSceneHasPlateFieldsButNoLambda) {
+  const Result r = run("config/scenes/vibrated_2d.yaml --duration 500 --json");
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  for (const char* key : {"zeta", "P_b", "E_K_x", "E_K_z"}) EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_FALSE(j.contains("lambda"));
+}
+
 TEST(SimulateCli, BadValuesExitTwoNamingTheKey) {
   const std::string base = "dimension: 1\nduration: 10\nboundary: {type: floor}\n";
   for (auto [text, key] : {std::pair{base + "N: 0\nrestitution: 1\n", "'N'"},
                            {base + "N: 5\nrestitution: 1.5\n", "'restitution'"},
                            {base + "N: 5\nrestitution: .nan\n", "'restitution'"},
-                           {base + "N: 5\nrestitution: 1\nspeed: 3\n", "'speed'"}}) {
+                           {base + "N: 5\nrestitution: 1\nspeed: 3\n", "'speed'"},
+                           {base + "N: 5\nrestitution: 1\nL_hat: 10\n", "'L_hat'"},
+                           {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'width'"},
+                           {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 0.5\nboundary: {type: floor}\n", "'L_hat'"},
+                           {"dimension: 3\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'dimension'"},
+                           {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 10\nboundary: {type: vibrating_plate, Gamma: 10, omega: 1, restitution: 0.5}\n", "'boundary.restitution'"}}) {
     const Result r = run(write_scene("bad.yaml", text) + " --json");
     EXPECT_EQ(r.status, 2) << r.out;
     EXPECT_NE(r.out.find(key), std::string::npos) << r.out;

@@ -15,10 +15,12 @@
 //    column count, so a dense cluster gets d-sized cells while the hot dilute layers get a few
 //    wide cells (fewer crossings). The top row reaches to infinity, so no height is too large.
 //    A cell that fills up early asks for an early re-cut.
-//  - Periodic images: a disk stays in its cell until its next cell event, so the images that can
-//    touch it before then are exactly those of the cells listed as neighbours, each with its own
-//    x shift; a box narrower than three cells lists the same cell with shifts -L, 0, +L. Every
-//    image the relative x-motion can sweep before the horizon is tested, none is missed.
+//  - Periodic images: in a row with columns a disk stays in its cell until its next cell event,
+//    so the images that can touch it before then are those of the cells listed as neighbours,
+//    each with its own x shift (a box of two columns lists one cell with two shifts). In a
+//    one-column row (dilute parts, narrow boxes) x runs free, with no x events at all, and a
+//    pair tests every image its relative x-motion sweeps while their heights are within d,
+//    up to the disk's own next wall or cell event. Either way no image is missed.
 //    Wrapping x back into [0, L) bumps the disk's collision counter (its image shifts changed).
 #pragma once
 
@@ -116,6 +118,8 @@ class Engine2D {
   void predict_cell(int i);
   void predict_wall(int i);
   void schedule(int i);       // push the earliest of the three into the tree
+  struct Span;
+  void sweep_span(int i, const Span& span, int lo, int hi, double horizon, int& kept);
   void predict_all(int i) { predict_wall(i), predict_cell(i), predict_pairs(i), schedule(i); }
 
   void pair_collision(int i, int j, double shift);
@@ -161,6 +165,7 @@ class Engine2D {
   struct Span {
     int row, first_cell, last_cell;  // cells first..last (inclusive) of one row
     double shift;                    // x shift of their images [length]
+    bool sweep;                      // x runs free in this row or the disk's: sweep the images
   };
   std::vector<double> row_lo_, row_width_;
   std::vector<int> row_cols_, row_first_;

@@ -210,7 +210,7 @@ INSTANTIATE_TEST_SUITE_P(
                       Extreme2DCase{"N10000", 10000, 100, 1000, 0.99},
                       Extreme2DCase{"r0_9999", 500, 10, 1000, 0.9999},
                       Extreme2DCase{"r0_9", 500, 10, 1000, 0.9},
-                      Extreme2DCase{"lambda8_inversion", 500, 10, 1000, 0.95},
+                      Extreme2DCase{"lambda14_inversion", 500, 10, 1000, 0.95},
                       Extreme2DCase{"Lhat1_5", 100, 1.5, 1000, 0.99},
                       Extreme2DCase{"Lhat100", 1000, 100, 1000, 0.99}),
     [](const auto& info) { return std::string(info.param.name); });

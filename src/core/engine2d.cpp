@@ -191,15 +191,21 @@ void Engine2D::predict_pairs(int i) {
       const double bb = dx * dvx + dz * dvz;  // 0 for a disk and its own images (dv = 0)
       const double rr = dx * dx + dz * dz - d2;
       const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
-      out[kept] = Candidate{bb, rr, disc, row.id[q], span.shift};
+      out[kept] = Candidate{row.id[q], span.shift};
       kept += (bb < 0.0) & (disc >= 0.0) & (rr < -2.0 * bb * horizon);
     }
   }
   double best = kNever, best_shift = 0.0;
   int partner = -1;
-  for (int k = 0; k < kept; ++k) {
+  for (int k = 0; k < kept; ++k) {  // the survivors, recomputed from the bodies
     const Candidate& cand = candidates_[k];
-    const double s = cand.rr <= 0.0 ? 0.0 : cand.rr / (std::sqrt(cand.disc) - cand.bb);
+    const Body& b = body_[cand.disk];
+    const double dvx = a.vx - b.vx, dvz = a.u - b.u;
+    const double dx = xi - cand.shift - (b.x0 + b.vx * t), dz = zi - (b.z0 + b.u * t);
+    const double bb = dx * dvx + dz * dvz;
+    const double rr = dx * dx + dz * dz - d2;
+    const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
+    const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(std::max(disc, 0.0)) - bb);
     if (s < best) best = s, partner = cand.disk, best_shift = cand.shift;
   }
   if (partner >= 0 && best > 0.0) {
@@ -252,7 +258,7 @@ void Engine2D::sweep_span(int i, const Span& span, int lo, int hi, double horizo
       if (!(bb < 0.0 && disc >= 0.0 && rr < -2.0 * bb * horizon)) continue;
       if (candidates_.size() <= static_cast<std::size_t>(kept))
         candidates_.resize(2 * static_cast<std::size_t>(kept + 1));
-      candidates_[kept++] = Candidate{bb, rr, disc, row.id[q], double(k) * L_};
+      candidates_[kept++] = Candidate{row.id[q], double(k) * L_};
     }
   }
 }

@@ -176,9 +176,8 @@ class Engine2D {
   std::vector<Span> spans_;
   std::vector<int> cell_, pos_;            // each disk's cell and index in its row
   struct Candidate {
-    double bb, rr, disc;  // dr.dv, |dr|^2 - d^2, b^2 - v^2 rr
     int disk;
-    double shift;
+    double shift;  // of the partner's image [length]
   };
   std::vector<Candidate> candidates_;      // predict_pairs' workspace (grows, never overflows)
   bool recut_requested_ = false;

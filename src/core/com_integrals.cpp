@@ -74,6 +74,17 @@ double ComIntegrals::V(double t) const {
   return v;
 }
 
+double ComIntegrals::K(double t) const {
+  const double s = t - t_ref_;
+  const double n_free = double(N_ - n_locked_);
+  double K = K_ - g_ * P_ * s + 0.5 * n_free * m_ * g_ * g_ * s * s - loss_sum_;
+  if (n_locked_) {
+    const double v0 = A0_ * omega_ * std::cos(omega_ * t);
+    K += n_locked_ * 0.5 * m_ * v0 * v0;
+  }
+  return K;
+}
+
 void ComIntegrals::advance_to(double t) {
   const double D = t - t_ref_;
   if (!(D > 0.0)) return;

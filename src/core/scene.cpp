@@ -186,6 +186,7 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   s.max_wall_seconds = top.real("max_wall_seconds", 0.0, 0.0, kInf, false, true);
   s.blocks = static_cast<int>(top.integer("blocks", 32, 2, 100000));
   s.initial_temperature = top.real("initial_temperature", 0.0, 0.0, kInf, false, true);
+  s.sample_interval = top.real("sample_interval", 0.0, 0.0, kInf, false, true);
   if (s.dimension == 2) {
     // L >= d: a narrower box would overlap each disk with its own periodic image.
     if (top.has("width") == top.has("L_hat"))

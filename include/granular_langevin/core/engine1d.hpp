@@ -51,6 +51,8 @@ class Engine1D {
   double Z() const { return integ_.Z(now_); }
   double z_shift() const { return integ_.shift(); }  // reference height of the moments [length]
   double V() const { return integ_.V(now_); }
+  double K() const { return integ_.K(now_); }      // total kinetic energy, O(1) [energy]
+  double K_x() const { return integ_.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
   double kinetic_energy() const;  // from the rods, not from the integrals [energy]
   double total_energy() const;    // kinetic + m g z summed over rods [energy]
 

@@ -71,6 +71,8 @@ class Engine2D {
   double Z() const { return integ_.Z(now_); }
   double z_shift() const { return integ_.shift(); }
   double V() const { return integ_.V(now_); }
+  double K() const { return integ_.K(now_); }      // total kinetic energy, O(1) [energy]
+  double K_x() const { return integ_.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
   double kinetic_energy() const;  // from the disks [energy]
   double total_energy() const;    // kinetic + m g z [energy]
   double momentum_x() const;      // total P_x, conserved exactly by every event [momentum]

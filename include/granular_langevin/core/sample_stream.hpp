@@ -1,0 +1,77 @@
+// The one stream of centre-of-mass samples that every consumer reads: the ROS publisher, the
+// rosbag writer of `simulate --bag`, and the analyzer's estimators (DESIGN.md). Sample k is the
+// exact state at t_k = warmup + k * interval: the engine is advanced to t_k and read there, so
+// the same scene and seed give the same samples whoever consumes them.
+#pragma once
+
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "granular_langevin/core/scene.hpp"
+
+namespace granular_langevin::core {
+
+struct Sample {
+  double t = 0.0;            // simulated time [time]
+  double Z = 0.0;            // COM height [length]
+  double V_z = 0.0;          // COM vertical velocity [length/time]
+  double E_K = 0.0;          // kinetic energy per particle, all components [energy]
+  double E_K_x = 0.0;        // its horizontal part (2D scenes; 0 in 1D) [energy]
+  double plate_phase = 0.0;  // omega t mod 2 pi (plate scenes) [rad]
+  double plate_work = 0.0;   // plate work sum J v0 since the stream started (plate scenes) [energy]
+};
+
+// Which optional channels a scene's samples carry: leave out what the scene does not have.
+struct SampleChannels {
+  bool horizontal = false;  // 2D: E_K_x
+  bool plate = false;       // plate phase and work
+};
+
+// Particle states at one instant; x and v_x stay empty in 1D.
+struct ParticleStates {
+  double t = 0.0;
+  std::vector<double> x, z, v_x, v_z;
+};
+
+class SampleStream {
+ public:
+  // Builds the scene's engine and runs its warm-up (the first sample is at t = warmup).
+  explicit SampleStream(const Scene& scene);
+  ~SampleStream();
+  SampleStream(SampleStream&&) noexcept;
+  SampleStream& operator=(SampleStream&&) noexcept;
+
+  static double default_interval(const Scene& scene);  // [time]
+
+  const Scene& scene() const { return scene_; }
+  SampleChannels channels() const { return channels_; }
+  double interval() const { return interval_; }            // [time]
+  std::uint64_t next_index() const { return next_; }       // index of the next sample
+  std::uint64_t last_index() const { return last_; }       // index of the sample at warmup + duration
+  bool done() const;  // every sample emitted, or the engine stopped (collapse, limits)
+
+  // Append up to max_samples consecutive samples to `out`; returns how many (fewer at the end or
+  // when the engine stops).
+  std::size_t produce(std::size_t max_samples, std::vector<Sample>& out);
+
+  double time() const;            // simulated time the engine has reached [time]
+  long long events() const;
+  long long collisions() const;
+  bool collapsed() const;
+  std::string stop_reason() const;
+  double energy_residual() const;
+  ParticleStates particles() const;  // O(N): only when someone wants them
+
+  class Engine;  // the 1D or 2D engine behind one interface
+
+ private:
+  Scene scene_;
+  std::unique_ptr<Engine> engine_;
+  SampleChannels channels_;
+  double interval_ = 0.0;
+  std::uint64_t next_ = 0, last_ = 0;
+};
+
+}  // namespace granular_langevin::core

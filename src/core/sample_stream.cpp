@@ -1,0 +1,130 @@
+#include "granular_langevin/core/sample_stream.hpp"
+
+#include <cmath>
+#include <type_traits>
+
+#include "granular_langevin/core/engine1d.hpp"
+#include "granular_langevin/core/engine2d.hpp"
+
+namespace granular_langevin::core {
+
+// Type erasure over the two engines: the stream is read once per sample, so a virtual call
+// costs nothing next to the events between samples.
+class SampleStream::Engine {
+ public:
+  virtual ~Engine() = default;
+  virtual bool advance_to(double t) = 0;
+  virtual void start_averaging() = 0;
+  virtual Sample sample() = 0;
+  virtual double time() const = 0;
+  virtual long long events() const = 0;
+  virtual long long collisions() const = 0;
+  virtual bool collapsed() const = 0;
+  virtual StopReason stop_reason() const = 0;
+  virtual double energy_residual() = 0;
+  virtual ParticleStates particles() const = 0;
+};
+
+namespace {
+
+template <class E>
+class EngineOf final : public SampleStream::Engine {
+ public:
+  explicit EngineOf(const Scene& s) : e_(s), N_(double(s.N)) {}
+  bool advance_to(double t) override { return e_.advance_to(t); }
+  void start_averaging() override { e_.start_averaging(); }
+  Sample sample() override {
+    Sample s;
+    s.t = e_.time();
+    s.Z = e_.Z();
+    s.V_z = e_.V();
+    s.E_K = e_.K() / N_;
+    s.E_K_x = e_.K_x() / N_;
+    if (e_.plate()) {
+      s.plate_phase = e_.plate_phase();
+      s.plate_work = e_.tallies().wall_work;
+    }
+    return s;
+  }
+  double time() const override { return e_.time(); }
+  long long events() const override { return e_.events(); }
+  long long collisions() const override { return e_.collisions(); }
+  bool collapsed() const override { return e_.collapsed(); }
+  StopReason stop_reason() const override { return e_.stop_reason(); }
+  double energy_residual() override { return e_.energy_residual(); }
+  ParticleStates particles() const override {
+    ParticleStates p;
+    p.t = e_.time();
+    const long n = e_.N();
+    p.z.resize(n);
+    p.v_z.resize(n);
+    for (long i = 0; i < n; ++i) p.z[i] = e_.z(i);
+    if constexpr (std::is_same_v<E, Engine2D>) {
+      p.x.resize(n);
+      p.v_x.resize(n);
+      for (long i = 0; i < n; ++i) {
+        const double x = e_.x(i);
+        p.x[i] = x - e_.width() * std::floor(x / e_.width());  // x runs free in dilute rows
+        p.v_x[i] = e_.vx(i);
+        p.v_z[i] = e_.vz(i);
+      }
+    } else {
+      for (long i = 0; i < n; ++i) p.v_z[i] = e_.v(i);
+    }
+    return p;
+  }
+
+ private:
+  mutable E e_;  // reading tallies credits a ride in progress (1D), which is not a change of state
+  double N_;
+};
+
+}  // namespace
+
+double SampleStream::default_interval(const Scene& s) {
+  if (s.boundary.type == BoundaryType::VibratingPlate) return s.boundary.period() / 16.0;
+  const double c = std::sqrt(s.dimension * s.initial_temperature / s.mass);
+  return c / s.gravity / 20.0;
+}
+
+SampleStream::SampleStream(const Scene& scene) : scene_(scene) {
+  if (scene.dimension == 2) engine_ = std::make_unique<EngineOf<Engine2D>>(scene);
+  else engine_ = std::make_unique<EngineOf<Engine1D>>(scene);
+  channels_.horizontal = scene.dimension == 2;
+  channels_.plate = scene.boundary.type == BoundaryType::VibratingPlate;
+  interval_ = scene.sample_interval > 0.0 ? scene.sample_interval : default_interval(scene);
+  last_ = static_cast<std::uint64_t>(std::floor(scene.duration / interval_ * (1.0 + 1e-15)));
+  engine_->advance_to(scene.warmup);
+  engine_->start_averaging();
+}
+
+SampleStream::~SampleStream() = default;
+SampleStream::SampleStream(SampleStream&&) noexcept = default;
+SampleStream& SampleStream::operator=(SampleStream&&) noexcept = default;
+
+bool SampleStream::done() const {
+  return next_ > last_ || engine_->stop_reason() != StopReason::None;
+}
+
+std::size_t SampleStream::produce(std::size_t max_samples, std::vector<Sample>& out) {
+  std::size_t n = 0;
+  while (n < max_samples && !done()) {
+    // t_k from the index, not by accumulation: no drift over 1e9 samples.
+    const double t = scene_.warmup + double(next_) * interval_;
+    if (!engine_->advance_to(t)) break;
+    out.push_back(engine_->sample());
+    out.back().t = t;
+    ++next_, ++n;
+  }
+  return n;
+}
+
+double SampleStream::time() const { return engine_->time(); }
+long long SampleStream::events() const { return engine_->events(); }
+long long SampleStream::collisions() const { return engine_->collisions(); }
+bool SampleStream::collapsed() const { return engine_->collapsed(); }
+std::string SampleStream::stop_reason() const { return to_string(engine_->stop_reason()); }
+double SampleStream::energy_residual() const { return engine_->energy_residual(); }
+ParticleStates SampleStream::particles() const { return engine_->particles(); }
+
+}  // namespace granular_langevin::core

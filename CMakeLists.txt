@@ -7,7 +7,9 @@ if(NOT CMAKE_BUILD_TYPE)
   set(CMAKE_BUILD_TYPE Release)  # the engine's tests run 1e8-event checks
 endif()
 
-find_package(catkin REQUIRED COMPONENTS roscpp std_msgs rosbag)
+set(ROS_COMPONENTS roscpp std_msgs rosbag rosgraph_msgs std_srvs visualization_msgs
+    diagnostic_msgs diagnostic_updater)
+find_package(catkin REQUIRED COMPONENTS ${ROS_COMPONENTS} message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
@@ -15,10 +17,15 @@ find_package(CLI11 REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 
+add_message_files(FILES
+  ComTelemetry.msg HorizontalTelemetry.msg PlateTelemetry.msg
+  SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg)
+generate_messages(DEPENDENCIES std_msgs)
+
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES granular_langevin_core
-  CATKIN_DEPENDS roscpp std_msgs rosbag
+  LIBRARIES granular_langevin_core granular_langevin_ros
+  CATKIN_DEPENDS ${ROS_COMPONENTS} message_runtime
 )
 
 # ---- ROS-free core: engine, boundaries, scenes, integrals (Eigen, yaml-cpp, pcg, json only) ----
@@ -35,9 +42,23 @@ target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen)
 target_compile_options(granular_langevin_core PRIVATE -Wall -Wextra)
 
-# ---- tools ----
+# ---- thin ROS wrappers: parameters, messages, publishers, bags ----
+add_library(granular_langevin_ros
+  src/ros/scene_params.cpp
+  src/ros/telemetry.cpp
+  src/ros/bag_writer.cpp
+  src/ros/simulator_node.cpp
+)
+target_include_directories(granular_langevin_ros PUBLIC include ${catkin_INCLUDE_DIRS})
+target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core ${catkin_LIBRARIES})
+add_dependencies(granular_langevin_ros ${PROJECT_NAME}_generate_messages_cpp)
+target_compile_options(granular_langevin_ros PRIVATE -Wall -Wextra)
+
+# ---- nodes and tools: mains of a few lines ----
+add_executable(simulator src/nodes/simulator.cpp)
+target_link_libraries(simulator granular_langevin_ros)
 add_executable(simulate src/tools/simulate.cpp)
-target_link_libraries(simulate granular_langevin_core CLI11::CLI11)
+target_link_libraries(simulate granular_langevin_ros CLI11::CLI11)
 
 find_package(benchmark QUIET)
 if(benchmark_FOUND)
@@ -45,7 +66,7 @@ if(benchmark_FOUND)
   target_link_libraries(bench_engine granular_langevin_core benchmark::benchmark)
 endif()
 
-install(TARGETS granular_langevin_core simulate
+install(TARGETS granular_langevin_core granular_langevin_ros simulator simulate
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -19,6 +19,13 @@
   <depend>eigen</depend>
   <depend>fftw3</depend>
   <depend>yaml-cpp</depend>
+  <depend>rosgraph_msgs</depend>
+  <depend>std_srvs</depend>
+  <depend>visualization_msgs</depend>
+  <depend>diagnostic_msgs</depend>
+  <depend>diagnostic_updater</depend>
+  <build_depend>message_generation</build_depend>
+  <exec_depend>message_runtime</exec_depend>
 
   <build_depend>nlohmann-json-dev</build_depend>
   <build_depend>libcli11-dev</build_depend>

@@ -127,4 +127,24 @@ std::string SampleStream::stop_reason() const { return to_string(engine_->stop_r
 double SampleStream::energy_residual() const { return engine_->energy_residual(); }
 ParticleStates SampleStream::particles() const { return engine_->particles(); }
 
+nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds) {
+  const Scene& s = stream.scene();
+  nlohmann::json j;
+  j["dimension"] = s.dimension;
+  j["N"] = s.N;
+  j["boundary"] = to_string(s.boundary.type);
+  j["seed"] = s.seed;
+  j["samples"] = stream.next_index();
+  j["sample_interval"] = stream.interval();
+  j["sim_time"] = stream.time();
+  j["events"] = stream.events();
+  j["collisions"] = stream.collisions();
+  j["wall_seconds"] = wall_seconds;
+  j["events_per_wall_second"] = wall_seconds > 0.0 ? double(stream.events()) / wall_seconds : 0.0;
+  j["collapsed"] = stream.collapsed();
+  j["stop_reason"] = stream.stop_reason();
+  j["energy_residual"] = stream.energy_residual();
+  return j;
+}
+
 }  // namespace granular_langevin::core

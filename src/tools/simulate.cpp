@@ -1,9 +1,18 @@
-// simulate SCENE.yaml [--duration T] [--seed S] [--json]: a batch run without a ROS master.
+// simulate SCENE.yaml [--duration T] [--seed S] [--json] [--bag OUT.bag]: a batch run without
+// a ROS master; with --bag, the sample stream is written to a bag instead of averaged.
 #include <CLI/CLI.hpp>
 
+#include <atomic>
+#include <csignal>
 #include <iostream>
 
 #include "granular_langevin/core/run.hpp"
+#include "granular_langevin/ros/bag_writer.hpp"
+
+namespace {
+std::atomic<bool> interrupted{false};
+extern "C" void on_signal(int) { interrupted.store(true); }
+}  // namespace
 
 int main(int argc, char** argv) {
   namespace core = granular_langevin::core;
@@ -12,11 +21,16 @@ int main(int argc, char** argv) {
   double duration = 0.0;
   long long seed = -1;
   bool json = false;
+  std::string bag;
+  std::size_t samples_per_message = 512;
   app.add_option("scene", scene_path, "scene YAML file")->required();
   app.add_option("--duration", duration, "averaged simulated time, overrides the scene's")
       ->check(CLI::PositiveNumber);
   app.add_option("--seed", seed, "random seed, overrides the scene's")->check(CLI::NonNegativeNumber);
   app.add_flag("--json", json, "print one JSON object");
+  app.add_option("--bag", bag, "write the sample stream to this bag (same topics as the node)");
+  app.add_option("--samples-per-message", samples_per_message, "samples per telemetry message")
+      ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
   CLI11_PARSE(app, argc, argv);
 
   core::Scene scene;
@@ -30,8 +44,15 @@ int main(int argc, char** argv) {
   if (seed >= 0) scene.seed = static_cast<std::uint64_t>(seed);
 
   try {
-    const core::RunSummary summary = core::run_scene(scene);
-    const auto j = core::to_json(summary);
+    nlohmann::json j;
+    if (!bag.empty()) {
+      // Ctrl-C stops the stream; the bag is closed and stays readable.
+      std::signal(SIGINT, on_signal);
+      std::signal(SIGTERM, on_signal);
+      j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message, interrupted);
+    } else {
+      j = core::to_json(core::run_scene(scene));
+    }
     if (json) {
       std::cout << j.dump() << "\n";
     } else {
@@ -40,6 +61,9 @@ int main(int argc, char** argv) {
   } catch (const core::SceneError& e) {
     std::cerr << "simulate: " << e.what() << "\n";
     return 2;
+  } catch (const std::exception& e) {  // e.g. a bag path that cannot be written
+    std::cerr << "simulate: " << e.what() << "\n";
+    return 1;
   }
   return 0;
 }

@@ -61,7 +61,8 @@ class ComIntegrals {
   double Z(double t) const;   // centre-of-mass height [length]
   double V(double t) const;   // centre-of-mass vertical velocity [length/time]
   double K(double t) const;   // total kinetic energy, O(1) from the state [energy]
-  double K_x(double t) const { return Kx_ + kx_sum_; }  // its horizontal part (2D) [energy]
+  // Its horizontal part (2D) [energy]: constant between pair collisions, so no t dependence.
+  double K_x(double /*t*/) const { return Kx_ + kx_sum_; }
   const ComMoments& moments() const { return moments_; }
   double shift() const { return shift_; }
 

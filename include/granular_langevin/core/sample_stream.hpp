@@ -4,6 +4,8 @@
 // the same scene and seed give the same samples whoever consumes them.
 #pragma once
 
+#include <nlohmann/json.hpp>
+
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -73,5 +75,9 @@ class SampleStream {
   double interval_ = 0.0;
   std::uint64_t next_ = 0, last_ = 0;
 };
+
+// What a streamed run did: scene identity, samples, events, stop, audit; wall_seconds is the
+// caller's measure of the streaming time.
+nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds);
 
 }  // namespace granular_langevin::core

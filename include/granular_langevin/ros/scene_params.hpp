@@ -1,0 +1,24 @@
+// Scene from ROS parameters: the private parameter ~scene (a YAML file), its keys in the private
+// namespace, or both (private keys override the file's). Everything goes through the core's
+// one validator, so a bad value gets the same message as in a scene file.
+#pragma once
+
+#include <ros/node_handle.h>
+
+#include <set>
+#include <string>
+
+#include "granular_langevin/core/scene.hpp"
+
+namespace granular_langevin::ros_wrappers {
+
+// Throws core::SceneError naming the key and the allowed range. `node_keys` are the node's own
+// private parameters, which are not scene keys.
+core::Scene load_scene_from_params(const ros::NodeHandle& private_nh,
+                                   const std::set<std::string>& node_keys);
+
+// A node parameter that must be a finite number in [lo, hi]; throws core::SceneError naming it.
+double number_param(const ros::NodeHandle& private_nh, const std::string& key, double fallback,
+                    double lo, double hi);
+
+}  // namespace granular_langevin::ros_wrappers

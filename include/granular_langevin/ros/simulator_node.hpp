@@ -1,0 +1,69 @@
+// The simulator node: streams a scene's sample stream as ROS messages, with /clock in
+// simulated time, pacing (real_time_factor), status and diagnostics, particle states and RViz
+// markers (only while someone subscribes), and pause / resume / reset services. The physics is
+// the core library's; this class only moves its output onto topics.
+#pragma once
+
+#include <diagnostic_updater/diagnostic_updater.h>
+#include <ros/ros.h>
+#include <std_srvs/Trigger.h>
+
+#include <chrono>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "granular_langevin/core/sample_stream.hpp"
+
+namespace granular_langevin::ros_wrappers {
+
+class SimulatorNode {
+ public:
+  // Reads and validates every parameter; throws core::SceneError naming the bad one.
+  SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  // Streams until the scene's end, Ctrl-C or a stop of the engine; returns the exit status.
+  int run();
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  void wait_for_subscribers();
+  void publish_batch();
+  void publish_clock(double t, bool force);
+  void publish_status(bool force);
+  void publish_states();
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
+  std::string summary_json() const;
+  bool pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool resume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  bool reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  double wall_since(Clock::time_point t0) const;
+
+  ros::NodeHandle nh_, pnh_;
+  core::Scene scene_;
+  std::unique_ptr<core::SampleStream> stream_;
+
+  // Node parameters (validated in the constructor).
+  double real_time_factor_;   // simulated seconds per wall second; 0 = as fast as possible
+  std::size_t samples_per_message_;
+  double status_period_;      // wall seconds between status messages
+  double states_period_;      // wall seconds between particle-state messages
+  int wait_subscribers_;      // wait for this many telemetry subscribers before streaming
+  double wait_timeout_;       // [wall s]
+  std::string summary_file_;  // write the final summary JSON here (optional)
+
+  ros::Publisher com_pub_, horizontal_pub_, plate_pub_, status_pub_, plate_status_pub_;
+  ros::Publisher particles_pub_, markers_pub_, clock_pub_;
+  ros::ServiceServer pause_srv_, resume_srv_, reset_srv_;
+  diagnostic_updater::Updater updater_;
+
+  std::vector<core::Sample> batch_;
+  std::uint64_t batch_first_ = 0;
+  core::Sample last_sample_;
+  bool paused_ = false;
+  Clock::time_point wall_start_, last_clock_, last_status_, last_states_, last_telemetry_;
+  double sim_start_ = 0.0;       // simulated time when streaming (re)started [time]
+  double paused_wall_ = 0.0;     // wall seconds spent paused (excluded from pacing)
+  std::uint64_t messages_ = 0;
+};
+
+}  // namespace granular_langevin::ros_wrappers

@@ -1,0 +1,35 @@
+// Sample stream <-> ROS messages, and the topic names, shared by the simulator node, the rosbag
+// writer of `simulate --bag` and the analyzer: one conversion, so live, recorded and replayed
+// data are the same bytes.
+#pragma once
+
+#include <optional>
+#include <vector>
+
+#include "granular_langevin/ComTelemetry.h"
+#include "granular_langevin/HorizontalTelemetry.h"
+#include "granular_langevin/PlateTelemetry.h"
+#include "granular_langevin/core/sample_stream.hpp"
+
+namespace granular_langevin::ros_wrappers {
+
+// Relative names: they resolve in the simulator's namespace ("/telemetry/com" at the root).
+inline constexpr const char* kComTopic = "telemetry/com";
+inline constexpr const char* kHorizontalTopic = "telemetry/horizontal";  // 2D scenes only
+inline constexpr const char* kPlateTopic = "telemetry/plate";            // plate scenes only
+inline constexpr const char* kStatusTopic = "status";
+inline constexpr const char* kPlateStatusTopic = "status/plate";         // plate scenes only
+inline constexpr const char* kParticlesTopic = "particles";
+inline constexpr const char* kMarkersTopic = "markers";
+
+// One batch of samples as the messages of its scene's channels (stamps: simulated time of the
+// last sample). `first` is the stream index of samples[0].
+struct TelemetryBatch {
+  ComTelemetry com;
+  std::optional<HorizontalTelemetry> horizontal;
+  std::optional<PlateTelemetry> plate;
+};
+TelemetryBatch to_messages(const std::vector<core::Sample>& samples, std::uint64_t first,
+                           double interval, core::SampleChannels channels);
+
+}  // namespace granular_langevin::ros_wrappers

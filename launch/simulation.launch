@@ -1,0 +1,31 @@
+<!-- Simulator (+ analyzer once it exists) for one scene; included by vibrated_1d.launch and
+     thermal_2d.launch, which only choose the default scene. -->
+<launch>
+  <arg name="scene"/>
+  <arg name="duration" default=""/>          <!-- averaged simulated time; "" = the scene's -->
+  <arg name="seed" default=""/>              <!-- "" = the scene's -->
+  <arg name="real_time_factor" default="0"/> <!-- 0 = as fast as possible, 1 = real time -->
+  <arg name="record" default="false"/>
+  <arg name="bag" default="/tmp/granular_langevin.bag"/>
+  <arg name="rviz" default="false"/>
+  <arg name="summary_file" default=""/>
+
+  <!-- Simulated time everywhere, set before any node starts; the simulator publishes /clock. -->
+  <param name="/use_sim_time" value="true"/>
+
+  <node pkg="granular_langevin" type="simulator" name="simulator" output="screen" required="true">
+    <param name="scene" value="$(arg scene)"/>
+    <param name="duration" value="$(arg duration)" type="double" unless="$(eval arg('duration') == '')"/>
+    <param name="seed" value="$(arg seed)" type="int" unless="$(eval arg('seed') == '')"/>
+    <param name="real_time_factor" value="$(arg real_time_factor)" type="double"/>
+    <param name="summary_file" value="$(arg summary_file)"/>
+    <!-- When recording, stream only once the recorder listens: the bag gets every sample. -->
+    <param name="wait_for_subscribers" value="1" if="$(arg record)"/>
+  </node>
+
+  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="screen"
+        args="-O $(arg bag) /telemetry/com /telemetry/horizontal /telemetry/plate /status /status/plate"/>
+
+  <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
+        args="-d $(find granular_langevin)/config/rviz/granular.rviz"/>
+</launch>

@@ -1,0 +1,13 @@
+<!-- 2D disks on a thermal wall (default: the paper's Fig. 6 scene).
+     roslaunch granular_langevin thermal_2d.launch [scene:=...] [duration:=T] [record:=true bag:=OUT.bag] [rviz:=true] -->
+<launch>
+  <arg name="scene" default="$(find granular_langevin)/config/scenes/thermal_2d_fig6.yaml"/>
+  <arg name="duration" default=""/>
+  <arg name="seed" default=""/>
+  <arg name="real_time_factor" default="0"/>
+  <arg name="record" default="false"/>
+  <arg name="bag" default="/tmp/granular_langevin.bag"/>
+  <arg name="rviz" default="false"/>
+  <arg name="summary_file" default=""/>
+  <include file="$(find granular_langevin)/launch/simulation.launch" pass_all_args="true"/>
+</launch>

@@ -1,0 +1,13 @@
+<!-- 1D rods on a vibrating plate (default: the paper's Fig. 3 scene).
+     roslaunch granular_langevin vibrated_1d.launch [scene:=...] [duration:=T] [record:=true bag:=OUT.bag] [rviz:=true] -->
+<launch>
+  <arg name="scene" default="$(find granular_langevin)/config/scenes/vibrated_1d_fig3.yaml"/>
+  <arg name="duration" default=""/>
+  <arg name="seed" default=""/>
+  <arg name="real_time_factor" default="0"/>
+  <arg name="record" default="false"/>
+  <arg name="bag" default="/tmp/granular_langevin.bag"/>
+  <arg name="rviz" default="false"/>
+  <arg name="summary_file" default=""/>
+  <include file="$(find granular_langevin)/launch/simulation.launch" pass_all_args="true"/>
+</launch>

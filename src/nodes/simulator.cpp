@@ -1,0 +1,15 @@
+// rosrun granular_langevin simulator _scene:=SCENE.yaml [_real_time_factor:=1] ...
+#include <ros/ros.h>
+
+#include "granular_langevin/ros/simulator_node.hpp"
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "simulator");
+  try {
+    granular_langevin::ros_wrappers::SimulatorNode node{ros::NodeHandle(), ros::NodeHandle("~")};
+    return node.run();
+  } catch (const granular_langevin::core::SceneError& e) {
+    ROS_FATAL("%s", e.what());  // names the parameter and its allowed range
+    return 2;
+  }
+}

@@ -1,0 +1,274 @@
+#include "granular_langevin/ros/simulator_node.hpp"
+
+#include <nlohmann/json.hpp>
+#include <rosgraph_msgs/Clock.h>
+#include <visualization_msgs/MarkerArray.h>
+
+#include <algorithm>
+#include <fstream>
+#include <thread>
+
+#include "granular_langevin/ParticleStates1D.h"
+#include "granular_langevin/ParticleStates2D.h"
+#include "granular_langevin/PlateStatus.h"
+#include "granular_langevin/SimStatus.h"
+#include "granular_langevin/ros/scene_params.hpp"
+#include "granular_langevin/ros/telemetry.hpp"
+
+namespace granular_langevin::ros_wrappers {
+
+namespace {
+constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr double kClockPeriod = 1e-3;      // /clock at most every wall millisecond
+constexpr double kTelemetryLatency = 0.05; // a partial batch goes out after 50 wall ms
+constexpr double kPaceSlice = 0.01;        // paced runs simulate ~10 wall ms per loop
+const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
+                                         "states_rate", "wait_for_subscribers", "wait_timeout",
+                                         "summary_file", "diagnostic_period"};
+}  // namespace
+
+SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
+    : nh_(nh), pnh_(private_nh), scene_(load_scene_from_params(private_nh, kNodeKeys)),
+      updater_(nh, private_nh) {
+  real_time_factor_ = number_param(pnh_, "real_time_factor", 0.0, 0.0, 1e12);
+  samples_per_message_ = static_cast<std::size_t>(number_param(pnh_, "samples_per_message", 512, 1, 1e6));
+  status_period_ = 1.0 / number_param(pnh_, "status_rate", 20.0, 10.0, 100.0);
+  states_period_ = 1.0 / number_param(pnh_, "states_rate", 10.0, 0.01, 1000.0);
+  wait_subscribers_ = static_cast<int>(number_param(pnh_, "wait_for_subscribers", 0, 0, 1000));
+  wait_timeout_ = number_param(pnh_, "wait_timeout", 30.0, 0.0, 3600.0);
+  pnh_.param<std::string>("summary_file", summary_file_, "");
+
+  stream_ = std::make_unique<core::SampleStream>(scene_);
+  const core::SampleChannels ch = stream_->channels();
+  const uint32_t queue = 1000;  // ~5e5 samples in flight: a consumer at full speed loses nothing
+  com_pub_ = nh_.advertise<ComTelemetry>(kComTopic, queue);
+  if (ch.horizontal) horizontal_pub_ = nh_.advertise<HorizontalTelemetry>(kHorizontalTopic, queue);
+  if (ch.plate) {
+    plate_pub_ = nh_.advertise<PlateTelemetry>(kPlateTopic, queue);
+    plate_status_pub_ = nh_.advertise<PlateStatus>(kPlateStatusTopic, 10);
+  }
+  status_pub_ = nh_.advertise<SimStatus>(kStatusTopic, 10);
+  if (scene_.dimension == 2) particles_pub_ = nh_.advertise<ParticleStates2D>(kParticlesTopic, 2);
+  else particles_pub_ = nh_.advertise<ParticleStates1D>(kParticlesTopic, 2);
+  markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 2);
+  clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  pause_srv_ = pnh_.advertiseService("pause", &SimulatorNode::pause, this);
+  resume_srv_ = pnh_.advertiseService("resume", &SimulatorNode::resume, this);
+  reset_srv_ = pnh_.advertiseService("reset", &SimulatorNode::reset, this);
+  updater_.setHardwareID("granular_langevin " + std::string(core::to_string(scene_.boundary.type)));
+  updater_.add("simulator", this, &SimulatorNode::diagnose);
+}
+
+double SimulatorNode::wall_since(Clock::time_point t0) const {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+void SimulatorNode::wait_for_subscribers() {
+  if (wait_subscribers_ <= 0) return;
+  const auto t0 = Clock::now();
+  const auto ready = [&] {
+    const auto n = static_cast<uint32_t>(wait_subscribers_);
+    return com_pub_.getNumSubscribers() >= n &&
+           (!horizontal_pub_ || horizontal_pub_.getNumSubscribers() >= n) &&
+           (!plate_pub_ || plate_pub_.getNumSubscribers() >= n);
+  };
+  while (ros::ok() && !ready() && wall_since(t0) < wait_timeout_) {
+    publish_clock(stream_->time(), true);
+    ros::spinOnce();
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  if (!ready()) ROS_WARN("simulator: starting without %d telemetry subscriber(s) after %.0f s",
+                         wait_subscribers_, wait_timeout_);
+}
+
+int SimulatorNode::run() {
+  wait_for_subscribers();
+  wall_start_ = last_telemetry_ = Clock::now();
+  last_clock_ = last_status_ = last_states_ = wall_start_ - std::chrono::hours(1);
+  sim_start_ = stream_->time();
+  ROS_INFO("simulator: %s, N = %ld, %gD, %llu samples every %g", core::to_string(scene_.boundary.type),
+           scene_.N, double(scene_.dimension), static_cast<unsigned long long>(stream_->last_index() + 1),
+           stream_->interval());
+  while (ros::ok() && !stream_->done()) {
+    ros::spinOnce();
+    if (paused_) {
+      const auto t0 = Clock::now();
+      publish_status(false);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      paused_wall_ += wall_since(t0);
+      continue;
+    }
+    std::size_t chunk = samples_per_message_ - batch_.size();
+    if (real_time_factor_ > 0.0)
+      chunk = std::min<std::size_t>(chunk, std::max(1.0, real_time_factor_ * kPaceSlice / stream_->interval()));
+    if (batch_.empty()) batch_first_ = stream_->next_index();
+    stream_->produce(chunk, batch_);
+    if (!batch_.empty()) last_sample_ = batch_.back();
+    if (batch_.size() >= samples_per_message_ || wall_since(last_telemetry_) > kTelemetryLatency ||
+        stream_->done())
+      publish_batch();
+    publish_clock(stream_->time(), false);
+    publish_status(false);
+    publish_states();
+    if (real_time_factor_ > 0.0) {
+      // Pace: simulated time elapsed / rtf is where the wall clock should be.
+      const double due = (stream_->time() - sim_start_) / real_time_factor_ + paused_wall_;
+      const double ahead = due - wall_since(wall_start_);
+      if (ahead > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(ahead));
+    }
+  }
+  publish_batch();
+  publish_clock(stream_->time(), true);
+  publish_status(true);
+  const std::string summary = summary_json();
+  ROS_INFO("simulator: done: %s", summary.c_str());
+  if (!summary_file_.empty()) std::ofstream(summary_file_) << summary << "\n";
+  ros::Duration(0.2).sleep();  // let the last messages leave before the publishers close
+  return 0;
+}
+
+void SimulatorNode::publish_batch() {
+  if (batch_.empty()) return;
+  last_telemetry_ = Clock::now();
+  // No work for topics nobody subscribes to: the samples are counted, no message is built.
+  if (com_pub_.getNumSubscribers() > 0 || (plate_pub_ && plate_pub_.getNumSubscribers() > 0) ||
+      (horizontal_pub_ && horizontal_pub_.getNumSubscribers() > 0)) {
+    TelemetryBatch b = to_messages(batch_, batch_first_, stream_->interval(), stream_->channels());
+    com_pub_.publish(b.com);
+    if (b.horizontal) horizontal_pub_.publish(*b.horizontal);
+    if (b.plate) plate_pub_.publish(*b.plate);
+    ++messages_;
+  }
+  batch_.clear();
+}
+
+void SimulatorNode::publish_clock(double t, bool force) {
+  if (!force && wall_since(last_clock_) < kClockPeriod) return;
+  last_clock_ = Clock::now();
+  rosgraph_msgs::Clock c;
+  c.clock = ros::Time(t);
+  clock_pub_.publish(c);
+}
+
+void SimulatorNode::publish_status(bool force) {
+  if (!force && wall_since(last_status_) < status_period_) return;
+  last_status_ = Clock::now();
+  const double wall = std::max(1e-9, wall_since(wall_start_) - paused_wall_);
+  SimStatus s;
+  s.header.stamp = ros::Time(stream_->time());
+  s.sim_time = stream_->time();
+  s.Z = last_sample_.Z;
+  s.V_z = last_sample_.V_z;
+  s.E_K = last_sample_.E_K;
+  s.real_time_factor = (stream_->time() - sim_start_) / wall;
+  s.events_per_second = double(stream_->events()) / wall;
+  s.energy_residual = stream_->energy_residual();
+  s.collapsed = stream_->collapsed();
+  s.paused = paused_;
+  s.events = static_cast<uint64_t>(stream_->events());
+  s.samples = stream_->next_index();
+  s.wall_seconds = wall;
+  status_pub_.publish(s);
+  if (plate_status_pub_) {
+    PlateStatus p;
+    p.header = s.header;
+    p.phase = last_sample_.plate_phase;
+    p.work = last_sample_.plate_work;
+    const double streamed = last_sample_.t - scene_.warmup;
+    p.power = streamed > 0.0 ? p.work / streamed : 0.0;
+    plate_status_pub_.publish(p);
+  }
+  updater_.force_update();
+}
+
+void SimulatorNode::publish_states() {
+  const bool states = particles_pub_.getNumSubscribers() > 0;
+  const bool markers = markers_pub_.getNumSubscribers() > 0;
+  if ((!states && !markers) || wall_since(last_states_) < states_period_) return;
+  last_states_ = Clock::now();
+  const core::ParticleStates p = stream_->particles();
+  const ros::Time stamp(p.t);
+  if (states && scene_.dimension == 2) {
+    ParticleStates2D m;
+    m.header.stamp = stamp;
+    m.width = scene_.width;
+    m.x = p.x, m.z = p.z, m.v_x = p.v_x, m.v_z = p.v_z;
+    particles_pub_.publish(m);
+  } else if (states) {
+    ParticleStates1D m;
+    m.header.stamp = stamp;
+    m.z = p.z, m.v_z = p.v_z;
+    particles_pub_.publish(m);
+  }
+  if (markers) {
+    visualization_msgs::Marker m;
+    m.header.stamp = stamp;
+    m.header.frame_id = "granular";
+    m.ns = "particles";
+    m.type = visualization_msgs::Marker::SPHERE_LIST;
+    m.action = visualization_msgs::Marker::ADD;
+    m.pose.orientation.w = 1.0;
+    m.scale.x = m.scale.y = m.scale.z = scene_.diameter;
+    m.color.r = 0.9, m.color.g = 0.6, m.color.b = 0.1, m.color.a = 1.0;
+    m.points.resize(p.z.size());
+    for (std::size_t i = 0; i < p.z.size(); ++i) {
+      m.points[i].x = p.x.empty() ? 0.0 : p.x[i];
+      m.points[i].z = p.z[i];
+    }
+    visualization_msgs::MarkerArray a;
+    a.markers.push_back(m);
+    markers_pub_.publish(a);
+  }
+}
+
+void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  const double wall = std::max(1e-9, wall_since(wall_start_) - paused_wall_);
+  const double residual = stream_->energy_residual();
+  if (stream_->collapsed()) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "inelastic collapse: stopped");
+  else if (std::abs(residual) > 1e-9) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "energy audit off");
+  else if (paused_) status.summary(diagnostic_msgs::DiagnosticStatus::OK, "paused");
+  else status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
+  status.add("real_time_factor", (stream_->time() - sim_start_) / wall);
+  status.add("events_per_second", double(stream_->events()) / wall);
+  status.add("energy_residual", residual);
+  status.add("collapsed", stream_->collapsed());
+  status.add("sim_time", stream_->time());
+  status.add("samples", stream_->next_index());
+}
+
+std::string SimulatorNode::summary_json() const {
+  const double wall = std::max(1e-9, wall_since(wall_start_) - paused_wall_);
+  nlohmann::json j = core::stream_summary(*stream_, wall);
+  j["real_time_factor"] = (stream_->time() - sim_start_) / wall;
+  j["telemetry_messages"] = messages_;
+  return j.dump();
+}
+
+bool SimulatorNode::pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  res.success = !paused_;
+  res.message = paused_ ? "already paused" : "paused";
+  paused_ = true;
+  return true;
+}
+
+bool SimulatorNode::resume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  res.success = paused_;
+  res.message = paused_ ? "resumed" : "not paused";
+  paused_ = false;
+  return true;
+}
+
+bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
+  // The same scene and seed from the start: sample indices restart at 0 (consumers see
+  // first_sample go back) and /clock jumps back to the end of the warm-up.
+  publish_batch();
+  stream_ = std::make_unique<core::SampleStream>(scene_);
+  sim_start_ = stream_->time();
+  wall_start_ = Clock::now();
+  paused_wall_ = 0.0;
+  res.success = true;
+  res.message = "reset to the end of the warm-up";
+  return true;
+}
+
+}  // namespace granular_langevin::ros_wrappers

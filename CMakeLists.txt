@@ -86,4 +86,10 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_core granular_langevin_core gtest_main)
   add_dependencies(test_core simulate)
   target_compile_definitions(test_core PRIVATE SIMULATE_EXE="$<TARGET_FILE:simulate>")
+
+  # ---- rostests: the nodes over a real roscore ----
+  find_package(rostest REQUIRED)
+  add_rostest(test/ros/telemetry.test DEPENDENCIES simulator)
+  add_rostest(test/ros/scene_topics.test DEPENDENCIES simulator)
+  add_rostest(test/ros/cli.test DEPENDENCIES simulator simulate)
 endif()

@@ -5,8 +5,11 @@
 
 int main(int argc, char** argv) {
   ros::init(argc, argv, "simulator");
+  // Held outside the try: if the node's constructor throws, its handles go, and the last handle
+  // going shuts roscpp down, which would swallow the ROS_FATAL below.
+  ros::NodeHandle nh, private_nh("~");
   try {
-    granular_langevin::ros_wrappers::SimulatorNode node{ros::NodeHandle(), ros::NodeHandle("~")};
+    granular_langevin::ros_wrappers::SimulatorNode node{nh, private_nh};
     return node.run();
   } catch (const granular_langevin::core::SceneError& e) {
     ROS_FATAL("%s", e.what());  // names the parameter and its allowed range

@@ -123,7 +123,8 @@ int SimulatorNode::run() {
   const std::string summary = summary_json();
   ROS_INFO("simulator: done: %s", summary.c_str());
   if (!summary_file_.empty()) std::ofstream(summary_file_) << summary << "\n";
-  ros::Duration(0.2).sleep();  // let the last messages leave before the publishers close
+  // Wall time: this node is the clock, so a sleep in simulated time would never end.
+  ros::WallDuration(0.2).sleep();  // let the last messages leave before the publishers close
   return 0;
 }
 

@@ -1,0 +1,114 @@
+#!/usr/bin/python3
+"""Determinism and failure behaviour through the real commands: a roslaunch with record:=true
+yields the same telemetry, sample for sample, as `simulate --bag`; Ctrl-C leaves readable bags;
+bad parameters make the node exit non-zero naming the key."""
+import json
+import os
+import signal
+import subprocess
+import tempfile
+import time
+import unittest
+
+import rosbag
+import rospy
+import rostest
+
+TOPICS = ["/telemetry/com", "/telemetry/plate", "/telemetry/horizontal"]
+FIELDS = {"/telemetry/com": ["Z", "V_z", "E_K"], "/telemetry/plate": ["phase", "work"],
+          "/telemetry/horizontal": ["E_K_x"]}
+
+
+def read_samples(path):
+    """Every channel of a bag's telemetry as flat lists, checking that indices are contiguous."""
+    out = {}
+    with rosbag.Bag(path) as bag:
+        nxt = {}
+        for topic, msg, _ in bag.read_messages(topics=TOPICS):
+            first = msg.first_sample
+            assert first == nxt.get(topic, 0), "%s: gap before sample %d" % (topic, first)
+            for f in FIELDS[topic]:
+                out.setdefault(topic + "/" + f, []).extend(getattr(msg, f))
+            nxt[topic] = first + len(getattr(msg, FIELDS[topic][0]))
+    return out
+
+
+def scene(name):
+    return os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes", name)
+
+
+class Cli(unittest.TestCase):
+    def setUp(self):
+        self.tmp = tempfile.mkdtemp(prefix="gl_cli_")
+
+    def launch_recorded(self, launch, duration, bag):
+        return subprocess.run(["roslaunch", "granular_langevin", launch, "duration:=%g" % duration,
+                               "record:=true", "bag:=" + bag], stdout=subprocess.PIPE,
+                              stderr=subprocess.STDOUT, timeout=240, text=True)
+
+    def simulate_bag(self, scene_file, duration, bag):
+        r = subprocess.run(["rosrun", "granular_langevin", "simulate", scene_file, "--duration",
+                            "%g" % duration, "--bag", bag, "--json"], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, timeout=240, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        return json.loads(r.stdout)
+
+    def check_same(self, launch, scene_file, duration, channels):
+        live, direct = os.path.join(self.tmp, "live.bag"), os.path.join(self.tmp, "direct.bag")
+        r = self.launch_recorded(launch, duration, live)
+        self.assertTrue(os.path.isfile(live), r.stdout[-3000:])
+        summary = self.simulate_bag(scene_file, duration, direct)
+        a, b = read_samples(live), read_samples(direct)
+        self.assertEqual(sorted(a), sorted(channels))
+        self.assertEqual(sorted(a), sorted(b))
+        for key in a:
+            self.assertEqual(len(a[key]), summary["samples"], key)
+            self.assertEqual(a[key], b[key], key)  # bit for bit
+
+    def test_recorded_launch_equals_simulate_bag_1d_plate(self):
+        self.check_same("vibrated_1d.launch", scene("vibrated_1d_fig3.yaml"), 2e4,
+                        ["/telemetry/com/Z", "/telemetry/com/V_z", "/telemetry/com/E_K",
+                         "/telemetry/plate/phase", "/telemetry/plate/work"])
+
+    def test_recorded_launch_equals_simulate_bag_2d_thermal(self):
+        self.check_same("thermal_2d.launch", scene("thermal_2d_fig6.yaml"), 2e3,
+                        ["/telemetry/com/Z", "/telemetry/com/V_z", "/telemetry/com/E_K",
+                         "/telemetry/horizontal/E_K_x"])
+
+    def test_ctrl_c_leaves_readable_bags(self):
+        direct = os.path.join(self.tmp, "interrupted.bag")
+        p = subprocess.Popen(["rosrun", "granular_langevin", "simulate", scene("vibrated_1d_fig3.yaml"),
+                              "--duration", "1e9", "--bag", direct, "--json"],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        time.sleep(3.0)
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=60)
+        self.assertEqual(p.returncode, 0, err)
+        self.assertTrue(json.loads(out)["interrupted"])
+        self.assertGreater(len(read_samples(direct)["/telemetry/com/Z"]), 1000)
+
+        live = os.path.join(self.tmp, "live_interrupted.bag")
+        p = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=1e9",
+                              "real_time_factor:=1e4", "record:=true", "bag:=" + live],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        time.sleep(8.0)
+        p.send_signal(signal.SIGINT)
+        p.wait(timeout=60)
+        self.assertTrue(os.path.isfile(live), os.listdir(self.tmp))  # closed, not .active
+        self.assertGreater(len(read_samples(live)["/telemetry/com/Z"]), 100)
+
+    def test_bad_parameters_exit_non_zero_naming_the_key(self):
+        cases = [("_restitution:=1.5", "restitution"), ("_real_time_factor:=-1", "real_time_factor"),
+                 ("_N:=0", "N"), ("_scene:=/nonexistent.yaml", "scene"), ("_speed:=3", "speed")]
+        for k, (arg, key) in enumerate(cases):
+            r = subprocess.run(["rosrun", "granular_langevin", "simulator", "__name:=bad%d" % k,
+                                "_scene:=" + scene("vibrated_1d_fig3.yaml"), arg],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
+            self.assertNotEqual(r.returncode, 0, arg)
+            self.assertIn(key, r.stdout, arg)
+            self.assertIn("FATAL", r.stdout, arg)
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_cli")
+    rostest.rosrun("granular_langevin", "cli", Cli)

@@ -1,0 +1,54 @@
+#!/usr/bin/python3
+"""What a thermal-wall 2D scene publishes: no plate topics, an x channel, 2D particle states,
+markers only on request; the pause / resume services; the status rate is checked by hztest."""
+import threading
+import unittest
+
+import rospy
+import rostest
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import MarkerArray
+
+from granular_langevin.msg import HorizontalTelemetry, ParticleStates2D, SimStatus
+
+
+class SceneTopics(unittest.TestCase):
+    def test_thermal_2d_scene_leaves_out_the_plate(self):
+        rospy.wait_for_message("/status", SimStatus, timeout=60.0)
+        topics = dict(rospy.get_published_topics())
+        self.assertNotIn("/telemetry/plate", topics)
+        self.assertNotIn("/status/plate", topics)
+        self.assertEqual(topics.get("/telemetry/horizontal"), "granular_langevin/HorizontalTelemetry")
+        self.assertEqual(topics.get("/particles"), "granular_langevin/ParticleStates2D")
+
+    def test_2d_states_and_markers(self):
+        states = rospy.wait_for_message("/particles", ParticleStates2D, timeout=60.0)
+        self.assertEqual(len(states.x), 200)
+        self.assertTrue(all(0.0 <= x < states.width for x in states.x))
+        self.assertTrue(all(z >= 0.5 - 1e-9 for z in states.z))  # above the wall
+        markers = rospy.wait_for_message("/markers", MarkerArray, timeout=60.0)
+        self.assertEqual(len(markers.markers[0].points), 200)
+        h = rospy.wait_for_message("/telemetry/horizontal", HorizontalTelemetry, timeout=60.0)
+        self.assertGreater(len(h.E_K_x), 0)
+
+    def test_pause_stops_simulated_time_and_resume_restarts_it(self):
+        rospy.wait_for_service("/simulator/pause", timeout=60.0)
+        pause = rospy.ServiceProxy("/simulator/pause", Trigger)
+        resume = rospy.ServiceProxy("/simulator/resume", Trigger)
+        self.assertTrue(pause().success)
+        threading.Event().wait(0.3)
+        a = rospy.wait_for_message("/status", SimStatus, timeout=10.0)
+        threading.Event().wait(0.5)
+        b = rospy.wait_for_message("/status", SimStatus, timeout=10.0)
+        self.assertTrue(a.paused and b.paused)
+        self.assertEqual(a.sim_time, b.sim_time)
+        self.assertTrue(resume().success)
+        threading.Event().wait(0.5)
+        c = rospy.wait_for_message("/status", SimStatus, timeout=10.0)
+        self.assertFalse(c.paused)
+        self.assertGreater(c.sim_time, b.sim_time)
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_scene_topics")
+    rostest.rosrun("granular_langevin", "scene_topics", SceneTopics)

@@ -24,7 +24,7 @@ generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES granular_langevin_core granular_langevin_ros
+  LIBRARIES granular_langevin_core granular_langevin_analysis granular_langevin_ros
   CATKIN_DEPENDS ${ROS_COMPONENTS} message_runtime
 )
 
@@ -42,6 +42,17 @@ target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen)
 target_compile_options(granular_langevin_core PRIVATE -Wall -Wextra)
 
+# ---- ROS-free analysis: spectra, Langevin model, Whittle fits, estimators (FFTW, Eigen) ----
+add_library(granular_langevin_analysis
+  src/analysis/langevin.cpp
+  src/analysis/periodogram.cpp
+  src/analysis/whittle.cpp
+  src/analysis/record_analysis.cpp
+)
+target_include_directories(granular_langevin_analysis PUBLIC include)
+target_link_libraries(granular_langevin_analysis PUBLIC granular_langevin_core PkgConfig::FFTW3 Eigen3::Eigen)
+target_compile_options(granular_langevin_analysis PRIVATE -Wall -Wextra)
+
 # ---- thin ROS wrappers: parameters, messages, publishers, bags ----
 add_library(granular_langevin_ros
   src/ros/scene_params.cpp
@@ -50,7 +61,7 @@ add_library(granular_langevin_ros
   src/ros/simulator_node.cpp
 )
 target_include_directories(granular_langevin_ros PUBLIC include ${catkin_INCLUDE_DIRS})
-target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core ${catkin_LIBRARIES})
+target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core granular_langevin_analysis ${catkin_LIBRARIES})
 add_dependencies(granular_langevin_ros ${PROJECT_NAME}_generate_messages_cpp)
 target_compile_options(granular_langevin_ros PRIVATE -Wall -Wextra)
 
@@ -66,7 +77,7 @@ if(benchmark_FOUND)
   target_link_libraries(bench_engine granular_langevin_core benchmark::benchmark)
 endif()
 
-install(TARGETS granular_langevin_core granular_langevin_ros simulator simulate
+install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros simulator simulate
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
@@ -86,6 +97,9 @@ if(CATKIN_ENABLE_TESTING)
   target_link_libraries(test_core granular_langevin_core gtest_main)
   add_dependencies(test_core simulate)
   target_compile_definitions(test_core PRIVATE SIMULATE_EXE="$<TARGET_FILE:simulate>")
+
+  catkin_add_gtest(test_analysis test/analysis/test_analysis.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  target_link_libraries(test_analysis granular_langevin_analysis gtest_main)
 
   # ---- rostests: the nodes over a real roscore ----
   find_package(rostest REQUIRED)

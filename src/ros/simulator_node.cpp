@@ -86,6 +86,7 @@ int SimulatorNode::run() {
   wall_start_ = last_telemetry_ = Clock::now();
   last_clock_ = last_status_ = last_states_ = wall_start_ - std::chrono::hours(1);
   sim_start_ = stream_->time();
+  events_start_ = stream_->events();
   ROS_INFO("simulator: %s, N = %ld, %gD, %llu samples every %g", core::to_string(scene_.boundary.type),
            scene_.N, double(scene_.dimension), static_cast<unsigned long long>(stream_->last_index() + 1),
            stream_->interval());
@@ -162,7 +163,7 @@ void SimulatorNode::publish_status(bool force) {
   s.V_z = last_sample_.V_z;
   s.E_K = last_sample_.E_K;
   s.real_time_factor = (stream_->time() - sim_start_) / wall;
-  s.events_per_second = double(stream_->events()) / wall;
+  s.events_per_second = double(stream_->events() - events_start_) / wall;
   s.energy_residual = stream_->energy_residual();
   s.collapsed = stream_->collapsed();
   s.paused = paused_;
@@ -230,7 +231,7 @@ void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   else if (paused_) status.summary(diagnostic_msgs::DiagnosticStatus::OK, "paused");
   else status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
   status.add("real_time_factor", (stream_->time() - sim_start_) / wall);
-  status.add("events_per_second", double(stream_->events()) / wall);
+  status.add("events_per_second", double(stream_->events() - events_start_) / wall);
   status.add("energy_residual", residual);
   status.add("collapsed", stream_->collapsed());
   status.add("sim_time", stream_->time());
@@ -240,6 +241,8 @@ void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
 std::string SimulatorNode::summary_json() const {
   const double wall = std::max(1e-9, wall_since(wall_start_) - paused_wall_);
   nlohmann::json j = core::stream_summary(*stream_, wall);
+  // Rates over the streamed part only (the warm-up ran before the clock started).
+  j["events_per_wall_second"] = double(stream_->events() - events_start_) / wall;
   j["real_time_factor"] = (stream_->time() - sim_start_) / wall;
   j["telemetry_messages"] = messages_;
   return j.dump();
@@ -265,6 +268,7 @@ bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Respon
   publish_batch();
   stream_ = std::make_unique<core::SampleStream>(scene_);
   sim_start_ = stream_->time();
+  events_start_ = stream_->events();
   wall_start_ = Clock::now();
   paused_wall_ = 0.0;
   res.success = true;

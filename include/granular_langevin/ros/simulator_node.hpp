@@ -62,6 +62,7 @@ class SimulatorNode {
   bool paused_ = false;
   Clock::time_point wall_start_, last_clock_, last_status_, last_states_, last_telemetry_;
   double sim_start_ = 0.0;       // simulated time when streaming (re)started [time]
+  long long events_start_ = 0;   // engine events before streaming (the warm-up's)
   double paused_wall_ = 0.0;     // wall seconds spent paused (excluded from pacing)
   std::uint64_t messages_ = 0;
 };

@@ -1,0 +1,49 @@
+// The damped-oscillator Langevin model of the COM (PHYSICS.md sections 2 and 6):
+//   dV = [-Omega^2 (Z - Zbar) - mu V] dt + sqrt(A) dW,   A = I / M^2,
+// its exact discretisation (Norrelykke & Flyvbjerg 2011) for synthetic records, and the exact
+// power spectrum of its samples at spacing dt (aliasing included). Valid in the under-,
+// critically and over-damped regimes: sin(w1 t)/w1 is read as the entire function of w1^2.
+#pragma once
+
+#include <Eigen/Dense>
+
+#include <complex>
+#include <cstdint>
+#include <vector>
+
+namespace granular_langevin::analysis {
+
+struct LangevinParams {
+  double mu = 1.0;     // damping [1/time]
+  double Omega = 1.0;  // restoring frequency [rad/time]
+  double A = 1.0;      // noise intensity I/M^2 [length^2/time^3]
+};
+
+// Propagator Phi = exp(M dt) of (Z - Zbar, V), M = [[0, 1], [-Omega^2, -mu]].
+Eigen::Matrix2d propagator(const LangevinParams& p, double dt);
+// Stationary covariance diag(A / (2 mu Omega^2), A / (2 mu)).
+Eigen::Matrix2d stationary_covariance(const LangevinParams& p);
+// Continuous-time two-sided angular PSD of Z: A / ((Omega^2 - w^2)^2 + mu^2 w^2).
+double continuous_psd(const LangevinParams& p, double w);
+
+// Exact PSD of the samples Z(j dt) of an infinite record at angular frequency w:
+// dt [C + 2 Re(B (1 - B)^-1) C]_zz with B = Phi e^{-i w dt}. Precompute Phi and C once per
+// parameter set: the fit evaluates it at many frequencies.
+class AliasedPsd {
+ public:
+  AliasedPsd(const LangevinParams& p, double dt);
+  double operator()(double w) const;
+
+ private:
+  double dt_;
+  Eigen::Matrix2d Phi_, C_;
+};
+
+// Exact synthetic record of Z - Zbar (and V) sampled at dt, from the stationary state.
+struct SyntheticRecord {
+  std::vector<double> Z, V;
+};
+SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_t n,
+                                  std::uint64_t seed);
+
+}  // namespace granular_langevin::analysis

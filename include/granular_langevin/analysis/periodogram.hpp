@@ -1,0 +1,29 @@
+// Periodogram in the paper's convention (PHYSICS.md section 0): two-sided, angular frequency,
+// P_k = (dt / n) |sum_j (x_j - xbar) e^{-i w_k j dt}|^2 at w_k = 2 pi k / (n dt), so that
+// E[P_k] -> S_aliased(w_k) and Var x = int S dw / 2 pi. Computed with FFTW (r2c).
+#pragma once
+
+#include <cstddef>
+#include <vector>
+
+namespace granular_langevin::analysis {
+
+struct Periodogram {
+  double dt = 0.0;          // sample spacing [time]
+  std::size_t n = 0;        // samples used
+  std::vector<double> w;    // w_k, k = 0 .. n/2 [rad/time]
+  std::vector<double> P;    // P_k [x^2 time]
+};
+
+// Hann taper optional (then scaled so that a white spectrum keeps its level).
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false);
+
+// Log-binned display spectrum: mean P (not mean log P) per bin, and the count of ordinates.
+struct BinnedSpectrum {
+  std::vector<double> w, P, P_err;  // bin centre (geometric mean of its ordinates), mean, mean / sqrt(count)
+  std::vector<int> count;
+};
+BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded,
+                       int bins_per_decade = 10);
+
+}  // namespace granular_langevin::analysis

@@ -1,0 +1,110 @@
+// Every estimate the analyzer reports, from one contiguous record of the sample stream
+// (PHYSICS.md sections 0, 2, 3, 6): moments with batch-means errors, the COM periodogram and its
+// log-binned display, Whittle fits of the Langevin model in several bands (free and
+// FDT-constrained), and, per scene, the plate response (zeta, theta, P_b, sigma_hat) or the
+// thermal-wall ratios (K_CM over kT/2 and over m<v_z^2>/2, lambda against lambda_c).
+// The live analyzer node and analyze_bag both call analyze_record on the same data: replay gives
+// the same numbers by construction.
+#pragma once
+
+#include <nlohmann/json.hpp>
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "granular_langevin/analysis/periodogram.hpp"
+#include "granular_langevin/analysis/whittle.hpp"
+#include "granular_langevin/core/run.hpp"
+#include "granular_langevin/core/scene.hpp"
+
+namespace granular_langevin::analysis {
+
+// Consecutive samples of one stream. Channels arrive in separate messages (the plate and
+// horizontal ones only where the scene has them) and are aligned by sample index; a jump in
+// the indices is a gap: it is counted and the record restarts there (a spectrum needs
+// contiguous data).
+class SampleRecord {
+ public:
+  void set_scene(const core::Scene& scene) { scene_ = scene; }
+  const core::Scene& scene() const { return scene_; }
+
+  // Append a batch of a channel; false if its first index was not the expected one.
+  bool append_com(std::uint64_t first, double t_first, double dt, const std::vector<double>& Z,
+                  const std::vector<double>& V_z, const std::vector<double>& E_K);
+  bool append_plate(std::uint64_t first, const std::vector<double>& phase, const std::vector<double>& work);
+  bool append_horizontal(std::uint64_t first, const std::vector<double>& E_K_x);
+  void clear();
+
+  std::size_t size() const;  // samples present in every channel the scene has
+  double dt() const { return dt_; }
+  double t_first() const { return t_first_; }
+  std::uint64_t first_index() const { return first_; }
+  std::uint64_t gaps() const { return gaps_; }
+  std::uint64_t lost_samples() const { return lost_; }
+  bool has_plate() const;
+  bool has_horizontal() const { return scene_.dimension == 2; }
+
+  std::vector<double> Z, V_z, E_K, E_K_x, phase, work;
+
+ private:
+  bool check(std::uint64_t first, std::size_t have);
+  core::Scene scene_;
+  double t_first_ = 0.0, dt_ = 0.0;
+  std::uint64_t first_ = 0, gaps_ = 0, lost_ = 0;
+};
+
+struct AnalysisOptions {
+  std::vector<std::pair<double, double>> bands = {{0.2, 8.0}, {0.5, 20.0}};  // in omega-hat
+  int blocks = 32;              // batch means
+  int bins_per_decade = 10;     // display spectrum
+  bool hann = false;
+  std::size_t last = 0;         // analyse only the last `last` samples (sliding window); 0 = all
+};
+
+struct BandFit {
+  double lo = 0.0, hi = 0.0;    // band in omega-hat
+  WhittleFit free, fdt;         // physical units
+  double mu_hat = 0.0, mu_hat_err = 0.0, omega_hat = 0.0, omega_hat_err = 0.0;
+  double amplitude = 0.0, amplitude_err = 0.0;      // A-hat = A N / (c g)
+  double mu_hat_fdt = 0.0, mu_hat_fdt_err = 0.0, omega_hat_fdt = 0.0, omega_hat_fdt_err = 0.0;
+  double fdr_ratio = 0.0, fdr_ratio_err = 0.0;      // I / (2 M mu kT) = A-hat / (D/2 ... ) form
+};
+
+struct PlateAnalysis {
+  double drive_omega_hat = 0.0, A0_omega_over_c = 0.0;
+  core::Estimate zeta, theta, P_b, P_b_scaled;
+  double zeta_bias = 0.0;       // 4 S(omega)/T subtracted from (A0 zeta)^2, relative
+  double sigma_hat_zeta = 0.0, sigma_hat_zeta_err = 0.0;   // zeta omega-hat (leading order)
+  double sigma_hat_P_b = 0.0, sigma_hat_P_b_err = 0.0;     // 2 P_b c / (M g A0^2 omega^2)
+  double K_CM_over_E_K = 0.0, K_CM_over_E_K_model = 0.0;   // measured, and 1 + N m (A0 zeta w)^2 / (4 E_K)
+};
+
+struct ThermalAnalysis {
+  double K_CM_over_kT_half = 0.0, K_CM_over_kT_half_err = 0.0;
+  double K_CM_over_Kz = 0.0, K_CM_over_Kz_err = 0.0;       // K_CM / (m <v_z^2> / 2)
+  double lambda = 0.0, lambda_c = core::kLambdaCritical;   // Bromberg-Livne-Meerson
+};
+
+struct RecordAnalysis {
+  bool ok = false;
+  std::string message;
+  std::size_t samples = 0;
+  double dt = 0.0, sim_time = 0.0, sim_time_c_over_g = 0.0;
+  std::uint64_t gaps = 0, lost_samples = 0;
+  core::Estimate E_K, E_K_x, E_K_z, Z_mean, Z_var, K_CM;
+  double c = 0.0, kT = 0.0;
+  Periodogram spectrum;                 // physical units, record of an integer number of periods
+  std::vector<bool> excluded;           // ordinates left out of fits (k = 0, drive and aliases)
+  BinnedSpectrum display;               // scaled: w-hat, P / (c^5 / (N g^3))
+  double psd_scale = 1.0;               // c^5 / (N g^3)
+  std::vector<BandFit> fits;
+  std::optional<PlateAnalysis> plate;
+  std::optional<ThermalAnalysis> thermal;
+};
+
+RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions& options);
+nlohmann::json to_json(const RecordAnalysis& a);
+
+}  // namespace granular_langevin::analysis

@@ -1,0 +1,41 @@
+// Whittle maximum-likelihood fit of the Langevin model to a periodogram (PHYSICS.md 6.3):
+//   -ln L = sum_k [ln S(w_k) + P_k / S(w_k)]  over the band, excluding k = 0, Nyquist and the
+// drive bins, with S the exact aliased PSD of the sampled process. Parameters are
+// (ln mu, ln Omega, ln A), or (ln mu, ln Omega) with A = kappa mu fixed by the FDT. Error bars
+// from the inverse Hessian of -ln L (no factor 2: that belongs with chi^2 = -2 ln L).
+// Hand-written: the model, its exclusions and the Gamma likelihood are the product; a generic
+// optimiser adds nothing for 2-3 parameters and Fisher scoring converges in a few steps.
+#pragma once
+
+#include <Eigen/Dense>
+
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "granular_langevin/analysis/langevin.hpp"
+#include "granular_langevin/analysis/periodogram.hpp"
+
+namespace granular_langevin::analysis {
+
+struct WhittleOptions {
+  double w_lo = 0.0, w_hi = 0.0;         // band [rad/time]
+  std::optional<double> fdt_kappa;       // A = kappa mu (FDT-constrained fit) [length^2/time^2]
+  std::size_t max_raw_ordinates = 20000; // beyond this, average consecutive ordinates in blocks
+};
+
+struct WhittleFit {
+  bool ok = false;
+  std::string message;
+  LangevinParams params;
+  double mu_err = 0.0, Omega_err = 0.0, A_err = 0.0;  // standard errors (physical units)
+  Eigen::MatrixXd cov_log;   // covariance of the fitted log-parameters
+  std::size_t ordinates = 0, blocks = 0;
+  int iterations = 0;
+  double neg_log_likelihood = 0.0;
+};
+
+WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
+                       const WhittleOptions& options, const LangevinParams& start);
+
+}  // namespace granular_langevin::analysis

@@ -1,0 +1,88 @@
+#include "granular_langevin/analysis/periodogram.hpp"
+
+#include <fftw3.h>
+
+#include <cmath>
+#include <complex>
+#include <memory>
+#include <mutex>
+
+namespace granular_langevin::analysis {
+
+namespace {
+std::mutex fftw_planner;  // FFTW's planner is not thread-safe; execution is
+}
+
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann) {
+  Periodogram out;
+  out.dt = dt;
+  out.n = n;
+  if (n < 2) return out;
+  double mean = 0.0;
+  for (std::size_t j = 0; j < n; ++j) mean += x[j];
+  mean /= double(n);
+  double* in = fftw_alloc_real(n);
+  fftw_complex* spec = fftw_alloc_complex(n / 2 + 1);
+  double window_power = 1.0;
+  if (hann) {
+    double s2 = 0.0;
+    for (std::size_t j = 0; j < n; ++j) {
+      const double h = 0.5 - 0.5 * std::cos(2.0 * M_PI * double(j) / double(n));
+      in[j] = (x[j] - mean) * h;
+      s2 += h * h;
+    }
+    window_power = s2 / double(n);
+  } else {
+    for (std::size_t j = 0; j < n; ++j) in[j] = x[j] - mean;
+  }
+  fftw_plan plan;
+  {
+    std::lock_guard<std::mutex> lock(fftw_planner);
+    plan = fftw_plan_dft_r2c_1d(static_cast<int>(n), in, spec, FFTW_ESTIMATE);
+  }
+  fftw_execute(plan);
+  out.w.resize(n / 2 + 1);
+  out.P.resize(n / 2 + 1);
+  const double scale = dt / (double(n) * window_power);
+  for (std::size_t k = 0; k <= n / 2; ++k) {
+    out.w[k] = 2.0 * M_PI * double(k) / (double(n) * dt);
+    out.P[k] = scale * (spec[k][0] * spec[k][0] + spec[k][1] * spec[k][1]);
+  }
+  {
+    std::lock_guard<std::mutex> lock(fftw_planner);
+    fftw_destroy_plan(plan);
+  }
+  fftw_free(in);
+  fftw_free(spec);
+  return out;
+}
+
+BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded, int bins_per_decade) {
+  BinnedSpectrum b;
+  if (p.w.size() < 2) return b;
+  const double w1 = p.w[1];
+  int current = -1;
+  double sum = 0.0, log_w = 0.0;
+  int count = 0;
+  const auto flush = [&] {
+    if (count == 0) return;
+    b.w.push_back(std::exp(log_w / count));
+    b.P.push_back(sum / count);
+    b.P_err.push_back(sum / count / std::sqrt(double(count)));
+    b.count.push_back(count);
+    sum = log_w = 0.0;
+    count = 0;
+  };
+  for (std::size_t k = 1; k < p.w.size(); ++k) {
+    if (k < excluded.size() && excluded[k]) continue;
+    const int bin = static_cast<int>(std::floor(bins_per_decade * std::log10(p.w[k] / w1) + 1e-9));
+    if (bin != current) flush(), current = bin;
+    sum += p.P[k];
+    log_w += std::log(p.w[k]);
+    ++count;
+  }
+  flush();
+  return b;
+}
+
+}  // namespace granular_langevin::analysis

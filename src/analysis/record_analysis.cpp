@@ -1,0 +1,343 @@
+#include "granular_langevin/analysis/record_analysis.hpp"
+
+#include <cmath>
+#include <functional>
+#include <limits>
+
+namespace granular_langevin::analysis {
+
+namespace {
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// Value over [0, n) and its batch-means standard error over `blocks` equal blocks.
+core::Estimate batch_estimate(std::size_t n, int blocks,
+                              const std::function<double(std::size_t, std::size_t)>& value) {
+  core::Estimate e{value(0, n), kNaN};
+  if (blocks < 2 || n < std::size_t(2 * blocks)) return e;
+  double sum = 0.0, sum2 = 0.0;
+  for (int b = 0; b < blocks; ++b) {
+    const double v = value(n * b / blocks, n * (b + 1) / blocks);
+    sum += v, sum2 += v * v;
+  }
+  const double mean = sum / blocks;
+  e.error = std::sqrt(std::max(0.0, sum2 / blocks - mean * mean) / (blocks - 1));
+  return e;
+}
+
+double mean_of(const std::vector<double>& x, std::size_t lo, std::size_t hi) {
+  double s = 0.0;
+  for (std::size_t j = lo; j < hi; ++j) s += x[j];
+  return s / double(hi - lo);
+}
+
+double var_of(const std::vector<double>& x, std::size_t lo, std::size_t hi) {
+  const double m = mean_of(x, lo, hi);
+  double s = 0.0;
+  for (std::size_t j = lo; j < hi; ++j) s += (x[j] - m) * (x[j] - m);
+  return s / double(hi - lo);
+}
+
+double mean_square(const std::vector<double>& x, std::size_t lo, std::size_t hi) {
+  double s = 0.0;
+  for (std::size_t j = lo; j < hi; ++j) s += x[j] * x[j];
+  return s / double(hi - lo);
+}
+
+}  // namespace
+
+// ---- SampleRecord -------------------------------------------------------------------------
+
+bool SampleRecord::has_plate() const { return scene_.boundary.type == core::BoundaryType::VibratingPlate; }
+
+void SampleRecord::clear() {
+  Z.clear(), V_z.clear(), E_K.clear(), E_K_x.clear(), phase.clear(), work.clear();
+}
+
+bool SampleRecord::check(std::uint64_t first, std::size_t have) {
+  if (first == first_ + have) return true;
+  // A jump (lost messages) or a restart of the stream (reset): start a new record here.
+  ++gaps_;
+  if (first > first_ + have) lost_ += first - (first_ + have);
+  return false;
+}
+
+bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt,
+                              const std::vector<double>& z, const std::vector<double>& v,
+                              const std::vector<double>& ek) {
+  const bool fresh = Z.empty() && phase.empty() && E_K_x.empty();
+  bool ok = true;
+  if (fresh) {
+    first_ = first;
+  } else if (!check(first, Z.size())) {
+    ok = false;
+    clear();
+    first_ = first;
+  }
+  if (Z.empty()) t_first_ = t_first, dt_ = dt;
+  Z.insert(Z.end(), z.begin(), z.end());
+  V_z.insert(V_z.end(), v.begin(), v.end());
+  E_K.insert(E_K.end(), ek.begin(), ek.end());
+  return ok;
+}
+
+bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph,
+                                const std::vector<double>& w) {
+  if (first != first_ + phase.size()) return false;  // aligned to the com channel's record
+  phase.insert(phase.end(), ph.begin(), ph.end());
+  work.insert(work.end(), w.begin(), w.end());
+  return true;
+}
+
+bool SampleRecord::append_horizontal(std::uint64_t first, const std::vector<double>& ekx) {
+  if (first != first_ + E_K_x.size()) return false;
+  E_K_x.insert(E_K_x.end(), ekx.begin(), ekx.end());
+  return true;
+}
+
+std::size_t SampleRecord::size() const {
+  std::size_t n = Z.size();
+  if (has_plate()) n = std::min(n, phase.size());
+  if (has_horizontal()) n = std::min(n, E_K_x.size());
+  return n;
+}
+
+// ---- analysis -----------------------------------------------------------------------------
+
+RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& opt) {
+  RecordAnalysis a;
+  const core::Scene& s = rec.scene();
+  a.gaps = rec.gaps();
+  a.lost_samples = rec.lost_samples();
+  std::size_t n_all = rec.size();
+  const std::size_t offset = (opt.last > 0 && opt.last < n_all) ? n_all - opt.last : 0;
+  std::size_t n = n_all - offset;
+  const double dt = rec.dt();
+  if (n < 64 || !(dt > 0.0)) {
+    a.message = "fewer than 64 samples";
+    return a;
+  }
+  const bool plate = rec.has_plate();
+  const double period = s.boundary.period();
+  if (plate) {
+    // An integer number of plate periods, so that the drive and its harmonics sit on bins.
+    const double m = period / dt;
+    if (std::abs(m - std::round(m)) < 1e-9 * m) {
+      const std::size_t mi = static_cast<std::size_t>(std::llround(m));
+      n = n / mi * mi;
+    }
+  }
+  a.samples = n;
+  a.dt = dt;
+  a.sim_time = double(n) * dt;
+  const auto sub = [&](const std::vector<double>& x) {
+    return std::vector<double>(x.begin() + offset, x.begin() + offset + n);
+  };
+  const std::vector<double> Z = sub(rec.Z), V = sub(rec.V_z), EK = sub(rec.E_K);
+  const double M = double(s.N) * s.mass, g = s.gravity, m = s.mass, N = double(s.N);
+  const int D = s.dimension;
+
+  a.E_K = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EK, lo, hi); });
+  a.Z_mean = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(Z, lo, hi); });
+  a.Z_var = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return var_of(Z, lo, hi); });
+  a.K_CM = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return 0.5 * M * mean_square(V, lo, hi); });
+  std::vector<double> EKx;
+  if (D == 2) {
+    EKx = sub(rec.E_K_x);
+    std::vector<double> EKz(n);
+    for (std::size_t j = 0; j < n; ++j) EKz[j] = EK[j] - EKx[j];
+    a.E_K_x = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKx, lo, hi); });
+    a.E_K_z = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKz, lo, hi); });
+  }
+  a.c = std::sqrt(2.0 * a.E_K.value / m);
+  a.kT = D == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // PHYSICS.md section 0
+  const double c_over_g = a.c / g;
+  a.sim_time_c_over_g = a.sim_time / c_over_g;
+  a.psd_scale = std::pow(a.c, 5) / (N * g * g * g);
+
+  // Periodogram; exclude k = 0 and the drive, its harmonics and their aliases.
+  a.spectrum = periodogram(Z.data(), n, dt, opt.hann);
+  const std::size_t K = a.spectrum.w.size();
+  a.excluded.assign(K, false);
+  a.excluded[0] = true;
+  const double dw = 2.0 * M_PI / (double(n) * dt), ws = 2.0 * M_PI / dt;
+  if (plate) {
+    const double wd = s.boundary.omega;
+    for (int j = 1; j <= 64; ++j) {
+      double f = std::fmod(j * wd, ws);
+      f = std::min(f, ws - f);
+      const long k0 = std::lround(f / dw);
+      for (long k = k0 - 1; k <= k0 + 1; ++k)
+        if (k >= 0 && k < long(K)) a.excluded[k] = true;
+    }
+  }
+  // Display: scaled, log-binned.
+  Periodogram scaled = a.spectrum;
+  for (std::size_t k = 0; k < K; ++k) scaled.w[k] *= c_over_g, scaled.P[k] /= a.psd_scale;
+  a.display = log_bin(scaled, a.excluded, opt.bins_per_decade);
+
+  // Whittle fits per band, from a moment start: Var V / Var Z = Omega^2 under the model.
+  const double var_z = a.Z_var.value, var_v = var_of(V, 0, n);
+  LangevinParams start;
+  start.Omega = std::sqrt(var_v / var_z);
+  start.mu = start.Omega;
+  start.A = 2.0 * start.mu * var_v;
+  const double kappa = 2.0 * a.kT / M;  // FDT: A = 2 mu kT / M
+  const double nyquist = M_PI / dt;
+  for (const auto& [lo, hi] : opt.bands) {
+    BandFit b;
+    b.lo = lo, b.hi = hi;
+    WhittleOptions w;
+    w.w_lo = lo / c_over_g;
+    w.w_hi = std::min(hi / c_over_g, 0.999 * nyquist);
+    b.free = whittle_fit(a.spectrum, a.excluded, w, start);
+    w.fdt_kappa = kappa;
+    b.fdt = whittle_fit(a.spectrum, a.excluded, w, b.free.ok ? b.free.params : start);
+    b.mu_hat = b.free.params.mu * c_over_g, b.mu_hat_err = b.free.mu_err * c_over_g;
+    b.omega_hat = b.free.params.Omega * c_over_g, b.omega_hat_err = b.free.Omega_err * c_over_g;
+    b.amplitude = b.free.params.A * N / (a.c * g), b.amplitude_err = b.free.A_err * N / (a.c * g);
+    b.mu_hat_fdt = b.fdt.params.mu * c_over_g, b.mu_hat_fdt_err = b.fdt.mu_err * c_over_g;
+    b.omega_hat_fdt = b.fdt.params.Omega * c_over_g, b.omega_hat_fdt_err = b.fdt.Omega_err * c_over_g;
+    b.fdr_ratio = b.free.params.A * M / (2.0 * b.free.params.mu * a.kT);
+    if (b.free.cov_log.rows() == 3) {
+      const auto& C = b.free.cov_log;
+      b.fdr_ratio_err = b.fdr_ratio * std::sqrt(std::max(0.0, C(0, 0) + C(2, 2) - 2.0 * C(0, 2)));
+    }
+    a.fits.push_back(b);
+  }
+
+  if (plate) {
+    PlateAnalysis p;
+    const double A0 = s.boundary.amplitude, wd = s.boundary.omega;
+    const std::vector<double> ph = sub(rec.phase), work = sub(rec.work);
+    p.drive_omega_hat = wd * c_over_g;
+    p.A0_omega_over_c = A0 * wd / a.c;
+    // Lock-in over the record (PHYSICS.md 3.2), bias-corrected with the noise PSD at the drive,
+    // estimated from the ordinates around the drive bin.
+    const double zbar = mean_of(Z, 0, n);
+    double X = 0.0, Y = 0.0;
+    for (std::size_t j = 0; j < n; ++j) X += (Z[j] - zbar) * std::sin(ph[j]), Y += (Z[j] - zbar) * std::cos(ph[j]);
+    X *= 2.0 / double(n), Y *= 2.0 / double(n);
+    const long kd = std::lround(wd / dw);
+    double S_d = 0.0;
+    int used = 0;
+    for (long q = 2; q <= 21; ++q)
+      for (const long k : {kd - q, kd + q})
+        if (k > 0 && k < long(K) && !a.excluded[k]) S_d += a.spectrum.P[k], ++used;
+    S_d = used ? S_d / used : 0.0;
+    const double T = a.sim_time;
+    const double R2 = X * X + Y * Y, bias = 4.0 * S_d / T;
+    const double amp = std::sqrt(std::max(0.0, R2 - bias));
+    const double amp_err = std::sqrt(2.0 * S_d / T);
+    p.zeta = {amp / A0, amp_err / A0};
+    p.theta = {std::atan2(Y, X), amp > 0.0 ? amp_err / amp : kNaN};
+    p.zeta_bias = R2 > 0.0 ? bias / R2 : 0.0;
+    // Plate power from the cumulative work, with batch-means errors.
+    const auto power = [&](std::size_t lo, std::size_t hi) {
+      return (work[hi - 1] - work[lo]) / (double(hi - 1 - lo) * dt);
+    };
+    p.P_b = batch_estimate(n, opt.blocks, power);
+    const double scale = M * g * A0 * wd;
+    p.P_b_scaled = {p.P_b.value / scale, p.P_b.error / scale};
+    p.sigma_hat_zeta = p.zeta.value * p.drive_omega_hat;
+    p.sigma_hat_zeta_err = p.zeta.error * p.drive_omega_hat;
+    const double sp = 2.0 * a.c / (M * g * A0 * A0 * wd * wd);
+    p.sigma_hat_P_b = p.P_b.value * sp;
+    p.sigma_hat_P_b_err = p.P_b.error * sp;
+    p.K_CM_over_E_K = a.K_CM.value / a.E_K.value;
+    const double v = A0 * p.zeta.value * wd;
+    p.K_CM_over_E_K_model = 1.0 + N * m * v * v / (4.0 * a.E_K.value);
+    a.plate = p;
+  } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
+    ThermalAnalysis t;
+    const auto kcm_over = [&](auto lo, auto hi, const std::vector<double>& energy) {
+      return 0.5 * M * mean_square(V, lo, hi) / mean_of(energy, lo, hi);
+    };
+    // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
+    const double f = D == 1 ? 1.0 : 2.0;
+    const core::Estimate r1 = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EK); });
+    t.K_CM_over_kT_half = f * r1.value, t.K_CM_over_kT_half_err = f * r1.error;
+    if (D == 2) {
+      std::vector<double> EKz(n);
+      for (std::size_t j = 0; j < n; ++j) EKz[j] = EK[j] - EKx[j];
+      const core::Estimate r2 = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EKz); });
+      t.K_CM_over_Kz = r2.value, t.K_CM_over_Kz_err = r2.error;
+      t.lambda = core::bromberg_meerson_lambda(s);
+    } else {
+      t.K_CM_over_Kz = r1.value, t.K_CM_over_Kz_err = r1.error;
+    }
+    a.thermal = t;
+  }
+  a.ok = !a.fits.empty() && a.fits.front().free.ok;
+  if (!a.ok) a.message = a.fits.empty() ? "no band" : a.fits.front().free.message;
+  return a;
+}
+
+nlohmann::json to_json(const RecordAnalysis& a) {
+  using nlohmann::json;
+  json j;
+  const auto put = [&j](const std::string& key, const core::Estimate& e) {
+    j[key] = e.value;
+    j[key + "_err"] = e.error;
+  };
+  j["ok"] = a.ok;
+  if (!a.message.empty()) j["message"] = a.message;
+  j["samples"] = a.samples;
+  j["sample_interval"] = a.dt;
+  j["sim_time"] = a.sim_time;
+  j["sim_time_c_over_g"] = a.sim_time_c_over_g;
+  j["gaps"] = a.gaps;
+  j["lost_samples"] = a.lost_samples;
+  put("E_K", a.E_K);
+  put("Z_mean", a.Z_mean);
+  put("Z_var", a.Z_var);
+  put("K_CM", a.K_CM);
+  j["c"] = a.c;
+  j["kT"] = a.kT;
+  if (a.E_K_x.error == a.E_K_x.error || a.E_K_x.value != 0.0) {
+    put("E_K_x", a.E_K_x);
+    put("E_K_z", a.E_K_z);
+  }
+  json fits = json::array();
+  for (const BandFit& b : a.fits) {
+    json f;
+    f["band"] = {b.lo, b.hi};
+    f["ok"] = b.free.ok;
+    f["mu_hat"] = b.mu_hat, f["mu_hat_err"] = b.mu_hat_err;
+    f["omega_hat"] = b.omega_hat, f["omega_hat_err"] = b.omega_hat_err;
+    f["amplitude"] = b.amplitude, f["amplitude_err"] = b.amplitude_err;
+    f["fdr_ratio"] = b.fdr_ratio, f["fdr_ratio_err"] = b.fdr_ratio_err;
+    f["mu_hat_fdt"] = b.mu_hat_fdt, f["mu_hat_fdt_err"] = b.mu_hat_fdt_err;
+    f["omega_hat_fdt"] = b.omega_hat_fdt, f["omega_hat_fdt_err"] = b.omega_hat_fdt_err;
+    f["ordinates"] = b.free.ordinates;
+    fits.push_back(f);
+  }
+  j["fits"] = fits;
+  if (!a.fits.empty()) {  // the first band's fit at the top level
+    for (const char* k : {"mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude",
+                          "amplitude_err", "fdr_ratio", "fdr_ratio_err"})
+      j[k] = fits[0][k];
+  }
+  if (a.plate) {
+    const PlateAnalysis& p = *a.plate;
+    put("zeta", p.zeta);
+    put("theta", p.theta);
+    put("P_b", p.P_b);
+    put("P_b_scaled", p.P_b_scaled);
+    j["zeta_bias_correction"] = p.zeta_bias;
+    j["sigma_hat"] = p.sigma_hat_zeta, j["sigma_hat_err"] = p.sigma_hat_zeta_err;
+    j["sigma_hat_P_b"] = p.sigma_hat_P_b, j["sigma_hat_P_b_err"] = p.sigma_hat_P_b_err;
+    j["drive_omega_hat"] = p.drive_omega_hat;
+    j["A0_omega_over_c"] = p.A0_omega_over_c;
+    j["K_CM_over_E_K"] = p.K_CM_over_E_K;
+    j["K_CM_over_E_K_model"] = p.K_CM_over_E_K_model;
+  }
+  if (a.thermal) {
+    const ThermalAnalysis& t = *a.thermal;
+    j["K_CM_over_kT_half"] = t.K_CM_over_kT_half, j["K_CM_over_kT_half_err"] = t.K_CM_over_kT_half_err;
+    j["K_CM_over_Kz"] = t.K_CM_over_Kz, j["K_CM_over_Kz_err"] = t.K_CM_over_Kz_err;
+    if (t.lambda > 0.0) j["lambda"] = t.lambda, j["lambda_c"] = t.lambda_c;
+  }
+  return j;
+}
+
+}  // namespace granular_langevin::analysis

@@ -1,0 +1,154 @@
+#include "granular_langevin/analysis/whittle.hpp"
+
+#include <cmath>
+
+namespace granular_langevin::analysis {
+
+namespace {
+
+constexpr int kMaxIterations = 200;  // Fisher scoring needs < 20 from a moment start
+constexpr double kStep = 1e-5;       // finite-difference step in the log-parameters
+
+struct Data {
+  std::vector<double> w, P, n;  // block frequency, mean ordinate, ordinate count
+  double dt;
+};
+
+class Objective {
+ public:
+  Objective(const Data& d, const WhittleOptions& o) : d_(d), o_(o) {}
+  int dim() const { return o_.fdt_kappa ? 2 : 3; }
+
+  LangevinParams params(const Eigen::VectorXd& th) const {
+    LangevinParams p;
+    p.mu = std::exp(th(0));
+    p.Omega = std::exp(th(1));
+    p.A = o_.fdt_kappa ? *o_.fdt_kappa * p.mu : std::exp(th(2));
+    return p;
+  }
+
+  double value(const Eigen::VectorXd& th) const {
+    const AliasedPsd S(params(th), d_.dt);
+    double f = 0.0;
+    for (std::size_t j = 0; j < d_.w.size(); ++j) {
+      const double s = S(d_.w[j]);
+      if (!(s > 0.0) || !std::isfinite(s)) return std::numeric_limits<double>::infinity();
+      f += d_.n[j] * (std::log(s) + d_.P[j] / s);
+    }
+    return f;
+  }
+
+  // Gradient of -ln L and the Fisher matrix sum n_j grad ln S_j grad ln S_j^T.
+  void gradient_fisher(const Eigen::VectorXd& th, Eigen::VectorXd& g, Eigen::MatrixXd& F) const {
+    const int m = dim();
+    std::vector<AliasedPsd> plus, minus;
+    for (int a = 0; a < m; ++a) {
+      Eigen::VectorXd t = th;
+      t(a) += kStep;
+      plus.emplace_back(params(t), d_.dt);
+      t(a) -= 2 * kStep;
+      minus.emplace_back(params(t), d_.dt);
+    }
+    const AliasedPsd S(params(th), d_.dt);
+    g = Eigen::VectorXd::Zero(m);
+    F = Eigen::MatrixXd::Zero(m, m);
+    Eigen::VectorXd dl(m);
+    for (std::size_t j = 0; j < d_.w.size(); ++j) {
+      const double s = S(d_.w[j]);
+      for (int a = 0; a < m; ++a)
+        dl(a) = (std::log(plus[a](d_.w[j])) - std::log(minus[a](d_.w[j]))) / (2 * kStep);
+      g += d_.n[j] * (1.0 - d_.P[j] / s) * dl;
+      F += d_.n[j] * dl * dl.transpose();
+    }
+  }
+
+  Eigen::MatrixXd hessian(const Eigen::VectorXd& th) const {
+    const int m = dim();
+    Eigen::MatrixXd H(m, m), F;
+    Eigen::VectorXd gp, gm;
+    const double h = 1e-4;
+    for (int a = 0; a < m; ++a) {
+      Eigen::VectorXd t = th;
+      t(a) += h;
+      gradient_fisher(t, gp, F);
+      t(a) -= 2 * h;
+      gradient_fisher(t, gm, F);
+      H.col(a) = (gp - gm) / (2 * h);
+    }
+    return 0.5 * (H + H.transpose());
+  }
+
+ private:
+  const Data& d_;
+  const WhittleOptions& o_;
+};
+
+}  // namespace
+
+WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
+                       const WhittleOptions& options, const LangevinParams& start) {
+  WhittleFit fit;
+  Data d;
+  d.dt = p.dt;
+  std::vector<std::size_t> ks;
+  for (std::size_t k = 1; k + 1 < p.w.size(); ++k) {  // no k = 0, no Nyquist
+    if (p.w[k] < options.w_lo || p.w[k] > options.w_hi) continue;
+    if (k < excluded.size() && excluded[k]) continue;
+    ks.push_back(k);
+  }
+  fit.ordinates = ks.size();
+  if (ks.size() < 8) {
+    fit.message = "fewer than 8 ordinates in the band";
+    return fit;
+  }
+  // Blocks of consecutive ordinates (Gamma likelihood of their mean) keep large records cheap.
+  const std::size_t nb = (ks.size() + options.max_raw_ordinates - 1) / options.max_raw_ordinates;
+  for (std::size_t a = 0; a < ks.size(); a += nb) {
+    const std::size_t b = std::min(ks.size(), a + nb);
+    double w = 0.0, P = 0.0;
+    for (std::size_t q = a; q < b; ++q) w += p.w[ks[q]], P += p.P[ks[q]];
+    d.w.push_back(w / double(b - a));
+    d.P.push_back(P / double(b - a));
+    d.n.push_back(double(b - a));
+  }
+  fit.blocks = d.w.size();
+
+  const Objective f(d, options);
+  const int m = f.dim();
+  Eigen::VectorXd th(m);
+  th(0) = std::log(start.mu);
+  th(1) = std::log(start.Omega);
+  if (m == 3) th(2) = std::log(start.A);
+  double value = f.value(th);
+  Eigen::VectorXd g;
+  Eigen::MatrixXd F;
+  for (fit.iterations = 0; fit.iterations < kMaxIterations; ++fit.iterations) {
+    f.gradient_fisher(th, g, F);
+    const Eigen::VectorXd step = F.ldlt().solve(-g);
+    if (!step.allFinite()) break;
+    double lambda = 1.0, trial = f.value(th + step);
+    for (int b = 0; b < 40 && !(trial <= value); ++b) lambda *= 0.5, trial = f.value(th + lambda * step);
+    if (!(trial <= value)) break;
+    th += lambda * step;
+    const double gain = value - trial;
+    value = trial;
+    if (step.norm() * lambda < 1e-9 || gain < 1e-12 * std::abs(value)) break;
+  }
+  const Eigen::MatrixXd H = f.hessian(th);
+  const Eigen::LLT<Eigen::MatrixXd> llt(H);
+  if (llt.info() != Eigen::Success) {
+    fit.message = "Hessian of -ln L not positive definite at the optimum (band too narrow?)";
+    fit.cov_log = F.inverse();
+  } else {
+    fit.cov_log = H.inverse();
+    fit.ok = true;
+  }
+  fit.params = f.params(th);
+  fit.neg_log_likelihood = value;
+  fit.mu_err = fit.params.mu * std::sqrt(fit.cov_log(0, 0));
+  fit.Omega_err = fit.params.Omega * std::sqrt(fit.cov_log(1, 1));
+  fit.A_err = m == 3 ? fit.params.A * std::sqrt(fit.cov_log(2, 2)) : fit.mu_err * *options.fdt_kappa;
+  return fit;
+}
+
+}  // namespace granular_langevin::analysis

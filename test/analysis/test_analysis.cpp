@@ -1,0 +1,164 @@
+// The analysis library against exact results: the aliased model PSD, Parseval, and the Whittle
+// fit on exact synthetic Langevin records (PHYSICS.md section 6) in all damping regimes, with
+// error bars checked against the scatter over replicas; lock-in with its bias correction.
+#include <gtest/gtest.h>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include <cmath>
+
+#include "granular_langevin/analysis/langevin.hpp"
+#include "granular_langevin/analysis/periodogram.hpp"
+#include "granular_langevin/analysis/record_analysis.hpp"
+#include "granular_langevin/analysis/whittle.hpp"
+
+namespace an = granular_langevin::analysis;
+namespace core = granular_langevin::core;
+
+namespace {
+
+struct Regime {
+  const char* name;
+  double mu, Omega;
+};
+// Units c = g = 1, so these are mu-hat and Omega-hat; A = 2 mu (1D FDT with kT = m c^2 = 1).
+const Regime kRegimes[] = {{"paper", 2.0, 1.5}, {"fig11", 0.6, 1.5}, {"critical", 3.0, 1.5},
+                           {"overdamped", 8.0, 1.5}};
+
+an::LangevinParams params(const Regime& r) { return {r.mu, r.Omega, 2.0 * r.mu}; }
+
+}  // namespace
+
+TEST(LangevinModel, PropagatorIsTheMatrixExponentialInEveryRegime) {
+  for (const Regime& r : kRegimes) {
+    for (const double dt : {0.01, 0.1, 1.0}) {
+      Eigen::Matrix2d Mx;
+      Mx << 0.0, 1.0, -r.Omega * r.Omega, -r.mu;
+      const Eigen::Matrix2d expm = (Mx * dt).exp();
+      EXPECT_LT((an::propagator(params(r), dt) - expm).cwiseAbs().maxCoeff(), 1e-14) << r.name << dt;
+    }
+  }
+  // 1e-9 off critical: the Taylor branch
+  an::LangevinParams p{3.0, 1.5 * (1.0 + 1e-9), 6.0};
+  Eigen::Matrix2d Mx;
+  Mx << 0.0, 1.0, -p.Omega * p.Omega, -p.mu;
+  EXPECT_LT((an::propagator(p, 0.1) - (Mx * 0.1).exp()).cwiseAbs().maxCoeff(), 1e-14);
+}
+
+TEST(LangevinModel, AliasedPsdIsTheSumOverAliases) {
+  const double dt = 0.5, ws = 2.0 * M_PI / dt;
+  for (const Regime& r : kRegimes) {
+    const an::AliasedPsd S(params(r), dt);
+    for (const double w : {0.05, 0.7, 2.0, 5.0, 0.999 * M_PI / dt}) {
+      double sum = 0.0;
+      for (int j = -20000; j <= 20000; ++j) sum += an::continuous_psd(params(r), w + j * ws);
+      EXPECT_NEAR(S(w), sum, 1e-9 * sum) << r.name << " w = " << w;
+    }
+  }
+}
+
+TEST(Periodogram, ParsevalHoldsToRoundOff) {
+  const an::SyntheticRecord rec = an::simulate_langevin(params(kRegimes[0]), 0.1, 4096, 3);
+  const an::Periodogram p = an::periodogram(rec.Z.data(), rec.Z.size(), 0.1);
+  double var = 0.0, mean = 0.0;
+  for (double z : rec.Z) mean += z / rec.Z.size();
+  for (double z : rec.Z) var += (z - mean) * (z - mean) / rec.Z.size();
+  // Two-sided: Var = (dw / 2 pi) sum over k = 1 .. n-1 = (dw / 2 pi) (2 sum_{k<n/2} + P_{n/2}).
+  const double dw = p.w[1];
+  double s = 0.0;
+  for (std::size_t k = 1; k < p.P.size() - 1; ++k) s += 2.0 * p.P[k];
+  s += p.P.back();
+  EXPECT_NEAR(s * dw / (2.0 * M_PI), var, 1e-12 * var);
+}
+
+// Whittle fits of exact synthetic records: within 4 sigma of the truth, and the reported sigma
+// within 25 % of the scatter over replicas (T-hat = 3277, dt-hat = 0.1, band w-hat <= 8).
+TEST(WhittleFit, RecoversTheParametersWithHonestErrorBarsInEveryRegime) {
+  const double dt = 0.1;
+  const std::size_t n = 1 << 15;
+  const int replicas = 40;
+  for (const Regime& r : kRegimes) {
+    double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0}, reported[3] = {0, 0, 0};
+    int inside = 0;
+    for (int k = 0; k < replicas; ++k) {
+      const an::SyntheticRecord rec = an::simulate_langevin(params(r), dt, n, 100 + k);
+      const an::Periodogram p = an::periodogram(rec.Z.data(), n, dt);
+      an::WhittleOptions o;
+      o.w_lo = 0.0, o.w_hi = 8.0;
+      const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
+      ASSERT_TRUE(f.ok) << r.name << ": " << f.message;
+      const double v[3] = {f.params.mu, f.params.Omega, f.params.A};
+      const double e[3] = {f.mu_err, f.Omega_err, f.A_err};
+      const double truth[3] = {r.mu, r.Omega, 2.0 * r.mu};
+      bool ok = true;
+      for (int a = 0; a < 3; ++a) {
+        s[a] += v[a], s2[a] += v[a] * v[a], reported[a] += e[a] / replicas;
+        ok &= std::abs(v[a] - truth[a]) < 4.0 * e[a];
+      }
+      inside += ok;
+    }
+    EXPECT_GE(inside, replicas - 2) << r.name;  // 4 sigma: essentially all
+    const double truth[3] = {r.mu, r.Omega, 2.0 * r.mu};
+    for (int a = 0; a < 3; ++a) {
+      const double mean = s[a] / replicas;
+      const double scatter = std::sqrt((s2[a] / replicas - mean * mean) * replicas / (replicas - 1));
+      EXPECT_NEAR(reported[a], scatter, 0.25 * scatter) << r.name << " parameter " << a;
+      EXPECT_LT(std::abs(mean - truth[a]), 4.0 * scatter / std::sqrt(replicas)) << r.name << " bias " << a;
+    }
+  }
+}
+
+// The record pipeline on a synthetic record with a drive: lock-in zeta and theta within their
+// errors after the bias correction, the fits in scaled units, the FDR ratio 1.
+TEST(RecordAnalysis, RecoversDriveResponseAndLangevinParameters) {
+  core::Scene s = core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 0.99\nduration: 1\n"
+      "boundary: {type: vibrating_plate, amplitude: 0.05, omega: 3.0}\n");
+  const double period = 2.0 * M_PI / 3.0, dt = period / 16.0;
+  const std::size_t n = 16 * 8000;
+  const double zeta = 0.8, theta = -0.6, A0 = 0.05;
+  int zeta_ok = 0, fit_ok = 0;
+  const int replicas = 10;
+  for (int k = 0; k < replicas; ++k) {
+    const an::SyntheticRecord rec = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 500 + k);
+    an::SampleRecord r;
+    r.set_scene(s);
+    std::vector<double> Z(n), V(n), EK(n, 0.5), ph(n), work(n);
+    for (std::size_t j = 0; j < n; ++j) {
+      const double t = double(j) * dt;
+      ph[j] = std::fmod(3.0 * t, 2.0 * M_PI);
+      Z[j] = 10.0 + rec.Z[j] + A0 * zeta * std::sin(3.0 * t + theta);
+      V[j] = rec.V[j];
+      work[j] = 0.25 * t;
+    }
+    ASSERT_TRUE(r.append_com(0, 0.0, dt, Z, V, EK));
+    ASSERT_TRUE(r.append_plate(0, ph, work));
+    const an::RecordAnalysis a = an::analyze_record(r, an::AnalysisOptions{});
+    ASSERT_TRUE(a.ok) << a.message;
+    ASSERT_TRUE(a.plate.has_value());
+    EXPECT_NEAR(a.c, 1.0, 1e-12);
+    EXPECT_NEAR(a.plate->P_b.value, 0.25, 1e-9);
+    zeta_ok += std::abs(a.plate->zeta.value - zeta) < 4.0 * a.plate->zeta.error &&
+               std::abs(a.plate->theta.value - theta) < 4.0 * a.plate->theta.error;
+    const an::BandFit& f = a.fits.front();
+    fit_ok += std::abs(f.mu_hat - 2.0) < 4.0 * f.mu_hat_err && std::abs(f.omega_hat - 1.5) < 4.0 * f.omega_hat_err &&
+              std::abs(f.fdr_ratio - 1.0) < 4.0 * f.fdr_ratio_err;
+    EXPECT_EQ(a.fits.size(), 2u);
+  }
+  EXPECT_GE(zeta_ok, replicas - 1);
+  EXPECT_GE(fit_ok, replicas - 1);
+}
+
+TEST(SampleRecord, GapsAreCountedAndRestartTheRecord) {
+  an::SampleRecord r;
+  r.set_scene(core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n"));
+  const std::vector<double> x(10, 1.0);
+  EXPECT_TRUE(r.append_com(0, 0.0, 0.1, x, x, x));
+  EXPECT_TRUE(r.append_com(10, 1.0, 0.1, x, x, x));
+  EXPECT_EQ(r.size(), 20u);
+  EXPECT_FALSE(r.append_com(25, 2.5, 0.1, x, x, x));  // 5 lost
+  EXPECT_EQ(r.gaps(), 1u);
+  EXPECT_EQ(r.lost_samples(), 5u);
+  EXPECT_EQ(r.size(), 10u);
+  EXPECT_EQ(r.first_index(), 25u);
+}

@@ -19,7 +19,8 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 
 add_message_files(FILES
   ComTelemetry.msg HorizontalTelemetry.msg PlateTelemetry.msg
-  SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg)
+  SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg SceneInfo.msg
+  Spectrum.msg LangevinFit.msg PlateFit.msg ThermalFit.msg)
 generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
@@ -57,7 +58,9 @@ target_compile_options(granular_langevin_analysis PRIVATE -Wall -Wextra)
 add_library(granular_langevin_ros
   src/ros/scene_params.cpp
   src/ros/telemetry.cpp
-  src/ros/bag_writer.cpp
+  src/ros/bag_io.cpp
+  src/ros/analysis_messages.cpp
+  src/ros/analyzer_node.cpp
   src/ros/simulator_node.cpp
 )
 target_include_directories(granular_langevin_ros PUBLIC include ${catkin_INCLUDE_DIRS})
@@ -68,6 +71,10 @@ target_compile_options(granular_langevin_ros PRIVATE -Wall -Wextra)
 # ---- nodes and tools: mains of a few lines ----
 add_executable(simulator src/nodes/simulator.cpp)
 target_link_libraries(simulator granular_langevin_ros)
+add_executable(analyzer src/nodes/analyzer.cpp)
+target_link_libraries(analyzer granular_langevin_ros)
+add_executable(analyze_bag src/tools/analyze_bag.cpp)
+target_link_libraries(analyze_bag granular_langevin_ros CLI11::CLI11)
 add_executable(simulate src/tools/simulate.cpp)
 target_link_libraries(simulate granular_langevin_ros CLI11::CLI11)
 
@@ -77,7 +84,7 @@ if(benchmark_FOUND)
   target_link_libraries(bench_engine granular_langevin_core benchmark::benchmark)
 endif()
 
-install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros simulator simulate
+install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros simulator analyzer simulate analyze_bag
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

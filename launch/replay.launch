@@ -1,9 +1,14 @@
-<!-- Replay a recorded bag with its simulated clock (into the analyzer, once it exists).
-     roslaunch granular_langevin replay.launch bag:=RUN.bag [rate:=1] -->
+<!-- Replay a recorded bag with its simulated clock into the analyzer.
+     roslaunch granular_langevin replay.launch bag:=RUN.bag [rate:=1000] [analysis_file:=OUT.json] -->
 <launch>
   <arg name="bag"/>
-  <arg name="rate" default="1"/>
+  <arg name="rate" default="1000"/>  <!-- simulated time units per wall second / bag rate -->
+  <arg name="analysis_file" default=""/>
+  <arg name="exit_when_done" default="true"/>
   <param name="/use_sim_time" value="true"/>
-  <node pkg="rosbag" type="play" name="play" output="screen" required="true"
-        args="--clock --rate $(arg rate) $(arg bag)"/>
+  <node pkg="rosbag" type="play" name="play" output="screen" required="$(arg exit_when_done)"
+        args="--clock --delay 2 --rate $(arg rate) $(arg bag)"/>  <!-- delay: subscribers first -->
+  <node pkg="granular_langevin" type="analyzer" name="analyzer" output="screen">
+    <param name="summary_file" value="$(arg analysis_file)"/>
+  </node>
 </launch>

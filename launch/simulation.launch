@@ -1,4 +1,4 @@
-<!-- Simulator (+ analyzer once it exists) for one scene; included by vibrated_1d.launch and
+<!-- Simulator + analyzer (+ recorder, RViz) for one scene; included by vibrated_1d.launch and
      thermal_2d.launch, which only choose the default scene. -->
 <launch>
   <arg name="scene"/>
@@ -9,6 +9,9 @@
   <arg name="bag" default="/tmp/granular_langevin.bag"/>
   <arg name="rviz" default="false"/>
   <arg name="summary_file" default=""/>
+  <arg name="analyzer" default="true"/>
+  <arg name="analysis_file" default=""/>
+  <arg name="linger" default="2.0"/>          <!-- wall s the simulator stays after its last sample -->     <!-- the analyzer's latest result as JSON -->
 
   <!-- Simulated time everywhere, set before any node starts; the simulator publishes /clock. -->
   <param name="/use_sim_time" value="true"/>
@@ -19,12 +22,18 @@
     <param name="seed" value="$(arg seed)" type="int" unless="$(eval arg('seed') == '')"/>
     <param name="real_time_factor" value="$(arg real_time_factor)" type="double"/>
     <param name="summary_file" value="$(arg summary_file)"/>
-    <!-- When recording, stream only once the recorder listens: the bag gets every sample. -->
-    <param name="wait_for_subscribers" value="1" if="$(arg record)"/>
+    <param name="linger" value="$(arg linger)" type="double"/>
+    <!-- Stream only once the recorder and the analyzer listen: they get every sample. -->
+    <param name="wait_for_subscribers" type="int"
+           value="$(eval int(str(arg('record')).lower() == 'true') + int(str(arg('analyzer')).lower() == 'true'))"/>
+  </node>
+
+  <node if="$(arg analyzer)" pkg="granular_langevin" type="analyzer" name="analyzer" output="screen">
+    <param name="summary_file" value="$(arg analysis_file)"/>
   </node>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="screen"
-        args="-O $(arg bag) /telemetry/com /telemetry/horizontal /telemetry/plate /status /status/plate"/>
+        args="-O $(arg bag) /scene /telemetry/com /telemetry/horizontal /telemetry/plate /status /status/plate"/>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find granular_langevin)/config/rviz/granular.rviz"/>

@@ -9,5 +9,8 @@
   <arg name="bag" default="/tmp/granular_langevin.bag"/>
   <arg name="rviz" default="false"/>
   <arg name="summary_file" default=""/>
+  <arg name="analyzer" default="true"/>
+  <arg name="analysis_file" default=""/>
+  <arg name="linger" default="2.0"/>          <!-- wall s the simulator stays after its last sample -->
   <include file="$(find granular_langevin)/launch/simulation.launch" pass_all_args="true"/>
 </launch>

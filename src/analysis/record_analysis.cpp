@@ -80,18 +80,38 @@ bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt,
   return ok;
 }
 
-bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph,
-                                const std::vector<double>& w) {
-  if (first != first_ + phase.size()) return false;  // aligned to the com channel's record
-  phase.insert(phase.end(), ph.begin(), ph.end());
-  work.insert(work.end(), w.begin(), w.end());
+bool SampleRecord::append_side(std::uint64_t first, std::vector<double>* const* dst,
+                               const std::vector<double>* const* src, int channels) {
+  // Side channels (plate, horizontal) come in their own messages, possibly before or after the
+  // com batch of the same indices. Overlap with what is there is skipped; a side channel that
+  // starts later than the record (a late subscriber) trims the record's start to it.
+  const std::uint64_t expected = first_ + dst[0]->size();
+  std::size_t skip = 0;
+  if (first < expected) {
+    skip = static_cast<std::size_t>(expected - first);
+    if (skip >= src[0]->size()) return true;  // all seen already
+  } else if (first > expected) {
+    if (!dst[0]->empty() || first > first_ + Z.size()) return false;  // a gap in this channel
+    const std::size_t drop = static_cast<std::size_t>(first - first_);
+    for (auto* v : {&Z, &V_z, &E_K}) v->erase(v->begin(), v->begin() + drop);
+    first_ = first;
+    t_first_ += double(drop) * dt_;
+  }
+  for (int c = 0; c < channels; ++c) dst[c]->insert(dst[c]->end(), src[c]->begin() + skip, src[c]->end());
   return true;
 }
 
+bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph,
+                                const std::vector<double>& w) {
+  std::vector<double>* dst[2] = {&phase, &work};
+  const std::vector<double>* src[2] = {&ph, &w};
+  return append_side(first, dst, src, 2);
+}
+
 bool SampleRecord::append_horizontal(std::uint64_t first, const std::vector<double>& ekx) {
-  if (first != first_ + E_K_x.size()) return false;
-  E_K_x.insert(E_K_x.end(), ekx.begin(), ekx.end());
-  return true;
+  std::vector<double>* dst[1] = {&E_K_x};
+  const std::vector<double>* src[1] = {&ekx};
+  return append_side(first, dst, src, 1);
 }
 
 std::size_t SampleRecord::size() const {
@@ -106,6 +126,7 @@ std::size_t SampleRecord::size() const {
 RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& opt) {
   RecordAnalysis a;
   const core::Scene& s = rec.scene();
+  a.dimension = s.dimension;
   a.gaps = rec.gaps();
   a.lost_samples = rec.lost_samples();
   std::size_t n_all = rec.size();
@@ -272,6 +293,22 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   return a;
 }
 
+std::pair<double, double> parse_band(const std::string& text) {
+  const auto colon = text.find(':');
+  double lo = -1.0, hi = -1.0;
+  try {
+    if (colon == std::string::npos) throw std::invalid_argument("no colon");
+    std::size_t used = 0;
+    lo = std::stod(text.substr(0, colon), &used);
+    hi = std::stod(text.substr(colon + 1));
+  } catch (const std::exception&) {
+    throw std::invalid_argument("band '" + text + "' is not LO:HI (two numbers, in omega-hat)");
+  }
+  if (!(lo >= 0.0 && hi > lo && std::isfinite(hi)))
+    throw std::invalid_argument("band '" + text + "' must have 0 <= LO < HI < inf (omega-hat)");
+  return {lo, hi};
+}
+
 nlohmann::json to_json(const RecordAnalysis& a) {
   using nlohmann::json;
   json j;
@@ -293,7 +330,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   put("K_CM", a.K_CM);
   j["c"] = a.c;
   j["kT"] = a.kT;
-  if (a.E_K_x.error == a.E_K_x.error || a.E_K_x.value != 0.0) {
+  if (a.dimension == 2) {  // no x in 1D
     put("E_K_x", a.E_K_x);
     put("E_K_z", a.E_K_z);
   }

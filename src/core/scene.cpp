@@ -219,6 +219,45 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   return s;
 }
 
+std::string scene_to_yaml(const Scene& s) {
+  YAML::Emitter out;
+  out.SetDoublePrecision(17);
+  out << YAML::BeginMap;
+  out << YAML::Key << "dimension" << YAML::Value << s.dimension;
+  out << YAML::Key << "N" << YAML::Value << s.N;
+  out << YAML::Key << "restitution" << YAML::Value << s.restitution;
+  out << YAML::Key << "duration" << YAML::Value << s.duration;
+  out << YAML::Key << "warmup" << YAML::Value << s.warmup;
+  out << YAML::Key << "seed" << YAML::Value << s.seed;
+  out << YAML::Key << "mass" << YAML::Value << s.mass;
+  out << YAML::Key << "diameter" << YAML::Value << s.diameter;
+  out << YAML::Key << "gravity" << YAML::Value << s.gravity;
+  if (s.dimension == 2) out << YAML::Key << "width" << YAML::Value << s.width;
+  out << YAML::Key << "tc" << YAML::Value << s.tc;
+  out << YAML::Key << "max_events" << YAML::Value << s.max_events;
+  out << YAML::Key << "max_wall_seconds" << YAML::Value << s.max_wall_seconds;
+  out << YAML::Key << "blocks" << YAML::Value << s.blocks;
+  out << YAML::Key << "initial_temperature" << YAML::Value << s.initial_temperature;
+  out << YAML::Key << "sample_interval" << YAML::Value << s.sample_interval;
+  out << YAML::Key << "boundary" << YAML::Value << YAML::BeginMap;
+  out << YAML::Key << "type" << YAML::Value << to_string(s.boundary.type);
+  switch (s.boundary.type) {
+    case BoundaryType::VibratingPlate:
+      out << YAML::Key << "amplitude" << YAML::Value << s.boundary.amplitude;
+      out << YAML::Key << "omega" << YAML::Value << s.boundary.omega;
+      out << YAML::Key << "restitution" << YAML::Value << s.boundary.restitution;
+      break;
+    case BoundaryType::ThermalWall:
+      out << YAML::Key << "temperature" << YAML::Value << s.boundary.temperature;
+      break;
+    case BoundaryType::Floor:
+      out << YAML::Key << "restitution" << YAML::Value << s.boundary.restitution;
+      break;
+  }
+  out << YAML::EndMap << YAML::EndMap;
+  return out.c_str();
+}
+
 Scene load_scene_file(const std::string& path) {
   std::ifstream in(path);
   if (!in) throw SceneError(path + ": cannot open scene file");

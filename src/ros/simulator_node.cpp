@@ -24,7 +24,7 @@ constexpr double kTelemetryLatency = 0.05; // a partial batch goes out after 50 
 constexpr double kPaceSlice = 0.01;        // paced runs simulate ~10 wall ms per loop
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
-                                         "summary_file", "diagnostic_period"};
+                                         "summary_file", "diagnostic_period", "linger"};
 }  // namespace
 
 SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
@@ -37,6 +37,7 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   wait_subscribers_ = static_cast<int>(number_param(pnh_, "wait_for_subscribers", 0, 0, 1000));
   wait_timeout_ = number_param(pnh_, "wait_timeout", 30.0, 0.0, 3600.0);
   pnh_.param<std::string>("summary_file", summary_file_, "");
+  linger_ = number_param(pnh_, "linger", 0.2, 0.0, 3600.0);
 
   stream_ = std::make_unique<core::SampleStream>(scene_);
   const core::SampleChannels ch = stream_->channels();
@@ -52,6 +53,10 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   else particles_pub_ = nh_.advertise<ParticleStates1D>(kParticlesTopic, 2);
   markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 2);
   clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
+  scene_pub_ = nh_.advertise<SceneInfo>(kSceneTopic, 1, /*latch=*/true);
+  SceneInfo info = scene_message(scene_, stream_->interval());
+  info.header.stamp = ros::Time(stream_->time());
+  scene_pub_.publish(info);
   pause_srv_ = pnh_.advertiseService("pause", &SimulatorNode::pause, this);
   resume_srv_ = pnh_.advertiseService("resume", &SimulatorNode::resume, this);
   reset_srv_ = pnh_.advertiseService("reset", &SimulatorNode::reset, this);
@@ -124,8 +129,9 @@ int SimulatorNode::run() {
   const std::string summary = summary_json();
   ROS_INFO("simulator: done: %s", summary.c_str());
   if (!summary_file_.empty()) std::ofstream(summary_file_) << summary << "\n";
-  // Wall time: this node is the clock, so a sleep in simulated time would never end.
-  ros::WallDuration(0.2).sleep();  // let the last messages leave before the publishers close
+  // Let the last messages leave and consumers drain before the publishers close. Wall time:
+  // this node is the clock, so a sleep in simulated time would never end.
+  ros::WallDuration(linger_).sleep();
   return 0;
 }
 

@@ -7,7 +7,7 @@
 #include <iostream>
 
 #include "granular_langevin/core/run.hpp"
-#include "granular_langevin/ros/bag_writer.hpp"
+#include "granular_langevin/ros/bag_io.hpp"
 
 namespace {
 std::atomic<bool> interrupted{false};

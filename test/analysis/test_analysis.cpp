@@ -162,3 +162,35 @@ TEST(SampleRecord, GapsAreCountedAndRestartTheRecord) {
   EXPECT_EQ(r.size(), 10u);
   EXPECT_EQ(r.first_index(), 25u);
 }
+
+TEST(SampleRecord, SideChannelsAlignWhicheverArrivesFirst) {
+  an::SampleRecord r;
+  r.set_scene(core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: vibrating_plate, Gamma: 2, omega: 1}\n"));
+  const std::vector<double> x(10, 1.0);
+  EXPECT_TRUE(r.append_plate(0, x, x));           // before its com batch
+  EXPECT_TRUE(r.append_com(0, 0.0, 0.1, x, x, x));
+  EXPECT_TRUE(r.append_com(10, 1.0, 0.1, x, x, x));
+  EXPECT_EQ(r.size(), 10u);                         // plate has 10, com 20
+  EXPECT_TRUE(r.append_plate(10, x, x));
+  EXPECT_EQ(r.size(), 20u);
+  // A late subscriber: com from index 100, plate from 105: the record starts at 105.
+  an::SampleRecord late;
+  late.set_scene(r.scene());
+  EXPECT_TRUE(late.append_com(100, 10.0, 0.1, x, x, x));
+  EXPECT_TRUE(late.append_plate(105, x, x));
+  EXPECT_EQ(late.first_index(), 105u);
+  EXPECT_EQ(late.size(), 5u);
+}
+
+TEST(AnalysisOptions, BandsParseOrNameTheBadText) {
+  EXPECT_EQ(an::parse_band("0.2:8"), (std::pair<double, double>{0.2, 8.0}));
+  for (const char* bad : {"8:0.2", "x:1", "1", "-1:2", "1:inf"}) {
+    try {
+      an::parse_band(bad);
+      ADD_FAILURE() << bad;
+    } catch (const std::invalid_argument& e) {
+      EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    }
+  }
+}

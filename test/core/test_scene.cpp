@@ -58,3 +58,16 @@ TEST(Scene, EveryBadValueNamesItsKeyAndRange) {
             std::string::npos);
   EXPECT_NE(error_of("[1, 2]").find("map"), std::string::npos);
 }
+
+TEST(Scene, YamlRoundTripGivesTheSameScene) {
+  for (const char* path : {"config/scenes/vibrated_1d_fig3.yaml", "config/scenes/thermal_2d_fig6.yaml",
+                           "config/scenes/vibrated_2d.yaml", "config/scenes/thermal_1d_equilibrium.yaml"}) {
+    const core::Scene a = core::load_scene_file(path);
+    const core::Scene b = core::load_scene_yaml(core::scene_to_yaml(a), "round trip");
+    EXPECT_EQ(core::scene_to_yaml(a), core::scene_to_yaml(b)) << path;
+    EXPECT_EQ(a.boundary.omega, b.boundary.omega) << path;
+    EXPECT_EQ(a.boundary.amplitude, b.boundary.amplitude) << path;
+    EXPECT_EQ(a.width, b.width) << path;
+    EXPECT_EQ(a.initial_temperature, b.initial_temperature) << path;
+  }
+}

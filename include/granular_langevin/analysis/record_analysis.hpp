@@ -50,6 +50,9 @@ class SampleRecord {
 
  private:
   bool check(std::uint64_t first, std::size_t have);
+  // Append a side channel's batch at its place in the record (see append_plate).
+  bool append_side(std::uint64_t first, std::vector<double>* const* dst,
+                   const std::vector<double>* const* src, int channels);
   core::Scene scene_;
   double t_first_ = 0.0, dt_ = 0.0;
   std::uint64_t first_ = 0, gaps_ = 0, lost_ = 0;
@@ -90,6 +93,7 @@ struct ThermalAnalysis {
 struct RecordAnalysis {
   bool ok = false;
   std::string message;
+  int dimension = 1;
   std::size_t samples = 0;
   double dt = 0.0, sim_time = 0.0, sim_time_c_over_g = 0.0;
   std::uint64_t gaps = 0, lost_samples = 0;
@@ -105,6 +109,9 @@ struct RecordAnalysis {
 };
 
 RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions& options);
+
+// "LO:HI" in omega-hat, 0 <= LO < HI; throws std::invalid_argument naming the text.
+std::pair<double, double> parse_band(const std::string& text);
 nlohmann::json to_json(const RecordAnalysis& a);
 
 }  // namespace granular_langevin::analysis

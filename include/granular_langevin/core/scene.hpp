@@ -59,4 +59,8 @@ struct Scene {
 Scene load_scene_yaml(const std::string& yaml_text, const std::string& source = "<string>");
 Scene load_scene_file(const std::string& path);
 
+// The scene as YAML that load_scene_yaml reads back to the same scene (every key written, the
+// plate as Gamma and omega). Travels with the stream (the node's latched scene topic, bags).
+std::string scene_to_yaml(const Scene& scene);
+
 }  // namespace granular_langevin::core

@@ -50,9 +50,10 @@ class SimulatorNode {
   int wait_subscribers_;      // wait for this many telemetry subscribers before streaming
   double wait_timeout_;       // [wall s]
   std::string summary_file_;  // write the final summary JSON here (optional)
+  double linger_;             // wall seconds to stay up after the last sample (consumers drain)
 
   ros::Publisher com_pub_, horizontal_pub_, plate_pub_, status_pub_, plate_status_pub_;
-  ros::Publisher particles_pub_, markers_pub_, clock_pub_;
+  ros::Publisher particles_pub_, markers_pub_, clock_pub_, scene_pub_;
   ros::ServiceServer pause_srv_, resume_srv_, reset_srv_;
   diagnostic_updater::Updater updater_;
 

@@ -9,11 +9,14 @@
 #include "granular_langevin/ComTelemetry.h"
 #include "granular_langevin/HorizontalTelemetry.h"
 #include "granular_langevin/PlateTelemetry.h"
+#include "granular_langevin/SceneInfo.h"
+#include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
 
 namespace granular_langevin::ros_wrappers {
 
 // Relative names: they resolve in the simulator's namespace ("/telemetry/com" at the root).
+inline constexpr const char* kSceneTopic = "scene";                      // latched
 inline constexpr const char* kComTopic = "telemetry/com";
 inline constexpr const char* kHorizontalTopic = "telemetry/horizontal";  // 2D scenes only
 inline constexpr const char* kPlateTopic = "telemetry/plate";            // plate scenes only
@@ -31,5 +34,15 @@ struct TelemetryBatch {
 };
 TelemetryBatch to_messages(const std::vector<core::Sample>& samples, std::uint64_t first,
                            double interval, core::SampleChannels channels);
+
+SceneInfo scene_message(const core::Scene& scene, double sample_interval);
+// The scene back from its message (validated like a scene file); throws core::SceneError.
+core::Scene scene_from_message(const SceneInfo& msg);
+
+// Telemetry messages into a record (the analyzer node and analyze_bag share these). A bad
+// batch (NaN or Inf, mismatched lengths) throws std::invalid_argument naming the field.
+void feed(analysis::SampleRecord& record, const ComTelemetry& msg);
+void feed(analysis::SampleRecord& record, const PlateTelemetry& msg);
+void feed(analysis::SampleRecord& record, const HorizontalTelemetry& msg);
 
 }  // namespace granular_langevin::ros_wrappers

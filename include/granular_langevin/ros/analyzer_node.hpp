@@ -1,0 +1,54 @@
+// The analyzer node: subscribes to the simulator's scene and telemetry (live, or from
+// `rosbag play --clock`), keeps the record, and every so many new samples publishes the
+// analysis of the whole record and of a sliding window: spectra (arrays) and fits (scalars).
+// The estimators are the analysis library's: analyze_bag gives the same numbers offline.
+#pragma once
+
+#include <ros/ros.h>
+
+#include <chrono>
+#include <string>
+
+#include "granular_langevin/ComTelemetry.h"
+#include "granular_langevin/HorizontalTelemetry.h"
+#include "granular_langevin/PlateTelemetry.h"
+#include "granular_langevin/SceneInfo.h"
+#include "granular_langevin/analysis/record_analysis.hpp"
+
+namespace granular_langevin::ros_wrappers {
+
+class AnalyzerNode {
+ public:
+  // Reads and validates the parameters; throws core::SceneError naming the bad one.
+  AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh);
+  int run();  // until shutdown
+
+ private:
+  void on_scene(const SceneInfo& msg);
+  void on_com(const ComTelemetry& msg);
+  void on_plate(const PlateTelemetry& msg);
+  void on_horizontal(const HorizontalTelemetry& msg);
+  template <class Msg>
+  void guarded(const Msg& msg);
+  void analyze();
+
+  ros::NodeHandle nh_, pnh_;
+  analysis::AnalysisOptions options_;
+  std::size_t update_every_;      // samples between analyses (grows to a quarter of the record)
+  std::size_t window_;            // sliding-window length [samples]
+  double idle_seconds_;           // analyse what is there after this long without data [wall s]
+  std::size_t max_ordinates_;     // raw spectrum arrays are block-averaged beyond this
+  std::string summary_file_;
+
+  ros::Subscriber scene_sub_, com_sub_, plate_sub_, horizontal_sub_;
+  ros::Publisher fit_pub_, window_fit_pub_, plate_fit_pub_, thermal_fit_pub_;
+  ros::Publisher spectrum_pub_, window_spectrum_pub_;
+
+  analysis::SampleRecord record_;
+  bool have_scene_ = false;
+  std::size_t analysed_ = 0;      // record size at the last analysis
+  std::uint64_t bad_messages_ = 0;
+  std::chrono::steady_clock::time_point last_data_;
+};
+
+}  // namespace granular_langevin::ros_wrappers

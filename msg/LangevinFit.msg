@@ -1,0 +1,40 @@
+# Langevin fit of the COM and the moments it rests on: every field a scalar for rqt_plot
+# (e.g. /analyzer/fit/mu_hat). Hatted values are in units of c/g; errors are standard errors
+# (batch means, or the inverse Hessian of -ln L of the Whittle fit). Two bands are reported.
+Header header
+bool ok
+uint64 samples
+float64 sim_time_c_over_g
+uint64 gaps               # sequence gaps seen in the telemetry (each restarts the record)
+uint64 lost_samples
+float64 c
+float64 E_K
+float64 E_K_err
+float64 K_CM
+float64 K_CM_err
+float64 Z_mean
+float64 Z_mean_err
+float64 Z_var
+float64 Z_var_err
+float64 band_lo           # first band, in omega-hat
+float64 band_hi
+float64 mu_hat
+float64 mu_hat_err
+float64 omega_hat         # Omega-hat, the fitted restoring frequency
+float64 omega_hat_err
+float64 amplitude         # A-hat = (I / M^2) N / (c g), the noise intensity
+float64 amplitude_err
+float64 fdr_ratio         # I / (2 M mu kT): 1 when the FDT holds
+float64 fdr_ratio_err
+float64 mu_hat_fdt        # FDT-constrained fit (amplitude fixed by kT)
+float64 mu_hat_fdt_err
+float64 omega_hat_fdt
+float64 omega_hat_fdt_err
+float64 band2_lo          # second band
+float64 band2_hi
+float64 band2_mu_hat
+float64 band2_mu_hat_err
+float64 band2_omega_hat
+float64 band2_omega_hat_err
+float64 band2_amplitude
+float64 band2_amplitude_err

@@ -1,0 +1,19 @@
+# COM power spectrum of the analysed record (two-sided, angular; PHYSICS.md section 0).
+# Raw arrays are the periodogram ordinates k >= 1, averaged in consecutive blocks of
+# `block` ordinates when the record is long (block = 1: raw). Scaled: w-hat = w c/g and
+# P / (c^5 / (N g^3)). The display spectrum is log-binned (mean P per bin, with its count).
+Header header
+uint64 samples
+float64 sim_time_c_over_g
+float64 c                 # thermal velocity sqrt(2 E_K / m) used for the scaling [length/time]
+float64 psd_scale         # c^5 / (N g^3)
+uint32 block
+float64[] omega           # [rad/time]
+float64[] power           # [length^2 time]
+float64[] omega_hat
+float64[] power_scaled
+float64[] display_omega_hat
+float64[] display_power   # scaled
+float64[] display_error   # mean / sqrt(count)
+uint32[] display_count
+float64[] model_power     # first band's fitted model at display_omega_hat (scaled)

@@ -1,0 +1,8 @@
+# Thermal-wall scenes only: equipartition ratios and the Bromberg-Livne-Meerson lambda.
+Header header
+float64 K_CM_over_kT_half
+float64 K_CM_over_kT_half_err
+float64 K_CM_over_Kz      # K_CM / (m <v_z^2> / 2)
+float64 K_CM_over_Kz_err
+float64 lambda            # 2D: (sqrt(pi)/2) (N / L-hat) sqrt(1 - r^2); 0 in 1D
+float64 lambda_c          # 1.0656859208

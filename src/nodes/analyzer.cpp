@@ -1,0 +1,16 @@
+// rosrun granular_langevin analyzer [_bands:=0.2:8,0.5:20] [_window:=262144] ...
+#include <ros/ros.h>
+
+#include "granular_langevin/ros/analyzer_node.hpp"
+
+int main(int argc, char** argv) {
+  ros::init(argc, argv, "analyzer");
+  ros::NodeHandle nh, private_nh("~");  // outside the try: see simulator.cpp
+  try {
+    granular_langevin::ros_wrappers::AnalyzerNode node{nh, private_nh};
+    return node.run();
+  } catch (const granular_langevin::core::SceneError& e) {
+    ROS_FATAL("%s", e.what());
+    return 2;
+  }
+}

@@ -1,0 +1,97 @@
+#include "granular_langevin/ros/analysis_messages.hpp"
+
+#include <cmath>
+
+namespace granular_langevin::ros_wrappers {
+
+LangevinFit fit_message(const analysis::RecordAnalysis& a) {
+  LangevinFit m;
+  m.ok = a.ok;
+  m.samples = a.samples;
+  m.sim_time_c_over_g = a.sim_time_c_over_g;
+  m.gaps = a.gaps;
+  m.lost_samples = a.lost_samples;
+  m.c = a.c;
+  m.E_K = a.E_K.value, m.E_K_err = a.E_K.error;
+  m.K_CM = a.K_CM.value, m.K_CM_err = a.K_CM.error;
+  m.Z_mean = a.Z_mean.value, m.Z_mean_err = a.Z_mean.error;
+  m.Z_var = a.Z_var.value, m.Z_var_err = a.Z_var.error;
+  if (!a.fits.empty()) {
+    const analysis::BandFit& b = a.fits[0];
+    m.band_lo = b.lo, m.band_hi = b.hi;
+    m.mu_hat = b.mu_hat, m.mu_hat_err = b.mu_hat_err;
+    m.omega_hat = b.omega_hat, m.omega_hat_err = b.omega_hat_err;
+    m.amplitude = b.amplitude, m.amplitude_err = b.amplitude_err;
+    m.fdr_ratio = b.fdr_ratio, m.fdr_ratio_err = b.fdr_ratio_err;
+    m.mu_hat_fdt = b.mu_hat_fdt, m.mu_hat_fdt_err = b.mu_hat_fdt_err;
+    m.omega_hat_fdt = b.omega_hat_fdt, m.omega_hat_fdt_err = b.omega_hat_fdt_err;
+  }
+  if (a.fits.size() > 1) {
+    const analysis::BandFit& b = a.fits[1];
+    m.band2_lo = b.lo, m.band2_hi = b.hi;
+    m.band2_mu_hat = b.mu_hat, m.band2_mu_hat_err = b.mu_hat_err;
+    m.band2_omega_hat = b.omega_hat, m.band2_omega_hat_err = b.omega_hat_err;
+    m.band2_amplitude = b.amplitude, m.band2_amplitude_err = b.amplitude_err;
+  }
+  return m;
+}
+
+PlateFit plate_fit_message(const analysis::PlateAnalysis& p) {
+  PlateFit m;
+  m.zeta = p.zeta.value, m.zeta_err = p.zeta.error;
+  m.theta = p.theta.value, m.theta_err = p.theta.error;
+  m.P_b = p.P_b.value, m.P_b_err = p.P_b.error;
+  m.P_b_scaled = p.P_b_scaled.value, m.P_b_scaled_err = p.P_b_scaled.error;
+  m.sigma_hat = p.sigma_hat_zeta, m.sigma_hat_err = p.sigma_hat_zeta_err;
+  m.sigma_hat_P_b = p.sigma_hat_P_b, m.sigma_hat_P_b_err = p.sigma_hat_P_b_err;
+  m.drive_omega_hat = p.drive_omega_hat;
+  m.A0_omega_over_c = p.A0_omega_over_c;
+  m.K_CM_over_E_K = p.K_CM_over_E_K;
+  m.K_CM_over_E_K_model = p.K_CM_over_E_K_model;
+  return m;
+}
+
+ThermalFit thermal_fit_message(const analysis::ThermalAnalysis& t) {
+  ThermalFit m;
+  m.K_CM_over_kT_half = t.K_CM_over_kT_half, m.K_CM_over_kT_half_err = t.K_CM_over_kT_half_err;
+  m.K_CM_over_Kz = t.K_CM_over_Kz, m.K_CM_over_Kz_err = t.K_CM_over_Kz_err;
+  m.lambda = t.lambda, m.lambda_c = t.lambda_c;
+  return m;
+}
+
+Spectrum spectrum_message(const analysis::RecordAnalysis& a, std::size_t max_ordinates) {
+  Spectrum m;
+  m.samples = a.samples;
+  m.sim_time_c_over_g = a.sim_time_c_over_g;
+  m.c = a.c;
+  m.psd_scale = a.psd_scale;
+  const std::size_t K = a.spectrum.w.size();
+  const std::size_t block = K > 1 ? std::max<std::size_t>(1, (K - 1 + max_ordinates - 1) / max_ordinates) : 1;
+  m.block = static_cast<uint32_t>(block);
+  const double c_over_g = a.sim_time_c_over_g > 0.0 ? a.sim_time / a.sim_time_c_over_g : 0.0;
+  for (std::size_t k = 1; k < K; k += block) {
+    const std::size_t e = std::min(K, k + block);
+    double w = 0.0, P = 0.0;
+    for (std::size_t q = k; q < e; ++q) w += a.spectrum.w[q], P += a.spectrum.P[q];
+    w /= double(e - k), P /= double(e - k);
+    m.omega.push_back(w);
+    m.power.push_back(P);
+    m.omega_hat.push_back(w * c_over_g);
+    m.power_scaled.push_back(P / a.psd_scale);
+  }
+  m.display_omega_hat = a.display.w;
+  m.display_power = a.display.P;
+  m.display_error = a.display.P_err;
+  m.display_count.assign(a.display.count.begin(), a.display.count.end());
+  if (!a.fits.empty()) {
+    // The first band's fit as the continuous-time model in scaled units: A-hat / D-hat.
+    const analysis::BandFit& b = a.fits[0];
+    for (const double wh : a.display.w) {
+      const double d = b.omega_hat * b.omega_hat - wh * wh;
+      m.model_power.push_back(b.amplitude / (d * d + b.mu_hat * b.mu_hat * wh * wh));
+    }
+  }
+  return m;
+}
+
+}  // namespace granular_langevin::ros_wrappers

@@ -1,0 +1,150 @@
+#include "granular_langevin/ros/analyzer_node.hpp"
+
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include "granular_langevin/ros/analysis_messages.hpp"
+#include "granular_langevin/ros/scene_params.hpp"
+#include "granular_langevin/ros/telemetry.hpp"
+
+namespace granular_langevin::ros_wrappers {
+
+namespace {
+// Deep enough for ~1e7 samples in flight while an analysis runs: nothing is dropped.
+constexpr uint32_t kTelemetryQueue = 20000;
+}
+
+AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), pnh_(private_nh) {
+  std::string bands;
+  if (pnh_.getParam("bands", bands)) {
+    options_.bands.clear();
+    std::stringstream ss(bands);
+    std::string item;
+    while (std::getline(ss, item, ',')) {
+      try {
+        options_.bands.push_back(analysis::parse_band(item));
+      } catch (const std::invalid_argument& e) {
+        throw core::SceneError(pnh_.getNamespace() + "/bands: " + e.what());
+      }
+    }
+    if (options_.bands.empty()) throw core::SceneError(pnh_.getNamespace() + "/bands: at least one LO:HI");
+  }
+  update_every_ = static_cast<std::size_t>(number_param(pnh_, "update_every", 65536, 64, 1e9));
+  window_ = static_cast<std::size_t>(number_param(pnh_, "window", 262144, 64, 1e9));
+  idle_seconds_ = number_param(pnh_, "idle_seconds", 1.0, 0.01, 3600.0);
+  max_ordinates_ = static_cast<std::size_t>(number_param(pnh_, "max_ordinates", 65536, 16, 1e8));
+  pnh_.param<std::string>("summary_file", summary_file_, "");
+
+  scene_sub_ = nh_.subscribe(kSceneTopic, 1, &AnalyzerNode::on_scene, this);
+  com_sub_ = nh_.subscribe(kComTopic, kTelemetryQueue, &AnalyzerNode::on_com, this);
+  plate_sub_ = nh_.subscribe(kPlateTopic, kTelemetryQueue, &AnalyzerNode::on_plate, this);
+  horizontal_sub_ = nh_.subscribe(kHorizontalTopic, kTelemetryQueue, &AnalyzerNode::on_horizontal, this);
+  fit_pub_ = pnh_.advertise<LangevinFit>("fit", 10);
+  window_fit_pub_ = pnh_.advertise<LangevinFit>("fit/window", 10);
+  spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
+  window_spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum/window", 2);
+  last_data_ = std::chrono::steady_clock::now();
+}
+
+// A bad message (NaN, wrong lengths, a scene that does not validate) is reported and
+// skipped: the node never crashes on its input.
+template <class Msg>
+void AnalyzerNode::guarded(const Msg& msg) {
+  try {
+    feed(record_, msg);
+    last_data_ = std::chrono::steady_clock::now();
+  } catch (const std::invalid_argument& e) {
+    ++bad_messages_;
+    ROS_ERROR_THROTTLE(5.0, "analyzer: skipped a bad telemetry message: %s", e.what());
+  }
+}
+
+void AnalyzerNode::on_com(const ComTelemetry& msg) { guarded(msg); }
+void AnalyzerNode::on_plate(const PlateTelemetry& msg) { guarded(msg); }
+void AnalyzerNode::on_horizontal(const HorizontalTelemetry& msg) { guarded(msg); }
+
+void AnalyzerNode::on_scene(const SceneInfo& msg) {
+  try {
+    const core::Scene scene = scene_from_message(msg);
+    record_.set_scene(scene);
+    if (!have_scene_) {
+      // Only the channels the scene has: no plate fit in a thermal-wall scene.
+      if (scene.boundary.type == core::BoundaryType::VibratingPlate)
+        plate_fit_pub_ = pnh_.advertise<PlateFit>("fit/plate", 10);
+      else if (scene.boundary.type == core::BoundaryType::ThermalWall)
+        thermal_fit_pub_ = pnh_.advertise<ThermalFit>("fit/thermal", 10);
+    }
+    have_scene_ = true;
+  } catch (const core::SceneError& e) {
+    ++bad_messages_;
+    ROS_ERROR("analyzer: the scene message does not validate: %s", e.what());
+  }
+}
+
+void AnalyzerNode::analyze() {
+  analysed_ = record_.size();
+  const ros::Time stamp(record_.t_first() + double(std::max<std::size_t>(analysed_, 1) - 1) * record_.dt());
+  const analysis::RecordAnalysis whole = analysis::analyze_record(record_, options_);
+  if (!whole.ok) ROS_WARN_THROTTLE(10.0, "analyzer: %s", whole.message.c_str());
+  LangevinFit fit = fit_message(whole);
+  fit.header.stamp = stamp;
+  fit_pub_.publish(fit);
+  if (spectrum_pub_.getNumSubscribers() > 0) {  // no work for topics nobody subscribes to
+    Spectrum s = spectrum_message(whole, max_ordinates_);
+    s.header.stamp = stamp;
+    spectrum_pub_.publish(s);
+  }
+  if (whole.plate && plate_fit_pub_) {
+    PlateFit p = plate_fit_message(*whole.plate);
+    p.header.stamp = stamp;
+    plate_fit_pub_.publish(p);
+  }
+  if (whole.thermal && thermal_fit_pub_) {
+    ThermalFit t = thermal_fit_message(*whole.thermal);
+    t.header.stamp = stamp;
+    thermal_fit_pub_.publish(t);
+  }
+  if (record_.size() > window_ &&
+      (window_fit_pub_.getNumSubscribers() > 0 || window_spectrum_pub_.getNumSubscribers() > 0)) {
+    analysis::AnalysisOptions w = options_;
+    w.last = window_;
+    const analysis::RecordAnalysis win = analysis::analyze_record(record_, w);
+    LangevinFit wf = fit_message(win);
+    wf.header.stamp = stamp;
+    window_fit_pub_.publish(wf);
+    if (window_spectrum_pub_.getNumSubscribers() > 0) {
+      Spectrum s = spectrum_message(win, max_ordinates_);
+      s.header.stamp = stamp;
+      window_spectrum_pub_.publish(s);
+    }
+  }
+  if (!summary_file_.empty()) {
+    nlohmann::json j = analysis::to_json(whole);
+    j["bad_messages"] = bad_messages_;
+    std::ofstream(summary_file_) << j.dump() << "\n";
+  }
+}
+
+int AnalyzerNode::run() {
+  while (ros::ok()) {
+    ros::spinOnce();
+    const std::size_t n = record_.size();
+    const bool fresh = n > analysed_ || n < analysed_;  // new data, or a restarted record
+    const double idle = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_data_).count();
+    // Re-analyse every update_every samples, but at most every quarter of the record (the cost
+    // of one analysis grows with it), and whatever is there once the data stop.
+    const std::size_t step = std::max(update_every_, analysed_ / 4);
+    if (have_scene_ && fresh && n >= 64 && (n >= analysed_ + step || n < analysed_ || idle > idle_seconds_))
+      analyze();
+    else
+      std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  // Shut down with data not yet analysed: analyse it for the summary file (nothing can be
+  // published any more).
+  if (have_scene_ && record_.size() != analysed_ && record_.size() >= 64) analyze();
+  return 0;
+}
+
+}  // namespace granular_langevin::ros_wrappers

@@ -1,0 +1,97 @@
+#include "granular_langevin/ros/bag_io.hpp"
+
+#include <rosbag/bag.h>
+#include <rosbag/view.h>
+
+#include <stdexcept>
+
+#include <chrono>
+
+#include "granular_langevin/core/sample_stream.hpp"
+#include "granular_langevin/ros/telemetry.hpp"
+
+namespace granular_langevin::ros_wrappers {
+
+nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
+                         std::size_t samples_per_message, const std::atomic<bool>& stop) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  core::SampleStream stream(scene);
+  rosbag::Bag bag(path, rosbag::bagmode::Write);
+  const std::string root = "/";
+  std::vector<core::Sample> batch;
+  std::uint64_t messages = 0;
+  {
+    SceneInfo info = scene_message(scene, stream.interval());
+    info.header.stamp = ros::Time(stream.time());
+    bag.write(root + kSceneTopic, info.header.stamp, info);
+  }
+  while (!stream.done() && !stop.load()) {
+    batch.clear();
+    const std::uint64_t first = stream.next_index();
+    if (stream.produce(samples_per_message, batch) == 0) break;
+    const TelemetryBatch b = to_messages(batch, first, stream.interval(), stream.channels());
+    const ros::Time t = b.com.header.stamp;
+    bag.write(root + kComTopic, t, b.com);
+    if (b.horizontal) bag.write(root + kHorizontalTopic, t, *b.horizontal);
+    if (b.plate) bag.write(root + kPlateTopic, t, *b.plate);
+    ++messages;
+  }
+  bag.close();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  nlohmann::json j = core::stream_summary(stream, wall);
+  j["bag"] = path;
+  j["messages"] = messages;
+  j["interrupted"] = stop.load();
+  return j;
+}
+
+analysis::SampleRecord read_bag(const std::string& path) {
+  rosbag::Bag bag;
+  try {
+    bag.open(path, rosbag::bagmode::Read);
+  } catch (const rosbag::BagException& e) {
+    throw std::runtime_error(path + ": cannot read the bag (" + e.what() + ")");
+  }
+  const std::string root = "/";
+  const std::vector<std::string> topics = {root + kSceneTopic, root + kComTopic, root + kPlateTopic,
+                                           root + kHorizontalTopic};
+  rosbag::View view(bag, rosbag::TopicQuery(topics));
+  analysis::SampleRecord record;
+  bool scene = false;
+  std::size_t com = 0;
+  for (const rosbag::MessageInstance& m : view) {
+    const std::string& topic = m.getTopic();
+    const auto expect = [&](const std::string& type) {
+      if (m.getDataType() != type)
+        throw std::runtime_error(path + ": " + topic + " carries " + m.getDataType() +
+                                 ", expected " + type);
+    };
+    try {
+      if (topic == topics[0]) {
+        expect(ros::message_traits::datatype<SceneInfo>());
+        record.set_scene(scene_from_message(*m.instantiate<SceneInfo>()));
+        scene = true;
+      } else if (topic == topics[1]) {
+        expect(ros::message_traits::datatype<ComTelemetry>());
+        feed(record, *m.instantiate<ComTelemetry>());
+        ++com;
+      } else if (topic == topics[2]) {
+        expect(ros::message_traits::datatype<PlateTelemetry>());
+        feed(record, *m.instantiate<PlateTelemetry>());
+      } else {
+        expect(ros::message_traits::datatype<HorizontalTelemetry>());
+        feed(record, *m.instantiate<HorizontalTelemetry>());
+      }
+    } catch (const std::invalid_argument& e) {
+      throw std::runtime_error(path + ": bad sample at bag time " + std::to_string(m.getTime().toSec()) +
+                               ": " + e.what());
+    } catch (const core::SceneError& e) {
+      throw std::runtime_error(path + ": the scene in the bag does not validate: " + e.what());
+    }
+  }
+  if (com == 0) throw std::runtime_error(path + ": no " + topics[1] + " messages (not a telemetry bag?)");
+  if (!scene) throw std::runtime_error(path + ": no " + topics[0] + " message: the scene is unknown");
+  return record;
+}
+
+}  // namespace granular_langevin::ros_wrappers

@@ -1,0 +1,45 @@
+// analyze_bag IN.bag [--json] [--band LO:HI]... [--window N]: the analyzer's estimators, offline.
+#include <CLI/CLI.hpp>
+
+#include <iostream>
+
+#include "granular_langevin/ros/bag_io.hpp"
+
+int main(int argc, char** argv) {
+  namespace an = granular_langevin::analysis;
+  CLI::App app{"Analyse a granular_langevin telemetry bag (same estimators as the analyzer node)"};
+  std::string path;
+  std::vector<std::string> bands;
+  bool json = false;
+  std::size_t window = 0;
+  app.add_option("bag", path, "bag recorded by the launch files or by simulate --bag")->required();
+  app.add_option("--band", bands, "fit band LO:HI in omega-hat (repeatable; default 0.2:8 and 0.5:20)");
+  app.add_option("--window", window, "analyse only the last N samples");
+  app.add_flag("--json", json, "print one JSON object");
+  CLI11_PARSE(app, argc, argv);
+  try {
+    an::AnalysisOptions options;
+    if (!bands.empty()) options.bands.clear();
+    for (const auto& b : bands) options.bands.push_back(an::parse_band(b));
+    options.last = window;
+    const an::SampleRecord record = granular_langevin::ros_wrappers::read_bag(path);
+    const an::RecordAnalysis a = an::analyze_record(record, options);
+    const nlohmann::json j = an::to_json(a);
+    if (json) std::cout << j.dump() << "\n";
+    else for (const auto& [key, value] : j.items()) std::cout << key << ": " << value << "\n";
+    if (!a.ok && a.fits.empty()) {
+      std::cerr << "analyze_bag: " << a.message << "\n";
+      return 3;
+    }
+    for (const an::BandFit& b : a.fits) {
+      if (!b.free.ok) {
+        std::cerr << "analyze_bag: band " << b.lo << ":" << b.hi << ": " << b.free.message << "\n";
+        return 3;
+      }
+    }
+  } catch (const std::exception& e) {
+    std::cerr << "analyze_bag: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}

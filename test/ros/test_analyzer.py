@@ -1,0 +1,106 @@
+#!/usr/bin/python3
+"""The analyzer over a real roscore: live (simulator -> analyzer) and replayed
+(rosbag play --clock -> analyzer) results equal analyze_bag's on the same data to round-off;
+analyze_bag rejects bad input with a clear message and a non-zero exit."""
+import json
+import math
+import os
+import subprocess
+import tempfile
+import unittest
+
+import rosbag
+import rospy
+import rostest
+from std_msgs.msg import String
+
+from granular_langevin.msg import ComTelemetry, SceneInfo
+
+SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
+KEYS = ["samples", "mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "E_K",
+        "K_CM", "c", "sim_time_c_over_g", "zeta", "theta", "P_b", "sigma_hat", "gaps"]
+
+
+def run(args, timeout=240):
+    return subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=timeout)
+
+
+class Analyzer(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="gl_analyzer_")
+        cls.bag = os.path.join(cls.tmp, "fig3.bag")
+        r = run(["rosrun", "granular_langevin", "simulate", os.path.join(SCENES, "vibrated_1d_fig3.yaml"),
+                 "--duration", "2e5", "--bag", cls.bag, "--json"])
+        assert r.returncode == 0, r.stderr
+        r = run(["rosrun", "granular_langevin", "analyze_bag", cls.bag, "--json"])
+        assert r.returncode == 0, r.stderr
+        cls.offline = json.loads(r.stdout)
+
+    def assert_same(self, result):
+        for k in KEYS:
+            a, b = result[k], self.offline[k]
+            self.assertTrue(a == b or abs(a - b) <= 1e-12 * max(abs(a), abs(b)), "%s: %r vs %r" % (k, a, b))
+
+    def test_offline_result_has_the_contract_keys(self):
+        for k in KEYS + ["sigma_hat_P_b", "K_CM_over_E_K", "fits", "fdr_ratio"]:
+            self.assertIn(k, self.offline)
+        self.assertEqual(self.offline["gaps"], 0)
+        self.assertGreaterEqual(len(self.offline["fits"]), 2)
+        for f in self.offline["fits"]:
+            self.assertTrue(f["ok"])
+            self.assertGreater(f["mu_hat_err"], 0.0)
+        # the paper's ballpark for Fig. 3 (mu-hat = 2.0, Omega-hat = 1.5, sigma-hat = 1.5 at small A0 w / c)
+        self.assertLess(abs(self.offline["omega_hat"] - 1.5), 0.2)
+        self.assertLess(abs(self.offline["mu_hat"] - 2.0), 0.5)
+
+    def test_live_analyzer_equals_analyze_bag(self):
+        out = os.path.join(self.tmp, "live.json")
+        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e5",
+                 "analysis_file:=" + out])
+        self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
+        self.assert_same(json.load(open(out)))
+
+    def test_replayed_bag_through_the_analyzer_equals_analyze_bag(self):
+        out = os.path.join(self.tmp, "replay.json")
+        r = run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + self.bag, "rate:=1e5",
+                 "analysis_file:=" + out])
+        self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
+        self.assert_same(json.load(open(out)))
+
+    def test_analyze_bag_rejects_bad_input(self):
+        def bag_with(name, writes):
+            path = os.path.join(self.tmp, name)
+            with rosbag.Bag(path, "w") as b:
+                for topic, msg in writes:
+                    b.write(topic, msg, rospy.Time(1))
+            return path
+
+        with rosbag.Bag(self.bag) as b:
+            scene = next(m for _, m, _ in b.read_messages(topics=["/scene"]))
+        com = ComTelemetry(first_sample=0, t_first=0.0, sample_interval=0.1, Z=[1.0] * 100,
+                           V_z=[0.0] * 100, E_K=[1.0] * 100)
+        bad = ComTelemetry(first_sample=0, t_first=0.0, sample_interval=0.1, Z=[1.0, float("nan")],
+                           V_z=[0.0, 0.0], E_K=[1.0, 1.0])
+        cases = [(bag_with("empty.bag", []), "no /telemetry/com"),
+                 (bag_with("status_only.bag", [("/status", String(data="x"))]), "no /telemetry/com"),
+                 (bag_with("wrong_type.bag", [("/scene", scene), ("/telemetry/com", String(data="x"))]),
+                  "std_msgs/String"),
+                 (bag_with("nan.bag", [("/scene", scene), ("/telemetry/com", bad)]), "not finite"),
+                 (bag_with("no_scene.bag", [("/telemetry/com", com)]), "scene"),
+                 (os.path.join(self.tmp, "missing.bag"), "cannot read")]
+        for path, words in cases:
+            r = run(["rosrun", "granular_langevin", "analyze_bag", path, "--json"])
+            self.assertEqual(r.returncode, 2, path + ": " + r.stderr)
+            self.assertIn(words, r.stderr, path)
+        r = run(["rosrun", "granular_langevin", "analyze_bag", self.bag, "--band", "5000:6000"])
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("band 5000:6000", r.stderr)
+        r = run(["rosrun", "granular_langevin", "analyze_bag", self.bag, "--band", "8:2"])
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("8:2", r.stderr)
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_analyzer")
+    rostest.rosrun("granular_langevin", "analyzer", Analyzer)

@@ -1,20 +1,37 @@
-"""Print the headline numbers of a `simulate --json` result read from standard input."""
+"""Print the headline numbers of a granular_langevin JSON result (simulate --json, the
+simulator's summary, or an analysis from the analyzer / analyze_bag), read from the files given
+or from standard input, each value with its standard error where there is one."""
 import json
 import sys
 
-r = json.load(sys.stdin)
-keys = ("N", "restitution", "Gamma", "sim_time", "events", "events_per_wall_second", "E_K", "c",
-        "Z_mean", "Z_var", "K_CM", "zeta", "theta", "P_b", "P_b_scaled", "omega_hat",
-        "A0_omega_over_c", "energy_residual", "min_separation", "collapsed")
-for k in keys:
-    if k not in r:
-        continue
-    err = r.get(k + "_err")
-    print(f"{k:>28}: {r[k]}" + (f"  +- {err:.3g}" if isinstance(err, float) else ""))
-if r.get("zeta") and r.get("omega_hat"):
-    print(f"{'sigma_hat = zeta omega_hat':>28}: {r['zeta'] * r['omega_hat']:.4f}   (paper: 1.5)")
-if r.get("P_b_scaled") and r.get("A0_omega_over_c"):
-    s = 2 * r["P_b_scaled"] / r["A0_omega_over_c"]
-    print(f"{'sigma_hat from P_b':>28}: {s:.4f}   (paper: 1.5)")
-if "K_CM" in r and "E_K" in r:
-    print(f"{'K_CM / E_K':>28}: {r['K_CM'] / r['E_K']:.4f}")
+KEYS = ("N", "restitution", "Gamma", "samples", "sim_time", "sim_time_c_over_g", "events",
+        "events_per_wall_second", "real_time_factor", "gaps", "E_K", "c", "Z_mean", "Z_var", "K_CM",
+        "zeta", "theta", "P_b", "P_b_scaled", "sigma_hat", "sigma_hat_P_b", "drive_omega_hat",
+        "A0_omega_over_c", "mu_hat", "omega_hat", "amplitude", "fdr_ratio", "mu_hat_fdt",
+        "K_CM_over_E_K", "K_CM_over_E_K_model", "K_CM_over_kT_half", "K_CM_over_Kz", "lambda",
+        "energy_residual", "min_separation", "collapsed")
+PAPER = {"sigma_hat": "paper: 1.5", "sigma_hat_P_b": "paper: 1.5", "mu_hat": "paper: 2.0",
+         "omega_hat": "paper: 1.5 (fitted Omega-hat)", "lambda": "lambda_c = 1.06569"}
+
+
+def show(r, title):
+    print("== " + title)
+    for k in KEYS:
+        if k not in r:
+            continue
+        err = r.get(k + "_err")
+        line = f"{k:>24}: {r[k]}" + (f"  +- {err:.3g}" if isinstance(err, float) else "")
+        if k in PAPER:
+            line += "   (" + PAPER[k] + ")"
+        print(line)
+    for f in r.get("fits", [])[1:]:
+        print(f"{'band %g-%g' % tuple(f['band']):>24}: mu_hat {f['mu_hat']:.4f} +- {f['mu_hat_err']:.2g}, "
+              f"omega_hat {f['omega_hat']:.4f} +- {f['omega_hat_err']:.2g}")
+
+
+if len(sys.argv) > 1:
+    for path in sys.argv[1:]:
+        with open(path) as f:
+            show(json.load(f), path)
+else:
+    show(json.load(sys.stdin), "result")

@@ -91,7 +91,12 @@ bool SampleRecord::append_side(std::uint64_t first, std::vector<double>* const* 
     skip = static_cast<std::size_t>(expected - first);
     if (skip >= src[0]->size()) return true;  // all seen already
   } else if (first > expected) {
-    if (!dst[0]->empty() || first > first_ + Z.size()) return false;  // a gap in this channel
+    if (!dst[0]->empty() || first > first_ + Z.size()) {
+      // A gap in this channel: counted; the record's size stops at it (min over channels).
+      ++gaps_;
+      lost_ += first - expected;
+      return false;
+    }
     const std::size_t drop = static_cast<std::size_t>(first - first_);
     for (auto* v : {&Z, &V_z, &E_K}) v->erase(v->begin(), v->begin() + drop);
     first_ = first;
@@ -307,6 +312,17 @@ std::pair<double, double> parse_band(const std::string& text) {
   if (!(lo >= 0.0 && hi > lo && std::isfinite(hi)))
     throw std::invalid_argument("band '" + text + "' must have 0 <= LO < HI < inf (omega-hat)");
   return {lo, hi};
+}
+
+nlohmann::json spectrum_json(const RecordAnalysis& a) {
+  nlohmann::json j;
+  j["omega_hat"] = a.display.w;
+  j["power"] = a.display.P;
+  j["error"] = a.display.P_err;
+  j["count"] = a.display.count;
+  j["psd_scale"] = a.psd_scale;
+  j["dimension"] = a.dimension;
+  return j;
 }
 
 nlohmann::json to_json(const RecordAnalysis& a) {

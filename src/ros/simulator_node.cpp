@@ -31,7 +31,9 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     : nh_(nh), pnh_(private_nh), scene_(load_scene_from_params(private_nh, kNodeKeys)),
       updater_(nh, private_nh) {
   real_time_factor_ = number_param(pnh_, "real_time_factor", 0.0, 0.0, 1e12);
-  samples_per_message_ = static_cast<std::size_t>(number_param(pnh_, "samples_per_message", 512, 1, 1e6));
+  // 4096 samples (~100 kB) per message: ~500 messages/s at full speed, which rosbag record
+  // keeps up with (at 512 it dropped ~3 % of the plate batches in the demo).
+  samples_per_message_ = static_cast<std::size_t>(number_param(pnh_, "samples_per_message", 4096, 1, 1e6));
   status_period_ = 1.0 / number_param(pnh_, "status_rate", 20.0, 10.0, 100.0);
   states_period_ = 1.0 / number_param(pnh_, "states_rate", 10.0, 0.01, 1000.0);
   wait_subscribers_ = static_cast<int>(number_param(pnh_, "wait_for_subscribers", 0, 0, 1000));

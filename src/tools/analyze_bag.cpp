@@ -10,12 +10,13 @@ int main(int argc, char** argv) {
   CLI::App app{"Analyse a granular_langevin telemetry bag (same estimators as the analyzer node)"};
   std::string path;
   std::vector<std::string> bands;
-  bool json = false;
+  bool json = false, spectrum = false;
   std::size_t window = 0;
   app.add_option("bag", path, "bag recorded by the launch files or by simulate --bag")->required();
   app.add_option("--band", bands, "fit band LO:HI in omega-hat (repeatable; default 0.2:8 and 0.5:20)");
   app.add_option("--window", window, "analyse only the last N samples");
   app.add_flag("--json", json, "print one JSON object");
+  app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
   CLI11_PARSE(app, argc, argv);
   try {
     an::AnalysisOptions options;
@@ -24,7 +25,8 @@ int main(int argc, char** argv) {
     options.last = window;
     const an::SampleRecord record = granular_langevin::ros_wrappers::read_bag(path);
     const an::RecordAnalysis a = an::analyze_record(record, options);
-    const nlohmann::json j = an::to_json(a);
+    nlohmann::json j = an::to_json(a);
+    if (spectrum) j["spectrum"] = an::spectrum_json(a);
     if (json) std::cout << j.dump() << "\n";
     else for (const auto& [key, value] : j.items()) std::cout << key << ": " << value << "\n";
     if (!a.ok && a.fits.empty()) {

@@ -22,7 +22,7 @@ int main(int argc, char** argv) {
   long long seed = -1;
   bool json = false;
   std::string bag;
-  std::size_t samples_per_message = 512;
+  std::size_t samples_per_message = 4096;  // as the node
   app.add_option("scene", scene_path, "scene YAML file")->required();
   app.add_option("--duration", duration, "averaged simulated time, overrides the scene's")
       ->check(CLI::PositiveNumber);

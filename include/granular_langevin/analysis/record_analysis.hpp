@@ -113,5 +113,7 @@ RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions&
 // "LO:HI" in omega-hat, 0 <= LO < HI; throws std::invalid_argument naming the text.
 std::pair<double, double> parse_band(const std::string& text);
 nlohmann::json to_json(const RecordAnalysis& a);
+// The log-binned display spectrum (scaled) as JSON arrays, for plots.
+nlohmann::json spectrum_json(const RecordAnalysis& a);
 
 }  // namespace granular_langevin::analysis

@@ -83,6 +83,8 @@ if(benchmark_FOUND)
   add_executable(bench_engine bench/bench_engine.cpp)
   target_link_libraries(bench_engine granular_langevin_core benchmark::benchmark)
 endif()
+add_executable(bench_fit_convergence bench/bench_fit_convergence.cpp)
+target_link_libraries(bench_fit_convergence granular_langevin_analysis)
 
 install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros simulator analyzer simulate analyze_bag
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}

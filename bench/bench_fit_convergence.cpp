@@ -1,0 +1,68 @@
+// Error against run time of the Langevin fit (issue 5, PHYSICS.md section 6.3): exact synthetic
+// records (mu-hat = 2, Omega-hat = 1.5, A-hat = 4, dt-hat = 0.1, band w-hat <= 8, all three free)
+// of growing length T-hat; the scatter of the estimates over replicas, the mean reported error,
+// the wall seconds per fit, the log-log slope of scatter against T-hat and its constant
+// (relative error times sqrt(T-hat)), beside the Fisher prediction (1.52, 0.676, 1.35)/sqrt(T-hat).
+// Run: rosrun granular_langevin bench_fit_convergence
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <vector>
+
+#include "granular_langevin/analysis/langevin.hpp"
+#include "granular_langevin/analysis/periodogram.hpp"
+#include "granular_langevin/analysis/whittle.hpp"
+
+namespace an = granular_langevin::analysis;
+
+int main() {
+  const an::LangevinParams truth{2.0, 1.5, 4.0};
+  const double dt = 0.1, fisher[3] = {1.52, 0.676, 1.35};
+  const char* names[3] = {"mu", "Omega", "A"};
+  const std::vector<double> lengths = {500, 2000, 8000, 32000, 128000};
+  std::vector<double> logT, logErr[3];
+  std::printf("%9s %5s | %-32s | %-32s | %-32s | %9s\n", "T-hat", "reps", "mu: scatter / reported / bias",
+              "Omega: scatter / reported / bias", "A: scatter / reported / bias", "s per fit");
+  for (const double T : lengths) {
+    const std::size_t n = static_cast<std::size_t>(T / dt);
+    const int reps = T > 50000 ? 16 : 40;
+    double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0}, rep[3] = {0, 0, 0}, wall = 0.0;
+    for (int k = 0; k < reps; ++k) {
+      const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, 1000 + k);
+      const auto t0 = std::chrono::steady_clock::now();
+      const an::Periodogram p = an::periodogram(r.Z.data(), n, dt);
+      an::WhittleOptions o;
+      o.w_hi = 8.0;
+      const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
+      wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      const double v[3] = {f.params.mu, f.params.Omega, f.params.A}, e[3] = {f.mu_err, f.Omega_err, f.A_err};
+      for (int a = 0; a < 3; ++a) s[a] += v[a], s2[a] += v[a] * v[a], rep[a] += e[a] / reps;
+    }
+    const double tv[3] = {truth.mu, truth.Omega, truth.A};
+    std::printf("%9.0f %5d |", T, reps);
+    logT.push_back(std::log(T));
+    for (int a = 0; a < 3; ++a) {
+      const double mean = s[a] / reps;
+      const double sd = std::sqrt(std::max(0.0, s2[a] / reps - mean * mean) * reps / (reps - 1));
+      logErr[a].push_back(std::log(sd / tv[a]));
+      std::printf(" %8.4f / %8.4f / %+7.4f      |", sd / tv[a], rep[a] / tv[a], (mean - tv[a]) / tv[a]);
+    }
+    std::printf(" %9.4f\n", wall / reps);
+  }
+  std::printf("\nrelative error = C / sqrt(T-hat)^(-2 slope): least squares over the lengths above\n");
+  for (int a = 0; a < 3; ++a) {
+    double mx = 0, my = 0;
+    for (std::size_t i = 0; i < logT.size(); ++i) mx += logT[i], my += logErr[a][i];
+    mx /= logT.size(), my /= logT.size();
+    double sxy = 0, sxx = 0;
+    for (std::size_t i = 0; i < logT.size(); ++i)
+      sxy += (logT[i] - mx) * (logErr[a][i] - my), sxx += (logT[i] - mx) * (logT[i] - mx);
+    const double slope = sxy / sxx;
+    // constant at slope -1/2: mean of rel err * sqrt(T)
+    double c = 0;
+    for (std::size_t i = 0; i < logT.size(); ++i) c += std::exp(logErr[a][i] + 0.5 * logT[i]) / logT.size();
+    std::printf("  %-6s slope %+.3f (expected -0.5), constant %.3f (Fisher, PHYSICS 6.3: %.3f)\n", names[a],
+                slope, c, fisher[a]);
+  }
+  return 0;
+}

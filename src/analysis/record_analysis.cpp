@@ -24,20 +24,20 @@ core::Estimate batch_estimate(std::size_t n, int blocks,
   return e;
 }
 
-double mean_of(const std::vector<double>& x, std::size_t lo, std::size_t hi) {
+double mean_of(const double* x, std::size_t lo, std::size_t hi) {
   double s = 0.0;
   for (std::size_t j = lo; j < hi; ++j) s += x[j];
   return s / double(hi - lo);
 }
 
-double var_of(const std::vector<double>& x, std::size_t lo, std::size_t hi) {
+double var_of(const double* x, std::size_t lo, std::size_t hi) {
   const double m = mean_of(x, lo, hi);
   double s = 0.0;
   for (std::size_t j = lo; j < hi; ++j) s += (x[j] - m) * (x[j] - m);
   return s / double(hi - lo);
 }
 
-double mean_square(const std::vector<double>& x, std::size_t lo, std::size_t hi) {
+double mean_square(const double* x, std::size_t lo, std::size_t hi) {
   double s = 0.0;
   for (std::size_t j = lo; j < hi; ++j) s += x[j] * x[j];
   return s / double(hi - lo);
@@ -51,6 +51,12 @@ bool SampleRecord::has_plate() const { return scene_.boundary.type == core::Boun
 
 void SampleRecord::clear() {
   Z.clear(), V_z.clear(), E_K.clear(), E_K_x.clear(), phase.clear(), work.clear();
+}
+
+void SampleRecord::reserve(std::size_t samples) {
+  for (auto* v : {&Z, &V_z, &E_K}) v->reserve(samples);
+  if (has_plate()) phase.reserve(samples), work.reserve(samples);
+  if (has_horizontal()) E_K_x.reserve(samples);
 }
 
 bool SampleRecord::check(std::uint64_t first, std::size_t have) {
@@ -155,10 +161,9 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   a.samples = n;
   a.dt = dt;
   a.sim_time = double(n) * dt;
-  const auto sub = [&](const std::vector<double>& x) {
-    return std::vector<double>(x.begin() + offset, x.begin() + offset + n);
-  };
-  const std::vector<double> Z = sub(rec.Z), V = sub(rec.V_z), EK = sub(rec.E_K);
+  // Views of the analysed stretch (no copies: a 1e7-sample record is 80 MB per channel).
+  const auto sub = [&](const std::vector<double>& x) { return x.data() + offset; };
+  const double *Z = sub(rec.Z), *V = sub(rec.V_z), *EK = sub(rec.E_K);
   const double M = double(s.N) * s.mass, g = s.gravity, m = s.mass, N = double(s.N);
   const int D = s.dimension;
 
@@ -166,13 +171,12 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   a.Z_mean = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(Z, lo, hi); });
   a.Z_var = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return var_of(Z, lo, hi); });
   a.K_CM = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return 0.5 * M * mean_square(V, lo, hi); });
-  std::vector<double> EKx;
+  const double* EKx = D == 2 ? sub(rec.E_K_x) : nullptr;
   if (D == 2) {
-    EKx = sub(rec.E_K_x);
     std::vector<double> EKz(n);
     for (std::size_t j = 0; j < n; ++j) EKz[j] = EK[j] - EKx[j];
     a.E_K_x = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKx, lo, hi); });
-    a.E_K_z = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKz, lo, hi); });
+    a.E_K_z = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKz.data(), lo, hi); });
   }
   a.c = std::sqrt(2.0 * a.E_K.value / m);
   a.kT = D == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // PHYSICS.md section 0
@@ -181,7 +185,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   a.psd_scale = std::pow(a.c, 5) / (N * g * g * g);
 
   // Periodogram; exclude k = 0 and the drive, its harmonics and their aliases.
-  a.spectrum = periodogram(Z.data(), n, dt, opt.hann);
+  a.spectrum = periodogram(Z, n, dt, opt.hann);
   const std::size_t K = a.spectrum.w.size();
   a.excluded.assign(K, false);
   a.excluded[0] = true;
@@ -234,7 +238,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   if (plate) {
     PlateAnalysis p;
     const double A0 = s.boundary.amplitude, wd = s.boundary.omega;
-    const std::vector<double> ph = sub(rec.phase), work = sub(rec.work);
+    const double *ph = sub(rec.phase), *work = sub(rec.work);
     p.drive_omega_hat = wd * c_over_g;
     p.A0_omega_over_c = A0 * wd / a.c;
     // Lock-in over the record (PHYSICS.md 3.2), bias-corrected with the noise PSD at the drive,
@@ -275,7 +279,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     a.plate = p;
   } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
     ThermalAnalysis t;
-    const auto kcm_over = [&](auto lo, auto hi, const std::vector<double>& energy) {
+    const auto kcm_over = [&](auto lo, auto hi, const double* energy) {
       return 0.5 * M * mean_square(V, lo, hi) / mean_of(energy, lo, hi);
     };
     // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
@@ -285,7 +289,8 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     if (D == 2) {
       std::vector<double> EKz(n);
       for (std::size_t j = 0; j < n; ++j) EKz[j] = EK[j] - EKx[j];
-      const core::Estimate r2 = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EKz); });
+      const core::Estimate r2 =
+          batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EKz.data()); });
       t.K_CM_over_Kz = r2.value, t.K_CM_over_Kz_err = r2.error;
       t.lambda = core::bromberg_meerson_lambda(s);
     } else {

@@ -57,6 +57,26 @@ analysis::SampleRecord read_bag(const std::string& path) {
                                            root + kHorizontalTopic};
   rosbag::View view(bag, rosbag::TopicQuery(topics));
   analysis::SampleRecord record;
+  {
+    // Reserve from the telemetry message count and the first batch's length: no regrowth copies.
+    rosbag::View com_view(bag, rosbag::TopicQuery(topics[1]));
+    std::size_t per_message = 0;
+    for (const rosbag::MessageInstance& m : com_view) {
+      if (const auto c = m.instantiate<ComTelemetry>()) per_message = c->Z.size();
+      break;
+    }
+    // The scene decides which side channels exist; read it first.
+    rosbag::View scene_view(bag, rosbag::TopicQuery(topics[0]));
+    for (const rosbag::MessageInstance& m : scene_view) {
+      if (const auto s = m.instantiate<SceneInfo>()) {
+        try {
+          record.set_scene(scene_from_message(*s));
+        } catch (const core::SceneError&) {}  // reported below, in order
+      }
+      break;
+    }
+    record.reserve(com_view.size() * per_message);
+  }
   bool scene = false;
   std::size_t com = 0;
   for (const rosbag::MessageInstance& m : view) {

@@ -36,6 +36,7 @@ class SampleRecord {
   bool append_plate(std::uint64_t first, const std::vector<double>& phase, const std::vector<double>& work);
   bool append_horizontal(std::uint64_t first, const std::vector<double>& E_K_x);
   void clear();
+  void reserve(std::size_t samples);  // capacity for every channel the scene has
 
   std::size_t size() const;  // samples present in every channel the scene has
   double dt() const { return dt_; }

@@ -17,3 +17,4 @@ float64[] display_power   # scaled
 float64[] display_error   # mean / sqrt(count)
 uint32[] display_count
 float64[] model_power     # first band's fitted model at display_omega_hat (scaled)
+float64[] display_power_kcm  # thermal-wall scenes: Eq. (pscmhsc-2d_2), I / (4 (c/g)^3 K_CM / M)

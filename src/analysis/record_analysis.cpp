@@ -279,6 +279,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     a.plate = p;
   } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
     ThermalAnalysis t;
+    t.kcm_rescale = m * a.c * a.c / (4.0 * a.K_CM.value);
     const auto kcm_over = [&](auto lo, auto hi, const double* energy) {
       return 0.5 * M * mean_square(V, lo, hi) / mean_of(energy, lo, hi);
     };
@@ -327,6 +328,11 @@ nlohmann::json spectrum_json(const RecordAnalysis& a) {
   j["count"] = a.display.count;
   j["psd_scale"] = a.psd_scale;
   j["dimension"] = a.dimension;
+  if (a.thermal) {  // Eq. (pscmhsc-2d_2) scaling
+    std::vector<double> p = a.display.P;
+    for (double& x : p) x *= a.thermal->kcm_rescale;
+    j["power_kcm"] = p;
+  }
   return j;
 }
 
@@ -394,6 +400,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     j["K_CM_over_kT_half"] = t.K_CM_over_kT_half, j["K_CM_over_kT_half_err"] = t.K_CM_over_kT_half_err;
     j["K_CM_over_Kz"] = t.K_CM_over_Kz, j["K_CM_over_Kz_err"] = t.K_CM_over_Kz_err;
     if (t.lambda > 0.0) j["lambda"] = t.lambda, j["lambda_c"] = t.lambda_c;
+    j["kcm_rescale"] = t.kcm_rescale;
   }
   return j;
 }

@@ -83,6 +83,8 @@ Spectrum spectrum_message(const analysis::RecordAnalysis& a, std::size_t max_ord
   m.display_power = a.display.P;
   m.display_error = a.display.P_err;
   m.display_count.assign(a.display.count.begin(), a.display.count.end());
+  if (a.thermal)
+    for (const double P : a.display.P) m.display_power_kcm.push_back(P * a.thermal->kcm_rescale);
   if (!a.fits.empty()) {
     // The first band's fit as the continuous-time model in scaled units: A-hat / D-hat.
     const analysis::BandFit& b = a.fits[0];

@@ -89,6 +89,9 @@ struct ThermalAnalysis {
   double K_CM_over_kT_half = 0.0, K_CM_over_kT_half_err = 0.0;
   double K_CM_over_Kz = 0.0, K_CM_over_Kz_err = 0.0;       // K_CM / (m <v_z^2> / 2)
   double lambda = 0.0, lambda_c = core::kLambdaCritical;   // Bromberg-Livne-Meerson
+  // Eq. (pscmhsc-2d_2): I_CM / [4 (c/g)^3 K_CM / M] = (scaled PSD) * m c^2 / (4 K_CM); the
+  // display spectrum times this factor is to be compared with mu-hat / D-hat.
+  double kcm_rescale = 1.0;
 };
 
 struct RecordAnalysis {

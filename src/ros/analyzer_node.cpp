@@ -36,6 +36,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   idle_seconds_ = number_param(pnh_, "idle_seconds", 1.0, 0.01, 3600.0);
   max_ordinates_ = static_cast<std::size_t>(number_param(pnh_, "max_ordinates", 65536, 16, 1e8));
   pnh_.param<std::string>("summary_file", summary_file_, "");
+  pnh_.param<bool>("hann", options_.hann, false);  // Hann taper before the periodogram
 
   scene_sub_ = nh_.subscribe(kSceneTopic, 1, &AnalyzerNode::on_scene, this);
   com_sub_ = nh_.subscribe(kComTopic, kTelemetryQueue, &AnalyzerNode::on_com, this);

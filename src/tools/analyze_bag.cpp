@@ -10,12 +10,13 @@ int main(int argc, char** argv) {
   CLI::App app{"Analyse a granular_langevin telemetry bag (same estimators as the analyzer node)"};
   std::string path;
   std::vector<std::string> bands;
-  bool json = false, spectrum = false;
+  bool json = false, spectrum = false, hann = false;
   std::size_t window = 0;
   app.add_option("bag", path, "bag recorded by the launch files or by simulate --bag")->required();
   app.add_option("--band", bands, "fit band LO:HI in omega-hat (repeatable; default 0.2:8 and 0.5:20)");
   app.add_option("--window", window, "analyse only the last N samples");
   app.add_flag("--json", json, "print one JSON object");
+  app.add_flag("--hann", hann, "Hann taper before the periodogram (less leakage at high frequency)");
   app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
   CLI11_PARSE(app, argc, argv);
   try {
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
     if (!bands.empty()) options.bands.clear();
     for (const auto& b : bands) options.bands.push_back(an::parse_band(b));
     options.last = window;
+    options.hann = hann;
     const an::SampleRecord record = granular_langevin::ros_wrappers::read_bag(path);
     const an::RecordAnalysis a = an::analyze_record(record, options);
     nlohmann::json j = an::to_json(a);

@@ -48,6 +48,15 @@ class SceneTopics(unittest.TestCase):
         self.assertFalse(c.paused)
         self.assertGreater(c.sim_time, b.sim_time)
 
+    def test_reset_restarts_from_the_end_of_the_warm_up(self):
+        rospy.wait_for_service("/simulator/reset", timeout=60.0)
+        threading.Event().wait(1.0)
+        before = rospy.wait_for_message("/status", SimStatus, timeout=10.0)
+        self.assertTrue(rospy.ServiceProxy("/simulator/reset", Trigger)().success)
+        after = rospy.wait_for_message("/status", SimStatus, timeout=10.0)
+        self.assertLess(after.samples, before.samples)   # sample indices restart at 0
+        self.assertLess(after.sim_time, before.sim_time)  # back towards the warm-up's end
+
 
 if __name__ == "__main__":
     rospy.init_node("test_scene_topics")

@@ -3,8 +3,10 @@
 // of growing length T-hat; the scatter of the estimates over replicas, the mean reported error,
 // the wall seconds per fit, the log-log slope of scatter against T-hat and its constant
 // (relative error times sqrt(T-hat)), beside the Fisher prediction (1.52, 0.676, 1.35)/sqrt(T-hat).
-// Run: rosrun granular_langevin bench_fit_convergence
+// Run: rosrun granular_langevin bench_fit_convergence [--regimes]
+// --regimes: instead, a markdown table of fits in under-, critically and over-damped regimes.
 #include <chrono>
+#include <cstring>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -15,7 +17,68 @@
 
 namespace an = granular_langevin::analysis;
 
-int main() {
+namespace {
+
+// Mean, scatter and mean reported error of the three parameters over `reps` exact records.
+struct Replicas {
+  double mean[3] = {0, 0, 0}, sd[3] = {0, 0, 0}, reported[3] = {0, 0, 0};
+  int failed = 0;
+};
+
+Replicas fit_replicas(const an::LangevinParams& truth, double dt, std::size_t n, int reps, double w_hi) {
+  Replicas r;
+  double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0};
+  for (int k = 0; k < reps; ++k) {
+    const an::SyntheticRecord rec = an::simulate_langevin(truth, dt, n, 1000 + k);
+    const an::Periodogram p = an::periodogram(rec.Z.data(), n, dt);
+    an::WhittleOptions o;
+    o.w_hi = w_hi;
+    const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
+    if (!f.ok) {
+      ++r.failed;
+      continue;
+    }
+    const double v[3] = {f.params.mu, f.params.Omega, f.params.A}, e[3] = {f.mu_err, f.Omega_err, f.A_err};
+    for (int a = 0; a < 3; ++a) s[a] += v[a], s2[a] += v[a] * v[a], r.reported[a] += e[a];
+  }
+  const int good = reps - r.failed;
+  for (int a = 0; a < 3; ++a) {
+    r.mean[a] = s[a] / good;
+    r.reported[a] /= good;
+    r.sd[a] = std::sqrt(std::max(0.0, s2[a] / good - r.mean[a] * r.mean[a]) * good / (good - 1));
+  }
+  return r;
+}
+
+int regimes() {
+  struct Case {
+    const char* name;
+    double mu, Omega, w_hi;
+  };
+  const Case list[] = {{"underdamped (paper, 2.0, 1.5)", 2.0, 1.5, 8.0},
+                       {"underdamped (Fig. 11, 0.6, 1.5)", 0.6, 1.5, 8.0},
+                       {"critical (3.0, 1.5)", 3.0, 1.5, 8.0},
+                       {"1e-6 off critical", 3.0, 1.5 * (1 + 1e-6), 8.0},
+                       {"overdamped (8.0, 1.5)", 8.0, 1.5, 8.0},
+                       {"strongly overdamped (40, 1.5), band <= 8", 40.0, 1.5, 8.0},
+                       {"strongly overdamped (40, 1.5), band <= 31 (Nyquist)", 40.0, 1.5, 31.0}};
+  std::printf("Exact synthetic records, A = 2 mu (FDT, kT = m c^2 = 1), dt-hat = 0.1, T-hat = 8000,\n"
+              "band w-hat <= 8 unless stated, all three free, 20 replicas: mean +- scatter (mean reported\n"
+              "error) over the fits not flagged as failed (not identifiable in the band).\n\n");
+  std::printf("| regime | mu-hat | Omega-hat | A-hat | failed fits |\n|---|---|---|---|---|\n");
+  for (const Case& g : list) {
+    const Replicas r = fit_replicas({g.mu, g.Omega, 2.0 * g.mu}, 0.1, 80000, 20, g.w_hi);
+    std::printf("| %s |", g.name);
+    for (int a = 0; a < 3; ++a) std::printf(" %.4f +- %.4f (%.4f) |", r.mean[a], r.sd[a], r.reported[a]);
+    std::printf(" %d |\n", r.failed);
+  }
+  return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  if (argc > 1 && std::strcmp(argv[1], "--regimes") == 0) return regimes();
   const an::LangevinParams truth{2.0, 1.5, 4.0};
   const double dt = 0.1, fisher[3] = {1.52, 0.676, 1.35};
   const char* names[3] = {"mu", "Omega", "A"};

@@ -143,6 +143,19 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     fit.cov_log = H.inverse();
     fit.ok = true;
   }
+  // A fit that converged to a flat valley is not a measurement: in a strongly overdamped
+  // spectrum seen only below w ~ mu, the data fix the corner Omega^2/mu and A/mu^2 but not mu
+  // and Omega apart, and the Hessian is singular to round-off.
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
+  const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
+  bool identifiable = fit.cov_log.allFinite() && lo > 1e-9 * hi;
+  for (int a = 0; a < m; ++a) identifiable &= fit.cov_log(a, a) > 0.0;
+  if (!identifiable) {
+    fit.ok = false;
+    fit.message = "parameters not separately identifiable in this band (Hessian condition " +
+                  std::to_string(hi / std::max(lo, 1e-300)) +
+                  "): a strongly overdamped spectrum shows only its corner Omega^2/mu; widen the band past mu";
+  }
   fit.params = f.params(th);
   fit.neg_log_likelihood = value;
   fit.mu_err = fit.params.mu * std::sqrt(fit.cov_log(0, 0));

@@ -75,6 +75,8 @@ add_executable(analyzer src/nodes/analyzer.cpp)
 target_link_libraries(analyzer granular_langevin_ros)
 add_executable(analyze_bag src/tools/analyze_bag.cpp)
 target_link_libraries(analyze_bag granular_langevin_ros CLI11::CLI11)
+add_executable(error_vs_runtime src/tools/error_vs_runtime.cpp)
+target_link_libraries(error_vs_runtime granular_langevin_analysis CLI11::CLI11 pthread)
 add_executable(simulate src/tools/simulate.cpp)
 target_link_libraries(simulate granular_langevin_ros CLI11::CLI11)
 
@@ -86,7 +88,7 @@ endif()
 add_executable(bench_fit_convergence bench/bench_fit_convergence.cpp)
 target_link_libraries(bench_fit_convergence granular_langevin_analysis)
 
-install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros simulator analyzer simulate analyze_bag
+install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros simulator analyzer simulate analyze_bag error_vs_runtime
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -1,0 +1,134 @@
+// error_vs_runtime SCENE.yaml --durations T1,T2,... --replicas R [--threads K]: how fast each
+// estimate converges. For every duration, R independent runs (seeds 1..R) stream the scene's
+// samples into the analysis in process (no bag, no master); the scatter over the replicas is the
+// error at that run time, reported against simulated time (in c/g) and wall seconds, beside the
+// mean reported error of one run. Prints JSON (one object per duration and estimate).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <iostream>
+#include <mutex>
+#include <thread>
+
+#include "granular_langevin/analysis/record_analysis.hpp"
+#include "granular_langevin/core/sample_stream.hpp"
+
+namespace an = granular_langevin::analysis;
+namespace core = granular_langevin::core;
+
+namespace {
+
+// The estimates followed, with their one-run errors, from one analysis.
+std::vector<std::pair<std::string, core::Estimate>> estimates(const an::RecordAnalysis& a) {
+  std::vector<std::pair<std::string, core::Estimate>> e = {
+      {"E_K", a.E_K}, {"Z_mean", a.Z_mean}, {"K_CM", a.K_CM}};
+  if (!a.fits.empty()) {
+    e.push_back({"mu_hat", {a.fits[0].mu_hat, a.fits[0].mu_hat_err}});
+    e.push_back({"omega_hat", {a.fits[0].omega_hat, a.fits[0].omega_hat_err}});
+  }
+  if (a.plate) {
+    e.push_back({"zeta", a.plate->zeta});
+    e.push_back({"P_b", a.plate->P_b});
+    e.push_back({"K_CM_over_E_K", {a.plate->K_CM_over_E_K, std::nan("")}});
+  }
+  if (a.thermal) e.push_back({"K_CM_over_kT_half", {a.thermal->K_CM_over_kT_half, a.thermal->K_CM_over_kT_half_err}});
+  return e;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Error of each estimate against run time, from independent replicas"};
+  std::string path;
+  std::vector<double> durations;
+  int replicas = 8;
+  unsigned threads = std::max(1u, std::thread::hardware_concurrency());
+  app.add_option("scene", path, "scene YAML")->required();
+  app.add_option("--durations", durations, "averaged simulated times")->delimiter(',')->required();
+  app.add_option("--replicas", replicas, "independent runs per duration")->check(CLI::Range(2, 10000));
+  app.add_option("--threads", threads, "runs in parallel")->check(CLI::Range(1u, 1024u));
+  CLI11_PARSE(app, argc, argv);
+  core::Scene base;
+  try {
+    base = core::load_scene_file(path);
+  } catch (const core::SceneError& e) {
+    std::cerr << "error_vs_runtime: " << e.what() << "\n";
+    return 2;
+  }
+  nlohmann::json out = nlohmann::json::array();
+  for (const double T : durations) {
+    struct Run {
+      std::vector<std::pair<std::string, core::Estimate>> e;
+      double wall = 0.0, sim_c_over_g = 0.0;
+      bool collapsed = false;
+    };
+    std::vector<Run> runs(replicas);
+    std::atomic<int> next{0};
+    const auto worker = [&] {
+      for (int k; (k = next++) < replicas;) {
+        core::Scene s = base;
+        s.duration = T;
+        s.seed = std::uint64_t(k + 1);
+        const auto t0 = std::chrono::steady_clock::now();
+        core::SampleStream stream(s);
+        an::SampleRecord rec;
+        rec.set_scene(s);
+        rec.reserve(stream.last_index() + 1);
+        std::vector<core::Sample> batch;
+        while (!stream.done()) {
+          batch.clear();
+          const std::uint64_t first = stream.next_index();
+          stream.produce(65536, batch);
+          std::vector<double> Z, V, EK, EKx, ph, w;
+          for (const auto& x : batch)
+            Z.push_back(x.Z), V.push_back(x.V_z), EK.push_back(x.E_K), EKx.push_back(x.E_K_x),
+                ph.push_back(x.plate_phase), w.push_back(x.plate_work);
+          if (batch.empty()) break;
+          rec.append_com(first, batch.front().t, stream.interval(), Z, V, EK);
+          if (rec.has_plate()) rec.append_plate(first, ph, w);
+          if (rec.has_horizontal()) rec.append_horizontal(first, EKx);
+        }
+        const an::RecordAnalysis a = an::analyze_record(rec, an::AnalysisOptions{});
+        runs[k].wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        runs[k].e = estimates(a);
+        runs[k].sim_c_over_g = a.sim_time_c_over_g;
+        runs[k].collapsed = stream.collapsed();
+      }
+    };
+    std::vector<std::thread> pool;
+    for (unsigned t = 0; t < threads; ++t) pool.emplace_back(worker);
+    for (auto& t : pool) t.join();
+    // Collapsed runs are excluded, as the paper did.
+    std::vector<const Run*> good;
+    for (const Run& r : runs)
+      if (!r.collapsed && !r.e.empty()) good.push_back(&r);
+    nlohmann::json row;
+    row["duration"] = T;
+    row["replicas"] = good.size();
+    row["collapsed"] = replicas - int(good.size());
+    double wall = 0.0, simg = 0.0;
+    for (const Run* r : good) wall += r->wall / good.size(), simg += r->sim_c_over_g / good.size();
+    row["wall_seconds"] = wall;
+    row["sim_time_c_over_g"] = simg;
+    if (good.size() >= 2) {
+      for (std::size_t q = 0; q < good.front()->e.size(); ++q) {
+        double s = 0, s2 = 0, rep = 0;
+        for (const Run* r : good) {
+          const double v = r->e[q].second.value;
+          s += v, s2 += v * v, rep += r->e[q].second.error / good.size();
+        }
+        const double n = double(good.size()), mean = s / n;
+        const double sd = std::sqrt(std::max(0.0, s2 / n - mean * mean) * n / (n - 1));
+        row["estimates"][good.front()->e[q].first] = {
+            {"mean", mean}, {"scatter", sd}, {"relative_error", sd / std::abs(mean)}, {"reported", rep}};
+      }
+    }
+    out.push_back(row);
+    std::cerr << "duration " << T << ": " << good.size() << " runs, " << wall << " s each\n";
+  }
+  std::cout << out.dump() << "\n";
+  return 0;
+}

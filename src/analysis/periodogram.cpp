@@ -57,6 +57,19 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann) {
   return out;
 }
 
+Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann) {
+  if (segments <= 1) return periodogram(x, n, dt, hann);
+  const std::size_t m = n / std::size_t(segments);
+  Periodogram sum = periodogram(x, m, dt, hann);
+  for (int s = 1; s < segments; ++s) {
+    const Periodogram p = periodogram(x + std::size_t(s) * m, m, dt, hann);
+    for (std::size_t k = 0; k < sum.P.size(); ++k) sum.P[k] += p.P[k];
+  }
+  for (double& P : sum.P) P /= segments;
+  sum.segments = segments;
+  return sum;
+}
+
 BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded, int bins_per_decade) {
   BinnedSpectrum b;
   if (p.w.size() < 2) return b;

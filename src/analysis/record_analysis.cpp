@@ -185,11 +185,22 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   a.psd_scale = std::pow(a.c, 5) / (N * g * g * g);
 
   // Periodogram; exclude k = 0 and the drive, its harmonics and their aliases.
-  a.spectrum = periodogram(Z, n, dt, opt.hann);
+  // Segments of an integer number of plate periods too, so the drive stays on a bin.
+  int segments = std::max(1, opt.segments);
+  std::size_t seg_len = n / std::size_t(segments);
+  if (plate) {
+    const double m = period / dt;
+    if (std::abs(m - std::round(m)) < 1e-9 * m) {
+      const std::size_t mi = static_cast<std::size_t>(std::llround(m));
+      seg_len = seg_len / mi * mi;
+    }
+  }
+  if (seg_len < 64) segments = 1, seg_len = n;
+  a.spectrum = averaged_periodogram(Z, seg_len * std::size_t(segments), dt, segments, opt.hann);
   const std::size_t K = a.spectrum.w.size();
   a.excluded.assign(K, false);
   a.excluded[0] = true;
-  const double dw = 2.0 * M_PI / (double(n) * dt), ws = 2.0 * M_PI / dt;
+  const double dw = 2.0 * M_PI / (double(seg_len) * dt), ws = 2.0 * M_PI / dt;
   if (plate) {
     const double wd = s.boundary.omega;
     for (int j = 1; j <= 64; ++j) {

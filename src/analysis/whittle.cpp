@@ -109,7 +109,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     for (std::size_t q = a; q < b; ++q) w += p.w[ks[q]], P += p.P[ks[q]];
     d.w.push_back(w / double(b - a));
     d.P.push_back(P / double(b - a));
-    d.n.push_back(double(b - a));
+    d.n.push_back(double(b - a) * p.segments);  // each ordinate is a mean of `segments`
   }
   fit.blocks = d.w.size();
 

@@ -37,6 +37,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   max_ordinates_ = static_cast<std::size_t>(number_param(pnh_, "max_ordinates", 65536, 16, 1e8));
   pnh_.param<std::string>("summary_file", summary_file_, "");
   pnh_.param<bool>("hann", options_.hann, false);  // Hann taper before the periodogram
+  options_.segments = static_cast<int>(number_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
 
   scene_sub_ = nh_.subscribe(kSceneTopic, 1, &AnalyzerNode::on_scene, this);
   com_sub_ = nh_.subscribe(kComTopic, kTelemetryQueue, &AnalyzerNode::on_com, this);

@@ -12,9 +12,12 @@ int main(int argc, char** argv) {
   std::vector<std::string> bands;
   bool json = false, spectrum = false, hann = false;
   std::size_t window = 0;
+  int segments = 1;
   app.add_option("bag", path, "bag recorded by the launch files or by simulate --bag")->required();
   app.add_option("--band", bands, "fit band LO:HI in omega-hat (repeatable; default 0.2:8 and 0.5:20)");
   app.add_option("--window", window, "analyse only the last N samples");
+  app.add_option("--segments", segments, "Bartlett: average the periodograms of K segments")
+      ->check(CLI::Range(1, 100000));
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("--hann", hann, "Hann taper before the periodogram (less leakage at high frequency)");
   app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
@@ -25,6 +28,7 @@ int main(int argc, char** argv) {
     for (const auto& b : bands) options.bands.push_back(an::parse_band(b));
     options.last = window;
     options.hann = hann;
+    options.segments = segments;
     const an::SampleRecord record = granular_langevin::ros_wrappers::read_bag(path);
     const an::RecordAnalysis a = an::analyze_record(record, options);
     nlohmann::json j = an::to_json(a);

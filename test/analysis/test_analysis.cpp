@@ -194,3 +194,26 @@ TEST(AnalysisOptions, BandsParseOrNameTheBadText) {
     }
   }
 }
+
+// Bartlett-averaged periodograms: the Gamma(K) likelihood gives unbiased fits with honest errors.
+TEST(WhittleFit, AveragedSegmentsFitWithinErrors) {
+  const double dt = 0.1;
+  const std::size_t n = 1 << 16;
+  int inside = 0;
+  const int replicas = 12;
+  for (int k = 0; k < replicas; ++k) {
+    const an::SyntheticRecord rec = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 900 + k);
+    const an::Periodogram p = an::averaged_periodogram(rec.Z.data(), n, dt, 16);
+    ASSERT_EQ(p.segments, 16);
+    ASSERT_EQ(p.n, n / 16);
+    an::WhittleOptions o;
+    o.w_hi = 8.0;
+    const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
+    ASSERT_TRUE(f.ok) << f.message;
+    inside += std::abs(f.params.mu - 2.0) < 4 * f.mu_err && std::abs(f.params.Omega - 1.5) < 4 * f.Omega_err &&
+              std::abs(f.params.A - 4.0) < 4 * f.A_err;
+    // about as informative as the raw periodogram over the same band (T-hat = 6554: mu ~ 2 %)
+    EXPECT_LT(f.mu_err / 2.0, 0.04);
+  }
+  EXPECT_GE(inside, replicas - 1);
+}

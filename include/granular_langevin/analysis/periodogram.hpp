@@ -10,13 +10,17 @@ namespace granular_langevin::analysis {
 
 struct Periodogram {
   double dt = 0.0;          // sample spacing [time]
-  std::size_t n = 0;        // samples used
+  std::size_t n = 0;        // samples per segment
+  int segments = 1;         // periodograms averaged per ordinate (Bartlett): each is Gamma(segments)
   std::vector<double> w;    // w_k, k = 0 .. n/2 [rad/time]
   std::vector<double> P;    // P_k [x^2 time]
 };
 
 // Hann taper optional (then scaled so that a white spectrum keeps its level).
 Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false);
+// Bartlett: the mean of the periodograms of `segments` consecutive non-overlapping segments of
+// n / segments samples each (less variance per ordinate, coarser frequency grid).
+Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann = false);
 
 // Log-binned display spectrum: mean P (not mean log P) per bin, and the count of ordinates.
 struct BinnedSpectrum {

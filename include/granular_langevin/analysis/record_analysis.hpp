@@ -64,6 +64,7 @@ struct AnalysisOptions {
   int blocks = 32;              // batch means
   int bins_per_decade = 10;     // display spectrum
   bool hann = false;
+  int segments = 1;             // Bartlett-averaged periodogram (1 = the plain periodogram)
   std::size_t last = 0;         // analyse only the last `last` samples (sliding window); 0 = all
 };
 

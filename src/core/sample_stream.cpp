@@ -1,5 +1,6 @@
 #include "granular_langevin/core/sample_stream.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <type_traits>
 
@@ -15,7 +16,10 @@ class SampleStream::Engine {
   virtual ~Engine() = default;
   virtual bool advance_to(double t) = 0;
   virtual void start_averaging() = 0;
-  virtual Sample sample() = 0;
+  // Samples at t0 + k dt for k = first .. first + count - 1 (fewer if the engine stops); one
+  // virtual call per batch, so the per-sample work inlines into the engine's own loop.
+  virtual std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count,
+                              std::vector<Sample>& out) = 0;
   virtual double time() const = 0;
   virtual long long events() const = 0;
   virtual long long collisions() const = 0;
@@ -33,7 +37,19 @@ class EngineOf final : public SampleStream::Engine {
   explicit EngineOf(const Scene& s) : e_(s), N_(double(s.N)) {}
   bool advance_to(double t) override { return e_.advance_to(t); }
   void start_averaging() override { e_.start_averaging(); }
-  Sample sample() override {
+  std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count,
+                      std::vector<Sample>& out) override {
+    std::size_t n = 0;
+    for (; n < count; ++n) {
+      // t_k from the index, not by accumulation: no drift over 1e9 samples.
+      const double t = t0 + double(first + n) * dt;
+      if (!e_.advance_to(t)) break;
+      out.push_back(sample());
+      out.back().t = t;
+    }
+    return n;
+  }
+  Sample sample() {
     Sample s;
     s.t = e_.time();
     s.Z = e_.Z();
@@ -42,7 +58,7 @@ class EngineOf final : public SampleStream::Engine {
     s.E_K_x = e_.K_x() / N_;
     if (e_.plate()) {
       s.plate_phase = e_.plate_phase();
-      s.plate_work = e_.tallies().wall_work;
+      s.plate_work = e_.wall_work();
     }
     return s;
   }
@@ -107,15 +123,11 @@ bool SampleStream::done() const {
 }
 
 std::size_t SampleStream::produce(std::size_t max_samples, std::vector<Sample>& out) {
-  std::size_t n = 0;
-  while (n < max_samples && !done()) {
-    // t_k from the index, not by accumulation: no drift over 1e9 samples.
-    const double t = scene_.warmup + double(next_) * interval_;
-    if (!engine_->advance_to(t)) break;
-    out.push_back(engine_->sample());
-    out.back().t = t;
-    ++next_, ++n;
-  }
+  if (done()) return 0;
+  const std::size_t count = static_cast<std::size_t>(std::min<std::uint64_t>(max_samples, last_ + 1 - next_));
+  out.reserve(out.size() + count);
+  const std::size_t n = engine_->produce(scene_.warmup, interval_, next_, count, out);
+  next_ += n;
   return n;
 }
 

@@ -38,6 +38,10 @@ class Engine1D {
   void start_averaging();
   ComMoments moments();          // integrals since start_averaging(), up to now
   Tallies tallies();              // since start_averaging(), a ride in progress credited
+  double wall_work() {            // tallies().wall_work without the copy (read per sample)
+    credit_locked_interval();
+    return tallies_.wall_work;
+  }
 
   double time() const { return clock_.base() + now_; }  // absolute simulated time
   long N() const { return N_; }

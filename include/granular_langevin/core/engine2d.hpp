@@ -56,6 +56,7 @@ class Engine2D {
   void start_averaging();  // zero moments and tallies; take Z(now) as the reference height
   ComMoments moments();    // integrals since start_averaging(), up to now
   Tallies tallies() const { return tallies_; }
+  double wall_work() const { return tallies_.wall_work; }
 
   double time() const { return clock_.base() + now_; }  // absolute simulated time
   long N() const { return N_; }

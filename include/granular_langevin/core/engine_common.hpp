@@ -47,8 +47,12 @@ class LocalClock {
   // Plate phase omega t_local mod 2 pi [rad] (0 without a plate).
   double phase(double t_local, double omega) const {
     if (!(period_ > 0.0)) return 0.0;
-    const double p = std::fmod(omega * t_local, 2.0 * M_PI);
-    return p < 0.0 ? p + 2.0 * M_PI : p;
+    // The local time stays within a few periods, so x - 2 pi floor(x / 2 pi) loses no more than
+    // fmod's exact result would (an ulp of x ~ 1e-15 rad), at a fraction of its cost (fmod was
+    // 3 % of a streamed run, called once per sample and per plate search).
+    const double x = omega * t_local;
+    const double p = x - 2.0 * M_PI * std::floor(x * (0.5 / M_PI));
+    return p < 0.0 ? 0.0 : (p >= 2.0 * M_PI ? 0.0 : p);
   }
 
  private:

@@ -190,9 +190,8 @@ void Engine2D::predict_pairs(int i) {
       const double dx = x_rel - (row.x0[q] + row.vx[q] * t), dz = zi - (row.z0[q] + row.u[q] * t);
       const double bb = dx * dvx + dz * dvz;  // 0 for a disk and its own images (dv = 0)
       const double rr = dx * dx + dz * dz - d2;
-      const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
       out[kept] = Candidate{row.id[q], span.shift};
-      kept += (bb < 0.0) & (disc >= 0.0) & (rr < -2.0 * bb * horizon);
+      kept += (bb < 0.0) & (rr < -2.0 * bb * horizon);  // misses (disc < 0) go to pass 2
     }
   }
   double best = kNever, best_shift = 0.0;
@@ -204,8 +203,10 @@ void Engine2D::predict_pairs(int i) {
     const double dx = xi - cand.shift - (b.x0 + b.vx * t), dz = zi - (b.z0 + b.u * t);
     const double bb = dx * dvx + dz * dvz;
     const double rr = dx * dx + dz * dz - d2;
+    if (!(rr < -2.0 * bb * best)) continue;  // its lower bound cannot beat the best so far
     const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
-    const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(std::max(disc, 0.0)) - bb);
+    if (disc < 0.0) continue;                // passes by
+    const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(disc) - bb);
     if (s < best) best = s, partner = cand.disk, best_shift = cand.shift;
   }
   if (partner >= 0 && best > 0.0) {

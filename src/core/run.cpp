@@ -131,6 +131,15 @@ RunSummary run_engine(const Scene& scene, std::chrono::steady_clock::time_point 
   if (scene.boundary.type == BoundaryType::VibratingPlate) {
     PlateSummary p;
     p.zeta = est(kZeta);
+    // Noise bias: E[X^2 + Y^2] = (A0 zeta)^2 + Var X + Var Y (PHYSICS.md 3.2: 4 S(omega) / T),
+    // with the variances of the whole-record X and Y from their batch-means errors.
+    const Estimate X = est(kLockX), Y = est(kLockY);
+    if (X.error == X.error && Y.error == Y.error) {
+      const double R2 = X.value * X.value + Y.value * Y.value;
+      p.zeta_bias = X.error * X.error + Y.error * Y.error;
+      p.zeta.value = std::sqrt(std::max(0.0, R2 - p.zeta_bias)) / scene.boundary.amplitude;
+      p.zeta_bias = R2 > 0.0 ? p.zeta_bias / R2 : 0.0;
+    }
     p.theta = est(kTheta);
     p.P_b = est(kPb);
     p.P_b_scaled = est(kPbScaled);
@@ -212,6 +221,7 @@ nlohmann::json to_json(const RunSummary& s) {
     const PlateSummary& p = *s.plate;
     j["Gamma"] = s.scene.boundary.Gamma;
     put("zeta", p.zeta);
+    j["zeta_bias_correction"] = p.zeta_bias;
     put("theta", p.theta);
     put("P_b", p.P_b);
     put("P_b_scaled", p.P_b_scaled);

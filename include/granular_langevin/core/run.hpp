@@ -20,7 +20,8 @@ struct Estimate {
 };
 
 struct PlateSummary {
-  Estimate zeta;        // COM response amplitude over A0 (lock-in, no bias correction)
+  Estimate zeta;        // COM response amplitude over A0 (lock-in, noise bias subtracted)
+  double zeta_bias = 0.0;  // the subtracted Var X + Var Y, relative to X^2 + Y^2
   Estimate theta;       // COM response phase [rad]
   Estimate P_b;         // plate power sum J v0 / T [energy/time]
   Estimate P_b_scaled;  // P_b / (M g A0 omega)

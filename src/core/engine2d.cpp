@@ -43,7 +43,7 @@ Engine2D::Engine2D(const Scene& scene)
   if (scene.dimension != 2 || !(L_ >= d_))
     throw SceneError("Engine2D needs a 2D scene with width >= diameter");
   body_.resize(N_);
-  plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0, true, Due::Wall});
+  plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0, true, Due::Wall, false, -1, 0, kNever, 0.0});
   count_.assign(N_, 0);
   cell_.assign(N_, -1);
   pos_.assign(N_, -1);
@@ -194,8 +194,8 @@ void Engine2D::predict_pairs(int i) {
       kept += (bb < 0.0) & (rr < -2.0 * bb * horizon);  // misses (disc < 0) go to pass 2
     }
   }
-  double best = kNever, best_shift = 0.0;
-  int partner = -1;
+  double best = kNever, best_shift = 0.0, second = kNever, second_shift = 0.0;
+  int partner = -1, partner2 = -1;
   for (int k = 0; k < kept; ++k) {  // the survivors, recomputed from the bodies
     const Candidate& cand = candidates_[k];
     const Body& b = body_[cand.disk];
@@ -203,27 +203,54 @@ void Engine2D::predict_pairs(int i) {
     const double dx = xi - cand.shift - (b.x0 + b.vx * t), dz = zi - (b.z0 + b.u * t);
     const double bb = dx * dvx + dz * dvz;
     const double rr = dx * dx + dz * dz - d2;
-    if (!(rr < -2.0 * bb * best)) continue;  // its lower bound cannot beat the best so far
+    if (!(rr < -2.0 * bb * second)) continue;  // its lower bound cannot beat the top two
     const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
-    if (disc < 0.0) continue;                // passes by
+    if (disc < 0.0) continue;                  // passes by
     const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(disc) - bb);
-    if (s < best) best = s, partner = cand.disk, best_shift = cand.shift;
+    if (s < best) {
+      second = best, partner2 = partner, second_shift = best_shift;
+      best = s, partner = cand.disk, best_shift = cand.shift;
+    } else if (s < second) {
+      second = s, partner2 = cand.disk, second_shift = cand.shift;
+    }
   }
-  if (partner >= 0 && best > 0.0) {
-    // One Newton step on |dr|^2 = d^2 from the separation evaluated at the predicted time the
-    // way pair_collision will evaluate it: a root found from far away (swept images can be
-    // thousands of d off) carries an error ~ eps |dr| / |dv|, which at |dv| ~ 1e3 left overlaps
-    // of 1e-8 d; after the step the contact is exact to the round-off of the coordinates.
-    const Body& b = body_[partner];
-    const double tc = t + best, dvx = a.vx - b.vx, dvz = a.u - b.u;
-    const double dx = (a.x0 - b.x0 - best_shift) + dvx * tc, dz = (a.z0 - b.z0) + dvz * tc;
-    const double slope = 2.0 * (dx * dvx + dz * dvz);
-    if (slope < 0.0) best = std::max(0.0, best - (dx * dx + dz * dz - d_ * d_) / slope);
-  }
-  p.t_pair = partner < 0 ? kNever : t + best;
+  p.t_pair = partner < 0 ? kNever : t + refine_contact(i, partner, best_shift, best);
   p.partner = partner;
   p.partner_count = partner < 0 ? 0 : count_[partner];
   p.shift = best_shift;
+  p.second_known = true;
+  p.partner2 = partner2;
+  p.partner2_count = partner2 < 0 ? 0 : count_[partner2];
+  p.t_pair2 = partner2 < 0 ? kNever : t + second;
+  p.shift2 = second_shift;
+}
+
+double Engine2D::refine_contact(int i, int j, double shift, double s) const {
+  // One Newton step on |dr|^2 = d^2 from the separation evaluated at the predicted time the
+  // way pair_collision will evaluate it: a root found from far away (swept images can be
+  // thousands of d off) carries an error ~ eps |dr| / |dv|, which at |dv| ~ 1e3 left overlaps
+  // of 1e-8 d; after the step the contact is exact to the round-off of the coordinates.
+  if (!(s > 0.0)) return s;
+  const Body& a = body_[i];
+  const Body& b = body_[j];
+  const double tc = now_ + s, dvx = a.vx - b.vx, dvz = a.u - b.u;
+  const double dx = (a.x0 - b.x0 - shift) + dvx * tc, dz = (a.z0 - b.z0) + dvz * tc;
+  const double slope = 2.0 * (dx * dvx + dz * dvz);
+  return slope < 0.0 ? std::max(0.0, s - (dx * dx + dz * dz - d_ * d_) / slope) : s;
+}
+
+bool Engine2D::promote_runner_up(int i) {
+  Plan& p = plan_[i];
+  if (!p.second_known) return false;
+  if (p.partner2 >= 0 && count_[p.partner2] != p.partner2_count) return false;
+  p.second_known = false;
+  p.partner = p.partner2;
+  p.partner_count = p.partner2_count;
+  p.shift = p.shift2;
+  // The runner-up time was computed at the last scan; refine it from now (same trajectories).
+  p.t_pair = p.partner < 0 ? kNever
+                           : now_ + refine_contact(i, p.partner, p.shift, std::max(0.0, p.t_pair2 - now_));
+  return true;
 }
 
 void Engine2D::sweep_span(int i, const Span& span, int lo, int hi, double horizon, int& kept) {
@@ -300,7 +327,7 @@ EventKind Engine2D::process_next_event() {
   while (plan_[i].due == Due::Pair && count_[plan_[i].partner] != plan_[i].partner_count) {
     now_ = tree_.min_time();
     ++work_.stale;
-    predict_pairs(i);
+    if (!promote_runner_up(i)) predict_pairs(i);
     schedule(i);
     i = tree_.min_slot();
   }

@@ -112,12 +112,22 @@ class Engine2D {
     std::int8_t cell_exit;          // 0 up, 1 down, 2 right, 3 left
     bool wall_exact;                // false: t_wall is a lower bound (plate), check then
     Due due;
+    // The runner-up of the last scan: when the best partner collides elsewhere (a stale
+    // event), every unchanged neighbour still collides no earlier than the runner-up, and
+    // changed ones hold the pair in their own plans, so the runner-up (or "none within the
+    // horizon") is the new best without a rescan. second_known is false after a promotion.
+    bool second_known;
+    int partner2;                   // -1: no other candidate within the horizon
+    std::uint32_t partner2_count;
+    double t_pair2, shift2;
   };
 
   EventKind process_next_event();
   double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
 
   void predict_pairs(int i);  // best pair of disk i from its neighbour cells
+  bool promote_runner_up(int i);  // a stale best replaced by the runner-up; false: rescan
+  double refine_contact(int i, int j, double shift, double s) const;
   void predict_cell(int i);
   void predict_wall(int i);
   void schedule(int i);       // push the earliest of the three into the tree

@@ -107,6 +107,12 @@ class Cli(unittest.TestCase):
             self.assertNotEqual(r.returncode, 0, arg)
             self.assertIn(key, r.stdout, arg)
             self.assertIn("FATAL", r.stdout, arg)
+        for k, (arg, key) in enumerate([("_bands:=8:2", "bands"), ("_window:=-5", "window"),
+                                        ("_segments:=0", "segments")]):
+            r = subprocess.run(["rosrun", "granular_langevin", "analyzer", "__name:=bad_analyzer%d" % k, arg],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
+            self.assertEqual(r.returncode, 2, arg)
+            self.assertIn(key, r.stdout, arg)
 
 
 if __name__ == "__main__":

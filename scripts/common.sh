@@ -12,6 +12,7 @@ DEBIAN_PACKAGES=(
   libeigen3-dev libfftw3-dev libyaml-cpp-dev nlohmann-json3-dev libcli11-dev libpcg-cpp-dev
   googletest libgtest-dev libbenchmark-dev python3-matplotlib
   libdiagnostic-updater-dev python3-diagnostic-msgs python3-visualization-msgs python3-std-srvs
+  slurm-wlm munge
 )
 
 ensure_packages() {

@@ -43,6 +43,76 @@ double mean_square(const double* x, std::size_t lo, std::size_t hi) {
   return s / double(hi - lo);
 }
 
+
+// Display spectrum and Whittle fits per band from a.spectrum, a.excluded and the moments
+// (shared by one record and by merged replicas).
+void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions& opt) {
+  const double M = double(s.N) * s.mass, g = s.gravity, N = double(s.N);
+  const double c_over_g = a.c / g, dt = a.dt;
+  const std::size_t K = a.spectrum.w.size();
+  // Display: scaled, log-binned.
+  Periodogram scaled = a.spectrum;
+  for (std::size_t k = 0; k < K; ++k) scaled.w[k] *= c_over_g, scaled.P[k] /= a.psd_scale;
+  a.display = log_bin(scaled, a.excluded, opt.bins_per_decade);
+
+  // Whittle fits per band, from a moment start: Var V / Var Z = Omega^2 under the model.
+  const double var_z = a.Z_var.value, var_v = a.V_var;
+  LangevinParams start;
+  start.Omega = std::sqrt(var_v / var_z);
+  start.mu = start.Omega;
+  start.A = 2.0 * start.mu * var_v;
+  const double kappa = 2.0 * a.kT / M;  // FDT: A = 2 mu kT / M
+  const double nyquist = M_PI / dt;
+  a.fits.clear();
+  for (const auto& [lo, hi] : opt.bands) {
+    BandFit b;
+    b.lo = lo, b.hi = hi;
+    WhittleOptions w;
+    w.w_lo = lo / c_over_g;
+    w.w_hi = std::min(hi / c_over_g, 0.999 * nyquist);
+    b.free = whittle_fit(a.spectrum, a.excluded, w, start);
+    w.fdt_kappa = kappa;
+    b.fdt = whittle_fit(a.spectrum, a.excluded, w, b.free.ok ? b.free.params : start);
+    b.mu_hat = b.free.params.mu * c_over_g, b.mu_hat_err = b.free.mu_err * c_over_g;
+    b.omega_hat = b.free.params.Omega * c_over_g, b.omega_hat_err = b.free.Omega_err * c_over_g;
+    b.amplitude = b.free.params.A * N / (a.c * g), b.amplitude_err = b.free.A_err * N / (a.c * g);
+    b.mu_hat_fdt = b.fdt.params.mu * c_over_g, b.mu_hat_fdt_err = b.fdt.mu_err * c_over_g;
+    b.omega_hat_fdt = b.fdt.params.Omega * c_over_g, b.omega_hat_fdt_err = b.fdt.Omega_err * c_over_g;
+    b.fdr_ratio = b.free.params.A * M / (2.0 * b.free.params.mu * a.kT);
+    if (b.free.cov_log.rows() == 3) {
+      const auto& C = b.free.cov_log;
+      b.fdr_ratio_err = b.fdr_ratio * std::sqrt(std::max(0.0, C(0, 0) + C(2, 2) - 2.0 * C(0, 2)));
+    }
+    a.fits.push_back(b);
+  }
+}
+
+// zeta, theta, scaled P_b, sigma-hats and K_CM ratios from the lock-in sums, the noise PSD at
+// the drive, P_b and the moments (shared by one record and by merged replicas).
+void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene& s) {
+  const double M = double(s.N) * s.mass, g = s.gravity, m = s.mass, N = double(s.N);
+  const double A0 = s.boundary.amplitude, wd = s.boundary.omega;
+  p.drive_omega_hat = wd * a.c / g;
+  p.A0_omega_over_c = A0 * wd / a.c;
+  const double X = p.lockin_X, Y = p.lockin_Y, T = a.sim_time;
+  const double R2 = X * X + Y * Y, bias = 4.0 * p.S_drive / T;
+  const double amp = std::sqrt(std::max(0.0, R2 - bias));
+  const double amp_err = std::sqrt(2.0 * p.S_drive / T);
+  p.zeta = {amp / A0, amp_err / A0};
+  p.theta = {std::atan2(Y, X), amp > 0.0 ? amp_err / amp : kNaN};
+  p.zeta_bias = R2 > 0.0 ? bias / R2 : 0.0;
+  const double scale = M * g * A0 * wd;
+  p.P_b_scaled = {p.P_b.value / scale, p.P_b.error / scale};
+  p.sigma_hat_zeta = p.zeta.value * p.drive_omega_hat;
+  p.sigma_hat_zeta_err = p.zeta.error * p.drive_omega_hat;
+  const double sp = 2.0 * a.c / (M * g * A0 * A0 * wd * wd);
+  p.sigma_hat_P_b = p.P_b.value * sp;
+  p.sigma_hat_P_b_err = p.P_b.error * sp;
+  p.K_CM_over_E_K = a.K_CM.value / a.E_K.value;
+  const double v = A0 * p.zeta.value * wd;
+  p.K_CM_over_E_K_model = 1.0 + N * m * v * v / (4.0 * a.E_K.value);
+}
+
 }  // namespace
 
 // ---- SampleRecord -------------------------------------------------------------------------
@@ -148,6 +218,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     a.message = "fewer than 64 samples";
     return a;
   }
+  if (opt.length > 0 && opt.length < n) n = opt.length;
   const bool plate = rec.has_plate();
   const double period = s.boundary.period();
   if (plate) {
@@ -211,82 +282,32 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
         if (k >= 0 && k < long(K)) a.excluded[k] = true;
     }
   }
-  // Display: scaled, log-binned.
-  Periodogram scaled = a.spectrum;
-  for (std::size_t k = 0; k < K; ++k) scaled.w[k] *= c_over_g, scaled.P[k] /= a.psd_scale;
-  a.display = log_bin(scaled, a.excluded, opt.bins_per_decade);
-
-  // Whittle fits per band, from a moment start: Var V / Var Z = Omega^2 under the model.
-  const double var_z = a.Z_var.value, var_v = var_of(V, 0, n);
-  LangevinParams start;
-  start.Omega = std::sqrt(var_v / var_z);
-  start.mu = start.Omega;
-  start.A = 2.0 * start.mu * var_v;
-  const double kappa = 2.0 * a.kT / M;  // FDT: A = 2 mu kT / M
-  const double nyquist = M_PI / dt;
-  for (const auto& [lo, hi] : opt.bands) {
-    BandFit b;
-    b.lo = lo, b.hi = hi;
-    WhittleOptions w;
-    w.w_lo = lo / c_over_g;
-    w.w_hi = std::min(hi / c_over_g, 0.999 * nyquist);
-    b.free = whittle_fit(a.spectrum, a.excluded, w, start);
-    w.fdt_kappa = kappa;
-    b.fdt = whittle_fit(a.spectrum, a.excluded, w, b.free.ok ? b.free.params : start);
-    b.mu_hat = b.free.params.mu * c_over_g, b.mu_hat_err = b.free.mu_err * c_over_g;
-    b.omega_hat = b.free.params.Omega * c_over_g, b.omega_hat_err = b.free.Omega_err * c_over_g;
-    b.amplitude = b.free.params.A * N / (a.c * g), b.amplitude_err = b.free.A_err * N / (a.c * g);
-    b.mu_hat_fdt = b.fdt.params.mu * c_over_g, b.mu_hat_fdt_err = b.fdt.mu_err * c_over_g;
-    b.omega_hat_fdt = b.fdt.params.Omega * c_over_g, b.omega_hat_fdt_err = b.fdt.Omega_err * c_over_g;
-    b.fdr_ratio = b.free.params.A * M / (2.0 * b.free.params.mu * a.kT);
-    if (b.free.cov_log.rows() == 3) {
-      const auto& C = b.free.cov_log;
-      b.fdr_ratio_err = b.fdr_ratio * std::sqrt(std::max(0.0, C(0, 0) + C(2, 2) - 2.0 * C(0, 2)));
-    }
-    a.fits.push_back(b);
-  }
+  a.V_var = var_of(V, 0, n);
+  fit_spectrum(a, s, opt);
 
   if (plate) {
     PlateAnalysis p;
-    const double A0 = s.boundary.amplitude, wd = s.boundary.omega;
+    const double wd = s.boundary.omega;
     const double *ph = sub(rec.phase), *work = sub(rec.work);
-    p.drive_omega_hat = wd * c_over_g;
-    p.A0_omega_over_c = A0 * wd / a.c;
     // Lock-in over the record (PHYSICS.md 3.2), bias-corrected with the noise PSD at the drive,
     // estimated from the ordinates around the drive bin.
     const double zbar = mean_of(Z, 0, n);
     double X = 0.0, Y = 0.0;
     for (std::size_t j = 0; j < n; ++j) X += (Z[j] - zbar) * std::sin(ph[j]), Y += (Z[j] - zbar) * std::cos(ph[j]);
-    X *= 2.0 / double(n), Y *= 2.0 / double(n);
+    p.lockin_X = X * (2.0 / double(n)), p.lockin_Y = Y * (2.0 / double(n));
     const long kd = std::lround(wd / dw);
     double S_d = 0.0;
     int used = 0;
     for (long q = 2; q <= 21; ++q)
       for (const long k : {kd - q, kd + q})
         if (k > 0 && k < long(K) && !a.excluded[k]) S_d += a.spectrum.P[k], ++used;
-    S_d = used ? S_d / used : 0.0;
-    const double T = a.sim_time;
-    const double R2 = X * X + Y * Y, bias = 4.0 * S_d / T;
-    const double amp = std::sqrt(std::max(0.0, R2 - bias));
-    const double amp_err = std::sqrt(2.0 * S_d / T);
-    p.zeta = {amp / A0, amp_err / A0};
-    p.theta = {std::atan2(Y, X), amp > 0.0 ? amp_err / amp : kNaN};
-    p.zeta_bias = R2 > 0.0 ? bias / R2 : 0.0;
+    p.S_drive = used ? S_d / used : 0.0;
     // Plate power from the cumulative work, with batch-means errors.
     const auto power = [&](std::size_t lo, std::size_t hi) {
       return (work[hi - 1] - work[lo]) / (double(hi - 1 - lo) * dt);
     };
     p.P_b = batch_estimate(n, opt.blocks, power);
-    const double scale = M * g * A0 * wd;
-    p.P_b_scaled = {p.P_b.value / scale, p.P_b.error / scale};
-    p.sigma_hat_zeta = p.zeta.value * p.drive_omega_hat;
-    p.sigma_hat_zeta_err = p.zeta.error * p.drive_omega_hat;
-    const double sp = 2.0 * a.c / (M * g * A0 * A0 * wd * wd);
-    p.sigma_hat_P_b = p.P_b.value * sp;
-    p.sigma_hat_P_b_err = p.P_b.error * sp;
-    p.K_CM_over_E_K = a.K_CM.value / a.E_K.value;
-    const double v = A0 * p.zeta.value * wd;
-    p.K_CM_over_E_K_model = 1.0 + N * m * v * v / (4.0 * a.E_K.value);
+    plate_derived(p, a, s);
     a.plate = p;
   } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
     ThermalAnalysis t;
@@ -312,6 +333,87 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   }
   a.ok = !a.fits.empty() && a.fits.front().free.ok;
   if (!a.ok) a.message = a.fits.empty() ? "no band" : a.fits.front().free.message;
+  return a;
+}
+
+RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& opt) {
+  if (records.empty()) throw std::invalid_argument("no records");
+  if (records.size() == 1) return analyze_record(records.front(), opt);
+  // Replicas: the same scene apart from seed and length, sampled at the same interval.
+  const auto identity = [](core::Scene s) {
+    s.seed = 0, s.duration = 1.0, s.max_events = 0, s.max_wall_seconds = 0.0;
+    return core::scene_to_yaml(s);
+  };
+  const std::string id = identity(records.front().scene());
+  std::size_t n_min = records.front().size();
+  for (const SampleRecord& r : records) {
+    if (identity(r.scene()) != id) throw std::invalid_argument("the records are not replicas of one scene");
+    if (r.dt() != records.front().dt()) throw std::invalid_argument("the records have different sample intervals");
+    n_min = std::min(n_min, r.size());
+  }
+  AnalysisOptions part_opt = opt;
+  part_opt.length = n_min;
+  std::vector<RecordAnalysis> parts;
+  for (const SampleRecord& r : records) parts.push_back(analyze_record(r, part_opt));
+  const core::Scene& s = records.front().scene();
+  const double R = double(parts.size()), w = 1.0 / R;  // equal lengths: equal weights
+  const auto pool = [&](auto get) {
+    core::Estimate e{0.0, 0.0};
+    for (const RecordAnalysis& p : parts) e.value += w * get(p).value, e.error += w * w * get(p).error * get(p).error;
+    e.error = std::sqrt(e.error);
+    return e;
+  };
+  RecordAnalysis a = parts.front();
+  a.replicas = static_cast<int>(parts.size());
+  a.samples = 0, a.sim_time = 0.0, a.gaps = 0, a.lost_samples = 0;
+  for (const RecordAnalysis& p : parts)
+    a.samples += p.samples, a.sim_time += p.sim_time, a.gaps += p.gaps, a.lost_samples += p.lost_samples;
+  a.E_K = pool([](const RecordAnalysis& p) { return p.E_K; });
+  a.E_K_x = pool([](const RecordAnalysis& p) { return p.E_K_x; });
+  a.E_K_z = pool([](const RecordAnalysis& p) { return p.E_K_z; });
+  a.Z_mean = pool([](const RecordAnalysis& p) { return p.Z_mean; });
+  a.K_CM = pool([](const RecordAnalysis& p) { return p.K_CM; });
+  a.Z_var = pool([](const RecordAnalysis& p) { return p.Z_var; });
+  a.V_var = 0.0;
+  for (const RecordAnalysis& p : parts) {
+    const double dz = p.Z_mean.value - a.Z_mean.value;
+    a.Z_var.value += w * dz * dz;  // the pooled variance includes the spread of the means
+    a.V_var += w * p.V_var;
+  }
+  a.c = std::sqrt(2.0 * a.E_K.value / s.mass);
+  a.kT = s.dimension == 1 ? 2.0 * a.E_K.value : a.E_K.value;
+  a.sim_time_c_over_g = a.sim_time / (a.c / s.gravity);
+  a.psd_scale = std::pow(a.c, 5) / (double(s.N) * std::pow(s.gravity, 3));
+  for (std::size_t k = 0; k < a.spectrum.P.size(); ++k) {
+    double P = 0.0;
+    for (const RecordAnalysis& p : parts) P += w * p.spectrum.P[k];
+    a.spectrum.P[k] = P;
+  }
+  a.spectrum.segments = 0;
+  for (const RecordAnalysis& p : parts) a.spectrum.segments += p.spectrum.segments;
+  fit_spectrum(a, s, opt);
+  if (a.plate) {
+    PlateAnalysis& pl = *a.plate;
+    pl.lockin_X = pl.lockin_Y = pl.S_drive = 0.0;
+    for (const RecordAnalysis& p : parts)
+      pl.lockin_X += w * p.plate->lockin_X, pl.lockin_Y += w * p.plate->lockin_Y, pl.S_drive += w * p.plate->S_drive;
+    pl.P_b = pool([](const RecordAnalysis& p) { return p.plate->P_b; });
+    plate_derived(pl, a, s);
+  }
+  if (a.thermal) {
+    ThermalAnalysis& t = *a.thermal;
+    const core::Estimate r1 = pool([](const RecordAnalysis& p) {
+      return core::Estimate{p.thermal->K_CM_over_kT_half, p.thermal->K_CM_over_kT_half_err};
+    });
+    const core::Estimate r2 = pool([](const RecordAnalysis& p) {
+      return core::Estimate{p.thermal->K_CM_over_Kz, p.thermal->K_CM_over_Kz_err};
+    });
+    t.K_CM_over_kT_half = r1.value, t.K_CM_over_kT_half_err = r1.error;
+    t.K_CM_over_Kz = r2.value, t.K_CM_over_Kz_err = r2.error;
+    t.kcm_rescale = s.mass * a.c * a.c / (4.0 * a.K_CM.value);
+  }
+  a.ok = !a.fits.empty() && a.fits.front().free.ok;
+  a.message = a.ok ? "" : (a.fits.empty() ? "no band" : a.fits.front().free.message);
   return a;
 }
 
@@ -356,6 +458,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   };
   j["ok"] = a.ok;
   if (!a.message.empty()) j["message"] = a.message;
+  j["replicas"] = a.replicas;
   j["samples"] = a.samples;
   j["sample_interval"] = a.dt;
   j["sim_time"] = a.sim_time;

@@ -1,4 +1,5 @@
-// analyze_bag IN.bag [--json] [--band LO:HI]... [--window N]: the analyzer's estimators, offline.
+// analyze_bag IN.bag [MORE.bag ...] [--json] [--band LO:HI]... [--window N]: the analyzer's
+// estimators, offline; several bags of one scene (different seeds) are merged as replicas.
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -8,12 +9,13 @@
 int main(int argc, char** argv) {
   namespace an = granular_langevin::analysis;
   CLI::App app{"Analyse a granular_langevin telemetry bag (same estimators as the analyzer node)"};
-  std::string path;
+  std::vector<std::string> paths;
   std::vector<std::string> bands;
   bool json = false, spectrum = false, hann = false;
   std::size_t window = 0;
   int segments = 1;
-  app.add_option("bag", path, "bag recorded by the launch files or by simulate --bag")->required();
+  app.add_option("bags", paths, "bag(s) recorded by the launch files or by simulate --bag; several "
+                 "bags of one scene with different seeds are merged as replicas")->required();
   app.add_option("--band", bands, "fit band LO:HI in omega-hat (repeatable; default 0.2:8 and 0.5:20)");
   app.add_option("--window", window, "analyse only the last N samples");
   app.add_option("--segments", segments, "Bartlett: average the periodograms of K segments")
@@ -29,8 +31,9 @@ int main(int argc, char** argv) {
     options.last = window;
     options.hann = hann;
     options.segments = segments;
-    const an::SampleRecord record = granular_langevin::ros_wrappers::read_bag(path);
-    const an::RecordAnalysis a = an::analyze_record(record, options);
+    std::vector<an::SampleRecord> records;
+    for (const auto& p : paths) records.push_back(granular_langevin::ros_wrappers::read_bag(p));
+    const an::RecordAnalysis a = an::analyze_replicas(records, options);
     nlohmann::json j = an::to_json(a);
     if (spectrum) j["spectrum"] = an::spectrum_json(a);
     if (json) std::cout << j.dump() << "\n";

@@ -217,3 +217,35 @@ TEST(WhittleFit, AveragedSegmentsFitWithinErrors) {
   }
   EXPECT_GE(inside, replicas - 1);
 }
+
+// Replicas merged: the mean spectrum of R records fits within errors, with errors ~ 1/sqrt(R)
+// of one record's; records of different scenes are refused.
+TEST(RecordAnalysis, ReplicasMergeIntoOneSpectrum) {
+  core::Scene s = core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: thermal_wall, temperature: 0.5}\n");
+  const double dt = 0.1;
+  const std::size_t n = 1 << 15;
+  std::vector<an::SampleRecord> recs;
+  for (int k = 0; k < 4; ++k) {
+    const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 700 + k);
+    an::SampleRecord rec;
+    s.seed = k + 1;
+    rec.set_scene(s);
+    rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5));  // E_K = 0.5: c = g = 1
+    recs.push_back(rec);
+  }
+  const an::RecordAnalysis one = an::analyze_record(recs[0], an::AnalysisOptions{});
+  const an::RecordAnalysis all = an::analyze_replicas(recs, an::AnalysisOptions{});
+  ASSERT_TRUE(all.ok) << all.message;
+  EXPECT_EQ(all.replicas, 4);
+  EXPECT_EQ(all.samples, 4 * n);
+  EXPECT_EQ(all.spectrum.segments, 4);
+  const an::BandFit& f = all.fits.front();
+  EXPECT_LT(std::abs(f.mu_hat - 2.0), 4 * f.mu_hat_err);
+  EXPECT_LT(std::abs(f.omega_hat - 1.5), 4 * f.omega_hat_err);
+  EXPECT_NEAR(f.mu_hat_err / one.fits.front().mu_hat_err, 0.5, 0.15);
+  core::Scene other = s;
+  other.N = 2;
+  recs[1].set_scene(other);
+  EXPECT_THROW(an::analyze_replicas(recs, an::AnalysisOptions{}), std::invalid_argument);
+}

@@ -66,6 +66,7 @@ struct AnalysisOptions {
   bool hann = false;
   int segments = 1;             // Bartlett-averaged periodogram (1 = the plain periodogram)
   std::size_t last = 0;         // analyse only the last `last` samples (sliding window); 0 = all
+  std::size_t length = 0;       // analyse at most this many (replicas cut to a common length)
 };
 
 struct BandFit {
@@ -78,6 +79,8 @@ struct BandFit {
 };
 
 struct PlateAnalysis {
+  double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) sum (Z - Zbar) {sin, cos} phase [length]
+  double S_drive = 0.0;                   // noise PSD at the drive, from the nearby ordinates
   double drive_omega_hat = 0.0, A0_omega_over_c = 0.0;
   core::Estimate zeta, theta, P_b, P_b_scaled;
   double zeta_bias = 0.0;       // 4 S(omega)/T subtracted from (A0 zeta)^2, relative
@@ -103,6 +106,8 @@ struct RecordAnalysis {
   double dt = 0.0, sim_time = 0.0, sim_time_c_over_g = 0.0;
   std::uint64_t gaps = 0, lost_samples = 0;
   core::Estimate E_K, E_K_x, E_K_z, Z_mean, Z_var, K_CM;
+  double V_var = 0.0;                   // Var V_z (the fits' starting point) [length^2/time^2]
+  int replicas = 1;
   double c = 0.0, kT = 0.0;
   Periodogram spectrum;                 // physical units, record of an integer number of periods
   std::vector<bool> excluded;           // ordinates left out of fits (k = 0, drive and aliases)
@@ -114,6 +119,13 @@ struct RecordAnalysis {
 };
 
 RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions& options);
+
+// Replicas of one scene (seeds differ) analysed as one record: moments pooled with their
+// weights, the periodograms (all cut to the shortest record) averaged ordinate by ordinate, so
+// each is Gamma(R) in the fits, lock-in sums and P_b pooled; the fits run on the mean spectrum.
+// The same spectrum can so be built from runs on several cores or machines. Throws
+// std::invalid_argument if the records are not replicas of one scene at one sample interval.
+RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& options);
 
 // "LO:HI" in omega-hat, 0 <= LO < HI; throws std::invalid_argument naming the text.
 std::pair<double, double> parse_band(const std::string& text);

@@ -22,7 +22,8 @@ const char* to_string(StopReason reason) {
 }
 
 Engine1D::Engine1D(const Scene& scene)
-    : scene_(scene),
+    : EventLoop(scene),
+      scene_(scene),
       N_(scene.N),
       m_(scene.mass),
       d_(scene.diameter),
@@ -31,7 +32,6 @@ Engine1D::Engine1D(const Scene& scene)
       bottom_(scene),
       plate_(bottom_.plate()),
       tree_(static_cast<int>(scene.N)),
-      clock_(scene.boundary.period()),
       integ_(scene.N, scene.mass, scene.gravity,
              scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
              scene.boundary.amplitude),
@@ -58,7 +58,6 @@ Engine1D::Engine1D(const Scene& scene)
   rebase_every_ = std::max<long long>(1 << 16, 8LL * N_);
   rebase_after_ = plate_ ? 4.0 * plate_->period() : std::sqrt(kT / m_) / g_;
   energy_0_ = total_energy();
-  wall_start_ = steady_seconds();
   rebase();
 }
 
@@ -89,11 +88,6 @@ double Engine1D::total_energy() const {
   double U = 0.0;
   for (long i = 0; i < N_; ++i) U += m_ * g_ * z(i);
   return kinetic_energy() + U;
-}
-
-long long Engine1D::collisions() const {
-  return tallies_before_averaging_.pair_collisions + tallies_.pair_collisions +
-         tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
 }
 
 double Engine1D::energy_residual() {
@@ -155,23 +149,6 @@ void Engine1D::predict_all() {
 // ---------------------------------------------------------------------------------------------
 // Events
 
-bool Engine1D::advance_to(double t_end) {
-  if (stop_ != StopReason::None) return false;
-  for (;;) {
-    const double target = t_end - clock_.base();  // local; changes when a rebase folds time
-    if (!(tree_.min_time() <= target)) {
-      if (target > now_) now_ = target;
-      return true;
-    }
-    if (process_next_event() == EventKind::Stopped || stop_ != StopReason::None) return false;
-  }
-}
-
-EventKind Engine1D::step() {
-  if (stop_ != StopReason::None) return EventKind::Stopped;
-  return process_next_event();
-}
-
 EventKind Engine1D::process_next_event() {
   const double t = tree_.min_time();
   if (!(t < kNever) || detector_.step(t - now_)) {
@@ -185,14 +162,9 @@ EventKind Engine1D::process_next_event() {
   if (slot == boundary_slot()) kind = boundary_collision();
   else pair_collision(slot);
 
-  if (events_ - events_at_rebase_ >= rebase_every_ || now_ >= rebase_after_) {
-    rebase();
-    if (scene_.max_wall_seconds > 0.0 &&
-        steady_seconds() - wall_start_ > scene_.max_wall_seconds) {
-      stop_ = StopReason::MaxWallTime;
-    }
-  }
-  if (scene_.max_events > 0 && events_ >= scene_.max_events) stop_ = StopReason::MaxEvents;
+  const bool rebasing = events_ - events_at_rebase_ >= rebase_every_ || now_ >= rebase_after_;
+  if (rebasing) rebase();
+  finish_event(rebasing);
   return kind;
 }
 

@@ -24,7 +24,8 @@ long floor_div(long j, long n) { return j >= 0 ? j / n : -((-j + n - 1) / n); }
 }  // namespace
 
 Engine2D::Engine2D(const Scene& scene)
-    : scene_(scene),
+    : EventLoop(scene),
+      scene_(scene),
       N_(scene.N),
       m_(scene.mass),
       d_(scene.diameter),
@@ -34,7 +35,6 @@ Engine2D::Engine2D(const Scene& scene)
       bottom_(scene),
       plate_(bottom_.plate()),
       tree_(static_cast<int>(scene.N)),
-      clock_(scene.boundary.period()),
       integ_(scene.N, scene.mass, scene.gravity,
              scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
              scene.boundary.amplitude),
@@ -76,7 +76,6 @@ Engine2D::Engine2D(const Scene& scene)
   rebase_every_ = std::max<long long>(1 << 16, 8LL * N_);
   rebase_after_ = plate_ ? 4.0 * plate_->period() : v_th / g_;
   energy_0_ = total_energy();
-  wall_start_ = steady_seconds();
   rebase();
 }
 
@@ -103,11 +102,6 @@ double Engine2D::momentum_x() const {
   double P = 0.0;
   for (const auto& b : body_) P += m_ * b.vx;
   return P;
-}
-
-long long Engine2D::collisions() const {
-  return tallies_before_averaging_.pair_collisions + tallies_.pair_collisions +
-         tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
 }
 
 double Engine2D::energy_residual() {
@@ -303,23 +297,6 @@ void Engine2D::schedule(int i) {
 // ---------------------------------------------------------------------------------------------
 // Events
 
-bool Engine2D::advance_to(double t_end) {
-  if (stop_ != StopReason::None) return false;
-  for (;;) {
-    const double target = t_end - clock_.base();  // local; changes when a rebase folds time
-    if (!(tree_.min_time() <= target)) {
-      if (target > now_) now_ = target;
-      return true;
-    }
-    if (process_next_event() == EventKind::Stopped || stop_ != StopReason::None) return false;
-  }
-}
-
-EventKind Engine2D::step() {
-  if (stop_ != StopReason::None) return EventKind::Stopped;
-  return process_next_event();
-}
-
 EventKind Engine2D::process_next_event() {
   int i = tree_.min_slot();
   // Renew stale pair predictions (the partner collided since): time moves to the stale time,
@@ -357,14 +334,9 @@ EventKind Engine2D::process_next_event() {
   }
 
   const long long since = events_ - events_at_rebase_;
-  if (since >= rebase_every_ || now_ >= rebase_after_ || (recut_requested_ && since >= N_)) {
-    rebase();
-    if (scene_.max_wall_seconds > 0.0 &&
-        steady_seconds() - wall_start_ > scene_.max_wall_seconds) {
-      stop_ = StopReason::MaxWallTime;
-    }
-  }
-  if (scene_.max_events > 0 && events_ >= scene_.max_events) stop_ = StopReason::MaxEvents;
+  const bool rebasing = since >= rebase_every_ || now_ >= rebase_after_ || (recut_requested_ && since >= N_);
+  if (rebasing) rebase();
+  finish_event(rebasing);
   return kind;
 }
 

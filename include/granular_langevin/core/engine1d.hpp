@@ -20,15 +20,10 @@
 
 namespace granular_langevin::core {
 
-class Engine1D {
+class Engine1D : public EventLoop<Engine1D> {
  public:
   explicit Engine1D(const Scene& scene);
 
-  // Process every event up to absolute time t_end (then the clock reads t_end). Returns false if
-  // the run stopped early: collapse, max_events or max_wall_seconds (see stop_reason()).
-  bool advance_to(double t_end);
-  // Process exactly the next event, whenever it is; Stopped if the run cannot go on.
-  EventKind step();
 
   // Place rod i at height z [length] with velocity v [length/time] now (tests, scripted starts);
   // the caller keeps the column ordered and above the bottom.
@@ -43,7 +38,6 @@ class Engine1D {
     return tallies_.wall_work;
   }
 
-  double time() const { return clock_.base() + now_; }  // absolute simulated time
   long N() const { return N_; }
   const Scene& scene() const { return scene_; }
   const Plate* plate() const { return plate_; }
@@ -71,11 +65,10 @@ class Engine1D {
   double max_height() const { return max_height_; }
 
   bool collapsed() const { return detector_.collapsed(); }
-  StopReason stop_reason() const { return stop_; }
-  long long events() const { return events_; }            // all processed events
-  long long collisions() const;                           // pair + wall collisions
 
  private:
+  friend class EventLoop<Engine1D>;
+  double next_event_time() const { return tree_.min_time(); }
   enum class BoundaryEvent { WallHit, PlateHit, ImpactCheck, Detach };
   EventKind process_next_event();  // the next event in the tree, whose time is known to be due
   double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
@@ -109,9 +102,6 @@ class Engine1D {
   EventTree tree_;
   BoundaryEvent boundary_event_ = BoundaryEvent::WallHit;
 
-  double now_ = 0.0;              // local time [time]
-  LocalClock clock_;
-  long long events_ = 0, events_at_rebase_ = 0;
   long long rebase_every_;        // events between rebases
   double rebase_after_;           // local time that forces a rebase [time]
 
@@ -119,13 +109,10 @@ class Engine1D {
   double lock_time_ = 0.0, lock_energy_ = 0.0;
 
   ComIntegrals integ_;
-  Tallies tallies_, tallies_before_averaging_;
   double energy_0_ = 0.0;
   double min_gap_, min_clear_;
   double max_height_ = 0.0;
   CollapseDetector detector_;
-  StopReason stop_ = StopReason::None;
-  double wall_start_ = 0.0;       // steady-clock seconds at construction
 };
 
 }  // namespace granular_langevin::core

@@ -39,15 +39,10 @@
 
 namespace granular_langevin::core {
 
-class Engine2D {
+class Engine2D : public EventLoop<Engine2D> {
  public:
   explicit Engine2D(const Scene& scene);
 
-  // Process every event up to absolute time t_end (then the clock reads t_end). Returns false if
-  // the run stopped early: collapse, max_events or max_wall_seconds (see stop_reason()).
-  bool advance_to(double t_end);
-  // Process exactly the next event (stale predictions are renewed on the way, not counted).
-  EventKind step();
 
   // Place disk i at (x, z) [length] with velocity (vx, vz) [length/time] now (tests, scripted
   // starts); the caller keeps the disks apart and above the bottom. Re-cuts the cells.
@@ -58,7 +53,6 @@ class Engine2D {
   Tallies tallies() const { return tallies_; }
   double wall_work() const { return tallies_.wall_work; }
 
-  double time() const { return clock_.base() + now_; }  // absolute simulated time
   long N() const { return N_; }
   const Scene& scene() const { return scene_; }
   const Plate* plate() const { return plate_; }
@@ -84,9 +78,6 @@ class Engine2D {
   double max_height() const { return max_height_; }          // highest centre seen [length]
 
   bool collapsed() const { return detector_.collapsed(); }
-  StopReason stop_reason() const { return stop_; }
-  long long events() const { return events_; }  // pair, wall, cell and impact-check events
-  long long collisions() const;                 // pair + wall collisions
 
   // Where the work goes (benchmarks): cell crossings, stale predictions renewed, pair tests,
   // cell re-cuts, and the current grid.
@@ -98,6 +89,8 @@ class Engine2D {
   int cells() const { return static_cast<int>(cell_begin_.size()); }
 
  private:
+  friend class EventLoop<Engine2D>;
+  double next_event_time() const { return tree_.min_time(); }
   // x = x0 + vx t, z = z0 + u t - g t^2 / 2 in local time t (u is vz at t = 0).
   struct Body {
     double x0, z0, vx, u;
@@ -195,19 +188,13 @@ class Engine2D {
   std::vector<Candidate> candidates_;      // predict_pairs' workspace (grows, never overflows)
   bool recut_requested_ = false;
 
-  double now_ = 0.0;  // local time [time]
-  LocalClock clock_;
-  long long events_ = 0, events_at_rebase_ = 0;
   long long rebase_every_;
   double rebase_after_;
 
   ComIntegrals integ_;
-  Tallies tallies_, tallies_before_averaging_;
   double energy_0_ = 0.0;
   double min_gap_, min_clear_, max_height_ = 0.0;
   CollapseDetector detector_;
-  StopReason stop_ = StopReason::None;
-  double wall_start_ = 0.0;
   WorkCounts work_;
 };
 

@@ -96,6 +96,61 @@ class Bottom {
   Rng rng_;
 };
 
+// What both engines share around their events (CRTP: Derived supplies next_event_time() and
+// process_next_event(), which calls finish_event() after each event): the local clock, the
+// advance loop, the run limits, and the event and collision counts.
+template <class Derived>
+class EventLoop {
+ public:
+  // Process every event up to absolute time t_end (then the clock reads t_end). Returns false if
+  // the run stopped early: collapse, max_events or max_wall_seconds (see stop_reason()).
+  bool advance_to(double t_end) {
+    if (stop_ != StopReason::None) return false;
+    for (;;) {
+      const double target = t_end - clock_.base();  // local; changes when a rebase folds time
+      if (!(self().next_event_time() <= target)) {
+        if (target > now_) now_ = target;
+        return true;
+      }
+      if (self().process_next_event() == EventKind::Stopped || stop_ != StopReason::None) return false;
+    }
+  }
+  // Process exactly the next event, whenever it is; Stopped if the run cannot go on.
+  EventKind step() { return stop_ != StopReason::None ? EventKind::Stopped : self().process_next_event(); }
+
+  double time() const { return clock_.base() + now_; }  // absolute simulated time
+  StopReason stop_reason() const { return stop_; }
+  long long events() const { return events_; }
+  long long collisions() const {  // pair + wall collisions
+    return tallies_before_averaging_.pair_collisions + tallies_.pair_collisions +
+           tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
+  }
+
+ protected:
+  EventLoop(const Scene& scene)
+      : clock_(scene.boundary.period()), max_events_(scene.max_events),
+        max_wall_seconds_(scene.max_wall_seconds), wall_start_(steady_seconds()) {}
+
+  // After each event: the event-count limit; the wall clock only after a rebase (a system call).
+  void finish_event(bool rebased) {
+    if (rebased && max_wall_seconds_ > 0.0 && steady_seconds() - wall_start_ > max_wall_seconds_)
+      stop_ = StopReason::MaxWallTime;
+    if (max_events_ > 0 && events_ >= max_events_) stop_ = StopReason::MaxEvents;
+  }
+
+  double now_ = 0.0;  // local time [time]
+  LocalClock clock_;
+  long long events_ = 0, events_at_rebase_ = 0;
+  Tallies tallies_, tallies_before_averaging_;
+  StopReason stop_ = StopReason::None;
+
+ private:
+  Derived& self() { return static_cast<Derived&>(*this); }
+  long long max_events_;
+  double max_wall_seconds_;
+  double wall_start_;  // steady-clock seconds at construction
+};
+
 // Tally one impact on the bottom wall: a particle of mass m arrives at vin and leaves at vout
 // (normal components) with its centre at z_contact; the wall moves at wall_velocity; the particle
 // was snapped onto contact from `clearance` above it (a few ulps), which moved m g clearance.

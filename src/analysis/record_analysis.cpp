@@ -452,10 +452,7 @@ nlohmann::json spectrum_json(const RecordAnalysis& a) {
 nlohmann::json to_json(const RecordAnalysis& a) {
   using nlohmann::json;
   json j;
-  const auto put = [&j](const std::string& key, const core::Estimate& e) {
-    j[key] = e.value;
-    j[key + "_err"] = e.error;
-  };
+  const auto put = [&j](const std::string& key, const core::Estimate& e) { core::put_estimate(j, key, e); };
   j["ok"] = a.ok;
   if (!a.message.empty()) j["message"] = a.message;
   j["replicas"] = a.replicas;

@@ -173,10 +173,7 @@ double RunSummary::position_resolution() const {
 nlohmann::json to_json(const RunSummary& s) {
   using nlohmann::json;
   json j;
-  const auto put = [&j](const std::string& key, const Estimate& e) {
-    j[key] = e.value;
-    j[key + "_err"] = e.error;
-  };
+  const auto put = [&j](const std::string& key, const Estimate& e) { put_estimate(j, key, e); };
   j["dimension"] = s.scene.dimension;
   j["N"] = s.scene.N;
   j["restitution"] = s.scene.restitution;

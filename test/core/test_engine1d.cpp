@@ -264,15 +264,7 @@ TEST_P(Extreme1D, CompletesCleanlyOrIsFlagged) {
   s.duration = 1e12 * s.boundary.period();
   s.warmup = 0.0;
   s.max_events = 5000000;
-  const auto t0 = std::chrono::steady_clock::now();
-  const core::RunSummary r = core::run_scene(s);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  RecordProperty("outcome", r.collapsed ? "collapsed" : r.stop_reason);
-  RecordProperty("events", std::to_string(r.events));
-  EXPECT_TRUE(r.stop_reason == "collapsed" || r.stop_reason == "max_events") << r.stop_reason;
-  if (!r.collapsed) EXPECT_EQ(r.events, s.max_events);
-  expect_clean(r, c.name);
-  EXPECT_LT(wall, 120.0);
+  core::testing::expect_completes_or_flagged(s, c.name, 120.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(

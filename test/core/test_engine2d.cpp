@@ -2,7 +2,6 @@
 // images, and the stiff and extreme cases of the 2D engine issue.
 #include <gtest/gtest.h>
 
-#include <chrono>
 #include <cmath>
 #include <limits>
 
@@ -191,14 +190,7 @@ TEST_P(Extreme2D, CompletesCleanlyOrIsFlagged) {
   core::Scene s = thermal_2d(c.N, c.L_hat, c.Lambda, c.r, 1e300);
   s.warmup = 0.0;
   s.max_events = 3000000;
-  const auto t0 = std::chrono::steady_clock::now();
-  const core::RunSummary r = core::run_scene(s);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  RecordProperty("outcome", r.collapsed ? "collapsed" : r.stop_reason);
-  EXPECT_TRUE(r.stop_reason == "collapsed" || r.stop_reason == "max_events") << r.stop_reason;
-  if (!r.collapsed) EXPECT_EQ(r.events, s.max_events);
-  expect_clean(r, c.name);
-  EXPECT_LT(wall, 60.0);
+  core::testing::expect_completes_or_flagged(s, c.name, 60.0);
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -3,6 +3,7 @@
 
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cmath>
 #include <string>
 
@@ -32,6 +33,22 @@ inline void expect_clean(const RunSummary& r, const std::string& what) {
       << r.max_height;
   EXPECT_GE(r.min_wall_clearance, -1e-9 - resolution) << what << ", max height " << r.max_height;
   EXPECT_LT(std::abs(r.energy_residual), 1e-9) << what;
+}
+
+// A stiff or extreme case: run the scene (with its max_events) and require that it completed
+// cleanly or was flagged as collapsed, never hanging past max_wall_seconds of wall time.
+inline RunSummary expect_completes_or_flagged(const Scene& s, const std::string& what,
+                                              double max_wall_seconds) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const RunSummary r = run_scene(s);
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  ::testing::Test::RecordProperty("outcome", r.collapsed ? "collapsed" : r.stop_reason);
+  ::testing::Test::RecordProperty("events", std::to_string(r.events));
+  EXPECT_TRUE(r.stop_reason == "collapsed" || r.stop_reason == "max_events") << what << ": " << r.stop_reason;
+  if (!r.collapsed) EXPECT_EQ(r.events, s.max_events) << what;
+  expect_clean(r, what);
+  EXPECT_LT(wall, max_wall_seconds) << what;
+  return r;
 }
 
 }  // namespace granular_langevin::core::testing

@@ -69,6 +69,12 @@ struct RunSummary {
 
 RunSummary run_scene(const Scene& scene);  // 1D or 2D by scene.dimension
 
+// j[key] = value and j[key + "_err"] = its standard error: every estimate in every JSON.
+inline void put_estimate(nlohmann::json& j, const std::string& key, const Estimate& e) {
+  j[key] = e.value;
+  j[key + "_err"] = e.error;
+}
+
 // Bromberg-Livne-Meerson lambda = (sqrt(pi)/2) N_h sqrt(1 - r^2), N_h = N d / L (PHYSICS.md
 // section 2.2; 2D scenes). Density inversion at the wall above lambda_c = 1.0656859208.
 double bromberg_meerson_lambda(const Scene& scene);

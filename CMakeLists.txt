@@ -38,6 +38,7 @@ add_library(granular_langevin_core
   src/core/engine2d.cpp
   src/core/run.cpp
   src/core/sample_stream.cpp
+  src/core/height_profile.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen)
@@ -103,6 +104,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_engine1d.cpp
     test/core/test_engine2d.cpp
     test/core/test_sample_stream.cpp
+    test/core/test_height_profile.cpp
     test/core/test_simulate_cli.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)

@@ -4,10 +4,12 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <type_traits>
 #include <vector>
 
 #include "granular_langevin/core/engine1d.hpp"
 #include "granular_langevin/core/engine2d.hpp"
+#include "granular_langevin/core/sample_stream.hpp"
 
 namespace granular_langevin::core {
 
@@ -69,10 +71,28 @@ Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
 
 // Warm-up, blocks, summary: the same for both engines (they share this interface).
 template <class Engine>
-RunSummary run_engine(const Scene& scene, std::chrono::steady_clock::time_point wall0) {
+RunSummary run_engine(const Scene& scene, const RunOptions& options,
+                      std::chrono::steady_clock::time_point wall0) {
   Engine engine(scene);
   RunSummary out;
   out.scene = scene;
+  if (options.profile_bin > 0.0) out.profile.emplace(options.profile_bin);
+  const double frame_interval =
+      scene.sample_interval > 0.0 ? scene.sample_interval : SampleStream::default_interval(scene);
+  long long frame = 0;
+  std::vector<double> heights(static_cast<std::size_t>(engine.N()));
+  // Averaging-time advance, stopping at each profile frame on the way.
+  const auto advance = [&](double t_end) {
+    while (out.profile) {
+      const double t_frame = scene.warmup + double(frame + 1) * frame_interval;
+      if (t_frame > t_end) break;
+      if (!engine.advance_to(t_frame)) return false;
+      for (long i = 0; i < engine.N(); ++i) heights[std::size_t(i)] = engine.z(i);
+      out.profile->add_frame(heights);
+      ++frame;
+    }
+    return engine.advance_to(t_end);
+  };
 
   bool running = engine.advance_to(scene.warmup);
   engine.start_averaging();
@@ -85,7 +105,8 @@ RunSummary run_engine(const Scene& scene, std::chrono::steady_clock::time_point 
   Tallies previous_tallies;
   const double block = scene.duration / scene.blocks;
   for (int k = 1; running && k <= scene.blocks; ++k) {
-    running = engine.advance_to(scene.warmup + k * block);
+    if (out.profile) out.profile->start_block();
+    running = advance(scene.warmup + k * block);
     if (!running) break;  // a block cut short (collapse, limits) is not averaged
     const ComMoments m = engine.moments();
     const Tallies t = engine.tallies();
@@ -99,6 +120,12 @@ RunSummary run_engine(const Scene& scene, std::chrono::steady_clock::time_point 
   out.Z_end = engine.Z();
   out.V_end = engine.V();
   out.phase_end = engine.plate_phase();
+  if (out.profile) {
+    for (long i = 0; i < engine.N(); ++i) {
+      out.final_z.push_back(engine.z(i));
+      if constexpr (std::is_same_v<Engine, Engine2D>) out.final_x.push_back(engine.x(i));
+    }
+  }
 
   out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   out.sim_time = out.moments.time;
@@ -154,10 +181,10 @@ RunSummary run_engine(const Scene& scene, std::chrono::steady_clock::time_point 
 
 }  // namespace
 
-RunSummary run_scene(const Scene& scene) {
+RunSummary run_scene(const Scene& scene, const RunOptions& options) {
   const auto wall0 = std::chrono::steady_clock::now();
-  if (scene.dimension == 2) return run_engine<Engine2D>(scene, wall0);
-  return run_engine<Engine1D>(scene, wall0);
+  if (scene.dimension == 2) return run_engine<Engine2D>(scene, options, wall0);
+  return run_engine<Engine1D>(scene, options, wall0);
 }
 
 double bromberg_meerson_lambda(const Scene& s) {
@@ -224,6 +251,10 @@ nlohmann::json to_json(const RunSummary& s) {
     put("P_b_scaled", p.P_b_scaled);
     j["omega_hat"] = p.omega_hat;
     j["A0_omega_over_c"] = p.A0_omega_over_c;
+  }
+  if (s.profile) {
+    j["profile"] = s.profile->to_json(s.scene);
+    j["snapshot"] = snapshot_json(s.final_x, s.final_z, s.scene);
   }
   return j;
 }

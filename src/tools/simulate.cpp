@@ -1,5 +1,6 @@
-// simulate SCENE.yaml [--duration T] [--seed S] [--json] [--bag OUT.bag]: a batch run without
-// a ROS master; with --bag, the sample stream is written to a bag instead of averaged.
+// simulate SCENE.yaml [--duration T] [--seed S] [--json] [--bag OUT.bag | --profile BIN]: a
+// batch run without a ROS master; with --bag, the sample stream is written to a bag instead of
+// averaged; with --profile, the summary adds the height profile and the last positions.
 #include <CLI/CLI.hpp>
 
 #include <atomic>
@@ -23,6 +24,7 @@ int main(int argc, char** argv) {
   bool json = false;
   std::string bag;
   std::size_t samples_per_message = 4096;  // as the node
+  double profile_bin = 0.0;                 // [d]
   app.add_option("scene", scene_path, "scene YAML file")->required();
   app.add_option("--duration", duration, "averaged simulated time, overrides the scene's")
       ->check(CLI::PositiveNumber);
@@ -31,6 +33,11 @@ int main(int argc, char** argv) {
   app.add_option("--bag", bag, "write the sample stream to this bag (same topics as the node)");
   app.add_option("--samples-per-message", samples_per_message, "samples per telemetry message")
       ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
+  app.add_option("--profile", profile_bin,
+                 "add the time-averaged density against height (bins of this width, in d) and the "
+                 "last positions to the summary")
+      ->check(CLI::PositiveNumber)
+      ->excludes("--bag");
   CLI11_PARSE(app, argc, argv);
 
   core::Scene scene;
@@ -51,7 +58,9 @@ int main(int argc, char** argv) {
       std::signal(SIGTERM, on_signal);
       j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message, interrupted);
     } else {
-      j = core::to_json(core::run_scene(scene));
+      core::RunOptions options;
+      options.profile_bin = profile_bin * scene.diameter;
+      j = core::to_json(core::run_scene(scene, options));
     }
     if (json) {
       std::cout << j.dump() << "\n";

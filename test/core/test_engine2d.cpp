@@ -61,30 +61,25 @@ TEST(ThermalWall2D, ElasticDisksMatchTheExactEquilibrium) {
 }
 
 TEST(ThermalWall2D, ContactDensityIsNmgOverLkT0) {
-  // Contact theorem: n(d/2+) = N m g / (L k T0) exactly; sampled in a bin 0.05 d thick (its
-  // mean sits 1e-3 below the contact value at this density scale ell = 50 d).
+  // Contact theorem: n(d/2+) = N m g / (L k T0) exactly; the height profile's bin [d/2, d/2 +
+  // b) averages n over b = 1/16 d, which at the density scale ell = 50 d is n(d/2+) (1 - b / 2 ell).
   const long N = 20;
-  const double L = 10.0, T0 = 50.0, bin = 0.05;
-  core::Scene s = thermal_2d(N, L, T0, 1.0, 1.0);
-  core::Engine2D engine(s);
-  ASSERT_TRUE(engine.advance_to(200.0));
-  const int samples = 2000000, blocks = 20;
-  const double dt = 0.01;
-  double sum = 0.0, sum2 = 0.0;
-  for (int b = 0; b < blocks; ++b) {
-    long hits = 0;
-    for (int k = 0; k < samples / blocks; ++k) {
-      ASSERT_TRUE(engine.advance_to(engine.time() + dt));
-      for (long i = 0; i < N; ++i) hits += engine.z(i) < 0.5 + bin;
-    }
-    const double n = double(hits) / (samples / blocks) / (L * bin);
-    sum += n, sum2 += n * n;
-  }
-  const double mean = sum / blocks;
-  const double err = std::sqrt((sum2 / blocks - mean * mean) / (blocks - 1));
-  const double exact = N / (L * T0);
-  EXPECT_LT(std::abs(mean - exact), core::testing::kSigmas * err) << mean << " +- " << err;
-  EXPECT_LT(err, 0.05 * exact);
+  const double L = 10.0, T0 = 50.0, bin = 0.0625;  // d/2 is a bin edge exactly
+  core::Scene s = thermal_2d(N, L, T0, 1.0, 2e4);
+  s.sample_interval = 0.01;  // 2e6 frames
+  core::RunOptions options;
+  options.profile_bin = bin;
+  const core::RunSummary r = core::run_scene(s, options);
+  ASSERT_TRUE(r.profile);
+  const std::vector<double> phi = r.profile->density(s), err = r.profile->density_error(s);
+  ASSERT_GT(phi.size(), 9u);
+  for (int k = 0; k < 8; ++k) EXPECT_EQ(phi[k], 0.0) << "a centre below d/2, bin " << k;
+  const double area = M_PI / 4.0;  // packing fraction -> number density
+  const double n = phi[8] / area, n_err = err[8] / area;
+  const double exact = N / (L * T0) * (1.0 - bin / (2.0 * T0));
+  EXPECT_LT(std::abs(n - exact), core::testing::kSigmas * n_err) << n << " +- " << n_err << " vs " << exact;
+  EXPECT_LT(n_err, 0.05 * exact);
+  expect_clean(r, "contact density");
 }
 
 // ---- Steady-state identities for inelastic disks (section 4.4) ------------------------------

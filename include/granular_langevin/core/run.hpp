@@ -9,6 +9,7 @@
 #include <string>
 
 #include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/height_profile.hpp"
 #include "granular_langevin/core/scene.hpp"
 #include "granular_langevin/core/tallies.hpp"
 
@@ -59,6 +60,9 @@ struct RunSummary {
   // Overlaps and clearances below this are round-off, not physics.
   double position_resolution() const;
   std::optional<PlateSummary> plate;
+  // With RunOptions::profile_bin: the time-averaged height profile and the last configuration.
+  std::optional<HeightProfile> profile;
+  std::vector<double> final_x, final_z;  // [length]; final_x empty in 1D
 
   // Totals over the averaging time, for identities checked by tests.
   ComMoments moments;
@@ -67,7 +71,14 @@ struct RunSummary {
   double phase_start = 0.0, phase_end = 0.0;
 };
 
-RunSummary run_scene(const Scene& scene);  // 1D or 2D by scene.dimension
+struct RunOptions {
+  // > 0: every sample interval of the scene (SampleStream's default when 0) the centre heights
+  // go into a HeightProfile with bins of this width [length]; the last positions are kept.
+  // Frames only stop the clock between events: the trajectory is the same as without them.
+  double profile_bin = 0.0;
+};
+
+RunSummary run_scene(const Scene& scene, const RunOptions& options = {});  // 1D or 2D by dimension
 
 // j[key] = value and j[key + "_err"] = its standard error: every estimate in every JSON.
 inline void put_estimate(nlohmann::json& j, const std::string& key, const Estimate& e) {

@@ -79,7 +79,13 @@ Engine2D::Engine2D(const Scene& scene)
   rebase();
 }
 
-double Engine2D::x(long i) const { return body_[i].x0 + body_[i].vx * now_; }
+double Engine2D::x_free(long i) const { return body_[i].x0 + body_[i].vx * now_; }
+
+double Engine2D::x(long i) const {
+  const double xi = x_free(i);
+  const double wrapped = xi - L_ * std::floor(xi / L_);
+  return wrapped < L_ ? wrapped : 0.0;  // -tiny wraps to L in floating point
+}
 
 double Engine2D::z(long i) const {
   const Body& b = body_[i];
@@ -143,7 +149,7 @@ void Engine2D::predict_cell(int i) {
     const double w = row_width_[k];
     const int col = c - row_first_[k];
     const double edge = vx > 0.0 ? (col + 1 == row_cols_[k] ? L_ : (col + 1) * w) : col * w;
-    const double s = std::max(0.0, (edge - x(i)) / vx);
+    const double s = std::max(0.0, (edge - x_free(i)) / vx);
     if (s < best) best = s, exit = vx > 0.0 ? 2 : 3;
   }
   p.t_cell = now_ + best;
@@ -419,10 +425,10 @@ void Engine2D::cell_crossing(int i) {
       row = exit == 0 ? k + 1 : k - 1;
       if (row_cols_[row] > 1 && cols == 1) {
         // From a row where x runs free into one with columns: bring x back into [0, L).
-        const double wraps = std::floor(x(i) / L_);
+        const double wraps = std::floor(x_free(i) / L_);
         if (wraps != 0.0) body_[i].x0 -= wraps * L_, ++count_[i];
       }
-      to = std::clamp(static_cast<int>(std::floor(x(i) / row_width_[row])), 0, row_cols_[row] - 1);
+      to = std::clamp(static_cast<int>(std::floor(x_free(i) / row_width_[row])), 0, row_cols_[row] - 1);
     } else {  // through x = L or x = 0: wrap; the disk's images moved, so bump its counter
       to = exit == 2 ? 0 : cols - 1;
       body_[i].x0 += exit == 2 ? -L_ : L_;
@@ -586,7 +592,7 @@ void Engine2D::recut_cells() {
   }
   // Fill the rows by counting sort on the cell index.
   std::vector<int> cell_of_disk(N_), count(n_cells, 0);
-  for (long i = 0; i < N_; ++i) ++count[cell_of_disk[i] = cell_of(x(i), z(i))];
+  for (long i = 0; i < N_; ++i) ++count[cell_of_disk[i] = cell_of(x_free(i), z(i))];
   rows_.resize(n_rows);
   cell_begin_.resize(n_cells);
   cell_end_.resize(n_cells);
@@ -660,9 +666,7 @@ void Engine2D::rebase() {
   const double t_new = now_ - offset;
   for (long i = 0; i < N_; ++i) {
     Body& b = body_[i];
-    double xi = x(i);
-    xi -= L_ * std::floor(xi / L_);  // into [0, L); every prediction is renewed below
-    if (!(xi < L_)) xi = 0.0;
+    const double xi = x(i);  // into [0, L); every prediction is renewed below
     const double zi = z(i), v = vz(i);
     b.u = v + g_ * t_new;
     b.x0 = xi - b.vx * t_new;

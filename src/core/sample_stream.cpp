@@ -79,8 +79,7 @@ class EngineOf final : public SampleStream::Engine {
       p.x.resize(n);
       p.v_x.resize(n);
       for (long i = 0; i < n; ++i) {
-        const double x = e_.x(i);
-        p.x[i] = x - e_.width() * std::floor(x / e_.width());  // x runs free in dilute rows
+        p.x[i] = e_.x(i);
         p.v_x[i] = e_.vx(i);
         p.v_z[i] = e_.vz(i);
       }

@@ -67,6 +67,10 @@ void expect_profile_of_every_particle(const core::Scene& s) {
 
   EXPECT_EQ(with.final_z.size(), std::size_t(s.N));
   EXPECT_EQ(with.final_x.size(), s.dimension == 2 ? std::size_t(s.N) : 0u);
+  for (const double x : with.final_x) {  // periodic: in [0, L), also where x runs free in the engine
+    EXPECT_GE(x, 0.0);
+    EXPECT_LT(x, s.width);
+  }
   const nlohmann::json j = core::to_json(with);
   EXPECT_EQ(j["profile"].contains("packing_fraction"), s.dimension == 2);
   EXPECT_EQ(j["snapshot"].contains("x"), s.dimension == 2);  // no x in 1D

@@ -2,7 +2,10 @@
 """The quick reproduction of one 1D figure (Fig. 5) and one 2D figure (Fig. 8) agrees with the
 reference values recorded in config/reference/ (the same points at the default run length):
 every shared point within 4 combined standard errors, wherever the reference resolves the value
-(relative error below 20 %)."""
+(relative error below 20 %). The quick spectra (Figs. 4, 6, 7, 11, merged from two replicas) and
+profiles (Fig. 10) show the paper's findings: one master curve in 1D and in the nearly elastic 2D
+gas, a smaller mu-hat and broken equipartition above lambda_c, and density inversion there."""
+import glob
 import json
 import math
 import os
@@ -16,13 +19,17 @@ REPO = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
 QUANTITIES = ("K_CM_over_E_K", "zeta", "P_b_scaled")
 
 
+def reproduce(figures, tmp, *extra):
+    return subprocess.run(["/usr/bin/python3", os.path.join(REPO, "scripts", "reproduce")] + figures +
+                          ["--quick", "--store", tmp, "--out", tmp] + list(extra),
+                          stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600)
+
+
 class Reproduce(unittest.TestCase):
     def check(self, figure, reference, min_points, min_compared):
         tmp = tempfile.mkdtemp(prefix="gl_repro_")
         points = os.path.join(tmp, "quick.json")
-        r = subprocess.run(["/usr/bin/python3", os.path.join(REPO, "scripts", "reproduce"), figure, "--quick",
-                            "--store", tmp, "--out", tmp, "--points", points],
-                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600)
+        r = reproduce([figure], tmp, "--points", points)
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertTrue(os.path.isfile(os.path.join(tmp, "fig%s_quick.png" % figure)))
         quick = json.load(open(points))["points"]
@@ -49,6 +56,46 @@ class Reproduce(unittest.TestCase):
 
     def test_quick_fig8_agrees_with_the_reference(self):
         self.check("8", "fig8_reference.json", 4, 4)
+
+    def test_quick_spectra_and_profiles_show_the_papers_findings(self):
+        tmp = tempfile.mkdtemp(prefix="gl_repro_")
+        r = reproduce(["4", "6", "7", "10", "11"], tmp)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        for f in ("4", "6", "7", "10", "11"):
+            self.assertTrue(os.path.isfile(os.path.join(tmp, "fig%s_quick.png" % f)), f)
+        store = os.path.join(tmp, "quick")
+        merged = [json.load(open(p)) for p in glob.glob(os.path.join(store, "*_merged_*.json"))]
+        self.assertEqual(len(merged), 7)  # 3 points in Fig. 4, 2 in Fig. 6, 2 in Figs. 7 and 11
+        for m in merged:
+            self.assertEqual(m["replicas"], 2)
+            self.assertTrue(m["ok"], m.get("message"))
+            fit = m["fits"][0]
+            if m["spectrum"]["dimension"] == 1:  # Fig. 4: one master curve near the paper's (2.0, 1.5)
+                self.assertTrue(1.2 < fit["mu_hat"] < 2.5 and 1.2 < fit["omega_hat"] < 1.8, fit)
+            elif m["lambda"] < 1.0656859208:  # Fig. 6: the same curve, and equipartition
+                self.assertGreater(fit["mu_hat"], 1.2, fit)
+                self.assertLess(abs(m["K_CM_over_kT_half"] - 1), 4 * m["K_CM_over_kT_half_err"], m["K_CM_over_kT_half"])
+            else:  # Figs. 7 and 11: mu-hat well below 2 (the paper: 0.6), equipartition broken
+                self.assertLess(fit["mu_hat"] + 3 * fit["mu_hat_err"], 1.2, fit)
+                self.assertGreater(m["K_CM_over_kT_half"] - 1, 3 * m["K_CM_over_kT_half_err"], m["K_CM_over_kT_half"])
+        # the merged record is its two replicas' records together (equal lengths per point)
+        replica_samples = [json.load(open(p))["samples"] for p in glob.glob(os.path.join(store, "*_bag.json"))]
+        self.assertEqual(len(replica_samples), 14)
+        for m in merged:
+            self.assertEqual(m["samples"] % 2, 0)
+            self.assertGreaterEqual(replica_samples.count(m["samples"] // 2), 2, m["samples"])
+        profiles = {round(j["lambda"], 2): j["profile"]
+                    for j in map(lambda p: json.load(open(p)), glob.glob(os.path.join(store, "*_profile.json")))}
+        self.assertEqual(len(profiles), 3)
+        for lam, p in profiles.items():
+            k = int(round(10 / p["bin_hat"]))  # 10 d bins
+            phi = [sum(p["packing_fraction"][i:i + k]) / k for i in range(0, len(p["packing_fraction"]) - k, k)]
+            peak = max(range(len(phi)), key=phi.__getitem__) * 10 + 5
+            if lam > 2.0:  # density inversion: the densest layer floats far above the wall
+                self.assertGreater(peak, 100, lam)
+                self.assertGreater(max(phi), 1.5 * phi[0], lam)
+            elif lam < 1.0:
+                self.assertLess(peak, 60, lam)
 
 
 if __name__ == "__main__":

@@ -60,6 +60,9 @@ class Engine2D : public EventLoop<Engine2D> {
   double width() const { return L_; }  // L [length]
 
   double x(long i) const;   // in [0, L) [length]
+  // x unwrapped: where x runs free (one-column rows) it leaves [0, L) until the disk enters a
+  // row with columns or the next rebase; the engine's bookkeeping uses this one [length].
+  double x_free(long i) const;
   double z(long i) const;   // [length]
   double vx(long i) const { return body_[i].vx; }
   double vz(long i) const { return body_[i].u - g_ * now_; }

@@ -14,6 +14,7 @@ find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
+find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 
@@ -39,9 +40,11 @@ add_library(granular_langevin_core
   src/core/run.cpp
   src/core/sample_stream.cpp
   src/core/height_profile.cpp
+  src/core/batch_pipe.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
-target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen)
+target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen
+  Threads::Threads)
 target_compile_options(granular_langevin_core PRIVATE -Wall -Wextra)
 
 # ---- ROS-free analysis: spectra, Langevin model, Whittle fits, estimators (FFTW, Eigen) ----
@@ -77,7 +80,7 @@ target_link_libraries(analyzer granular_langevin_ros)
 add_executable(analyze_bag src/tools/analyze_bag.cpp)
 target_link_libraries(analyze_bag granular_langevin_ros CLI11::CLI11)
 add_executable(error_vs_runtime src/tools/error_vs_runtime.cpp)
-target_link_libraries(error_vs_runtime granular_langevin_analysis CLI11::CLI11 pthread)
+target_link_libraries(error_vs_runtime granular_langevin_analysis CLI11::CLI11)
 add_executable(simulate src/tools/simulate.cpp)
 target_link_libraries(simulate granular_langevin_ros CLI11::CLI11)
 
@@ -105,6 +108,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_engine2d.cpp
     test/core/test_sample_stream.cpp
     test/core/test_height_profile.cpp
+    test/core/test_batch_pipe.cpp
     test/core/test_simulate_cli.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)

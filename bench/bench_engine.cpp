@@ -8,6 +8,7 @@
 
 #include "granular_langevin/core/engine1d.hpp"
 #include "granular_langevin/core/engine2d.hpp"
+#include "granular_langevin/core/sample_stream.hpp"
 
 namespace core = granular_langevin::core;
 
@@ -45,6 +46,28 @@ void BM_Vibrated1D(benchmark::State& state) {
   state.counters["events_per_s"] =
       benchmark::Counter(double(engine.events() - events0), benchmark::Counter::kIsRate);
   state.counters["collapsed"] = engine.collapsed();
+}
+
+// The sample stream the node and `simulate --bag` consume, on BM_Vibrated1D's N = 100, r = 0.99
+// scene (the paper's Fig. 3), 16 samples per plate period, batches of 4096 thrown away: against
+// BM_Vibrated1D/100/0, the cost of sampling alone, without messages or I/O.
+void BM_SampleStream1D(benchmark::State& state) {
+  core::Scene s = plate_scene(100, 0.99);
+  s.warmup = 2000.0 * 2.0 * M_PI;
+  s.duration = 1e9;  // the stream counts its samples: a finite end
+  core::SampleStream stream(s);
+  std::vector<core::Sample> batch;
+  batch.reserve(4096);
+  const long long events0 = stream.events();
+  std::size_t samples = 0;
+  for (auto _ : state) {
+    batch.clear();
+    samples += stream.produce(4096, batch);
+    benchmark::DoNotOptimize(batch.data());
+  }
+  state.counters["events_per_s"] =
+      benchmark::Counter(double(stream.events() - events0), benchmark::Counter::kIsRate);
+  state.counters["events_per_sample"] = double(stream.events() - events0) / double(samples);
 }
 
 // 2D disks on a thermal wall, Lambda = 1000, L_hat = 10 (the paper's Figs. 6-11 geometry).
@@ -104,5 +127,7 @@ BENCHMARK(BM_Vibrated1D)
     ->Args({10, 1})->Args({100, 1})->Args({1000, 1})
     ->Iterations(20000000)
     ->Unit(benchmark::kMillisecond);
+
+BENCHMARK(BM_SampleStream1D)->Iterations(500)->Unit(benchmark::kMillisecond);
 
 BENCHMARK_MAIN();

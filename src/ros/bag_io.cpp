@@ -7,6 +7,7 @@
 
 #include <chrono>
 
+#include "granular_langevin/core/batch_pipe.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 
@@ -18,23 +19,31 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
   core::SampleStream stream(scene);
   rosbag::Bag bag(path, rosbag::bagmode::Write);
   const std::string root = "/";
-  std::vector<core::Sample> batch;
   std::uint64_t messages = 0;
   {
     SceneInfo info = scene_message(scene, stream.interval());
     info.header.stamp = ros::Time(stream.time());
     bag.write(root + kSceneTopic, info.header.stamp, info);
   }
-  while (!stream.done() && !stop.load()) {
-    batch.clear();
-    const std::uint64_t first = stream.next_index();
-    if (stream.produce(samples_per_message, batch) == 0) break;
-    const TelemetryBatch b = to_messages(batch, first, stream.interval(), stream.channels());
-    const ros::Time t = b.com.header.stamp;
-    bag.write(root + kComTopic, t, b.com);
-    if (b.horizontal) bag.write(root + kHorizontalTopic, t, *b.horizontal);
-    if (b.plate) bag.write(root + kPlateTopic, t, *b.plate);
-    ++messages;
+  {
+    // Messages are serialised and written on the pipe's thread while the engine runs on.
+    const double interval = stream.interval();
+    const core::SampleChannels channels = stream.channels();
+    core::BatchPipe pipe([&](const std::vector<core::Sample>& samples, std::uint64_t first) {
+      const TelemetryBatch b = to_messages(samples, first, interval, channels);
+      const ros::Time t = b.com.header.stamp;
+      bag.write(root + kComTopic, t, b.com);
+      if (b.horizontal) bag.write(root + kHorizontalTopic, t, *b.horizontal);
+      if (b.plate) bag.write(root + kPlateTopic, t, *b.plate);
+      ++messages;
+    });
+    std::vector<core::Sample> batch;
+    while (!stream.done() && !stop.load()) {
+      const std::uint64_t first = stream.next_index();
+      if (stream.produce(samples_per_message, batch) == 0) break;
+      pipe.push(batch, first);
+    }
+    pipe.finish();  // a write error (disk full) is thrown here; the bag keeps what was written
   }
   bag.close();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();

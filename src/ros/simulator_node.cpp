@@ -89,6 +89,21 @@ void SimulatorNode::wait_for_subscribers() {
 }
 
 int SimulatorNode::run() {
+  // Messages are built and published on the pipe's thread: the engine does not wait for them.
+  const double interval = stream_->interval();
+  const core::SampleChannels channels = stream_->channels();
+  pipe_ = std::make_unique<core::BatchPipe>([this, interval, channels](const std::vector<core::Sample>& samples,
+                                                                       std::uint64_t first) {
+    // No work for topics nobody subscribes to: the samples are counted, no message is built.
+    if (com_pub_.getNumSubscribers() == 0 && !(plate_pub_ && plate_pub_.getNumSubscribers() > 0) &&
+        !(horizontal_pub_ && horizontal_pub_.getNumSubscribers() > 0))
+      return;
+    const TelemetryBatch b = to_messages(samples, first, interval, channels);
+    com_pub_.publish(b.com);
+    if (b.horizontal) horizontal_pub_.publish(*b.horizontal);
+    if (b.plate) plate_pub_.publish(*b.plate);
+    ++messages_;
+  });
   wait_for_subscribers();
   wall_start_ = last_telemetry_ = Clock::now();
   last_clock_ = last_status_ = last_states_ = wall_start_ - std::chrono::hours(1);
@@ -126,6 +141,7 @@ int SimulatorNode::run() {
     }
   }
   publish_batch();
+  pipe_->finish();  // every batch published before the summary counts them
   publish_clock(stream_->time(), true);
   publish_status(true);
   const std::string summary = summary_json();
@@ -140,16 +156,7 @@ int SimulatorNode::run() {
 void SimulatorNode::publish_batch() {
   if (batch_.empty()) return;
   last_telemetry_ = Clock::now();
-  // No work for topics nobody subscribes to: the samples are counted, no message is built.
-  if (com_pub_.getNumSubscribers() > 0 || (plate_pub_ && plate_pub_.getNumSubscribers() > 0) ||
-      (horizontal_pub_ && horizontal_pub_.getNumSubscribers() > 0)) {
-    TelemetryBatch b = to_messages(batch_, batch_first_, stream_->interval(), stream_->channels());
-    com_pub_.publish(b.com);
-    if (b.horizontal) horizontal_pub_.publish(*b.horizontal);
-    if (b.plate) plate_pub_.publish(*b.plate);
-    ++messages_;
-  }
-  batch_.clear();
+  pipe_->push(batch_, batch_first_);  // leaves batch_ empty
 }
 
 void SimulatorNode::publish_clock(double t, bool force) {
@@ -252,7 +259,7 @@ std::string SimulatorNode::summary_json() const {
   // Rates over the streamed part only (the warm-up ran before the clock started).
   j["events_per_wall_second"] = double(stream_->events() - events_start_) / wall;
   j["real_time_factor"] = (stream_->time() - sim_start_) / wall;
-  j["telemetry_messages"] = messages_;
+  j["telemetry_messages"] = messages_.load();
   return j.dump();
 }
 
@@ -274,6 +281,7 @@ bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Respon
   // The same scene and seed from the start: sample indices restart at 0 (consumers see
   // first_sample go back) and /clock jumps back to the end of the warm-up.
   publish_batch();
+  pipe_->drain();  // the old stream's samples leave before the new stream's index 0
   stream_ = std::make_unique<core::SampleStream>(scene_);
   sim_start_ = stream_->time();
   events_start_ = stream_->events();

@@ -8,11 +8,13 @@
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 
+#include <atomic>
 #include <chrono>
 #include <memory>
 #include <string>
 #include <vector>
 
+#include "granular_langevin/core/batch_pipe.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
 
 namespace granular_langevin::ros_wrappers {
@@ -65,7 +67,8 @@ class SimulatorNode {
   double sim_start_ = 0.0;       // simulated time when streaming (re)started [time]
   long long events_start_ = 0;   // engine events before streaming (the warm-up's)
   double paused_wall_ = 0.0;     // wall seconds spent paused (excluded from pacing)
-  std::uint64_t messages_ = 0;
+  std::atomic<std::uint64_t> messages_{0};  // telemetry batches published (pipe thread)
+  std::unique_ptr<core::BatchPipe> pipe_;    // last member: its thread stops before the rest goes
 };
 
 }  // namespace granular_langevin::ros_wrappers

@@ -84,19 +84,20 @@ class Reproduce(unittest.TestCase):
         for m in merged:
             self.assertEqual(m["samples"] % 2, 0)
             self.assertGreaterEqual(replica_samples.count(m["samples"] // 2), 2, m["samples"])
-        profiles = {round(j["lambda"], 2): j["profile"]
-                    for j in map(lambda p: json.load(open(p)), glob.glob(os.path.join(store, "*_profile.json")))}
+        # Fig. 10 again from the store (nothing re-runs), for its plotted values
+        points = os.path.join(tmp, "fig10.json")
+        r = reproduce(["10"], tmp, "--points", points)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        profiles = json.load(open(points))["points"]
         self.assertEqual(len(profiles), 3)
-        for lam, p in profiles.items():
-            k = int(round(10 / p["bin_hat"]))  # 10 d bins
-            phi = [sum(p["packing_fraction"][i:i + k]) / k for i in range(0, len(p["packing_fraction"]) - k, k)]
-            peak = max(range(len(phi)), key=phi.__getitem__) * 10 + 5
-            if lam > 2.0:  # density inversion: the densest layer floats far above the wall
-                self.assertGreater(peak, 100, lam)
-                self.assertGreater(max(phi), 1.5 * phi[0], lam)
-            elif lam < 1.0:
-                self.assertLess(peak, 60, lam)
-
+        for p in profiles:
+            rise = p["peak_packing_fraction"] - p["wall_packing_fraction"]
+            err = math.hypot(p["peak_err"], p["wall_err"])
+            if p["lambda"] > 2.0:  # density inversion: the densest layer floats far above the wall
+                self.assertGreater(p["peak_z_hat"], 100, p)
+                self.assertGreater(rise, 5 * err, p)
+            elif p["lambda"] < 1.0:  # below lambda_c: no layer denser than the wall's
+                self.assertLess(rise, 4 * err, p)
 
 if __name__ == "__main__":
     rostest.rosrun("granular_langevin", "reproduce", Reproduce)

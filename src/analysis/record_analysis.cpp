@@ -336,26 +336,42 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   return a;
 }
 
+namespace {
+// A scene as replicas share it: everything but the seed and the run length.
+std::string replica_identity(core::Scene s) {
+  s.seed = 0, s.duration = 1.0, s.max_events = 0, s.max_wall_seconds = 0.0;
+  return core::scene_to_yaml(s);
+}
+}  // namespace
+
+void check_replica(const core::Scene& first_scene, double first_dt, const SampleRecord& other) {
+  if (replica_identity(other.scene()) != replica_identity(first_scene))
+    throw std::invalid_argument("the records are not replicas of one scene");
+  if (other.dt() != first_dt) throw std::invalid_argument("the records have different sample intervals");
+}
+
 RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& opt) {
   if (records.empty()) throw std::invalid_argument("no records");
   if (records.size() == 1) return analyze_record(records.front(), opt);
-  // Replicas: the same scene apart from seed and length, sampled at the same interval.
-  const auto identity = [](core::Scene s) {
-    s.seed = 0, s.duration = 1.0, s.max_events = 0, s.max_wall_seconds = 0.0;
-    return core::scene_to_yaml(s);
-  };
-  const std::string id = identity(records.front().scene());
   std::size_t n_min = records.front().size();
   for (const SampleRecord& r : records) {
-    if (identity(r.scene()) != id) throw std::invalid_argument("the records are not replicas of one scene");
-    if (r.dt() != records.front().dt()) throw std::invalid_argument("the records have different sample intervals");
+    check_replica(records.front().scene(), records.front().dt(), r);
     n_min = std::min(n_min, r.size());
   }
   AnalysisOptions part_opt = opt;
   part_opt.length = n_min;
   std::vector<RecordAnalysis> parts;
   for (const SampleRecord& r : records) parts.push_back(analyze_record(r, part_opt));
-  const core::Scene& s = records.front().scene();
+  return merge_replicas(parts, records.front().scene(), opt);
+}
+
+RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const core::Scene& s,
+                              const AnalysisOptions& opt) {
+  if (parts.empty()) throw std::invalid_argument("no replicas");
+  if (parts.size() == 1) return parts.front();
+  for (const RecordAnalysis& p : parts)
+    if (p.spectrum.P.size() != parts.front().spectrum.P.size())
+      throw std::invalid_argument("the replicas were not cut to one length");
   const double R = double(parts.size()), w = 1.0 / R;  // equal lengths: equal weights
   const auto pool = [&](auto get) {
     core::Estimate e{0.0, 0.0};

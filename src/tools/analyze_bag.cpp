@@ -31,9 +31,7 @@ int main(int argc, char** argv) {
     options.last = window;
     options.hann = hann;
     options.segments = segments;
-    std::vector<an::SampleRecord> records;
-    for (const auto& p : paths) records.push_back(granular_langevin::ros_wrappers::read_bag(p));
-    const an::RecordAnalysis a = an::analyze_replicas(records, options);
+    const an::RecordAnalysis a = granular_langevin::ros_wrappers::analyze_bags(paths, options);
     nlohmann::json j = an::to_json(a);
     if (spectrum) j["spectrum"] = an::spectrum_json(a);
     if (json) std::cout << j.dump() << "\n";

@@ -14,5 +14,8 @@ int main(int argc, char** argv) {
   } catch (const granular_langevin::core::SceneError& e) {
     ROS_FATAL("%s", e.what());  // names the parameter and its allowed range
     return 2;
+  } catch (const std::exception& e) {  // e.g. publishing failed on the pipe's thread
+    ROS_FATAL("simulator: %s", e.what());
+    return 1;
   }
 }

@@ -1,8 +1,11 @@
 #!/usr/bin/python3
 """scripts/reproduce --slurm against a real single-node Slurm (Debian's slurm-wlm with munge)
 that the test starts on this machine and stops afterwards: the array job's tasks fill the run
-store, the figure renders, and a later local render re-runs nothing."""
+store, the figure renders, and a later local render re-runs nothing; spectrum figures run one
+task per replica, figures that share their runs (7 and 11) submit them once, and the replicas
+merge after the job."""
 import glob
+import json
 import os
 import shutil
 import subprocess
@@ -49,6 +52,26 @@ class Slurm(unittest.TestCase):
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=120)
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(stamps, {p: os.path.getmtime(p) for p in runs})
+
+    def test_replica_tasks_of_shared_figures_run_once_and_merge(self):
+        store, out = os.path.join(self.tmp, "store2"), os.path.join(self.tmp, "fig2")
+        r = subprocess.run(["/usr/bin/python3", REPRODUCE, "7", "11", "--quick", "--slurm", "--wait",
+                            "--store", store, "--out", out], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, text=True, timeout=600, env=self.env)
+        self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
+        self.assertIn("Fig. 11: runs shared with Fig. 7", r.stdout)
+        self.assertEqual(r.stdout.count("Slurm array job"), 1)
+        bags = glob.glob(os.path.join(store, "quick", "*_bag.json"))
+        logs = glob.glob(os.path.join(store, "quick", "slurm", "fig7_*.log"))
+        self.assertEqual(len(bags), 4)   # 2 points x 2 replicas, one task each
+        self.assertEqual(len(logs), 4)
+        merged = glob.glob(os.path.join(store, "quick", "*_merged_1-2.json"))
+        self.assertEqual(len(merged), 2)
+        for m in merged:
+            with open(m) as f:
+                self.assertEqual(json.load(f)["replicas"], 2)
+        for f in ("fig7_quick.png", "fig11_quick.png"):
+            self.assertTrue(os.path.isfile(os.path.join(out, f)), f)
 
 
 if __name__ == "__main__":

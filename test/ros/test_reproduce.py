@@ -84,6 +84,12 @@ class Reproduce(unittest.TestCase):
         for m in merged:
             self.assertEqual(m["samples"] % 2, 0)
             self.assertGreaterEqual(replica_samples.count(m["samples"] // 2), 2, m["samples"])
+        # --stored renders from what is there and names the rest: Fig. 8 has no runs here yet
+        before = set(os.listdir(store))
+        r = reproduce(["8"], tmp, "--stored")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.count("not in the store yet"), 4, r.stdout)
+        self.assertEqual(set(os.listdir(store)), before)  # nothing was run
         # Fig. 10 again from the store (nothing re-runs), for its plotted values
         points = os.path.join(tmp, "fig10.json")
         r = reproduce(["10"], tmp, "--points", points)

@@ -5,6 +5,7 @@
 #include <iostream>
 
 #include "granular_langevin/ros/bag_io.hpp"
+#include "cli_support.hpp"
 
 int main(int argc, char** argv) {
   namespace an = granular_langevin::analysis;
@@ -23,7 +24,7 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("--hann", hann, "Hann taper before the periodogram (less leakage at high frequency)");
   app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
-  CLI11_PARSE(app, argc, argv);
+  if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
   try {
     an::AnalysisOptions options;
     if (!bands.empty()) options.bands.clear();

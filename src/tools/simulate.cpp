@@ -9,6 +9,7 @@
 
 #include "granular_langevin/core/run.hpp"
 #include "granular_langevin/ros/bag_io.hpp"
+#include "cli_support.hpp"
 
 namespace {
 std::atomic<bool> interrupted{false};
@@ -27,8 +28,9 @@ int main(int argc, char** argv) {
   double profile_bin = 0.0;                 // [d]
   app.add_option("scene", scene_path, "scene YAML file")->required();
   app.add_option("--duration", duration, "averaged simulated time, overrides the scene's")
-      ->check(CLI::PositiveNumber);
-  app.add_option("--seed", seed, "random seed, overrides the scene's")->check(CLI::NonNegativeNumber);
+      ->check(granular_langevin::tools::number_above(0.0));
+  app.add_option("--seed", seed, "random seed, overrides the scene's")
+      ->check(granular_langevin::tools::number_above(0.0, true));
   app.add_flag("--json", json, "print one JSON object");
   app.add_option("--bag", bag, "write the sample stream to this bag (same topics as the node)");
   app.add_option("--samples-per-message", samples_per_message, "samples per telemetry message")
@@ -36,9 +38,9 @@ int main(int argc, char** argv) {
   app.add_option("--profile", profile_bin,
                  "add the time-averaged density against height (bins of this width, in d) and the "
                  "last positions to the summary")
-      ->check(CLI::PositiveNumber)
+      ->check(granular_langevin::tools::number_above(0.0))
       ->excludes("--bag");
-  CLI11_PARSE(app, argc, argv);
+  if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
 
   core::Scene scene;
   try {

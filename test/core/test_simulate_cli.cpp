@@ -99,3 +99,19 @@ TEST(SimulateCli, BadValuesExitTwoNamingTheKey) {
   }
   EXPECT_EQ(run("/nonexistent.yaml").status, 2);
 }
+
+TEST(SimulateCli, BadArgumentsExitTwoNamingTheOptionAndItsRange) {
+  const std::string scene = "config/scenes/vibrated_1d_fig3.yaml ";
+  for (const auto& [args, words] : std::vector<std::pair<std::string, std::string>>{
+           {"--duration -1", "--duration: must be a finite number > 0, got -1"},
+           {"--duration nan", "--duration: must be a finite number > 0, got nan"},
+           {"--profile 0", "--profile: must be a finite number > 0, got 0"},
+           {"--profile abc", "--profile: 'abc' is not a number"},
+           {"--seed -3", "--seed: must be a finite number >= 0, got -3"},
+           {"--profile 1 --bag /tmp/x.bag", "excludes"}}) {
+    const Result r = run(scene + args);
+    EXPECT_EQ(r.status, 2) << args << ": " << r.out;
+    EXPECT_NE(r.out.find(words), std::string::npos) << args << ": " << r.out;
+  }
+  EXPECT_EQ(run("--help").status, 0);
+}

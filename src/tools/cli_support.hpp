@@ -1,11 +1,15 @@
-// Command-line helpers shared by the tools: every bad argument exits with status 2 (as a bad
-// scene does) after one message naming the option and its allowed range.
+// Command-line helpers shared by the tools: every bad argument or scene exits with status 2
+// after one message naming the option (or scene key) and its allowed range.
 #pragma once
 
 #include <CLI/CLI.hpp>
 
 #include <cmath>
+#include <iostream>
+#include <optional>
 #include <string>
+
+#include "granular_langevin/core/scene.hpp"
 
 namespace granular_langevin::tools {
 
@@ -37,6 +41,16 @@ inline int parse_arguments(CLI::App& app, int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   return -1;
+}
+
+// The scene file, or nothing after one line "TOOL: message" naming the bad key (exit with 2).
+inline std::optional<core::Scene> load_scene_or_report(const std::string& tool, const std::string& path) {
+  try {
+    return core::load_scene_file(path);
+  } catch (const core::SceneError& e) {
+    std::cerr << tool << ": " << e.what() << "\n";
+    return std::nullopt;
+  }
 }
 
 }  // namespace granular_langevin::tools

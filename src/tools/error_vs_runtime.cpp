@@ -15,6 +15,7 @@
 
 #include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
+#include "cli_support.hpp"
 
 namespace an = granular_langevin::analysis;
 namespace core = granular_langevin::core;
@@ -47,17 +48,16 @@ int main(int argc, char** argv) {
   int replicas = 8;
   unsigned threads = std::max(1u, std::thread::hardware_concurrency());
   app.add_option("scene", path, "scene YAML")->required();
-  app.add_option("--durations", durations, "averaged simulated times")->delimiter(',')->required();
+  app.add_option("--durations", durations, "averaged simulated times")
+      ->delimiter(',')
+      ->required()
+      ->check(granular_langevin::tools::number_above(0.0));
   app.add_option("--replicas", replicas, "independent runs per duration")->check(CLI::Range(2, 10000));
   app.add_option("--threads", threads, "runs in parallel")->check(CLI::Range(1u, 1024u));
-  CLI11_PARSE(app, argc, argv);
-  core::Scene base;
-  try {
-    base = core::load_scene_file(path);
-  } catch (const core::SceneError& e) {
-    std::cerr << "error_vs_runtime: " << e.what() << "\n";
-    return 2;
-  }
+  if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
+  const std::optional<core::Scene> loaded = granular_langevin::tools::load_scene_or_report("error_vs_runtime", path);
+  if (!loaded) return 2;
+  const core::Scene base = *loaded;
   nlohmann::json out = nlohmann::json::array();
   for (const double T : durations) {
     struct Run {

@@ -42,13 +42,9 @@ int main(int argc, char** argv) {
       ->excludes("--bag");
   if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
 
-  core::Scene scene;
-  try {
-    scene = core::load_scene_file(scene_path);
-  } catch (const core::SceneError& e) {
-    std::cerr << "simulate: " << e.what() << "\n";
-    return 2;
-  }
+  const std::optional<core::Scene> loaded = granular_langevin::tools::load_scene_or_report("simulate", scene_path);
+  if (!loaded) return 2;
+  core::Scene scene = *loaded;
   if (duration > 0.0) scene.duration = duration;
   if (seed >= 0) scene.seed = static_cast<std::uint64_t>(seed);
 

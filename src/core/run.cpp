@@ -80,7 +80,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
   const double frame_interval =
       scene.sample_interval > 0.0 ? scene.sample_interval : SampleStream::default_interval(scene);
   long long frame = 0;
-  std::vector<double> heights(static_cast<std::size_t>(engine.N()));
+  std::vector<double> heights(out.profile ? static_cast<std::size_t>(engine.N()) : 0);
   // Averaging-time advance, stopping at each profile frame on the way.
   const auto advance = [&](double t_end) {
     while (out.profile) {

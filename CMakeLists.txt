@@ -109,6 +109,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_sample_stream.cpp
     test/core/test_height_profile.cpp
     test/core/test_batch_pipe.cpp
+    test/core/test_event_tree.cpp
     test/core/test_simulate_cli.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)

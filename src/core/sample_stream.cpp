@@ -55,7 +55,7 @@ class EngineOf final : public SampleStream::Engine {
     s.Z = e_.Z();
     s.V_z = e_.V();
     s.E_K = e_.K() / N_;
-    s.E_K_x = e_.K_x() / N_;
+    if constexpr (std::is_same_v<E, Engine2D>) s.E_K_x = e_.K_x() / N_;  // no x in 1D
     if (e_.plate()) {
       s.plate_phase = e_.plate_phase();
       s.plate_work = e_.wall_work();

@@ -1,5 +1,7 @@
 #include "granular_langevin/ros/analyzer_node.hpp"
 
+#include <algorithm>
+#include <cmath>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
@@ -14,6 +16,7 @@ namespace granular_langevin::ros_wrappers {
 namespace {
 // Deep enough for ~1e7 samples in flight while an analysis runs: nothing is dropped.
 constexpr uint32_t kTelemetryQueue = 20000;
+constexpr double kMaxReservedSamples = double(1 << 25);  // 268 MB of capacity per channel
 }
 
 AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), pnh_(private_nh) {
@@ -34,6 +37,9 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   update_every_ = static_cast<std::size_t>(number_param(pnh_, "update_every", 65536, 64, 1e9));
   window_ = static_cast<std::size_t>(number_param(pnh_, "window", 262144, 64, 1e9));
   idle_seconds_ = number_param(pnh_, "idle_seconds", 1.0, 0.01, 3600.0);
+  // On two cores a rolling analysis at every quarter of the record took 83 % of one core while
+  // the Fig. 3 scene streamed 1.4 M samples/s, and slowed the simulator on the other (README).
+  max_duty_ = number_param(pnh_, "max_duty", 0.25, 0.01, 1.0);
   max_ordinates_ = static_cast<std::size_t>(number_param(pnh_, "max_ordinates", 65536, 16, 1e8));
   pnh_.param<std::string>("summary_file", summary_file_, "");
   pnh_.param<bool>("hann", options_.hann, false);  // Hann taper before the periodogram
@@ -72,6 +78,12 @@ void AnalyzerNode::on_scene(const SceneInfo& msg) {
     const core::Scene scene = scene_from_message(msg);
     record_.set_scene(scene);
     if (!have_scene_) {
+      // Room for the whole stream at once: a record grown by doubling copies every channel into
+      // fresh pages at each step, and on this VM the page faults of that copying took more of
+      // the analyzer's core than the analyses did (README). Capped (the capacity is virtual
+      // until written; a longer stream grows on from there).
+      const double expected = std::floor(scene.duration / msg.sample_interval) + 1.0;
+      record_.reserve(static_cast<std::size_t>(std::clamp(expected, 0.0, kMaxReservedSamples)));
       // Only the channels the scene has: no plate fit in a thermal-wall scene.
       if (scene.boundary.type == core::BoundaryType::VibratingPlate)
         plate_fit_pub_ = pnh_.advertise<PlateFit>("fit/plate", 10);
@@ -136,11 +148,17 @@ int AnalyzerNode::run() {
     const bool fresh = n > analysed_ || n < analysed_;  // new data, or a restarted record
     const double idle = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_data_).count();
     // Re-analyse every update_every samples, but at most every quarter of the record (the cost
-    // of one analysis grows with it), and whatever is there once the data stop.
+    // of one analysis grows with it) and within the duty budget, and whatever is there once the
+    // data stop.
     const std::size_t step = std::max(update_every_, analysed_ / 4);
-    if (have_scene_ && fresh && n >= 64 && (n >= analysed_ + step || n < analysed_ || idle > idle_seconds_))
+    const auto now = std::chrono::steady_clock::now();
+    const bool due = (n >= analysed_ + step && now >= next_analysis_) || n < analysed_ || idle > idle_seconds_;
+    if (have_scene_ && fresh && n >= 64 && due) {
       analyze();
-    else
+      // An analysis that took D wall seconds is followed by D (1 / max_duty - 1) without one.
+      const auto took = std::chrono::steady_clock::now() - now;
+      next_analysis_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(took / max_duty_);
+    } else
       std::this_thread::sleep_for(std::chrono::milliseconds(2));
   }
   // Shut down with data not yet analysed: analyse it for the summary file (nothing can be

@@ -37,6 +37,7 @@ class AnalyzerNode {
   std::size_t update_every_;      // samples between analyses (grows to a quarter of the record)
   std::size_t window_;            // sliding-window length [samples]
   double idle_seconds_;           // analyse what is there after this long without data [wall s]
+  double max_duty_;               // largest share of wall time spent in rolling analyses
   std::size_t max_ordinates_;     // raw spectrum arrays are block-averaged beyond this
   std::string summary_file_;
 
@@ -49,6 +50,7 @@ class AnalyzerNode {
   std::size_t analysed_ = 0;      // record size at the last analysis
   std::uint64_t bad_messages_ = 0;
   std::chrono::steady_clock::time_point last_data_;
+  std::chrono::steady_clock::time_point next_analysis_;  // the duty budget allows one from here
 };
 
 }  // namespace granular_langevin::ros_wrappers

@@ -19,7 +19,11 @@ namespace granular_langevin::ros_wrappers {
 
 namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr double kClockPeriod = 1e-3;      // /clock at most every wall millisecond
+// /clock at most every wall millisecond when paced, every 10 ms at full speed: each tick is a
+// send() to every node on sim time (rosout, rosbag record, the analyzer, ...) made on the
+// engine's thread, and at 1 kHz those cost the Fig. 3 run 12 % of its events/s (README).
+constexpr double kClockPeriodPaced = 1e-3;     // [wall s]
+constexpr double kClockPeriodFullSpeed = 1e-2; // [wall s]
 constexpr double kTelemetryLatency = 0.05; // a partial batch goes out after 50 wall ms
 constexpr double kPaceSlice = 0.01;        // paced runs simulate ~10 wall ms per loop
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
@@ -35,6 +39,7 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   // keeps up with (at 512 it dropped ~3 % of the plate batches in the demo).
   samples_per_message_ = static_cast<std::size_t>(number_param(pnh_, "samples_per_message", 4096, 1, 1e6));
   status_period_ = 1.0 / number_param(pnh_, "status_rate", 20.0, 10.0, 100.0);
+  clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;
   states_period_ = 1.0 / number_param(pnh_, "states_rate", 10.0, 0.01, 1000.0);
   wait_subscribers_ = static_cast<int>(number_param(pnh_, "wait_for_subscribers", 0, 0, 1000));
   wait_timeout_ = number_param(pnh_, "wait_timeout", 30.0, 0.0, 3600.0);
@@ -160,7 +165,7 @@ void SimulatorNode::publish_batch() {
 }
 
 void SimulatorNode::publish_clock(double t, bool force) {
-  if (!force && wall_since(last_clock_) < kClockPeriod) return;
+  if (!force && wall_since(last_clock_) < clock_period_) return;
   last_clock_ = Clock::now();
   rosgraph_msgs::Clock c;
   c.clock = ros::Time(t);

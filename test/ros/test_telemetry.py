@@ -5,6 +5,7 @@ a status of plottable scalars. Every subscriber is up before the simulator start
 (it waits for its telemetry subscribers)."""
 import math
 import threading
+import time
 import unittest
 
 import rospy
@@ -21,6 +22,7 @@ class Telemetry(unittest.TestCase):
         cls.warmup = rospy.get_param("~warmup")
         cls.lock = threading.Lock()
         cls.com, cls.plate, cls.clocks, cls.particles, cls.status = [], [], [], [], []
+        cls.clock_wall = []  # wall time of each /clock message [s]
         done = threading.Event()
 
         def on_com(m):
@@ -36,8 +38,8 @@ class Telemetry(unittest.TestCase):
 
         subs = [rospy.Subscriber("/telemetry/com", ComTelemetry, on_com, queue_size=None),
                 rospy.Subscriber("/telemetry/plate", PlateTelemetry, on_plate, queue_size=None),
-                rospy.Subscriber("/clock", Clock, lambda m: cls.clocks.append(m.clock.to_nsec()),
-                                 queue_size=None),
+                rospy.Subscriber("/clock", Clock, lambda m: cls.clocks.append(m.clock.to_nsec()) or
+                                 cls.clock_wall.append(time.monotonic()), queue_size=None),
                 rospy.Subscriber("/particles", ParticleStates1D, cls.particles.append, queue_size=None),
                 rospy.Subscriber("/status", SimStatus, cls.status.append, queue_size=None)]
         cls.topics = {}
@@ -69,6 +71,13 @@ class Telemetry(unittest.TestCase):
         self.assertGreater(len(self.clocks), 10)
         self.assertTrue(all(b >= a for a, b in zip(self.clocks, self.clocks[1:])), "/clock went back")
         self.assertGreaterEqual(self.clocks[-1], int(self.warmup * 1e9))
+
+    def test_clock_ticks_at_most_100_hz_at_full_speed(self):
+        # At real_time_factor 0 each tick costs the engine's thread a send() per sim-time node.
+        # Ticks forced at the start and the end aside, ~100 Hz of wall time.
+        span = self.clock_wall[-1] - self.clock_wall[0]
+        self.assertGreater(span, 0.1)
+        self.assertLess((len(self.clock_wall) - 3) / span, 120.0)
 
     def test_1d_messages_have_no_x(self):
         self.assertGreater(len(self.particles), 0)

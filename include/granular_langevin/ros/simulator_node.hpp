@@ -48,6 +48,7 @@ class SimulatorNode {
   double real_time_factor_;   // simulated seconds per wall second; 0 = as fast as possible
   std::size_t samples_per_message_;
   double status_period_;      // wall seconds between status messages
+  double clock_period_;       // wall seconds between /clock ticks
   double states_period_;      // wall seconds between particle-state messages
   int wait_subscribers_;      // wait for this many telemetry subscribers before streaming
   double wait_timeout_;       // [wall s]

@@ -37,8 +37,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   update_every_ = static_cast<std::size_t>(number_param(pnh_, "update_every", 65536, 64, 1e9));
   window_ = static_cast<std::size_t>(number_param(pnh_, "window", 262144, 64, 1e9));
   idle_seconds_ = number_param(pnh_, "idle_seconds", 1.0, 0.01, 3600.0);
-  // On two cores a rolling analysis at every quarter of the record took 83 % of one core while
-  // the Fig. 3 scene streamed 1.4 M samples/s, and slowed the simulator on the other (README).
+  // On two cores the analyzer took 83-100 % of one core while the Fig. 3 scene streamed 1.4 M
+  // samples/s, and slowed the simulator on the other (README).
   max_duty_ = number_param(pnh_, "max_duty", 0.25, 0.01, 1.0);
   max_ordinates_ = static_cast<std::size_t>(number_param(pnh_, "max_ordinates", 65536, 16, 1e8));
   pnh_.param<std::string>("summary_file", summary_file_, "");

@@ -1,6 +1,6 @@
 // The event tree against a brute-force minimum: after every update, min_time() is the smallest
-// leaf and min_slot() the lowest slot holding it, for single-leaf tournament updates and range
-// updates mixed, with ties, infinities and sizes that leave partial groups at every level.
+// leaf and min_slot() the lowest slot holding it, for single-leaf and range updates mixed, with
+// ties, infinities and sizes that leave partial groups at every level.
 #include <gtest/gtest.h>
 
 #include <algorithm>

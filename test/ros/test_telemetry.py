@@ -32,14 +32,17 @@ class Telemetry(unittest.TestCase):
                 if m.first_sample + len(m.Z) >= cls.expected:
                     done.set()
 
+        def on_clock(m):
+            cls.clocks.append(m.clock.to_nsec())
+            cls.clock_wall.append(time.monotonic())
+
         def on_plate(m):
             with cls.lock:
                 cls.plate.append(m.first_sample)
 
         subs = [rospy.Subscriber("/telemetry/com", ComTelemetry, on_com, queue_size=None),
                 rospy.Subscriber("/telemetry/plate", PlateTelemetry, on_plate, queue_size=None),
-                rospy.Subscriber("/clock", Clock, lambda m: cls.clocks.append(m.clock.to_nsec()) or
-                                 cls.clock_wall.append(time.monotonic()), queue_size=None),
+                rospy.Subscriber("/clock", Clock, on_clock, queue_size=None),
                 rospy.Subscriber("/particles", ParticleStates1D, cls.particles.append, queue_size=None),
                 rospy.Subscriber("/status", SimStatus, cls.status.append, queue_size=None)]
         cls.topics = {}

@@ -41,6 +41,7 @@ add_library(granular_langevin_core
   src/core/sample_stream.cpp
   src/core/height_profile.cpp
   src/core/batch_pipe.cpp
+  src/core/huge_pages.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen
@@ -110,6 +111,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_height_profile.cpp
     test/core/test_batch_pipe.cpp
     test/core/test_event_tree.cpp
+    test/core/test_huge_pages.cpp
     test/core/test_simulate_cli.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)

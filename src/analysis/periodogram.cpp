@@ -7,6 +7,8 @@
 #include <memory>
 #include <mutex>
 
+#include "granular_langevin/core/huge_pages.hpp"
+
 namespace granular_langevin::analysis {
 
 namespace {
@@ -23,6 +25,8 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann) {
   mean /= double(n);
   double* in = fftw_alloc_real(n);
   fftw_complex* spec = fftw_alloc_complex(n / 2 + 1);
+  core::advise_huge_pages(in, n * sizeof(double));
+  core::advise_huge_pages(spec, (n / 2 + 1) * sizeof(fftw_complex));
   double window_power = 1.0;
   if (hann) {
     double s2 = 0.0;
@@ -41,8 +45,11 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann) {
     plan = fftw_plan_dft_r2c_1d(static_cast<int>(n), in, spec, FFTW_ESTIMATE);
   }
   fftw_execute(plan);
-  out.w.resize(n / 2 + 1);
-  out.P.resize(n / 2 + 1);
+  for (auto* v : {&out.w, &out.P}) {
+    v->reserve(n / 2 + 1);
+    core::advise_huge_pages(*v);
+    v->resize(n / 2 + 1);
+  }
   const double scale = dt / (double(n) * window_power);
   for (std::size_t k = 0; k <= n / 2; ++k) {
     out.w[k] = 2.0 * M_PI * double(k) / (double(n) * dt);

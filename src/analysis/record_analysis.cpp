@@ -3,6 +3,9 @@
 #include <cmath>
 #include <functional>
 #include <limits>
+#include <vector>
+
+#include "granular_langevin/core/huge_pages.hpp"
 
 namespace granular_langevin::analysis {
 
@@ -124,9 +127,14 @@ void SampleRecord::clear() {
 }
 
 void SampleRecord::reserve(std::size_t samples) {
-  for (auto* v : {&Z, &V_z, &E_K}) v->reserve(samples);
-  if (has_plate()) phase.reserve(samples), work.reserve(samples);
-  if (has_horizontal()) E_K_x.reserve(samples);
+  std::vector<std::vector<double>*> channels = {&Z, &V_z, &E_K};
+  if (has_plate()) channels.push_back(&phase), channels.push_back(&work);
+  if (has_horizontal()) channels.push_back(&E_K_x);
+  for (auto* v : channels) {
+    const bool fresh = v->capacity() < samples;  // a new, untouched buffer
+    v->reserve(samples);
+    if (fresh) core::advise_huge_pages(*v);
+  }
 }
 
 bool SampleRecord::check(std::uint64_t first, std::size_t have) {

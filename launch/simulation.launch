@@ -5,6 +5,7 @@
   <arg name="duration" default=""/>          <!-- averaged simulated time; "" = the scene's -->
   <arg name="seed" default=""/>              <!-- "" = the scene's -->
   <arg name="real_time_factor" default="0"/> <!-- 0 = as fast as possible, 1 = real time -->
+  <arg name="samples_per_message" default=""/> <!-- "" = the node's default -->
   <arg name="record" default="false"/>
   <arg name="bag" default="/tmp/granular_langevin.bag"/>
   <arg name="rviz" default="false"/>
@@ -21,6 +22,8 @@
     <param name="duration" value="$(arg duration)" type="double" unless="$(eval arg('duration') == '')"/>
     <param name="seed" value="$(arg seed)" type="int" unless="$(eval arg('seed') == '')"/>
     <param name="real_time_factor" value="$(arg real_time_factor)" type="double"/>
+    <param name="samples_per_message" value="$(arg samples_per_message)" type="int"
+           unless="$(eval arg('samples_per_message') == '')"/>
     <param name="summary_file" value="$(arg summary_file)"/>
     <param name="linger" value="$(arg linger)" type="double"/>
     <!-- Stream only once the recorder and the analyzer listen: they get every sample. -->

@@ -350,29 +350,8 @@ std::string replica_identity(core::Scene s) {
   s.seed = 0, s.duration = 1.0, s.max_events = 0, s.max_wall_seconds = 0.0;
   return core::scene_to_yaml(s);
 }
-}  // namespace
 
-void check_replica(const core::Scene& first_scene, double first_dt, const SampleRecord& other) {
-  if (replica_identity(other.scene()) != replica_identity(first_scene))
-    throw std::invalid_argument("the records are not replicas of one scene");
-  if (other.dt() != first_dt) throw std::invalid_argument("the records have different sample intervals");
-}
-
-RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& opt) {
-  if (records.empty()) throw std::invalid_argument("no records");
-  if (records.size() == 1) return analyze_record(records.front(), opt);
-  std::size_t n_min = records.front().size();
-  for (const SampleRecord& r : records) {
-    check_replica(records.front().scene(), records.front().dt(), r);
-    n_min = std::min(n_min, r.size());
-  }
-  AnalysisOptions part_opt = opt;
-  part_opt.length = n_min;
-  std::vector<RecordAnalysis> parts;
-  for (const SampleRecord& r : records) parts.push_back(analyze_record(r, part_opt));
-  return merge_replicas(parts, records.front().scene(), opt);
-}
-
+// The replicas' analyses (each cut to one length) pooled as one record.
 RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const core::Scene& s,
                               const AnalysisOptions& opt) {
   if (parts.empty()) throw std::invalid_argument("no replicas");
@@ -440,6 +419,43 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   a.message = a.ok ? "" : (a.fits.empty() ? "no band" : a.fits.front().free.message);
   return a;
 }
+}  // namespace
+
+RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& opt) {
+  if (records.empty()) throw std::invalid_argument("no records");
+  return analyze_replicas(
+      [&](const std::function<void(const SampleRecord&)>& use) {
+        for (const SampleRecord& r : records) use(r);
+      },
+      opt);
+}
+
+RecordAnalysis analyze_replicas(const RecordVisitor& visit, const AnalysisOptions& opt) {
+  // Pass 1: replicas are the same scene apart from seed and length, sampled at the same
+  // interval; the shortest sets the common length.
+  std::optional<core::Scene> scene;
+  double dt = 0.0;
+  std::size_t n_min = 0, count = 0;
+  visit([&](const SampleRecord& r) {
+    if (!scene) {
+      scene = r.scene(), dt = r.dt(), n_min = r.size();
+    } else {
+      if (replica_identity(r.scene()) != replica_identity(*scene))
+        throw std::invalid_argument("the records are not replicas of one scene");
+      if (r.dt() != dt) throw std::invalid_argument("the records have different sample intervals");
+    }
+    n_min = std::min(n_min, r.size());
+    ++count;
+  });
+  if (!scene) throw std::invalid_argument("no records");
+  // Pass 2: each replica cut to the common length (one record alone: as it is), then merged.
+  AnalysisOptions part_opt = opt;
+  if (count > 1) part_opt.length = n_min;
+  std::vector<RecordAnalysis> parts;
+  visit([&](const SampleRecord& r) { parts.push_back(analyze_record(r, part_opt)); });
+  return merge_replicas(parts, *scene, opt);
+}
+
 
 std::pair<double, double> parse_band(const std::string& text) {
   const auto colon = text.find(':');

@@ -3,6 +3,7 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
+#include <functional>
 #include <stdexcept>
 
 #include <chrono>
@@ -123,28 +124,15 @@ analysis::SampleRecord read_bag(const std::string& path) {
   return record;
 }
 
-}  // namespace granular_langevin::ros_wrappers
-
-namespace granular_langevin::ros_wrappers {
-
 analysis::RecordAnalysis analyze_bags(const std::vector<std::string>& paths,
                                       const analysis::AnalysisOptions& options) {
   if (paths.empty()) throw std::invalid_argument("no bags");
-  if (paths.size() == 1) return analysis::analyze_record(read_bag(paths.front()), options);
-  core::Scene first_scene;
-  double first_dt = 0.0;
-  std::size_t n_min = 0;
-  for (std::size_t k = 0; k < paths.size(); ++k) {
-    const analysis::SampleRecord r = read_bag(paths[k]);
-    if (k == 0) first_scene = r.scene(), first_dt = r.dt(), n_min = r.size();
-    analysis::check_replica(first_scene, first_dt, r);
-    n_min = std::min(n_min, r.size());
-  }
-  analysis::AnalysisOptions part = options;
-  part.length = n_min;
-  std::vector<analysis::RecordAnalysis> parts;
-  for (const std::string& p : paths) parts.push_back(analysis::analyze_record(read_bag(p), part));
-  return analysis::merge_replicas(parts, first_scene, options);
+  if (paths.size() == 1) return analysis::analyze_record(read_bag(paths.front()), options);  // read once
+  return analysis::analyze_replicas(
+      [&](const std::function<void(const analysis::SampleRecord&)>& use) {
+        for (const std::string& p : paths) use(read_bag(p));  // one record in memory at a time
+      },
+      options);
 }
 
 }  // namespace granular_langevin::ros_wrappers

@@ -10,6 +10,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cstdint>
+#include <functional>
 #include <optional>
 #include <string>
 #include <vector>
@@ -126,12 +127,11 @@ RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions&
 // The same spectrum can so be built from runs on several cores or machines. Throws
 // std::invalid_argument if the records are not replicas of one scene at one sample interval.
 RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& options);
-// The same in pieces, so that only one record need be in memory at a time: check each record
-// against the first one's scene and sample interval, analyse each with options.length = the
-// shortest record's size, then merge the analyses (analyze_replicas is exactly these steps).
-void check_replica(const core::Scene& first_scene, double first_dt, const SampleRecord& other);
-RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const core::Scene& scene,
-                              const AnalysisOptions& options);
+// The same with the records visited rather than held: visit(use) calls use(record) for each
+// record in turn, and is called twice (common length, then the analyses), so that only one
+// record need be in memory at a time (records read from bags).
+using RecordVisitor = std::function<void(const std::function<void(const SampleRecord&)>& use)>;
+RecordAnalysis analyze_replicas(const RecordVisitor& visit, const AnalysisOptions& options);
 
 // "LO:HI" in omega-hat, 0 <= LO < HI; throws std::invalid_argument naming the text.
 std::pair<double, double> parse_band(const std::string& text);

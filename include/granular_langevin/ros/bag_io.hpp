@@ -22,9 +22,9 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
 // Throws std::runtime_error with a clear message: unreadable bag, no scene, no telemetry, a
 // wrong message type on a telemetry topic, or a non-finite sample.
 analysis::SampleRecord read_bag(const std::string& path);
-// Several bags of one scene merged as replicas, the same numbers as analysis::analyze_replicas
-// of all their records, but with one record in memory at a time (plus one periodogram per bag):
-// each bag is read twice, once for the common length and once for its analysis.
+// Several bags of one scene merged as replicas (analysis::analyze_replicas over a visitor), one
+// record in memory at a time (plus one periodogram per bag): each bag is read twice, once for
+// the common length and once for its analysis; a single bag is analysed as it is.
 analysis::RecordAnalysis analyze_bags(const std::vector<std::string>& paths,
                                       const analysis::AnalysisOptions& options);
 

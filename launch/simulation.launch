@@ -11,8 +11,9 @@
   <arg name="rviz" default="false"/>
   <arg name="summary_file" default=""/>
   <arg name="analyzer" default="true"/>
-  <arg name="analysis_file" default=""/>
-  <arg name="linger" default="2.0"/>          <!-- wall s the simulator stays after its last sample -->     <!-- the analyzer's latest result as JSON -->
+  <arg name="analysis_file" default=""/>     <!-- the analyzer's latest result as JSON -->
+  <arg name="linger" default="2.0"/>          <!-- wall s the simulator stays after its last sample -->
+  <arg name="max_duty" default=""/>           <!-- analyzer's CPU share for rolling analyses; "" = its default -->
 
   <!-- Simulated time everywhere, set before any node starts; the simulator publishes /clock. -->
   <param name="/use_sim_time" value="true"/>
@@ -33,6 +34,7 @@
 
   <node if="$(arg analyzer)" pkg="granular_langevin" type="analyzer" name="analyzer" output="screen">
     <param name="summary_file" value="$(arg analysis_file)"/>
+    <param name="max_duty" value="$(arg max_duty)" type="double" unless="$(eval arg('max_duty') == '')"/>
   </node>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="screen"

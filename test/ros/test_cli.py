@@ -11,6 +11,7 @@ import time
 import unittest
 
 import rosbag
+import yaml
 import rospy
 import rostest
 
@@ -96,6 +97,21 @@ class Cli(unittest.TestCase):
         p.wait(timeout=60)
         self.assertTrue(os.path.isfile(live), os.listdir(self.tmp))  # closed, not .active
         self.assertGreater(len(read_samples(live)["/telemetry/com/Z"]), 100)
+
+    def test_scene_launch_files_pass_simulation_launch_arguments_on(self):
+        # vibrated_1d.launch and thermal_2d.launch include simulation.launch with pass_all_args:
+        # its node parameters must reach the nodes through them (dumped, no master needed).
+        for launch in ("vibrated_1d.launch", "thermal_2d.launch"):
+            r = subprocess.run(["roslaunch", "--dump-params", "granular_langevin", launch,
+                                "samples_per_message:=1024", "max_duty:=0.5", "seed:=7", "duration:=5"],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
+            self.assertEqual(r.returncode, 0, r.stdout)
+            params = yaml.safe_load(r.stdout)
+            self.assertEqual(params["/simulator/samples_per_message"], 1024, launch)
+            self.assertEqual(params["/simulator/seed"], 7, launch)
+            self.assertEqual(params["/simulator/duration"], 5.0, launch)
+            self.assertEqual(params["/analyzer/max_duty"], 0.5, launch)
+            self.assertTrue(params["/use_sim_time"], launch)
 
     def test_bad_parameters_exit_non_zero_naming_the_key(self):
         cases = [("_restitution:=1.5", "restitution"), ("_real_time_factor:=-1", "real_time_factor"),

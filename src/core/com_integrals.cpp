@@ -58,31 +58,17 @@ void ComIntegrals::reset_state(double t, double sum_z, double P_free, double K_f
 
 void ComIntegrals::set_shift(double z_shift) { shift_ = z_shift; }
 
-double ComIntegrals::Z(double t) const {
-  const double s = t - t_ref_;
-  const double n_free = double(N_ - n_locked_);
-  double z = (sum_z_ + s * (P_ / m_ - 0.5 * n_free * g_ * s)) / double(N_);
-  if (n_locked_) z += n_locked_ * A0_ * std::sin(omega_ * t) / double(N_);
-  return z;
+double ComIntegrals::locked_Z(double t) const {
+  return n_locked_ * A0_ * std::sin(omega_ * t) / double(N_);
 }
 
-double ComIntegrals::V(double t) const {
-  const double s = t - t_ref_;
-  const double n_free = double(N_ - n_locked_);
-  double v = (P_ / m_ - n_free * g_ * s) / double(N_);
-  if (n_locked_) v += n_locked_ * A0_ * omega_ * std::cos(omega_ * t) / double(N_);
-  return v;
+double ComIntegrals::locked_V(double t) const {
+  return n_locked_ * A0_ * omega_ * std::cos(omega_ * t) / double(N_);
 }
 
-double ComIntegrals::K(double t) const {
-  const double s = t - t_ref_;
-  const double n_free = double(N_ - n_locked_);
-  double K = K_ - g_ * P_ * s + 0.5 * n_free * m_ * g_ * g_ * s * s - loss_sum_;
-  if (n_locked_) {
-    const double v0 = A0_ * omega_ * std::cos(omega_ * t);
-    K += n_locked_ * 0.5 * m_ * v0 * v0;
-  }
-  return K;
+double ComIntegrals::locked_K(double t) const {
+  const double v0 = A0_ * omega_ * std::cos(omega_ * t);
+  return n_locked_ * 0.5 * m_ * v0 * v0;
 }
 
 void ComIntegrals::advance_to(double t) {

@@ -61,8 +61,6 @@ Engine1D::Engine1D(const Scene& scene)
   rebase();
 }
 
-double Engine1D::plate_phase() const { return phase_at(now_); }
-
 double Engine1D::z(long i) const {
   if (locked_ && i == 0) return plate_->height(phase_at(now_)) + 0.5 * d_;
   return b_[i] + now_ * (u_[i] - 0.5 * g_ * now_);

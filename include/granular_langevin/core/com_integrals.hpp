@@ -58,15 +58,32 @@ class ComIntegrals {
   void set_shift(double z_shift);                  // new reference height for the moments
   void clear() { moments_ = ComMoments{}; }
 
-  double Z(double t) const;   // centre-of-mass height [length]
-  double V(double t) const;   // centre-of-mass vertical velocity [length/time]
-  double K(double t) const;   // total kinetic energy, O(1) from the state [energy]
+  // Inline: the sample stream reads all three at every sample, and out of line they were about
+  // a third of its per-sample instructions (callgrind, README). Riding rods add a plate term.
+  double Z(double t) const {  // centre-of-mass height [length]
+    const double s = t - t_ref_;
+    const double z = (sum_z_ + s * (P_ / m_ - 0.5 * double(N_ - n_locked_) * g_ * s)) / double(N_);
+    return n_locked_ ? z + locked_Z(t) : z;
+  }
+  double V(double t) const {  // centre-of-mass vertical velocity [length/time]
+    const double v = (P_ / m_ - double(N_ - n_locked_) * g_ * (t - t_ref_)) / double(N_);
+    return n_locked_ ? v + locked_V(t) : v;
+  }
+  double K(double t) const {  // total kinetic energy, O(1) from the state [energy]
+    const double s = t - t_ref_;
+    const double K = K_ - g_ * P_ * s + 0.5 * double(N_ - n_locked_) * m_ * g_ * g_ * s * s - loss_sum_;
+    return n_locked_ ? K + locked_K(t) : K;
+  }
   // Its horizontal part (2D) [energy]: constant between pair collisions, so no t dependence.
   double K_x(double /*t*/) const { return Kx_ + kx_sum_; }
   const ComMoments& moments() const { return moments_; }
   double shift() const { return shift_; }
 
  private:
+  double locked_Z(double t) const;  // the riding rods' share of Z, V and K
+  double locked_V(double t) const;
+  double locked_K(double t) const;
+
   long N_;
   double m_, g_, omega_, A0_;
   double M_;

@@ -34,14 +34,14 @@ class Engine1D : public EventLoop<Engine1D> {
   ComMoments moments();          // integrals since start_averaging(), up to now
   Tallies tallies();              // since start_averaging(), a ride in progress credited
   double wall_work() {            // tallies().wall_work without the copy (read per sample)
-    credit_locked_interval();
+    if (locked_) credit_locked_interval();
     return tallies_.wall_work;
   }
 
   long N() const { return N_; }
   const Scene& scene() const { return scene_; }
   const Plate* plate() const { return plate_; }
-  double plate_phase() const;    // omega t mod 2 pi [rad], 0 without a plate
+  double plate_phase() const { return phase_at(now_); }  // omega t mod 2 pi [rad], 0 without a plate
   bool locked() const { return locked_; }
 
   double z(long i) const;        // rod centre height at the current time [length]

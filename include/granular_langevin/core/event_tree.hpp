@@ -3,7 +3,7 @@
 // Hand-written because it is the engine's hot path. In 1D each slot is one neighbour pair (plus
 // one boundary slot), so no invalidation counters or heap handles are needed, and a pair
 // collision rewrites three adjacent leaves, which almost always share one group of 16: one
-// SIMD group minimum per level repairs all three. Measured on the N = 100, r = 0.99, Gamma = 160
+// group minimum per level repairs all three. Measured on the N = 100, r = 0.99, Gamma = 160
 // column: a binary winner tree spent ~60 % of the run in its walks to the root (7.8 M events/s);
 // see README for the figures with this tree.
 #pragma once
@@ -75,23 +75,21 @@ class EventTree {
 
  private:
   static double group_min(const double* p) {
-#if defined(__SSE2__)
-    __m128d a = _mm_min_pd(_mm_loadu_pd(p), _mm_loadu_pd(p + 2));
-    __m128d b = _mm_min_pd(_mm_loadu_pd(p + 4), _mm_loadu_pd(p + 6));
-    __m128d c = _mm_min_pd(_mm_loadu_pd(p + 8), _mm_loadu_pd(p + 10));
-    __m128d d = _mm_min_pd(_mm_loadu_pd(p + 12), _mm_loadu_pd(p + 14));
-    a = _mm_min_pd(_mm_min_pd(a, b), _mm_min_pd(c, d));
-    return _mm_cvtsd_f64(_mm_min_sd(a, _mm_unpackhi_pd(a, a)));
-#else
-    double m = p[0];
-    for (int k = 1; k < kFan; ++k) m = p[k] < m ? p[k] : m;
-    return m;
-#endif
+    // Scalar loads in a reduction tree, not 16-byte SSE2 loads: an update stores one leaf (or
+    // one group minimum) and reloads its group at once, and a 16-byte load over an 8-byte store
+    // still in the store buffer cannot be forwarded from it and waits for it to retire. Same
+    // minimum either way; 12.7 -> 14.0 M events/s on the Fig. 3 column, +2 % in 2D (README).
+    double m[8];
+    for (int k = 0; k < 8; ++k) m[k] = p[k] < p[k + 8] ? p[k] : p[k + 8];
+    for (int k = 0; k < 4; ++k) m[k] = m[k] < m[k + 4] ? m[k] : m[k + 4];
+    for (int k = 0; k < 2; ++k) m[k] = m[k] < m[k + 2] ? m[k] : m[k + 2];
+    return m[0] < m[1] ? m[0] : m[1];
   }
 
   // First index in the group holding m (m is known to be there).
   static int group_argmin(const double* p, double m) {
 #if defined(__SSE2__)
+    // 16-byte loads are fine here: the tree was last written an event ago (scalar: 5 % slower).
     const __m128d mm = _mm_set1_pd(m);
     unsigned mask = 0;
     for (int k = 0; k < kFan; k += 2)

@@ -72,7 +72,7 @@ Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
 // Warm-up, blocks, summary: the same for both engines (they share this interface).
 template <class Engine>
 RunSummary run_engine(const Scene& scene, const RunOptions& options,
-                      std::chrono::steady_clock::time_point wall0) {
+                      std::chrono::steady_clock::time_point wall0, const ThreadUsage& usage0) {
   Engine engine(scene);
   RunSummary out;
   out.scene = scene;
@@ -128,6 +128,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
   }
 
   out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  out.engine_usage = this_thread_usage() - usage0;
   out.sim_time = out.moments.time;
   out.end_time = engine.time();
   out.events = engine.events();
@@ -183,8 +184,9 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
 
 RunSummary run_scene(const Scene& scene, const RunOptions& options) {
   const auto wall0 = std::chrono::steady_clock::now();
-  if (scene.dimension == 2) return run_engine<Engine2D>(scene, options, wall0);
-  return run_engine<Engine1D>(scene, options, wall0);
+  const ThreadUsage usage0 = this_thread_usage();
+  if (scene.dimension == 2) return run_engine<Engine2D>(scene, options, wall0, usage0);
+  return run_engine<Engine1D>(scene, options, wall0, usage0);
 }
 
 double bromberg_meerson_lambda(const Scene& s) {
@@ -213,6 +215,7 @@ nlohmann::json to_json(const RunSummary& s) {
   j["events"] = s.events;
   j["collisions"] = s.collisions;
   j["events_per_wall_second"] = s.wall_seconds > 0.0 ? double(s.events) / s.wall_seconds : 0.0;
+  put_engine_usage(j, s.engine_usage, s.wall_seconds);
   j["collapsed"] = s.collapsed;
   j["stop_reason"] = s.stop_reason;
   j["blocks"] = s.blocks_completed;

@@ -9,6 +9,7 @@
 #include <chrono>
 
 #include "granular_langevin/core/batch_pipe.hpp"
+#include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 
@@ -17,6 +18,7 @@ namespace granular_langevin::ros_wrappers {
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::size_t samples_per_message, const std::atomic<bool>& stop) {
   const auto wall0 = std::chrono::steady_clock::now();
+  const core::ThreadUsage usage0 = core::this_thread_usage();
   core::SampleStream stream(scene);
   rosbag::Bag bag(path, rosbag::bagmode::Write);
   const std::string root = "/";
@@ -49,6 +51,7 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
   bag.close();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   nlohmann::json j = core::stream_summary(stream, wall);
+  core::put_engine_usage(j, core::this_thread_usage() - usage0, wall);
   j["bag"] = path;
   j["messages"] = messages;
   j["interrupted"] = stop.load();

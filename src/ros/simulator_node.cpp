@@ -12,6 +12,7 @@
 #include "granular_langevin/ParticleStates2D.h"
 #include "granular_langevin/PlateStatus.h"
 #include "granular_langevin/SimStatus.h"
+#include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/scene_params.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 
@@ -27,6 +28,10 @@ constexpr double kClockPeriodPaced = 1e-3;     // [wall s]
 constexpr double kClockPeriodFullSpeed = 1e-2; // [wall s]
 constexpr double kTelemetryLatency = 0.05; // a partial batch goes out after 50 wall ms
 constexpr double kPaceSlice = 0.01;        // paced runs simulate ~10 wall ms per loop
+constexpr std::size_t kSamplesInFlight = 4000000;  // publisher queue depth in samples
+// Samples produced between two looks at the services, /clock and the status: a loop stays
+// short however large the batches (65536 samples of a slow 2D scene can take seconds).
+constexpr std::size_t kProduceChunk = 4096;
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
                                          "summary_file", "diagnostic_period", "linger"};
@@ -36,9 +41,8 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     : nh_(nh), pnh_(private_nh), scene_(load_scene_from_params(private_nh, kNodeKeys)),
       updater_(nh, private_nh) {
   real_time_factor_ = number_param(pnh_, "real_time_factor", 0.0, 0.0, 1e12);
-  // 4096 samples (~100 kB) per message: ~500 messages/s at full speed, which rosbag record
-  // keeps up with (at 512 it dropped ~3 % of the plate batches in the demo).
-  samples_per_message_ = static_cast<std::size_t>(number_param(pnh_, "samples_per_message", 4096, 1, 1e6));
+  samples_per_message_ = static_cast<std::size_t>(
+      number_param(pnh_, "samples_per_message", double(kDefaultSamplesPerMessage), 1, 1e6));
   status_period_ = 1.0 / number_param(pnh_, "status_rate", 20.0, 10.0, 100.0);
   clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;
   states_period_ = 1.0 / number_param(pnh_, "states_rate", 10.0, 0.01, 1000.0);
@@ -49,7 +53,9 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
 
   stream_ = std::make_unique<core::SampleStream>(scene_);
   const core::SampleChannels ch = stream_->channels();
-  const uint32_t queue = 1000;  // ~5e5 samples in flight: a consumer at full speed loses nothing
+  // Publisher queues hold ~4e6 samples, whatever the batch size: a consumer at full speed loses
+  // nothing (at 5e5, 1000 batches of 512, rosbag record dropped ~3 % of the plate batches).
+  const auto queue = static_cast<uint32_t>(std::max<std::size_t>(16, kSamplesInFlight / samples_per_message_ + 1));
   com_pub_ = nh_.advertise<ComTelemetry>(kComTopic, queue);
   if (ch.horizontal) horizontal_pub_ = nh_.advertise<HorizontalTelemetry>(kHorizontalTopic, queue);
   if (ch.plate) {
@@ -115,6 +121,7 @@ int SimulatorNode::run() {
   last_clock_ = last_status_ = last_states_ = wall_start_ - std::chrono::hours(1);
   sim_start_ = stream_->time();
   events_start_ = stream_->events();
+  usage_start_ = core::this_thread_usage();
   ROS_INFO("simulator: %s, N = %ld, %gD, %llu samples every %g", core::to_string(scene_.boundary.type),
            scene_.N, double(scene_.dimension), static_cast<unsigned long long>(stream_->last_index() + 1),
            stream_->interval());
@@ -127,7 +134,7 @@ int SimulatorNode::run() {
       paused_wall_ += wall_since(t0);
       continue;
     }
-    std::size_t chunk = samples_per_message_ - batch_.size();
+    std::size_t chunk = std::min(samples_per_message_ - batch_.size(), kProduceChunk);
     if (real_time_factor_ > 0.0)
       chunk = std::min<std::size_t>(chunk, std::max(1.0, real_time_factor_ * kPaceSlice / stream_->interval()));
     if (batch_.empty()) batch_first_ = stream_->next_index();
@@ -266,6 +273,7 @@ std::string SimulatorNode::summary_json() const {
   j["events_per_wall_second"] = double(stream_->events() - events_start_) / wall;
   j["real_time_factor"] = (stream_->time() - sim_start_) / wall;
   j["telemetry_messages"] = messages_.load();
+  core::put_engine_usage(j, core::this_thread_usage() - usage_start_, wall);  // run() calls this
   return j.dump();
 }
 
@@ -291,6 +299,7 @@ bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Respon
   stream_ = std::make_unique<core::SampleStream>(scene_);
   sim_start_ = stream_->time();
   events_start_ = stream_->events();
+  usage_start_ = core::this_thread_usage();
   wall_start_ = Clock::now();
   paused_wall_ = 0.0;
   res.success = true;

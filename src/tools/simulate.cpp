@@ -9,6 +9,7 @@
 
 #include "granular_langevin/core/run.hpp"
 #include "granular_langevin/ros/bag_io.hpp"
+#include "granular_langevin/ros/telemetry.hpp"
 #include "cli_support.hpp"
 
 namespace {
@@ -24,9 +25,7 @@ int main(int argc, char** argv) {
   long long seed = -1;
   bool json = false;
   std::string bag;
-  // Larger than the node's 4096: nobody waits on these messages, and fewer of them cost the
-  // engine less (Fig. 3 scene, 4e6 time units: 9.94 M events/s at 4096, 10.81 M at 65536).
-  std::size_t samples_per_message = 65536;
+  std::size_t samples_per_message = granular_langevin::ros_wrappers::kDefaultSamplesPerMessage;
   double profile_bin = 0.0;                 // [d]
   app.add_option("scene", scene_path, "scene YAML file")->required();
   app.add_option("--duration", duration, "averaged simulated time, overrides the scene's")

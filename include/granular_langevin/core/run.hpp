@@ -12,6 +12,7 @@
 #include "granular_langevin/core/height_profile.hpp"
 #include "granular_langevin/core/scene.hpp"
 #include "granular_langevin/core/tallies.hpp"
+#include "granular_langevin/core/thread_usage.hpp"
 
 namespace granular_langevin::core {
 
@@ -36,6 +37,7 @@ struct RunSummary {
   double sim_time = 0.0;       // averaged simulated time [time]
   double end_time = 0.0;       // simulated time the run reached, warm-up included [time]
   double wall_seconds = 0.0;
+  ThreadUsage engine_usage;    // of the calling thread over wall_seconds
   long long events = 0, collisions = 0;
   bool collapsed = false;
   std::string stop_reason = "none";

@@ -16,6 +16,7 @@
 
 #include "granular_langevin/core/batch_pipe.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
+#include "granular_langevin/core/thread_usage.hpp"
 
 namespace granular_langevin::ros_wrappers {
 
@@ -67,6 +68,7 @@ class SimulatorNode {
   Clock::time_point wall_start_, last_clock_, last_status_, last_states_, last_telemetry_;
   double sim_start_ = 0.0;       // simulated time when streaming (re)started [time]
   long long events_start_ = 0;   // engine events before streaming (the warm-up's)
+  core::ThreadUsage usage_start_;  // the engine thread's CPU and switches when streaming began
   double paused_wall_ = 0.0;     // wall seconds spent paused (excluded from pacing)
   std::atomic<std::uint64_t> messages_{0};  // telemetry batches published (pipe thread)
   std::unique_ptr<core::BatchPipe> pipe_;    // last member: its thread stops before the rest goes

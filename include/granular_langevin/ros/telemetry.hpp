@@ -3,6 +3,7 @@
 // data are the same bytes.
 #pragma once
 
+#include <cstddef>
 #include <optional>
 #include <vector>
 
@@ -24,6 +25,14 @@ inline constexpr const char* kStatusTopic = "status";
 inline constexpr const char* kPlateStatusTopic = "status/plate";         // plate scenes only
 inline constexpr const char* kParticlesTopic = "particles";
 inline constexpr const char* kMarkersTopic = "markers";
+
+// Samples per telemetry message, for the node and `simulate --bag` alike. At full speed each
+// message costs the engine a few wake-ups on its CPU (the pipe, roscpp's poll thread and the
+// subscribers' receive threads): on the Fig. 3 scene with the analyzer the engine thread was
+// preempted 350-400 times a second at 4096 and ~100 at 65536, on its CPU 0.93 against 0.97 of
+// the wall time, 11.2 against 12.4 M events/s (medians of 3, README). A partial batch still
+// leaves after kTelemetryLatency, so slow or paced runs keep their latency.
+inline constexpr std::size_t kDefaultSamplesPerMessage = 65536;
 
 // One batch of samples as the messages of its scene's channels (stamps: simulated time of the
 // last sample). `first` is the stream index of samples[0].

@@ -27,11 +27,13 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr double kClockPeriodPaced = 1e-3;     // [wall s]
 constexpr double kClockPeriodFullSpeed = 1e-2; // [wall s]
 constexpr double kTelemetryLatency = 0.05; // a partial batch goes out after 50 wall ms
-constexpr double kPaceSlice = 0.01;        // paced runs simulate ~10 wall ms per loop
 constexpr std::size_t kSamplesInFlight = 4000000;  // publisher queue depth in samples
-// Samples produced between two looks at the services, /clock and the status: a loop stays
-// short however large the batches (65536 samples of a slow 2D scene can take seconds).
+// Samples produced between two looks at the services, /clock and the status: about kLoopSlice
+// of wall time at the rate the stream last ran, at most kProduceChunk, so that a loop stays
+// short however large the batches and however slow the scene (thermal_2d_fig7 streams ~170
+// samples a wall second: 4096 took 24 s, with no service, /clock or status in between).
 constexpr std::size_t kProduceChunk = 4096;
+constexpr double kLoopSlice = 0.01;        // [wall s]; paced runs simulate rtf x this per loop
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
                                          "summary_file", "diagnostic_period", "linger"};
@@ -134,11 +136,15 @@ int SimulatorNode::run() {
       paused_wall_ += wall_since(t0);
       continue;
     }
-    std::size_t chunk = std::min(samples_per_message_ - batch_.size(), kProduceChunk);
+    std::size_t chunk = std::min(samples_per_message_ - batch_.size(), loop_chunk_);
     if (real_time_factor_ > 0.0)
-      chunk = std::min<std::size_t>(chunk, std::max(1.0, real_time_factor_ * kPaceSlice / stream_->interval()));
+      chunk = std::min<std::size_t>(chunk, std::max(1.0, real_time_factor_ * kLoopSlice / stream_->interval()));
     if (batch_.empty()) batch_first_ = stream_->next_index();
-    stream_->produce(chunk, batch_);
+    const auto t0 = Clock::now();
+    const std::size_t made = stream_->produce(chunk, batch_);
+    const double took = wall_since(t0);
+    if (made > 0 && took > 0.0)
+      loop_chunk_ = static_cast<std::size_t>(std::clamp(double(made) / took * kLoopSlice, 1.0, double(kProduceChunk)));
     if (!batch_.empty()) last_sample_ = batch_.back();
     if (batch_.size() >= samples_per_message_ || wall_since(last_telemetry_) > kTelemetryLatency ||
         stream_->done())

@@ -62,6 +62,7 @@ class SimulatorNode {
   diagnostic_updater::Updater updater_;
 
   std::vector<core::Sample> batch_;
+  std::size_t loop_chunk_ = 1;   // samples per loop, from the last loop's rate
   std::uint64_t batch_first_ = 0;
   core::Sample last_sample_;
   bool paused_ = false;

@@ -9,8 +9,8 @@
 #include <chrono>
 
 #include "granular_langevin/core/batch_pipe.hpp"
-#include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
+#include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 
 namespace granular_langevin::ros_wrappers {

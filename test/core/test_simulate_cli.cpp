@@ -48,6 +48,15 @@ TEST(SimulateCli, PlateSceneJsonHasTheContractKeys) {
   EXPECT_EQ(j["N"], 100);
   EXPECT_EQ(j["seed"], 3);
   EXPECT_NEAR(j["sim_time"].get<double>(), 2000.0, 1e-6);
+  // The engine thread's share of the wall time: measured (0 only where the platform has no
+  // per-thread usage), never more than the wall allows.
+  const double share = j["engine_cpu_share"].get<double>();
+#if defined(__linux__)
+  EXPECT_GT(share, 0.0);
+#endif
+  EXPECT_LE(share, 1.05);  // rusage ticks are ~1 ms; the run takes tens of ms
+  EXPECT_GE(j["engine_preemptions_per_second"].get<double>(), 0.0);
+  EXPECT_GE(j["engine_waits_per_second"].get<double>(), 0.0);
 }
 
 TEST(SimulateCli, ThermalSceneLeavesOutPlateFields) {

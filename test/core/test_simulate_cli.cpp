@@ -54,7 +54,10 @@ TEST(SimulateCli, PlateSceneJsonHasTheContractKeys) {
 #if defined(__linux__)
   EXPECT_GT(share, 0.0);
 #endif
-  EXPECT_LE(share, 1.05);  // rusage ticks are ~1 ms; the run takes tens of ms
+  const double wall = j["wall_seconds"].get<double>();
+  // Within 10 ms of the wall: the run takes ~30 ms, and a thread's rusage came out up to ~2 ms
+  // above its wall time here (the kernel's tick-based split into user and system time).
+  EXPECT_LE(share * wall, wall + 0.01);
   EXPECT_GE(j["engine_preemptions_per_second"].get<double>(), 0.0);
   EXPECT_GE(j["engine_waits_per_second"].get<double>(), 0.0);
 }

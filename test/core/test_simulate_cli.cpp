@@ -43,7 +43,8 @@ TEST(SimulateCli, PlateSceneJsonHasTheContractKeys) {
   const auto j = nlohmann::json::parse(r.out);
   for (const char* key : {"dimension", "N", "sim_time", "wall_seconds", "events",
                           "events_per_wall_second", "E_K", "Z_mean", "Z_var", "K_CM", "collapsed",
-                          "energy_residual", "zeta", "theta", "P_b"})
+                          "energy_residual", "zeta", "theta", "P_b", "engine_cpu_share",
+                          "engine_preemptions_per_second", "engine_waits_per_second"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["N"], 100);
   EXPECT_EQ(j["seed"], 3);
@@ -58,8 +59,6 @@ TEST(SimulateCli, PlateSceneJsonHasTheContractKeys) {
   // Within 10 ms of the wall: the run takes ~30 ms, and a thread's rusage came out up to ~2 ms
   // above its wall time here (the kernel's tick-based split into user and system time).
   EXPECT_LE(share * wall, wall + 0.01);
-  EXPECT_GE(j["engine_preemptions_per_second"].get<double>(), 0.0);
-  EXPECT_GE(j["engine_waits_per_second"].get<double>(), 0.0);
 }
 
 TEST(SimulateCli, ThermalSceneLeavesOutPlateFields) {

@@ -35,7 +35,8 @@ namespace {
 template <class E>
 class EngineOf final : public SampleStream::Engine {
  public:
-  explicit EngineOf(const Scene& s) : e_(s), N_(double(s.N)) {}
+  // The samples are the stream's whole output, so the engine's exact time integrals are off.
+  explicit EngineOf(const Scene& s) : e_(s), N_(double(s.N)) { e_.keep_moments(false); }
   bool advance_to(double t) override { return e_.advance_to(t); }
   void start_averaging() override { e_.start_averaging(); }
   std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count,

@@ -101,3 +101,34 @@ TEST(ComIntegrals, KineticEnergyFromTheStateEqualsTheParticleSum) {
   }
   EXPECT_GT(locked, 0);
 }
+
+// A stream turns the engine's time integrals off: the state it samples is the same to the bit,
+// and the moments stay zero (nothing is computed and thrown away).
+TEST(ComIntegrals, MomentsOffLeaveTheSampledStateBitForBit) {
+  const auto same_state = [](auto& with, auto& without) {
+    without.keep_moments(false);
+    with.start_averaging();
+    without.start_averaging();
+    for (int k = 1; k <= 300; ++k) {
+      ASSERT_TRUE(with.advance_to(0.29 * k));
+      ASSERT_TRUE(without.advance_to(0.29 * k));
+      ASSERT_EQ(with.events(), without.events()) << k;
+      ASSERT_EQ(with.Z(), without.Z()) << k;
+      ASSERT_EQ(with.V(), without.V()) << k;
+      ASSERT_EQ(with.K(), without.K()) << k;
+      ASSERT_EQ(with.K_x(), without.K_x()) << k;
+    }
+    EXPECT_GT(with.moments().time, 0.0);
+    EXPECT_EQ(without.moments().time, 0.0);
+    EXPECT_EQ(without.moments().Z2, 0.0);
+  };
+  core::Engine1D a1(plate_1d()), b1(plate_1d());
+  same_state(a1, b1);
+  core::Engine2D a2(thermal_2d()), b2(thermal_2d());
+  same_state(a2, b2);
+  const core::Scene rider = core::load_scene_yaml(  // rides the plate now and then (locked terms)
+      "dimension: 1\nN: 1\nrestitution: 1\nduration: 100\ninitial_temperature: 0.01\n"
+      "boundary: {type: vibrating_plate, Gamma: 1.1, omega: 1, restitution: 0.5}\n");
+  core::Engine1D a3(rider), b3(rider);
+  same_state(a3, b3);
+}

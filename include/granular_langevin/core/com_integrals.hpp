@@ -57,6 +57,8 @@ class ComIntegrals {
   void shift_time(double dt) { t_ref_ -= dt; }     // the engine rebased its clock by dt
   void set_shift(double z_shift);                  // new reference height for the moments
   void clear() { moments_ = ComMoments{}; }
+  // false: advance_to() moves the state only and moments() stays zero (for a sample stream).
+  void keep_moments(bool on) { keep_moments_ = on; }
 
   // Inline: the sample stream reads all three at every sample, and out of line they were about
   // a third of its per-sample instructions (callgrind, README). Riding rods add a plate term.
@@ -93,6 +95,7 @@ class ComIntegrals {
   double loss_sum_ = 0.0, loss_moment_ = 0.0;
   double Kx_ = 0.0, kx_sum_ = 0.0, kx_moment_ = 0.0;
   double shift_ = 0.0;
+  bool keep_moments_ = true;
   ComMoments moments_;
 };
 

@@ -32,6 +32,8 @@ class Engine1D : public EventLoop<Engine1D> {
   // Averaging: zero the moments and tallies and take Z(now) as the reference height.
   void start_averaging();
   ComMoments moments();          // integrals since start_averaging(), up to now
+  // false: no moments (a sample stream reads the state at its samples); moments() stays zero.
+  void keep_moments(bool on) { integ_.keep_moments(on); }
   Tallies tallies();              // since start_averaging(), a ride in progress credited
   double wall_work() {            // tallies().wall_work without the copy (read per sample)
     if (locked_) credit_locked_interval();

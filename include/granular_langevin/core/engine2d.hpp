@@ -50,6 +50,8 @@ class Engine2D : public EventLoop<Engine2D> {
 
   void start_averaging();  // zero moments and tallies; take Z(now) as the reference height
   ComMoments moments();    // integrals since start_averaging(), up to now
+  // false: no moments (a sample stream reads the state at its samples); moments() stays zero.
+  void keep_moments(bool on) { integ_.keep_moments(on); }
   Tallies tallies() const { return tallies_; }
   double wall_work() const { return tallies_.wall_work; }
 

@@ -11,19 +11,27 @@ ThreadUsage ThreadUsage::operator-(const ThreadUsage& since) const {
           voluntary_switches - since.voluntary_switches};
 }
 
-ThreadUsage this_thread_usage() {
-  ThreadUsage u;
 #if defined(__linux__) && defined(RUSAGE_THREAD)
+namespace {
+ThreadUsage usage_of(int who) {
+  ThreadUsage u;
   rusage r{};
-  if (getrusage(RUSAGE_THREAD, &r) == 0) {
+  if (getrusage(who, &r) == 0) {
     const auto seconds = [](const timeval& t) { return double(t.tv_sec) + 1e-6 * double(t.tv_usec); };
     u.cpu_seconds = seconds(r.ru_utime) + seconds(r.ru_stime);
     u.involuntary_switches = r.ru_nivcsw;
     u.voluntary_switches = r.ru_nvcsw;
   }
-#endif
   return u;
 }
+}  // namespace
+
+ThreadUsage this_thread_usage() { return usage_of(RUSAGE_THREAD); }
+ThreadUsage process_usage() { return usage_of(RUSAGE_SELF); }
+#else
+ThreadUsage this_thread_usage() { return {}; }
+ThreadUsage process_usage() { return {}; }
+#endif
 
 void put_engine_usage(nlohmann::json& j, const ThreadUsage& used, double wall_seconds) {
   const double w = wall_seconds > 0.0 ? wall_seconds : 1.0;

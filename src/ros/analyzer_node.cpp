@@ -58,6 +58,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum/window", 2);
   last_data_ = std::chrono::steady_clock::now();
+  process_start_ = core::process_usage();
+  main_start_ = core::this_thread_usage();
 }
 
 // A bad message (NaN, wrong lengths, a scene that does not validate) is reported and
@@ -67,6 +69,7 @@ void AnalyzerNode::guarded(const Msg& msg) {
   try {
     feed(record_, msg);
     last_data_ = std::chrono::steady_clock::now();
+    if (!have_data_) first_data_ = last_data_, have_data_ = true;
   } catch (const std::invalid_argument& e) {
     ++bad_messages_;
     ROS_ERROR_THROTTLE(5.0, "analyzer: skipped a bad telemetry message: %s", e.what());
@@ -101,7 +104,22 @@ void AnalyzerNode::on_scene(const SceneInfo& msg) {
   }
 }
 
+nlohmann::json AnalyzerNode::usage() const {
+  const double process = (core::process_usage() - process_start_).cpu_seconds;
+  const double main = (core::this_thread_usage() - main_start_).cpu_seconds;
+  nlohmann::json j;
+  j["data_wall_seconds"] = have_data_ ? std::chrono::duration<double>(last_data_ - first_data_).count() : 0.0;
+  j["process_cpu_seconds"] = process;
+  j["analysis_cpu_seconds"] = analysis_cpu_;
+  j["ingest_cpu_seconds"] = main - analysis_cpu_;      // callbacks: deserialise, check, store
+  j["receive_cpu_seconds"] = process - main;           // roscpp's threads: the socket reads
+  j["analyses"] = analyses_;
+  return j;
+}
+
 void AnalyzerNode::analyze() {
+  const nlohmann::json used = usage();  // before this analysis: the last one's is the stream's
+  const double cpu0 = core::this_thread_usage().cpu_seconds;
   analysed_ = record_.size();
   const ros::Time stamp(record_.t_first() + double(std::max<std::size_t>(analysed_, 1) - 1) * record_.dt());
   const analysis::RecordAnalysis whole = analysis::analyze_record(record_, options_);
@@ -141,8 +159,11 @@ void AnalyzerNode::analyze() {
   if (!summary_file_.empty()) {
     nlohmann::json j = analysis::to_json(whole);
     j["bad_messages"] = bad_messages_;
+    j["analyzer_usage"] = used;
     std::ofstream(summary_file_) << j.dump() << "\n";
   }
+  analysis_cpu_ += core::this_thread_usage().cpu_seconds - cpu0;
+  ++analyses_;
 }
 
 int AnalyzerNode::run() {

@@ -1,6 +1,6 @@
 // Per-thread usage: a busy thread's CPU time grows with the work and never faster than the wall
 // clock; a sleeping thread gets none and counts its sleeps as voluntary switches; another
-// thread's work is not charged to this one; the JSON keys are the rates over the given wall time.
+// thread's work is not charged to this one but to the process; the JSON keys are the rates over the given wall time.
 #include <gtest/gtest.h>
 
 #include <chrono>
@@ -32,13 +32,15 @@ TEST(ThreadUsage, CpuTimeFollowsTheWorkOfThisThreadOnly) {
   EXPECT_GE(busy.cpu_seconds, 0.1);
   EXPECT_LE(busy.cpu_seconds, wall + 0.02);  // clock ticks: rusage is exact to ~1 ms here
 
-  const core::ThreadUsage b = core::this_thread_usage();
+  const core::ThreadUsage b = core::this_thread_usage(), process_b = core::process_usage();
   for (int k = 0; k < 20; ++k) std::this_thread::sleep_for(std::chrono::milliseconds(5));
   std::thread other([] { spin_until_cpu(0.1); });
   other.join();
   const core::ThreadUsage idle = core::this_thread_usage() - b;
   EXPECT_LT(idle.cpu_seconds, 0.05);          // the other thread's 0.1 s is not ours
   EXPECT_GE(idle.voluntary_switches, 20);     // each sleep (and the join) blocked
+  // ... but it is the process's (the analyzer tells its receive threads apart this way).
+  EXPECT_GE((core::process_usage() - process_b).cpu_seconds, 0.1);
 }
 
 TEST(ThreadUsage, JsonRatesOverTheWallTime) {

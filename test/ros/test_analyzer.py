@@ -59,7 +59,17 @@ class Analyzer(unittest.TestCase):
         r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e5",
                  "analysis_file:=" + out])
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
-        self.assert_same(json.load(open(out)))
+        live = json.load(open(out))
+        self.assert_same(live)
+        # The node's own cost while the data came, split by what it did (README, issue 4).
+        u = live["analyzer_usage"]
+        self.assertGreater(u["data_wall_seconds"], 0.0)
+        self.assertGreater(u["ingest_cpu_seconds"], 0.0)
+        self.assertGreaterEqual(u["analysis_cpu_seconds"], 0.0)
+        self.assertGreaterEqual(u["receive_cpu_seconds"], -0.01)
+        self.assertAlmostEqual(u["process_cpu_seconds"], u["ingest_cpu_seconds"] + u["analysis_cpu_seconds"] +
+                               u["receive_cpu_seconds"], delta=1e-9)
+        self.assertGreaterEqual(u["analyses"], 1)  # the rolling ones before the final
 
     def test_replayed_bag_through_the_analyzer_equals_analyze_bag(self):
         out = os.path.join(self.tmp, "replay.json")

@@ -16,6 +16,7 @@ struct ThreadUsage {
 };
 
 ThreadUsage this_thread_usage();  // all zeros where the platform has no per-thread usage
+ThreadUsage process_usage();      // every thread of the process together (same)
 
 // Adds engine_cpu_share (cpu / wall), engine_preemptions_per_second and
 // engine_waits_per_second for `used` over `wall_seconds` [s] of the engine's thread.

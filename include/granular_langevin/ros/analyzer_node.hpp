@@ -14,6 +14,7 @@
 #include "granular_langevin/PlateTelemetry.h"
 #include "granular_langevin/SceneInfo.h"
 #include "granular_langevin/analysis/record_analysis.hpp"
+#include "granular_langevin/core/thread_usage.hpp"
 
 namespace granular_langevin::ros_wrappers {
 
@@ -31,6 +32,7 @@ class AnalyzerNode {
   template <class Msg>
   void guarded(const Msg& msg);
   void analyze();
+  nlohmann::json usage() const;  // the node's CPU so far, split by what it did
 
   ros::NodeHandle nh_, pnh_;
   analysis::AnalysisOptions options_;
@@ -49,7 +51,13 @@ class AnalyzerNode {
   bool have_scene_ = false;
   std::size_t analysed_ = 0;      // record size at the last analysis
   std::uint64_t bad_messages_ = 0;
-  std::chrono::steady_clock::time_point last_data_;
+  std::chrono::steady_clock::time_point first_data_, last_data_;
+  bool have_data_ = false;
+  // Where the node's CPU goes (summary file, README issue 4): the main thread's in analyses and
+  // in all else (deserialising and storing telemetry), and the whole process's from the start.
+  core::ThreadUsage process_start_, main_start_;
+  double analysis_cpu_ = 0.0;  // [s]
+  std::uint64_t analyses_ = 0;
   std::chrono::steady_clock::time_point next_analysis_;  // the duty budget allows one from here
 };
 

@@ -4,7 +4,7 @@
 #include "granular_langevin/ros/analyzer_node.hpp"
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "analyzer");
+  ros::init(argc, argv, "analyzer", ros::init_options::NoSigintHandler);  // the node's own: it drains first
   ros::NodeHandle nh, private_nh("~");  // outside the try: see simulator.cpp
   try {
     granular_langevin::ros_wrappers::AnalyzerNode node{nh, private_nh};

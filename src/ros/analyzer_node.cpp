@@ -1,6 +1,7 @@
 #include "granular_langevin/ros/analyzer_node.hpp"
 
 #include <algorithm>
+#include <csignal>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -21,6 +22,15 @@ constexpr double kMaxReservedSamples = double(1 << 25);  // 268 MB of capacity p
 // Longest wait for a message before the loop looks at its clocks (the duty budget's end, the
 // idle timeout) [wall s]: bounds how late an analysis that is due without new data runs.
 constexpr double kWaitSeconds = 0.02;
+// On SIGINT the queued telemetry is fed before the final analysis, for at most this long, and
+// until nothing came for kWaitSeconds [wall s].
+constexpr double kDrainSeconds = 2.0;
+
+// Set by SIGINT. roscpp's own handler would shut down at once and discard the callback queue:
+// telemetry that arrived during a long analysis (the last ~1e6 samples of a 1e7-sample run) was
+// then missing from the final result (README).
+volatile std::sig_atomic_t g_stop_requested = 0;
+void request_stop(int) { g_stop_requested = 1; }
 }
 
 AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), pnh_(private_nh) {
@@ -58,6 +68,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum/window", 2);
   last_data_ = std::chrono::steady_clock::now();
+  std::signal(SIGINT, request_stop);  // main() inits roscpp with NoSigintHandler
   process_start_ = core::process_usage();
   main_start_ = core::this_thread_usage();
 }
@@ -167,10 +178,11 @@ void AnalyzerNode::analyze() {
 }
 
 int AnalyzerNode::run() {
-  while (ros::ok()) {
+  ros::CallbackQueue& queue = *ros::getGlobalCallbackQueue();
+  while (ros::ok() && !g_stop_requested) {
     // Wait for telemetry rather than poll every 2 ms: a third fewer context switches over a
     // streamed run (README), and no wake-ups at all while nothing arrives.
-    ros::getGlobalCallbackQueue()->callAvailable(ros::WallDuration(kWaitSeconds));
+    queue.callAvailable(ros::WallDuration(kWaitSeconds));
     const std::size_t n = record_.size();
     const bool fresh = n > analysed_ || n < analysed_;  // new data, or a restarted record
     const double idle = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_data_).count();
@@ -187,9 +199,16 @@ int AnalyzerNode::run() {
       next_analysis_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(took / max_duty_);
     }
   }
-  // Shut down with data not yet analysed: analyse it for the summary file (nothing can be
-  // published any more).
+  // Stopped by SIGINT: feed what is queued or still in the sockets, then analyse it all once
+  // more (published and in the summary file) before roscpp shuts down.
+  const auto drain_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kDrainSeconds);
+  while (ros::ok() && std::chrono::steady_clock::now() < drain_end) {
+    const std::size_t before = record_.size();
+    queue.callAvailable(ros::WallDuration(kWaitSeconds));
+    if (queue.isEmpty() && record_.size() == before) break;
+  }
   if (have_scene_ && record_.size() != analysed_ && record_.size() >= 64) analyze();
+  ros::shutdown();
   return 0;
 }
 

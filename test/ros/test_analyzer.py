@@ -71,6 +71,18 @@ class Analyzer(unittest.TestCase):
                                u["receive_cpu_seconds"], delta=1e-9)
         self.assertGreaterEqual(u["analyses"], 1)  # the rolling ones before the final
 
+    def test_shutdown_mid_analysis_still_analyses_every_sample(self):
+        # The launch ends (simulator gone, SIGINT) while the analyzer is busy re-analysing a
+        # 1e7-sample record and the last ~1e6 samples wait in its queue: the final result must
+        # still cover the whole stream (it did not, 3 runs of 3, before the node drained them).
+        out, sim = os.path.join(self.tmp, "busy.json"), os.path.join(self.tmp, "busy_sim.json")
+        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=4e6", "linger:=0",
+                 "analysis_file:=" + out, "summary_file:=" + sim])
+        self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
+        streamed, analysed = json.load(open(sim)), json.load(open(out))
+        self.assertEqual(analysed["gaps"], 0)
+        self.assertEqual(analysed["samples"], streamed["samples"] // 16 * 16)  # whole plate periods
+
     def test_replayed_bag_through_the_analyzer_equals_analyze_bag(self):
         out = os.path.join(self.tmp, "replay.json")
         r = run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + self.bag, "rate:=1e5",

@@ -1,8 +1,8 @@
 #include "granular_langevin/ros/analyzer_node.hpp"
 
 #include <algorithm>
-#include <csignal>
 #include <cmath>
+#include <csignal>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>

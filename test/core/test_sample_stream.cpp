@@ -29,7 +29,7 @@ core::Scene thermal_2d() {
 TEST(SampleStream, IndicesAreContiguousAndTimesExact) {
   const core::Scene scene = plate_1d();
   core::SampleStream stream(scene);
-  EXPECT_DOUBLE_EQ(stream.interval(), 2.0 * M_PI / 16.0);
+  EXPECT_DOUBLE_EQ(stream.interval(), 2.0 * M_PI / 8.0);
   std::vector<core::Sample> all;
   while (!stream.done()) ASSERT_GT(stream.produce(37, all), 0u);
   ASSERT_EQ(all.size(), stream.last_index() + 1);

@@ -130,12 +130,12 @@ TEST(SimulateCli, ARunStoppedEarlySaysWhereAndWhatItHas) {
   const auto b = nlohmann::json::parse(run(midway + " --bag " + bag + " --json", Stream::Out).out);
   EXPECT_EQ(b["stop_reason"], "max_events");
   const std::uint64_t samples = b["samples"].get<std::uint64_t>();
-  // floor(2000 / (2 pi / 16)) + 1 = 5093 samples in the whole duration.
+  // floor(2000 / (2 pi / 8)) + 1 = 2547 samples in the whole duration.
   EXPECT_GT(samples, 0u);
-  EXPECT_LT(samples, 5093u);
+  EXPECT_LT(samples, 2547u);
   const Result streamed = run(midway + " --bag " + bag + " --json", Stream::Err);
   EXPECT_NE(streamed.out.find("stopped early (max_events)"), std::string::npos) << streamed.out;
-  EXPECT_NE(streamed.out.find(std::to_string(samples) + " of 5093 samples were produced"), std::string::npos)
+  EXPECT_NE(streamed.out.find(std::to_string(samples) + " of 2547 samples were produced"), std::string::npos)
       << streamed.out;
 
   // A run that reaches its end says nothing.

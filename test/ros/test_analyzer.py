@@ -81,7 +81,7 @@ class Analyzer(unittest.TestCase):
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         streamed, analysed = json.load(open(sim)), json.load(open(out))
         self.assertEqual(analysed["gaps"], 0)
-        self.assertEqual(analysed["samples"], streamed["samples"] // 16 * 16)  # whole plate periods
+        self.assertEqual(analysed["samples"], streamed["samples"] // 8 * 8)  # whole plate periods
 
     def test_replayed_bag_through_the_analyzer_equals_analyze_bag(self):
         out = os.path.join(self.tmp, "replay.json")

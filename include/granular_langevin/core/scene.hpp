@@ -50,7 +50,7 @@ struct Scene {
   long long max_events = 0;      // hard stop after this many events; 0 = none
   double max_wall_seconds = 0.0; // hard stop after this wall time [s]; 0 = none
   int blocks = 32;               // batch-means blocks for standard errors
-  // Spacing of the streamed COM samples [time]; 0 = default (16 per plate period, or c/g/20
+  // Spacing of the streamed COM samples [time]; 0 = default (8 per plate period, or c/g/20
   // with c from the initial temperature). Used by the sample stream, not by batch averages.
   double sample_interval = 0.0;
 };

@@ -49,8 +49,8 @@ void BM_Vibrated1D(benchmark::State& state) {
 }
 
 // The sample stream the node and `simulate --bag` consume, on BM_Vibrated1D's N = 100, r = 0.99
-// scene (the paper's Fig. 3), the default 8 samples per plate period, batches of 4096 thrown away: against
-// BM_Vibrated1D/100/0, the cost of sampling alone, without messages or I/O.
+// scene (the paper's Fig. 3), at the default 8 samples per plate period, batches of 4096 thrown
+// away: against BM_Vibrated1D/100/0, the cost of sampling alone, without messages or I/O.
 void BM_SampleStream1D(benchmark::State& state) {
   core::Scene s = plate_scene(100, 0.99);
   s.warmup = 2000.0 * 2.0 * M_PI;

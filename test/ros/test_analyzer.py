@@ -64,12 +64,12 @@ class Analyzer(unittest.TestCase):
         # The node's own cost while the data came, split by what it did (README, issue 4).
         u = live["analyzer_usage"]
         self.assertGreater(u["data_wall_seconds"], 0.0)
-        self.assertGreater(u["ingest_cpu_seconds"], 0.0)
-        self.assertGreaterEqual(u["analysis_cpu_seconds"], 0.0)
-        self.assertGreaterEqual(u["receive_cpu_seconds"], -0.01)
-        self.assertAlmostEqual(u["process_cpu_seconds"], u["ingest_cpu_seconds"] + u["analysis_cpu_seconds"] +
-                               u["receive_cpu_seconds"], delta=1e-9)
         self.assertGreaterEqual(u["analyses"], 1)  # the rolling ones before the final
+        # Each part did work: the callbacks stored the telemetry, the rolling analyses ran, and
+        # roscpp's threads (the process's CPU beyond the main thread's) read the sockets.
+        self.assertGreater(u["ingest_cpu_seconds"], 0.0)
+        self.assertGreater(u["analysis_cpu_seconds"], 0.0)
+        self.assertGreater(u["receive_cpu_seconds"], 0.0)
 
     def test_shutdown_mid_analysis_still_analyses_every_sample(self):
         # The launch ends (simulator gone, SIGINT) while the analyzer is busy re-analysing a

@@ -43,6 +43,7 @@ add_library(granular_langevin_core
   src/core/batch_pipe.cpp
   src/core/huge_pages.cpp
   src/core/thread_usage.cpp
+  src/core/stop_signal.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen

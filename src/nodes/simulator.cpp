@@ -4,7 +4,7 @@
 #include "granular_langevin/ros/simulator_node.hpp"
 
 int main(int argc, char** argv) {
-  ros::init(argc, argv, "simulator");
+  ros::init(argc, argv, "simulator", ros::init_options::NoSigintHandler);  // the node's own: it sends first
   // Held outside the try: if the node's constructor throws, its handles go, and the last handle
   // going shuts roscpp down, which would swallow the ROS_FATAL below.
   ros::NodeHandle nh, private_nh("~");

@@ -2,13 +2,13 @@
 
 #include <algorithm>
 #include <cmath>
-#include <csignal>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include <ros/callback_queue.h>
 
+#include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/analysis_messages.hpp"
 #include "granular_langevin/ros/scene_params.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
@@ -25,12 +25,6 @@ constexpr double kWaitSeconds = 0.02;
 // On SIGINT the queued telemetry is fed before the final analysis, for at most this long, and
 // until nothing came for kWaitSeconds [wall s].
 constexpr double kDrainSeconds = 2.0;
-
-// Set by SIGINT. roscpp's own handler would shut down at once and discard the callback queue:
-// telemetry that arrived during a long analysis (the last ~1e6 samples of a 1e7-sample run) was
-// then missing from the final result (README).
-volatile std::sig_atomic_t g_stop_requested = 0;
-void request_stop(int) { g_stop_requested = 1; }
 }
 
 AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), pnh_(private_nh) {
@@ -68,7 +62,9 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum/window", 2);
   last_data_ = std::chrono::steady_clock::now();
-  std::signal(SIGINT, request_stop);  // main() inits roscpp with NoSigintHandler
+  // SIGINT and SIGTERM: drain the queue, analyse once more, then shut down (run()). roscpp's own
+  // handler discarded the queue: telemetry that came during a long analysis was missing.
+  core::install_stop_signals();
   process_start_ = core::process_usage();
   main_start_ = core::this_thread_usage();
 }
@@ -179,7 +175,7 @@ void AnalyzerNode::analyze() {
 
 int AnalyzerNode::run() {
   ros::CallbackQueue& queue = *ros::getGlobalCallbackQueue();
-  while (ros::ok() && !g_stop_requested) {
+  while (ros::ok() && !core::stop_requested()) {
     // Wait for telemetry rather than poll every 2 ms: a third fewer context switches over a
     // streamed run (README), and no wake-ups at all while nothing arrives.
     queue.callAvailable(ros::WallDuration(kWaitSeconds));
@@ -199,7 +195,7 @@ int AnalyzerNode::run() {
       next_analysis_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(took / max_duty_);
     }
   }
-  // Stopped by SIGINT: feed what is queued or still in the sockets, then analyse it all once
+  // Stopped by a signal: feed what is queued or still in the sockets, then analyse it all once
   // more (published and in the summary file) before roscpp shuts down.
   const auto drain_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kDrainSeconds);
   while (ros::ok() && std::chrono::steady_clock::now() < drain_end) {

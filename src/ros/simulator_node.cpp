@@ -12,6 +12,7 @@
 #include "granular_langevin/ParticleStates2D.h"
 #include "granular_langevin/PlateStatus.h"
 #include "granular_langevin/SimStatus.h"
+#include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/scene_params.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
@@ -78,6 +79,10 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   reset_srv_ = pnh_.advertiseService("reset", &SimulatorNode::reset, this);
   updater_.setHardwareID("granular_langevin " + std::string(core::to_string(scene_.boundary.type)));
   updater_.add("simulator", this, &SimulatorNode::diagnose);
+  // SIGINT and SIGTERM end the stream: run() then publishes what was made, writes the summary
+  // and lingers before roscpp shuts down. roscpp's own handler closed the publishers first,
+  // and a cut run lost the samples still in its batch and pipe (README).
+  core::install_stop_signals();
 }
 
 double SimulatorNode::wall_since(Clock::time_point t0) const {
@@ -93,13 +98,14 @@ void SimulatorNode::wait_for_subscribers() {
            (!horizontal_pub_ || horizontal_pub_.getNumSubscribers() >= n) &&
            (!plate_pub_ || plate_pub_.getNumSubscribers() >= n);
   };
-  while (ros::ok() && !ready() && wall_since(t0) < wait_timeout_) {
+  while (ros::ok() && !core::stop_requested() && !ready() && wall_since(t0) < wait_timeout_) {
     publish_clock(stream_->time(), true);
     ros::spinOnce();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
-  if (!ready()) ROS_WARN("simulator: starting without %d telemetry subscriber(s) after %.0f s",
-                         wait_subscribers_, wait_timeout_);
+  if (!ready() && !core::stop_requested())
+    ROS_WARN("simulator: starting without %d telemetry subscriber(s) after %.0f s", wait_subscribers_,
+             wait_timeout_);
 }
 
 int SimulatorNode::run() {
@@ -127,7 +133,7 @@ int SimulatorNode::run() {
   ROS_INFO("simulator: %s, N = %ld, %gD, %llu samples every %g", core::to_string(scene_.boundary.type),
            scene_.N, double(scene_.dimension), static_cast<unsigned long long>(stream_->last_index() + 1),
            stream_->interval());
-  while (ros::ok() && !stream_->done()) {
+  while (ros::ok() && !core::stop_requested() && !stream_->done()) {
     ros::spinOnce();
     if (paused_) {
       const auto t0 = Clock::now();
@@ -171,6 +177,7 @@ int SimulatorNode::run() {
   // Let the last messages leave and consumers drain before the publishers close. Wall time:
   // this node is the clock, so a sleep in simulated time would never end.
   ros::WallDuration(linger_).sleep();
+  ros::shutdown();
   return 0;
 }
 
@@ -281,6 +288,7 @@ std::string SimulatorNode::summary_json() const {
   j["events_per_wall_second"] = double(stream_->events() - events_start_) / wall;
   j["real_time_factor"] = (stream_->time() - sim_start_) / wall;
   j["telemetry_messages"] = messages_.load();
+  j["interrupted"] = core::stop_requested().load();  // SIGINT or SIGTERM ended the stream
   core::put_engine_usage(j, core::this_thread_usage() - usage_start_, wall);  // run() calls this
   return j.dump();
 }

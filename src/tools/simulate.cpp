@@ -3,19 +3,13 @@
 // averaged; with --profile, the summary adds the height profile and the last positions.
 #include <CLI/CLI.hpp>
 
-#include <atomic>
-#include <csignal>
 #include <iostream>
 
 #include "granular_langevin/core/run.hpp"
+#include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/bag_io.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 #include "cli_support.hpp"
-
-namespace {
-std::atomic<bool> interrupted{false};
-extern "C" void on_signal(int) { interrupted.store(true); }
-}  // namespace
 
 int main(int argc, char** argv) {
   namespace core = granular_langevin::core;
@@ -54,9 +48,9 @@ int main(int argc, char** argv) {
     std::string early_stop;  // a run or stream that ended before its duration says so on stderr
     if (!bag.empty()) {
       // Ctrl-C stops the stream; the bag is closed and stays readable.
-      std::signal(SIGINT, on_signal);
-      std::signal(SIGTERM, on_signal);
-      j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message, interrupted, &early_stop);
+      core::install_stop_signals();
+      j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message,
+                                                     core::stop_requested(), &early_stop);
     } else {
       core::RunOptions options;
       options.profile_bin = profile_bin * scene.diameter;

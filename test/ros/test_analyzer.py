@@ -5,8 +5,11 @@ analyze_bag rejects bad input with a clear message and a non-zero exit."""
 import json
 import math
 import os
+import signal
 import subprocess
 import tempfile
+import threading
+import time
 import unittest
 
 import rosbag
@@ -14,7 +17,7 @@ import rospy
 import rostest
 from std_msgs.msg import String
 
-from granular_langevin.msg import ComTelemetry, SceneInfo
+from granular_langevin.msg import ComTelemetry, SceneInfo, SimStatus
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 KEYS = ["samples", "mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "E_K",
@@ -80,6 +83,36 @@ class Analyzer(unittest.TestCase):
                  "analysis_file:=" + out, "summary_file:=" + sim])
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         streamed, analysed = json.load(open(sim)), json.load(open(out))
+        self.assertEqual(analysed["gaps"], 0)
+        self.assertEqual(analysed["samples"], streamed["samples"] // 8 * 8)  # whole plate periods
+
+    def test_interrupted_simulator_publishes_every_sample_it_made(self):
+        # Ctrl-C to the simulator alone, mid-stream: the samples it had made but not yet sent
+        # (its batch, its publisher thread's pipe) still reach the analyzer, and its summary
+        # counts them. With roscpp's own SIGINT handler the publishers closed first.
+        out, sim_file = os.path.join(self.tmp, "cut.json"), os.path.join(self.tmp, "cut_sim.json")
+        quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        analyzer = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "__name:=analyzer_cut",
+                                     "_summary_file:=" + out], **quiet)
+        sim = subprocess.Popen(["rosrun", "granular_langevin", "simulator", "__name:=simulator_cut",
+                                "_scene:=" + os.path.join(SCENES, "vibrated_1d_fig3.yaml"), "_duration:=4e6",
+                                "_wait_for_subscribers:=1", "_linger:=0.5", "_summary_file:=" + sim_file], **quiet)
+        streaming = threading.Event()
+        status = rospy.Subscriber("/status", SimStatus, lambda m: m.samples >= 2000000 and streaming.set())
+        try:
+            self.assertTrue(streaming.wait(timeout=60), "the simulator did not stream")
+            sim.send_signal(signal.SIGINT)
+            self.assertEqual(sim.wait(timeout=30), 0)
+            time.sleep(3.0)  # wall time: the analyzer's final rolling analysis (idle 1 s)
+            analyzer.send_signal(signal.SIGINT)
+            self.assertEqual(analyzer.wait(timeout=60), 0)
+        finally:
+            status.unregister()
+            for p in (sim, analyzer):
+                if p.poll() is None:
+                    p.kill()
+        streamed, analysed = json.load(open(sim_file)), json.load(open(out))
+        self.assertLess(streamed["samples"], 9000000)  # it was cut: the whole run is ~1.02e7
         self.assertEqual(analysed["gaps"], 0)
         self.assertEqual(analysed["samples"], streamed["samples"] // 8 * 8)  # whole plate periods
 

@@ -1,0 +1,20 @@
+#include "granular_langevin/core/stop_signal.hpp"
+
+#include <csignal>
+
+namespace granular_langevin::core {
+
+namespace {
+std::atomic<bool> g_stop_requested{false};
+static_assert(std::atomic<bool>::is_always_lock_free, "a signal handler may only touch lock-free atomics");
+extern "C" void on_stop_signal(int) { g_stop_requested.store(true); }
+}  // namespace
+
+void install_stop_signals() {
+  std::signal(SIGINT, on_stop_signal);
+  std::signal(SIGTERM, on_stop_signal);
+}
+
+const std::atomic<bool>& stop_requested() { return g_stop_requested; }
+
+}  // namespace granular_langevin::core

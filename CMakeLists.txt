@@ -69,6 +69,7 @@ add_library(granular_langevin_ros
   src/ros/analysis_messages.cpp
   src/ros/analyzer_node.cpp
   src/ros/simulator_node.cpp
+  src/ros/graceful_stop.cpp
 )
 target_include_directories(granular_langevin_ros PUBLIC include ${catkin_INCLUDE_DIRS})
 target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core granular_langevin_analysis ${catkin_LIBRARIES})

@@ -7,8 +7,10 @@ namespace granular_langevin::core {
 namespace {
 std::atomic<bool> g_stop_requested{false};
 static_assert(std::atomic<bool>::is_always_lock_free, "a signal handler may only touch lock-free atomics");
-extern "C" void on_stop_signal(int) { g_stop_requested.store(true); }
+extern "C" void on_stop_signal(int) { request_stop(); }
 }  // namespace
+
+void request_stop() { g_stop_requested.store(true); }
 
 void install_stop_signals() {
   std::signal(SIGINT, on_stop_signal);

@@ -10,6 +10,7 @@
 
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/analysis_messages.hpp"
+#include "granular_langevin/ros/graceful_stop.hpp"
 #include "granular_langevin/ros/scene_params.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 
@@ -62,9 +63,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum/window", 2);
   last_data_ = std::chrono::steady_clock::now();
-  // SIGINT and SIGTERM: drain the queue, analyse once more, then shut down (run()). roscpp's own
-  // handler discarded the queue: telemetry that came during a long analysis was missing.
-  core::install_stop_signals();
+  // A stop request: drain the queue, analyse once more, then shut down (run()).
+  stop_gracefully();
   process_start_ = core::process_usage();
   main_start_ = core::this_thread_usage();
 }
@@ -195,7 +195,7 @@ int AnalyzerNode::run() {
       next_analysis_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(took / max_duty_);
     }
   }
-  // Stopped by a signal: feed what is queued or still in the sockets, then analyse it all once
+  // Asked to stop: feed what is queued or still in the sockets, then analyse it all once
   // more (published and in the summary file) before roscpp shuts down.
   const auto drain_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kDrainSeconds);
   while (ros::ok() && std::chrono::steady_clock::now() < drain_end) {

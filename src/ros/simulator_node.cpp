@@ -14,6 +14,7 @@
 #include "granular_langevin/SimStatus.h"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
+#include "granular_langevin/ros/graceful_stop.hpp"
 #include "granular_langevin/ros/scene_params.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 
@@ -79,10 +80,9 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   reset_srv_ = pnh_.advertiseService("reset", &SimulatorNode::reset, this);
   updater_.setHardwareID("granular_langevin " + std::string(core::to_string(scene_.boundary.type)));
   updater_.add("simulator", this, &SimulatorNode::diagnose);
-  // SIGINT and SIGTERM end the stream: run() then publishes what was made, writes the summary
-  // and lingers before roscpp shuts down. roscpp's own handler closed the publishers first,
-  // and a cut run lost the samples still in its batch and pipe (README).
-  core::install_stop_signals();
+  // A stop request ends the stream: run() then publishes what was made, writes the summary and
+  // lingers before roscpp shuts down.
+  stop_gracefully();
 }
 
 double SimulatorNode::wall_since(Clock::time_point t0) const {
@@ -288,7 +288,7 @@ std::string SimulatorNode::summary_json() const {
   j["events_per_wall_second"] = double(stream_->events() - events_start_) / wall;
   j["real_time_factor"] = (stream_->time() - sim_start_) / wall;
   j["telemetry_messages"] = messages_.load();
-  j["interrupted"] = core::stop_requested().load();  // SIGINT or SIGTERM ended the stream
+  j["interrupted"] = core::stop_requested().load();  // a signal or rosnode kill ended the stream
   core::put_engine_usage(j, core::this_thread_usage() - usage_start_, wall);  // run() calls this
   return j.dump();
 }

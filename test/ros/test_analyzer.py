@@ -90,21 +90,29 @@ class Analyzer(unittest.TestCase):
         # Ctrl-C to the simulator alone, mid-stream: the samples it had made but not yet sent
         # (its batch, its publisher thread's pipe) still reach the analyzer, and its summary
         # counts them. With roscpp's own SIGINT handler the publishers closed first.
-        out, sim_file = os.path.join(self.tmp, "cut.json"), os.path.join(self.tmp, "cut_sim.json")
+        self.cut_simulator("sigint", lambda node, process: process.send_signal(signal.SIGINT))
+
+    def test_simulator_killed_by_rosnode_publishes_every_sample_it_made(self):
+        # `rosnode kill` (the master's XML-RPC shutdown request) ends the stream the same way,
+        # and the analyzer killed so afterwards still analyses all it got.
+        self.cut_simulator("rosnode", lambda node, process: run(["rosnode", "kill", node]))
+
+    def cut_simulator(self, name, stop):
+        out, sim_file = os.path.join(self.tmp, name + ".json"), os.path.join(self.tmp, name + "_sim.json")
         quiet = dict(stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        analyzer = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "__name:=analyzer_cut",
+        analyzer = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "__name:=analyzer_" + name,
                                      "_summary_file:=" + out], **quiet)
-        sim = subprocess.Popen(["rosrun", "granular_langevin", "simulator", "__name:=simulator_cut",
+        sim = subprocess.Popen(["rosrun", "granular_langevin", "simulator", "__name:=simulator_" + name,
                                 "_scene:=" + os.path.join(SCENES, "vibrated_1d_fig3.yaml"), "_duration:=4e6",
                                 "_wait_for_subscribers:=1", "_linger:=0.5", "_summary_file:=" + sim_file], **quiet)
         streaming = threading.Event()
         status = rospy.Subscriber("/status", SimStatus, lambda m: m.samples >= 2000000 and streaming.set())
         try:
             self.assertTrue(streaming.wait(timeout=60), "the simulator did not stream")
-            sim.send_signal(signal.SIGINT)
+            stop("/simulator_" + name, sim)
             self.assertEqual(sim.wait(timeout=30), 0)
             time.sleep(3.0)  # wall time: the analyzer's final rolling analysis (idle 1 s)
-            analyzer.send_signal(signal.SIGINT)
+            stop("/analyzer_" + name, analyzer)
             self.assertEqual(analyzer.wait(timeout=60), 0)
         finally:
             status.unregister()

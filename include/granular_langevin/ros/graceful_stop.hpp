@@ -1,0 +1,14 @@
+// The nodes hold data they must still send or analyse when told to stop, so every way of
+// stopping one only asks: SIGINT and SIGTERM (Ctrl-C, the end of a launch, kill), and the
+// master's XML-RPC shutdown request (`rosnode kill`, a new node of the same name), all set
+// core::stop_requested(); the node's loop then finishes and calls ros::shutdown() itself.
+// roscpp's own handlers closed the publishers and subscribers at once: a simulator cut
+// mid-stream lost 131-389 k samples it had made, the analyzer the tail of its queue (README).
+#pragma once
+
+namespace granular_langevin::ros_wrappers {
+
+// Once, after ros::init(..., ros::init_options::NoSigintHandler) and the first NodeHandle.
+void stop_gracefully();
+
+}  // namespace granular_langevin::ros_wrappers

@@ -20,8 +20,13 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::string* early_stop) {
   const auto wall0 = std::chrono::steady_clock::now();
   const core::ThreadUsage usage0 = core::this_thread_usage();
+  rosbag::Bag bag;  // opened before the warm-up runs: a bad path fails at once
+  try {
+    bag.open(path, rosbag::bagmode::Write);
+  } catch (const rosbag::BagException& e) {
+    throw std::invalid_argument(path + ": cannot write a bag there (" + e.what() + ")");
+  }
   core::SampleStream stream(scene);
-  rosbag::Bag bag(path, rosbag::bagmode::Write);
   const std::string root = "/";
   std::uint64_t messages = 0;
   {

@@ -4,6 +4,7 @@
 #include <CLI/CLI.hpp>
 
 #include <iostream>
+#include <stdexcept>
 
 #include "granular_langevin/core/run.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
@@ -49,8 +50,13 @@ int main(int argc, char** argv) {
     if (!bag.empty()) {
       // Ctrl-C stops the stream; the bag is closed and stays readable.
       core::install_stop_signals();
-      j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message,
-                                                     core::stop_requested(), &early_stop);
+      try {
+        j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message,
+                                                       core::stop_requested(), &early_stop);
+      } catch (const std::invalid_argument& e) {  // the bag cannot be written there
+        std::cerr << "simulate: --bag " << e.what() << "\n";
+        return 2;
+      }
     } else {
       core::RunOptions options;
       options.profile_bin = profile_bin * scene.diameter;
@@ -67,7 +73,7 @@ int main(int argc, char** argv) {
   } catch (const core::SceneError& e) {
     std::cerr << "simulate: " << e.what() << "\n";
     return 2;
-  } catch (const std::exception& e) {  // e.g. a bag path that cannot be written
+  } catch (const std::exception& e) {  // e.g. a disk that fills up while the bag is written
     std::cerr << "simulate: " << e.what() << "\n";
     return 1;
   }

@@ -169,7 +169,8 @@ TEST(SimulateCli, BadArgumentsExitTwoNamingTheOptionAndItsRange) {
            {"--profile 0", "--profile: must be a finite number > 0, got 0"},
            {"--profile abc", "--profile: 'abc' is not a number"},
            {"--seed -3", "--seed: must be a finite number >= 0, got -3"},
-           {"--profile 1 --bag /tmp/x.bag", "excludes"}}) {
+           {"--profile 1 --bag /tmp/x.bag", "excludes"},
+           {"--bag /nonexistent/x.bag", "--bag /nonexistent/x.bag: cannot write a bag there"}}) {
     const Result r = run(scene + args);
     EXPECT_EQ(r.status, 2) << args << ": " << r.out;
     EXPECT_NE(r.out.find(words), std::string::npos) << args << ": " << r.out;

@@ -17,6 +17,7 @@ namespace granular_langevin::ros_wrappers {
 // Streams the whole scene (or until `stop` turns true: the bag is closed and stays readable).
 // Returns the stream summary plus "bag" and "messages"; `early_stop`, if given, gets
 // core::early_stop_note of the stream (empty unless the engine stopped before the end).
+// Throws std::invalid_argument naming the path if no bag can be written there.
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::size_t samples_per_message, const std::atomic<bool>& stop,
                          std::string* early_stop = nullptr);

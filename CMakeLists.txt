@@ -44,6 +44,7 @@ add_library(granular_langevin_core
   src/core/huge_pages.cpp
   src/core/thread_usage.cpp
   src/core/stop_signal.cpp
+  src/core/output_file.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen
@@ -116,6 +117,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_event_tree.cpp
     test/core/test_huge_pages.cpp
     test/core/test_thread_usage.cpp
+    test/core/test_output_file.cpp
     test/core/test_simulate_cli.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)

@@ -2,12 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
-#include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 #include <ros/callback_queue.h>
 
+#include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/analysis_messages.hpp"
 #include "granular_langevin/ros/graceful_stop.hpp"
@@ -50,7 +50,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   // samples/s, and slowed the simulator on the other (README).
   max_duty_ = number_param(pnh_, "max_duty", 0.25, 0.01, 1.0);
   max_ordinates_ = static_cast<std::size_t>(number_param(pnh_, "max_ordinates", 65536, 16, 1e8));
-  pnh_.param<std::string>("summary_file", summary_file_, "");
+  summary_file_ = output_file_param(pnh_, "summary_file");
   pnh_.param<bool>("hann", options_.hann, false);  // Hann taper before the periodogram
   options_.segments = static_cast<int>(number_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
 
@@ -167,7 +167,11 @@ void AnalyzerNode::analyze() {
     nlohmann::json j = analysis::to_json(whole);
     j["bad_messages"] = bad_messages_;
     j["analyzer_usage"] = used;
-    std::ofstream(summary_file_) << j.dump() << "\n";
+    try {  // replaced whole: a reader never sees half of it
+      core::write_file_atomically(summary_file_, j.dump() + "\n");
+    } catch (const std::runtime_error& e) {  // e.g. the disk filled up: the topics still have it
+      ROS_ERROR("analyzer: %s", e.what());
+    }
   }
   analysis_cpu_ += core::this_thread_usage().cpu_seconds - cpu0;
   ++analyses_;

@@ -6,6 +6,8 @@
 #include <fstream>
 #include <sstream>
 
+#include "granular_langevin/core/output_file.hpp"
+
 namespace granular_langevin::ros_wrappers {
 
 namespace {
@@ -95,6 +97,15 @@ double number_param(const ros::NodeHandle& private_nh, const std::string& key, d
     throw core::SceneError(os.str());
   }
   return x;
+}
+
+std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key) {
+  std::string path;
+  private_nh.param<std::string>(key, path, "");
+  if (!path.empty() && !core::can_create_file(path))
+    throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + path +
+                           ": no file can be written there (its directory must exist and be writable)");
+  return path;
 }
 
 }  // namespace granular_langevin::ros_wrappers

@@ -5,13 +5,13 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include <algorithm>
-#include <fstream>
 #include <thread>
 
 #include "granular_langevin/ParticleStates1D.h"
 #include "granular_langevin/ParticleStates2D.h"
 #include "granular_langevin/PlateStatus.h"
 #include "granular_langevin/SimStatus.h"
+#include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/graceful_stop.hpp"
@@ -52,7 +52,7 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   states_period_ = 1.0 / number_param(pnh_, "states_rate", 10.0, 0.01, 1000.0);
   wait_subscribers_ = static_cast<int>(number_param(pnh_, "wait_for_subscribers", 0, 0, 1000));
   wait_timeout_ = number_param(pnh_, "wait_timeout", 30.0, 0.0, 3600.0);
-  pnh_.param<std::string>("summary_file", summary_file_, "");
+  summary_file_ = output_file_param(pnh_, "summary_file");
   linger_ = number_param(pnh_, "linger", 0.2, 0.0, 3600.0);
 
   stream_ = std::make_unique<core::SampleStream>(scene_);
@@ -173,7 +173,13 @@ int SimulatorNode::run() {
   if (const std::string note = core::early_stop_note(*stream_); !note.empty())
     ROS_WARN("simulator: %s", note.c_str());
   ROS_INFO("simulator: done: %s", summary.c_str());
-  if (!summary_file_.empty()) std::ofstream(summary_file_) << summary << "\n";
+  if (!summary_file_.empty()) {
+    try {
+      core::write_file_atomically(summary_file_, summary + "\n");
+    } catch (const std::runtime_error& e) {  // e.g. the disk filled up: the log above has it all
+      ROS_ERROR("simulator: %s", e.what());
+    }
+  }
   // Let the last messages leave and consumers drain before the publishers close. Wall time:
   // this node is the clock, so a sleep in simulated time would never end.
   ros::WallDuration(linger_).sleep();

@@ -115,7 +115,8 @@ class Cli(unittest.TestCase):
 
     def test_bad_parameters_exit_non_zero_naming_the_key(self):
         cases = [("_restitution:=1.5", "restitution"), ("_real_time_factor:=-1", "real_time_factor"),
-                 ("_N:=0", "N"), ("_scene:=/nonexistent.yaml", "scene"), ("_speed:=3", "speed")]
+                 ("_N:=0", "N"), ("_scene:=/nonexistent.yaml", "scene"), ("_speed:=3", "speed"),
+                 ("_summary_file:=/nonexistent/sim.json", "summary_file")]
         for k, (arg, key) in enumerate(cases):
             r = subprocess.run(["rosrun", "granular_langevin", "simulator", "__name:=bad%d" % k,
                                 "_scene:=" + scene("vibrated_1d_fig3.yaml"), arg],
@@ -124,7 +125,8 @@ class Cli(unittest.TestCase):
             self.assertIn(key, r.stdout, arg)
             self.assertIn("FATAL", r.stdout, arg)
         for k, (arg, key) in enumerate([("_bands:=8:2", "bands"), ("_window:=-5", "window"),
-                                        ("_segments:=0", "segments"), ("_max_duty:=0", "max_duty")]):
+                                        ("_segments:=0", "segments"), ("_max_duty:=0", "max_duty"),
+                                        ("_summary_file:=/nonexistent/a.json", "summary_file")]):
             r = subprocess.run(["rosrun", "granular_langevin", "analyzer", "__name:=bad_analyzer%d" % k, arg],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
             self.assertEqual(r.returncode, 2, arg)

@@ -21,4 +21,8 @@ core::Scene load_scene_from_params(const ros::NodeHandle& private_nh,
 double number_param(const ros::NodeHandle& private_nh, const std::string& key, double fallback,
                     double lo, double hi);
 
+// A node parameter naming a file the node will write ("" if unset: none); throws
+// core::SceneError naming it unless its directory exists and is writable.
+std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key);
+
 }  // namespace granular_langevin::ros_wrappers

@@ -3,8 +3,10 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <stdexcept>
+#include <system_error>
 
 namespace granular_langevin::core {
 
@@ -34,7 +36,8 @@ void write_file_atomically(const std::string& path, const std::string& text) {
 }
 
 bool can_create_file(const std::string& path) {
-  if (path.empty() || path.back() == '/') return false;
+  std::error_code error;
+  if (path.empty() || path.back() == '/' || std::filesystem::is_directory(path, error)) return false;
   return ::access(directory_of(path).c_str(), W_OK | X_OK) == 0;
 }
 

@@ -23,8 +23,8 @@ constexpr double kMaxReservedSamples = double(1 << 25);  // 268 MB of capacity p
 // Longest wait for a message before the loop looks at its clocks (the duty budget's end, the
 // idle timeout) [wall s]: bounds how late an analysis that is due without new data runs.
 constexpr double kWaitSeconds = 0.02;
-// On SIGINT the queued telemetry is fed before the final analysis, for at most this long, and
-// until nothing came for kWaitSeconds [wall s].
+// Asked to stop, the node feeds the queued telemetry to the final analysis for at most this
+// long, and until nothing came for kWaitSeconds [wall s].
 constexpr double kDrainSeconds = 2.0;
 }
 

@@ -50,6 +50,9 @@ TEST(OutputFile, BadPathsAreRefusedAndNamed) {
   EXPECT_FALSE(core::can_create_file("/nonexistent/x.json"));
   EXPECT_FALSE(core::can_create_file(""));
   EXPECT_FALSE(core::can_create_file(::testing::TempDir()));  // a directory, not a file name
+  const std::string dir = ::testing::TempDir() + "a_directory";
+  std::filesystem::create_directories(dir);
+  EXPECT_FALSE(core::can_create_file(dir));  // the same without the trailing slash
   try {
     core::write_file_atomically("/nonexistent/x.json", "{}");
     FAIL() << "no error";

@@ -121,6 +121,7 @@ class Analyzer(unittest.TestCase):
                     p.kill()
         streamed, analysed = json.load(open(sim_file)), json.load(open(out))
         self.assertLess(streamed["samples"], 9000000)  # it was cut: the whole run is ~1.02e7
+        self.assertTrue(streamed["interrupted"])
         self.assertEqual(analysed["gaps"], 0)
         self.assertEqual(analysed["samples"], streamed["samples"] // 8 * 8)  # whole plate periods
 

@@ -1,14 +1,16 @@
 <!-- Replay a recorded bag with its simulated clock into the analyzer.
-     roslaunch granular_langevin replay.launch bag:=RUN.bag [rate:=1000] [analysis_file:=OUT.json] -->
+     roslaunch granular_langevin replay.launch bag:=RUN.bag [rate:=1000] [analysis_file:=OUT.json] [max_samples:=N] -->
 <launch>
   <arg name="bag"/>
   <arg name="rate" default="1000"/>  <!-- simulated time units per wall second / bag rate -->
   <arg name="analysis_file" default=""/>
   <arg name="exit_when_done" default="true"/>
+  <arg name="max_samples" default="0"/>  <!-- analyzer's record cap [samples]; 0 = a quarter of the memory -->
   <param name="/use_sim_time" value="true"/>
   <node pkg="rosbag" type="play" name="play" output="screen" required="$(arg exit_when_done)"
         args="--clock --delay 2 --rate $(arg rate) $(arg bag)"/>  <!-- delay: subscribers first -->
-  <node pkg="granular_langevin" type="analyzer" name="analyzer" output="screen">
-    <param name="summary_file" value="$(arg analysis_file)"/>
-  </node>
+  <include file="$(find granular_langevin)/launch/analyzer.launch">
+    <arg name="analysis_file" value="$(arg analysis_file)"/>
+    <arg name="max_samples" value="$(arg max_samples)"/>
+  </include>
 </launch>

@@ -14,6 +14,7 @@
   <arg name="analysis_file" default=""/>     <!-- the analyzer's latest result as JSON -->
   <arg name="linger" default="2.0"/>          <!-- wall s the simulator stays after its last sample -->
   <arg name="max_duty" default=""/>           <!-- analyzer's CPU share for rolling analyses; "" = its default -->
+  <arg name="max_samples" default="0"/>       <!-- analyzer's record cap [samples]; 0 = a quarter of the memory -->
 
   <!-- Simulated time everywhere, set before any node starts; the simulator publishes /clock. -->
   <param name="/use_sim_time" value="true"/>
@@ -32,10 +33,11 @@
            value="$(eval int(str(arg('record')).lower() == 'true') + int(str(arg('analyzer')).lower() == 'true'))"/>
   </node>
 
-  <node if="$(arg analyzer)" pkg="granular_langevin" type="analyzer" name="analyzer" output="screen">
-    <param name="summary_file" value="$(arg analysis_file)"/>
-    <param name="max_duty" value="$(arg max_duty)" type="double" unless="$(eval arg('max_duty') == '')"/>
-  </node>
+  <include if="$(arg analyzer)" file="$(find granular_langevin)/launch/analyzer.launch">
+    <arg name="analysis_file" value="$(arg analysis_file)"/>
+    <arg name="max_duty" value="$(arg max_duty)"/>
+    <arg name="max_samples" value="$(arg max_samples)"/>
+  </include>
 
   <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="screen"
         args="-O $(arg bag) /scene /telemetry/com /telemetry/horizontal /telemetry/plate /status /status/plate"/>

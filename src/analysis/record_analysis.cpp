@@ -1,6 +1,8 @@
 #include "granular_langevin/analysis/record_analysis.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <functional>
 #include <limits>
 #include <vector>
@@ -181,10 +183,7 @@ bool SampleRecord::append_side(std::uint64_t first, std::vector<double>* const* 
       lost_ += first - expected;
       return false;
     }
-    const std::size_t drop = static_cast<std::size_t>(first - first_);
-    for (auto* v : {&Z, &V_z, &E_K}) v->erase(v->begin(), v->begin() + drop);
-    first_ = first;
-    t_first_ += double(drop) * dt_;
+    drop_front(static_cast<std::size_t>(first - first_));
   }
   for (int c = 0; c < channels; ++c) dst[c]->insert(dst[c]->end(), src[c]->begin() + skip, src[c]->end());
   return true;
@@ -201,6 +200,24 @@ bool SampleRecord::append_horizontal(std::uint64_t first, const std::vector<doub
   std::vector<double>* dst[1] = {&E_K_x};
   const std::vector<double>* src[1] = {&ekx};
   return append_side(first, dst, src, 1);
+}
+
+void SampleRecord::drop_front(std::size_t samples) {
+  // A channel with fewer (a side channel still behind) is emptied: its next batch overlaps
+  // what went and is skipped up to first_ (append_side).
+  for (auto* v : {&Z, &V_z, &E_K, &E_K_x, &phase, &work})
+    v->erase(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(std::min(samples, v->size())));
+  first_ += samples;
+  t_first_ += double(samples) * dt_;
+}
+
+std::size_t SampleRecord::keep_at_most(std::size_t max_samples) {
+  const std::size_t n = size();
+  if (n <= max_samples) return 0;
+  // Down to half at once: each sample is moved about once however long the stream runs.
+  const std::size_t drop = n - max_samples / 2;
+  drop_front(drop);
+  return drop;
 }
 
 std::size_t SampleRecord::size() const {

@@ -6,6 +6,7 @@
 #include <stdexcept>
 
 #include <ros/callback_queue.h>
+#include <unistd.h>
 
 #include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
@@ -20,6 +21,15 @@ namespace {
 // Deep enough for ~1e7 samples in flight while an analysis runs: nothing is dropped.
 constexpr uint32_t kTelemetryQueue = 20000;
 constexpr double kMaxReservedSamples = double(1 << 25);  // 268 MB of capacity per channel
+// Peak memory per record sample, analyses included: analyze_bag held 406 MB for the 5.09e6
+// samples of a Fig. 3 bag (1D plate: five channels). The default max_samples keeps the record
+// to a quarter of the machine's memory: a 1e9-sample stream no longer runs the node out of it.
+constexpr double kBytesPerSample = 80.0;
+constexpr double kMinSamplesCap = 1024.0;  // a smaller record holds too few periods to fit
+double default_max_samples() {
+  const double memory = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));  // [bytes]
+  return std::max(1e6, std::floor(0.25 * memory / kBytesPerSample));
+}
 // Longest wait for a message before the loop looks at its clocks (the duty budget's end, the
 // idle timeout) [wall s]: bounds how late an analysis that is due without new data runs.
 constexpr double kWaitSeconds = 0.02;
@@ -50,6 +60,11 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   // samples/s, and slowed the simulator on the other (README).
   max_duty_ = number_param(pnh_, "max_duty", 0.25, 0.01, 1.0);
   max_ordinates_ = static_cast<std::size_t>(number_param(pnh_, "max_ordinates", 65536, 16, 1e8));
+  const double cap = number_param(pnh_, "max_samples", 0.0, 0.0, 1e12);  // 0: from the memory
+  if (cap > 0.0 && cap < kMinSamplesCap)
+    throw core::SceneError(pnh_.getNamespace() + "/max_samples = " + std::to_string(cap) +
+                           ": must be 0 (a quarter of the memory) or at least " + std::to_string(int(kMinSamplesCap)));
+  max_samples_ = static_cast<std::size_t>(cap > 0.0 ? cap : default_max_samples());
   summary_file_ = output_file_param(pnh_, "summary_file");
   pnh_.param<bool>("hann", options_.hann, false);  // Hann taper before the periodogram
   options_.segments = static_cast<int>(number_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
@@ -75,6 +90,13 @@ template <class Msg>
 void AnalyzerNode::guarded(const Msg& msg) {
   try {
     feed(record_, msg);
+    if (const std::size_t dropped = record_.keep_at_most(max_samples_)) {
+      if (dropped_samples_ == 0)
+        ROS_WARN("analyzer: the record reached max_samples = %zu (memory): from now on the whole-record "
+                 "fit covers the newest %zu or more samples; analyze_bag --window gives the same offline",
+                 max_samples_, max_samples_ / 2);
+      dropped_samples_ += dropped;
+    }
     last_data_ = std::chrono::steady_clock::now();
     if (!have_data_) first_data_ = last_data_, have_data_ = true;
   } catch (const std::invalid_argument& e) {
@@ -97,7 +119,8 @@ void AnalyzerNode::on_scene(const SceneInfo& msg) {
       // the analyzer's core than the analyses did (README). Capped (the capacity is virtual
       // until written; a longer stream grows on from there).
       const double expected = std::floor(scene.duration / msg.sample_interval) + 1.0;
-      record_.reserve(static_cast<std::size_t>(std::clamp(expected, 0.0, kMaxReservedSamples)));
+      record_.reserve(static_cast<std::size_t>(
+          std::clamp(expected, 0.0, std::min(kMaxReservedSamples, double(max_samples_)))));
       // Only the channels the scene has: no plate fit in a thermal-wall scene.
       if (scene.boundary.type == core::BoundaryType::VibratingPlate)
         plate_fit_pub_ = pnh_.advertise<PlateFit>("fit/plate", 10);
@@ -128,6 +151,7 @@ void AnalyzerNode::analyze() {
   const nlohmann::json used = usage();  // before this analysis: the last one's is the stream's
   const double cpu0 = core::this_thread_usage().cpu_seconds;
   analysed_ = record_.size();
+  analysed_end_ = record_end();
   const ros::Time stamp(record_.t_first() + double(std::max<std::size_t>(analysed_, 1) - 1) * record_.dt());
   const analysis::RecordAnalysis whole = analysis::analyze_record(record_, options_);
   if (!whole.ok) ROS_WARN_THROTTLE(10.0, "analyzer: %s", whole.message.c_str());
@@ -166,6 +190,9 @@ void AnalyzerNode::analyze() {
   if (!summary_file_.empty()) {
     nlohmann::json j = analysis::to_json(whole);
     j["bad_messages"] = bad_messages_;
+    j["max_samples"] = max_samples_;
+    j["dropped_samples"] = dropped_samples_;      // oldest samples gone past max_samples
+    j["record_samples"] = record_.size();         // analyze_bag --window this many: the same fit
     j["analyzer_usage"] = used;
     try {  // replaced whole: a reader never sees half of it
       core::write_file_atomically(summary_file_, j.dump() + "\n");
@@ -183,15 +210,19 @@ int AnalyzerNode::run() {
     // Wait for telemetry rather than poll every 2 ms: a third fewer context switches over a
     // streamed run (README), and no wake-ups at all while nothing arrives.
     queue.callAvailable(ros::WallDuration(kWaitSeconds));
+    // Stream indices, not sizes: under the memory cap a record that took a batch and dropped
+    // its older half can be as long as it was at the last analysis.
     const std::size_t n = record_.size();
-    const bool fresh = n > analysed_ || n < analysed_;  // new data, or a restarted record
+    const std::uint64_t end = record_end();
+    const bool fresh = end != analysed_end_;      // new data, or a restarted stream
+    const bool restarted = end < analysed_end_;  // a reset stream starts over at index 0
     const double idle = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_data_).count();
     // Re-analyse every update_every samples, but at most every quarter of the record (the cost
     // of one analysis grows with it) and within the duty budget, and whatever is there once the
     // data stop.
     const std::size_t step = std::max(update_every_, analysed_ / 4);
     const auto now = std::chrono::steady_clock::now();
-    const bool due = (n >= analysed_ + step && now >= next_analysis_) || n < analysed_ || idle > idle_seconds_;
+    const bool due = (end >= analysed_end_ + step && now >= next_analysis_) || restarted || idle > idle_seconds_;
     if (have_scene_ && fresh && n >= 64 && due) {
       analyze();
       // An analysis that took D wall seconds is followed by D (1 / max_duty - 1) without one.
@@ -203,11 +234,11 @@ int AnalyzerNode::run() {
   // more (published and in the summary file) before roscpp shuts down.
   const auto drain_end = std::chrono::steady_clock::now() + std::chrono::duration<double>(kDrainSeconds);
   while (ros::ok() && std::chrono::steady_clock::now() < drain_end) {
-    const std::size_t before = record_.size();
+    const std::uint64_t before = record_end();
     queue.callAvailable(ros::WallDuration(kWaitSeconds));
-    if (queue.isEmpty() && record_.size() == before) break;
+    if (queue.isEmpty() && record_end() == before) break;
   }
-  if (have_scene_ && record_.size() != analysed_ && record_.size() >= 64) analyze();
+  if (have_scene_ && record_end() != analysed_end_ && record_.size() >= 64) analyze();
   ros::shutdown();
   return 0;
 }

@@ -183,6 +183,42 @@ TEST(SampleRecord, SideChannelsAlignWhicheverArrivesFirst) {
   EXPECT_EQ(late.size(), 5u);
 }
 
+// An endless stream under the memory cap: the record never holds more than the cap, keeps the
+// newest samples contiguous and in step across channels (whichever batch came first), and knows
+// where it starts in the stream and in time.
+TEST(SampleRecord, MemoryCapKeepsTheNewestSamplesAligned) {
+  an::SampleRecord r;
+  r.set_scene(core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: vibrating_plate, Gamma: 2, omega: 1}\n"));
+  const std::size_t batch = 37, cap = 1000;
+  const double dt = 0.25;
+  std::size_t dropped = 0, largest = 0;
+  for (std::uint64_t first = 0; first < 20000; first += batch) {
+    std::vector<double> index(batch), twice(batch);
+    for (std::size_t k = 0; k < batch; ++k) index[k] = double(first + k), twice[k] = 2.0 * double(first + k);
+    const bool plate_first = (first / batch) % 3 == 0;  // the side channel sometimes leads
+    if (plate_first) EXPECT_TRUE(r.append_plate(first, twice, index));
+    EXPECT_TRUE(r.append_com(first, double(first) * dt, dt, index, index, index));
+    dropped += r.keep_at_most(cap);
+    if (!plate_first) EXPECT_TRUE(r.append_plate(first, twice, index));
+    dropped += r.keep_at_most(cap);
+    largest = std::max(largest, r.size());
+  }
+  EXPECT_LE(largest, cap);
+  EXPECT_GT(dropped, 0u);
+  EXPECT_EQ(r.gaps(), 0u);
+  const std::uint64_t end = 20000 / batch * batch + (20000 % batch ? batch : 0);
+  EXPECT_EQ(r.first_index() + r.size(), end);
+  EXPECT_EQ(r.first_index(), dropped);
+  EXPECT_GE(r.size(), cap / 2);
+  EXPECT_DOUBLE_EQ(r.t_first(), double(r.first_index()) * dt);
+  for (std::size_t k = 0; k < r.size(); ++k) {  // sample k is stream index first_index() + k
+    ASSERT_EQ(r.Z[k], double(r.first_index() + k)) << k;
+    ASSERT_EQ(r.phase[k], 2.0 * r.Z[k]) << k;
+    ASSERT_EQ(r.work[k], r.Z[k]) << k;
+  }
+}
+
 TEST(AnalysisOptions, BandsParseOrNameTheBadText) {
   EXPECT_EQ(an::parse_band("0.2:8"), (std::pair<double, double>{0.2, 8.0}));
   for (const char* bad : {"8:0.2", "x:1", "1", "-1:2", "1:inf"}) {

@@ -40,9 +40,9 @@ class Analyzer(unittest.TestCase):
         assert r.returncode == 0, r.stderr
         cls.offline = json.loads(r.stdout)
 
-    def assert_same(self, result):
+    def assert_same(self, result, reference=None):  # default: analyze_bag on the class's bag
         for k in KEYS:
-            a, b = result[k], self.offline[k]
+            a, b = result[k], (reference or self.offline)[k]
             self.assertTrue(a == b or abs(a - b) <= 1e-12 * max(abs(a), abs(b)), "%s: %r vs %r" % (k, a, b))
 
     def test_offline_result_has_the_contract_keys(self):
@@ -124,6 +124,24 @@ class Analyzer(unittest.TestCase):
         self.assertTrue(streamed["interrupted"])
         self.assertEqual(analysed["gaps"], 0)
         self.assertEqual(analysed["samples"], streamed["samples"] // 8 * 8)  # whole plate periods
+
+    def test_memory_cap_keeps_the_newest_samples_and_analyze_bag_window_agrees(self):
+        # A record capped at 1e5 samples (a stream of 2.5e5): the live fit covers the newest
+        # record_samples, and analyze_bag --window on the recorded bag gives the same numbers.
+        out, sim, bag = (os.path.join(self.tmp, "cap" + x) for x in (".json", "_sim.json", ".bag"))
+        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e5", "record:=true",
+                 "bag:=" + bag, "max_samples:=100000", "analysis_file:=" + out, "summary_file:=" + sim])
+        self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
+        live, streamed = json.load(open(out)), json.load(open(sim))
+        self.assertEqual(live["gaps"], 0)
+        self.assertEqual(live["max_samples"], 100000)
+        self.assertGreater(live["dropped_samples"], 0)
+        self.assertGreaterEqual(live["record_samples"], 50000)
+        self.assertLessEqual(live["record_samples"], 100000)
+        self.assertEqual(live["dropped_samples"] + live["record_samples"], streamed["samples"])
+        r = run(["rosrun", "granular_langevin", "analyze_bag", bag, "--window", str(live["record_samples"]), "--json"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assert_same(live, json.loads(r.stdout))
 
     def test_replayed_bag_through_the_analyzer_equals_analyze_bag(self):
         out = os.path.join(self.tmp, "replay.json")

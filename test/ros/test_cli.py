@@ -126,7 +126,8 @@ class Cli(unittest.TestCase):
             self.assertIn("FATAL", r.stdout, arg)
         for k, (arg, key) in enumerate([("_bands:=8:2", "bands"), ("_window:=-5", "window"),
                                         ("_segments:=0", "segments"), ("_max_duty:=0", "max_duty"),
-                                        ("_summary_file:=/nonexistent/a.json", "summary_file")]):
+                                        ("_summary_file:=/nonexistent/a.json", "summary_file"),
+                                        ("_max_samples:=100", "max_samples")]):
             r = subprocess.run(["rosrun", "granular_langevin", "analyzer", "__name:=bad_analyzer%d" % k, arg],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
             self.assertEqual(r.returncode, 2, arg)

@@ -38,6 +38,10 @@ class SampleRecord {
   bool append_horizontal(std::uint64_t first, const std::vector<double>& E_K_x);
   void clear();
   void reserve(std::size_t samples);  // capacity for every channel the scene has
+  // Memory cap for endless streams: past `max_samples` (every channel), the older half goes and
+  // the record holds the newest max_samples / 2 on (contiguous; first_index() moves on).
+  // Returns the samples dropped now.
+  std::size_t keep_at_most(std::size_t max_samples);
 
   std::size_t size() const;  // samples present in every channel the scene has
   double dt() const { return dt_; }
@@ -52,6 +56,7 @@ class SampleRecord {
 
  private:
   bool check(std::uint64_t first, std::size_t have);
+  void drop_front(std::size_t samples);  // from every channel that has them
   // Append a side channel's batch at its place in the record (see append_plate).
   bool append_side(std::uint64_t first, std::vector<double>* const* dst,
                    const std::vector<double>* const* src, int channels);

@@ -41,6 +41,7 @@ class AnalyzerNode {
   double idle_seconds_;           // analyse what is there after this long without data [wall s]
   double max_duty_;               // largest share of wall time spent in rolling analyses
   std::size_t max_ordinates_;     // raw spectrum arrays are block-averaged beyond this
+  std::size_t max_samples_;       // memory cap of the record [samples]
   std::string summary_file_;
 
   ros::Subscriber scene_sub_, com_sub_, plate_sub_, horizontal_sub_;
@@ -50,7 +51,10 @@ class AnalyzerNode {
   analysis::SampleRecord record_;
   bool have_scene_ = false;
   std::size_t analysed_ = 0;      // record size at the last analysis
+  std::uint64_t analysed_end_ = 0;  // stream index just past the record then
+  std::uint64_t record_end() const { return record_.first_index() + record_.size(); }
   std::uint64_t bad_messages_ = 0;
+  std::uint64_t dropped_samples_ = 0;  // the record's oldest, gone past max_samples_
   std::chrono::steady_clock::time_point first_data_, last_data_;
   bool have_data_ = false;
   // Where the node's CPU goes (summary file, README issue 4): the main thread's in analyses and

@@ -39,6 +39,9 @@ constexpr double kDrainSeconds = 2.0;
 }
 
 AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), pnh_(private_nh) {
+  // A stop request: drain the queue, analyse once more, then shut down (run()). First, before
+  // any topic has a connection.
+  stop_gracefully();
   std::string bands;
   if (pnh_.getParam("bands", bands)) {
     options_.bands.clear();
@@ -78,8 +81,6 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum/window", 2);
   last_data_ = std::chrono::steady_clock::now();
-  // A stop request: drain the queue, analyse once more, then shut down (run()).
-  stop_gracefully();
   process_start_ = core::process_usage();
   main_start_ = core::this_thread_usage();
 }

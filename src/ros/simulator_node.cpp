@@ -44,6 +44,9 @@ const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_messag
 SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     : nh_(nh), pnh_(private_nh), scene_(load_scene_from_params(private_nh, kNodeKeys)),
       updater_(nh, private_nh) {
+  // A stop request ends the stream: run() then publishes what was made, writes the summary and
+  // lingers before roscpp shuts down. First, before any topic has a connection.
+  stop_gracefully();
   real_time_factor_ = number_param(pnh_, "real_time_factor", 0.0, 0.0, 1e12);
   samples_per_message_ = static_cast<std::size_t>(
       number_param(pnh_, "samples_per_message", double(kDefaultSamplesPerMessage), 1, 1e6));
@@ -80,9 +83,6 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   reset_srv_ = pnh_.advertiseService("reset", &SimulatorNode::reset, this);
   updater_.setHardwareID("granular_langevin " + std::string(core::to_string(scene_.boundary.type)));
   updater_.add("simulator", this, &SimulatorNode::diagnose);
-  // A stop request ends the stream: run() then publishes what was made, writes the summary and
-  // lingers before roscpp shuts down.
-  stop_gracefully();
 }
 
 double SimulatorNode::wall_since(Clock::time_point t0) const {

@@ -8,7 +8,10 @@
 
 namespace granular_langevin::ros_wrappers {
 
-// Once, after ros::init(..., ros::init_options::NoSigintHandler) and the first NodeHandle.
+// Once, after ros::init(..., ros::init_options::NoSigintHandler) and the first NodeHandle, and
+// before advertising or subscribing: replacing the XML-RPC handler while a subscriber was
+// connecting stalled the simulator's /status for seconds (2 of 5 runs of slow_scene.test;
+// 0 of 12 with the handler replaced first).
 void stop_gracefully();
 
 }  // namespace granular_langevin::ros_wrappers

@@ -19,7 +19,10 @@
   <!-- Simulated time everywhere, set before any node starts; the simulator publishes /clock. -->
   <param name="/use_sim_time" value="true"/>
 
-  <node pkg="granular_langevin" type="simulator" name="simulator" output="screen" required="true">
+  <!-- clear_params: an earlier launch on the same master leaves its parameters there (a
+       duration:=5 would otherwise still hold for the next launch that does not set it). -->
+  <node pkg="granular_langevin" type="simulator" name="simulator" output="screen" required="true"
+        clear_params="true">
     <param name="scene" value="$(arg scene)"/>
     <param name="duration" value="$(arg duration)" type="double" unless="$(eval arg('duration') == '')"/>
     <param name="seed" value="$(arg seed)" type="int" unless="$(eval arg('seed') == '')"/>

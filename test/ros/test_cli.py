@@ -113,6 +113,18 @@ class Cli(unittest.TestCase):
             self.assertEqual(params["/analyzer/max_duty"], 0.5, launch)
             self.assertTrue(params["/use_sim_time"], launch)
 
+    def test_a_launch_does_not_inherit_the_last_launchs_parameters(self):
+        # roslaunch leaves node parameters on the master; the nodes clear their own first
+        # (clear_params), so a seed or a record cap set once does not hold for the next launch.
+        for extra in (["seed:=7", "max_samples:=100000"], []):
+            r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=5",
+                                "linger:=0"] + extra,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=120, text=True)
+            self.assertEqual(r.returncode, 0, r.stdout[-2000:])
+        self.assertFalse(rospy.has_param("/simulator/seed"))
+        self.assertEqual(rospy.get_param("/analyzer/max_samples"), 0)
+        self.assertEqual(rospy.get_param("/simulator/duration"), 5.0)
+
     def test_bad_parameters_exit_non_zero_naming_the_key(self):
         cases = [("_restitution:=1.5", "restitution"), ("_real_time_factor:=-1", "real_time_factor"),
                  ("_N:=0", "N"), ("_scene:=/nonexistent.yaml", "scene"), ("_speed:=3", "speed"),

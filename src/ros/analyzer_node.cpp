@@ -8,7 +8,6 @@
 #include <ros/callback_queue.h>
 #include <unistd.h>
 
-#include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/analysis_messages.hpp"
 #include "granular_langevin/ros/graceful_stop.hpp"
@@ -195,11 +194,7 @@ void AnalyzerNode::analyze() {
     j["dropped_samples"] = dropped_samples_;      // oldest samples gone past max_samples
     j["record_samples"] = record_.size();         // analyze_bag --window this many: the same fit
     j["analyzer_usage"] = used;
-    try {  // replaced whole: a reader never sees half of it
-      core::write_file_atomically(summary_file_, j.dump() + "\n");
-    } catch (const std::runtime_error& e) {  // e.g. the disk filled up: the topics still have it
-      ROS_ERROR("analyzer: %s", e.what());
-    }
+    write_output_file(summary_file_, j.dump() + "\n");  // replaced whole: never read half-written
   }
   analysis_cpu_ += core::this_thread_usage().cpu_seconds - cpu0;
   ++analyses_;

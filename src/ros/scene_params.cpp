@@ -1,10 +1,12 @@
 #include "granular_langevin/ros/scene_params.hpp"
 
+#include <ros/console.h>
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <fstream>
 #include <sstream>
+#include <stdexcept>
 
 #include "granular_langevin/core/output_file.hpp"
 
@@ -106,6 +108,15 @@ std::string output_file_param(const ros::NodeHandle& private_nh, const std::stri
     throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + path +
                            ": no file can be written there (its directory must exist and be writable)");
   return path;
+}
+
+void write_output_file(const std::string& path, const std::string& text) {
+  if (path.empty()) return;
+  try {
+    core::write_file_atomically(path, text);
+  } catch (const std::runtime_error& e) {
+    ROS_ERROR("%s", e.what());
+  }
 }
 
 }  // namespace granular_langevin::ros_wrappers

@@ -11,7 +11,6 @@
 #include "granular_langevin/ParticleStates2D.h"
 #include "granular_langevin/PlateStatus.h"
 #include "granular_langevin/SimStatus.h"
-#include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/graceful_stop.hpp"
@@ -173,13 +172,7 @@ int SimulatorNode::run() {
   if (const std::string note = core::early_stop_note(*stream_); !note.empty())
     ROS_WARN("simulator: %s", note.c_str());
   ROS_INFO("simulator: done: %s", summary.c_str());
-  if (!summary_file_.empty()) {
-    try {
-      core::write_file_atomically(summary_file_, summary + "\n");
-    } catch (const std::runtime_error& e) {  // e.g. the disk filled up: the log above has it all
-      ROS_ERROR("simulator: %s", e.what());
-    }
-  }
+  write_output_file(summary_file_, summary + "\n");
   // Let the last messages leave and consumers drain before the publishers close. Wall time:
   // this node is the clock, so a sleep in simulated time would never end.
   ros::WallDuration(linger_).sleep();

@@ -25,4 +25,8 @@ double number_param(const ros::NodeHandle& private_nh, const std::string& key, d
 // core::SceneError naming it unless its directory exists and is writable.
 std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key);
 
+// Replaces the file at `path` whole with `text` (nothing if `path` is empty); a failure (a full
+// disk) is logged, not thrown: the node runs on, and its topics and log still have the result.
+void write_output_file(const std::string& path, const std::string& text);
+
 }  // namespace granular_langevin::ros_wrappers

@@ -1,4 +1,4 @@
-<!-- Simulator + analyzer (+ recorder, RViz) for one scene; included by vibrated_1d.launch and
+<!-- Simulator (+ its bag) + analyzer (+ RViz) for one scene; included by vibrated_1d.launch and
      thermal_2d.launch, which only choose the default scene. -->
 <launch>
   <arg name="scene"/>
@@ -31,9 +31,12 @@
            unless="$(eval arg('samples_per_message') == '')"/>
     <param name="summary_file" value="$(arg summary_file)"/>
     <param name="linger" value="$(arg linger)" type="double"/>
-    <!-- Stream only once the recorder and the analyzer listen: they get every sample. -->
-    <param name="wait_for_subscribers" type="int"
-           value="$(eval int(str(arg('record')).lower() == 'true') + int(str(arg('analyzer')).lower() == 'true'))"/>
+    <!-- The simulator writes the bag itself: it then holds every sample made, also after a
+         Ctrl-C, which roslaunch sends to every node at once (a rosbag record beside it closed
+         its bag before the last batches arrived). -->
+    <param name="bag" value="$(arg bag)" if="$(arg record)"/>
+    <!-- Stream only once the analyzer listens: it gets every sample. -->
+    <param name="wait_for_subscribers" type="int" value="$(eval int(str(arg('analyzer')).lower() == 'true'))"/>
   </node>
 
   <include if="$(arg analyzer)" file="$(find granular_langevin)/launch/analyzer.launch">
@@ -41,9 +44,6 @@
     <arg name="max_duty" value="$(arg max_duty)"/>
     <arg name="max_samples" value="$(arg max_samples)"/>
   </include>
-
-  <node if="$(arg record)" pkg="rosbag" type="record" name="record" output="screen"
-        args="-O $(arg bag) /scene /telemetry/com /telemetry/horizontal /telemetry/plate /status /status/plate"/>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find granular_langevin)/config/rviz/granular.rviz"/>

@@ -15,36 +15,90 @@
 
 namespace granular_langevin::ros_wrappers {
 
+TelemetryBag::Topics TelemetryBag::at_root() {
+  const std::string root = "/";
+  return Topics{root + kSceneTopic, root + kComTopic, root + kHorizontalTopic,
+                root + kPlateTopic, root + kStatusTopic, root + kPlateStatusTopic};
+}
+
+TelemetryBag::TelemetryBag(const std::string& path, Topics topics)
+    : bag_(std::make_unique<rosbag::Bag>()), topics_(std::move(topics)) {
+  try {
+    bag_->open(path, rosbag::bagmode::Write);
+  } catch (const rosbag::BagException& e) {
+    (void)bag_.release();  // a half-opened bag: let go (see the member's comment)
+    throw std::invalid_argument(path + ": cannot write a bag there (" + e.what() + ")");
+  }
+}
+
+rosbag::Bag& TelemetryBag::open_bag() {
+  if (!bag_) throw rosbag::BagException("the bag is closed");
+  return *bag_;
+}
+
+void TelemetryBag::write(const SceneInfo& scene) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  open_bag().write(topics_.scene, scene.header.stamp, scene);
+}
+
+void TelemetryBag::write(const TelemetryBatch& b) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  const ros::Time t = b.com.header.stamp;
+  open_bag().write(topics_.com, t, b.com);
+  if (b.horizontal) open_bag().write(topics_.horizontal, t, *b.horizontal);
+  if (b.plate) open_bag().write(topics_.plate, t, *b.plate);
+  ++telemetry_messages_;
+}
+
+void TelemetryBag::write(const SimStatus& status, const PlateStatus* plate) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  open_bag().write(topics_.status, status.header.stamp, status);
+  if (plate) open_bag().write(topics_.plate_status, plate->header.stamp, *plate);
+}
+
+void TelemetryBag::close_locked() {
+  if (!bag_) return;
+  try {
+    bag_->close();
+  } catch (...) {
+    (void)bag_.release();  // let go, deliberately not destroyed (see the member's comment)
+    throw;
+  }
+  bag_.reset();
+}
+
+void TelemetryBag::close() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  close_locked();
+}
+
+TelemetryBag::~TelemetryBag() {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  try {
+    close_locked();
+  } catch (const rosbag::BagException&) {
+    // Already reported by the write that failed; the bag keeps what was written.
+  }
+}
+
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::size_t samples_per_message, const std::atomic<bool>& stop,
                          std::string* early_stop) {
   const auto wall0 = std::chrono::steady_clock::now();
   const core::ThreadUsage usage0 = core::this_thread_usage();
-  rosbag::Bag bag;  // opened before the warm-up runs: a bad path fails at once
-  try {
-    bag.open(path, rosbag::bagmode::Write);
-  } catch (const rosbag::BagException& e) {
-    throw std::invalid_argument(path + ": cannot write a bag there (" + e.what() + ")");
-  }
+  TelemetryBag bag(path, TelemetryBag::at_root());  // opened before the warm-up: a bad path fails at once
   core::SampleStream stream(scene);
-  const std::string root = "/";
-  std::uint64_t messages = 0;
   {
     SceneInfo info = scene_message(scene, stream.interval());
     info.header.stamp = ros::Time(stream.time());
-    bag.write(root + kSceneTopic, info.header.stamp, info);
+    bag.write(info);
   }
   {
     // Messages are serialised and written on the pipe's thread while the engine runs on.
     const double interval = stream.interval();
     const core::SampleChannels channels = stream.channels();
     core::BatchPipe pipe([&](const std::vector<core::Sample>& samples, std::uint64_t first) {
-      const TelemetryBatch b = to_messages(samples, first, interval, channels);
-      const ros::Time t = b.com.header.stamp;
-      bag.write(root + kComTopic, t, b.com);
-      if (b.horizontal) bag.write(root + kHorizontalTopic, t, *b.horizontal);
-      if (b.plate) bag.write(root + kPlateTopic, t, *b.plate);
-      ++messages;
+      bag.write(to_messages(samples, first, interval, channels));
     });
     std::vector<core::Sample> batch;
     while (!stream.done() && !stop.load()) {
@@ -59,7 +113,7 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
   nlohmann::json j = core::stream_summary(stream, wall);
   core::put_engine_usage(j, core::this_thread_usage() - usage0, wall);
   j["bag"] = path;
-  j["messages"] = messages;
+  j["messages"] = bag.telemetry_messages();
   j["interrupted"] = stop.load();
   if (early_stop) *early_stop = core::early_stop_note(stream);
   return j;

@@ -37,7 +37,7 @@ constexpr std::size_t kProduceChunk = 4096;
 constexpr double kLoopSlice = 0.01;        // [wall s]; paced runs simulate rtf x this per loop
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
-                                         "summary_file", "diagnostic_period", "linger"};
+                                         "summary_file", "diagnostic_period", "linger", "bag"};
 }  // namespace
 
 SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
@@ -77,11 +77,39 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   SceneInfo info = scene_message(scene_, stream_->interval());
   info.header.stamp = ros::Time(stream_->time());
   scene_pub_.publish(info);
+  open_bag(info);
   pause_srv_ = pnh_.advertiseService("pause", &SimulatorNode::pause, this);
   resume_srv_ = pnh_.advertiseService("resume", &SimulatorNode::resume, this);
   reset_srv_ = pnh_.advertiseService("reset", &SimulatorNode::reset, this);
   updater_.setHardwareID("granular_langevin " + std::string(core::to_string(scene_.boundary.type)));
   updater_.add("simulator", this, &SimulatorNode::diagnose);
+}
+
+template <class Write>
+void SimulatorNode::record(const Write& write) {
+  if (!bag_ || bag_failed_.load()) return;
+  try {
+    write();
+  } catch (const rosbag::BagException& e) {
+    // Disk full or the like: the run goes on, streaming; the bag keeps what was written.
+    if (!bag_failed_.exchange(true))
+      ROS_ERROR("simulator: bag %s: %s; recording stopped, the run goes on (`rosbag reindex` "
+                "recovers what was written)", bag_path_.c_str(), e.what());
+  }
+}
+
+void SimulatorNode::open_bag(const SceneInfo& scene) {
+  bag_path_ = output_file_param(pnh_, "bag");
+  if (bag_path_.empty()) return;
+  const auto topic = [](const ros::Publisher& p) { return p ? p.getTopic() : std::string(); };
+  try {
+    bag_ = std::make_unique<TelemetryBag>(
+        bag_path_, TelemetryBag::Topics{topic(scene_pub_), topic(com_pub_), topic(horizontal_pub_),
+                                        topic(plate_pub_), topic(status_pub_), topic(plate_status_pub_)});
+  } catch (const std::invalid_argument& e) {
+    throw core::SceneError(pnh_.getNamespace() + "/bag = " + e.what());
+  }
+  record([&] { bag_->write(scene); });
 }
 
 double SimulatorNode::wall_since(Clock::time_point t0) const {
@@ -113,15 +141,20 @@ int SimulatorNode::run() {
   const core::SampleChannels channels = stream_->channels();
   pipe_ = std::make_unique<core::BatchPipe>([this, interval, channels](const std::vector<core::Sample>& samples,
                                                                        std::uint64_t first) {
-    // No work for topics nobody subscribes to: the samples are counted, no message is built.
-    if (com_pub_.getNumSubscribers() == 0 && !(plate_pub_ && plate_pub_.getNumSubscribers() > 0) &&
-        !(horizontal_pub_ && horizontal_pub_.getNumSubscribers() > 0))
-      return;
+    // No work for topics nobody subscribes to: without a bag the samples are counted, no
+    // message is built.
+    const bool listened = com_pub_.getNumSubscribers() > 0 ||
+                          (plate_pub_ && plate_pub_.getNumSubscribers() > 0) ||
+                          (horizontal_pub_ && horizontal_pub_.getNumSubscribers() > 0);
+    if (!listened && !bag_) return;
     const TelemetryBatch b = to_messages(samples, first, interval, channels);
-    com_pub_.publish(b.com);
-    if (b.horizontal) horizontal_pub_.publish(*b.horizontal);
-    if (b.plate) plate_pub_.publish(*b.plate);
-    ++messages_;
+    if (listened) {
+      com_pub_.publish(b.com);
+      if (b.horizontal) horizontal_pub_.publish(*b.horizontal);
+      if (b.plate) plate_pub_.publish(*b.plate);
+      ++messages_;
+    }
+    record([&] { bag_->write(b); });
   });
   wait_for_subscribers();
   wall_start_ = last_telemetry_ = Clock::now();
@@ -168,6 +201,7 @@ int SimulatorNode::run() {
   pipe_->finish();  // every batch published before the summary counts them
   publish_clock(stream_->time(), true);
   publish_status(true);
+  record([&] { bag_->close(); });  // whole and readable before the summary says so
   const std::string summary = summary_json();
   if (const std::string note = core::early_stop_note(*stream_); !note.empty())
     ROS_WARN("simulator: %s", note.c_str());
@@ -213,8 +247,8 @@ void SimulatorNode::publish_status(bool force) {
   s.samples = stream_->next_index();
   s.wall_seconds = wall;
   status_pub_.publish(s);
+  PlateStatus p;
   if (plate_status_pub_) {
-    PlateStatus p;
     p.header = s.header;
     p.phase = last_sample_.plate_phase;
     p.work = last_sample_.plate_work;
@@ -222,6 +256,7 @@ void SimulatorNode::publish_status(bool force) {
     p.power = streamed > 0.0 ? p.work / streamed : 0.0;
     plate_status_pub_.publish(p);
   }
+  record([&] { bag_->write(s, plate_status_pub_ ? &p : nullptr); });
   updater_.force_update();
 }
 
@@ -287,6 +322,11 @@ std::string SimulatorNode::summary_json() const {
   j["events_per_wall_second"] = double(stream_->events() - events_start_) / wall;
   j["real_time_factor"] = (stream_->time() - sim_start_) / wall;
   j["telemetry_messages"] = messages_.load();
+  if (bag_) {
+    j["bag"] = bag_path_;
+    j["bag_messages"] = bag_->telemetry_messages();  // telemetry batches in the bag
+    j["bag_complete"] = !bag_failed_.load();         // false: a write failed, recording stopped
+  }
   j["interrupted"] = core::stop_requested().load();  // a signal or rosnode kill ended the stream
   core::put_engine_usage(j, core::this_thread_usage() - usage_start_, wall);  // run() calls this
   return j.dump();

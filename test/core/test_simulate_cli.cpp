@@ -170,7 +170,10 @@ TEST(SimulateCli, BadArgumentsExitTwoNamingTheOptionAndItsRange) {
            {"--profile abc", "--profile: 'abc' is not a number"},
            {"--seed -3", "--seed: must be a finite number >= 0, got -3"},
            {"--profile 1 --bag /tmp/x.bag", "excludes"},
-           {"--bag /nonexistent/x.bag", "--bag /nonexistent/x.bag: cannot write a bag there"}}) {
+           {"--bag /nonexistent/x.bag", "--bag /nonexistent/x.bag: cannot write a bag there"},
+           // Opens, then the header write fails (a full disk): rosbag's destructor used to retry
+           // the close and throw out of it (std::terminate) instead of this message.
+           {"--bag /dev/full", "--bag /dev/full: cannot write a bag there"}}) {
     const Result r = run(scene + args);
     EXPECT_EQ(r.status, 2) << args << ": " << r.out;
     EXPECT_NE(r.out.find(words), std::string::npos) << args << ": " << r.out;

@@ -1,6 +1,7 @@
 #!/usr/bin/python3
 """Determinism and failure behaviour through the real commands: a roslaunch with record:=true
-yields the same telemetry, sample for sample, as `simulate --bag`; Ctrl-C leaves readable bags;
+yields the same telemetry, sample for sample, as `simulate --bag`; Ctrl-C leaves readable bags
+that hold every sample made;
 bad parameters make the node exit non-zero naming the key."""
 import json
 import os
@@ -88,15 +89,23 @@ class Cli(unittest.TestCase):
         self.assertTrue(json.loads(out)["interrupted"])
         self.assertGreater(len(read_samples(direct)["/telemetry/com/Z"]), 1000)
 
+        # roslaunch sends SIGINT to every node at once. The bag must still hold every sample the
+        # simulator made (its summary's count): a rosbag record beside the simulator missed the
+        # last batches. At full speed, so that batches are in flight when the signal comes.
         live = os.path.join(self.tmp, "live_interrupted.bag")
+        summary = os.path.join(self.tmp, "interrupted_summary.json")
         p = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=1e9",
-                              "real_time_factor:=1e4", "record:=true", "bag:=" + live],
+                              "record:=true", "bag:=" + live, "summary_file:=" + summary],
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(8.0)
         p.send_signal(signal.SIGINT)
         p.wait(timeout=60)
         self.assertTrue(os.path.isfile(live), os.listdir(self.tmp))  # closed, not .active
-        self.assertGreater(len(read_samples(live)["/telemetry/com/Z"]), 100)
+        made = json.load(open(summary))
+        self.assertTrue(made["interrupted"])
+        self.assertTrue(made["bag_complete"])
+        self.assertGreater(made["samples"], 1000)
+        self.assertEqual(len(read_samples(live)["/telemetry/com/Z"]), made["samples"])
 
     def test_scene_launch_files_pass_simulation_launch_arguments_on(self):
         # vibrated_1d.launch and thermal_2d.launch include simulation.launch with pass_all_args:
@@ -128,7 +137,8 @@ class Cli(unittest.TestCase):
     def test_bad_parameters_exit_non_zero_naming_the_key(self):
         cases = [("_restitution:=1.5", "restitution"), ("_real_time_factor:=-1", "real_time_factor"),
                  ("_N:=0", "N"), ("_scene:=/nonexistent.yaml", "scene"), ("_speed:=3", "speed"),
-                 ("_summary_file:=/nonexistent/sim.json", "summary_file")]
+                 ("_summary_file:=/nonexistent/sim.json", "summary_file"),
+                 ("_bag:=/nonexistent/run.bag", "bag")]
         for k, (arg, key) in enumerate(cases):
             r = subprocess.run(["rosrun", "granular_langevin", "simulator", "__name:=bad%d" % k,
                                 "_scene:=" + scene("vibrated_1d_fig3.yaml"), arg],

@@ -1,18 +1,59 @@
-// Bags in and out. `simulate SCENE --bag OUT.bag`: the scene's sample stream written straight
-// into a bag through the rosbag C++ API, with no master and no loss, as the same messages and
-// topics the simulator node publishes (message time = simulated time). `analyze_bag`: a bag's
-// scene and telemetry read back into a record, fed exactly as the analyzer node feeds it.
+// Bags in and out. `simulate SCENE --bag OUT.bag` and the simulator node's `bag` parameter: the
+// scene's sample stream written straight into a bag through the rosbag C++ API, with no loss, as
+// the same messages and topics the simulator node publishes (message time = simulated time).
+// `analyze_bag`: a bag's scene and telemetry read back into a record, fed exactly as the
+// analyzer node feeds it.
 #pragma once
 
+#include <rosbag/bag.h>
+
 #include <atomic>
+#include <cstdint>
+#include <memory>
+#include <mutex>
 #include <string>
 
 #include <nlohmann/json.hpp>
 
+#include "granular_langevin/PlateStatus.h"
+#include "granular_langevin/SimStatus.h"
 #include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/scene.hpp"
+#include "granular_langevin/ros/telemetry.hpp"
 
 namespace granular_langevin::ros_wrappers {
+
+// The simulator's topics written into one bag, from any thread (one mutex: the node writes
+// telemetry on its pipe's thread and status on its own). A recorder inside the simulator, not
+// `rosbag record` beside it, because roslaunch stops all nodes at once on Ctrl-C, and rosbag
+// record then closed its bag before the simulator's last batches arrived (it missed 16 k and
+// 47 k of ~6e6 samples in two runs: README).
+class TelemetryBag {
+ public:
+  struct Topics {  // resolved names
+    std::string scene, com, horizontal, plate, status, plate_status;
+  };
+  static Topics at_root();  // "/scene", "/telemetry/com", ...
+  // Throws std::invalid_argument naming the path if no bag can be written there.
+  TelemetryBag(const std::string& path, Topics topics);
+  // Each throws rosbag::BagException (disk full, ...); what was written stays readable.
+  void write(const SceneInfo& scene);
+  void write(const TelemetryBatch& batch);
+  void write(const SimStatus& status, const PlateStatus* plate);
+  void close();  // idempotent; the destructor closes too, and swallows a failure there
+  ~TelemetryBag();
+  std::uint64_t telemetry_messages() const { return telemetry_messages_; }  // batches written
+
+ private:
+  void close_locked();
+  rosbag::Bag& open_bag();  // throws rosbag::BagException once closed (or let go)
+  std::mutex mutex_;
+  // A pointer, so that a bag whose close failed can be let go: rosbag::Bag's destructor would
+  // retry the close and throw out of it (std::terminate; seen with a bag on /dev/full).
+  std::unique_ptr<rosbag::Bag> bag_;
+  Topics topics_;
+  std::atomic<std::uint64_t> telemetry_messages_{0};
+};
 
 // Streams the whole scene (or until `stop` turns true: the bag is closed and stays readable).
 // Returns the stream summary plus "bag" and "messages"; `early_stop`, if given, gets

@@ -17,6 +17,7 @@
 #include "granular_langevin/core/batch_pipe.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
+#include "granular_langevin/ros/bag_io.hpp"
 
 namespace granular_langevin::ros_wrappers {
 
@@ -29,6 +30,10 @@ class SimulatorNode {
 
  private:
   using Clock = std::chrono::steady_clock;
+  void open_bag(const SceneInfo& scene);  // the `bag` parameter; throws core::SceneError
+  // Runs one write into the bag; a failure (disk full) stops recording, not the run.
+  template <class Write>
+  void record(const Write& write);
   void wait_for_subscribers();
   void publish_batch();
   void publish_clock(double t, bool force);
@@ -55,6 +60,7 @@ class SimulatorNode {
   double wait_timeout_;       // [wall s]
   std::string summary_file_;  // write the final summary JSON here (optional)
   double linger_;             // wall seconds to stay up after the last sample (consumers drain)
+  std::string bag_path_;      // record every sample and status here (optional)
 
   ros::Publisher com_pub_, horizontal_pub_, plate_pub_, status_pub_, plate_status_pub_;
   ros::Publisher particles_pub_, markers_pub_, clock_pub_, scene_pub_;
@@ -72,6 +78,8 @@ class SimulatorNode {
   core::ThreadUsage usage_start_;  // the engine thread's CPU and switches when streaming began
   double paused_wall_ = 0.0;     // wall seconds spent paused (excluded from pacing)
   std::atomic<std::uint64_t> messages_{0};  // telemetry batches published (pipe thread)
+  std::unique_ptr<TelemetryBag> bag_;        // before pipe_: the pipe's thread writes into it
+  std::atomic<bool> bag_failed_{false};
   std::unique_ptr<core::BatchPipe> pipe_;    // last member: its thread stops before the rest goes
 };
 

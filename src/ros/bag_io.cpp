@@ -47,18 +47,39 @@ void TelemetryBag::write(const TelemetryBatch& b) {
   open_bag().write(topics_.com, t, b.com);
   if (b.horizontal) open_bag().write(topics_.horizontal, t, *b.horizontal);
   if (b.plate) open_bag().write(topics_.plate, t, *b.plate);
+  flush_status_locked();
   ++telemetry_messages_;
 }
 
 void TelemetryBag::write(const SimStatus& status, const PlateStatus* plate) {
-  const std::lock_guard<std::mutex> lock(mutex_);
-  open_bag().write(topics_.status, status.header.stamp, status);
-  if (plate) open_bag().write(topics_.plate_status, plate->header.stamp, *plate);
+  bool full = false;
+  {
+    const std::lock_guard<std::mutex> lock(pending_mutex_);
+    pending_.push_back(Status{status, plate ? std::optional<PlateStatus>(*plate) : std::nullopt});
+    full = pending_.size() >= kMaxPending;
+  }
+  if (full) {
+    const std::lock_guard<std::mutex> lock(mutex_);
+    flush_status_locked();
+  }
+}
+
+void TelemetryBag::flush_status_locked() {
+  std::vector<Status> queued;
+  {
+    const std::lock_guard<std::mutex> lock(pending_mutex_);
+    queued.swap(pending_);
+  }
+  for (const Status& s : queued) {
+    open_bag().write(topics_.status, s.sim.header.stamp, s.sim);
+    if (s.plate) open_bag().write(topics_.plate_status, s.plate->header.stamp, *s.plate);
+  }
 }
 
 void TelemetryBag::close_locked() {
   if (!bag_) return;
   try {
+    flush_status_locked();
     bag_->close();
   } catch (...) {
     (void)bag_.release();  // let go, deliberately not destroyed (see the member's comment)

@@ -141,12 +141,13 @@ int SimulatorNode::run() {
   const core::SampleChannels channels = stream_->channels();
   pipe_ = std::make_unique<core::BatchPipe>([this, interval, channels](const std::vector<core::Sample>& samples,
                                                                        std::uint64_t first) {
-    // No work for topics nobody subscribes to: without a bag the samples are counted, no
-    // message is built.
+    // No work for topics nobody subscribes to: unless a bag records them, the samples are
+    // counted, no message is built.
     const bool listened = com_pub_.getNumSubscribers() > 0 ||
                           (plate_pub_ && plate_pub_.getNumSubscribers() > 0) ||
                           (horizontal_pub_ && horizontal_pub_.getNumSubscribers() > 0);
-    if (!listened && !bag_) return;
+    const bool recording = bag_ && !bag_failed_.load();
+    if (!listened && !recording) return;
     const TelemetryBatch b = to_messages(samples, first, interval, channels);
     if (listened) {
       com_pub_.publish(b.com);

@@ -11,7 +11,9 @@
 #include <cstdint>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
+#include <vector>
 
 #include <nlohmann/json.hpp>
 
@@ -39,6 +41,8 @@ class TelemetryBag {
   // Each throws rosbag::BagException (disk full, ...); what was written stays readable.
   void write(const SceneInfo& scene);
   void write(const TelemetryBatch& batch);
+  // Status is queued and written with the next batch (or at close, or once kMaxPending wait), so
+  // that the engine's thread, which publishes it, does not wait while a batch goes to disk.
   void write(const SimStatus& status, const PlateStatus* plate);
   void close();  // idempotent; the destructor closes too, and swallows a failure there
   ~TelemetryBag();
@@ -46,6 +50,7 @@ class TelemetryBag {
 
  private:
   void close_locked();
+  void flush_status_locked();  // the queued status into the bag
   rosbag::Bag& open_bag();  // throws rosbag::BagException once closed (or let go)
   std::mutex mutex_;
   // A pointer, so that a bag whose close failed can be let go: rosbag::Bag's destructor would
@@ -53,6 +58,13 @@ class TelemetryBag {
   std::unique_ptr<rosbag::Bag> bag_;
   Topics topics_;
   std::atomic<std::uint64_t> telemetry_messages_{0};
+  struct Status {
+    SimStatus sim;
+    std::optional<PlateStatus> plate;
+  };
+  static constexpr std::size_t kMaxPending = 256;  // ~13 wall s of status at 20 Hz
+  std::mutex pending_mutex_;
+  std::vector<Status> pending_;
 };
 
 // Streams the whole scene (or until `stop` turns true: the bag is closed and stays readable).

@@ -87,7 +87,7 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
 
 template <class Write>
 void SimulatorNode::record(const Write& write) {
-  if (!bag_ || bag_failed_.load()) return;
+  if (!recording()) return;
   try {
     write();
   } catch (const rosbag::BagException& e) {
@@ -146,8 +146,7 @@ int SimulatorNode::run() {
     const bool listened = com_pub_.getNumSubscribers() > 0 ||
                           (plate_pub_ && plate_pub_.getNumSubscribers() > 0) ||
                           (horizontal_pub_ && horizontal_pub_.getNumSubscribers() > 0);
-    const bool recording = bag_ && !bag_failed_.load();
-    if (!listened && !recording) return;
+    if (!listened && !recording()) return;
     const TelemetryBatch b = to_messages(samples, first, interval, channels);
     if (listened) {
       com_pub_.publish(b.com);

@@ -39,7 +39,8 @@ class TelemetryBag {
   static Topics at_root();  // "/scene", "/telemetry/com", ...
   // Throws std::invalid_argument naming the path if no bag can be written there.
   TelemetryBag(const std::string& path, Topics topics);
-  // Each throws rosbag::BagException (disk full, ...); what was written stays readable.
+  // Each throws rosbag::BagException (disk full, ...); `rosbag reindex` recovers what was
+  // written (the index at the end is what a full disk loses).
   void write(const SceneInfo& scene);
   void write(const TelemetryBatch& batch);
   // Status is queued and written with the next batch (or at close, or once kMaxPending wait), so

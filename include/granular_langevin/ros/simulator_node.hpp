@@ -34,6 +34,7 @@ class SimulatorNode {
   // Runs one write into the bag; a failure (disk full) stops recording, not the run.
   template <class Write>
   void record(const Write& write);
+  bool recording() const { return bag_ && !bag_failed_.load(); }  // a bag, and no write failed
   void wait_for_subscribers();
   void publish_batch();
   void publish_clock(double t, bool force);

@@ -5,7 +5,12 @@
 // (relative error times sqrt(T-hat)), beside the Fisher prediction (1.52, 0.676, 1.35)/sqrt(T-hat).
 // Run: rosrun granular_langevin bench_fit_convergence [--regimes]
 // --regimes: instead, a markdown table of fits in under-, critically and over-damped regimes.
+// --lengths: instead, wall seconds of one periodogram (FFTW plan and transform) at record lengths
+// with large prime factors against the FFT-friendly lengths analyze_record cuts them to, and of
+// analyze_record itself on such a record (medians of 3).
+#include <algorithm>
 #include <chrono>
+#include <functional>
 #include <cstring>
 #include <cmath>
 #include <cstdio>
@@ -13,6 +18,7 @@
 
 #include "granular_langevin/analysis/langevin.hpp"
 #include "granular_langevin/analysis/periodogram.hpp"
+#include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/analysis/whittle.hpp"
 
 namespace an = granular_langevin::analysis;
@@ -75,10 +81,45 @@ int regimes() {
   return 0;
 }
 
+double median_seconds(const std::function<void()>& run) {
+  double t[3];
+  for (double& x : t) {
+    const auto t0 = std::chrono::steady_clock::now();
+    run();
+    x = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  }
+  std::sort(t, t + 3);
+  return t[1];
+}
+
+int lengths() {
+  const double dt = 0.1;
+  std::printf("| n | largest prime factor | periodogram at n [s] | fft_length(n) | periodogram there [s] | "
+              "analyze_record at n [s] |\n|---|---|---|---|---|---|\n");
+  for (const std::size_t n : {1000003ul, 4000037ul, 8000024ul, 10000019ul}) {
+    const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 7);
+    std::size_t rest = n, largest = 1;
+    for (std::size_t p = 2; p * p <= rest; ++p)
+      while (rest % p == 0) rest /= p, largest = p;
+    largest = std::max(largest, rest);
+    const std::size_t L = an::fft_length(n);
+    const double at_n = median_seconds([&] { an::periodogram(r.Z.data(), n, dt); });
+    const double at_L = median_seconds([&] { an::periodogram(r.Z.data(), L, dt); });
+    an::SampleRecord rec;
+    rec.set_scene(granular_langevin::core::load_scene_yaml(
+        "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: thermal_wall, temperature: 0.5}\n"));
+    rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5));
+    const double whole = median_seconds([&] { an::analyze_record(rec, an::AnalysisOptions{}); });
+    std::printf("| %zu | %zu | %.3f | %zu | %.3f | %.3f |\n", n, largest, at_n, L, at_L, whole);
+  }
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc > 1 && std::strcmp(argv[1], "--regimes") == 0) return regimes();
+  if (argc > 1 && std::strcmp(argv[1], "--lengths") == 0) return lengths();
   const an::LangevinParams truth{2.0, 1.5, 4.0};
   const double dt = 0.1, fisher[3] = {1.52, 0.676, 1.35};
   const char* names[3] = {"mu", "Omega", "A"};

@@ -3,7 +3,7 @@
 # `block` ordinates when the record is long (block = 1: raw). Scaled: w-hat = w c/g and
 # P / (c^5 / (N g^3)). The display spectrum is log-binned (mean P per bin, with its count).
 Header header
-uint64 samples
+uint64 samples            # samples behind the moments; the periodogram uses a few fewer (fft_length)
 float64 sim_time_c_over_g
 float64 c                 # thermal velocity sqrt(2 E_K / m) used for the scaling [length/time]
 float64 psd_scale         # c^5 / (N g^3)

@@ -2,6 +2,7 @@
 
 #include <fftw3.h>
 
+#include <algorithm>
 #include <cmath>
 #include <complex>
 #include <memory>
@@ -13,6 +14,27 @@ namespace granular_langevin::analysis {
 
 namespace {
 std::mutex fftw_planner;  // FFTW's planner is not thread-safe; execution is
+}
+
+std::size_t fft_length(std::size_t n, std::size_t multiple_of) {
+  if (multiple_of == 0 || n < multiple_of) return 0;
+  const std::size_t k_max = n / multiple_of;
+  // Every 7-smooth k = 2^a 3^b 5^c 7^d <= k_max (a few thousand at most); the guards divide
+  // instead of multiplying, so no product can overflow.
+  std::size_t best = 1;
+  for (std::size_t p7 = 1;; p7 *= 7) {
+    for (std::size_t p5 = p7;; p5 *= 5) {
+      for (std::size_t p3 = p5;; p3 *= 3) {
+        std::size_t k = p3;
+        while (k <= k_max / 2) k *= 2;  // its largest power-of-two multiple <= k_max
+        best = std::max(best, k);
+        if (p3 > k_max / 3) break;
+      }
+      if (p5 > k_max / 5) break;
+    }
+    if (p7 > k_max / 7) break;
+  }
+  return best * multiple_of;
 }
 
 Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann) {

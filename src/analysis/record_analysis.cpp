@@ -245,14 +245,17 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   }
   if (opt.length > 0 && opt.length < n) n = opt.length;
   const bool plate = rec.has_plate();
-  const double period = s.boundary.period();
+  // Samples per plate period when that is an integer: the record and the periodogram's segments
+  // are then whole periods, so that the drive and its harmonics sit on bins.
+  std::size_t per_period = 1;
   if (plate) {
-    // An integer number of plate periods, so that the drive and its harmonics sit on bins.
-    const double m = period / dt;
-    if (std::abs(m - std::round(m)) < 1e-9 * m) {
-      const std::size_t mi = static_cast<std::size_t>(std::llround(m));
-      n = n / mi * mi;
-    }
+    const double m = s.boundary.period() / dt;
+    if (std::abs(m - std::round(m)) < 1e-9 * m) per_period = static_cast<std::size_t>(std::llround(m));
+  }
+  n = n / per_period * per_period;
+  if (n < 64) {
+    a.message = "fewer than 64 samples in whole plate periods";
+    return a;
   }
   a.samples = n;
   a.dt = dt;
@@ -280,18 +283,12 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   a.sim_time_c_over_g = a.sim_time / c_over_g;
   a.psd_scale = std::pow(a.c, 5) / (N * g * g * g);
 
-  // Periodogram; exclude k = 0 and the drive, its harmonics and their aliases.
-  // Segments of an integer number of plate periods too, so the drive stays on a bin.
+  // Periodogram; exclude k = 0 and the drive, its harmonics and their aliases. Its segments
+  // are whole plate periods too, and of a length FFTW transforms fast (the moments above use
+  // all n samples; the spectrum the first segments x seg_len of them, a fraction of a percent fewer).
   int segments = std::max(1, opt.segments);
-  std::size_t seg_len = n / std::size_t(segments);
-  if (plate) {
-    const double m = period / dt;
-    if (std::abs(m - std::round(m)) < 1e-9 * m) {
-      const std::size_t mi = static_cast<std::size_t>(std::llround(m));
-      seg_len = seg_len / mi * mi;
-    }
-  }
-  if (seg_len < 64) segments = 1, seg_len = n;
+  std::size_t seg_len = fft_length(n / std::size_t(segments), per_period);
+  if (seg_len < 64) segments = 1, seg_len = fft_length(n, per_period);
   a.spectrum = averaged_periodogram(Z, seg_len * std::size_t(segments), dt, segments, opt.hann);
   const std::size_t K = a.spectrum.w.size();
   a.excluded.assign(K, false);
@@ -514,6 +511,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   if (!a.message.empty()) j["message"] = a.message;
   j["replicas"] = a.replicas;
   j["samples"] = a.samples;
+  j["spectrum_samples"] = a.spectrum.n * std::size_t(std::max(1, a.spectrum.segments));
   j["sample_interval"] = a.dt;
   j["sim_time"] = a.sim_time;
   j["sim_time_c_over_g"] = a.sim_time_c_over_g;

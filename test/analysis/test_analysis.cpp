@@ -6,6 +6,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include <cmath>
+#include <limits>
 
 #include "granular_langevin/analysis/langevin.hpp"
 #include "granular_langevin/analysis/periodogram.hpp"
@@ -69,6 +70,82 @@ TEST(Periodogram, ParsevalHoldsToRoundOff) {
   for (std::size_t k = 1; k < p.P.size() - 1; ++k) s += 2.0 * p.P[k];
   s += p.P.back();
   EXPECT_NEAR(s * dw / (2.0 * M_PI), var, 1e-12 * var);
+}
+
+namespace {
+bool seven_smooth(std::size_t k) {
+  for (std::size_t p : {2, 3, 5, 7})
+    while (k > 1 && k % p == 0) k /= p;
+  return k == 1;
+}
+}  // namespace
+
+// fft_length against a brute force: the largest multiple_of x 7-smooth length <= n.
+TEST(Periodogram, FftLengthIsTheLargestSmoothMultiple) {
+  for (std::size_t m : {1, 7, 8, 11, 16, 20}) {
+    for (std::size_t n = 0; n <= 3000; ++n) {
+      std::size_t expected = 0;
+      for (std::size_t L = n / m * m; L >= m && expected == 0; L -= m)
+        if (seven_smooth(L / m)) expected = L;
+      ASSERT_EQ(an::fft_length(n, m), expected) << "n = " << n << ", multiple_of = " << m;
+    }
+  }
+  // Large primes, as a live record's length can be: cut by well under 1 %.
+  for (std::size_t n : {4000037ul, 10000019ul, 1000000007ul}) {
+    const std::size_t L = an::fft_length(n);
+    EXPECT_TRUE(seven_smooth(L)) << n;
+    EXPECT_LE(L, n);
+    EXPECT_GT(double(L), 0.99 * double(n)) << n;
+  }
+  const std::size_t huge = std::numeric_limits<std::size_t>::max();
+  EXPECT_TRUE(seven_smooth(an::fft_length(huge)));  // no overflow, no endless loop
+  EXPECT_EQ(an::fft_length(5, 0), 0u);
+}
+
+// A record of a prime number of samples: the moments use every sample, the periodogram an
+// FFT-friendly stretch of them (whole plate periods on a plate), and the fit is still right.
+TEST(RecordAnalysis, PrimeLengthRecordsUseEverySampleAndAFastSpectrum) {
+  const double dt = 0.1;
+  const std::size_t n = 65537;  // prime
+  const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 901);
+  core::Scene s = core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: thermal_wall, temperature: 0.5}\n");
+  an::SampleRecord rec;
+  rec.set_scene(s);
+  ASSERT_TRUE(rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5)));
+  for (int segments : {1, 3}) {
+    an::AnalysisOptions o;
+    o.segments = segments;
+    const an::RecordAnalysis a = an::analyze_record(rec, o);
+    ASSERT_TRUE(a.ok) << a.message;
+    EXPECT_EQ(a.samples, n);
+    EXPECT_EQ(a.spectrum.segments, segments);
+    EXPECT_TRUE(seven_smooth(a.spectrum.n)) << a.spectrum.n;
+    EXPECT_LE(a.spectrum.n * segments, n);
+    EXPECT_GT(double(a.spectrum.n * segments), 0.98 * double(n));
+    double mean = 0.0;
+    for (double z : r.Z) mean += z / double(n);
+    EXPECT_NEAR(a.Z_mean.value, mean, 1e-12);  // all n samples
+    const an::BandFit& f = a.fits.front();
+    EXPECT_LT(std::abs(f.mu_hat - 2.0), 4 * f.mu_hat_err);
+    EXPECT_LT(std::abs(f.omega_hat - 1.5), 4 * f.omega_hat_err);
+    EXPECT_EQ(an::to_json(a)["spectrum_samples"], a.spectrum.n * segments);
+  }
+  // On a plate with 13 samples per period (a prime): segments stay whole periods.
+  core::Scene plate = core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 0.99\nduration: 1\n"
+      "boundary: {type: vibrating_plate, amplitude: 0.05, omega: 3.0}\n");
+  const double dt_p = 2.0 * M_PI / 3.0 / 13.0;
+  an::SampleRecord pr;
+  pr.set_scene(plate);
+  std::vector<double> ph(n), work(n);
+  for (std::size_t j = 0; j < n; ++j) ph[j] = std::fmod(3.0 * double(j) * dt_p, 2.0 * M_PI), work[j] = 0.0;
+  ASSERT_TRUE(pr.append_com(0, 0.0, dt_p, r.Z, r.V, std::vector<double>(n, 0.5)));
+  ASSERT_TRUE(pr.append_plate(0, ph, work));
+  const an::RecordAnalysis a = an::analyze_record(pr, an::AnalysisOptions{});
+  EXPECT_EQ(a.samples, n / 13 * 13);
+  EXPECT_EQ(a.spectrum.n % 13, 0u);
+  EXPECT_TRUE(seven_smooth(a.spectrum.n / 13)) << a.spectrum.n;
 }
 
 // Whittle fits of exact synthetic records: within 4 sigma of the truth, and the reported sigma

@@ -41,21 +41,26 @@ double continuous_psd(const LangevinParams& p, double w) {
   return p.A / (a * a + p.mu * p.mu * w * w);
 }
 
-AliasedPsd::AliasedPsd(const LangevinParams& p, double dt)
-    : dt_(dt), Phi_(propagator(p, dt)), C_(stationary_covariance(p)) {}
+AliasedPsd::Phase AliasedPsd::Phase::of(double w, double dt) {
+  const double c1 = std::cos(w * dt), s1 = std::sin(w * dt);
+  return {c1, s1, c1 * c1 - s1 * s1, 2.0 * s1 * c1};
+}
 
-double AliasedPsd::operator()(double w) const {
-  using cd = std::complex<double>;
-  const cd z = std::polar(1.0, -w * dt_);
-  const cd b00 = Phi_(0, 0) * z, b01 = Phi_(0, 1) * z, b10 = Phi_(1, 0) * z, b11 = Phi_(1, 1) * z;
-  // (1 - B)^-1 by the 2x2 formula, then R = B (1 - B)^-1; only row 0 of R C is needed.
-  const cd a00 = 1.0 - b00, a01 = -b01, a10 = -b10, a11 = 1.0 - b11;
-  const cd det = a00 * a11 - a01 * a10;
-  const cd i00 = a11 / det, i01 = -a01 / det, i10 = -a10 / det;
-  const cd r00 = b00 * i00 + b01 * i10;
-  const cd r01 = b00 * i01 + b01 * (a00 / det);
-  const double rc = (r00 * C_(0, 0) + r01 * C_(1, 0)).real();
-  return dt_ * (C_(0, 0) + 2.0 * rc);
+AliasedPsd::AliasedPsd(const LangevinParams& p, double dt) : dt_(dt) {
+  const Eigen::Matrix2d Phi = propagator(p, dt), C = stationary_covariance(p);
+  c00_ = C(0, 0);
+  tr_ = Phi.trace();
+  det_ = Phi.determinant();
+  alpha_ = Phi(0, 0) * C(0, 0) + Phi(0, 1) * C(1, 0);
+  beta_ = det_ * C(0, 0);
+}
+
+double AliasedPsd::at(const Phase& e) const {
+  // z = c1 - i s1, z^2 = c2 - i s2: Re(num / den) = Re(num conj(den)) / |den|^2.
+  const double den_r = 1.0 - tr_ * e.c1 + det_ * e.c2, den_i = tr_ * e.s1 - det_ * e.s2;
+  const double num_r = alpha_ * e.c1 - beta_ * e.c2, num_i = beta_ * e.s2 - alpha_ * e.s1;
+  const double rc = (num_r * den_r + num_i * den_i) / (den_r * den_r + den_i * den_i);
+  return dt_ * (c00_ + 2.0 * rc);
 }
 
 SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_t n,

@@ -11,6 +11,7 @@ constexpr double kStep = 1e-5;       // finite-difference step in the log-parame
 
 struct Data {
   std::vector<double> w, P, n;  // block frequency, mean ordinate, ordinate count
+  std::vector<AliasedPsd::Phase> phase;  // of each w: computed once, not at every evaluation
   double dt;
 };
 
@@ -31,7 +32,7 @@ class Objective {
     const AliasedPsd S(params(th), d_.dt);
     double f = 0.0;
     for (std::size_t j = 0; j < d_.w.size(); ++j) {
-      const double s = S(d_.w[j]);
+      const double s = S.at(d_.phase[j]);
       if (!(s > 0.0) || !std::isfinite(s)) return std::numeric_limits<double>::infinity();
       f += d_.n[j] * (std::log(s) + d_.P[j] / s);
     }
@@ -54,9 +55,9 @@ class Objective {
     F = Eigen::MatrixXd::Zero(m, m);
     Eigen::VectorXd dl(m);
     for (std::size_t j = 0; j < d_.w.size(); ++j) {
-      const double s = S(d_.w[j]);
-      for (int a = 0; a < m; ++a)
-        dl(a) = (std::log(plus[a](d_.w[j])) - std::log(minus[a](d_.w[j]))) / (2 * kStep);
+      const AliasedPsd::Phase& e = d_.phase[j];
+      const double s = S.at(e);
+      for (int a = 0; a < m; ++a) dl(a) = std::log(plus[a].at(e) / minus[a].at(e)) / (2 * kStep);
       g += d_.n[j] * (1.0 - d_.P[j] / s) * dl;
       F += d_.n[j] * dl * dl.transpose();
     }
@@ -110,6 +111,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     d.w.push_back(w / double(b - a));
     d.P.push_back(P / double(b - a));
     d.n.push_back(double(b - a) * p.segments);  // each ordinate is a mean of `segments`
+    d.phase.push_back(AliasedPsd::Phase::of(d.w.back(), d.dt));
   }
   fit.blocks = d.w.size();
 

@@ -6,6 +6,7 @@
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include <cmath>
+#include <complex>
 #include <limits>
 
 #include "granular_langevin/analysis/langevin.hpp"
@@ -54,6 +55,27 @@ TEST(LangevinModel, AliasedPsdIsTheSumOverAliases) {
       double sum = 0.0;
       for (int j = -20000; j <= 20000; ++j) sum += an::continuous_psd(params(r), w + j * ws);
       EXPECT_NEAR(S(w), sum, 1e-9 * sum) << r.name << " w = " << w;
+    }
+  }
+}
+
+// The closed form against its definition, dt [C + 2 Re(B (1 - B)^-1 C)]_zz with B = Phi e^{-i w dt}
+// as complex 2x2 matrices, from the lowest ordinate of a long record to Nyquist. Both subtract
+// terms of size dt C_zz to get S, which near Nyquist is ~(dt Omega)^4 smaller, so they agree to
+// 1e-10 relative or to the round-off of those terms (a few eps dt C_zz), whichever is larger.
+TEST(LangevinModel, AliasedPsdClosedFormMatchesTheMatrixDefinition) {
+  for (const double dt : {0.5, 0.1, 0.01}) {
+    for (const Regime& r : kRegimes) {
+      const an::AliasedPsd S(params(r), dt);
+      const Eigen::Matrix2cd Phi = an::propagator(params(r), dt).cast<std::complex<double>>();
+      const Eigen::Matrix2cd C = an::stationary_covariance(params(r)).cast<std::complex<double>>();
+      for (const double w : {1e-4, 0.05, 0.7, 1.5, 2.0, 5.0, 0.999 * M_PI / dt}) {
+        const Eigen::Matrix2cd B = Phi * std::polar(1.0, -w * dt);
+        const Eigen::Matrix2cd R = B * (Eigen::Matrix2cd::Identity() - B).inverse() * C;
+        const double expected = dt * (C(0, 0).real() + 2.0 * R(0, 0).real());
+        const double roundoff = 64.0 * std::numeric_limits<double>::epsilon() * dt * C(0, 0).real();
+        EXPECT_NEAR(S(w), expected, std::max(1e-10 * expected, roundoff)) << r.name << " dt = " << dt << " w = " << w;
+      }
     }
   }
 }

@@ -7,7 +7,6 @@
 
 #include <Eigen/Dense>
 
-#include <complex>
 #include <cstdint>
 #include <vector>
 
@@ -28,15 +27,26 @@ double continuous_psd(const LangevinParams& p, double w);
 
 // Exact PSD of the samples Z(j dt) of an infinite record at angular frequency w:
 // dt [C + 2 Re(B (1 - B)^-1) C]_zz with B = Phi e^{-i w dt}. Precompute Phi and C once per
-// parameter set: the fit evaluates it at many frequencies.
+// parameter set, and the phase factors once per frequency: a fit evaluates it ~100 times at
+// each of up to 20000 frequencies per band.
 class AliasedPsd {
  public:
+  // cos and sin of w dt and 2 w dt: the only place the frequency enters.
+  struct Phase {
+    double c1, s1, c2, s2;
+    static Phase of(double w, double dt);
+  };
   AliasedPsd(const LangevinParams& p, double dt);
-  double operator()(double w) const;
+  double operator()(double w) const { return at(Phase::of(w, dt_)); }
+  double at(const Phase& e) const;
 
  private:
-  double dt_;
-  Eigen::Matrix2d Phi_, C_;
+  double dt_, c00_;
+  // The 2x2 algebra in closed form, z = e^{-i w dt}: [B (1 - B)^-1 C]_zz =
+  // (alpha z - beta z^2) / (1 - tr z + det z^2), tr and det those of Phi,
+  // alpha = Phi_00 C_00 + Phi_01 C_10, beta = det C_00 (one complex quotient, no complex library
+  // division: libgcc's __divdc3 and sincos took 18 % of an analysis each, perf).
+  double tr_, det_, alpha_, beta_;
 };
 
 // Exact synthetic record of Z - Zbar (and V) sampled at dt, from the stationary state.

@@ -1,6 +1,7 @@
 #include "granular_langevin/analysis/langevin.hpp"
 
 #include <cmath>
+#include <complex>
 
 #include "granular_langevin/core/random.hpp"
 
@@ -46,21 +47,47 @@ AliasedPsd::Phase AliasedPsd::Phase::of(double w, double dt) {
   return {c1, s1, c1 * c1 - s1 * s1, 2.0 * s1 * c1};
 }
 
-AliasedPsd::AliasedPsd(const LangevinParams& p, double dt) : dt_(dt) {
-  const Eigen::Matrix2d Phi = propagator(p, dt), C = stationary_covariance(p);
+AliasedPsd::AliasedPsd(const LangevinParams& p, double dt, std::size_t record_length)
+    : dt_(dt), Phi_(propagator(p, dt)) {
+  const Eigen::Matrix2d C = stationary_covariance(p);
   c00_ = C(0, 0);
-  tr_ = Phi.trace();
-  det_ = Phi.determinant();
-  alpha_ = Phi(0, 0) * C(0, 0) + Phi(0, 1) * C(1, 0);
+  tr_ = Phi_.trace();
+  det_ = Phi_.determinant();
+  alpha_ = Phi_(0, 0) * C(0, 0) + Phi_(0, 1) * C(1, 0);
   beta_ = det_ * C(0, 0);
+  m0_ = m1_ = 0.0;
+  if (record_length > 0) {
+    // Phi^n by squaring, not propagator(p, n dt): over a long record the overdamped cosh(k n dt)
+    // overflows before e^{-mu n dt / 2} underflows, while the powers just decay to zero.
+    Eigen::Matrix2d power = Eigen::Matrix2d::Identity(), base = Phi_;
+    for (std::size_t n = record_length; n > 0; n >>= 1) {
+      if (n & 1) power = power * base;
+      base = base * base;
+    }
+    const Eigen::Matrix2d M = (Eigen::Matrix2d::Identity() - power) * C;
+    m0_ = M(0, 0), m1_ = M(1, 0);
+    inv_n_ = 1.0 / double(record_length);
+  }
 }
 
 double AliasedPsd::at(const Phase& e) const {
   // z = c1 - i s1, z^2 = c2 - i s2: Re(num / den) = Re(num conj(den)) / |den|^2.
   const double den_r = 1.0 - tr_ * e.c1 + det_ * e.c2, den_i = tr_ * e.s1 - det_ * e.s2;
   const double num_r = alpha_ * e.c1 - beta_ * e.c2, num_i = beta_ * e.s2 - alpha_ * e.s1;
-  const double rc = (num_r * den_r + num_i * den_i) / (den_r * den_r + den_i * den_i);
-  return dt_ * (c00_ + 2.0 * rc);
+  const double den2 = den_r * den_r + den_i * den_i;
+  double s = c00_ + 2.0 * (num_r * den_r + num_i * den_i) / den2;
+  if (inv_n_ > 0.0) {
+    // [B (1 - B)^-2 M]_00 = z [Phi adj(1 - B)^2 M]_00 / den^2, adj(1 - B) = 1 - (tr - Phi) z.
+    using cd = std::complex<double>;
+    const cd z(e.c1, -e.s1);
+    const cd a00 = 1.0 - Phi_(1, 1) * z, a01 = Phi_(0, 1) * z, a10 = Phi_(1, 0) * z, a11 = 1.0 - Phi_(0, 0) * z;
+    const cd v0 = a00 * m0_ + a01 * m1_, v1 = a10 * m0_ + a11 * m1_;
+    const cd w0 = a00 * v0 + a01 * v1, w1 = a10 * v0 + a11 * v1;
+    const cd num = z * (Phi_(0, 0) * w0 + Phi_(0, 1) * w1);
+    const cd den(den_r, den_i);
+    s -= 2.0 * inv_n_ * (num * std::conj(den * den)).real() / (den2 * den2);
+  }
+  return dt_ * s;
 }
 
 SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_t n,

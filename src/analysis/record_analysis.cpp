@@ -73,6 +73,7 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
     BandFit b;
     b.lo = lo, b.hi = hi;
     WhittleOptions w;
+    w.finite_record = !opt.hann;  // the taper removes the leakage the finite-record model describes
     w.w_lo = lo / c_over_g;
     w.w_hi = std::min(hi / c_over_g, 0.999 * nyquist);
     b.free = whittle_fit(a.spectrum, a.excluded, w, start);

@@ -13,6 +13,7 @@ struct Data {
   std::vector<double> w, P, n;  // block frequency, mean ordinate, ordinate count
   std::vector<AliasedPsd::Phase> phase;  // of each w: computed once, not at every evaluation
   double dt;
+  std::size_t record_length;  // samples per periodogram segment (0: infinite-record model)
 };
 
 class Objective {
@@ -29,7 +30,7 @@ class Objective {
   }
 
   double value(const Eigen::VectorXd& th) const {
-    const AliasedPsd S(params(th), d_.dt);
+    const AliasedPsd S(params(th), d_.dt, d_.record_length);
     double f = 0.0;
     for (std::size_t j = 0; j < d_.w.size(); ++j) {
       const double s = S.at(d_.phase[j]);
@@ -46,11 +47,11 @@ class Objective {
     for (int a = 0; a < m; ++a) {
       Eigen::VectorXd t = th;
       t(a) += kStep;
-      plus.emplace_back(params(t), d_.dt);
+      plus.emplace_back(params(t), d_.dt, d_.record_length);
       t(a) -= 2 * kStep;
-      minus.emplace_back(params(t), d_.dt);
+      minus.emplace_back(params(t), d_.dt, d_.record_length);
     }
-    const AliasedPsd S(params(th), d_.dt);
+    const AliasedPsd S(params(th), d_.dt, d_.record_length);
     g = Eigen::VectorXd::Zero(m);
     F = Eigen::MatrixXd::Zero(m, m);
     Eigen::VectorXd dl(m);
@@ -91,6 +92,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   WhittleFit fit;
   Data d;
   d.dt = p.dt;
+  d.record_length = options.finite_record ? p.n : 0;
   std::vector<std::size_t> ks;
   for (std::size_t k = 1; k + 1 < p.w.size(); ++k) {  // no k = 0, no Nyquist
     if (p.w[k] < options.w_lo || p.w[k] > options.w_hi) continue;

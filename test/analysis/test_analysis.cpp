@@ -80,6 +80,31 @@ TEST(LangevinModel, AliasedPsdClosedFormMatchesTheMatrixDefinition) {
   }
 }
 
+// The finite-record model against the exact expected periodogram at the Fourier frequencies,
+// E[P_k] = dt sum_{|m| < n} (1 - |m| / n) gamma(m) e^{-i w_k m dt} with gamma(m) = [Phi^m C]_zz,
+// in every regime, from records shorter than the correlation time to long ones.
+TEST(LangevinModel, FiniteRecordPsdIsTheExpectedPeriodogram) {
+  const double dt = 0.1;
+  for (const Regime& r : kRegimes) {
+    const Eigen::Matrix2d Phi = an::propagator(params(r), dt), C = an::stationary_covariance(params(r));
+    for (const std::size_t n : {16ul, 100ul, 1000ul, 4096ul}) {
+      std::vector<double> gamma(n);
+      Eigen::Matrix2d power = Eigen::Matrix2d::Identity();
+      for (std::size_t m = 0; m < n; ++m, power = power * Phi) gamma[m] = (power * C)(0, 0);
+      const an::AliasedPsd S(params(r), dt, n);
+      for (const std::size_t k : {1ul, 2ul, n / 7, n / 3, n / 2 - 1}) {
+        const double w = 2.0 * M_PI * double(k) / (double(n) * dt);
+        double expected = gamma[0];
+        for (std::size_t m = 1; m < n; ++m)
+          expected += 2.0 * (1.0 - double(m) / double(n)) * gamma[m] * std::cos(w * double(m) * dt);
+        expected *= dt;
+        const double roundoff = 64.0 * std::numeric_limits<double>::epsilon() * dt * C(0, 0) * double(n);
+        EXPECT_NEAR(S(w), expected, std::max(1e-9 * expected, roundoff)) << r.name << " n = " << n << " k = " << k;
+      }
+    }
+  }
+}
+
 TEST(Periodogram, ParsevalHoldsToRoundOff) {
   const an::SyntheticRecord rec = an::simulate_langevin(params(kRegimes[0]), 0.1, 4096, 3);
   const an::Periodogram p = an::periodogram(rec.Z.data(), rec.Z.size(), 0.1);
@@ -326,6 +351,41 @@ TEST(AnalysisOptions, BandsParseOrNameTheBadText) {
       ADD_FAILURE() << bad;
     } catch (const std::invalid_argument& e) {
       EXPECT_NE(std::string(e.what()).find(bad), std::string::npos) << e.what();
+    }
+  }
+}
+
+// Short records fitted up to Nyquist (T-hat = 500, dt-hat = 0.1, band w-hat <= 31), where leakage
+// (PHYSICS.md 6.2) outgrows the w^-4 tail: the infinite-record model biases mu by ~+19 % and
+// the finite-record model (the default) removes it. Means over 100 replicas against their own
+// standard errors.
+TEST(WhittleFit, FiniteRecordModelRemovesTheLeakageBiasOfShortRecords) {
+  const double dt = 0.1;
+  const std::size_t n = 5000;
+  const int replicas = 100;
+  for (const bool finite : {true, false}) {
+    double s[2] = {0, 0}, s2[2] = {0, 0};
+    for (int k = 0; k < replicas; ++k) {
+      const an::SyntheticRecord rec = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 3000 + k);
+      const an::Periodogram p = an::periodogram(rec.Z.data(), n, dt);
+      an::WhittleOptions o;
+      o.w_hi = 0.999 * M_PI / dt;
+      o.finite_record = finite;
+      const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
+      ASSERT_TRUE(f.ok) << f.message;
+      const double rel[2] = {f.params.mu / 2.0 - 1.0, f.params.Omega / 1.5 - 1.0};
+      for (int a = 0; a < 2; ++a) s[a] += rel[a], s2[a] += rel[a] * rel[a];
+    }
+    double bias[2], se[2];
+    for (int a = 0; a < 2; ++a) {
+      bias[a] = s[a] / replicas;
+      se[a] = std::sqrt((s2[a] / replicas - bias[a] * bias[a]) / (replicas - 1));
+    }
+    if (finite) {
+      EXPECT_LT(std::abs(bias[0]), 4.0 * se[0]) << "mu bias " << bias[0] << " +- " << se[0];
+      EXPECT_LT(std::abs(bias[1]), 4.0 * se[1]) << "Omega bias " << bias[1] << " +- " << se[1];
+    } else {
+      EXPECT_GT(bias[0], 0.1) << "the infinite-record model was expected to overestimate mu here";
     }
   }
 }

@@ -29,6 +29,10 @@ double continuous_psd(const LangevinParams& p, double w);
 // dt [C + 2 Re(B (1 - B)^-1) C]_zz with B = Phi e^{-i w dt}. Precompute Phi and C once per
 // parameter set, and the phase factors once per frequency: a fit evaluates it ~100 times at
 // each of up to 20000 frequencies per band.
+// With record_length n > 0 it is instead the expected periodogram of an n-sample record at its
+// Fourier frequencies (PHYSICS.md 6.2, end effect or leakage): with z^n = 1 the finite-record sum
+// reduces to S_al - (2 dt / n) Re[B (1 - B)^-2 (1 - Phi^n) C]_zz. The correction is ~2 Var Z /
+// (T w^2), which outgrows the w^-4 tail of a short record (8 % at T = 1638 in w = 10-31).
 class AliasedPsd {
  public:
   // cos and sin of w dt and 2 w dt: the only place the frequency enters.
@@ -36,7 +40,7 @@ class AliasedPsd {
     double c1, s1, c2, s2;
     static Phase of(double w, double dt);
   };
-  AliasedPsd(const LangevinParams& p, double dt);
+  AliasedPsd(const LangevinParams& p, double dt, std::size_t record_length = 0);
   double operator()(double w) const { return at(Phase::of(w, dt_)); }
   double at(const Phase& e) const;
 
@@ -47,6 +51,9 @@ class AliasedPsd {
   // alpha = Phi_00 C_00 + Phi_01 C_10, beta = det C_00 (one complex quotient, no complex library
   // division: libgcc's __divdc3 and sincos took 18 % of an analysis each, perf).
   double tr_, det_, alpha_, beta_;
+  // Finite record: Phi, column 0 of (1 - Phi^n) C, and 1/n (0: infinite record).
+  Eigen::Matrix2d Phi_;
+  double m0_, m1_, inv_n_ = 0.0;
 };
 
 // Exact synthetic record of Z - Zbar (and V) sampled at dt, from the stationary state.

@@ -22,6 +22,9 @@ struct WhittleOptions {
   double w_lo = 0.0, w_hi = 0.0;         // band [rad/time]
   std::optional<double> fdt_kappa;       // A = kappa mu (FDT-constrained fit) [length^2/time^2]
   std::size_t max_raw_ordinates = 20000; // beyond this, average consecutive ordinates in blocks
+  // Model the expected periodogram of the periodogram's own record length (PHYSICS.md 6.2:
+  // leakage biases short records), not the infinite-record PSD. Only for untapered periodograms.
+  bool finite_record = true;
 };
 
 struct WhittleFit {

@@ -15,4 +15,6 @@ float64 sigma_hat_P_b_err
 float64 drive_omega_hat   # omega c / g
 float64 A0_omega_over_c
 float64 K_CM_over_E_K
+float64 K_CM_over_E_K_err
 float64 K_CM_over_E_K_model   # 1 + N m (A0 zeta omega)^2 / (4 E_K)
+float64 K_CM_over_E_K_model_err

@@ -114,9 +114,9 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
   const double sp = 2.0 * a.c / (M * g * A0 * A0 * wd * wd);
   p.sigma_hat_P_b = p.P_b.value * sp;
   p.sigma_hat_P_b_err = p.P_b.error * sp;
-  p.K_CM_over_E_K = a.K_CM.value / a.E_K.value;
-  const double v = A0 * p.zeta.value * wd;
-  p.K_CM_over_E_K_model = 1.0 + N * m * v * v / (4.0 * a.E_K.value);
+  const double v = A0 * p.zeta.value * wd, excess = N * m * v * v / (4.0 * a.E_K.value);
+  p.K_CM_over_E_K_model = {1.0 + excess, excess * std::hypot(2.0 * p.zeta.error / p.zeta.value,
+                                                             a.E_K.error / a.E_K.value)};
 }
 
 }  // namespace
@@ -308,6 +308,10 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   a.V_var = var_of(V, 0, n);
   fit_spectrum(a, s, opt);
 
+  // K_CM over an energy, per block: the ratio's own batch means (its parts fluctuate together).
+  const auto kcm_over = [&](std::size_t lo, std::size_t hi, const double* energy) {
+    return 0.5 * M * mean_square(V, lo, hi) / mean_of(energy, lo, hi);
+  };
   if (plate) {
     PlateAnalysis p;
     const double wd = s.boundary.omega;
@@ -330,14 +334,12 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
       return (work[hi - 1] - work[lo]) / (double(hi - 1 - lo) * dt);
     };
     p.P_b = batch_estimate(n, opt.blocks, power);
+    p.K_CM_over_E_K = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EK); });
     plate_derived(p, a, s);
     a.plate = p;
   } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
     ThermalAnalysis t;
     t.kcm_rescale = m * a.c * a.c / (4.0 * a.K_CM.value);
-    const auto kcm_over = [&](auto lo, auto hi, const double* energy) {
-      return 0.5 * M * mean_square(V, lo, hi) / mean_of(energy, lo, hi);
-    };
     // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
     const double f = D == 1 ? 1.0 : 2.0;
     const core::Estimate r1 = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EK); });
@@ -416,6 +418,7 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
     for (const RecordAnalysis& p : parts)
       pl.lockin_X += w * p.plate->lockin_X, pl.lockin_Y += w * p.plate->lockin_Y, pl.S_drive += w * p.plate->S_drive;
     pl.P_b = pool([](const RecordAnalysis& p) { return p.plate->P_b; });
+    pl.K_CM_over_E_K = pool([](const RecordAnalysis& p) { return p.plate->K_CM_over_E_K; });
     plate_derived(pl, a, s);
   }
   if (a.thermal) {
@@ -559,8 +562,8 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     j["sigma_hat_P_b"] = p.sigma_hat_P_b, j["sigma_hat_P_b_err"] = p.sigma_hat_P_b_err;
     j["drive_omega_hat"] = p.drive_omega_hat;
     j["A0_omega_over_c"] = p.A0_omega_over_c;
-    j["K_CM_over_E_K"] = p.K_CM_over_E_K;
-    j["K_CM_over_E_K_model"] = p.K_CM_over_E_K_model;
+    put("K_CM_over_E_K", p.K_CM_over_E_K);
+    put("K_CM_over_E_K_model", p.K_CM_over_E_K_model);
   }
   if (a.thermal) {
     const ThermalAnalysis& t = *a.thermal;

@@ -46,8 +46,8 @@ PlateFit plate_fit_message(const analysis::PlateAnalysis& p) {
   m.sigma_hat_P_b = p.sigma_hat_P_b, m.sigma_hat_P_b_err = p.sigma_hat_P_b_err;
   m.drive_omega_hat = p.drive_omega_hat;
   m.A0_omega_over_c = p.A0_omega_over_c;
-  m.K_CM_over_E_K = p.K_CM_over_E_K;
-  m.K_CM_over_E_K_model = p.K_CM_over_E_K_model;
+  m.K_CM_over_E_K = p.K_CM_over_E_K.value, m.K_CM_over_E_K_err = p.K_CM_over_E_K.error;
+  m.K_CM_over_E_K_model = p.K_CM_over_E_K_model.value, m.K_CM_over_E_K_model_err = p.K_CM_over_E_K_model.error;
   return m;
 }
 

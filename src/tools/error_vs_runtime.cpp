@@ -33,7 +33,7 @@ std::vector<std::pair<std::string, core::Estimate>> estimates(const an::RecordAn
   if (a.plate) {
     e.push_back({"zeta", a.plate->zeta});
     e.push_back({"P_b", a.plate->P_b});
-    e.push_back({"K_CM_over_E_K", {a.plate->K_CM_over_E_K, std::nan("")}});
+    e.push_back({"K_CM_over_E_K", a.plate->K_CM_over_E_K});
   }
   if (a.thermal) e.push_back({"K_CM_over_kT_half", {a.thermal->K_CM_over_kT_half, a.thermal->K_CM_over_kT_half_err}});
   return e;

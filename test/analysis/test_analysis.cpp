@@ -241,7 +241,7 @@ TEST(RecordAnalysis, RecoversDriveResponseAndLangevinParameters) {
   const double period = 2.0 * M_PI / 3.0, dt = period / 16.0;
   const std::size_t n = 16 * 8000;
   const double zeta = 0.8, theta = -0.6, A0 = 0.05;
-  int zeta_ok = 0, fit_ok = 0;
+  int zeta_ok = 0, fit_ok = 0, ratio_ok = 0, model_ok = 0;
   const int replicas = 10;
   for (int k = 0; k < replicas; ++k) {
     const an::SyntheticRecord rec = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 500 + k);
@@ -264,6 +264,15 @@ TEST(RecordAnalysis, RecoversDriveResponseAndLangevinParameters) {
     EXPECT_NEAR(a.plate->P_b.value, 0.25, 1e-9);
     zeta_ok += std::abs(a.plate->zeta.value - zeta) < 4.0 * a.plate->zeta.error &&
                std::abs(a.plate->theta.value - theta) < 4.0 * a.plate->theta.error;
+    // K_CM / E_K: M <V^2> / (2 E_K) = A / (2 mu) = 1 here (E_K = 0.5, M = 1); the drive's
+    // share is in Z, not V. The model: 1 + N m (A0 zeta w)^2 / (4 E_K) = 1.0072.
+    const core::Estimate& ratio = a.plate->K_CM_over_E_K;
+    ratio_ok += std::abs(ratio.value - 1.0) < 4.0 * ratio.error;
+    const double excess = std::pow(A0 * zeta * 3.0, 2) / 2.0;
+    const core::Estimate& model = a.plate->K_CM_over_E_K_model;
+    model_ok += std::abs(model.value - 1.0 - excess) < 4.0 * model.error;
+    // E_K is exact here, so the error is all zeta's: relative 2 sigma_zeta / zeta of the excess.
+    EXPECT_NEAR(model.error / (model.value - 1.0), 2.0 * a.plate->zeta.error / a.plate->zeta.value, 1e-9);
     const an::BandFit& f = a.fits.front();
     fit_ok += std::abs(f.mu_hat - 2.0) < 4.0 * f.mu_hat_err && std::abs(f.omega_hat - 1.5) < 4.0 * f.omega_hat_err &&
               std::abs(f.fdr_ratio - 1.0) < 4.0 * f.fdr_ratio_err;
@@ -271,6 +280,8 @@ TEST(RecordAnalysis, RecoversDriveResponseAndLangevinParameters) {
   }
   EXPECT_GE(zeta_ok, replicas - 1);
   EXPECT_GE(fit_ok, replicas - 1);
+  EXPECT_GE(ratio_ok, replicas - 1);
+  EXPECT_GE(model_ok, replicas - 1);
 }
 
 TEST(SampleRecord, GapsAreCountedAndRestartTheRecord) {

@@ -92,7 +92,8 @@ struct PlateAnalysis {
   double zeta_bias = 0.0;       // 4 S(omega)/T subtracted from (A0 zeta)^2, relative
   double sigma_hat_zeta = 0.0, sigma_hat_zeta_err = 0.0;   // zeta omega-hat (leading order)
   double sigma_hat_P_b = 0.0, sigma_hat_P_b_err = 0.0;     // 2 P_b c / (M g A0^2 omega^2)
-  double K_CM_over_E_K = 0.0, K_CM_over_E_K_model = 0.0;   // measured, and 1 + N m (A0 zeta w)^2 / (4 E_K)
+  core::Estimate K_CM_over_E_K;        // measured: batch means of the ratio itself (K_CM and E_K move together)
+  core::Estimate K_CM_over_E_K_model;  // 1 + N m (A0 zeta w)^2 / (4 E_K), its error from zeta's and E_K's
 };
 
 struct ThermalAnalysis {

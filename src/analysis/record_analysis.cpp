@@ -114,9 +114,11 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
   const double sp = 2.0 * a.c / (M * g * A0 * A0 * wd * wd);
   p.sigma_hat_P_b = p.P_b.value * sp;
   p.sigma_hat_P_b_err = p.P_b.error * sp;
-  const double v = A0 * p.zeta.value * wd, excess = N * m * v * v / (4.0 * a.E_K.value);
-  p.K_CM_over_E_K_model = {1.0 + excess, excess * std::hypot(2.0 * p.zeta.error / p.zeta.value,
-                                                             a.E_K.error / a.E_K.value)};
+  // excess = k zeta^2 / E_K: d excess / d zeta = 2 k zeta / E_K (no division by zeta, which
+  // is 0 when the response is below its noise).
+  const double k = N * m * A0 * A0 * wd * wd / 4.0, zeta = p.zeta.value, excess = k * zeta * zeta / a.E_K.value;
+  p.K_CM_over_E_K_model = {1.0 + excess, std::hypot(2.0 * k * zeta * p.zeta.error / a.E_K.value,
+                                                    excess * a.E_K.error / a.E_K.value)};
 }
 
 }  // namespace

@@ -38,6 +38,7 @@ add_library(granular_langevin_core
   src/core/engine1d.cpp
   src/core/engine2d.cpp
   src/core/run.cpp
+  src/core/batch_means.cpp
   src/core/sample_stream.cpp
   src/core/height_profile.cpp
   src/core/batch_pipe.cpp
@@ -119,6 +120,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_thread_usage.cpp
     test/core/test_output_file.cpp
     test/core/test_simulate_cli.cpp
+    test/core/test_batch_means.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)
   add_dependencies(test_core simulate)

@@ -27,7 +27,8 @@ lines = ["# Error against run time", "",
          " (seeds 1..R) of the scene stream their samples into the analysis in process; the scatter"
          " over the replicas is the error of one run of that length. Wall seconds are per run, on"
          " one core of this machine (%s cores, shared), warm-up and analysis included. 'reported'"
-         " is the mean one-run error (batch means over 32 blocks, or the inverse Hessian of the"
+         " is the mean one-run error (batch means over 32 blocks with the lag-1 correction of"
+         " core/batch_means.hpp, or the inverse Hessian of the"
          " Whittle fit, band 0.2-8). Slope and constant: relative error = C (T c/g)^slope by least"
          " squares over the durations; the wall time for 1 %% and 10 %% follows from the same fit"
          " against wall seconds." % (datetime.date.today().isoformat(), cores), ""]
@@ -71,10 +72,10 @@ lines += ["## How to read it", "",
           "- With R replicas a scatter is itself uncertain by about 1/sqrt(2(R-1)) (27 % at R = 8), so"
           " slopes carry roughly +-0.1 and the 1 % wall times, extrapolated from the fit, are order"
           "-of-magnitude figures.",
-          "- Where the scatter exceeds the one-run 'reported' error at long runs (E_K and Z_mean in"
-          " 2D, by about 2x), batch means with 32 blocks underestimate the error: the energy of the"
-          " gas fluctuates on times longer than a block (the low-frequency excess of PHYSICS.md"
-          " section 9). Trust the replica scatter there.",
+          "- Where the scatter still exceeds the one-run 'reported' error (E_K and Z_mean in 2D at"
+          " the shortest runs, by about 2x), the energy of the gas fluctuates on times longer than"
+          " several blocks (the low-frequency excess of PHYSICS.md section 9), beyond what the"
+          " lag-1 correction of the block means recovers. Trust the replica scatter there.",
           "- zeta converges faster than 1/sqrt(T) at short runs because its noise bias 4 S(omega)/T,"
           " subtracted in the mean, still inflates single runs; P_b, from the impulse sum, is the"
           " cheapest estimate of all.", ""]

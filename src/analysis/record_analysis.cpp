@@ -7,6 +7,7 @@
 #include <limits>
 #include <vector>
 
+#include "granular_langevin/core/batch_means.hpp"
 #include "granular_langevin/core/huge_pages.hpp"
 
 namespace granular_langevin::analysis {
@@ -19,13 +20,9 @@ core::Estimate batch_estimate(std::size_t n, int blocks,
                               const std::function<double(std::size_t, std::size_t)>& value) {
   core::Estimate e{value(0, n), kNaN};
   if (blocks < 2 || n < std::size_t(2 * blocks)) return e;
-  double sum = 0.0, sum2 = 0.0;
-  for (int b = 0; b < blocks; ++b) {
-    const double v = value(n * b / blocks, n * (b + 1) / blocks);
-    sum += v, sum2 += v * v;
-  }
-  const double mean = sum / blocks;
-  e.error = std::sqrt(std::max(0.0, sum2 / blocks - mean * mean) / (blocks - 1));
+  std::vector<double> means(blocks);
+  for (int b = 0; b < blocks; ++b) means[b] = value(n * b / blocks, n * (b + 1) / blocks);
+  e.error = core::batch_means_error(means).error;
   return e;
 }
 

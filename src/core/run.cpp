@@ -8,6 +8,7 @@
 #include <type_traits>
 #include <vector>
 
+#include "granular_langevin/core/batch_means.hpp"
 #include "granular_langevin/core/engine1d.hpp"
 #include "granular_langevin/core/engine2d.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
@@ -58,16 +59,9 @@ Values observe(const ComMoments& I, const Tallies& T, double shift, const Scene&
 }
 
 Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
-  Estimate e{total, kNaN};
-  const std::size_t n = blocks.size();
-  if (n < 2) return e;
-  double mean = 0.0;
-  for (const auto& b : blocks) mean += b[k];
-  mean /= double(n);
-  double ss = 0.0;
-  for (const auto& b : blocks) ss += (b[k] - mean) * (b[k] - mean);
-  e.error = std::sqrt(ss / double(n - 1) / double(n));
-  return e;
+  std::vector<double> means(blocks.size());
+  for (std::size_t b = 0; b < blocks.size(); ++b) means[b] = blocks[b][k];
+  return {total, batch_means_error(means).error};
 }
 
 // Warm-up, blocks, summary: the same for both engines (they share this interface).

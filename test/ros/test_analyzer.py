@@ -48,6 +48,16 @@ class Analyzer(unittest.TestCase):
     def test_offline_result_has_the_contract_keys(self):
         for k in KEYS + ["sigma_hat_P_b", "K_CM_over_E_K", "fits", "fdr_ratio"]:
             self.assertIn(k, self.offline)
+        for k in ("K_CM_over_E_K", "K_CM_over_E_K_model"):  # every estimate with its error bar
+            self.assertGreater(self.offline[k + "_err"], 0.0, k)
+        # the periodogram's stretch: FFT-friendly (whole periods times 2^a 3^b 5^c 7^d), within 1 %
+        n = self.offline["spectrum_samples"]
+        self.assertLessEqual(n, self.offline["samples"])
+        self.assertGreater(n, 0.99 * self.offline["samples"])
+        for p in (2, 3, 5, 7):
+            while n % p == 0:
+                n //= p
+        self.assertEqual(n, 1, self.offline["spectrum_samples"])
         self.assertEqual(self.offline["gaps"], 0)
         self.assertGreaterEqual(len(self.offline["fits"]), 2)
         for f in self.offline["fits"]:

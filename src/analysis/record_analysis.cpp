@@ -15,11 +15,12 @@ namespace granular_langevin::analysis {
 namespace {
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Value over [0, n) and its batch-means standard error over `blocks` equal blocks.
+// Value over [0, n) and its batch-means standard error over `blocks` equal blocks (lag-1
+// corrected: core/batch_means.hpp).
 core::Estimate batch_estimate(std::size_t n, int blocks,
                               const std::function<double(std::size_t, std::size_t)>& value) {
   core::Estimate e{value(0, n), kNaN};
-  if (blocks < 2 || n < std::size_t(2 * blocks)) return e;
+  if (blocks < 2 || n < 2 * std::size_t(blocks)) return e;
   std::vector<double> means(blocks);
   for (int b = 0; b < blocks; ++b) means[b] = value(n * b / blocks, n * (b + 1) / blocks);
   e.error = core::batch_means_error(means).error;

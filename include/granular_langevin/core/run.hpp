@@ -18,7 +18,7 @@ namespace granular_langevin::core {
 
 struct Estimate {
   double value = 0.0;
-  double error = 0.0;  // standard error from batch means (NaN with fewer than two blocks)
+  double error = 0.0;  // standard error from batch means, lag-1 corrected (NaN with fewer than two blocks)
 };
 
 struct PlateSummary {

@@ -27,11 +27,10 @@ Coverage coverage(double phi, std::size_t blocks, std::size_t per_block, int rep
   core::Rng rng = core::make_rng(42, 3);
   const std::size_t n = blocks * per_block;
   double sum_corrected = 0.0, sum_plain = 0.0;
-  double x = core::standard_normal(rng);
   const double kick = std::sqrt(1.0 - phi * phi);
   std::vector<double> means(blocks);
   for (int r = 0; r < replicas; ++r) {
-    x = core::standard_normal(rng);  // a fresh stationary start
+    double x = core::standard_normal(rng);  // a fresh stationary start
     for (std::size_t b = 0; b < blocks; ++b) {
       double s = 0.0;
       for (std::size_t j = 0; j < per_block; ++j) {

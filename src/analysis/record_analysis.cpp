@@ -98,7 +98,8 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
   const double A0 = s.boundary.amplitude, wd = s.boundary.omega;
   p.drive_omega_hat = wd * a.c / g;
   p.A0_omega_over_c = A0 * wd / a.c;
-  const double X = p.lockin_X, Y = p.lockin_Y, T = a.sim_time;
+  // T of the lock-in: the periodogram's samples (all replicas' when merged).
+  const double X = p.lockin_X, Y = p.lockin_Y, T = double(a.spectrum.n) * a.spectrum.segments * a.dt;
   const double R2 = X * X + Y * Y, bias = 4.0 * p.S_drive / T;
   const double amp = std::sqrt(std::max(0.0, R2 - bias));
   const double amp_err = std::sqrt(2.0 * p.S_drive / T);
@@ -316,12 +317,15 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     PlateAnalysis p;
     const double wd = s.boundary.omega;
     const double *ph = sub(rec.phase), *work = sub(rec.work);
-    // Lock-in over the record (PHYSICS.md 3.2), bias-corrected with the noise PSD at the drive,
-    // estimated from the ordinates around the drive bin.
-    const double zbar = mean_of(Z, 0, n);
+    // Lock-in (PHYSICS.md 3.2), bias-corrected with the noise PSD at the drive, estimated from
+    // the ordinates around the drive bin. Over the periodogram's own samples: at high drive
+    // frequencies that noise is mostly leakage set by the stretch's end points, so the lock-in
+    // and the ordinates must share them.
+    const std::size_t n_lock = a.spectrum.n * std::size_t(a.spectrum.segments);
+    const double zbar = mean_of(Z, 0, n_lock);
     double X = 0.0, Y = 0.0;
-    for (std::size_t j = 0; j < n; ++j) X += (Z[j] - zbar) * std::sin(ph[j]), Y += (Z[j] - zbar) * std::cos(ph[j]);
-    p.lockin_X = X * (2.0 / double(n)), p.lockin_Y = Y * (2.0 / double(n));
+    for (std::size_t j = 0; j < n_lock; ++j) X += (Z[j] - zbar) * std::sin(ph[j]), Y += (Z[j] - zbar) * std::cos(ph[j]);
+    p.lockin_X = X * (2.0 / double(n_lock)), p.lockin_Y = Y * (2.0 / double(n_lock));
     const long kd = std::lround(wd / dw);
     double S_d = 0.0;
     int used = 0;

@@ -55,7 +55,6 @@ AliasedPsd::AliasedPsd(const LangevinParams& p, double dt, std::size_t record_le
   det_ = Phi_.determinant();
   alpha_ = Phi_(0, 0) * C(0, 0) + Phi_(0, 1) * C(1, 0);
   beta_ = det_ * C(0, 0);
-  m0_ = m1_ = 0.0;
   if (record_length > 0) {
     // Phi^n by squaring, not propagator(p, n dt): over a long record the overdamped cosh(k n dt)
     // overflows before e^{-mu n dt / 2} underflows, while the powers just decay to zero.

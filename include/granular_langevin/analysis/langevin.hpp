@@ -53,7 +53,7 @@ class AliasedPsd {
   double tr_, det_, alpha_, beta_;
   // Finite record: Phi, column 0 of (1 - Phi^n) C, and 1/n (0: infinite record).
   Eigen::Matrix2d Phi_;
-  double m0_, m1_, inv_n_ = 0.0;
+  double m0_ = 0.0, m1_ = 0.0, inv_n_ = 0.0;
 };
 
 // Exact synthetic record of Z - Zbar (and V) sampled at dt, from the stationary state.

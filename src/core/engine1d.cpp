@@ -17,6 +17,7 @@ const char* to_string(StopReason reason) {
     case StopReason::Collapsed: return "collapsed";
     case StopReason::MaxEvents: return "max_events";
     case StopReason::MaxWallTime: return "max_wall_seconds";
+    case StopReason::ResolutionLost: return "resolution_lost";
   }
   return "?";
 }
@@ -250,6 +251,7 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
   const double dK = 0.5 * m_ * (vout * vout - vin * vin);
   tally_wall_impact(tallies_, m_, g_, vin, vout, zc, wall_velocity, clearance);
   if (vout > 0.0) max_height_ = std::max(max_height_, zc + 0.5 * vout * vout / g_);  // apex
+  check_resolution(max_height_, d_);
   set_rod(0, zc, vout);
   integ_.add_jump(J, dK);
   if (lock) lock_to_plate();
@@ -323,6 +325,7 @@ void Engine1D::rebase() {
   const double bottom = plate_ ? plate_->height(phase_at(now_)) : 0.0;
   min_clear_ = std::min(min_clear_, zs[0] - 0.5 * d_ - bottom);
   max_height_ = std::max(max_height_, zs[N_ - 1]);
+  check_resolution(max_height_, d_);
 
   double K = 0.0;
   for (long i = 0; i < N_; ++i) K += 0.5 * m_ * vs[i] * vs[i];

@@ -161,6 +161,19 @@ void Engine2D::predict_cell(int i) {
   p.cell_exit = exit;
 }
 
+namespace {
+
+// b^2 - |dv|^2 (|dr|^2 - d^2) with b = dr.dv, as |dv|^2 d^2 - (dr x dv)^2 (Lagrange's identity):
+// the same number without the cancellation of two terms ~ (|dr| |dv|)^2. From a few 1e5 d
+// away (a 2D plate at Gamma = 1e4) that cancellation lost the grazing contacts' timing by
+// ~1e-5 and left disks overlapping by 0.11 d; the cross product cancels only terms ~ |dr| |dv|.
+inline double contact_discriminant(double dx, double dz, double dvx, double dvz, double d2) {
+  const double cross = dx * dvz - dz * dvx;
+  return (dvx * dvx + dvz * dvz) * d2 - cross * cross;
+}
+
+}  // namespace
+
 void Engine2D::predict_pairs(int i) {
   // Relative motion is a straight line: r(s) = dr + dv s. The earliest s >= 0 with |r| = d is
   // rr / (sqrt(b^2 - v^2 rr) - b) with b = dr.dv < 0 and rr = |dr|^2 - d^2 (cancellation-free;
@@ -210,7 +223,7 @@ void Engine2D::predict_pairs(int i) {
     const double bb = dx * dvx + dz * dvz;
     const double rr = dx * dx + dz * dz - d2;
     if (!(rr < -2.0 * bb * second)) continue;  // its lower bound cannot beat the top two
-    const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
+    const double disc = contact_discriminant(dx, dz, dvx, dvz, d2);
     if (disc < 0.0) continue;                  // passes by
     const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(disc) - bb);
     if (s < best) {
@@ -289,7 +302,7 @@ void Engine2D::sweep_span(int i, const Span& span, int lo, int hi, double horizo
       const double dxk = dx - double(k) * L_;
       const double bb = dxk * dvx + dz * dvz;
       const double rr = dxk * dxk + dz * dz - d2;
-      const double disc = bb * bb - (dvx * dvx + dvz * dvz) * rr;
+      const double disc = contact_discriminant(dxk, dz, dvx, dvz, d2);
       if (!(bb < 0.0 && disc >= 0.0 && rr < -2.0 * bb * horizon)) continue;
       if (candidates_.size() <= static_cast<std::size_t>(kept))
         candidates_.resize(2 * static_cast<std::size_t>(kept + 1));
@@ -410,6 +423,7 @@ void Engine2D::wall_collision(int i) {
   integ_.advance_to(now_);
   tally_wall_impact(tallies_, m_, g_, vin, vout, zc, v_wall, clearance);
   if (vout > 0.0) max_height_ = std::max(max_height_, zc + 0.5 * vout * vout / g_);  // apex
+  check_resolution(max_height_, d_);
   Body& b = body_[i];
   b.u = vout + g_ * now_;
   b.z0 = zc - now_ * (b.u - 0.5 * g_ * now_);  // snapped onto contact
@@ -530,6 +544,10 @@ void Engine2D::recut_cells() {
     const int cols = std::clamp(static_cast<int>(L_ / side), 1, nx_max);
     const long m = std::clamp(static_cast<long>(std::ceil(n_local * L_ * side)), 1L, N_ - p - 1);
     const double top = top_for(m);
+    if (!(top > lo)) {  // lo + side_min == lo: heights far beyond kResolvedHeight d
+      check_resolution(kInf, d_);
+      ++p;  // so the loop still ends; the run stops after this event
+    }
     row_cols_.push_back(cols);
     row_lo_.push_back(top);
     lo = top;
@@ -667,14 +685,17 @@ void Engine2D::rebase() {
   integ_.advance_to(now_);
   const double offset = clock_.fold(now_);
   const double t_new = now_ - offset;
+  double apex = 0.0;  // highest any disk is headed (pair collisions can kick one up) [length]
   for (long i = 0; i < N_; ++i) {
     Body& b = body_[i];
     const double xi = x(i);  // into [0, L); every prediction is renewed below
     const double zi = z(i), v = vz(i);
+    apex = std::max(apex, zi + (v > 0.0 ? 0.5 * v * v / g_ : 0.0));
     b.u = v + g_ * t_new;
     b.x0 = xi - b.vx * t_new;
     b.z0 = zi - t_new * (b.u - 0.5 * g_ * t_new);
   }
+  check_resolution(apex, d_);
   now_ = t_new;
   for (auto& t : last_collision_) t -= offset;
 

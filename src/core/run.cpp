@@ -202,7 +202,7 @@ std::string early_stop_note(const RunSummary& s) {
 
 double RunSummary::position_resolution() const {
   return 64.0 * std::numeric_limits<double>::epsilon() *
-         std::max(max_height, scene.boundary.amplitude / scene.diameter);
+         std::max(max_height, scene.boundary.amplitude) / scene.diameter;
 }
 
 nlohmann::json to_json(const RunSummary& s) {

@@ -129,6 +129,14 @@ class MapReader {
   std::set<std::string> seen_;
 };
 
+// What a boundary length scale above kResolvedHeight d is told (the key names itself).
+std::string unresolved(const std::string& scale, double scale_over_d) {
+  std::ostringstream os;
+  os << "gives " << scale << " = " << scale_over_d << " d; allowed up to " << kResolvedHeight
+     << " d (beyond that, double positions resolve a contact worse than 1e-2 d)";
+  return os.str();
+}
+
 BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
   MapReader b(top.child("boundary"), "boundary", top.source());
   BoundarySpec spec;
@@ -145,6 +153,8 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
     if (spec.Gamma == 0.0) spec.Gamma = spec.amplitude * spec.omega * spec.omega / g;
     else if (spec.amplitude == 0.0) spec.amplitude = spec.Gamma * g / (spec.omega * spec.omega);
     else spec.omega = std::sqrt(spec.Gamma * g / spec.amplitude);
+    if (spec.amplitude > kResolvedHeight * scene.diameter)
+      b.fail(b.has("amplitude") ? "amplitude" : "Gamma", unresolved("A0", spec.amplitude / scene.diameter));
     spec.restitution = b.real("restitution", 1.0, 0.0, 1.0, true, false);
   } else if (type == "thermal_wall") {
     spec.type = BoundaryType::ThermalWall;
@@ -153,6 +163,8 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
     spec.temperature = b.real("temperature", 0.0, 0.0, kInf, true, true);
     const double lambda = b.real("Lambda", 0.0, 0.0, kInf, true, true);
     if (lambda > 0.0) spec.temperature = lambda * scene.mass * g * scene.diameter;
+    const double height = spec.temperature / (scene.mass * g * scene.diameter);  // Lambda: k T0 / (m g) in d
+    if (height > kResolvedHeight) b.fail(lambda > 0.0 ? "Lambda" : "temperature", unresolved("k T0 / (m g)", height));
   } else {
     spec.type = BoundaryType::Floor;
     spec.restitution = b.real("restitution", 1.0, 0.0, 1.0, true, false);
@@ -191,8 +203,8 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
     // L >= d: a narrower box would overlap each disk with its own periodic image.
     if (top.has("width") == top.has("L_hat"))
       top.fail("width", "/ L_hat: a 2D scene needs exactly one (L, or L_hat = L/d, >= 1)");
-    const double L_hat = top.real("L_hat", 0.0, 1.0, kInf, false, true);
-    s.width = top.real("width", L_hat * s.diameter, s.diameter, kInf, false, true);
+    const double L_hat = top.real("L_hat", 0.0, 1.0, kResolvedHeight);
+    s.width = top.real("width", L_hat * s.diameter, s.diameter, kResolvedHeight * s.diameter);
   }
   s.boundary = read_boundary(top, s);
   top.reject_unknown();  // so width / L_hat in a 1D scene are named as unknown there

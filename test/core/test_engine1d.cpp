@@ -244,6 +244,17 @@ TEST(Collapse, TCModelKeepsAStronglyInelasticColumnRunning) {
 
 // ---- Stiff and extreme cases: each completes cleanly or is flagged, never hangs ---------------
 
+// Gamma = 1e6 launches rods to ~1e13 d, where a double resolves d to 0.3 only: the run stops
+// at once with its reason (it used to report its numbers as if nothing were wrong).
+TEST(ResolutionLimit, LaunchBeyondTheResolvedHeightStopsA1DRun) {
+  core::Scene s = plate_scene(100, 0.99, 1e6, 1.0);
+  s.warmup = 0.0;
+  const core::RunSummary r = core::run_scene(s);
+  EXPECT_EQ(r.stop_reason, "resolution_lost");
+  EXPECT_GT(r.max_height, core::kResolvedHeight);
+  EXPECT_EQ(r.blocks_completed, 0);
+}
+
 struct ExtremeCase {
   const char* name;
   long N;

@@ -185,6 +185,30 @@ TEST(PeriodicImages, FastDiskHitsTheRightImageInANarrowBox) {
   }
 }
 
+TEST(FarFieldContacts, GrazingContactsFromFarAwayAreTimedToRoundOff) {
+  // B falls onto A from D above at 4e4 d per time, offset sideways by p (the impact parameter).
+  // The contact time is (D - sqrt(d^2 - p^2)) / V; as b^2 - |dv|^2 (|dr|^2 - d^2) its
+  // discriminant cancelled two terms ~ (D V)^2 ~ 1e23 and lost grazing contacts (a 2D plate at
+  // Gamma = 1e4 left disks overlapping by 0.11 d). Relative motion is straight: both fall alike.
+  const double V = 4e4, z0 = 2e5;
+  for (const double D : {1e3, 1e5, 1e7}) {
+    for (const double p : {0.0, 0.5, 0.89, 0.99, 0.9999}) {
+      core::Engine2D engine(floor_2d(2, 10.0));
+      engine.set_particle(0, 5.0, z0, 0.0, 0.0);
+      engine.set_particle(1, 5.0 + p, z0 + D, 0.0, -V);
+      const double t0 = engine.time(), expected = (D - std::sqrt(1.0 - p * p)) / V;
+      core::EventKind kind;
+      do kind = engine.step();
+      while (kind == core::EventKind::Cell);
+      ASSERT_EQ(kind, core::EventKind::Pair) << "D = " << D << ", p = " << p;
+      // Positions near 1e7 d carry ulps of 2e-9 d: the contact is exact to a few of them.
+      EXPECT_GT(engine.min_gap(), -1e-8) << "D = " << D << ", p = " << p;
+      EXPECT_NEAR((engine.time() - t0) * V, expected * V, 1e-8) << "D = " << D << ", p = " << p;
+      EXPECT_NE(engine.vz(0), -(engine.time() - t0)) << "no velocity change: not a collision";
+    }
+  }
+}
+
 // ---- Stiff and extreme cases: complete cleanly or get flagged, never hang --------------------
 
 struct Extreme2DCase {
@@ -216,3 +240,49 @@ INSTANTIATE_TEST_SUITE_P(
                       Extreme2DCase{"Lhat1_5", 100, 1.5, 1000, 0.99},
                       Extreme2DCase{"Lhat100", 1000, 100, 1000, 0.99}),
     [](const auto& info) { return std::string(info.param.name); });
+
+core::Scene plate_2d(long N, double Gamma) {
+  core::Scene s;
+  s.dimension = 2;
+  s.N = N;
+  s.width = 10.0;
+  s.restitution = 0.99;
+  s.duration = 1e300;
+  s.boundary.type = core::BoundaryType::VibratingPlate;
+  s.boundary.Gamma = Gamma;
+  s.boundary.omega = 1.0;
+  s.boundary.amplitude = Gamma;  // g = omega = 1
+  s.initial_temperature = 4.0 * Gamma * Gamma;  // as load_scene_yaml derives it
+  return s;
+}
+
+// A vibrated gas at Gamma = 1e4 and 1e5 flies to 1e9-1e11 d: disks meet from ~1e7 d away at
+// ~4e4 d per time. Before the discriminant's cancellation-free form, Gamma = 1e4 ended with
+// disks overlapping by 0.49 d, and Gamma = 3e4 was flagged as collapsed from such overlaps.
+TEST(Extreme2DPlate, HugeGammaKeepsContactsWithinThePositionResolution) {
+  for (const double Gamma : {2560.0, 1e4, 3e4, 1e5}) {
+    core::Scene s = plate_2d(100, Gamma);
+    s.max_events = 3000000;
+    const core::RunSummary r = core::testing::expect_completes_or_flagged(s, "Gamma " + std::to_string(Gamma), 60.0);
+    EXPECT_FALSE(r.collapsed) << Gamma;
+  }
+}
+
+// Launched above kResolvedHeight d, a run stops at once with its reason, in both dimensions,
+// instead of running on with overlaps of order d (2D, Gamma = 1e7) or hanging (Lambda = 1e20).
+TEST(ResolutionLimit, LaunchesBeyondTheResolvedHeightStopTheRun) {
+  for (const double Gamma : {1e6, 1e7, 1e10}) {
+    core::Scene s2 = plate_2d(100, Gamma);
+    core::Engine2D e2(s2);
+    EXPECT_FALSE(e2.advance_to(10.0)) << Gamma;
+    EXPECT_EQ(e2.stop_reason(), core::StopReason::ResolutionLost) << Gamma;
+    EXPECT_GT(e2.max_height(), core::kResolvedHeight) << Gamma;
+    EXPECT_EQ(core::EventKind::Stopped, e2.step());
+  }
+  core::Scene t = thermal_2d(50, 10, 5e11, 0.99, 10.0);  // accepted; its initial apexes are not
+  core::Engine2D e(t);
+  EXPECT_EQ(e.stop_reason(), core::StopReason::ResolutionLost);
+  const core::RunSummary r = core::run_scene(t);
+  EXPECT_EQ(r.stop_reason, "resolution_lost");
+  EXPECT_EQ(r.blocks_completed, 0);
+}

@@ -59,6 +59,24 @@ TEST(Scene, EveryBadValueNamesItsKeyAndRange) {
   EXPECT_NE(error_of("[1, 2]").find("map"), std::string::npos);
 }
 
+TEST(Scene, LengthScalesBeyondWhatADoubleResolvesAreRefused) {
+  // Lambda d, A0 and L above kResolvedHeight d (7.0e11): positions there resolve d worse than
+  // 1e-2. Lambda = 1e20 used to hang in the 2D cell cut (lo + d == lo at those heights).
+  const std::string thermal = "dimension: 2\nN: 50\nL_hat: 10\nrestitution: 0.9\nduration: 10\n"
+                              "boundary: {type: thermal_wall, Lambda: 1e20}\n";
+  const std::string lam = error_of(thermal);
+  EXPECT_NE(lam.find("'boundary.Lambda'"), std::string::npos) << lam;
+  EXPECT_NE(lam.find("allowed up to 7.03687e+11 d"), std::string::npos) << lam;
+  EXPECT_NE(error_of(replace(thermal, "Lambda: 1e20", "temperature: 1e12")).find("'boundary.temperature'"),
+            std::string::npos);
+  EXPECT_EQ(error_of(replace(thermal, "Lambda: 1e20", "Lambda: 1e11")), "");
+  const std::string amp = error_of(replace(kGood, "Gamma: 10, omega: 2", "amplitude: 1e12, omega: 1e-6"));
+  EXPECT_NE(amp.find("'boundary.amplitude' gives A0 = 1e+12 d"), std::string::npos) << amp;
+  EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: 1e13")).find("'boundary.Gamma'"), std::string::npos);
+  EXPECT_NE(error_of(replace(thermal, "L_hat: 10", "L_hat: 1e12")).find("'L_hat' = 1e+12 is outside the allowed range [1, 7.03687e+11]"),
+            std::string::npos);
+}
+
 TEST(Scene, YamlRoundTripGivesTheSameScene) {
   for (const char* path : {"config/scenes/vibrated_1d_fig3.yaml", "config/scenes/thermal_2d_fig6.yaml",
                            "config/scenes/vibrated_2d.yaml", "config/scenes/thermal_1d_equilibrium.yaml"}) {

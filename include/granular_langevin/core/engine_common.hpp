@@ -13,7 +13,8 @@
 
 namespace granular_langevin::core {
 
-enum class StopReason { None, Collapsed, MaxEvents, MaxWallTime };
+// ResolutionLost: a particle was launched (or found) above kResolvedHeight d (scene.hpp).
+enum class StopReason { None, Collapsed, MaxEvents, MaxWallTime, ResolutionLost };
 const char* to_string(StopReason reason);
 
 // What one processed event was (for tests and tools that follow a run event by event).
@@ -133,6 +134,7 @@ class EventLoop {
 
   // After each event: the event-count limit; the wall clock only after a rebase (a system call).
   void finish_event(bool rebased) {
+    if (stop_ != StopReason::None) return;  // the event's own stop (resolution) is the reason
     if (rebased && max_wall_seconds_ > 0.0 && steady_seconds() - wall_start_ > max_wall_seconds_)
       stop_ = StopReason::MaxWallTime;
     if (max_events_ > 0 && events_ >= max_events_) stop_ = StopReason::MaxEvents;
@@ -143,6 +145,11 @@ class EventLoop {
   long long events_ = 0, events_at_rebase_ = 0;
   Tallies tallies_, tallies_before_averaging_;
   StopReason stop_ = StopReason::None;
+
+  // Called with each new record height (an apex at launch, the top at a rebase) [length].
+  void check_resolution(double height, double diameter) {
+    if (!(height <= kResolvedHeight * diameter) && stop_ == StopReason::None) stop_ = StopReason::ResolutionLost;
+  }
 
  private:
   Derived& self() { return static_cast<Derived&>(*this); }

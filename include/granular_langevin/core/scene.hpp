@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -16,6 +17,14 @@ struct SceneError : std::runtime_error {
 };
 
 enum class BoundaryType { VibratingPlate, ThermalWall, Floor };
+
+// Positions carry round-off of a few ulps of the largest coordinate (overlaps of 1.5e-5 d were
+// seen at heights ~1e11 d; RunSummary's position_resolution counts 64 ulps). At this many d,
+// 64 ulps are 1e-2 d: beyond it contacts are not resolved (a 2D plate at Gamma = 1e7 reached
+// 2e15 d and ran on with disks overlapping by 0.9 d). Scenes whose own length scales (Lambda d,
+// A0, L) exceed it are refused; an engine that launches a particle above it stops
+// (StopReason::ResolutionLost). [dimensionless: a length in d]
+constexpr double kResolvedHeight = 1e-2 / (64.0 * std::numeric_limits<double>::epsilon());
 
 const char* to_string(BoundaryType type);
 

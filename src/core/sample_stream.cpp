@@ -149,6 +149,9 @@ std::string early_stop_note(const std::string& stop_reason, double t, const Scen
   std::ostringstream note;
   note << "stopped early (" << stop_reason << ") at t = " << t << " of " << scene.warmup + scene.duration
        << " (warmup " << scene.warmup << " + duration " << scene.duration << "): " << what;
+  if (stop_reason == to_string(StopReason::ResolutionLost))
+    note << "; a particle was headed above " << kResolvedHeight
+         << " d, where double positions resolve a contact worse than 1e-2 d (see max_height)";
   return note.str();
 }
 

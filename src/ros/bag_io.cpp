@@ -31,6 +31,15 @@ TelemetryBag::TelemetryBag(const std::string& path, Topics topics)
   }
 }
 
+namespace {
+
+// rosbag refuses message times below ros::TIME_MIN (1 ns), and a scene with warmup 0 stamps its
+// first messages at t = 0 (`simulate --bag` of one failed with "Tried to insert a message with
+// time less than ros::TIME_MIN"). The header stamps keep the simulated time.
+ros::Time bag_time(const ros::Time& stamp) { return std::max(stamp, ros::TIME_MIN); }
+
+}  // namespace
+
 rosbag::Bag& TelemetryBag::open_bag() {
   if (!bag_) throw rosbag::BagException("the bag is closed");
   return *bag_;
@@ -38,12 +47,12 @@ rosbag::Bag& TelemetryBag::open_bag() {
 
 void TelemetryBag::write(const SceneInfo& scene) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  open_bag().write(topics_.scene, scene.header.stamp, scene);
+  open_bag().write(topics_.scene, bag_time(scene.header.stamp), scene);
 }
 
 void TelemetryBag::write(const TelemetryBatch& b) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  const ros::Time t = b.com.header.stamp;
+  const ros::Time t = bag_time(b.com.header.stamp);
   open_bag().write(topics_.com, t, b.com);
   if (b.horizontal) open_bag().write(topics_.horizontal, t, *b.horizontal);
   if (b.plate) open_bag().write(topics_.plate, t, *b.plate);
@@ -71,8 +80,8 @@ void TelemetryBag::flush_status_locked() {
     queued.swap(pending_);
   }
   for (const Status& s : queued) {
-    open_bag().write(topics_.status, s.sim.header.stamp, s.sim);
-    if (s.plate) open_bag().write(topics_.plate_status, s.plate->header.stamp, *s.plate);
+    open_bag().write(topics_.status, bag_time(s.sim.header.stamp), s.sim);
+    if (s.plate) open_bag().write(topics_.plate_status, bag_time(s.plate->header.stamp), *s.plate);
   }
 }
 
@@ -145,7 +154,10 @@ analysis::SampleRecord read_bag(const std::string& path) {
   try {
     bag.open(path, rosbag::bagmode::Read);
   } catch (const rosbag::BagException& e) {
-    throw std::runtime_error(path + ": cannot read the bag (" + e.what() + ")");
+    // A bag cut short (its writer killed) has no index: rosbag reindex rebuilds it from the chunks.
+    throw std::runtime_error(path + ": cannot read the bag (" + e.what() +
+                             "); if its writer was cut short, `rosbag reindex " + path +
+                             "` recovers what was written");
   }
   const std::string root = "/";
   const std::vector<std::string> topics = {root + kSceneTopic, root + kComTopic, root + kPlateTopic,
@@ -204,6 +216,9 @@ analysis::SampleRecord read_bag(const std::string& path) {
       throw std::runtime_error(path + ": the scene in the bag does not validate: " + e.what());
     }
   }
+  if (com == 0 && scene)  // e.g. a run stopped (collapse, resolution) before its first sample
+    throw std::runtime_error(path + ": a scene but no " + topics[1] +
+                             " messages: the run stopped before its first sample (see its summary)");
   if (com == 0) throw std::runtime_error(path + ": no " + topics[1] + " messages (not a telemetry bag?)");
   if (!scene) throw std::runtime_error(path + ": no " + topics[0] + " message: the scene is unknown");
   return record;

@@ -134,6 +134,44 @@ class Cli(unittest.TestCase):
         self.assertEqual(rospy.get_param("/analyzer/max_samples"), 0)
         self.assertEqual(rospy.get_param("/simulator/duration"), 5.0)
 
+    def test_a_scene_without_warmup_records_from_t_0(self):
+        # Its first messages are stamped t = 0, below rosbag's TIME_MIN: `simulate --bag` used to
+        # fail ("Tried to insert a message with time less than ros::TIME_MIN").
+        with open(scene("vibrated_1d_fig3.yaml")) as f:
+            s = yaml.safe_load(f)
+        s["warmup"] = 0.0
+        path, bag = os.path.join(self.tmp, "w0.yaml"), os.path.join(self.tmp, "w0.bag")
+        with open(path, "w") as f:
+            yaml.safe_dump(s, f)
+        summary = self.simulate_bag(path, 2000, bag)
+        samples = read_samples(bag)  # contiguous from index 0
+        self.assertEqual(len(samples["/telemetry/com/Z"]), summary["samples"])
+        with rosbag.Bag(bag) as b:
+            first = next(b.read_messages(topics=["/scene"]))
+        self.assertEqual(first.message.header.stamp.to_sec(), 0.0)  # the stamp keeps sim time
+        self.assertEqual(first.timestamp.to_nsec(), 1)  # the bag's time: ros::TIME_MIN
+        r = subprocess.run(["rosrun", "granular_langevin", "analyze_bag", bag, "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=120, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        analysed = json.loads(r.stdout)["samples"]  # whole plate periods of 8 samples
+        self.assertTrue(summary["samples"] - 8 < analysed <= summary["samples"], analysed)
+
+    def test_bag_of_a_run_stopped_before_its_first_sample_says_so(self):
+        # Gamma = 1e6 launches rods beyond the resolved height at t = 0 (resolution_lost).
+        path, bag = os.path.join(self.tmp, "g6.yaml"), os.path.join(self.tmp, "g6.bag")
+        with open(path, "w") as f:
+            f.write("dimension: 1\nN: 100\nrestitution: 0.99\nduration: 100\n"
+                    "boundary: {type: vibrating_plate, Gamma: 1e6, omega: 1}\n")
+        r = subprocess.run(["rosrun", "granular_langevin", "simulate", path, "--bag", bag, "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertIn("resolution_lost", r.stderr)
+        self.assertEqual(json.loads(r.stdout)["stop_reason"], "resolution_lost")
+        r = subprocess.run(["rosrun", "granular_langevin", "analyze_bag", bag],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60, text=True)
+        self.assertEqual(r.returncode, 2)
+        self.assertIn("stopped before its first sample", r.stderr)
+
     def test_bad_parameters_exit_non_zero_naming_the_key(self):
         cases = [("_restitution:=1.5", "restitution"), ("_real_time_factor:=-1", "real_time_factor"),
                  ("_N:=0", "N"), ("_scene:=/nonexistent.yaml", "scene"), ("_speed:=3", "speed"),

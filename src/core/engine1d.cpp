@@ -332,6 +332,7 @@ void Engine1D::rebase() {
   double c_over_g = std::sqrt(2.0 * K / (N_ * m_)) / g_;
   if (!(c_over_g > 0.0)) c_over_g = rebase_after_;  // a column at rest: use the boundary's scale
   detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
+  detector_.scale_to(N_);
   // Next rebase after about c/g (at least four plate periods): the free-fall frame's g t^2 / 2
   // then stays below the column's own height scale c^2 / g, and a hot sparse column (few
   // events per period) does not pay an O(N) rebase per event.

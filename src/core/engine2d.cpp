@@ -702,6 +702,7 @@ void Engine2D::rebase() {
   double c_over_g = std::sqrt(2.0 * kinetic_energy() / (N_ * m_)) / g_;
   if (!(c_over_g > 0.0)) c_over_g = rebase_after_;  // all at rest: keep the previous scale
   detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
+  detector_.scale_to(N_);
   // Next rebase after about c/g (at least four plate periods), as in 1D: g t^2 / 2 stays
   // below the gas's own height scale c^2 / g.
   rebase_after_ = now_ + (plate_ ? std::max(4.0 * plate_->period(), c_over_g) : c_over_g);

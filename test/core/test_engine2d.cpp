@@ -268,6 +268,17 @@ TEST(Extreme2DPlate, HugeGammaKeepsContactsWithinThePositionResolution) {
   }
 }
 
+// 5e5 disks start on a lattice whose rows sit on cell edges: ~1e5 crossings happen at t = 0,
+// which the collapse detector (1e5 consecutive tiny steps) used to flag as a collapse.
+TEST(Extreme2D, HalfAMillionDisksStartWithoutAFalseCollapse) {
+  core::Scene s = thermal_2d(500000, 5000, 1000, 0.99, 1e300);
+  s.warmup = 0.0;
+  s.max_events = 300000;
+  const core::RunSummary r = core::testing::expect_completes_or_flagged(s, "N = 5e5", 60.0);
+  EXPECT_FALSE(r.collapsed);
+  EXPECT_GT(r.end_time, 0.0);
+}
+
 // Launched above kResolvedHeight d, a run stops at once with its reason, in both dimensions,
 // instead of running on with overlaps of order d (2D, Gamma = 1e7) or hanging (Lambda = 1e20).
 TEST(ResolutionLimit, LaunchesBeyondTheResolvedHeightStopTheRun) {

@@ -234,7 +234,9 @@ int AnalyzerNode::run() {
     queue.callAvailable(ros::WallDuration(kWaitSeconds));
     if (queue.isEmpty() && record_end() == before) break;
   }
-  if (have_scene_ && record_end() != analysed_end_ && record_.size() >= 64) analyze();
+  // Also when a stream ended too short to analyse (a run stopped before its first samples):
+  // the summary file then says why ("fewer than 64 samples") instead of not being there.
+  if (have_scene_ && (record_end() != analysed_end_ || analyses_ == 0)) analyze();
   ros::shutdown();
   return 0;
 }

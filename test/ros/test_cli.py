@@ -171,6 +171,20 @@ class Cli(unittest.TestCase):
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=60, text=True)
         self.assertEqual(r.returncode, 2)
         self.assertIn("stopped before its first sample", r.stderr)
+        # Launched with the analyzer, both summary files say what happened (the analyzer's used
+        # to be missing: it only wrote one after an analysis of >= 64 samples).
+        sim, ana = os.path.join(self.tmp, "g6_sim.json"), os.path.join(self.tmp, "g6_analysis.json")
+        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "scene:=" + path,
+                            "summary_file:=" + sim, "analysis_file:=" + ana], stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, timeout=120, text=True)
+        self.assertTrue(os.path.isfile(ana), r.stdout[-3000:])
+        with open(sim) as f:
+            self.assertEqual(json.load(f)["stop_reason"], "resolution_lost")
+        with open(ana) as f:
+            a = json.load(f)
+        self.assertFalse(a["ok"])
+        self.assertEqual(a["samples"], 0)
+        self.assertIn("fewer than 64 samples", a["message"])
 
     def test_bad_parameters_exit_non_zero_naming_the_key(self):
         cases = [("_restitution:=1.5", "restitution"), ("_real_time_factor:=-1", "real_time_factor"),

@@ -5,6 +5,7 @@
 #include <cstddef>
 #include <functional>
 #include <limits>
+#include <map>
 #include <vector>
 
 #include "granular_langevin/core/batch_means.hpp"
@@ -458,6 +459,7 @@ RecordAnalysis analyze_replicas(const RecordVisitor& visit, const AnalysisOption
   std::optional<core::Scene> scene;
   double dt = 0.0;
   std::size_t n_min = 0, count = 0;
+  std::map<std::uint64_t, std::size_t> seeds;  // seed -> first record with it
   visit([&](const SampleRecord& r) {
     if (!scene) {
       scene = r.scene(), dt = r.dt(), n_min = r.size();
@@ -466,6 +468,14 @@ RecordAnalysis analyze_replicas(const RecordVisitor& visit, const AnalysisOption
         throw std::invalid_argument("the records are not replicas of one scene");
       if (r.dt() != dt) throw std::invalid_argument("the records have different sample intervals");
     }
+    // One seed is one trajectory: a bag given twice (or two runs of one seed) would pool a
+    // record with itself and shrink every error bar by sqrt(2) without any new data.
+    const auto [first, fresh] = seeds.emplace(r.scene().seed, count);
+    if (!fresh)
+      throw std::invalid_argument("records " + std::to_string(first->second + 1) + " and " +
+                                  std::to_string(count + 1) + " have the same seed " +
+                                  std::to_string(r.scene().seed) +
+                                  ": one trajectory twice, not independent replicas");
     n_min = std::min(n_min, r.size());
     ++count;
   });

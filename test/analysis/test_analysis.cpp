@@ -485,6 +485,14 @@ TEST(RecordAnalysis, ReplicasMergeIntoOneSpectrum) {
   EXPECT_LT(std::abs(f.mu_hat - 2.0), 4 * f.mu_hat_err);
   EXPECT_LT(std::abs(f.omega_hat - 1.5), 4 * f.omega_hat_err);
   EXPECT_NEAR(f.mu_hat_err / one.fits.front().mu_hat_err, 0.5, 0.15);
+  // One seed twice is one trajectory twice (a bag given twice): refused, naming both records.
+  std::vector<an::SampleRecord> twice = {recs[0], recs[1], recs[0]};
+  try {
+    an::analyze_replicas(twice, an::AnalysisOptions{});
+    ADD_FAILURE() << "a record pooled with itself";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("records 1 and 3 have the same seed 1"), std::string::npos) << e.what();
+  }
   core::Scene other = s;
   other.N = 2;
   recs[1].set_scene(other);

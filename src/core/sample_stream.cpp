@@ -107,13 +107,21 @@ double SampleStream::default_interval(const Scene& s) {
   return c / s.gravity / 20.0;
 }
 
+double SampleStream::interval_of(const Scene& s) {
+  return s.sample_interval > 0.0 ? s.sample_interval : default_interval(s);
+}
+
+std::uint64_t SampleStream::samples_of(const Scene& s) {
+  return static_cast<std::uint64_t>(std::floor(s.duration / interval_of(s) * (1.0 + 1e-15))) + 1;
+}
+
 SampleStream::SampleStream(const Scene& scene) : scene_(scene) {
   if (scene.dimension == 2) engine_ = std::make_unique<EngineOf<Engine2D>>(scene);
   else engine_ = std::make_unique<EngineOf<Engine1D>>(scene);
   channels_.horizontal = scene.dimension == 2;
   channels_.plate = scene.boundary.type == BoundaryType::VibratingPlate;
-  interval_ = scene.sample_interval > 0.0 ? scene.sample_interval : default_interval(scene);
-  last_ = static_cast<std::uint64_t>(std::floor(scene.duration / interval_ * (1.0 + 1e-15)));
+  interval_ = interval_of(scene);
+  last_ = samples_of(scene) - 1;
   engine_->advance_to(scene.warmup);
   engine_->start_averaging();
 }

@@ -3,7 +3,9 @@
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
 
+#include <filesystem>
 #include <functional>
+#include <sstream>
 #include <stdexcept>
 
 #include <chrono>
@@ -21,8 +23,36 @@ TelemetryBag::Topics TelemetryBag::at_root() {
                 root + kPlateTopic, root + kStatusTopic, root + kPlateStatusTopic};
 }
 
-TelemetryBag::TelemetryBag(const std::string& path, Topics topics)
+namespace {
+
+// A bag the disk cannot hold fails mid-run (the recording stops; README): refuse it up front.
+// Z, V_z, E_K, and E_K_x in 2D, plate phase and work with a plate, 8 bytes each a sample.
+void check_room(const std::string& path, const core::Scene& scene) {
+  const double channels = 3 + (scene.dimension == 2 ? 1 : 0) +
+                          (scene.boundary.type == core::BoundaryType::VibratingPlate ? 2 : 0);
+  const double samples = double(core::SampleStream::samples_of(scene));
+  const double bytes = 8.0 * channels * samples;  // [byte]
+  std::error_code error;
+  const std::filesystem::path parent = std::filesystem::absolute(path).parent_path();
+  const std::filesystem::space_info room = std::filesystem::space(parent, error);
+  if (error || bytes <= double(room.available)) return;  // unknown: let the write tell
+  std::ostringstream os;
+  os << path << ": the run streams " << samples << " samples, " << bytes / 1e9
+     << " GB of telemetry, and that disk has " << double(room.available) / 1e9
+     << " GB free (a shorter duration or a longer sample_interval streams less)";
+  throw std::invalid_argument(os.str());
+}
+
+// rosbag refuses message times below ros::TIME_MIN (1 ns), and a scene with warmup 0 stamps its
+// first messages at t = 0 (`simulate --bag` of one failed with "Tried to insert a message with
+// time less than ros::TIME_MIN"). The header stamps keep the simulated time.
+ros::Time bag_time(const ros::Time& stamp) { return std::max(stamp, ros::TIME_MIN); }
+
+}  // namespace
+
+TelemetryBag::TelemetryBag(const std::string& path, Topics topics, const core::Scene& scene)
     : bag_(std::make_unique<rosbag::Bag>()), topics_(std::move(topics)) {
+  check_room(path, scene);
   try {
     bag_->open(path, rosbag::bagmode::Write);
   } catch (const rosbag::BagException& e) {
@@ -31,14 +61,6 @@ TelemetryBag::TelemetryBag(const std::string& path, Topics topics)
   }
 }
 
-namespace {
-
-// rosbag refuses message times below ros::TIME_MIN (1 ns), and a scene with warmup 0 stamps its
-// first messages at t = 0 (`simulate --bag` of one failed with "Tried to insert a message with
-// time less than ros::TIME_MIN"). The header stamps keep the simulated time.
-ros::Time bag_time(const ros::Time& stamp) { return std::max(stamp, ros::TIME_MIN); }
-
-}  // namespace
 
 rosbag::Bag& TelemetryBag::open_bag() {
   if (!bag_) throw rosbag::BagException("the bag is closed");
@@ -116,7 +138,7 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::string* early_stop) {
   const auto wall0 = std::chrono::steady_clock::now();
   const core::ThreadUsage usage0 = core::this_thread_usage();
-  TelemetryBag bag(path, TelemetryBag::at_root());  // opened before the warm-up: a bad path fails at once
+  TelemetryBag bag(path, TelemetryBag::at_root(), scene);  // opened before the warm-up: a bad path fails at once
   core::SampleStream stream(scene);
   {
     SceneInfo info = scene_message(scene, stream.interval());

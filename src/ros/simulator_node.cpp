@@ -108,7 +108,7 @@ void SimulatorNode::open_bag(const SceneInfo& scene) {
   bag_path_ = output_file_param(pnh_, "bag");
   if (bag_path_.empty()) return;
   try {
-    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics());
+    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics(), scene_);
   } catch (const std::invalid_argument& e) {
     throw core::SceneError(pnh_.getNamespace() + "/bag = " + e.what());
   }
@@ -126,7 +126,7 @@ void SimulatorNode::roll_bag() {
   bags_closed_.push_back(bag_path_);
   bag_path_ = stem + "_reset" + std::to_string(bags_closed_.size()) + ".bag";
   try {
-    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics());
+    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics(), scene_);
   } catch (const std::invalid_argument& e) {
     bag_failed_ = true;
     ROS_ERROR("simulator: after the reset: %s; recording stopped, the run goes on", e.what());

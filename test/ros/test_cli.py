@@ -198,6 +198,20 @@ class Cli(unittest.TestCase):
             self.assertNotEqual(r.returncode, 0, arg)
             self.assertIn(key, r.stdout, arg)
             self.assertIn("FATAL", r.stdout, arg)
+        # A bag the disk cannot hold is refused before the run, not found full in the middle of it.
+        huge = os.path.join(self.tmp, "huge.bag")
+        r = subprocess.run(["rosrun", "granular_langevin", "simulator", "__name:=bad_huge",
+                            "_scene:=" + scene("vibrated_1d_fig3.yaml"), "_duration:=1e13", "_bag:=" + huge],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
+        self.assertNotEqual(r.returncode, 0)
+        self.assertIn("GB free", r.stdout)
+        self.assertIn("bag", r.stdout)
+        r = subprocess.run(["rosrun", "granular_langevin", "simulate", scene("vibrated_1d_fig3.yaml"),
+                            "--duration", "1e13", "--bag", huge], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, timeout=60, text=True)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("GB of telemetry", r.stderr)
+        self.assertFalse(os.path.exists(huge))
         for k, (arg, key) in enumerate([("_bands:=8:2", "bands"), ("_window:=-5", "window"),
                                         ("_segments:=0", "segments"), ("_max_duty:=0", "max_duty"),
                                         ("_summary_file:=/nonexistent/a.json", "summary_file"),

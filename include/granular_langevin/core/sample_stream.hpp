@@ -46,6 +46,8 @@ class SampleStream {
   SampleStream& operator=(SampleStream&&) noexcept;
 
   static double default_interval(const Scene& scene);  // [time]
+  static double interval_of(const Scene& scene);       // the scene's, or the default [time]
+  static std::uint64_t samples_of(const Scene& scene);  // samples a whole run streams
 
   const Scene& scene() const { return scene_; }
   SampleChannels channels() const { return channels_; }

@@ -37,8 +37,9 @@ class TelemetryBag {
     std::string scene, com, horizontal, plate, status, plate_status;
   };
   static Topics at_root();  // "/scene", "/telemetry/com", ...
-  // Throws std::invalid_argument naming the path if no bag can be written there.
-  TelemetryBag(const std::string& path, Topics topics);
+  // Throws std::invalid_argument naming the path if no bag can be written there, or if the
+  // scene's whole stream would not fit on that disk (its telemetry alone, 8 bytes a channel).
+  TelemetryBag(const std::string& path, Topics topics, const core::Scene& scene);
   // Each throws rosbag::BagException (disk full, ...); `rosbag reindex` recovers what was
   // written (the index at the end is what a full disk loses).
   void write(const SceneInfo& scene);

@@ -15,22 +15,9 @@
 namespace core = granular_langevin::core;
 using core::testing::expect_clean;
 using core::testing::kSigmas;
+using core::testing::plate_scene;
 
 namespace {
-
-core::Scene plate_scene(long N, double r, double Gamma, double duration) {
-  core::Scene s;
-  s.N = N;
-  s.restitution = r;
-  s.duration = duration;
-  s.warmup = duration / 10;
-  s.boundary.type = core::BoundaryType::VibratingPlate;
-  s.boundary.Gamma = Gamma;
-  s.boundary.omega = 1.0;
-  s.boundary.amplitude = Gamma;  // g = omega = 1
-  s.initial_temperature = 4.0 * Gamma * Gamma;
-  return s;
-}
 
 core::Scene thermal_scene(long N, double T0, double duration) {
   core::Scene s;

@@ -242,17 +242,10 @@ INSTANTIATE_TEST_SUITE_P(
     [](const auto& info) { return std::string(info.param.name); });
 
 core::Scene plate_2d(long N, double Gamma) {
-  core::Scene s;
+  core::Scene s = core::testing::plate_scene(N, 0.99, Gamma, 1e300);
   s.dimension = 2;
-  s.N = N;
   s.width = 10.0;
-  s.restitution = 0.99;
-  s.duration = 1e300;
-  s.boundary.type = core::BoundaryType::VibratingPlate;
-  s.boundary.Gamma = Gamma;
-  s.boundary.omega = 1.0;
-  s.boundary.amplitude = Gamma;  // g = omega = 1
-  s.initial_temperature = 4.0 * Gamma * Gamma;  // as load_scene_yaml derives it
+  s.warmup = 0.0;
   return s;
 }
 

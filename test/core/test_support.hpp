@@ -23,6 +23,22 @@ constexpr double kSigmas = 5.0;
     EXPECT_GT(e_.error, 0.0);                                                              \
   } while (0)
 
+// A vibrating-plate scene in units g = omega = 1 (so A0 = Gamma), started as load_scene_yaml
+// starts one (k T = 4 m (A0 omega)^2), with a tenth of its duration as warm-up.
+inline Scene plate_scene(long N, double r, double Gamma, double duration) {
+  Scene s;
+  s.N = N;
+  s.restitution = r;
+  s.duration = duration;
+  s.warmup = duration / 10;
+  s.boundary.type = BoundaryType::VibratingPlate;
+  s.boundary.Gamma = Gamma;
+  s.boundary.omega = 1.0;
+  s.boundary.amplitude = Gamma;
+  s.initial_temperature = 4.0 * Gamma * Gamma;
+  return s;
+}
+
 // Invariants every run must keep unless it was flagged as collapsed. Positions carry an absolute
 // round-off of a few ulps of the highest height, so overlaps are allowed only at that level.
 inline void expect_clean(const RunSummary& r, const std::string& what) {

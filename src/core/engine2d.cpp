@@ -164,9 +164,10 @@ void Engine2D::predict_cell(int i) {
 namespace {
 
 // b^2 - |dv|^2 (|dr|^2 - d^2) with b = dr.dv, as |dv|^2 d^2 - (dr x dv)^2 (Lagrange's identity):
-// the same number without the cancellation of two terms ~ (|dr| |dv|)^2. From a few 1e5 d
-// away (a 2D plate at Gamma = 1e4) that cancellation lost the grazing contacts' timing by
-// ~1e-5 and left disks overlapping by 0.11 d; the cross product cancels only terms ~ |dr| |dv|.
+// the same number without the cancellation of two terms ~ (|dr| |dv|)^2. Predicted from ~1e6 d
+// away (a 2D plate at Gamma = 1e4), that cancellation timed a grazing contact late enough for
+// the disks to overlap by 0.11 d (0.49 d over 3e6 events); the cross product cancels only
+// terms ~ |dr| |dv|.
 inline double contact_discriminant(double dx, double dz, double dvx, double dvz, double d2) {
   const double cross = dx * dvz - dz * dvx;
   return (dvx * dvx + dvz * dvz) * d2 - cross * cross;

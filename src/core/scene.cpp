@@ -163,8 +163,9 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
     spec.temperature = b.real("temperature", 0.0, 0.0, kInf, true, true);
     const double lambda = b.real("Lambda", 0.0, 0.0, kInf, true, true);
     if (lambda > 0.0) spec.temperature = lambda * scene.mass * g * scene.diameter;
-    const double height = spec.temperature / (scene.mass * g * scene.diameter);  // Lambda: k T0 / (m g) in d
-    if (height > kResolvedHeight) b.fail(lambda > 0.0 ? "Lambda" : "temperature", unresolved("k T0 / (m g)", height));
+    const double height = spec.temperature / (scene.mass * g * scene.diameter);  // Lambda, in d
+    if (height > kResolvedHeight)
+      b.fail(lambda > 0.0 ? "Lambda" : "temperature", unresolved("k T0 / (m g)", height));
   } else {
     spec.type = BoundaryType::Floor;
     spec.restitution = b.real("restitution", 1.0, 0.0, 1.0, true, false);

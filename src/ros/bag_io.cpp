@@ -138,7 +138,8 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::string* early_stop) {
   const auto wall0 = std::chrono::steady_clock::now();
   const core::ThreadUsage usage0 = core::this_thread_usage();
-  TelemetryBag bag(path, TelemetryBag::at_root(), scene);  // opened before the warm-up: a bad path fails at once
+  // Opened before the warm-up: a bad path (or a disk too small) fails at once.
+  TelemetryBag bag(path, TelemetryBag::at_root(), scene);
   core::SampleStream stream(scene);
   {
     SceneInfo info = scene_message(scene, stream.interval());

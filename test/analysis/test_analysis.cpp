@@ -491,7 +491,8 @@ TEST(RecordAnalysis, ReplicasMergeIntoOneSpectrum) {
     an::analyze_replicas(twice, an::AnalysisOptions{});
     ADD_FAILURE() << "a record pooled with itself";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("records 1 and 3 have the same seed 1"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("records 1 and 3 have the same seed 1"), std::string::npos)
+        << e.what();
   }
   core::Scene other = s;
   other.N = 2;

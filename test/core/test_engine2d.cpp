@@ -256,7 +256,8 @@ TEST(Extreme2DPlate, HugeGammaKeepsContactsWithinThePositionResolution) {
   for (const double Gamma : {2560.0, 1e4, 3e4, 1e5}) {
     core::Scene s = plate_2d(100, Gamma);
     s.max_events = 3000000;
-    const core::RunSummary r = core::testing::expect_completes_or_flagged(s, "Gamma " + std::to_string(Gamma), 60.0);
+    const core::RunSummary r =
+        core::testing::expect_completes_or_flagged(s, "Gamma " + std::to_string(Gamma), 60.0);
     EXPECT_FALSE(r.collapsed) << Gamma;
   }
 }

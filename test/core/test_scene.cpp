@@ -73,7 +73,8 @@ TEST(Scene, LengthScalesBeyondWhatADoubleResolvesAreRefused) {
   const std::string amp = error_of(replace(kGood, "Gamma: 10, omega: 2", "amplitude: 1e12, omega: 1e-6"));
   EXPECT_NE(amp.find("'boundary.amplitude' gives A0 = 1e+12 d"), std::string::npos) << amp;
   EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: 1e13")).find("'boundary.Gamma'"), std::string::npos);
-  EXPECT_NE(error_of(replace(thermal, "L_hat: 10", "L_hat: 1e12")).find("'L_hat' = 1e+12 is outside the allowed range [1, 7.03687e+11]"),
+  EXPECT_NE(error_of(replace(thermal, "L_hat: 10", "L_hat: 1e12"))
+                .find("'L_hat' = 1e+12 is outside the allowed range [1, 7.03687e+11]"),
             std::string::npos);
 }
 

@@ -148,7 +148,8 @@ class EventLoop {
 
   // Called with each new record height (an apex at launch, the top at a rebase) [length].
   void check_resolution(double height, double diameter) {
-    if (!(height <= kResolvedHeight * diameter) && stop_ == StopReason::None) stop_ = StopReason::ResolutionLost;
+    if (!(height <= kResolvedHeight * diameter) && stop_ == StopReason::None)
+      stop_ = StopReason::ResolutionLost;
   }
 
  private:

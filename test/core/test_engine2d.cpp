@@ -204,7 +204,9 @@ TEST(FarFieldContacts, GrazingContactsFromFarAwayAreTimedToRoundOff) {
       // Positions near 1e7 d carry ulps of 2e-9 d: the contact is exact to a few of them.
       EXPECT_GT(engine.min_gap(), -1e-8) << "D = " << D << ", p = " << p;
       EXPECT_NEAR((engine.time() - t0) * V, expected * V, 1e-8) << "D = " << D << ", p = " << p;
-      EXPECT_NE(engine.vz(0), -(engine.time() - t0)) << "no velocity change: not a collision";
+      // A was in free fall (v_z = -(t - t0)); the impulse pushes it down (by ~8 d per time even
+      // at p = 0.9999).
+      EXPECT_LT(engine.vz(0) + (engine.time() - t0), -1.0) << "D = " << D << ", p = " << p;
     }
   }
 }

@@ -159,7 +159,7 @@ std::string early_stop_note(const std::string& stop_reason, double t, const Scen
        << " (warmup " << scene.warmup << " + duration " << scene.duration << "): " << what;
   if (stop_reason == to_string(StopReason::ResolutionLost))
     note << "; a particle was headed above " << kResolvedHeight
-         << " d, where double positions resolve a contact worse than 1e-2 d (see max_height)";
+         << " d, where " << kBeyondResolvedHeight << " (see max_height)";
   return note.str();
 }
 

@@ -133,7 +133,7 @@ class MapReader {
 std::string unresolved(const std::string& scale, double scale_over_d) {
   std::ostringstream os;
   os << "gives " << scale << " = " << scale_over_d << " d; allowed up to " << kResolvedHeight
-     << " d (beyond that, double positions resolve a contact worse than 1e-2 d)";
+     << " d (beyond that, " << kBeyondResolvedHeight << ")";
   return os.str();
 }
 

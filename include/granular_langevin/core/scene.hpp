@@ -25,6 +25,8 @@ enum class BoundaryType { VibratingPlate, ThermalWall, Floor };
 // A0, L) exceed it are refused; an engine that launches a particle above it stops
 // (StopReason::ResolutionLost). [dimensionless: a length in d]
 constexpr double kResolvedHeight = 1e-2 / (64.0 * std::numeric_limits<double>::epsilon());
+// What every message about that limit says of the positions beyond it.
+constexpr const char* kBeyondResolvedHeight = "double positions resolve a contact worse than 1e-2 d";
 
 const char* to_string(BoundaryType type);
 

@@ -63,12 +63,12 @@ Engine1D::Engine1D(const Scene& scene)
 }
 
 double Engine1D::z(long i) const {
-  if (locked_ && i == 0) return plate_->height(phase_at(now_)) + 0.5 * d_;
+  if (i < riding_) return plate_->height(phase_at(now_)) + (double(i) + 0.5) * d_;
   return b_[i] + now_ * (u_[i] - 0.5 * g_ * now_);
 }
 
 double Engine1D::v(long i) const {
-  if (locked_ && i == 0) return plate_->velocity(phase_at(now_));
+  if (i < riding_) return plate_->velocity(phase_at(now_));
   return u_[i] - g_ * now_;
 }
 
@@ -103,9 +103,12 @@ void Engine1D::predict_pair(int i) { tree_.set(i, pair_time(i)); }
 
 double Engine1D::pair_time(int i) const {
   double t;
-  if (locked_ && i == 0) {
-    // Rod 1 against rod 0 riding the plate: the plate raised by one rod length.
-    t = now_ + plate_->time_of_impact(z(1) - 1.5 * d_, v(1), phase_at(now_));
+  if (i + 1 < riding_) {
+    t = kNever;  // two rods of the riding stack: they move as one
+  } else if (i + 1 == riding_) {
+    // The first free rod against the riding stack: the plate raised by the stack's height.
+    t = now_ + plate_->time_of_impact(z(i + 1) - (double(riding_) + 0.5) * d_, v(i + 1),
+                                      phase_at(now_));
   } else {
     const double w = u_[i] - u_[i + 1];  // approach speed, frame-independent
     if (!(w > 0.0)) {
@@ -120,7 +123,7 @@ double Engine1D::pair_time(int i) const {
 
 void Engine1D::predict_boundary() {
   double t;
-  if (locked_) {
+  if (riding_) {
     boundary_event_ = BoundaryEvent::Detach;
     t = now_ + plate_->time_to_detach(phase_at(now_));
   } else if (plate_) {
@@ -168,7 +171,18 @@ EventKind Engine1D::process_next_event() {
 }
 
 void Engine1D::pair_collision(int i) {
-  if (locked_ && i == 0) release_from_plate();  // rod 1 knocks rod 0 off the plate
+  if (i + 1 == riding_) {
+    // The first free rod meets the riding stack. Arriving slower than the lock speed it is at
+    // the end of its own chattering series on the stack: it joins it (or, were the plate about
+    // to let go, leaves at the lock speed), as rod 0 does on the plate; otherwise it knocks
+    // the whole stack loose and the collisions run down the column as free rods.
+    if (r_ * (v(i) - v(i + 1)) < lock_speed_) {  // its rebound would be below it
+      join_riding_stack();
+      predict_range_around(i);
+      return;
+    }
+    release_from_plate();
+  }
   const double t = now_;
   const double ui = u_[i], uj = u_[i + 1];
   const double w = ui - uj;
@@ -193,6 +207,10 @@ void Engine1D::pair_collision(int i) {
     ++tallies_.pair_collisions;
     integ_.add_loss(loss, t);
   }
+  predict_range_around(i);
+}
+
+void Engine1D::predict_range_around(int i) {
   // Re-predict the three pairs (or the boundary) whose rods changed, as one contiguous range of
   // leaves so that their shared ancestors in the event tree are repaired once.
   double times[3];
@@ -213,8 +231,6 @@ EventKind Engine1D::boundary_collision() {
       return EventKind::ImpactCheck;
     case BoundaryEvent::Detach:
       release_from_plate();
-      predict_boundary();
-      if (N_ > 1) predict_pair(0);
       return EventKind::Detach;
     case BoundaryEvent::PlateHit: {
       const double phase = phase_at(now_);
@@ -231,20 +247,22 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
   const double clearance = z(0) - zc;
   if (clearance < min_clear_) min_clear_ = clearance;
   const double vin = v(0);
-  if (!(vin < wall_velocity)) {  // not approaching (round-off): nothing happens
+  // Contact found with the rod not approaching: round-off of the gap, which near the end of a
+  // chattering series (gap ~ w^2 / 2 (g + a), below the plate height's own round-off once w is
+  // ~1e-8 A0 omega) would otherwise find the same contact again at the same instant, forever.
+  // Below the lock speed that is the chattering limit, so the locking rule below takes it.
+  const bool chatter_limit = plate_ && vin - wall_velocity < lock_speed_;
+  if (!(vin < wall_velocity) && !chatter_limit) {  // separating: nothing happens
     predict_boundary();
     return;
   }
   double vout = bottom_.rebound(vin, wall_velocity);
   bool lock = false;
-  if (plate_ && vout - wall_velocity < plate_->lock_speed()) {
-    // Chattering guard (PHYSICS.md section 5): ride the plate while it pushes (sin <= 1/Gamma
-    // and the lift-off is not this very instant); otherwise leave at w_lock so that round-off
-    // cannot bring the rod back at the same instant.
-    const double phase = phase_at(now_);
-    lock = std::sin(phase) <= 1.0 / plate_->Gamma() &&
-           plate_->time_to_detach(phase) > 1e-9 * plate_->period();
-    vout = wall_velocity + (lock ? 0.0 : plate_->lock_speed());
+  if (plate_ && vout - wall_velocity < lock_speed_) {
+    // Chattering guard (PHYSICS.md section 5): ride the plate while it pushes; otherwise leave
+    // at w_lock so that round-off cannot bring the rod back at the same instant.
+    lock = plate_can_carry();
+    vout = wall_velocity + (lock ? 0.0 : lock_speed_);
   }
   integ_.advance_to(now_);
   const double J = m_ * (vout - vin);
@@ -259,29 +277,85 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
   if (N_ > 1) predict_pair(0);
 }
 
+void Engine1D::set_lock_speed() {
+  // A chattering series must lock while its last bounce, of height w^2 / 2 (g + a) with
+  // g + a <= g (1 + Gamma), still clears the round-off of the gap it is timed on. That gap is
+  // read from the plate's height and the rods' free-fall intercepts, which reach
+  // |z| + t |v| + g t^2 / 2 before the next rebase. Below it (seen: rods on a plate with
+  // e_w = 0.5 rattling at ~5e-8 relative speed, 1e-8 A0 omega being 5e-9) contacts are
+  // round-off: a column at rest on the plate then never forms its riding stack and burns
+  // events without advancing time. The physical cost is nil: bounces below 1e-9 d are skipped.
+  constexpr double kGapUlps = 64.0;
+  const double t_max = rebase_after_ + plate_->period();  // local time reached before a rebase
+  const double A0 = plate_->amplitude(), w = plate_->omega();
+  const double reach = A0 + double(N_) * d_ + t_max * A0 * w + 0.5 * g_ * t_max * t_max;
+  const double gap_resolution = kGapUlps * std::numeric_limits<double>::epsilon() * reach;
+  lock_speed_ = std::max(plate_->lock_speed(),
+                         std::sqrt(2.0 * g_ * (1.0 + plate_->Gamma()) * gap_resolution));
+}
+
+bool Engine1D::plate_can_carry() const {
+  // The plate pushes while its acceleration is above -g (sin <= 1/Gamma), and the lift-off is
+  // not this very instant.
+  const double phase = phase_at(now_);
+  return std::sin(phase) <= 1.0 / plate_->Gamma() &&
+         plate_->time_to_detach(phase) > 1e-9 * plate_->period();
+}
+
 void Engine1D::lock_to_plate() {
   lock_energy_ = 0.5 * m_ * v(0) * v(0) + m_ * g_ * z(0);
   lock_time_ = now_;
-  locked_ = true;
+  riding_ = 1;
   resync_integrals();
 }
 
+void Engine1D::join_riding_stack() {
+  credit_locked_interval();  // the ride so far, with the stack as it was
+  const long k = riding_;    // the joining rod
+  const double phase = phase_at(now_);
+  const double vp = plate_->velocity(phase);
+  const double top = plate_->height(phase) + (double(k) + 0.5) * d_;  // its centre on the stack
+  const double vin = v(k), zin = z(k);
+  // Joining, it takes the plate's velocity; if the plate is about to let go it leaves at the
+  // lock speed instead. Either way the plate's push reaches it through the k rods below: their
+  // contacts carry the impulse, and the plate does the work (tallied as a wall impact at rod
+  // 0's contact, which keeps the energy audit, the mean force and the virial closed).
+  const bool join = plate_can_carry();
+  const double vout = vp + (join ? 0.0 : lock_speed_);
+  integ_.advance_to(now_);
+  const double J = m_ * (vout - vin);
+  if (zin - top < min_gap_) min_gap_ = zin - top;
+  tally_wall_push(tallies_, m_, g_, vin, vout, z(0), vp, zin - top);
+  tallies_.pair_impulse += double(k) * J;
+  ++tallies_.pair_collisions;  // a completely inelastic one, with the top of the stack
+  integ_.add_jump(J, 0.5 * m_ * (vout * vout - vin * vin));
+  set_rod(static_cast<int>(k), top, vout);
+  if (join) {
+    ++riding_;
+    resync_integrals();
+  }
+}
+
 void Engine1D::credit_locked_interval() {
-  if (!locked_) return;
+  if (!riding_) return;
   const double phase = phase_at(now_);
   const double zc = plate_->height(phase) + 0.5 * d_, vw = plate_->velocity(phase);
   const double phase_lock = phase_at(lock_time_);
   const double v_lock = plate_->velocity(phase_lock);
-  const double E = 0.5 * m_ * vw * vw + m_ * g_ * zc;
-  // While riding, the plate's normal force m (g + a0) did all the work on the rod.
+  const double E = 0.5 * m_ * vw * vw + m_ * g_ * zc;  // rod 0's; every riding rod's changes alike
+  // While riding, the plate's normal force k m (g + a0) did all the work on the k rods, and
+  // the contact above rod j (j < k - 1) carried (k - 1 - j) m (g + a0).
+  const double k = double(riding_);
   const double duration = now_ - lock_time_, w = plate_->omega(), A0 = plate_->amplitude();
   const double int_sin = (std::cos(phase_lock) - std::cos(phase)) / w;
   const double int_sin2 = 0.5 * duration - (std::sin(2 * phase) - std::sin(2 * phase_lock)) / (4 * w);
-  tallies_.wall_input += E - lock_energy_;
-  tallies_.wall_work += E - lock_energy_;
-  tallies_.wall_impulse += m_ * (vw - v_lock) + m_ * g_ * duration;
-  tallies_.wall_virial += m_ * (g_ * A0 * int_sin + 0.5 * d_ * g_ * duration -
-                                A0 * A0 * w * w * int_sin2 - 0.5 * d_ * A0 * w * w * int_sin);
+  const double impulse = m_ * (vw - v_lock) + m_ * g_ * duration;  // on one rod
+  tallies_.wall_input += k * (E - lock_energy_);
+  tallies_.wall_work += k * (E - lock_energy_);
+  tallies_.wall_impulse += k * impulse;
+  tallies_.pair_impulse += 0.5 * k * (k - 1.0) * impulse;
+  tallies_.wall_virial += k * m_ * (g_ * A0 * int_sin + 0.5 * d_ * g_ * duration -
+                                    A0 * A0 * w * w * int_sin2 - 0.5 * d_ * A0 * w * w * int_sin);
   lock_time_ = now_;  // the rest of the ride is credited from here
   lock_energy_ = E;
 }
@@ -289,22 +363,30 @@ void Engine1D::credit_locked_interval() {
 void Engine1D::release_from_plate() {
   credit_locked_interval();
   const double phase = phase_at(now_);
-  locked_ = false;
-  set_rod(0, plate_->height(phase) + 0.5 * d_, plate_->velocity(phase));
+  const double h = plate_->height(phase), vp = plate_->velocity(phase);
+  const long k = riding_;
+  riding_ = 0;
+  for (long i = 0; i < k; ++i) set_rod(static_cast<int>(i), h + (double(i) + 0.5) * d_, vp);
   resync_integrals();
+  // Free again, in contact and at one velocity: the stack's inner pairs stay at "never", the
+  // boundary is rod 0 at the plate, and the top pair a pair of free rods.
+  predict_boundary();
+  if (k < N_) predict_pair(static_cast<int>(k) - 1);
 }
 
 void Engine1D::resync_integrals() {
   integ_.advance_to(now_);
   double sum_z = 0.0, P = 0.0, K = 0.0;
-  for (long i = locked_ ? 1 : 0; i < N_; ++i) {
+  for (long i = riding_; i < N_; ++i) {
     const double vi = v(i);
     sum_z += z(i);
     P += m_ * vi;
     K += 0.5 * m_ * vi * vi;
   }
-  if (locked_) sum_z += 0.5 * d_;  // the locked rod's mean height; its sinusoid is added there
-  integ_.reset_state(now_, sum_z, P, K, locked_ ? 1 : 0);
+  // The riding rods' mean heights, (i + 1/2) d above the plate's mean; their sinusoid is added
+  // by the integrals.
+  sum_z += 0.5 * double(riding_) * double(riding_) * d_;
+  integ_.reset_state(now_, sum_z, P, K, static_cast<int>(riding_));
 }
 
 void Engine1D::rebase() {
@@ -337,6 +419,7 @@ void Engine1D::rebase() {
   // then stays below the column's own height scale c^2 / g, and a hot sparse column (few
   // events per period) does not pay an O(N) rebase per event.
   rebase_after_ = plate_ ? std::max(4.0 * plate_->period(), c_over_g) : c_over_g;
+  if (plate_) set_lock_speed();
 
   resync_integrals();
   predict_all();
@@ -344,7 +427,7 @@ void Engine1D::rebase() {
 }
 
 void Engine1D::set_particle(long i, double z, double v) {
-  if (locked_ && i == 0) locked_ = false;
+  if (i < riding_) release_from_plate();
   set_rod(static_cast<int>(i), z, v);
   Tallies life = tallies_before_averaging_;
   life += tallies_;

@@ -202,6 +202,86 @@ TEST(ComIntegrals, RodRidingThePlateEntersTheIntegralsExactly) {
   EXPECT_LT(std::abs(engine.energy_residual()), 1e-9);
 }
 
+// ---- Rods at rest on the plate: the riding stack (section 5, with e_w < 1) --------------------
+
+namespace {
+// A plate scene with a lossy plate (e_w = 0.5), where chattering ends in rods riding the plate.
+core::Scene lossy_plate_scene(long N, double r, double Gamma, double duration) {
+  core::Scene s = plate_scene(N, r, Gamma, duration);
+  s.boundary.restitution = 0.5;
+  s.max_events = 10000000;  // a regression that stalls time fails instead of hanging
+  return s;
+}
+}  // namespace
+
+TEST(RidingStack, ABallBelowGammaOneComesToRestOnThePlate) {
+  // Gamma = 0.5: the plate never lets go. The chattering series must end in the ball riding,
+  // not in a contact found again and again at one instant (it used to be flagged "collapsed"
+  // after 1e5 events at t = 4.1).
+  core::Engine1D engine(lossy_plate_scene(1, 1.0, 0.5, 1e9));
+  ASSERT_TRUE(engine.advance_to(1e4)) << core::to_string(engine.stop_reason());
+  EXPECT_EQ(engine.riding(), 1);
+  EXPECT_LT(engine.events(), 1000);
+  EXPECT_LT(std::abs(engine.energy_residual()), 1e-12);
+}
+
+TEST(RidingStack, AColumnAtRestRidesThePlateWithItsExactMeans) {
+  // Ten rods that come to rest on a plate that never lets go: they ride it as one stack, so
+  // Z = A0 sin(omega t) + N d / 2 and each rod's kinetic energy is m (A0 omega cos)^2 / 2.
+  const long N = 10;
+  const double A0 = 0.5;  // Gamma = 0.5 with g = omega = 1
+  const core::RunSummary r = core::run_scene(lossy_plate_scene(N, 0.9, A0, 1e4));
+  ASSERT_EQ(r.stop_reason, "none");
+  EXPECT_LT(r.events, 100000);
+  EXPECT_NEAR(r.Z_mean.value, 0.5 * N, 2e-3);
+  EXPECT_NEAR(r.E_K.value, 0.25 * A0 * A0, 1e-4);  // <cos^2> = 1/2
+  // The plate carries the whole column and each contact the rods above it.
+  EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));
+  EXPECT_WITHIN_SIGMAS(r.pair_flux, N * (N - 1) / 2.0);
+  EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
+  EXPECT_LT(std::abs(r.energy_residual), 1e-12);
+}
+
+TEST(RidingStack, StacksThatLiftOffAndLandKeepTheIntegralsAndTheIdentities) {
+  // Gamma = 1.5: the column settles into a stack that rides, lifts off at asin(1/Gamma) as one,
+  // lands and re-forms every period. Stacks of several rods must ride, the exact integrals must
+  // follow them, and the identities of section 4.4 must hold.
+  core::Engine1D engine(lossy_plate_scene(10, 0.9, 1.5, 1e9));
+  int stack_lift_offs = 0;
+  for (long k = 0; k < 2000000 && stack_lift_offs < 5; ++k) {
+    const long riding = engine.riding();
+    const core::EventKind kind = engine.step();
+    ASSERT_NE(kind, core::EventKind::Stopped) << core::to_string(engine.stop_reason());
+    if (kind == core::EventKind::Detach && riding >= 5) {
+      ++stack_lift_offs;
+      EXPECT_NEAR(engine.plate_phase(), std::asin(1 / 1.5), 1e-9);
+    }
+  }
+  ASSERT_EQ(stack_lift_offs, 5) << "the scene no longer makes riding stacks";
+  expect_integrals_match_sampling(engine, engine.time(), 20000, 0.01);
+  EXPECT_LT(std::abs(engine.energy_residual()), 1e-9);
+
+  const long N = 10;
+  const core::RunSummary r = core::run_scene(lossy_plate_scene(N, 0.9, 1.5, 1e3));
+  ASSERT_EQ(r.stop_reason, "none");
+  EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));
+  EXPECT_WITHIN_SIGMAS(r.pair_flux, N * (N - 1) / 2.0);
+  EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
+  const core::Estimate balance{r.energy_input_rate.value - r.dissipation_rate.value,
+                               std::hypot(r.energy_input_rate.error, r.dissipation_rate.error)};
+  EXPECT_WITHIN_SIGMAS(balance, 0.0);
+  expect_clean(r, "Gamma 1.5, e_w 0.5");
+}
+
+TEST(RidingStack, PaperColumnOnALossyPlateIsNotAFalseCollapse) {
+  // Fig. 3's column (N = 100, r = 0.99, Gamma = 160) with e_w = 0.5: rods that land together
+  // form stacks. Before stacks could ride, two rods at rest on the plate found their contacts
+  // again at one instant, and the run was flagged "collapsed" at t = 1784.
+  const core::RunSummary r = core::run_scene(lossy_plate_scene(100, 0.99, 160.0, 1e4));
+  EXPECT_EQ(r.stop_reason, "none");
+  expect_clean(r, "Fig. 3, e_w 0.5");
+}
+
 // ---- Inelastic collapse (section 7) --------------------------------------------------------
 
 TEST(Collapse, StrongInelasticityIsFlaggedWithinSeconds) {

@@ -36,7 +36,7 @@ class Engine1D : public EventLoop<Engine1D> {
   void keep_moments(bool on) { integ_.keep_moments(on); }
   Tallies tallies();              // since start_averaging(), a ride in progress credited
   double wall_work() {            // tallies().wall_work without the copy (read per sample)
-    if (locked_) credit_locked_interval();
+    if (riding_) credit_locked_interval();
     return tallies_.wall_work;
   }
 
@@ -44,7 +44,8 @@ class Engine1D : public EventLoop<Engine1D> {
   const Scene& scene() const { return scene_; }
   const Plate* plate() const { return plate_; }
   double plate_phase() const { return phase_at(now_); }  // omega t mod 2 pi [rad], 0 without a plate
-  bool locked() const { return locked_; }
+  bool locked() const { return riding_ > 0; }
+  long riding() const { return riding_; }  // rods riding the plate as one stack (0: none)
 
   double z(long i) const;        // rod centre height at the current time [length]
   double v(long i) const;        // rod velocity at the current time [length/time]
@@ -82,9 +83,13 @@ class Engine1D : public EventLoop<Engine1D> {
   void schedule_plate_search();  // boundary slot: the exact plate time of impact from now
   void predict_all();
   void pair_collision(int i);
+  void predict_range_around(int i);  // pairs i - 1 .. i + 1 (the boundary for i = 0)
   EventKind boundary_collision();
   void wall_impact(double z_wall, double wall_velocity);
+  void set_lock_speed();          // at each rebase, from the heights' round-off
+  bool plate_can_carry() const;  // the plate pushes now, and not only for this instant
   void lock_to_plate();
+  void join_riding_stack();      // the first free rod comes to rest on the riding stack
   void release_from_plate();
   void credit_locked_interval();  // tally the plate's work on a riding rod up to now
   void set_rod(int i, double z, double v);
@@ -107,8 +112,9 @@ class Engine1D : public EventLoop<Engine1D> {
   long long rebase_every_;        // events between rebases
   double rebase_after_;           // local time that forces a rebase [time]
 
-  bool locked_ = false;           // rod 0 rides the plate
+  long riding_ = 0;               // rods 0 .. riding_ - 1 ride the plate as one stack
   double lock_time_ = 0.0, lock_energy_ = 0.0;
+  double lock_speed_ = 0.0;       // relative speed below which a rod rides [length/time]
 
   ComIntegrals integ_;
   double energy_0_ = 0.0;

@@ -162,14 +162,21 @@ class EventLoop {
 // Tally one impact on the bottom wall: a particle of mass m arrives at vin and leaves at vout
 // (normal components) with its centre at z_contact; the wall moves at wall_velocity; the particle
 // was snapped onto contact from `clearance` above it (a few ulps), which moved m g clearance.
-inline void tally_wall_impact(Tallies& t, double m, double g, double vin, double vout,
-                              double z_contact, double wall_velocity, double clearance) {
+// The wall changes a particle's velocity from vin to vout at contact height z_contact, having
+// snapped it by -clearance onto the wall (or, in 1D, onto a stack riding the plate).
+inline void tally_wall_push(Tallies& t, double m, double g, double vin, double vout,
+                            double z_contact, double wall_velocity, double clearance) {
   const double J = m * (vout - vin);
   t.wall_input += 0.5 * m * (vout * vout - vin * vin);
   t.wall_impulse += J;
   t.wall_work += J * wall_velocity;
   t.wall_virial += z_contact * J;
   t.snap_energy -= m * g * clearance;
+}
+
+inline void tally_wall_impact(Tallies& t, double m, double g, double vin, double vout,
+                              double z_contact, double wall_velocity, double clearance) {
+  tally_wall_push(t, m, g, vin, vout, z_contact, wall_velocity, clearance);
   ++t.wall_collisions;
 }
 

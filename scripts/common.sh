@@ -28,9 +28,21 @@ ensure_packages() {
   fi
 }
 
+# The package in the workspace is a directory of links to the repository's top-level entries,
+# not one link to the repository: that would contain the workspace itself, and every `rosrun`
+# (a `find -L` over the package) printed two "File system loop detected" lines and walked the
+# build tree.
+link_package_sources() {
+  local pkg="$WS/src/granular_langevin" entry
+  if [ -L "$pkg" ]; then rm "$pkg"; fi
+  mkdir -p "$pkg"
+  find "$pkg" -maxdepth 1 -type l ! -exec test -e {} \; -delete  # entries since removed
+  for entry in "$REPO_ROOT"/*; do ln -sfn "$entry" "$pkg/$(basename "$entry")"; done
+}
+
 build_workspace() {
   mkdir -p "$WS/src"
-  [ -L "$WS/src/granular_langevin" ] || ln -sfn "$REPO_ROOT" "$WS/src/granular_langevin"
+  link_package_sources
   (cd "$WS" && catkin_make -DCMAKE_BUILD_TYPE=Release -DPYTHON_EXECUTABLE=/usr/bin/python3 \
       -j"$(nproc)" "$@")
 }

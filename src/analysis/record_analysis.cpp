@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <cstddef>
 #include <functional>
 #include <limits>
@@ -14,6 +15,9 @@
 namespace granular_langevin::analysis {
 
 namespace {
+
+// A noise intensity below this fraction of the FDT level is round-off in the samples, not a gas.
+constexpr double kRoundOffNoise = 1e-12;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Value over [0, n) and its batch-means standard error over `blocks` equal blocks (lag-1
@@ -87,6 +91,16 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
     if (b.free.cov_log.rows() == 3) {
       const auto& C = b.free.cov_log;
       b.fdr_ratio_err = b.fdr_ratio * std::sqrt(std::max(0.0, C(0, 0) + C(2, 2) - 2.0 * C(0, 2)));
+    }
+    if (b.fdr_ratio < kRoundOffNoise) {
+      // Nothing but round-off in the band (rods riding the plate move only with the drive):
+      // whatever the fit found there, it is not a measurement, and not a damping regime.
+      char what[160];
+      std::snprintf(what, sizeof what,
+                    "no fluctuation in this band: its noise intensity is %.1e of the FDT level "
+                    "(round-off), so the COM moves only with the drive",
+                    b.fdr_ratio);
+      for (WhittleFit* f : {&b.free, &b.fdt}) f->ok = false, f->message = what;
     }
     a.fits.push_back(b);
   }

@@ -319,6 +319,34 @@ TEST(RecordAnalysis, RecoversDriveResponseAndLangevinParameters) {
   EXPECT_GE(model_ok, replicas - 1);
 }
 
+TEST(RecordAnalysis, ADriveWithoutFluctuationsIsNotFittedAsADampingRegime) {
+  // Rods riding the plate (1D, e_w < 1, Gamma < 1): the COM is the plate's sinusoid and nothing
+  // else, so every band holds round-off. The analysis must say that, not offer a fit or blame
+  // overdamping ("not separately identifiable ... widen the band past mu", as it used to).
+  core::Scene s = core::load_scene_yaml(
+      "dimension: 1\nN: 10\nrestitution: 0.9\nduration: 1\n"
+      "boundary: {type: vibrating_plate, Gamma: 0.5, omega: 1, restitution: 0.5}\n");
+  const double A0 = 0.5, dt = M_PI / 4.0;
+  const std::size_t n = 8 * 4096;
+  std::vector<double> Z(n), V(n), EK(n), ph(n), work(n, 0.0);
+  for (std::size_t j = 0; j < n; ++j) {
+    const double t = double(j) * dt;
+    Z[j] = 5.0 + A0 * std::sin(t), V[j] = A0 * std::cos(t);
+    EK[j] = 0.5 * V[j] * V[j];
+    ph[j] = std::fmod(t, 2.0 * M_PI);
+  }
+  an::SampleRecord r;
+  r.set_scene(s);
+  ASSERT_TRUE(r.append_com(0, 0.0, dt, Z, V, EK));
+  ASSERT_TRUE(r.append_plate(0, ph, work));
+  const an::RecordAnalysis a = an::analyze_record(r, an::AnalysisOptions{});
+  EXPECT_FALSE(a.ok);
+  EXPECT_NE(a.message.find("no fluctuation in this band"), std::string::npos) << a.message;
+  for (const an::BandFit& f : a.fits) EXPECT_FALSE(f.free.ok || f.fdt.ok);
+  ASSERT_TRUE(a.plate.has_value());
+  EXPECT_NEAR(a.plate->zeta.value, 1.0, 1e-9);  // the response is still measured: the plate's own
+}
+
 TEST(SampleRecord, GapsAreCountedAndRestartTheRecord) {
   an::SampleRecord r;
   r.set_scene(core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n"));

@@ -284,7 +284,8 @@ void Engine1D::set_lock_speed() {
   // |z| + t |v| + g t^2 / 2 before the next rebase. Below it (seen: rods on a plate with
   // e_w = 0.5 rattling at ~5e-8 relative speed, 1e-8 A0 omega being 5e-9) contacts are
   // round-off: a column at rest on the plate then never forms its riding stack and burns
-  // events without advancing time. The physical cost is nil: bounces below 1e-9 d are skipped.
+  // events without advancing time. What it skips is tiny: rebounds slower than a few 1e-6 A0 omega
+  // in Fig. 3's scene (up to c/g ~ 170 of local time, reach ~4e4 d: 64 ulps ~ 6e-10 d).
   constexpr double kGapUlps = 64.0;
   const double t_max = rebase_after_ + plate_->period();  // local time reached before a rebase
   const double A0 = plate_->amplitude(), w = plate_->omega();

@@ -28,7 +28,9 @@ class Plate {
   double restitution() const { return e_w_; }         // e_w
   double period() const { return period_; }           // 2 pi / omega [time]
   double detach_phase() const { return detach_phase_; }  // asin(1/Gamma) [rad]
-  double lock_speed() const { return lock_speed_; }   // w_lock = 1e-8 A0 omega [length/time]
+  // w_lock = 1e-8 A0 omega [length/time], the least lock speed (Engine1D raises it above the
+  // round-off of the gaps it times)
+  double lock_speed() const { return lock_speed_; }
 
   double height(double phase) const { return A0_ * std::sin(phase); }             // z0
   double velocity(double phase) const { return A0_ * omega_ * std::cos(phase); }  // v0

@@ -32,6 +32,7 @@ Engine1D::Engine1D(const Scene& scene)
       r_(scene.restitution),
       bottom_(scene),
       plate_(bottom_.plate()),
+      can_ride_(scene.boundary.type != BoundaryType::ThermalWall),
       tree_(static_cast<int>(scene.N)),
       integ_(scene.N, scene.mass, scene.gravity,
              scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
@@ -63,12 +64,12 @@ Engine1D::Engine1D(const Scene& scene)
 }
 
 double Engine1D::z(long i) const {
-  if (i < riding_) return plate_->height(phase_at(now_)) + (double(i) + 0.5) * d_;
+  if (i < riding_) return support_height() + (double(i) + 0.5) * d_;
   return b_[i] + now_ * (u_[i] - 0.5 * g_ * now_);
 }
 
 double Engine1D::v(long i) const {
-  if (i < riding_) return plate_->velocity(phase_at(now_));
+  if (i < riding_) return support_velocity();
   return u_[i] - g_ * now_;
 }
 
@@ -106,9 +107,10 @@ double Engine1D::pair_time(int i) const {
   if (i + 1 < riding_) {
     t = kNever;  // two rods of the riding stack: they move as one
   } else if (i + 1 == riding_) {
-    // The first free rod against the riding stack: the plate raised by the stack's height.
-    t = now_ + plate_->time_of_impact(z(i + 1) - (double(riding_) + 0.5) * d_, v(i + 1),
-                                      phase_at(now_));
+    // The first free rod against the riding stack: the bottom raised by the stack's height.
+    const double h0 = z(i + 1) - (double(riding_) + 0.5) * d_;
+    t = now_ + (plate_ ? plate_->time_of_impact(h0, v(i + 1), phase_at(now_))
+                       : fall_time(h0, v(i + 1), g_));
   } else {
     const double w = u_[i] - u_[i + 1];  // approach speed, frame-independent
     if (!(w > 0.0)) {
@@ -124,8 +126,8 @@ double Engine1D::pair_time(int i) const {
 void Engine1D::predict_boundary() {
   double t;
   if (riding_) {
-    boundary_event_ = BoundaryEvent::Detach;
-    t = now_ + plate_->time_to_detach(phase_at(now_));
+    boundary_event_ = BoundaryEvent::Detach;  // a static floor never lets go
+    t = plate_ ? now_ + plate_->time_to_detach(phase_at(now_)) : kNever;
   } else if (plate_) {
     const Plate::ImpactPlan plan = plate_->plan_impact(z(0) - 0.5 * d_, v(0), phase_at(now_));
     boundary_event_ = plan.exact ? BoundaryEvent::PlateHit : BoundaryEvent::ImpactCheck;
@@ -181,7 +183,7 @@ void Engine1D::pair_collision(int i) {
       predict_range_around(i);
       return;
     }
-    release_from_plate();
+    release_stack();
   }
   const double t = now_;
   const double ui = u_[i], uj = u_[i + 1];
@@ -230,7 +232,7 @@ EventKind Engine1D::boundary_collision() {
       schedule_plate_search();
       return EventKind::ImpactCheck;
     case BoundaryEvent::Detach:
-      release_from_plate();
+      release_stack();
       return EventKind::Detach;
     case BoundaryEvent::PlateHit: {
       const double phase = phase_at(now_);
@@ -251,17 +253,17 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
   // chattering series (gap ~ w^2 / 2 (g + a), below the plate height's own round-off once w is
   // ~1e-8 A0 omega) would otherwise find the same contact again at the same instant, forever.
   // Below the lock speed that is the chattering limit, so the locking rule below takes it.
-  const bool chatter_limit = plate_ && vin - wall_velocity < lock_speed_;
+  const bool chatter_limit = can_ride_ && vin - wall_velocity < lock_speed_;
   if (!(vin < wall_velocity) && !chatter_limit) {  // separating: nothing happens
     predict_boundary();
     return;
   }
   double vout = bottom_.rebound(vin, wall_velocity);
   bool lock = false;
-  if (plate_ && vout - wall_velocity < lock_speed_) {
-    // Chattering guard (PHYSICS.md section 5): ride the plate while it pushes; otherwise leave
-    // at w_lock so that round-off cannot bring the rod back at the same instant.
-    lock = plate_can_carry();
+  if (can_ride_ && vout - wall_velocity < lock_speed_) {
+    // Chattering guard (PHYSICS.md section 5): ride the plate while it pushes (rest on a
+    // floor); otherwise leave at w_lock so that round-off cannot bring the rod back at once.
+    lock = support_can_carry();
     vout = wall_velocity + (lock ? 0.0 : lock_speed_);
   }
   integ_.advance_to(now_);
@@ -272,7 +274,7 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
   check_resolution(max_height_, d_);
   set_rod(0, zc, vout);
   integ_.add_jump(J, dK);
-  if (lock) lock_to_plate();
+  if (lock) start_riding();
   predict_boundary();
   if (N_ > 1) predict_pair(0);
 }
@@ -286,24 +288,27 @@ void Engine1D::set_lock_speed() {
   // round-off: a column at rest on the plate then never forms its riding stack and burns
   // events without advancing time. What it skips is tiny: rebounds slower than a few 1e-6 A0 omega
   // in Fig. 3's scene (up to c/g ~ 170 of local time, reach ~4e4 d: 64 ulps ~ 6e-10 d).
+  // A static floor is a plate with A0 = 0.
   constexpr double kGapUlps = 64.0;
-  const double t_max = rebase_after_ + plate_->period();  // local time reached before a rebase
-  const double A0 = plate_->amplitude(), w = plate_->omega();
+  const double t_max = rebase_after_ + (plate_ ? plate_->period() : 0.0);  // before a rebase
+  const double A0 = plate_ ? plate_->amplitude() : 0.0, w = plate_ ? plate_->omega() : 0.0;
+  const double Gamma = plate_ ? plate_->Gamma() : 0.0;
   const double reach = A0 + double(N_) * d_ + t_max * A0 * w + 0.5 * g_ * t_max * t_max;
   const double gap_resolution = kGapUlps * std::numeric_limits<double>::epsilon() * reach;
-  lock_speed_ = std::max(plate_->lock_speed(),
-                         std::sqrt(2.0 * g_ * (1.0 + plate_->Gamma()) * gap_resolution));
+  lock_speed_ = std::max(plate_ ? plate_->lock_speed() : 0.0,
+                         std::sqrt(2.0 * g_ * (1.0 + Gamma) * gap_resolution));
 }
 
-bool Engine1D::plate_can_carry() const {
+bool Engine1D::support_can_carry() const {
   // The plate pushes while its acceleration is above -g (sin <= 1/Gamma), and the lift-off is
-  // not this very instant.
+  // not this very instant; a floor always carries.
+  if (!plate_) return true;
   const double phase = phase_at(now_);
   return std::sin(phase) <= 1.0 / plate_->Gamma() &&
          plate_->time_to_detach(phase) > 1e-9 * plate_->period();
 }
 
-void Engine1D::lock_to_plate() {
+void Engine1D::start_riding() {
   lock_energy_ = 0.5 * m_ * v(0) * v(0) + m_ * g_ * z(0);
   lock_time_ = now_;
   riding_ = 1;
@@ -313,15 +318,14 @@ void Engine1D::lock_to_plate() {
 void Engine1D::join_riding_stack() {
   credit_locked_interval();  // the ride so far, with the stack as it was
   const long k = riding_;    // the joining rod
-  const double phase = phase_at(now_);
-  const double vp = plate_->velocity(phase);
-  const double top = plate_->height(phase) + (double(k) + 0.5) * d_;  // its centre on the stack
+  const double vp = support_velocity();
+  const double top = support_height() + (double(k) + 0.5) * d_;  // its centre on the stack
   const double vin = v(k), zin = z(k);
   // Joining, it takes the plate's velocity; if the plate is about to let go it leaves at the
   // lock speed instead. Either way the plate's push reaches it through the k rods below: their
   // contacts carry the impulse, and the plate does the work (tallied as a wall impact at rod
   // 0's contact, which keeps the energy audit, the mean force and the virial closed).
-  const bool join = plate_can_carry();
+  const bool join = support_can_carry();
   const double vout = vp + (join ? 0.0 : lock_speed_);
   integ_.advance_to(now_);
   const double J = m_ * (vout - vin);
@@ -339,32 +343,35 @@ void Engine1D::join_riding_stack() {
 
 void Engine1D::credit_locked_interval() {
   if (!riding_) return;
-  const double phase = phase_at(now_);
-  const double zc = plate_->height(phase) + 0.5 * d_, vw = plate_->velocity(phase);
-  const double phase_lock = phase_at(lock_time_);
-  const double v_lock = plate_->velocity(phase_lock);
+  const double zc = support_height() + 0.5 * d_, vw = support_velocity();
   const double E = 0.5 * m_ * vw * vw + m_ * g_ * zc;  // rod 0's; every riding rod's changes alike
-  // While riding, the plate's normal force k m (g + a0) did all the work on the k rods, and
+  // While riding, the bottom's normal force k m (g + a0) did all the work on the k rods, and
   // the contact above rod j (j < k - 1) carried (k - 1 - j) m (g + a0).
   const double k = double(riding_);
-  const double duration = now_ - lock_time_, w = plate_->omega(), A0 = plate_->amplitude();
-  const double int_sin = (std::cos(phase_lock) - std::cos(phase)) / w;
-  const double int_sin2 = 0.5 * duration - (std::sin(2 * phase) - std::sin(2 * phase_lock)) / (4 * w);
+  const double duration = now_ - lock_time_;
+  double v_lock = 0.0, plate_virial = 0.0;  // a floor: a0 = 0 at height 0
+  if (plate_) {
+    const double phase = phase_at(now_), phase_lock = phase_at(lock_time_);
+    const double w = plate_->omega(), A0 = plate_->amplitude();
+    const double int_sin = (std::cos(phase_lock) - std::cos(phase)) / w;
+    const double int_sin2 =
+        0.5 * duration - (std::sin(2 * phase) - std::sin(2 * phase_lock)) / (4 * w);
+    v_lock = plate_->velocity(phase_lock);
+    plate_virial = g_ * A0 * int_sin - A0 * A0 * w * w * int_sin2 - 0.5 * d_ * A0 * w * w * int_sin;
+  }
   const double impulse = m_ * (vw - v_lock) + m_ * g_ * duration;  // on one rod
   tallies_.wall_input += k * (E - lock_energy_);
   tallies_.wall_work += k * (E - lock_energy_);
   tallies_.wall_impulse += k * impulse;
   tallies_.pair_impulse += 0.5 * k * (k - 1.0) * impulse;
-  tallies_.wall_virial += k * m_ * (g_ * A0 * int_sin + 0.5 * d_ * g_ * duration -
-                                    A0 * A0 * w * w * int_sin2 - 0.5 * d_ * A0 * w * w * int_sin);
+  tallies_.wall_virial += k * m_ * (plate_virial + 0.5 * d_ * g_ * duration);
   lock_time_ = now_;  // the rest of the ride is credited from here
   lock_energy_ = E;
 }
 
-void Engine1D::release_from_plate() {
+void Engine1D::release_stack() {
   credit_locked_interval();
-  const double phase = phase_at(now_);
-  const double h = plate_->height(phase), vp = plate_->velocity(phase);
+  const double h = support_height(), vp = support_velocity();
   const long k = riding_;
   riding_ = 0;
   for (long i = 0; i < k; ++i) set_rod(static_cast<int>(i), h + (double(i) + 0.5) * d_, vp);
@@ -420,7 +427,7 @@ void Engine1D::rebase() {
   // then stays below the column's own height scale c^2 / g, and a hot sparse column (few
   // events per period) does not pay an O(N) rebase per event.
   rebase_after_ = plate_ ? std::max(4.0 * plate_->period(), c_over_g) : c_over_g;
-  if (plate_) set_lock_speed();
+  if (can_ride_) set_lock_speed();
 
   resync_integrals();
   predict_all();
@@ -428,7 +435,7 @@ void Engine1D::rebase() {
 }
 
 void Engine1D::set_particle(long i, double z, double v) {
-  if (i < riding_) release_from_plate();
+  if (i < riding_) release_stack();
   set_rod(static_cast<int>(i), z, v);
   Tallies life = tallies_before_averaging_;
   life += tallies_;

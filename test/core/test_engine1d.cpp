@@ -273,6 +273,31 @@ TEST(RidingStack, StacksThatLiftOffAndLandKeepTheIntegralsAndTheIdentities) {
   expect_clean(r, "Gamma 1.5, e_w 0.5");
 }
 
+TEST(RidingStack, ElasticRodsOnALossyFloorComeToRestAsOneStack) {
+  // A static floor with e_w = 0.5 under ten elastic rods: the floor drains the column, which
+  // comes to rest on it (before stacks could ride, the first rod at rest was flagged "collapsed"
+  // at t = 0.88). At rest the means are exact: Z = N d / 2, E_K = 0, the floor carries M g and
+  // the contacts the rods above them.
+  const long N = 10;
+  core::Scene s;
+  s.N = N;
+  s.duration = 1e4;
+  s.warmup = 1e3;
+  s.boundary.type = core::BoundaryType::Floor;
+  s.boundary.restitution = 0.5;
+  s.initial_temperature = 1.0;
+  s.max_events = 10000000;
+  const core::RunSummary r = core::run_scene(s);
+  ASSERT_EQ(r.stop_reason, "none");
+  EXPECT_LT(r.events, 100000);
+  EXPECT_NEAR(r.Z_mean.value, 0.5 * N, 1e-12);
+  EXPECT_LT(r.E_K.value, 1e-12);
+  EXPECT_NEAR(r.wall_force.value, double(N), 1e-12);
+  EXPECT_NEAR(r.pair_flux.value, N * (N - 1) / 2.0, 1e-12);
+  EXPECT_NEAR(r.virial_residual.value, 0.0, 1e-12);
+  EXPECT_LT(std::abs(r.energy_residual), 1e-12);
+}
+
 TEST(RidingStack, PaperColumnOnALossyPlateIsNotAFalseCollapse) {
   // Fig. 3's column (N = 100, r = 0.99, Gamma = 160) with e_w = 0.5: rods that land together
   // form stacks. Before stacks could ride, two rods at rest on the plate found their contacts

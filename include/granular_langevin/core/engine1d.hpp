@@ -87,10 +87,13 @@ class Engine1D : public EventLoop<Engine1D> {
   EventKind boundary_collision();
   void wall_impact(double z_wall, double wall_velocity);
   void set_lock_speed();          // at each rebase, from the heights' round-off
-  bool plate_can_carry() const;  // the plate pushes now, and not only for this instant
-  void lock_to_plate();
-  void join_riding_stack();      // the first free rod comes to rest on the riding stack
-  void release_from_plate();
+  // The support rods ride (rest on): the plate, or a static floor (height 0, never lets go).
+  double support_height() const { return plate_ ? plate_->height(phase_at(now_)) : 0.0; }
+  double support_velocity() const { return plate_ ? plate_->velocity(phase_at(now_)) : 0.0; }
+  bool support_can_carry() const;  // it pushes now, and not only for this instant
+  void start_riding();             // rod 0 rides the support
+  void join_riding_stack();        // the first free rod comes to rest on the riding stack
+  void release_stack();            // the riding rods fly free, in contact, at one velocity
   void credit_locked_interval();  // tally the plate's work on a riding rod up to now
   void set_rod(int i, double z, double v);
   void rebase();
@@ -102,6 +105,7 @@ class Engine1D : public EventLoop<Engine1D> {
   double m_, d_, g_, r_;
   Bottom bottom_;
   const Plate* plate_;            // the bottom's plate, or null
+  bool can_ride_;                 // rods can come to rest on the bottom (not a thermal wall)
 
   std::vector<double> b_, u_;     // free-fall-frame intercept [length] and velocity [length/time]
   std::vector<double> last_collision_;  // local time of each rod's last pair collision (TC model)

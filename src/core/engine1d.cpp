@@ -280,23 +280,17 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
 }
 
 void Engine1D::set_lock_speed() {
-  // A chattering series must lock while its last bounce, of height w^2 / 2 (g + a) with
-  // g + a <= g (1 + Gamma), still clears the round-off of the gap it is timed on. That gap is
-  // read from the plate's height and the rods' free-fall intercepts, which reach
-  // |z| + t |v| + g t^2 / 2 before the next rebase. Below it (seen: rods on a plate with
-  // e_w = 0.5 rattling at ~5e-8 relative speed, 1e-8 A0 omega being 5e-9) contacts are
-  // round-off: a column at rest on the plate then never forms its riding stack and burns
-  // events without advancing time. What it skips is tiny: rebounds slower than a few 1e-6 A0 omega
-  // in Fig. 3's scene (up to c/g ~ 170 of local time, reach ~4e4 d: 64 ulps ~ 6e-10 d).
-  // A static floor is a plate with A0 = 0.
-  constexpr double kGapUlps = 64.0;
+  // A chattering series must lock while its last bounce can still be timed; below that (seen:
+  // rods on a plate with e_w = 0.5 rattling at ~5e-8 relative speed, 1e-8 A0 omega being 5e-9)
+  // a column at rest never forms its riding stack and burns events without advancing time.
+  // The rods' free-fall intercepts reach |z| + t |v| + g t^2 / 2 before the next rebase. What
+  // the lock skips is tiny: rebounds slower than a few 1e-6 A0 omega in Fig. 3's scene (up to
+  // c/g ~ 170 of local time, reach ~4e4 d). A static floor is a plate with A0 = 0.
   const double t_max = rebase_after_ + (plate_ ? plate_->period() : 0.0);  // before a rebase
   const double A0 = plate_ ? plate_->amplitude() : 0.0, w = plate_ ? plate_->omega() : 0.0;
-  const double Gamma = plate_ ? plate_->Gamma() : 0.0;
   const double reach = A0 + double(N_) * d_ + t_max * A0 * w + 0.5 * g_ * t_max * t_max;
-  const double gap_resolution = kGapUlps * std::numeric_limits<double>::epsilon() * reach;
   lock_speed_ = std::max(plate_ ? plate_->lock_speed() : 0.0,
-                         std::sqrt(2.0 * g_ * (1.0 + Gamma) * gap_resolution));
+                         resolvable_rebound_speed(g_, plate_ ? plate_->Gamma() : 0.0, reach));
 }
 
 bool Engine1D::support_can_carry() const {

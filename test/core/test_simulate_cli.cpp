@@ -133,6 +133,15 @@ TEST(SimulateCli, ARunStoppedEarlySaysWhereAndWhatItHas) {
   // floor(2000 / (2 pi / 8)) + 1 = 2547 samples in the whole duration.
   EXPECT_GT(samples, 0u);
   EXPECT_LT(samples, 2547u);
+  // A collapse says what it is and what keeps such runs going.
+  const std::string collapsing = write_scene(
+      "collapsing.yaml", "dimension: 1\nN: 100\nrestitution: 0.8\nduration: 1.0e4\n"
+                         "boundary: {type: vibrating_plate, Gamma: 160, omega: 1.0}\n");
+  const Result collapse = run(collapsing + " --json", Stream::Err);
+  EXPECT_NE(collapse.out.find("stopped early (collapsed)"), std::string::npos) << collapse.out;
+  EXPECT_NE(collapse.out.find("inelastic collapse"), std::string::npos) << collapse.out;
+  EXPECT_NE(collapse.out.find("scene key tc"), std::string::npos) << collapse.out;
+
   const Result streamed = run(midway + " --bag " + bag + " --json", Stream::Err);
   EXPECT_NE(streamed.out.find("stopped early (max_events)"), std::string::npos) << streamed.out;
   EXPECT_NE(streamed.out.find(std::to_string(samples) + " of 2547 samples were produced"), std::string::npos)

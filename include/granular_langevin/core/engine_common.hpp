@@ -4,6 +4,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <memory>
 
 #include "granular_langevin/core/plate.hpp"
@@ -158,6 +159,16 @@ class EventLoop {
   double max_wall_seconds_;
   double wall_start_;  // steady-clock seconds at construction
 };
+
+// Slowest rebound off the bottom whose next contact can still be timed [length/time]: its flight,
+// of height w^2 / 2 (g + a) with g + a <= g (1 + Gamma) on a plate (Gamma = 0 on a floor), must
+// clear 64 ulps of `reach` [length], the magnitude of the heights and free-fall intercepts the
+// gap is computed from. Slower rebounds find their contact again at once, forever (seen: rods
+// at rest on a plate, rattling at the gaps' round-off with time standing still).
+inline double resolvable_rebound_speed(double g, double Gamma, double reach) {
+  constexpr double kGapUlps = 64.0;
+  return std::sqrt(2.0 * g * (1.0 + Gamma) * kGapUlps * std::numeric_limits<double>::epsilon() * reach);
+}
 
 // Tally one impact on the bottom wall: a particle of mass m arrives at vin and leaves at vout
 // (normal components) with its centre at z_contact; the wall moves at wall_velocity; the particle

@@ -45,7 +45,7 @@ class Engine1D : public EventLoop<Engine1D> {
   const Plate* plate() const { return plate_; }
   double plate_phase() const { return phase_at(now_); }  // omega t mod 2 pi [rad], 0 without a plate
   bool locked() const { return riding_ > 0; }
-  long riding() const { return riding_; }  // rods riding the plate as one stack (0: none)
+  long riding() const { return riding_; }  // rods riding the bottom as one stack (0: none)
 
   double z(long i) const;        // rod centre height at the current time [length]
   double v(long i) const;        // rod velocity at the current time [length/time]
@@ -94,7 +94,7 @@ class Engine1D : public EventLoop<Engine1D> {
   void start_riding();             // rod 0 rides the support
   void join_riding_stack();        // the first free rod comes to rest on the riding stack
   void release_stack();            // the riding rods fly free, in contact, at one velocity
-  void credit_locked_interval();  // tally the plate's work on a riding rod up to now
+  void credit_locked_interval();  // tally the support's work on the riding stack up to now
   void set_rod(int i, double z, double v);
   void rebase();
   void resync_integrals();
@@ -116,7 +116,7 @@ class Engine1D : public EventLoop<Engine1D> {
   long long rebase_every_;        // events between rebases
   double rebase_after_;           // local time that forces a rebase [time]
 
-  long riding_ = 0;               // rods 0 .. riding_ - 1 ride the plate as one stack
+  long riding_ = 0;               // rods 0 .. riding_ - 1 ride the bottom as one stack
   double lock_time_ = 0.0, lock_energy_ = 0.0;
   double lock_speed_ = 0.0;       // relative speed below which a rod rides [length/time]
 

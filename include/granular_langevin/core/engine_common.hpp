@@ -170,11 +170,10 @@ inline double resolvable_rebound_speed(double g, double Gamma, double reach) {
   return std::sqrt(2.0 * g * (1.0 + Gamma) * kGapUlps * std::numeric_limits<double>::epsilon() * reach);
 }
 
-// Tally one impact on the bottom wall: a particle of mass m arrives at vin and leaves at vout
-// (normal components) with its centre at z_contact; the wall moves at wall_velocity; the particle
-// was snapped onto contact from `clearance` above it (a few ulps), which moved m g clearance.
-// The wall changes a particle's velocity from vin to vout at contact height z_contact, having
-// snapped it by -clearance onto the wall (or, in 1D, onto a stack riding the plate).
+// Tally the bottom wall changing a particle's (normal) velocity from vin to vout, with the
+// centre of the particle touching the wall at z_contact and the wall moving at wall_velocity.
+// The particle was snapped onto contact from `clearance` above it (a few ulps), which moved
+// m g clearance. In 1D the push may reach it through a riding stack.
 inline void tally_wall_push(Tallies& t, double m, double g, double vin, double vout,
                             double z_contact, double wall_velocity, double clearance) {
   const double J = m * (vout - vin);
@@ -185,6 +184,7 @@ inline void tally_wall_push(Tallies& t, double m, double g, double vin, double v
   t.snap_energy -= m * g * clearance;
 }
 
+// The same for one impact on the wall, which it counts.
 inline void tally_wall_impact(Tallies& t, double m, double g, double vin, double vout,
                               double z_contact, double wall_velocity, double clearance) {
   tally_wall_push(t, m, g, vin, vout, z_contact, wall_velocity, clearance);

@@ -7,7 +7,8 @@
   <arg name="real_time_factor" default="0"/> <!-- 0 = as fast as possible, 1 = real time -->
   <arg name="samples_per_message" default=""/> <!-- "" = the node's default -->
   <arg name="record" default="false"/>
-  <arg name="bag" default="/tmp/granular_langevin.bag"/>
+  <arg name="bag" default=""/>               <!-- "" = granular_langevin_DATE_TIME.bag in $ROS_HOME -->
+  <arg name="overwrite" default="false"/>    <!-- let the bag replace an existing file -->
   <arg name="rviz" default="false"/>
   <arg name="summary_file" default=""/>
   <arg name="analyzer" default="true"/>
@@ -34,7 +35,9 @@
     <!-- The simulator writes the bag itself: it then holds every sample made, also after a
          Ctrl-C, which roslaunch sends to every node at once (a rosbag record beside it closed
          its bag before the last batches arrived). -->
+    <param name="record" value="$(arg record)" type="bool"/>
     <param name="bag" value="$(arg bag)" if="$(arg record)"/>
+    <param name="overwrite" value="$(arg overwrite)" type="bool"/>
     <!-- Stream only once the analyzer listens: it gets every sample. -->
     <param name="wait_for_subscribers" type="int" value="$(eval int(str(arg('analyzer')).lower() == 'true'))"/>
   </node>

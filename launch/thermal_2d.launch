@@ -6,7 +6,8 @@
   <arg name="seed" default=""/>
   <arg name="real_time_factor" default="0"/>
   <arg name="record" default="false"/>
-  <arg name="bag" default="/tmp/granular_langevin.bag"/>
+  <arg name="bag" default=""/>               <!-- "" = granular_langevin_DATE_TIME.bag in $ROS_HOME -->
+  <arg name="overwrite" default="false"/>    <!-- let the bag replace an existing file -->
   <arg name="rviz" default="false"/>
   <arg name="summary_file" default=""/>
   <arg name="analyzer" default="true"/>

@@ -316,7 +316,15 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   // all n samples; the spectrum the first segments x seg_len of them, a fraction of a percent fewer).
   int segments = std::max(1, opt.segments);
   std::size_t seg_len = fft_length(n / std::size_t(segments), per_period);
-  if (seg_len < 64) segments = 1, seg_len = fft_length(n, per_period);
+  if (seg_len < 64) {
+    if (opt.require_segments) {
+      std::ostringstream os;
+      os << "segments = " << opt.segments << ": each would hold fewer than 64 of the record's " << n
+         << " samples; allowed range here [1, " << std::max<std::size_t>(1, n / 64) << "]";
+      throw std::invalid_argument(os.str());
+    }
+    segments = 1, seg_len = fft_length(n, per_period);  // live: a short record starts unsegmented
+  }
   a.spectrum = averaged_periodogram(Z, seg_len * std::size_t(segments), dt, segments, opt.hann);
   const std::size_t K = a.spectrum.w.size();
   a.excluded.assign(K, false);
@@ -519,9 +527,12 @@ std::pair<double, double> parse_band(const std::string& text) {
   double lo = -1.0, hi = -1.0;
   try {
     if (colon == std::string::npos) throw std::invalid_argument("no colon");
-    std::size_t used = 0;
-    lo = std::stod(text.substr(0, colon), &used);
-    hi = std::stod(text.substr(colon + 1));
+    // Both parts whole numbers: "0.2:8x" and "0.2:8:9" are not read as 0.2:8.
+    const std::string a = text.substr(0, colon), b = text.substr(colon + 1);
+    std::size_t used_a = 0, used_b = 0;
+    lo = std::stod(a, &used_a);
+    hi = std::stod(b, &used_b);
+    if (used_a != a.size() || used_b != b.size()) throw std::invalid_argument("trailing text");
   } catch (const std::exception&) {
     throw std::invalid_argument("band '" + text + "' is not LO:HI (two numbers, in omega-hat)");
   }

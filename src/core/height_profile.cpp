@@ -11,6 +11,13 @@ HeightProfile::HeightProfile(double bin, std::size_t max_bins) : bin_(bin), max_
   if (!(bin > 0.0) || !std::isfinite(bin)) throw std::invalid_argument("profile bin must be > 0 and finite");
 }
 
+std::size_t HeightProfile::max_bins_for(int blocks, double memory_bytes) {
+  // A count per block, then a z, a density and an error per bin as doubles and as JSON text.
+  const double per_bin = 8.0 * double(std::max(blocks, 1)) + 3.0 * (8.0 + 32.0);  // [bytes]
+  const double bins = std::floor(memory_bytes / 8.0 / per_bin);
+  return static_cast<std::size_t>(std::clamp(bins, 1024.0, double(kMaxBins)));
+}
+
 void HeightProfile::start_block() { blocks_.emplace_back(); }
 
 void HeightProfile::add_frame(const std::vector<double>& z) {

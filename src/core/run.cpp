@@ -1,5 +1,7 @@
 #include "granular_langevin/core/run.hpp"
 
+#include "granular_langevin/core/memory_limit.hpp"
+
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -72,7 +74,8 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
   Engine engine(scene);
   RunSummary out;
   out.scene = scene;
-  if (options.profile_bin > 0.0) out.profile.emplace(options.profile_bin);
+  if (options.profile_bin > 0.0)
+    out.profile.emplace(options.profile_bin, HeightProfile::max_bins_for(scene.blocks, memory_limit_bytes()));
   const double frame_interval =
       scene.sample_interval > 0.0 ? scene.sample_interval : SampleStream::default_interval(scene);
   long long frame = 0;

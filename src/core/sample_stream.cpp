@@ -8,6 +8,7 @@
 
 #include "granular_langevin/core/engine1d.hpp"
 #include "granular_langevin/core/engine2d.hpp"
+#include "granular_langevin/core/memory_limit.hpp"
 
 namespace granular_langevin::core {
 
@@ -118,17 +119,41 @@ double SampleStream::interval_of(const Scene& s) {
 }
 
 std::uint64_t SampleStream::samples_of(const Scene& s) {
-  return static_cast<std::uint64_t>(std::floor(s.duration / interval_of(s) * (1.0 + 1e-15))) + 1;
+  const double samples = std::floor(s.duration / interval_of(s) * (1.0 + 1e-15)) + 1.0;
+  if (!(samples <= kMaxSamples)) {
+    // A double past 2^64 cast to an integer is undefined (it came out as one sample).
+    std::ostringstream os;
+    os << "scene: 'duration' = " << s.duration << " at a sample interval of " << interval_of(s)
+       << " streams " << samples << " samples; a stream holds at most " << kMaxSamples
+       << " (a shorter duration or a longer 'sample_interval')";
+    throw SceneError(os.str());
+  }
+  return static_cast<std::uint64_t>(samples);
 }
 
-SampleStream::SampleStream(const Scene& scene) : scene_(scene) {
+void SampleStream::require_memory(const Scene& s) {
+  if (s.dimension == 2) core::require_memory(s.N, Engine2D::kBytesPerParticle, Engine2D::kParticles);
+  else core::require_memory(s.N, Engine1D::kBytesPerParticle, Engine1D::kParticles);
+}
+
+SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop) : scene_(scene) {
+  interval_ = interval_of(scene);
+  last_ = samples_of(scene) - 1;  // a stream too long to count is refused before the engine
   if (scene.dimension == 2) engine_ = std::make_unique<EngineOf<Engine2D>>(scene);
   else engine_ = std::make_unique<EngineOf<Engine1D>>(scene);
   channels_.horizontal = scene.dimension == 2;
   channels_.plate = scene.boundary.type == BoundaryType::VibratingPlate;
-  interval_ = interval_of(scene);
-  last_ = samples_of(scene) - 1;
-  engine_->advance_to(scene.warmup);
+  // The warm-up in slices, so that a stop request is seen within one: advance_to only moves the
+  // clock between events, so the trajectory is the same as in one call.
+  const double slice = kWarmupSlice * interval_;
+  for (double t = 0.0; t < scene.warmup;) {
+    if (stop && stop->load()) {
+      interrupted_ = true;
+      return;
+    }
+    t = scene.warmup - t > slice ? t + slice : scene.warmup;
+    if (!engine_->advance_to(t)) break;
+  }
   engine_->start_averaging();
 }
 
@@ -137,7 +162,7 @@ SampleStream::SampleStream(SampleStream&&) noexcept = default;
 SampleStream& SampleStream::operator=(SampleStream&&) noexcept = default;
 
 bool SampleStream::done() const {
-  return next_ > last_ || engine_->stop_reason() != StopReason::None;
+  return interrupted_ || next_ > last_ || engine_->stop_reason() != StopReason::None;
 }
 
 std::size_t SampleStream::produce(std::size_t max_samples, std::vector<Sample>& out) {

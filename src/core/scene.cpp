@@ -2,11 +2,16 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <sys/stat.h>
+
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <fstream>
 #include <limits>
 #include <set>
 #include <sstream>
+#include <vector>
 
 namespace granular_langevin::core {
 
@@ -33,6 +38,15 @@ class MapReader {
   MapReader(const YAML::Node& node, std::string prefix, std::string source)
       : node_(node), prefix_(std::move(prefix)), source_(std::move(source)) {
     if (!node_.IsMap()) fail(prefix_.empty() ? "scene" : prefix_, "must be a YAML map");
+    // yaml-cpp keeps the first of two equal keys and cannot look up a non-scalar one: both
+    // would let a scene run with values other than the ones its file shows.
+    std::set<std::string> keys;
+    for (const auto& kv : node_) {
+      if (!kv.first.IsScalar())
+        fail("(a " + std::string(kv.first.IsSequence() ? "sequence" : "map") + " used as a key)",
+             "is not allowed: every key is a name");
+      if (!keys.insert(kv.first.Scalar()).second) fail(kv.first.Scalar(), "is given twice");
+    }
   }
 
   bool has(const std::string& key) const { return static_cast<bool>(node_[key]); }
@@ -54,11 +68,8 @@ class MapReader {
     }
     const bool below = lo_open ? !(x > lo) : !(x >= lo);
     const bool above = hi_open ? !(x < hi) : !(x <= hi);
-    if (std::isnan(x) || below || above) {
-      std::ostringstream os;
-      os << "= " << x << " is outside the allowed range " << range(lo, hi, lo_open, hi_open);
-      fail(key, os.str());
-    }
+    if (std::isnan(x) || below || above)  // the text as written: 1.0000001 is not "1"
+      fail(key, "= " + value.Scalar() + " is outside the allowed range " + range(lo, hi, lo_open, hi_open));
     return x;
   }
 
@@ -104,10 +115,8 @@ class MapReader {
   }
 
   void reject_unknown() const {
-    for (const auto& kv : node_) {
-      const std::string key = kv.first.as<std::string>();
-      if (!seen_.count(key)) fail(key, "is not a known key here");
-    }
+    for (const auto& kv : node_)  // keys are scalars (checked on construction)
+      if (!seen_.count(kv.first.Scalar())) fail(kv.first.Scalar(), "is not a known key here");
   }
 
   [[noreturn]] void fail(const std::string& key, const std::string& what) const {
@@ -153,6 +162,18 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
     if (spec.Gamma == 0.0) spec.Gamma = spec.amplitude * spec.omega * spec.omega / g;
     else if (spec.amplitude == 0.0) spec.amplitude = spec.Gamma * g / (spec.omega * spec.omega);
     else spec.omega = std::sqrt(spec.Gamma * g / spec.amplitude);
+    // The derived one can overflow or underflow (omega = 1e300 gave A0 = 0 and a run with no events).
+    for (const auto& [key, value] : {std::pair<const char*, double>{"Gamma", spec.Gamma},
+                                     {"amplitude", spec.amplitude}, {"omega", spec.omega}}) {
+      if (!(std::isfinite(value) && value > 0.0)) {
+        std::ostringstream os;
+        os << "/ amplitude / omega: the two given make " << key << " = " << value
+           << "; each of the three must be finite and > 0";
+        b.fail("Gamma", os.str());
+      }
+    }
+    if (!std::isfinite(spec.amplitude * spec.omega))
+      b.fail("Gamma", "/ amplitude / omega: the plate speed A0 omega is not a finite number");
     if (spec.amplitude > kResolvedHeight * scene.diameter)
       b.fail(b.has("amplitude") ? "amplitude" : "Gamma", unresolved("A0", spec.amplitude / scene.diameter));
     spec.restitution = b.real("restitution", 1.0, 0.0, 1.0, true, false);
@@ -166,6 +187,13 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
     const double height = spec.temperature / (scene.mass * g * scene.diameter);  // Lambda, in d
     if (height > kResolvedHeight)
       b.fail(lambda > 0.0 ? "Lambda" : "temperature", unresolved("k T0 / (m g)", height));
+    if (!(height >= kLeastLambda)) {
+      // Colder than this the gas lies flat on the wall within round-off of its positions and
+      // the run makes events without advancing time.
+      std::ostringstream os;
+      os << "gives Lambda = k T0 / (m g d) = " << height << "; allowed from " << kLeastLambda;
+      b.fail(lambda > 0.0 ? "Lambda" : "temperature", os.str());
+    }
   } else {
     spec.type = BoundaryType::Floor;
     spec.restitution = b.real("restitution", 1.0, 0.0, 1.0, true, false);
@@ -179,7 +207,12 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
 Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   YAML::Node root;
   try {
-    root = YAML::Load(yaml_text);
+    // One document: a second one (after `---`) would be ignored silently by YAML::Load.
+    const std::vector<YAML::Node> documents = YAML::LoadAll(yaml_text);
+    if (documents.size() != 1)
+      throw SceneError(source + ": holds " + std::to_string(documents.size()) +
+                       " YAML documents; a scene is exactly one");
+    root = documents.front();
   } catch (const YAML::Exception& e) {
     throw SceneError(source + ": not valid YAML: " + e.what());
   }
@@ -190,10 +223,11 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   s.restitution = top.real("restitution", 1.0, 0.0, 1.0, true, false, true);
   s.duration = top.real("duration", 0.0, 0.0, kInf, true, true, true);
   s.warmup = top.real("warmup", 0.0, 0.0, kInf, false, true);
-  s.seed = static_cast<std::uint64_t>(top.integer("seed", 1, 0, (1LL << 53)));
-  s.mass = top.real("mass", 1.0, 0.0, kInf, true, true);
-  s.diameter = top.real("diameter", 1.0, 0.0, kInf, true, true);
-  s.gravity = top.real("gravity", 1.0, 0.0, kInf, true, true);
+  s.seed = static_cast<std::uint64_t>(top.integer("seed", 1, 0, kMaxSeed));
+  // The unit scales: powers of them up to the fifth (the spectrum's c^5 / g^3) stay finite.
+  s.mass = top.real("mass", 1.0, kLeastUnit, kLargestUnit);
+  s.diameter = top.real("diameter", 1.0, kLeastUnit, kLargestUnit);
+  s.gravity = top.real("gravity", 1.0, kLeastUnit, kLargestUnit);
   s.tc = top.real("tc", 0.0, 0.0, kInf, false, true);
   s.max_events = top.integer("max_events", 0, 0, (1LL << 62));
   s.max_wall_seconds = top.real("max_wall_seconds", 0.0, 0.0, kInf, false, true);
@@ -271,12 +305,22 @@ std::string scene_to_yaml(const Scene& s) {
   return out.c_str();
 }
 
-Scene load_scene_file(const std::string& path) {
+std::string read_scene_text(const std::string& path) {
+  // A regular file of bounded size: a directory, a FIFO or /dev/zero is named, not read forever.
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) throw SceneError(path + ": cannot open scene file (" + std::strerror(errno) + ")");
+  if (!S_ISREG(st.st_mode)) throw SceneError(path + ": is not a regular file; a scene is a YAML file");
+  if (st.st_size > kMaxSceneBytes)
+    throw SceneError(path + ": " + std::to_string(st.st_size) + " bytes; a scene file holds at most " +
+                     std::to_string(kMaxSceneBytes));
   std::ifstream in(path);
   if (!in) throw SceneError(path + ": cannot open scene file");
-  std::stringstream buffer;
-  buffer << in.rdbuf();
-  return load_scene_yaml(buffer.str(), path);
+  std::string text(static_cast<std::size_t>(st.st_size), '\0');
+  in.read(text.data(), st.st_size);
+  text.resize(static_cast<std::size_t>(in.gcount()));
+  return text;
 }
+
+Scene load_scene_file(const std::string& path) { return load_scene_yaml(read_scene_text(path), path); }
 
 }  // namespace granular_langevin::core

@@ -10,7 +10,10 @@ int main(int argc, char** argv) {
     granular_langevin::ros_wrappers::AnalyzerNode node{nh, private_nh};
     return node.run();
   } catch (const granular_langevin::core::SceneError& e) {
-    ROS_FATAL("%s", e.what());
+    ROS_FATAL("%s", e.what());  // names the parameter and its allowed range
     return 2;
+  } catch (const std::exception& e) {
+    ROS_FATAL("analyzer: %s", e.what());
+    return 1;
   }
 }

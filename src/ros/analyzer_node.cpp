@@ -55,21 +55,21 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
     }
     if (options_.bands.empty()) throw core::SceneError(pnh_.getNamespace() + "/bands: at least one LO:HI");
   }
-  update_every_ = static_cast<std::size_t>(number_param(pnh_, "update_every", 65536, 64, 1e9));
-  window_ = static_cast<std::size_t>(number_param(pnh_, "window", 262144, 64, 1e9));
+  update_every_ = static_cast<std::size_t>(integer_param(pnh_, "update_every", 65536, 64, 1000000000));
+  window_ = static_cast<std::size_t>(integer_param(pnh_, "window", 262144, 64, 1000000000));
   idle_seconds_ = number_param(pnh_, "idle_seconds", 1.0, 0.01, 3600.0);
   // On two cores the analyzer took 83-100 % of one core while the Fig. 3 scene streamed 1.4 M
   // samples/s, and slowed the simulator on the other (README).
   max_duty_ = number_param(pnh_, "max_duty", 0.25, 0.01, 1.0);
-  max_ordinates_ = static_cast<std::size_t>(number_param(pnh_, "max_ordinates", 65536, 16, 1e8));
+  max_ordinates_ = static_cast<std::size_t>(integer_param(pnh_, "max_ordinates", 65536, 16, 100000000));
   const double cap = number_param(pnh_, "max_samples", 0.0, 0.0, 1e12);  // 0: from the memory
   if (cap > 0.0 && cap < kMinSamplesCap)
     throw core::SceneError(pnh_.getNamespace() + "/max_samples = " + std::to_string(cap) +
                            ": must be 0 (a quarter of the memory) or at least " + std::to_string(int(kMinSamplesCap)));
   max_samples_ = static_cast<std::size_t>(cap > 0.0 ? cap : default_max_samples());
   summary_file_ = output_file_param(pnh_, "summary_file");
-  pnh_.param<bool>("hann", options_.hann, false);  // Hann taper before the periodogram
-  options_.segments = static_cast<int>(number_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
+  options_.hann = bool_param(pnh_, "hann", false);  // Hann taper before the periodogram
+  options_.segments = static_cast<int>(integer_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
 
   scene_sub_ = nh_.subscribe(kSceneTopic, 1, &AnalyzerNode::on_scene, this);
   com_sub_ = nh_.subscribe(kComTopic, kTelemetryQueue, &AnalyzerNode::on_com, this);
@@ -99,7 +99,7 @@ void AnalyzerNode::guarded(const Msg& msg) {
     }
     last_data_ = std::chrono::steady_clock::now();
     if (!have_data_) first_data_ = last_data_, have_data_ = true;
-  } catch (const std::invalid_argument& e) {
+  } catch (const std::exception& e) {  // any of them: a node never dies of its input
     ++bad_messages_;
     ROS_ERROR_THROTTLE(5.0, "analyzer: skipped a bad telemetry message: %s", e.what());
   }
@@ -112,13 +112,18 @@ void AnalyzerNode::on_horizontal(const HorizontalTelemetry& msg) { guarded(msg);
 void AnalyzerNode::on_scene(const SceneInfo& msg) {
   try {
     const core::Scene scene = scene_from_message(msg);
+    const double dt = core::SampleStream::interval_of(scene);
+    if (!(std::abs(msg.sample_interval - dt) <= 1e-12 * dt))
+      throw core::SceneError("sample_interval = " + std::to_string(msg.sample_interval) +
+                             " is not the interval its scene streams at (" + std::to_string(dt) + ")");
+    require_ros_time(scene);
     record_.set_scene(scene);
     if (!have_scene_) {
       // Room for the whole stream at once: a record grown by doubling copies every channel into
       // fresh pages at each step, and on this VM the page faults of that copying took more of
       // the analyzer's core than the analyses did (README). Capped (the capacity is virtual
       // until written; a longer stream grows on from there).
-      const double expected = std::floor(scene.duration / msg.sample_interval) + 1.0;
+      const double expected = double(core::SampleStream::samples_of(scene));
       record_.reserve(static_cast<std::size_t>(
           std::clamp(expected, 0.0, std::min(kMaxReservedSamples, double(max_samples_)))));
       // Only the channels the scene has: no plate fit in a thermal-wall scene.
@@ -128,7 +133,7 @@ void AnalyzerNode::on_scene(const SceneInfo& msg) {
         thermal_fit_pub_ = pnh_.advertise<ThermalFit>("fit/thermal", 10);
     }
     have_scene_ = true;
-  } catch (const core::SceneError& e) {
+  } catch (const std::exception& e) {  // SceneError, or whatever a malformed message raises
     ++bad_messages_;
     ROS_ERROR("analyzer: the scene message does not validate: %s", e.what());
   }
@@ -190,6 +195,8 @@ void AnalyzerNode::analyze() {
   if (!summary_file_.empty()) {
     nlohmann::json j = analysis::to_json(whole);
     j["bad_messages"] = bad_messages_;
+    j["rejected_messages"] = bad_messages_;       // the same count, under the name diagnostics use
+    j["failed_analyses"] = failed_analyses_;
     j["max_samples"] = max_samples_;
     j["dropped_samples"] = dropped_samples_;      // oldest samples gone past max_samples
     j["record_samples"] = record_.size();         // analyze_bag --window this many: the same fit
@@ -198,6 +205,18 @@ void AnalyzerNode::analyze() {
   }
   analysis_cpu_ += core::this_thread_usage().cpu_seconds - cpu0;
   ++analyses_;
+}
+
+void AnalyzerNode::analyze_guarded() {
+  try {
+    analyze();
+  } catch (const std::exception& e) {
+    // The record is the data, not this analysis: the node goes on and analyses again later.
+    analysed_ = record_.size();
+    analysed_end_ = record_end();
+    ++failed_analyses_;
+    ROS_ERROR_THROTTLE(10.0, "analyzer: an analysis failed and was skipped: %s", e.what());
+  }
 }
 
 int AnalyzerNode::run() {
@@ -220,7 +239,7 @@ int AnalyzerNode::run() {
     const auto now = std::chrono::steady_clock::now();
     const bool due = (end >= analysed_end_ + step && now >= next_analysis_) || restarted || idle > idle_seconds_;
     if (have_scene_ && fresh && n >= 64 && due) {
-      analyze();
+      analyze_guarded();
       // An analysis that took D wall seconds is followed by D (1 / max_duty - 1) without one.
       const auto took = std::chrono::steady_clock::now() - now;
       next_analysis_ = now + std::chrono::duration_cast<std::chrono::steady_clock::duration>(took / max_duty_);
@@ -236,7 +255,7 @@ int AnalyzerNode::run() {
   }
   // Also when a stream ended too short to analyse (a run stopped before its first samples):
   // the summary file then says why ("fewer than 64 samples") instead of not being there.
-  if (have_scene_ && (record_end() != analysed_end_ || analyses_ == 0)) analyze();
+  if (have_scene_ && (record_end() != analysed_end_ || analyses_ == 0)) analyze_guarded();
   ros::shutdown();
   return 0;
 }

@@ -11,6 +11,7 @@
 #include <chrono>
 
 #include "granular_langevin/core/batch_pipe.hpp"
+#include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
@@ -50,14 +51,33 @@ ros::Time bag_time(const ros::Time& stamp) { return std::max(stamp, ros::TIME_MI
 
 }  // namespace
 
-TelemetryBag::TelemetryBag(const std::string& path, Topics topics, const core::Scene& scene)
-    : bag_(std::make_unique<rosbag::Bag>()), topics_(std::move(topics)) {
+TelemetryBag::TelemetryBag(const std::string& path, Topics topics, const core::Scene& scene, bool overwrite,
+                           const std::string& overwrite_option)
+    : bag_(std::make_unique<rosbag::Bag>()), topics_(std::move(topics)), path_(path) {
+  // Everything that can refuse the run before the file is touched: an existing bag is never
+  // truncated by a run that does not start.
+  core::SampleStream::require_memory(scene);
   check_room(path, scene);
+  core::create_new_file(path, overwrite, overwrite_option);  // O_EXCL | O_NOFOLLOW: rosbag then opens that file
   try {
     bag_->open(path, rosbag::bagmode::Write);
   } catch (const rosbag::BagException& e) {
     (void)bag_.release();  // a half-opened bag: let go (see the member's comment)
     throw std::invalid_argument(path + ": cannot write a bag there (" + e.what() + ")");
+  }
+}
+
+template <class Write>
+void TelemetryBag::guard_locked(const Write& write) {
+  if (!error_.empty()) throw rosbag::BagException("recording stopped after an earlier failure: " + error_);
+  try {
+    write();
+  } catch (const rosbag::BagException& e) {
+    // The file keeps its closed chunks; the one being written and the index are lost. Nothing
+    // more goes in (a later write would land after a hole), and the bag is let go, not closed.
+    error_ = e.what();
+    (void)bag_.release();
+    throw;
   }
 }
 
@@ -69,17 +89,38 @@ rosbag::Bag& TelemetryBag::open_bag() {
 
 void TelemetryBag::write(const SceneInfo& scene) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  open_bag().write(topics_.scene, bag_time(scene.header.stamp), scene);
+  guard_locked([&] {
+    rosbag::Bag& bag = open_bag();
+    bag.setChunkThreshold(0);  // its own chunk, closed at once: the scene is on disk from the start
+    bag.write(topics_.scene, bag_time(scene.header.stamp), scene);
+    bag.setChunkThreshold(kChunkBytes);
+  });
 }
 
 void TelemetryBag::write(const TelemetryBatch& b) {
   const std::lock_guard<std::mutex> lock(mutex_);
-  const ros::Time t = bag_time(b.com.header.stamp);
-  open_bag().write(topics_.com, t, b.com);
-  if (b.horizontal) open_bag().write(topics_.horizontal, t, *b.horizontal);
-  if (b.plate) open_bag().write(topics_.plate, t, *b.plate);
-  flush_status_locked();
+  guard_locked([&] {
+    flush_status_locked();
+    rosbag::Bag& bag = open_bag();
+    const ros::Time t = bag_time(b.com.header.stamp);
+    // The batch's last message closes the chunk: a chunk is what `rosbag reindex` recovers, so
+    // every batch counted as written is whole in the file, whatever happens to the process or
+    // the disk after it.
+    const auto last = [&](bool is_last) { bag.setChunkThreshold(is_last ? 0 : kChunkBytes); };
+    last(!b.horizontal && !b.plate);
+    bag.write(topics_.com, t, b.com);
+    if (b.horizontal) {
+      last(!b.plate);
+      bag.write(topics_.horizontal, t, *b.horizontal);
+    }
+    if (b.plate) {
+      last(true);
+      bag.write(topics_.plate, t, *b.plate);
+    }
+    bag.setChunkThreshold(kChunkBytes);
+  });
   ++telemetry_messages_;
+  written_samples_ += b.com.Z.size();
 }
 
 void TelemetryBag::write(const SimStatus& status, const PlateStatus* plate) {
@@ -91,7 +132,7 @@ void TelemetryBag::write(const SimStatus& status, const PlateStatus* plate) {
   }
   if (full) {
     const std::lock_guard<std::mutex> lock(mutex_);
-    flush_status_locked();
+    guard_locked([&] { flush_status_locked(); });
   }
 }
 
@@ -109,14 +150,16 @@ void TelemetryBag::flush_status_locked() {
 
 void TelemetryBag::close_locked() {
   if (!bag_) return;
-  try {
+  guard_locked([&] {
     flush_status_locked();
     bag_->close();
-  } catch (...) {
-    (void)bag_.release();  // let go, deliberately not destroyed (see the member's comment)
-    throw;
-  }
+  });
   bag_.reset();
+}
+
+std::string TelemetryBag::error() const {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  return error_;
 }
 
 void TelemetryBag::close() {
@@ -135,12 +178,13 @@ TelemetryBag::~TelemetryBag() {
 
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::size_t samples_per_message, const std::atomic<bool>& stop,
-                         std::string* early_stop, std::string* jammed) {
+                         std::string* early_stop, std::string* jammed, bool overwrite) {
   const auto wall0 = std::chrono::steady_clock::now();
   const core::ThreadUsage usage0 = core::this_thread_usage();
   // Opened before the warm-up: a bad path (or a disk too small) fails at once.
-  TelemetryBag bag(path, TelemetryBag::at_root(), scene);
-  core::SampleStream stream(scene);
+  require_ros_time(scene);
+  TelemetryBag bag(path, TelemetryBag::at_root(), scene, overwrite);
+  core::SampleStream stream(scene, &stop);  // a stop during the warm-up ends it
   {
     SceneInfo info = scene_message(scene, stream.interval());
     info.header.stamp = ros::Time(stream.time());
@@ -150,23 +194,37 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
     // Messages are serialised and written on the pipe's thread while the engine runs on.
     const double interval = stream.interval();
     const core::SampleChannels channels = stream.channels();
+    // A write that fails (disk full) stops the stream; the summary is still printed, and counts
+    // only the batches whole in the bag.
+    std::atomic<bool> failed{false};
     core::BatchPipe pipe([&](const std::vector<core::Sample>& samples, std::uint64_t first) {
-      bag.write(to_messages(samples, first, interval, channels));
+      if (failed.load()) return;
+      try {
+        bag.write(to_messages(samples, first, interval, channels));
+      } catch (const rosbag::BagException&) {
+        failed = true;
+      }
     });
     std::vector<core::Sample> batch;
-    while (!stream.done() && !stop.load()) {
+    while (!stream.done() && !stop.load() && !failed.load()) {
       const std::uint64_t first = stream.next_index();
       if (stream.produce(samples_per_message, batch) == 0) break;
       pipe.push(batch, first);
     }
-    pipe.finish();  // a write error (disk full) is thrown here; the bag keeps what was written
+    pipe.finish();
   }
-  bag.close();
+  try {
+    bag.close();
+  } catch (const rosbag::BagException&) {  // the index did not fit: error() says so below
+  }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   nlohmann::json j = core::stream_summary(stream, wall);
   core::put_engine_usage(j, core::this_thread_usage() - usage0, wall);
   j["bag"] = path;
   j["messages"] = bag.telemetry_messages();
+  j["bag_samples"] = bag.written_samples();  // whole in the bag, each batch in a closed chunk
+  j["bag_complete"] = bag.error().empty();
+  if (!bag.error().empty()) j["bag_error"] = bag.error();
   j["interrupted"] = stop.load();
   if (early_stop) *early_stop = core::early_stop_note(stream);
   if (jammed) *jammed = core::jammed_note(stream);

@@ -71,12 +71,17 @@ core::Scene load_scene_from_params(const ros::NodeHandle& private_nh,
   const std::string ns = private_nh.getNamespace();
   YAML::Node scene(YAML::NodeType::Map);
   if (private_nh.getParam("scene", path)) {
+    std::vector<YAML::Node> documents;
     try {
-      scene = YAML::LoadFile(path);
+      documents = YAML::LoadAll(core::read_scene_text(path));
     } catch (const YAML::Exception& e) {
       throw core::SceneError(ns + "/scene = '" + path + "': cannot read a YAML scene (" + e.what() + ")");
+    } catch (const core::SceneError& e) {
+      throw core::SceneError(ns + "/scene = " + e.what());
     }
-    if (!scene.IsMap()) throw core::SceneError(ns + "/scene = '" + path + "' is not a YAML map");
+    if (documents.size() != 1 || !documents.front().IsMap())
+      throw core::SceneError(ns + "/scene = '" + path + "' is not one YAML map");
+    scene = documents.front();
   }
   overlay(scene, keys);
   YAML::Emitter out;
@@ -101,12 +106,36 @@ double number_param(const ros::NodeHandle& private_nh, const std::string& key, d
   return x;
 }
 
+long long integer_param(const ros::NodeHandle& private_nh, const std::string& key, long long fallback,
+                        long long lo, long long hi) {
+  const double x = number_param(private_nh, key, double(fallback), double(lo), double(hi));
+  if (x != std::floor(x)) {  // 1.5 is not rounded down to 1
+    XmlRpc::XmlRpcValue v;
+    private_nh.getParam(key, v);
+    throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + describe(v) +
+                           " is not an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  }
+  return static_cast<long long>(x);
+}
+
+bool bool_param(const ros::NodeHandle& private_nh, const std::string& key, bool fallback) {
+  XmlRpc::XmlRpcValue v;
+  if (!private_nh.getParam(key, v)) return fallback;
+  if (v.getType() != XmlRpc::XmlRpcValue::TypeBoolean)  // "abc" is not taken for the default
+    throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + describe(v) +
+                           " is not a boolean (true or false)");
+  return static_cast<bool>(v);
+}
+
 std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key) {
   std::string path;
   private_nh.param<std::string>(key, path, "");
   if (!path.empty() && !core::can_create_file(path))
     throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + path +
                            ": no file can be written there (its directory must exist and be writable)");
+  if (!path.empty() && core::is_bag_file(path))  // e.g. a launch that gave a bag's path twice
+    throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + path +
+                           ": holds a ROS bag; name another file");
   return path;
 }
 

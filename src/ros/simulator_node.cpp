@@ -5,12 +5,15 @@
 #include <visualization_msgs/MarkerArray.h>
 
 #include <algorithm>
+#include <ctime>
+#include <filesystem>
 #include <thread>
 
 #include "granular_langevin/ParticleStates1D.h"
 #include "granular_langevin/ParticleStates2D.h"
 #include "granular_langevin/PlateStatus.h"
 #include "granular_langevin/SimStatus.h"
+#include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/graceful_stop.hpp"
@@ -37,7 +40,17 @@ constexpr std::size_t kProduceChunk = 4096;
 constexpr double kLoopSlice = 0.01;        // [wall s]; paced runs simulate rtf x this per loop
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
-                                         "summary_file", "diagnostic_period", "linger", "bag"};
+                                         "summary_file", "diagnostic_period", "linger", "bag",
+                                         "record", "overwrite"};
+constexpr const char* kOverwriteOption = "~overwrite = true; launch arg overwrite:=true";
+// A recording with no path named: a new file in the working directory ($ROS_HOME under
+// roslaunch), named by the wall time, so that no earlier recording is in the way.
+std::string default_bag_path() {
+  const std::time_t now = std::time(nullptr);
+  char name[64];
+  std::strftime(name, sizeof name, "granular_langevin_%Y%m%d_%H%M%S.bag", std::localtime(&now));
+  return name;
+}
 }  // namespace
 
 SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
@@ -48,16 +61,18 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   stop_gracefully();
   real_time_factor_ = number_param(pnh_, "real_time_factor", 0.0, 0.0, 1e12);
   samples_per_message_ = static_cast<std::size_t>(
-      number_param(pnh_, "samples_per_message", double(kDefaultSamplesPerMessage), 1, 1e6));
+      integer_param(pnh_, "samples_per_message", static_cast<long long>(kDefaultSamplesPerMessage), 1, 1000000));
   status_period_ = 1.0 / number_param(pnh_, "status_rate", 20.0, 10.0, 100.0);
   clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;
   states_period_ = 1.0 / number_param(pnh_, "states_rate", 10.0, 0.01, 1000.0);
-  wait_subscribers_ = static_cast<int>(number_param(pnh_, "wait_for_subscribers", 0, 0, 1000));
+  wait_subscribers_ = static_cast<int>(integer_param(pnh_, "wait_for_subscribers", 0, 0, 1000));
   wait_timeout_ = number_param(pnh_, "wait_timeout", 30.0, 0.0, 3600.0);
   summary_file_ = output_file_param(pnh_, "summary_file");
   linger_ = number_param(pnh_, "linger", 0.2, 0.0, 3600.0);
 
-  stream_ = std::make_unique<core::SampleStream>(scene_);
+  require_ros_time(scene_);
+  // SIGINT, SIGTERM or rosnode kill during a long warm-up end it, and the run with it.
+  stream_ = std::make_unique<core::SampleStream>(scene_, &core::stop_requested());
   const core::SampleChannels ch = stream_->channels();
   // Publisher queues hold ~4e6 samples, whatever the batch size: a consumer at full speed loses
   // nothing (at 5e5, 1000 batches of 512, rosbag record dropped ~3 % of the plate batches).
@@ -93,8 +108,10 @@ void SimulatorNode::record(const Write& write) {
   } catch (const rosbag::BagException& e) {
     // Disk full or the like: the run goes on, streaming; the bag keeps what was written.
     if (!bag_failed_.exchange(true))
-      ROS_ERROR("simulator: bag %s: %s; recording stopped, the run goes on (`rosbag reindex` "
-                "recovers what was written)", bag_path_.c_str(), e.what());
+      ROS_ERROR("simulator: bag %s: %s; recording stopped, the run goes on. The bag holds %llu whole "
+                "batches (%llu samples): `rosbag reindex %s` makes them readable",
+                bag_path_.c_str(), e.what(), static_cast<unsigned long long>(bag_->telemetry_messages()),
+                static_cast<unsigned long long>(bag_->written_samples()), bag_path_.c_str());
   }
 }
 
@@ -106,12 +123,18 @@ TelemetryBag::Topics SimulatorNode::bag_topics() const {
 
 void SimulatorNode::open_bag(const SceneInfo& scene) {
   bag_path_ = output_file_param(pnh_, "bag");
+  overwrite_ = bool_param(pnh_, "overwrite", false);
+  if (bag_path_.empty() && bool_param(pnh_, "record", false)) bag_path_ = default_bag_path();
   if (bag_path_.empty()) return;
+  if (core::same_file_path(bag_path_, summary_file_))
+    throw core::SceneError(pnh_.getNamespace() + "/bag and " + pnh_.getNamespace() + "/summary_file both name " +
+                           bag_path_ + ": give each output its own file");
   try {
-    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics(), scene_);
+    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics(), scene_, overwrite_, kOverwriteOption);
   } catch (const std::invalid_argument& e) {
     throw core::SceneError(pnh_.getNamespace() + "/bag = " + e.what());
   }
+  ROS_INFO("simulator: recording to %s", std::filesystem::absolute(bag_path_).c_str());
   record([&] { bag_->write(scene); });
 }
 
@@ -126,8 +149,8 @@ void SimulatorNode::roll_bag() {
   bags_closed_.push_back(bag_path_);
   bag_path_ = stem + "_reset" + std::to_string(bags_closed_.size()) + ".bag";
   try {
-    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics(), scene_);
-  } catch (const std::invalid_argument& e) {
+    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics(), scene_, overwrite_, kOverwriteOption);
+  } catch (const std::exception& e) {
     bag_failed_ = true;
     ROS_ERROR("simulator: after the reset: %s; recording stopped, the run goes on", e.what());
     return;
@@ -356,8 +379,10 @@ std::string SimulatorNode::summary_json() const {
   if (bag_) {
     j["bag"] = bag_path_;
     if (!bags_closed_.empty()) j["bags_before_resets"] = bags_closed_;
-    j["bag_messages"] = bag_->telemetry_messages();  // telemetry batches in the bag
+    j["bag_messages"] = bag_->telemetry_messages();  // telemetry batches whole in the bag
+    j["bag_samples"] = bag_->written_samples();      // the samples in them
     j["bag_complete"] = !bag_failed_.load();         // false: a write failed, recording stopped
+    if (const std::string error = bag_->error(); !error.empty()) j["bag_error"] = error;
   }
   j["interrupted"] = core::stop_requested().load();  // a signal or rosnode kill ended the stream
   core::put_engine_usage(j, core::this_thread_usage() - usage_start_, wall);  // run() calls this

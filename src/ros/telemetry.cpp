@@ -1,6 +1,8 @@
 #include "granular_langevin/ros/telemetry.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <sstream>
 #include <stdexcept>
 
 namespace granular_langevin::ros_wrappers {
@@ -65,25 +67,105 @@ void check_finite(const std::vector<double>& x, const char* field, std::size_t n
     if (!std::isfinite(x[k]))
       throw std::invalid_argument(std::string(field) + "[" + std::to_string(k) + "] is not finite");
 }
+
+[[noreturn]] void reject(const char* field, std::size_t k, const char* what, double value) {
+  std::ostringstream os;
+  os << field << "[" << k << "] = " << value << ": " << what;
+  throw std::invalid_argument(os.str());
+}
+
+bool scene_known(const analysis::SampleRecord& record) { return record.scene().N > 0; }
+
+// Time of sample `index` as the stream computes it (SampleStream::produce).
+double sample_time(const core::Scene& scene, std::uint64_t index) {
+  return scene.warmup + double(index) * core::SampleStream::interval_of(scene);
+}
+
+// Indices and times that a stream of this scene can have: a batch whose header was damaged (or
+// forged) would otherwise be taken for a gap, or stamp times ROS cannot represent.
+void check_indices(const analysis::SampleRecord& record, std::uint64_t first, std::size_t n, const char* topic) {
+  if (double(first) + double(n) > core::SampleStream::kMaxSamples)
+    throw std::invalid_argument(std::string(topic) + ".first_sample = " + std::to_string(first) +
+                                " is beyond any stream (at most 2^53 samples)");
+  if (!scene_known(record)) return;
+  const double t_end = sample_time(record.scene(), first + n);
+  if (!(t_end < kMaxRosTime))
+    throw std::invalid_argument(std::string(topic) + ".first_sample = " + std::to_string(first) +
+                                ": its samples would lie past t = " + std::to_string(kMaxRosTime));
+}
+
 }  // namespace
 
+void require_ros_time(const core::Scene& scene) {
+  if (scene.warmup + scene.duration < kMaxRosTime) return;
+  std::ostringstream os;
+  os << "scene: 'warmup' + 'duration' = " << scene.warmup + scene.duration
+     << " is past what ROS time stamps hold; allowed up to " << kMaxRosTime
+     << " for a stream (in the scene's time unit; `simulate` without --bag has no such limit)";
+  throw core::SceneError(os.str());
+}
+
 void feed(analysis::SampleRecord& record, const ComTelemetry& m) {
-  check_finite(m.Z, "telemetry/com.Z", m.Z.size());
-  check_finite(m.V_z, "telemetry/com.V_z", m.Z.size());
-  check_finite(m.E_K, "telemetry/com.E_K", m.Z.size());
+  const std::size_t n = m.Z.size();
+  check_finite(m.Z, "telemetry/com.Z", n);
+  check_finite(m.V_z, "telemetry/com.V_z", n);
+  check_finite(m.E_K, "telemetry/com.E_K", n);
   if (!(m.sample_interval > 0.0) || !std::isfinite(m.sample_interval))
     throw std::invalid_argument("telemetry/com.sample_interval must be > 0");
+  if (!std::isfinite(m.t_first)) throw std::invalid_argument("telemetry/com.t_first is not finite");
+  check_indices(record, m.first_sample, n, "telemetry/com");
+  if (scene_known(record)) {
+    // What every sample of this scene obeys; a damaged stretch of a bag breaks it.
+    const core::Scene& s = record.scene();
+    const double dt = core::SampleStream::interval_of(s);
+    if (std::abs(m.sample_interval - dt) > 1e-12 * dt)
+      reject("telemetry/com.sample_interval", 0, "differs from the scene's sample interval", m.sample_interval);
+    const double t0 = sample_time(s, m.first_sample);
+    if (std::abs(m.t_first - t0) > 1e-9 * std::max(1.0, std::abs(t0)))
+      reject("telemetry/com.t_first", 0, "is not the time of its first_sample in this scene", m.t_first);
+    const bool plate = s.boundary.type == core::BoundaryType::VibratingPlate;
+    const double tolerance = 1e-6 * (s.diameter + s.boundary.amplitude);  // round-off of heights
+    for (std::size_t k = 0; k < n; ++k) {
+      // Every particle centre is d/2 above the bottom (the plate's z0(t) = A0 sin(omega t)).
+      const double t = m.t_first + double(k) * m.sample_interval;
+      const double bottom = plate ? s.boundary.amplitude * std::sin(s.boundary.omega * t) : 0.0;
+      if (m.Z[k] < bottom + 0.5 * s.diameter - tolerance)
+        reject("telemetry/com.Z", k, "lies below the bottom + d/2", m.Z[k]);
+      // The COM's kinetic energy, m V_z^2 / 2 per particle, is part of E_K.
+      if (m.E_K[k] < 0.5 * s.mass * m.V_z[k] * m.V_z[k] * (1.0 - 1e-9))
+        reject("telemetry/com.E_K", k, "is below m V_z^2 / 2 (the COM's own share)", m.E_K[k]);
+    }
+  } else {
+    for (std::size_t k = 0; k < n; ++k)
+      if (m.E_K[k] < 0.0) reject("telemetry/com.E_K", k, "is negative", m.E_K[k]);
+  }
   record.append_com(m.first_sample, m.t_first, m.sample_interval, m.Z, m.V_z, m.E_K);
 }
 
 void feed(analysis::SampleRecord& record, const PlateTelemetry& m) {
-  check_finite(m.phase, "telemetry/plate.phase", m.phase.size());
-  check_finite(m.work, "telemetry/plate.work", m.phase.size());
+  const std::size_t n = m.phase.size();
+  check_finite(m.phase, "telemetry/plate.phase", n);
+  check_finite(m.work, "telemetry/plate.work", n);
+  check_indices(record, m.first_sample, n, "telemetry/plate");
+  if (scene_known(record) && record.scene().boundary.type == core::BoundaryType::VibratingPlate) {
+    const core::Scene& s = record.scene();
+    for (std::size_t k = 0; k < n; ++k) {
+      // The phase is omega t mod 2 pi at the sample's time, up to the round-off of omega t.
+      const double expected = std::fmod(s.boundary.omega * sample_time(s, m.first_sample + k), 2.0 * M_PI);
+      const double off = std::remainder(m.phase[k] - expected, 2.0 * M_PI);
+      if (!(m.phase[k] >= 0.0 && m.phase[k] <= 2.0 * M_PI) || std::abs(off) > 1e-6)
+        reject("telemetry/plate.phase", k, "is not omega t mod 2 pi at its sample's time", m.phase[k]);
+    }
+  }
   record.append_plate(m.first_sample, m.phase, m.work);
 }
 
 void feed(analysis::SampleRecord& record, const HorizontalTelemetry& m) {
-  check_finite(m.E_K_x, "telemetry/horizontal.E_K_x", m.E_K_x.size());
+  const std::size_t n = m.E_K_x.size();
+  check_finite(m.E_K_x, "telemetry/horizontal.E_K_x", n);
+  check_indices(record, m.first_sample, n, "telemetry/horizontal");
+  for (std::size_t k = 0; k < n; ++k)
+    if (m.E_K_x[k] < 0.0) reject("telemetry/horizontal.E_K_x", k, "is negative", m.E_K_x[k]);
   record.append_horizontal(m.first_sample, m.E_K_x);
 }
 

@@ -13,14 +13,15 @@ int main(int argc, char** argv) {
   std::vector<std::string> paths;
   std::vector<std::string> bands;
   bool json = false, spectrum = false, hann = false;
-  std::size_t window = 0;
+  long long window = 0;
   int segments = 1;
   app.add_option("bags", paths, "bag(s) recorded by the launch files or by simulate --bag; several "
                  "bags of one scene with different seeds are merged as replicas")->required();
   app.add_option("--band", bands, "fit band LO:HI in omega-hat (repeatable; default 0.2:8 and 0.5:20)");
-  app.add_option("--window", window, "analyse only the last N samples");
+  app.add_option("--window", window, "analyse only the last N samples")
+      ->check(granular_langevin::tools::whole_number(64, 1LL << 53));
   app.add_option("--segments", segments, "Bartlett: average the periodograms of K segments")
-      ->check(CLI::Range(1, 100000));
+      ->check(granular_langevin::tools::whole_number(1, 100000));
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("--hann", hann, "Hann taper before the periodogram (less leakage at high frequency)");
   app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
@@ -29,9 +30,10 @@ int main(int argc, char** argv) {
     an::AnalysisOptions options;
     if (!bands.empty()) options.bands.clear();
     for (const auto& b : bands) options.bands.push_back(an::parse_band(b));
-    options.last = window;
+    options.last = static_cast<std::size_t>(window);
     options.hann = hann;
     options.segments = segments;
+    options.require_segments = true;  // asked for: a count the record cannot hold is an error
     const an::RecordAnalysis a = granular_langevin::ros_wrappers::analyze_bags(paths, options);
     nlohmann::json j = an::to_json(a);
     if (spectrum) j["spectrum"] = an::spectrum_json(a);

@@ -6,6 +6,7 @@
 #include <iostream>
 #include <stdexcept>
 
+#include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/run.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/bag_io.hpp"
@@ -25,12 +26,16 @@ int main(int argc, char** argv) {
   app.add_option("scene", scene_path, "scene YAML file")->required();
   app.add_option("--duration", duration, "averaged simulated time, overrides the scene's")
       ->check(granular_langevin::tools::number_above(0.0));
+  // The scene's own range for its seed: a bag of a larger one would not load back.
   app.add_option("--seed", seed, "random seed, overrides the scene's")
-      ->check(granular_langevin::tools::number_above(0.0, true));
+      ->check(granular_langevin::tools::whole_number(0, core::kMaxSeed));
   app.add_flag("--json", json, "print one JSON object");
-  app.add_option("--bag", bag, "write the sample stream to this bag (same topics as the node)");
+  app.add_option("--bag", bag, "write the sample stream to this new bag (same topics as the node)")
+      ->check(granular_langevin::tools::output_path());
+  bool overwrite = false;
+  app.add_flag("--overwrite", overwrite, "let --bag replace an existing file");
   app.add_option("--samples-per-message", samples_per_message, "samples per telemetry message")
-      ->check(CLI::Range(std::size_t{1}, std::size_t{1000000}));
+      ->check(granular_langevin::tools::whole_number(1, 1000000));
   app.add_option("--profile", profile_bin,
                  "add the time-averaged density against height (bins of this width, in d) and the "
                  "last positions to the summary")
@@ -38,6 +43,10 @@ int main(int argc, char** argv) {
       ->excludes("--bag");
   if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
 
+  if (!bag.empty() && granular_langevin::core::same_file_path(bag, scene_path)) {
+    std::cerr << "simulate: --bag " << bag << ": is the scene file itself; name another file\n";
+    return 2;
+  }
   const std::optional<core::Scene> loaded = granular_langevin::tools::load_scene_or_report("simulate", scene_path);
   if (!loaded) return 2;
   core::Scene scene = *loaded;
@@ -48,16 +57,18 @@ int main(int argc, char** argv) {
     nlohmann::json j;
     std::string early_stop;  // a run or stream that ended before its duration says so on stderr
     std::string jammed;      // and one that ended nearly jammed
+    bool write_failed = false;  // the bag's disk filled up (or the like) mid-stream
     if (!bag.empty()) {
       // Ctrl-C stops the stream; the bag is closed and stays readable.
       core::install_stop_signals();
       try {
         j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message,
-                                                       core::stop_requested(), &early_stop, &jammed);
+                                                       core::stop_requested(), &early_stop, &jammed, overwrite);
       } catch (const std::invalid_argument& e) {  // the bag cannot be written there
         std::cerr << "simulate: --bag " << e.what() << "\n";
         return 2;
       }
+      if (!j.value("bag_complete", true)) write_failed = true;
     } else {
       core::RunOptions options;
       options.profile_bin = profile_bin * scene.diameter;
@@ -74,6 +85,12 @@ int main(int argc, char** argv) {
       std::cout << j.dump() << "\n";
     } else {
       for (const auto& [key, value] : j.items()) std::cout << key << ": " << value << "\n";
+    }
+    if (write_failed) {  // the summary above still says what the bag holds
+      std::cerr << "simulate: --bag " << bag << ": " << j.value("bag_error", std::string("write failed"))
+                << "; the stream stopped there. The bag holds " << j.value("messages", 0) << " whole batches ("
+                << j.value("bag_samples", 0) << " samples): `rosbag reindex " << bag << "` makes them readable\n";
+      return 1;
     }
   } catch (const core::SceneError& e) {
     std::cerr << "simulate: " << e.what() << "\n";

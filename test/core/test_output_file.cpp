@@ -2,6 +2,7 @@
 // truncate-and-write shows readers empty and half-written files); a path whose directory is
 // missing is refused up front, and a failed write says which path and leaves no temporary file.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <atomic>
 #include <filesystem>
@@ -59,4 +60,47 @@ TEST(OutputFile, BadPathsAreRefusedAndNamed) {
   } catch (const std::runtime_error& e) {
     EXPECT_NE(std::string(e.what()).find("/nonexistent/x.json"), std::string::npos) << e.what();
   }
+}
+
+TEST(OutputFile, NewFilesNeverReplaceOrFollowWhatIsThere) {
+  const std::string dir = ::testing::TempDir() + "new_files/";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string victim = dir + "victim.txt", bag = dir + "run.bag";
+  { std::ofstream(victim) << "keep me"; }
+  // An existing file is refused, and named with the way to replace it.
+  { std::ofstream(bag) << "an earlier recording"; }
+  try {
+    core::create_new_file(bag, false, "--overwrite");
+    FAIL() << "an existing file was replaced";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find(bag + ": exists; not overwritten (--overwrite replaces it)"),
+              std::string::npos) << e.what();
+  }
+  EXPECT_EQ(read_all(bag), "an earlier recording");
+  core::create_new_file(bag, true, "--overwrite");  // asked for: replaced by an empty file
+  EXPECT_EQ(read_all(bag), "");
+  // A planted link is never followed, even when overwriting is allowed.
+  const std::string link = dir + "link.bag";
+  std::filesystem::create_symlink(victim, link);
+  for (const bool overwrite : {false, true}) {
+    EXPECT_THROW(core::create_new_file(link, overwrite, "--overwrite"), std::invalid_argument);
+    EXPECT_EQ(read_all(victim), "keep me");
+  }
+  EXPECT_THROW(core::create_new_file("/dev/null", true, "--overwrite"), std::invalid_argument);
+  // A summary never replaces a bag, and its temporary never follows a link planted at the
+  // name it used to take (<path>.tmp<pid>).
+  { std::ofstream(bag) << "#ROSBAG V2.0\n..."; }
+  EXPECT_THROW(core::write_file_atomically(bag, "{}"), std::runtime_error);
+  EXPECT_EQ(read_all(bag), "#ROSBAG V2.0\n...");
+  const std::string summary = dir + "summary.json";
+  std::filesystem::create_symlink(victim, summary + ".tmp" + std::to_string(::getpid()));
+  core::write_file_atomically(summary, "{}");
+  EXPECT_EQ(read_all(summary), "{}");
+  EXPECT_EQ(read_all(victim), "keep me");
+  // Two names of one file are one output.
+  EXPECT_TRUE(core::same_file_path(dir + "a.json", dir + "./a.json"));
+  EXPECT_TRUE(core::same_file_path(link, victim));
+  EXPECT_FALSE(core::same_file_path(dir + "a.json", dir + "b.json"));
+  EXPECT_FALSE(core::same_file_path("", ""));
 }

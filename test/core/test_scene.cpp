@@ -80,7 +80,7 @@ TEST(Scene, LengthScalesBeyondWhatADoubleResolvesAreRefused) {
   EXPECT_NE(amp.find("'boundary.amplitude' gives A0 = 1e+12 d"), std::string::npos) << amp;
   EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: 1e13")).find("'boundary.Gamma'"), std::string::npos);
   EXPECT_NE(error_of(replace(thermal, "L_hat: 10", "L_hat: 1e12"))
-                .find("'L_hat' = 1e+12 is outside the allowed range [1, 7.03687e+11]"),
+                .find("'L_hat' = 1e12 is outside the allowed range [1, 7.03687e+11]"),
             std::string::npos);
 }
 
@@ -134,4 +134,62 @@ TEST(Scene, AnNTooLargeForTheMemoryIsRefusedBeforeTheEngineAllocates) {
   }
   setrlimit(RLIMIT_AS, &saved);
   EXPECT_NE(error.find("'N' = 10000000: 2D disks need about"), std::string::npos) << error;
+}
+
+TEST(Scene, AmbiguousYamlIsRefusedNotReadOneWay) {
+  // yaml-cpp keeps the first of two equal keys and ignores a second document: the scene that
+  // runs would not be the one the file shows.
+  const std::string twice = error_of(std::string(kGood) + "N: 1000000000000\n");
+  EXPECT_NE(twice.find("'N' is given twice"), std::string::npos) << twice;
+  const std::string docs = error_of(std::string(kGood) + "---\nN: 3\n");
+  EXPECT_NE(docs.find("holds 2 YAML documents"), std::string::npos) << docs;
+  // A sequence or a map as a key threw yaml-cpp's TypedBadConversion out of the parser.
+  const std::string seq = error_of(std::string(kGood) + "? [1, 2]\n: 3\n");
+  EXPECT_NE(seq.find("'(a sequence used as a key)' is not allowed"), std::string::npos) << seq;
+  const std::string nested = error_of(replace(kGood, "omega: 2}", "omega: 2, {a: 1}: 2}"));
+  EXPECT_NE(nested.find("'boundary.(a map used as a key)'"), std::string::npos) << nested;
+  // The value as written: 1.0000001 is not shown as "1".
+  const std::string r = error_of(replace(kGood, "restitution: 0.9", "restitution: 1.0000001"));
+  EXPECT_NE(r.find("'restitution' = 1.0000001 is outside the allowed range (0, 1]"), std::string::npos) << r;
+}
+
+TEST(Scene, DerivedAndUnitValuesThatOverflowAreRefused) {
+  // omega = 1e300 made A0 = Gamma g / omega^2 underflow to 0 (a run with no events, rc 0).
+  const std::string a0 = error_of(replace(kGood, "omega: 2", "omega: 1e300"));
+  EXPECT_NE(a0.find("'boundary.Gamma' / amplitude / omega: the two given make amplitude = 0"), std::string::npos) << a0;
+  const std::string w = error_of(replace(kGood, "Gamma: 10, omega: 2", "Gamma: 1e300, amplitude: 1e-300"));
+  EXPECT_NE(w.find("make omega = inf"), std::string::npos) << w;
+  // mass 1e300 gave null averages (energies overflow); the unit scales are bounded.
+  const std::string m = error_of(std::string(kGood) + "mass: 1e300\n");
+  EXPECT_NE(m.find("'mass' = 1e300 is outside the allowed range [1e-30, 1e+30]"), std::string::npos) << m;
+  EXPECT_EQ(error_of(std::string(kGood) + "mass: 1e-20\ndiameter: 1e20\n"), "");
+  // A wall at 1e-300: 93 M events reaching t = 1.7e-144, unflagged.
+  const std::string cold = "dimension: 2\nN: 5\nL_hat: 10\nrestitution: 0.9\nduration: 10\n"
+                           "boundary: {type: thermal_wall, temperature: 1e-300}\n";
+  const std::string t = error_of(cold);
+  EXPECT_NE(t.find("'boundary.temperature' gives Lambda = k T0 / (m g d) = 1e-300; allowed from 1e-06"),
+            std::string::npos) << t;
+  EXPECT_EQ(error_of(replace(cold, "temperature: 1e-300", "Lambda: 1e-6")), "");
+}
+
+TEST(Scene, OnlyARegularFileOfBoundedSizeIsRead) {
+  for (const char* path : {"/dev/zero", "/tmp", "/nonexistent.yaml"}) {
+    try {
+      core::load_scene_file(path);
+      ADD_FAILURE() << path << " was read as a scene";
+    } catch (const core::SceneError& e) {
+      EXPECT_EQ(std::string(e.what()).rfind(path, 0), 0u) << e.what();  // names the path first
+    }
+  }
+  const std::string big = ::testing::TempDir() + "big.yaml";
+  {
+    std::ofstream out(big);
+    out << kGood << "# " << std::string(core::kMaxSceneBytes, 'x') << "\n";
+  }
+  try {
+    core::load_scene_file(big);
+    ADD_FAILURE() << "a 1 MiB scene file was read";
+  } catch (const core::SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("a scene file holds at most 1048576"), std::string::npos) << e.what();
+  }
 }

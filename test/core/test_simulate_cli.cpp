@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 #include <iomanip>
+#include <iterator>
 #include <memory>
 #include <sstream>
 #include <nlohmann/json.hpp>
@@ -24,9 +25,10 @@ struct Result {
 
 enum class Stream { Both, Out, Err };
 
-Result run(const std::string& args, Stream stream = Stream::Both) {
+// `shell` goes before the command (e.g. a ulimit for it).
+Result run(const std::string& args, Stream stream = Stream::Both, const std::string& shell = "") {
   const char* redirect = stream == Stream::Both ? " 2>&1" : stream == Stream::Out ? " 2>/dev/null" : " 2>&1 >/dev/null";
-  const std::string cmd = std::string(SIMULATE_EXE) + " " + args + redirect;
+  const std::string cmd = shell + std::string(SIMULATE_EXE) + " " + args + redirect;
   std::unique_ptr<FILE, int (*)(FILE*)> pipe(popen(cmd.c_str(), "r"), pclose);
   std::string out;
   std::array<char, 4096> buf;
@@ -133,7 +135,7 @@ TEST(SimulateCli, ARunStoppedEarlySaysWhereAndWhatItHas) {
 
   // So does a stream written to a bag: how many of its samples it made (all in the bag).
   const std::string bag = ::testing::TempDir() + "early.bag";
-  const auto b = nlohmann::json::parse(run(midway + " --bag " + bag + " --json", Stream::Out).out);
+  const auto b = nlohmann::json::parse(run(midway + " --bag " + bag + " --overwrite --json", Stream::Out).out);
   EXPECT_EQ(b["stop_reason"], "max_events");
   const std::uint64_t samples = b["samples"].get<std::uint64_t>();
   // floor(2000 / (2 pi / 8)) + 1 = 2547 samples in the whole duration.
@@ -148,14 +150,14 @@ TEST(SimulateCli, ARunStoppedEarlySaysWhereAndWhatItHas) {
   EXPECT_NE(collapse.out.find("inelastic collapse"), std::string::npos) << collapse.out;
   EXPECT_NE(collapse.out.find("scene key tc"), std::string::npos) << collapse.out;
 
-  const Result streamed = run(midway + " --bag " + bag + " --json", Stream::Err);
+  const Result streamed = run(midway + " --bag " + bag + " --overwrite --json", Stream::Err);
   EXPECT_NE(streamed.out.find("stopped early (max_events)"), std::string::npos) << streamed.out;
   EXPECT_NE(streamed.out.find(std::to_string(samples) + " of 2547 samples were produced"), std::string::npos)
       << streamed.out;
 
   // A run that reaches its end says nothing.
   EXPECT_EQ(run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --json", Stream::Err).out, "");
-  EXPECT_EQ(run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --bag " + bag + " --json", Stream::Err).out, "");
+  EXPECT_EQ(run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --bag " + bag + " --overwrite --json", Stream::Err).out, "");
 }
 
 TEST(SimulateCli, BadValuesExitTwoNamingTheKey) {
@@ -180,20 +182,49 @@ TEST(SimulateCli, BadArgumentsExitTwoNamingTheOptionAndItsRange) {
   const std::string scene = "config/scenes/vibrated_1d_fig3.yaml ";
   for (const auto& [args, words] : std::vector<std::pair<std::string, std::string>>{
            {"--duration -1", "--duration: must be a finite number > 0, got -1"},
-           {"--duration nan", "--duration: must be a finite number > 0, got nan"},
+           {"--duration nan", "--duration: 'nan' is not a decimal number"},
+           {"--duration 0x10", "--duration: '0x10' is not a decimal number"},  // strtod: 16
            {"--profile 0", "--profile: must be a finite number > 0, got 0"},
-           {"--profile abc", "--profile: 'abc' is not a number"},
-           {"--seed -3", "--seed: must be a finite number >= 0, got -3"},
+           {"--profile abc", "--profile: 'abc' is not a decimal number"},
+           {"--seed -3", "--seed: must be an integer in [0, 9007199254740992], got -3"},
+           // A seed the scene format cannot hold (a bag of it would not load back), or past 2^64.
+           {"--seed 9223372036854775807", "--seed: must be an integer in [0, 9007199254740992]"},
+           {"--seed 18446744073709551615", "--seed: must be an integer in [0, 9007199254740992]"},
+           {"--samples-per-message 1.5", "--samples-per-message: must be an integer in [1, 1000000], got 1.5"},
+           {"--bag ''", "--bag: needs a file path, got ''"},
+           {"--bag config/scenes/vibrated_1d_fig3.yaml", "is the scene file itself"},
+           {"--duration 1e10 --bag /tmp/never.bag", "'warmup' + 'duration' = 1e+10 is past what ROS time stamps hold"},
            {"--profile 1 --bag /tmp/x.bag", "excludes"},
-           {"--bag /nonexistent/x.bag", "--bag /nonexistent/x.bag: cannot write a bag there"},
-           // Opens, then the header write fails (a full disk): rosbag's destructor used to retry
-           // the close and throw out of it (std::terminate) instead of this message.
-           {"--bag /dev/full", "--bag /dev/full: cannot write a bag there"}}) {
+           {"--bag /nonexistent/x.bag", "--bag /nonexistent/x.bag: cannot create it (No such file or directory)"},
+           {"--bag /dev/full", "--bag /dev/full: exists and is not a regular file"}}) {
     const Result r = run(scene + args);
     EXPECT_EQ(r.status, 2) << args << ": " << r.out;
     EXPECT_NE(r.out.find(words), std::string::npos) << args << ": " << r.out;
   }
   EXPECT_EQ(run("--help").status, 0);
+}
+
+TEST(SimulateCli, AnExistingFileIsNeverClobberedByARunThatDoesNotStart) {
+  const std::string bag = ::testing::TempDir() + "precious.bag";
+  std::remove(bag.c_str());
+  ASSERT_EQ(run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --bag " + bag).status, 0);
+  const auto bytes = [&] {
+    std::ifstream in(bag, std::ios::binary);
+    return std::string(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  };
+  const std::string before = bytes();
+  ASSERT_GT(before.size(), 4096u);
+  const Result again = run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --bag " + bag);
+  EXPECT_EQ(again.status, 2) << again.out;
+  EXPECT_NE(again.out.find(bag + ": exists; not overwritten (--overwrite replaces it)"), std::string::npos) << again.out;
+  // A run refused for memory, with --overwrite, used to truncate the bag to a 4 KB stub first:
+  // every check that can refuse it comes before the file is touched.
+  const std::string huge = write_scene("huge.yaml", "dimension: 2\nN: 100000000\nL_hat: 1000\nrestitution: 0.9\n"
+                                                    "duration: 10\nboundary: {type: thermal_wall, Lambda: 10}\n");
+  const Result refused = run(huge + " --bag " + bag + " --overwrite", Stream::Both, "ulimit -v 2000000; ");
+  EXPECT_EQ(refused.status, 2) << refused.out;
+  EXPECT_NE(refused.out.find("'N' = 100000000"), std::string::npos) << refused.out;
+  EXPECT_EQ(bytes(), before);
 }
 
 TEST(SimulateCli, AveragesOfATransientAreFlaggedAsNotSteady) {

@@ -71,6 +71,9 @@ struct AnalysisOptions {
   int bins_per_decade = 10;     // display spectrum
   bool hann = false;
   int segments = 1;             // Bartlett-averaged periodogram (1 = the plain periodogram)
+  // Segments of fewer than 64 samples: true throws std::invalid_argument (a user's explicit
+  // request), false falls back to one segment (a live record that is still short).
+  bool require_segments = false;
   std::size_t last = 0;         // analyse only the last `last` samples (sliding window); 0 = all
   std::size_t length = 0;       // analyse at most this many (replicas cut to a common length)
 };

@@ -16,7 +16,12 @@ class HeightProfile {
  public:
   // bin: bin width [length], > 0. Heights above max_bins * bin are counted in `above` rather
   // than growing the histogram without bound (reported, never silently lost).
-  explicit HeightProfile(double bin, std::size_t max_bins = std::size_t{1} << 22);
+  explicit HeightProfile(double bin, std::size_t max_bins = kMaxBins);
+  static constexpr std::size_t kMaxBins = std::size_t{1} << 22;
+  // The bins that `blocks` blocks of counts, and the summary's three columns of them, may hold
+  // in an eighth of `memory_bytes` (at most kMaxBins): a fine bin over a tall gas with many
+  // blocks would otherwise grow past the memory.
+  static std::size_t max_bins_for(int blocks, double memory_bytes);
 
   void start_block();  // later frames go into a new batch-means block
   void add_frame(const std::vector<double>& z);  // all centre heights at one instant [length]

@@ -5,8 +5,9 @@
 
 namespace granular_langevin::core {
 
-// Bytes this process may hold: the smallest of physical memory, the cgroup's memory limit
-// (v2 memory.max or v1 limit_in_bytes) and the address-space ulimit (RLIMIT_AS) [bytes].
+// Bytes this process may still take: the smallest of physical memory, the room under the
+// memory.max of its own cgroup and those above it (v2; v1's limit_in_bytes at the root), and
+// the address-space ulimit (RLIMIT_AS) less the address space it holds now [bytes].
 double memory_limit_bytes();
 
 // Throws SceneError naming N and the largest N that fits when N particles at bytes_each would

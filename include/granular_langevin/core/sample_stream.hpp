@@ -6,6 +6,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include <atomic>
 #include <cstdint>
 #include <memory>
 #include <string>
@@ -39,15 +40,23 @@ struct ParticleStates {
 
 class SampleStream {
  public:
-  // Builds the scene's engine and runs its warm-up (the first sample is at t = warmup).
-  explicit SampleStream(const Scene& scene);
+  // Builds the scene's engine and runs its warm-up (the first sample is at t = warmup). A
+  // `stop` that turns true during the warm-up ends it there: the stream is then done, with no
+  // samples (interrupted_in_warmup()).
+  explicit SampleStream(const Scene& scene, const std::atomic<bool>* stop = nullptr);
   ~SampleStream();
   SampleStream(SampleStream&&) noexcept;
   SampleStream& operator=(SampleStream&&) noexcept;
 
+  // Throws SceneError naming N when the scene's engine would not fit in memory (what the
+  // engine checks on construction), so that a caller can refuse before it writes anything.
+  static void require_memory(const Scene& scene);
   static double default_interval(const Scene& scene);  // [time]
   static double interval_of(const Scene& scene);       // the scene's, or the default [time]
-  static std::uint64_t samples_of(const Scene& scene);  // samples a whole run streams
+  // Samples a whole run streams; throws SceneError naming the duration past kMaxSamples.
+  static std::uint64_t samples_of(const Scene& scene);
+  // Sample indices are exact in a double up to here (the analysis scales them to times).
+  static constexpr double kMaxSamples = 9007199254740992.0;  // 2^53
 
   const Scene& scene() const { return scene_; }
   SampleChannels channels() const { return channels_; }
@@ -55,6 +64,7 @@ class SampleStream {
   std::uint64_t next_index() const { return next_; }       // index of the next sample
   std::uint64_t last_index() const { return last_; }       // index of the sample at warmup + duration
   bool done() const;  // every sample emitted, or the engine stopped (collapse, limits)
+  bool interrupted_in_warmup() const { return interrupted_; }
 
   // Append up to max_samples consecutive samples to `out`; returns how many (fewer at the end or
   // when the engine stops).
@@ -77,6 +87,8 @@ class SampleStream {
   SampleChannels channels_;
   double interval_ = 0.0;
   std::uint64_t next_ = 0, last_ = 0;
+  bool interrupted_ = false;
+  static constexpr double kWarmupSlice = 64.0;  // warm-up steps between looks at `stop` [sample intervals]
 };
 
 // What a streamed run did: scene identity, samples, events, stop, audit; wall_seconds is the

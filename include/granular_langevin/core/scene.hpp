@@ -28,6 +28,15 @@ constexpr double kResolvedHeight = 1e-2 / (64.0 * std::numeric_limits<double>::e
 // What every message about that limit says of the positions beyond it.
 constexpr const char* kBeyondResolvedHeight = "double positions resolve a contact worse than 1e-2 d";
 
+// The scene's unit scales (mass, diameter, gravity) lie in [kLeastUnit, kLargestUnit], so that
+// the analysis's products of them stay finite. [in the user's units]
+constexpr double kLeastUnit = 1e-30;
+constexpr double kLargestUnit = 1e30;
+// The largest seed: every integer up to it is exact in the double YAML reads it as.
+constexpr long long kMaxSeed = 1LL << 53;
+// The coldest thermal wall, as Lambda = k T0 / (m g d). [dimensionless]
+constexpr double kLeastLambda = 1e-6;
+
 const char* to_string(BoundaryType type);
 
 struct BoundarySpec {
@@ -69,6 +78,10 @@ struct Scene {
 // Parse and validate. `source` names the input in messages (a file path, "<string>").
 Scene load_scene_yaml(const std::string& yaml_text, const std::string& source = "<string>");
 Scene load_scene_file(const std::string& path);
+// The text of a scene file; throws SceneError for a path that is not a regular file of at most
+// kMaxSceneBytes.
+constexpr long kMaxSceneBytes = 1 << 20;  // [bytes]
+std::string read_scene_text(const std::string& path);
 
 // The scene as YAML that load_scene_yaml reads back to the same scene (every key written, the
 // plate as Gamma and omega). Travels with the stream (the node's latched scene topic, bags).

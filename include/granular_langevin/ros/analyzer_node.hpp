@@ -32,6 +32,7 @@ class AnalyzerNode {
   template <class Msg>
   void guarded(const Msg& msg);
   void analyze();
+  void analyze_guarded();  // analyze(), an exception logged and counted
   nlohmann::json usage() const;  // the node's CPU so far, split by what it did
 
   ros::NodeHandle nh_, pnh_;
@@ -53,7 +54,8 @@ class AnalyzerNode {
   std::size_t analysed_ = 0;      // record size at the last analysis
   std::uint64_t analysed_end_ = 0;  // stream index just past the record then
   std::uint64_t record_end() const { return record_.first_index() + record_.size(); }
-  std::uint64_t bad_messages_ = 0;
+  std::uint64_t bad_messages_ = 0;     // rejected: logged and skipped
+  std::uint64_t failed_analyses_ = 0;
   std::uint64_t dropped_samples_ = 0;  // the record's oldest, gone past max_samples_
   std::chrono::steady_clock::time_point first_data_, last_data_;
   bool have_data_ = false;

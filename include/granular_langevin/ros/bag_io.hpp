@@ -37,11 +37,16 @@ class TelemetryBag {
     std::string scene, com, horizontal, plate, status, plate_status;
   };
   static Topics at_root();  // "/scene", "/telemetry/com", ...
-  // Throws std::invalid_argument naming the path if no bag can be written there, or if the
-  // scene's whole stream would not fit on that disk (its telemetry alone, 8 bytes a channel).
-  TelemetryBag(const std::string& path, Topics topics, const core::Scene& scene);
-  // Each throws rosbag::BagException (disk full, ...); `rosbag reindex` recovers what was
-  // written (the index at the end is what a full disk loses).
+  // Throws std::invalid_argument naming the path if no bag can be written there, if a file is
+  // there already (unless `overwrite`; a link or a non-regular file always), or if the scene's
+  // whole stream would not fit on that disk (its telemetry alone, 8 bytes a channel); throws
+  // core::SceneError if its N does not fit in memory. All of that before the file is created.
+  TelemetryBag(const std::string& path, Topics topics, const core::Scene& scene, bool overwrite = false,
+               const std::string& overwrite_option = "--overwrite");
+  // Each throws rosbag::BagException (disk full, ...), and every write after a failure throws
+  // too (error() says why). Each batch ends its own chunk, so the batches counted by
+  // telemetry_messages() are whole in the file: `rosbag reindex` recovers all of them after a
+  // failure or a kill (what is lost is the index at the end, and the batch being written).
   void write(const SceneInfo& scene);
   void write(const TelemetryBatch& batch);
   // Status is queued and written with the next batch (or at close, or once kMaxPending wait), so
@@ -50,17 +55,26 @@ class TelemetryBag {
   void close();  // idempotent; the destructor closes too, and swallows a failure there
   ~TelemetryBag();
   std::uint64_t telemetry_messages() const { return telemetry_messages_; }  // batches written
+  std::uint64_t written_samples() const { return written_samples_; }  // in those batches
+  const std::string& path() const { return path_; }
+  std::string error() const;  // empty until a write failed
 
  private:
+  // Rosbag's own default: a chunk this large closes even inside a batch.
+  static constexpr std::uint32_t kChunkBytes = 768 * 1024;
+  template <class Write>
+  void guard_locked(const Write& write);  // write(); a BagException marks the bag failed
   void close_locked();
   void flush_status_locked();  // the queued status into the bag
   rosbag::Bag& open_bag();  // throws rosbag::BagException once closed (or let go)
-  std::mutex mutex_;
+  mutable std::mutex mutex_;
   // A pointer, so that a bag whose close failed can be let go: rosbag::Bag's destructor would
   // retry the close and throw out of it (std::terminate; seen with a bag on /dev/full).
   std::unique_ptr<rosbag::Bag> bag_;
   Topics topics_;
-  std::atomic<std::uint64_t> telemetry_messages_{0};
+  std::string path_;
+  std::string error_;  // the first write failure
+  std::atomic<std::uint64_t> telemetry_messages_{0}, written_samples_{0};
   struct Status {
     SimStatus sim;
     std::optional<PlateStatus> plate;
@@ -75,9 +89,12 @@ class TelemetryBag {
 // core::early_stop_note of the stream (empty unless the engine stopped before the end), and
 // `jammed` core::jammed_note (empty unless a 2D run ended nearly jammed).
 // Throws std::invalid_argument naming the path if no bag can be written there.
+// A write failure (disk full) ends the stream early: the summary then has bag_complete false
+// and bag_error, and messages / bag_samples count what is whole in the file.
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::size_t samples_per_message, const std::atomic<bool>& stop,
-                         std::string* early_stop = nullptr, std::string* jammed = nullptr);
+                         std::string* early_stop = nullptr, std::string* jammed = nullptr,
+                         bool overwrite = false);
 
 // Throws std::runtime_error with a clear message: unreadable bag, no scene, no telemetry, a
 // wrong message type on a telemetry topic, or a non-finite sample.

@@ -21,6 +21,12 @@ core::Scene load_scene_from_params(const ros::NodeHandle& private_nh,
 double number_param(const ros::NodeHandle& private_nh, const std::string& key, double fallback,
                     double lo, double hi);
 
+// The same for a whole number (1.5 is refused, not rounded) and for a boolean (only true or
+// false: a string such as "abc" is refused, not read as the fallback).
+long long integer_param(const ros::NodeHandle& private_nh, const std::string& key, long long fallback,
+                        long long lo, long long hi);
+bool bool_param(const ros::NodeHandle& private_nh, const std::string& key, bool fallback);
+
 // A node parameter naming a file the node will write ("" if unset: none); throws
 // core::SceneError naming it unless its directory exists and is writable.
 std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key);

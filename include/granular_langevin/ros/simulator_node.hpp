@@ -66,6 +66,7 @@ class SimulatorNode {
   std::string summary_file_;  // write the final summary JSON here (optional)
   double linger_;             // wall seconds to stay up after the last sample (consumers drain)
   std::string bag_path_;      // record every sample and status here (optional); the current bag
+  bool overwrite_ = false;    // a bag may replace an existing file
   std::vector<std::string> bags_closed_;  // bags of streams before resets, whole and closed
 
   ros::Publisher com_pub_, horizontal_pub_, plate_pub_, status_pub_, plate_status_pub_;

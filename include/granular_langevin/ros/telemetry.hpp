@@ -44,12 +44,19 @@ struct TelemetryBatch {
 TelemetryBatch to_messages(const std::vector<core::Sample>& samples, std::uint64_t first,
                            double interval, core::SampleChannels channels);
 
+// ROS time stamps hold up to 2^32 s: a stream (bag or topics) of a scene that runs past it is
+// refused (core::SceneError naming warmup + duration) before any engine is built.
+inline constexpr double kMaxRosTime = 4294967295.0;  // [time]
+void require_ros_time(const core::Scene& scene);
+
 SceneInfo scene_message(const core::Scene& scene, double sample_interval);
 // The scene back from its message (validated like a scene file); throws core::SceneError.
 core::Scene scene_from_message(const SceneInfo& msg);
 
 // Telemetry messages into a record (the analyzer node and analyze_bag share these). A bad
-// batch (NaN or Inf, mismatched lengths) throws std::invalid_argument naming the field.
+// batch throws std::invalid_argument naming the field: NaN or Inf, mismatched lengths, and,
+// once the record has its scene, indices, times and values no sample of that scene can have
+// (a COM below the bottom + d/2, E_K below m V_z^2 / 2, a plate phase off omega t).
 void feed(analysis::SampleRecord& record, const ComTelemetry& msg);
 void feed(analysis::SampleRecord& record, const PlateTelemetry& msg);
 void feed(analysis::SampleRecord& record, const HorizontalTelemetry& msg);

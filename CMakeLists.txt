@@ -15,13 +15,14 @@ find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(ZLIB REQUIRED)  # crc32: the checksums of recorded batches
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 
 add_message_files(FILES
   ComTelemetry.msg HorizontalTelemetry.msg PlateTelemetry.msg
   SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg SceneInfo.msg
-  Spectrum.msg LangevinFit.msg PlateFit.msg ThermalFit.msg)
+  Spectrum.msg LangevinFit.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg)
 generate_messages(DEPENDENCIES std_msgs)
 
 catkin_package(
@@ -75,7 +76,8 @@ add_library(granular_langevin_ros
   src/ros/graceful_stop.cpp
 )
 target_include_directories(granular_langevin_ros PUBLIC include ${catkin_INCLUDE_DIRS})
-target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core granular_langevin_analysis ${catkin_LIBRARIES})
+target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core granular_langevin_analysis ${catkin_LIBRARIES}
+  PRIVATE ZLIB::ZLIB)
 add_dependencies(granular_langevin_ros ${PROJECT_NAME}_generate_messages_cpp)
 target_compile_options(granular_langevin_ros PRIVATE -Wall -Wextra)
 
@@ -139,4 +141,5 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/ros/analyzer.test DEPENDENCIES simulator simulate analyzer analyze_bag)
   add_rostest(test/ros/slurm.test DEPENDENCIES simulate)
   add_rostest(test/ros/reproduce.test DEPENDENCIES simulate)
+  add_rostest(test/ros/fuzz.test DEPENDENCIES simulate analyze_bag analyzer)
 endif()

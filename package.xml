@@ -19,6 +19,7 @@
   <depend>eigen</depend>
   <depend>fftw3</depend>
   <depend>yaml-cpp</depend>
+  <depend>zlib</depend>
   <depend>rosgraph_msgs</depend>
   <depend>std_srvs</depend>
   <depend>visualization_msgs</depend>

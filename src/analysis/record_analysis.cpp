@@ -157,22 +157,59 @@ void SampleRecord::reserve(std::size_t samples) {
   }
 }
 
-bool SampleRecord::check(std::uint64_t first, std::size_t have) {
-  if (first == first_ + have) return true;
-  // A jump (lost messages) or a restart of the stream (reset): start a new record here.
-  ++gaps_;
-  if (first > first_ + have) lost_ += first - (first_ + have);
-  return false;
+void SampleRecord::note_lost(std::uint64_t a, std::uint64_t b) {
+  // Merged into the sorted, disjoint runs: an index lost on several channels is one lost sample.
+  auto it = std::lower_bound(lost_runs_.begin(), lost_runs_.end(), std::make_pair(a, a));
+  if (it != lost_runs_.begin() && std::prev(it)->second >= a) --it;
+  while (it != lost_runs_.end() && it->first <= b) {
+    a = std::min(a, it->first), b = std::max(b, it->second);
+    it = lost_runs_.erase(it);
+  }
+  lost_runs_.insert(it, {a, b});
+}
+
+void SampleRecord::track(int channel, std::uint64_t first, std::size_t n) {
+  Seen& c = seen_[channel];
+  if (!c.any) {
+    c.any = true;  // a late subscriber: what came before it was never expected
+  } else if (first > c.end) {
+    note_lost(c.end, first);
+    c.lost += first - c.end;
+  } else if (first < c.end && channel == 0) {
+    // The stream restarted (a reset: indices from 0 again): one gap, and its losses so far kept.
+    gaps_before_ += lost_runs_.size() + 1;
+    lost_before_ += lost_in_runs();
+    lost_runs_.clear();
+    for (int k = 1; k < 3; ++k) seen_[k].any = false, seen_[k].end = 0;
+  }
+  if (first < c.end && channel != 0) {  // an overlap of a side channel: nothing new is lost
+    c.end = std::max(c.end, first + n);
+  } else {
+    c.end = first + n;
+  }
+  if (channel == 0) c.received += n;
+}
+
+std::uint64_t SampleRecord::gaps() const { return gaps_before_ + lost_runs_.size(); }
+
+std::uint64_t SampleRecord::lost_samples() const { return lost_before_ + lost_in_runs(); }
+
+std::uint64_t SampleRecord::lost_in_runs() const {
+  std::uint64_t n = 0;
+  for (const auto& [a, b] : lost_runs_) n += b - a;
+  return n;
 }
 
 bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt,
                               const std::vector<double>& z, const std::vector<double>& v,
                               const std::vector<double>& ek) {
+  track(0, first, z.size());
   const bool fresh = Z.empty() && phase.empty() && E_K_x.empty();
   bool ok = true;
   if (fresh) {
     first_ = first;
-  } else if (!check(first, Z.size())) {
+  } else if (first != first_ + Z.size()) {
+    // A jump (lost messages) or a restart of the stream (reset): start a new record here.
     ok = false;
     clear();
     first_ = first;
@@ -189,22 +226,27 @@ bool SampleRecord::append_side(std::uint64_t first, std::vector<double>* const* 
   // Side channels (plate, horizontal) come in their own messages, possibly before or after the
   // com batch of the same indices. Overlap with what is there is skipped; a side channel that
   // starts later than the record (a late subscriber) trims the record's start to it.
+  track(dst[0] == &phase ? 1 : 2, first, src[0]->size());
   const std::uint64_t expected = first_ + dst[0]->size();
   std::size_t skip = 0;
+  bool ok = true;
   if (first < expected) {
     skip = static_cast<std::size_t>(expected - first);
     if (skip >= src[0]->size()) return true;  // all seen already
   } else if (first > expected) {
-    if (!dst[0]->empty() || first > first_ + Z.size()) {
-      // A gap in this channel: counted; the record's size stops at it (min over channels).
-      ++gaps_;
-      lost_ += first - expected;
-      return false;
+    // A gap in this channel (counted in track), or a late start: the record restarts at it,
+    // keeping what the other channels hold from there on.
+    ok = dst[0]->empty() && first <= first_ + Z.size();
+    if (first > first_ + Z.size()) {
+      clear();
+      first_ = first;
+      t_first_ = 0.0;  // set by the com batch that starts here
+    } else {
+      drop_front(static_cast<std::size_t>(first - first_));
     }
-    drop_front(static_cast<std::size_t>(first - first_));
   }
   for (int c = 0; c < channels; ++c) dst[c]->insert(dst[c]->end(), src[c]->begin() + skip, src[c]->end());
-  return true;
+  return ok;
 }
 
 bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph,

@@ -75,6 +75,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   com_sub_ = nh_.subscribe(kComTopic, kTelemetryQueue, &AnalyzerNode::on_com, this);
   plate_sub_ = nh_.subscribe(kPlateTopic, kTelemetryQueue, &AnalyzerNode::on_plate, this);
   horizontal_sub_ = nh_.subscribe(kHorizontalTopic, kTelemetryQueue, &AnalyzerNode::on_horizontal, this);
+  // The simulator's count of the samples it made: what never arrived at the end is counted too.
+  status_sub_ = nh_.subscribe(kStatusTopic, 10, &AnalyzerNode::on_status, this);
   fit_pub_ = pnh_.advertise<LangevinFit>("fit", 10);
   window_fit_pub_ = pnh_.advertise<LangevinFit>("fit/window", 10);
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
@@ -104,6 +106,8 @@ void AnalyzerNode::guarded(const Msg& msg) {
     ROS_ERROR_THROTTLE(5.0, "analyzer: skipped a bad telemetry message: %s", e.what());
   }
 }
+
+void AnalyzerNode::on_status(const SimStatus& msg) { produced_ = msg.samples; }
 
 void AnalyzerNode::on_com(const ComTelemetry& msg) { guarded(msg); }
 void AnalyzerNode::on_plate(const PlateTelemetry& msg) { guarded(msg); }
@@ -199,6 +203,12 @@ void AnalyzerNode::analyze() {
     j["failed_analyses"] = failed_analyses_;
     j["max_samples"] = max_samples_;
     j["dropped_samples"] = dropped_samples_;      // oldest samples gone past max_samples
+    // Every sample the simulator made, counted once: received, lost in a gap, or not (yet)
+    // arrived after the newest one received (the stream's end, cut off by a stall).
+    j["produced_samples"] = std::max(produced_, record_.com_end());
+    j["com_received_samples"] = record_.com_received();
+    j["com_lost_samples"] = record_.com_lost();
+    j["unreceived_samples"] = produced_ > record_.com_end() ? produced_ - record_.com_end() : 0;
     j["record_samples"] = record_.size();         // analyze_bag --window this many: the same fit
     j["analyzer_usage"] = used;
     write_output_file(summary_file_, j.dump() + "\n");  // replaced whole: never read half-written

@@ -2,9 +2,12 @@
 
 #include <rosbag/bag.h>
 #include <rosbag/view.h>
+#include <zlib.h>
 
+#include <cstring>
 #include <filesystem>
 #include <functional>
+#include <map>
 #include <sstream>
 #include <stdexcept>
 
@@ -21,10 +24,21 @@ namespace granular_langevin::ros_wrappers {
 TelemetryBag::Topics TelemetryBag::at_root() {
   const std::string root = "/";
   return Topics{root + kSceneTopic, root + kComTopic, root + kHorizontalTopic,
-                root + kPlateTopic, root + kStatusTopic, root + kPlateStatusTopic};
+                root + kPlateTopic, root + kStatusTopic, root + kPlateStatusTopic,
+                root + kChecksumTopic};
 }
 
 namespace {
+
+// zlib's CRC-32 of a message's serialized bytes: what the bag holds of it.
+template <class Msg>
+std::uint32_t checksum_of(const Msg& msg) {
+  const std::uint32_t n = ros::serialization::serializationLength(msg);
+  std::vector<std::uint8_t> raw(n);
+  ros::serialization::OStream out(raw.data(), n);
+  ros::serialization::serialize(out, msg);
+  return static_cast<std::uint32_t>(crc32(0L, raw.data(), n));
+}
 
 // A bag the disk cannot hold fails mid-run (the recording stops; README): refuse it up front.
 // Z, V_z, E_K, and E_K_x in 2D, plate phase and work with a plate, 8 bytes each a sample.
@@ -48,6 +62,100 @@ void check_room(const std::string& path, const core::Scene& scene) {
 // first messages at t = 0 (`simulate --bag` of one failed with "Tried to insert a message with
 // time less than ros::TIME_MIN"). The header stamps keep the simulated time.
 ros::Time bag_time(const ros::Time& stamp) { return std::max(stamp, ros::TIME_MIN); }
+
+// Walks a serialized message of ours: every string and array length must fit in the bytes
+// that are left, and the message must end where its record does. A damaged length field is so
+// named, instead of allocating gigabytes (a flipped byte asked for 2-8 GB) before the
+// deserializer notices.
+class LayoutCheck {
+ public:
+  LayoutCheck(const std::uint8_t* p, std::size_t n) : p_(p), left_(n) {}
+  void skip(std::uint64_t n) {
+    if (n > left_) ok_ = false, left_ = 0;
+    else p_ += n, left_ -= n;
+  }
+  std::uint32_t u32() {
+    std::uint32_t v = 0;
+    if (left_ >= 4) std::memcpy(&v, p_, 4);
+    skip(4);
+    return v;
+  }
+  void header() { skip(4 + 8), skip(u32()); }            // seq, stamp, frame_id
+  void doubles() { skip(8ull * u32()); }                  // float64[]
+  bool whole() const { return ok_ && left_ == 0; }
+
+ private:
+  const std::uint8_t* p_;
+  std::size_t left_;
+  bool ok_ = true;
+};
+
+bool laid_out(const std::string& type, const std::vector<std::uint8_t>& raw) {
+  LayoutCheck c(raw.data(), raw.size());
+  c.header();
+  if (type == ros::message_traits::datatype<ComTelemetry>()) {
+    c.skip(8 + 8 + 8), c.doubles(), c.doubles(), c.doubles();
+  } else if (type == ros::message_traits::datatype<PlateTelemetry>()) {
+    c.skip(8), c.doubles(), c.doubles();
+  } else if (type == ros::message_traits::datatype<HorizontalTelemetry>()) {
+    c.skip(8), c.doubles();
+  } else if (type == ros::message_traits::datatype<SceneInfo>()) {
+    c.skip(c.u32()), c.skip(1 + 4 + 8 + 8);
+  } else if (type == ros::message_traits::datatype<BatchChecksum>()) {
+    c.skip(8 + 4 + 4 + 4);
+  } else {
+    return false;  // not one of ours
+  }
+  return c.whole();
+}
+
+// The message, deserialized from its checked bytes (one read of the record, as instantiate).
+std::string damaged(const std::string& path, const rosbag::MessageInstance& m, const std::string& what) {
+  return path + ": damaged message on " + m.getTopic() + " at bag time " + std::to_string(m.getTime().toSec()) +
+         ": " + what;
+}
+
+// The message, deserialized from its checked bytes (one read of the record, as instantiate);
+// `crc`, if given, gets the CRC-32 of those bytes.
+template <class Msg>
+Msg checked_message(const rosbag::MessageInstance& m, const std::string& path, std::uint32_t* crc = nullptr) {
+  std::vector<std::uint8_t> raw(m.size());
+  ros::serialization::OStream out(raw.data(), static_cast<std::uint32_t>(raw.size()));
+  m.write(out);
+  if (!laid_out(m.getDataType(), raw))
+    throw std::runtime_error(damaged(path, m, "its lengths do not fit its " + std::to_string(raw.size()) + " bytes"));
+  if (crc) *crc = static_cast<std::uint32_t>(crc32(0L, raw.data(), static_cast<uInt>(raw.size())));
+  Msg msg;
+  ros::serialization::IStream in(raw.data(), static_cast<std::uint32_t>(raw.size()));
+  ros::serialization::deserialize(in, msg);
+  return msg;
+}
+
+// The batch checksums a bag carries (none in bags written before they were), by first_sample.
+std::map<std::uint64_t, BatchChecksum> read_checksums(rosbag::Bag& bag, const std::string& topic,
+                                                      const std::string& path) {
+  std::map<std::uint64_t, BatchChecksum> sums;
+  rosbag::View view(bag, rosbag::TopicQuery(topic));
+  for (const rosbag::MessageInstance& m : view) {
+    if (m.getDataType() != ros::message_traits::datatype<BatchChecksum>())
+      throw std::runtime_error(path + ": " + topic + " carries " + m.getDataType());
+    const BatchChecksum c = checked_message<BatchChecksum>(m, path);
+    sums[c.first_sample] = c;
+  }
+  return sums;
+}
+
+// A telemetry message against its batch's checksum (`field` picks the channel's).
+void verify(const std::map<std::uint64_t, BatchChecksum>& sums, std::uint64_t first, std::uint32_t crc,
+            std::uint32_t BatchChecksum::*field, const std::string& path, const rosbag::MessageInstance& m) {
+  if (sums.empty()) return;  // an older bag: nothing to check against
+  const auto it = sums.find(first);
+  if (it == sums.end())
+    throw std::runtime_error(damaged(path, m, "no checksum for a batch at first_sample " + std::to_string(first)));
+  if (it->second.*field != crc)
+    throw std::runtime_error(damaged(path, m, "the batch at first_sample " + std::to_string(first) +
+                                                  " does not match its checksum"));
+}
 
 }  // namespace
 
@@ -106,17 +214,23 @@ void TelemetryBag::write(const TelemetryBatch& b) {
     // The batch's last message closes the chunk: a chunk is what `rosbag reindex` recovers, so
     // every batch counted as written is whole in the file, whatever happens to the process or
     // the disk after it.
-    const auto last = [&](bool is_last) { bag.setChunkThreshold(is_last ? 0 : kChunkBytes); };
-    last(!b.horizontal && !b.plate);
+    // The checksums come last, in the same chunk: a batch and its checksum are recovered together.
+    bag.setChunkThreshold(kChunkBytes);
+    BatchChecksum sums;
+    sums.header = b.com.header;
+    sums.first_sample = b.com.first_sample;
+    sums.com = checksum_of(b.com);
     bag.write(topics_.com, t, b.com);
     if (b.horizontal) {
-      last(!b.plate);
+      sums.horizontal = checksum_of(*b.horizontal);
       bag.write(topics_.horizontal, t, *b.horizontal);
     }
     if (b.plate) {
-      last(true);
+      sums.plate = checksum_of(*b.plate);
       bag.write(topics_.plate, t, *b.plate);
     }
+    bag.setChunkThreshold(0);
+    bag.write(topics_.checksum, t, sums);
     bag.setChunkThreshold(kChunkBytes);
   });
   ++telemetry_messages_;
@@ -244,27 +358,33 @@ analysis::SampleRecord read_bag(const std::string& path) {
   const std::string root = "/";
   const std::vector<std::string> topics = {root + kSceneTopic, root + kComTopic, root + kPlateTopic,
                                            root + kHorizontalTopic};
+  const std::map<std::uint64_t, BatchChecksum> sums = read_checksums(bag, root + kChecksumTopic, path);
   rosbag::View view(bag, rosbag::TopicQuery(topics));
   analysis::SampleRecord record;
   {
-    // Reserve from the telemetry message count and the first batch's length: no regrowth copies.
+    // Reserve from the telemetry message count and the first batch's length: no regrowth
+    // copies. Bounded by what the file can hold (8 bytes a sample), whatever a damaged count says.
     rosbag::View com_view(bag, rosbag::TopicQuery(topics[1]));
     std::size_t per_message = 0;
     for (const rosbag::MessageInstance& m : com_view) {
-      if (const auto c = m.instantiate<ComTelemetry>()) per_message = c->Z.size();
+      if (m.getDataType() == ros::message_traits::datatype<ComTelemetry>())
+        per_message = checked_message<ComTelemetry>(m, path).Z.size();
       break;
     }
     // The scene decides which side channels exist; read it first.
     rosbag::View scene_view(bag, rosbag::TopicQuery(topics[0]));
     for (const rosbag::MessageInstance& m : scene_view) {
-      if (const auto s = m.instantiate<SceneInfo>()) {
+      if (m.getDataType() == ros::message_traits::datatype<SceneInfo>()) {
         try {
-          record.set_scene(scene_from_message(*s));
+          record.set_scene(scene_from_message(checked_message<SceneInfo>(m, path)));
         } catch (const core::SceneError&) {}  // reported below, in order
       }
       break;
     }
-    record.reserve(com_view.size() * per_message);
+    std::error_code error;
+    const double file_bytes = double(std::filesystem::file_size(path, error));
+    const double samples = std::min(double(com_view.size()) * double(per_message), error ? 0.0 : file_bytes / 8.0);
+    record.reserve(static_cast<std::size_t>(samples));
   }
   bool scene = false;
   std::size_t com = 0;
@@ -278,18 +398,27 @@ analysis::SampleRecord read_bag(const std::string& path) {
     try {
       if (topic == topics[0]) {
         expect(ros::message_traits::datatype<SceneInfo>());
-        record.set_scene(scene_from_message(*m.instantiate<SceneInfo>()));
+        record.set_scene(scene_from_message(checked_message<SceneInfo>(m, path)));
         scene = true;
       } else if (topic == topics[1]) {
         expect(ros::message_traits::datatype<ComTelemetry>());
-        feed(record, *m.instantiate<ComTelemetry>());
+        std::uint32_t crc = 0;
+        const ComTelemetry c = checked_message<ComTelemetry>(m, path, &crc);
+        verify(sums, c.first_sample, crc, &BatchChecksum::com, path, m);
+        feed(record, c);
         ++com;
       } else if (topic == topics[2]) {
         expect(ros::message_traits::datatype<PlateTelemetry>());
-        feed(record, *m.instantiate<PlateTelemetry>());
+        std::uint32_t crc = 0;
+        const PlateTelemetry p = checked_message<PlateTelemetry>(m, path, &crc);
+        verify(sums, p.first_sample, crc, &BatchChecksum::plate, path, m);
+        feed(record, p);
       } else {
         expect(ros::message_traits::datatype<HorizontalTelemetry>());
-        feed(record, *m.instantiate<HorizontalTelemetry>());
+        std::uint32_t crc = 0;
+        const HorizontalTelemetry h = checked_message<HorizontalTelemetry>(m, path, &crc);
+        verify(sums, h.first_sample, crc, &BatchChecksum::horizontal, path, m);
+        feed(record, h);
       }
     } catch (const std::invalid_argument& e) {
       throw std::runtime_error(path + ": bad sample at bag time " + std::to_string(m.getTime().toSec()) +

@@ -117,8 +117,10 @@ void SimulatorNode::record(const Write& write) {
 
 TelemetryBag::Topics SimulatorNode::bag_topics() const {
   const auto topic = [](const ros::Publisher& p) { return p ? p.getTopic() : std::string(); };
-  return TelemetryBag::Topics{topic(scene_pub_), topic(com_pub_), topic(horizontal_pub_),
-                              topic(plate_pub_), topic(status_pub_), topic(plate_status_pub_)};
+  const std::string com = topic(com_pub_);  // .../telemetry/com: the checksums beside it
+  return TelemetryBag::Topics{topic(scene_pub_), com, topic(horizontal_pub_),
+                              topic(plate_pub_), topic(status_pub_), topic(plate_status_pub_),
+                              com.substr(0, com.rfind('/') + 1) + "checksum"};
 }
 
 void SimulatorNode::open_bag(const SceneInfo& scene) {

@@ -552,3 +552,29 @@ TEST(RecordAnalysis, ReplicasMergeIntoOneSpectrum) {
   recs[1].set_scene(other);
   EXPECT_THROW(an::analyze_replicas(recs, an::AnalysisOptions{}), std::invalid_argument);
 }
+
+// Messages dropped on a stalled subscriber's queues: each channel loses its own batches. Every
+// index is counted once (received, or lost in a named gap), and the record goes on after a gap
+// in a side channel (it used to stop growing there and count the same gap again per batch,
+// 13 times the whole stream in one run).
+TEST(SampleRecord, LossesOnSeveralChannelsAreCountedOnceAndTheRecordGoesOn) {
+  an::SampleRecord r;
+  r.set_scene(core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: vibrating_plate, Gamma: 2, omega: 1}\n"));
+  const std::vector<double> x(10, 1.0);
+  for (std::uint64_t first = 0; first < 200; first += 10) {
+    const bool com_lost = first == 50 || first == 60, plate_lost = first == 60 || first == 70 || first == 120;
+    if (!com_lost) r.append_com(first, 0.1 * double(first), 0.1, x, x, x);
+    if (!plate_lost) r.append_plate(first, x, x);
+  }
+  // Lost: com 50-69, plate 60-79 and 120-129: indices 50-79 and 120-129, two gaps, 40 samples.
+  EXPECT_EQ(r.gaps(), 2u);
+  EXPECT_EQ(r.lost_samples(), 40u);
+  EXPECT_EQ(r.com_received(), 180u);
+  EXPECT_EQ(r.com_lost(), 20u);
+  EXPECT_EQ(r.com_received() + r.com_lost(), r.com_end());
+  // The record is the stretch after the last gap, whole in both channels.
+  EXPECT_EQ(r.first_index(), 130u);
+  EXPECT_EQ(r.size(), 70u);
+  EXPECT_EQ(r.phase.size(), 70u);
+}

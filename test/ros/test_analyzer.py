@@ -17,7 +17,7 @@ import rospy
 import rostest
 from std_msgs.msg import String
 
-from granular_langevin.msg import ComTelemetry, SceneInfo, SimStatus
+from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo, SimStatus
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 KEYS = ["samples", "mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "E_K",
@@ -160,6 +160,91 @@ class Analyzer(unittest.TestCase):
                  "analysis_file:=" + out])
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         self.assert_same(json.load(open(out)))
+
+    def test_bad_messages_from_any_node_are_counted_not_fatal(self):
+        # One bad message used to abort the live analyzer (SIGABRT): a scene whose YAML has a
+        # sequence as a key, a NaN sample_interval (vector::reserve), a t_first of NaN or 1e20
+        # (ROS time out of range). Each is now rejected and counted, and the good stream that
+        # follows is analysed exactly as analyze_bag analyses it.
+        out = os.path.join(self.tmp, "robust.json")
+        env = dict(os.environ, ROS_NAMESPACE="robust")
+        node = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "_summary_file:=" + out],
+                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            pubs = {"/scene": rospy.Publisher("/robust/scene", SceneInfo, queue_size=10, latch=True),
+                    "/telemetry/com": rospy.Publisher("/robust/telemetry/com", ComTelemetry, queue_size=100),
+                    "/telemetry/plate": rospy.Publisher("/robust/telemetry/plate", PlateTelemetry, queue_size=100)}
+            deadline = time.time() + 30
+            while time.time() < deadline and any(p.get_num_connections() == 0 for p in pubs.values()):
+                time.sleep(0.1)
+            with rosbag.Bag(self.bag) as b:
+                messages = [(t, m) for t, m, _ in b.read_messages(topics=list(pubs))]
+            scene = next(m for t, m in messages if t == "/scene")
+            bad = [("/scene", SceneInfo(yaml="? [1, 2]\n: 3\n", sample_interval=1.0)),
+                   ("/scene", SceneInfo(yaml=scene.yaml, dimension=1, N=100, sample_interval=float("nan")))]
+            good_com = next(m for t, m in messages if t == "/telemetry/com")
+            for field, value in (("t_first", float("nan")), ("t_first", 1e20), ("first_sample", 2 ** 60),
+                                 ("sample_interval", float("nan"))):
+                m = ComTelemetry(first_sample=good_com.first_sample, t_first=good_com.t_first,
+                                 sample_interval=good_com.sample_interval, Z=good_com.Z[:100],
+                                 V_z=good_com.V_z[:100], E_K=good_com.E_K[:100])
+                setattr(m, field, value)
+                bad.append(("/telemetry/com", m))
+            for topic, m in bad[:2]:
+                pubs[topic].publish(m)
+                time.sleep(0.3)
+            pubs["/scene"].publish(scene)
+            time.sleep(0.5)
+            for topic, m in bad[2:]:
+                pubs[topic].publish(m)
+                time.sleep(0.1)
+            for topic, m in messages:
+                if topic != "/scene":
+                    pubs[topic].publish(m)
+                    time.sleep(0.05)
+            time.sleep(3.0)
+            alive = node.poll() is None
+        finally:
+            node.send_signal(signal.SIGINT)
+            log = node.communicate(timeout=60)[0]
+        self.assertTrue(alive, "the analyzer died: " + log[-2000:])
+        self.assertEqual(node.returncode, 0, log[-2000:])
+        result = json.load(open(out))
+        self.assertEqual(result["rejected_messages"], len(bad), log[-3000:])
+        self.assert_same(result)
+
+    def test_a_stalled_analyzer_counts_every_sample_once(self):
+        # SIGSTOP for 8 s mid-stream: the publisher's queues overflow and drop batches, and the
+        # stream may end before the analyzer wakes. It used to end with 72 % of the samples
+        # missing and "gaps 0, lost_samples 0", or a lost count 13 times the whole stream.
+        out, sim = os.path.join(self.tmp, "stalled.json"), os.path.join(self.tmp, "stalled_sim.json")
+        launch = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=1.2e7",
+                                   "analysis_file:=" + out, "summary_file:=" + sim],
+                                  stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            pid = None
+            deadline = time.time() + 60
+            while pid is None and time.time() < deadline:  # the analyzer, once it receives
+                r = run(["pgrep", "-f", "granular_langevin/analyzer.*__name:=analyzer"])
+                pids = r.stdout.split()
+                if pids and run(["rostopic", "list"]).stdout.count("/analyzer/fit"):
+                    pid = int(pids[0])
+                time.sleep(0.2)
+            self.assertIsNotNone(pid)
+            time.sleep(1.0)
+            os.kill(pid, signal.SIGSTOP)
+            time.sleep(8.0)
+            os.kill(pid, signal.SIGCONT)
+        finally:
+            log = launch.communicate(timeout=300)[0]
+        streamed, analysed = json.load(open(sim)), json.load(open(out))
+        produced = streamed["samples"]
+        self.assertEqual(analysed["produced_samples"], produced, log[-2000:])
+        self.assertEqual(analysed["com_received_samples"] + analysed["com_lost_samples"] +
+                         analysed["unreceived_samples"], produced)
+        self.assertLess(analysed["com_received_samples"], produced)  # the stall did drop some
+        self.assertLessEqual(analysed["lost_samples"], produced)
+        self.assertGreaterEqual(analysed["lost_samples"], analysed["com_lost_samples"])
 
     def test_analyze_bag_rejects_bad_input(self):
         def bag_with(name, writes):

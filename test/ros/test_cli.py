@@ -218,28 +218,121 @@ class Cli(unittest.TestCase):
         rate = {kv.key: kv.value for kv in jammed[-1].values}["events_per_free_time"]
         self.assertGreater(float(rate), 1e3)
 
+    def reindexed_samples(self, bag):
+        """Samples analyze_bag reads from a bag its writer could not close, after rosbag reindex."""
+        r = subprocess.run(["rosbag", "reindex", bag], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                           timeout=120, text=True)
+        self.assertEqual(r.returncode, 0, r.stdout)
+        r = subprocess.run(["rosrun", "granular_langevin", "analyze_bag", bag, "--json"], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, timeout=120, text=True)
+        self.assertIn(r.returncode, (0, 3), r.stderr)
+        self.assertEqual(json.loads(r.stdout)["gaps"], 0)
+        return len(read_samples(bag)["/telemetry/com/Z"])  # contiguous from 0 (read_samples checks)
+
+    def test_a_full_disk_loses_nothing_that_was_counted(self):
+        # A file-size ulimit stands in for a full disk (writes past it fail with EFBIG). Each
+        # batch closes its bag chunk, so every batch the summary counts is recovered by
+        # `rosbag reindex`; before, a paced node's summary counted 27-29 batches of which
+        # reindex recovered none, and simulate --bag printed only "Error seeking".
+        limit = "ulimit -f 700; trap '' XFSZ; "  # 700 KiB; SIGXFSZ ignored, so writes fail instead
+        bag = os.path.join(self.tmp, "full.bag")
+        r = subprocess.run(["bash", "-c", limit + 'exec rosrun granular_langevin simulate "$0" --duration 2e5 '
+                            '--samples-per-message 4096 --bag "$1" --json', scene("vibrated_1d_fig3.yaml"), bag],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=120, text=True)
+        self.assertEqual(r.returncode, 1, r.stderr)
+        self.assertIn("--bag " + bag + ": Error writing to file", r.stderr)
+        self.assertIn("rosbag reindex " + bag, r.stderr)
+        summary = json.loads(r.stdout)  # the summary is still printed
+        self.assertFalse(summary["bag_complete"])
+        self.assertGreaterEqual(summary["messages"], 2)
+        self.assertEqual(summary["bag_samples"], 4096 * summary["messages"])
+        self.assertEqual(self.reindexed_samples(bag), summary["bag_samples"])
+        # The node, paced (small batches every 50 wall ms), goes on streaming after its bag fails.
+        bag, out = os.path.join(self.tmp, "full_node.bag"), os.path.join(self.tmp, "full_node.json")
+        r = subprocess.run(["bash", "-c", limit + 'exec rosrun granular_langevin simulator __name:=full_disk '
+                            '_scene:="$0" _duration:=2e5 _real_time_factor:=2e5 _bag:="$1" _summary_file:="$2"',
+                            scene("vibrated_1d_fig3.yaml"), bag, out],
+                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=120, text=True)
+        self.assertEqual(r.returncode, 0, r.stdout[-3000:])
+        self.assertIn("recording stopped, the run goes on", r.stdout)
+        summary = json.load(open(out))
+        self.assertFalse(summary["bag_complete"])
+        self.assertGreater(summary["samples"], summary["bag_samples"])  # streamed on to the end
+        self.assertGreater(summary["bag_samples"], 0)
+        self.assertEqual(self.reindexed_samples(bag), summary["bag_samples"])
+
+    def test_outputs_never_replace_existing_files(self):
+        existing = os.path.join(self.tmp, "existing.bag")
+        with open(existing, "w") as f:
+            f.write("an earlier recording")
+        both = os.path.join(self.tmp, "both.bag")
+        for k, args, words in [(0, ["_bag:=" + existing], "exists; not overwritten"),
+                               (1, ["_bag:=" + both, "_summary_file:=" + both], "give each output its own file")]:
+            r = subprocess.run(["rosrun", "granular_langevin", "simulator", "__name:=clobber%d" % k,
+                                "_scene:=" + scene("vibrated_1d_fig3.yaml"), "_duration:=100"] + args,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
+            self.assertEqual(r.returncode, 2, r.stdout[-2000:])
+            self.assertIn(words, r.stdout)
+        self.assertEqual(open(existing).read(), "an earlier recording")
+        self.assertFalse(os.path.exists(both))
+        # The launch files: bag:= and analysis_file:= on one path keep the bag, which the analyzer
+        # refuses to replace with its summary.
+        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e4", "record:=true",
+                            "bag:=" + both, "analysis_file:=" + both], stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, timeout=240, text=True)
+        with rosbag.Bag(both) as b:
+            self.assertGreater(b.get_message_count("/telemetry/com"), 0, r.stdout[-2000:])
+        # With overwrite:=true a recording replaces an earlier one.
+        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e4", "record:=true",
+                            "analyzer:=false", "bag:=" + existing, "overwrite:=true"], stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, timeout=240, text=True)
+        with rosbag.Bag(existing) as b:
+            self.assertGreater(b.get_message_count("/telemetry/com"), 0, r.stdout[-2000:])
+
+    def test_a_stop_during_the_warm_up_ends_the_run_at_once(self):
+        # SIGINT and SIGTERM used to wait out the warm-up (a 2e7 one: 23 s, then SIGKILL from
+        # roslaunch and no summary).
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            out = os.path.join(self.tmp, "warmup_%d.json" % sig)
+            node = subprocess.Popen(["rosrun", "granular_langevin", "simulator", "__name:=long_warmup",
+                                     "_scene:=" + scene("vibrated_1d_fig3.yaml"), "_warmup:=1e9",
+                                     "_summary_file:=" + out], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                                    text=True)
+            time.sleep(3.0)
+            t0 = time.time()
+            node.send_signal(sig)
+            log = node.communicate(timeout=60)[0]
+            self.assertLess(time.time() - t0, 5.0, log[-2000:])
+            self.assertEqual(node.returncode, 0, log[-2000:])
+            summary = json.load(open(out))
+            self.assertTrue(summary["interrupted"])
+            self.assertEqual(summary["samples"], 0)
+
     def test_bad_parameters_exit_non_zero_naming_the_key(self):
         cases = [("_restitution:=1.5", "restitution"), ("_real_time_factor:=-1", "real_time_factor"),
                  ("_N:=0", "N"), ("_scene:=/nonexistent.yaml", "scene"), ("_speed:=3", "speed"),
                  ("_summary_file:=/nonexistent/sim.json", "summary_file"),
-                 ("_bag:=/nonexistent/run.bag", "bag")]
+                 ("_bag:=/nonexistent/run.bag", "bag"),
+                 ("_samples_per_message:=1.5", "samples_per_message"),  # was run as 1
+                 ("_overwrite:=abc", "overwrite"), ("_scene:=/tmp", "scene"),
+                 ("_duration:=1e10", "duration")]  # past ROS time: aborted mid-run
         for k, (arg, key) in enumerate(cases):
             r = subprocess.run(["rosrun", "granular_langevin", "simulator", "__name:=bad%d" % k,
                                 "_scene:=" + scene("vibrated_1d_fig3.yaml"), arg],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
-            self.assertNotEqual(r.returncode, 0, arg)
+            self.assertEqual(r.returncode, 2, arg + ": " + r.stdout[-1500:])
             self.assertIn(key, r.stdout, arg)
             self.assertIn("FATAL", r.stdout, arg)
         # A bag the disk cannot hold is refused before the run, not found full in the middle of it.
         huge = os.path.join(self.tmp, "huge.bag")
         r = subprocess.run(["rosrun", "granular_langevin", "simulator", "__name:=bad_huge",
-                            "_scene:=" + scene("vibrated_1d_fig3.yaml"), "_duration:=1e13", "_bag:=" + huge],
+                            "_scene:=" + scene("vibrated_1d_fig3.yaml"), "_duration:=4e9", "_bag:=" + huge],
                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("GB free", r.stdout)
         self.assertIn("bag", r.stdout)
         r = subprocess.run(["rosrun", "granular_langevin", "simulate", scene("vibrated_1d_fig3.yaml"),
-                            "--duration", "1e13", "--bag", huge], stdout=subprocess.PIPE,
+                            "--duration", "4e9", "--bag", huge], stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, timeout=60, text=True)
         self.assertEqual(r.returncode, 2, r.stderr)
         self.assertIn("GB of telemetry", r.stderr)
@@ -247,7 +340,8 @@ class Cli(unittest.TestCase):
         for k, (arg, key) in enumerate([("_bands:=8:2", "bands"), ("_window:=-5", "window"),
                                         ("_segments:=0", "segments"), ("_max_duty:=0", "max_duty"),
                                         ("_summary_file:=/nonexistent/a.json", "summary_file"),
-                                        ("_max_samples:=100", "max_samples")]):
+                                        ("_max_samples:=100", "max_samples"), ("_hann:=abc", "hann"),
+                                        ("_window:=1000.5", "window")]):
             r = subprocess.run(["rosrun", "granular_langevin", "analyzer", "__name:=bad_analyzer%d" % k, arg],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)
             self.assertEqual(r.returncode, 2, arg)

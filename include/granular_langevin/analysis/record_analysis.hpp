@@ -47,22 +47,39 @@ class SampleRecord {
   double dt() const { return dt_; }
   double t_first() const { return t_first_; }
   std::uint64_t first_index() const { return first_; }
-  std::uint64_t gaps() const { return gaps_; }
-  std::uint64_t lost_samples() const { return lost_; }
+  // Gaps: runs of stream indices that some channel lost (and restarts of the stream); lost
+  // samples: the indices in them, each counted once however many channels lost it.
+  std::uint64_t gaps() const;
+  std::uint64_t lost_samples() const;
+  // The com channel alone: samples received, and indices it lost between them; with the
+  // samples a producer made after the last one received, they add up to all it made.
+  std::uint64_t com_received() const { return seen_[0].received; }
+  std::uint64_t com_lost() const { return seen_[0].lost; }
+  std::uint64_t com_end() const { return seen_[0].end; }  // index just past the newest com sample
   bool has_plate() const;
   bool has_horizontal() const { return scene_.dimension == 2; }
 
   std::vector<double> Z, V_z, E_K, E_K_x, phase, work;
 
  private:
-  bool check(std::uint64_t first, std::size_t have);
   void drop_front(std::size_t samples);  // from every channel that has them
+  // Counts what channel (0 com, 1 plate, 2 horizontal) lost before this batch.
+  void track(int channel, std::uint64_t first, std::size_t n);
+  void note_lost(std::uint64_t a, std::uint64_t b);  // indices [a, b) lost
+  std::uint64_t lost_in_runs() const;
   // Append a side channel's batch at its place in the record (see append_plate).
   bool append_side(std::uint64_t first, std::vector<double>* const* dst,
                    const std::vector<double>* const* src, int channels);
   core::Scene scene_;
   double t_first_ = 0.0, dt_ = 0.0;
-  std::uint64_t first_ = 0, gaps_ = 0, lost_ = 0;
+  std::uint64_t first_ = 0;
+  struct Seen {
+    bool any = false;
+    std::uint64_t end = 0, lost = 0, received = 0;
+  };
+  Seen seen_[3];
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> lost_runs_;  // [a, b), sorted, disjoint
+  std::uint64_t gaps_before_ = 0, lost_before_ = 0;  // of the streams before a restart
 };
 
 struct AnalysisOptions {

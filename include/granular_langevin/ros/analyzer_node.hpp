@@ -13,6 +13,7 @@
 #include "granular_langevin/HorizontalTelemetry.h"
 #include "granular_langevin/PlateTelemetry.h"
 #include "granular_langevin/SceneInfo.h"
+#include "granular_langevin/SimStatus.h"
 #include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 
@@ -29,6 +30,7 @@ class AnalyzerNode {
   void on_com(const ComTelemetry& msg);
   void on_plate(const PlateTelemetry& msg);
   void on_horizontal(const HorizontalTelemetry& msg);
+  void on_status(const SimStatus& msg);
   template <class Msg>
   void guarded(const Msg& msg);
   void analyze();
@@ -45,7 +47,8 @@ class AnalyzerNode {
   std::size_t max_samples_;       // memory cap of the record [samples]
   std::string summary_file_;
 
-  ros::Subscriber scene_sub_, com_sub_, plate_sub_, horizontal_sub_;
+  ros::Subscriber scene_sub_, com_sub_, plate_sub_, horizontal_sub_, status_sub_;
+  std::uint64_t produced_ = 0;  // samples the simulator says it made (its newest status)
   ros::Publisher fit_pub_, window_fit_pub_, plate_fit_pub_, thermal_fit_pub_;
   ros::Publisher spectrum_pub_, window_spectrum_pub_;
 

@@ -17,6 +17,7 @@
 
 #include <nlohmann/json.hpp>
 
+#include "granular_langevin/BatchChecksum.h"
 #include "granular_langevin/PlateStatus.h"
 #include "granular_langevin/SimStatus.h"
 #include "granular_langevin/analysis/record_analysis.hpp"
@@ -34,7 +35,7 @@ namespace granular_langevin::ros_wrappers {
 class TelemetryBag {
  public:
   struct Topics {  // resolved names
-    std::string scene, com, horizontal, plate, status, plate_status;
+    std::string scene, com, horizontal, plate, status, plate_status, checksum;
   };
   static Topics at_root();  // "/scene", "/telemetry/com", ...
   // Throws std::invalid_argument naming the path if no bag can be written there, if a file is

@@ -23,6 +23,7 @@ inline constexpr const char* kHorizontalTopic = "telemetry/horizontal";  // 2D s
 inline constexpr const char* kPlateTopic = "telemetry/plate";            // plate scenes only
 inline constexpr const char* kStatusTopic = "status";
 inline constexpr const char* kPlateStatusTopic = "status/plate";         // plate scenes only
+inline constexpr const char* kChecksumTopic = "telemetry/checksum";     // in bags only
 inline constexpr const char* kParticlesTopic = "particles";
 inline constexpr const char* kMarkersTopic = "markers";
 

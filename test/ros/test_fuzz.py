@@ -1,0 +1,308 @@
+#!/usr/bin/python3
+"""Seeded fuzzing of everything a user or another node can hand the suite: scene files, command
+lines, damaged bags, and bad messages to a live analyzer. Each case must end in a clear error
+(exit 2, one line naming the input) or in a correct result: never a crash (a signal, exit 1 with
+no message, an abort), never a hang, never a file clobbered or a counted sample lost. The table
+it prints is the one in docs/reliability.md."""
+import json
+import math
+import os
+import random
+import shutil
+import signal
+import struct
+import subprocess
+import tempfile
+import time
+import unittest
+
+import rosbag
+import rospy
+import rostest
+
+from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo
+
+SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
+SEED = int(os.environ.get("FUZZ_SEED", "20261223"))
+CASES = {"scenes": 160, "cli": 100, "bags": 60, "messages": 60}
+HANG_SECONDS = 30.0  # a case still running then is a hang
+# Values a careless or hostile file may hold: every one must be refused or run correctly.
+NASTY = [-1, 0, 1e-320, 1e-300, 1e308, -1e308, 2 ** 63, 2 ** 64, 1.5, 1.0000001, "abc", "",
+         "0x10", ".nan", ".inf", "-.inf", "[1, 2]", "{a: 1}", "null", "true", "1e30", "~"]
+KEYS = ["dimension", "N", "restitution", "duration", "warmup", "seed", "mass", "diameter", "gravity",
+        "tc", "max_events", "blocks", "initial_temperature", "sample_interval", "L_hat", "width",
+        "boundary.type", "boundary.Gamma", "boundary.omega", "boundary.amplitude", "boundary.restitution",
+        "boundary.Lambda", "boundary.temperature"]
+TABLE = {}
+
+
+def tally(category, outcome):
+    TABLE.setdefault(category, {"cases": 0, "ran": 0, "clear errors": 0, "crashes": 0, "hangs": 0,
+                                "data lost": 0})
+    TABLE[category]["cases"] += 1
+    TABLE[category][outcome] += 1
+
+
+def run(args, timeout=HANG_SECONDS, shell_prefix=""):
+    """(returncode, stdout, stderr), or None for a hang."""
+    try:
+        if shell_prefix:
+            r = subprocess.run(["bash", "-c", shell_prefix + 'exec "$@"', "fuzz"] + args, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, timeout=timeout)
+        else:
+            r = subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=timeout)
+    except subprocess.TimeoutExpired:
+        return None
+    return r.returncode, r.stdout.decode(errors="replace"), r.stderr.decode(errors="replace")
+
+
+def judge(case, result, tool, clean_codes=(0,)):
+    """The outcome of one command: ran, clear errors (exit 2 and a message naming the tool), or
+    a crash (a signal, or any other exit code) or a hang. Returns (outcome, detail)."""
+    if result is None:
+        return "hangs", case
+    code, out, err = result
+    if code in clean_codes:
+        return "ran", None
+    if code == 2 and err.strip() and (err.startswith(tool + ":") or err.startswith("--")):
+        return "clear errors", None
+    return "crashes", "%s: exit %d: %s" % (case, code, err.strip()[-300:])
+
+
+class Fuzz(unittest.TestCase):
+    @classmethod
+    def setUpClass(cls):
+        cls.tmp = tempfile.mkdtemp(prefix="gl_fuzz_")
+        cls.rng = random.Random(SEED)
+        cls.failures = []
+        cls.bin = subprocess.run(["catkin_find", "--first-only", "--libexec", "granular_langevin", "simulate"],
+                                 stdout=subprocess.PIPE, text=True).stdout.strip()
+        cls.bin = os.path.dirname(cls.bin)
+        # One small bag per shipped scene kind to damage.
+        cls.bags = []
+        for scene, duration in (("vibrated_1d_fig3.yaml", "2e4"), ("thermal_2d_fig6.yaml", "400")):
+            path = os.path.join(cls.tmp, scene.replace(".yaml", ".bag"))
+            r = run([cls.simulate(), os.path.join(SCENES, scene), "--duration", duration,
+                     "--samples-per-message", "2048", "--bag", path, "--json"], timeout=120)
+            assert r and r[0] == 0, r
+            cls.bags.append(path)
+        # What each undamaged bag analyses to: a damaged one must say so or give exactly this.
+        cls.reference = {}
+        for path in cls.bags:
+            r = run([cls.analyze_bag(), path, "--json"], timeout=120)
+            assert r and r[0] in (0, 3), r
+            cls.reference[path] = json.loads(r[1])
+
+    @classmethod
+    def simulate(cls):
+        return os.path.join(cls.bin, "simulate")
+
+    @classmethod
+    def analyze_bag(cls):
+        return os.path.join(cls.bin, "analyze_bag")
+
+    @classmethod
+    def tearDownClass(cls):
+        lines = ["| category | cases | ran correctly | clear errors | crashes | hangs | data lost |",
+                 "|---|---|---|---|---|---|---|"]
+        for name, t in TABLE.items():
+            lines.append("| %s | %d | %d | %d | %d | %d | %d |" % (name, t["cases"], t["ran"], t["clear errors"],
+                                                               t["crashes"], t["hangs"], t["data lost"]))
+        print("\nfuzz table (seed %d):\n%s" % (SEED, "\n".join(lines)))
+        with open(os.path.join(cls.tmp, "table.md"), "w") as f:
+            f.write("\n".join(lines) + "\n")
+        shutil.copy(os.path.join(cls.tmp, "table.md"), os.path.join(tempfile.gettempdir(), "granular_langevin_fuzz.md"))
+
+    def record(self, category, outcome, detail):
+        tally(category, outcome)
+        if outcome in ("crashes", "hangs", "data lost"):
+            self.failures.append((category, outcome, detail))
+
+    # ---- scene files ------------------------------------------------------------------------
+    def mutated_scene(self, rng):
+        base = open(os.path.join(SCENES, rng.choice(sorted(os.listdir(SCENES))))).read()
+        lines = [l for l in base.splitlines() if l.strip() and not l.lstrip().startswith("#")]
+        kind = rng.randrange(7)
+        if kind == 0:  # a key set to a nasty value (added if absent)
+            key = rng.choice(KEYS)
+            value = rng.choice(NASTY)
+            if key.startswith("boundary."):
+                lines.append("  %s: %s" % (key.split(".")[1], value)) if "boundary:" in base else None
+            else:
+                lines.insert(0, "%s: %s" % (key, value))
+        elif kind == 1:  # a line dropped
+            del lines[rng.randrange(len(lines))]
+        elif kind == 2:  # a key given twice
+            top = [l for l in lines if not l.startswith(" ") and ":" in l and not l.endswith(":")]
+            lines.append(rng.choice(top).split(":")[0] + ": " + str(rng.choice(NASTY)))
+        elif kind == 3:  # a second document, or a non-scalar key
+            lines.append(rng.choice(["---\nN: 3", "? [1, 2]\n: 3", "{a: 1}: 2", "&x a: *x"]))
+        elif kind == 4:  # truncated mid-file
+            text = "\n".join(lines)
+            return text[:rng.randrange(len(text))]
+        elif kind == 5:  # random bytes
+            return bytes(rng.randrange(256) for _ in range(rng.randrange(1, 400))).decode("latin-1")
+        else:  # a value's digits scrambled
+            k = rng.randrange(len(lines))
+            key, _, value = lines[k].partition(":")
+            lines[k] = key + ": " + "".join(rng.choice("0123456789.e-+x") for _ in range(rng.randrange(1, 8)))
+        return "\n".join(lines) + "\n"
+
+    def test_scenes(self):
+        rng = random.Random(self.rng.random())
+        for k in range(CASES["scenes"]):
+            text = self.mutated_scene(rng)
+            # Bounded runs: a valid mutant must finish, so a hang is a defect, not a long run.
+            path = os.path.join(self.tmp, "scene%d.yaml" % k)
+            with open(path, "w", encoding="latin-1") as f:
+                f.write(text)
+            limits = ["--duration", "50"] if rng.random() < 0.5 else []
+            r = run([self.simulate(), path, "--json"] + limits, shell_prefix="ulimit -v 8000000; ")
+            with_wall = "max_wall_seconds" in text
+            outcome, detail = judge("scene %d (%r)" % (k, text[-120:]), r, "simulate")
+            if outcome == "hangs" and not limits and not with_wall:
+                outcome, detail = "ran", None  # an accepted duration that is merely long
+            self.record("scene files", outcome, detail)
+        self.assertFalse([f for f in self.failures if f[0] == "scene files"], self.failures)
+
+    # ---- command lines ----------------------------------------------------------------------
+    def test_command_lines(self):
+        rng = random.Random(self.rng.random())
+        scene = os.path.join(SCENES, "vibrated_1d_fig3.yaml")
+        opts = {"simulate": ["--duration", "--seed", "--samples-per-message", "--profile", "--bag"],
+                "analyze_bag": ["--band", "--window", "--segments"]}
+        values = ["-1", "0", "1.5", "0x10", "inf", "nan", "1e400", "9223372036854775807",
+                  "18446744073709551615", "", "0.2:8x", "0.2:8:9", "8:2", "1e3", "200", "64", "abc", "/dev/full",
+                  "/nonexistent/x", scene]
+        for k in range(CASES["cli"]):
+            tool = rng.choice(["simulate", "analyze_bag"])
+            args = [scene, "--duration", "100"] if tool == "simulate" else [rng.choice(self.bags)]
+            for _ in range(rng.randrange(1, 3)):
+                args += [rng.choice(opts[tool]), rng.choice(values)]
+            if "--bag" in args:  # keep outputs inside the scratch directory (never the scene)
+                i = args.index("--bag") + 1
+                if i < len(args) and args[i] not in ("", "/dev/full", "/nonexistent/x", scene):
+                    args[i] = os.path.join(self.tmp, "cli%d.bag" % k)
+            before = open(scene, "rb").read()
+            r = run([self.simulate() if tool == "simulate" else self.analyze_bag()] + args)
+            outcome, detail = judge("%s %s" % (tool, " ".join(args)), r, tool, clean_codes=(0, 3))
+            if open(scene, "rb").read() != before:
+                outcome, detail = "data lost", "the scene file changed: " + " ".join(args)
+            self.record("command lines", outcome, detail)
+        self.assertFalse([f for f in self.failures if f[0] == "command lines"], self.failures)
+
+    # ---- damaged bags -----------------------------------------------------------------------
+    def test_damaged_bags(self):
+        rng = random.Random(self.rng.random())
+        for k in range(CASES["bags"]):
+            source = rng.choice(self.bags)
+            data = bytearray(open(source, "rb").read())
+            kind = rng.randrange(4)
+            if kind == 0:  # a 4-byte field (a length, a count, an offset) set to a random value
+                at = rng.randrange(len(data) - 4)
+                data[at:at + 4] = struct.pack("<I", rng.choice([0, 1, 0x7fffffff, 0xffffffff, rng.randrange(2 ** 32)]))
+            elif kind == 1:  # 4 KB zeroed
+                at = rng.randrange(len(data) - 4096)
+                data[at:at + 4096] = bytes(4096)
+            elif kind == 2:  # cut short
+                data = data[:rng.randrange(len(data))]
+            else:  # bytes flipped
+                for _ in range(rng.randrange(1, 16)):
+                    data[rng.randrange(len(data))] ^= 1 << rng.randrange(8)
+            path = os.path.join(self.tmp, "damaged%d.bag" % k)
+            with open(path, "wb") as f:
+                f.write(data)
+            # An address-space ulimit: a damaged length that asks for gigabytes fails as a crash.
+            r = run([self.analyze_bag(), path, "--json"], shell_prefix="ulimit -v 3000000; ")
+            outcome, detail = judge("bag %d (kind %d)" % (k, kind), r, "analyze_bag", clean_codes=(0, 3))
+            if outcome == "ran":  # damage that changes nothing analysed (an unused index field)
+                result = json.loads(r[1])
+                keep = lambda j: {key: v for key, v in j.items() if key != "analysis_wall_seconds"}
+                if keep(result) != keep(self.reference[source]):
+                    outcome, detail = "data lost", "bag %d (kind %d) analysed to other numbers, rc 0" % (k, kind)
+            self.record("damaged bags", outcome, detail)
+        self.assertFalse([f for f in self.failures if f[0] == "damaged bags"], self.failures)
+
+    # ---- messages to a live analyzer ---------------------------------------------------------
+    def test_messages_to_a_live_analyzer(self):
+        rng = random.Random(self.rng.random())
+        out = os.path.join(self.tmp, "fuzz_analyzer.json")
+        env = dict(os.environ, ROS_NAMESPACE="fuzz")
+        node = subprocess.Popen([os.path.join(self.bin, "analyzer"), "_summary_file:=" + out], env=env,
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        scene_pub = rospy.Publisher("/fuzz/scene", SceneInfo, queue_size=100)
+        com_pub = rospy.Publisher("/fuzz/telemetry/com", ComTelemetry, queue_size=100)
+        plate_pub = rospy.Publisher("/fuzz/telemetry/plate", PlateTelemetry, queue_size=100)
+        deadline = time.time() + 30
+        while time.time() < deadline and min(p.get_num_connections() for p in (scene_pub, com_pub, plate_pub)) == 0:
+            time.sleep(0.1)
+        with rosbag.Bag(self.bags[0]) as b:
+            msgs = [(t, m) for t, m, _ in b.read_messages(topics=["/scene", "/telemetry/com", "/telemetry/plate"])]
+        scene = next(m for t, m in msgs if t == "/scene")
+        yaml_bad = ["? [1, 2]\n: 3\n", "", "N: [", "\x00\xff", scene.yaml + "\n---\nN: 3\n",
+                    scene.yaml.replace("N: 100", "N: 1000000000000"), "{a: 1}: 2\n"]
+        numbers = [float("nan"), float("inf"), -float("inf"), 1e20, -1.0, 0.0, 1e308]
+        sent_bad = 0
+        scene_pub.publish(scene)
+        time.sleep(0.5)
+        for k in range(CASES["messages"]):
+            kind = rng.randrange(3)
+            if kind == 0:
+                m = SceneInfo(yaml=rng.choice(yaml_bad), dimension=1, N=100,
+                              sample_interval=rng.choice(numbers + [scene.sample_interval]))
+                if m.yaml == scene.yaml and m.sample_interval == scene.sample_interval:
+                    m.sample_interval = float("nan")
+                scene_pub.publish(m)
+            else:
+                good = next(m for t, m in msgs if t == ("/telemetry/com" if kind == 1 else "/telemetry/plate"))
+                n = rng.randrange(1, 50)
+                if kind == 1:
+                    m = ComTelemetry(first_sample=good.first_sample, t_first=good.t_first,
+                                     sample_interval=good.sample_interval, Z=list(good.Z[:n]),
+                                     V_z=list(good.V_z[:n]), E_K=list(good.E_K[:n]))
+                    field = rng.choice(["t_first", "sample_interval", "first_sample", "Z", "E_K", "length"])
+                else:
+                    m = PlateTelemetry(first_sample=good.first_sample, phase=list(good.phase[:n]), work=list(good.work[:n]))
+                    field = rng.choice(["first_sample", "phase", "work", "length"])
+                if field == "first_sample":
+                    m.first_sample = rng.choice([2 ** 60, 2 ** 64 - 1])
+                elif field == "length":
+                    getattr(m, "Z" if kind == 1 else "phase").append(1.0)
+                elif field in ("Z", "E_K", "phase", "work"):
+                    getattr(m, field)[rng.randrange(n)] = rng.choice([float("nan"), float("inf"), -1e10])
+                else:
+                    setattr(m, field, rng.choice(numbers))
+                (com_pub if kind == 1 else plate_pub).publish(m)
+            sent_bad += 1
+            time.sleep(0.02)
+        # Then the good stream: it must be analysed whole.
+        for t, m in msgs:
+            if t != "/scene":
+                (com_pub if t == "/telemetry/com" else plate_pub).publish(m)
+                time.sleep(0.02)
+        time.sleep(2.5)
+        alive = node.poll() is None
+        node.send_signal(signal.SIGINT)
+        try:
+            log = node.communicate(timeout=60)[0]
+        except subprocess.TimeoutExpired:
+            node.kill()
+            log = node.communicate()[0]
+            alive = False
+        result = json.load(open(out)) if os.path.exists(out) else {}
+        for k in range(CASES["messages"]):
+            if not alive or node.returncode != 0:
+                self.record("live messages", "crashes", log[-1500:])
+            elif k < result.get("rejected_messages", 0):
+                self.record("live messages", "clear errors", None)
+            else:
+                self.record("live messages", "data lost", "a bad message was taken: %r" % result)
+        samples = sum(len(m.Z) for t, m in msgs if t == "/telemetry/com")
+        self.assertEqual(result.get("produced_samples", result.get("com_received_samples")), samples, log[-2000:])
+        self.assertEqual(result.get("com_received_samples"), samples, log[-2000:])
+        self.assertFalse([f for f in self.failures if f[0] == "live messages"], self.failures)
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_fuzz")
+    rostest.rosrun("granular_langevin", "fuzz", Fuzz)

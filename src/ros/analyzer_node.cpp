@@ -37,7 +37,8 @@ constexpr double kWaitSeconds = 0.02;
 constexpr double kDrainSeconds = 2.0;
 }
 
-AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_(nh), pnh_(private_nh) {
+AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
+    : nh_(nh), pnh_(private_nh), updater_(nh, private_nh) {
   // A stop request: drain the queue, analyse once more, then shut down (run()). First, before
   // any topic has a connection.
   stop_gracefully();
@@ -71,7 +72,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   options_.hann = bool_param(pnh_, "hann", false);  // Hann taper before the periodogram
   options_.segments = static_cast<int>(integer_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
 
-  scene_sub_ = nh_.subscribe(kSceneTopic, 1, &AnalyzerNode::on_scene, this);
+  // Deeper than the one latched message: every scene message that comes is judged and counted.
+  scene_sub_ = nh_.subscribe(kSceneTopic, 16, &AnalyzerNode::on_scene, this);
   com_sub_ = nh_.subscribe(kComTopic, kTelemetryQueue, &AnalyzerNode::on_com, this);
   plate_sub_ = nh_.subscribe(kPlateTopic, kTelemetryQueue, &AnalyzerNode::on_plate, this);
   horizontal_sub_ = nh_.subscribe(kHorizontalTopic, kTelemetryQueue, &AnalyzerNode::on_horizontal, this);
@@ -81,6 +83,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh) : nh_
   window_fit_pub_ = pnh_.advertise<LangevinFit>("fit/window", 10);
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum/window", 2);
+  updater_.setHardwareID("granular_langevin analyzer");
+  updater_.add("analyzer", this, &AnalyzerNode::diagnose);
   last_data_ = std::chrono::steady_clock::now();
   process_start_ = core::process_usage();
   main_start_ = core::this_thread_usage();
@@ -141,6 +145,19 @@ void AnalyzerNode::on_scene(const SceneInfo& msg) {
     ++bad_messages_;
     ROS_ERROR("analyzer: the scene message does not validate: %s", e.what());
   }
+}
+
+void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  if (failed_analyses_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
+  else if (bad_messages_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "bad messages rejected");
+  else if (record_.gaps() > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "samples lost in gaps");
+  else status.summary(diagnostic_msgs::DiagnosticStatus::OK, have_scene_ ? "analysing" : "waiting for /scene");
+  status.add("rejected_messages", bad_messages_);
+  status.add("failed_analyses", failed_analyses_);
+  status.add("gaps", record_.gaps());
+  status.add("lost_samples", record_.lost_samples());
+  status.add("record_samples", record_.size());
+  status.add("analyses", analyses_);
 }
 
 nlohmann::json AnalyzerNode::usage() const {
@@ -220,12 +237,14 @@ void AnalyzerNode::analyze() {
 void AnalyzerNode::analyze_guarded() {
   try {
     analyze();
+    updater_.force_update();
   } catch (const std::exception& e) {
     // The record is the data, not this analysis: the node goes on and analyses again later.
     analysed_ = record_.size();
     analysed_end_ = record_end();
     ++failed_analyses_;
     ROS_ERROR_THROTTLE(10.0, "analyzer: an analysis failed and was skipped: %s", e.what());
+    updater_.force_update();
   }
 }
 

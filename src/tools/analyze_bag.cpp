@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   app.add_flag("--hann", hann, "Hann taper before the periodogram (less leakage at high frequency)");
   app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
   if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
+  granular_langevin::tools::quiet_rosbag();
   try {
     an::AnalysisOptions options;
     if (!bands.empty()) options.bands.clear();

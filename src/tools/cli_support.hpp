@@ -3,6 +3,7 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <console_bridge/console.h>
 
 #include <cmath>
 #include <iostream>
@@ -67,6 +68,10 @@ inline CLI::Validator output_path() {
       [](std::string& text) -> std::string { return text.empty() ? "needs a file path, got ''" : std::string(); },
       "PATH");
 }
+
+// rosbag reports a damaged or unwritable file on stderr through console_bridge before it throws;
+// the tools say it in their own one line instead.
+inline void quiet_rosbag() { console_bridge::setLogLevel(console_bridge::CONSOLE_BRIDGE_LOG_NONE); }
 
 // Parses the arguments: -1 to go on, else the exit status (0 after --help, 2 for a bad one).
 inline int parse_arguments(CLI::App& app, int argc, char** argv) {

@@ -42,6 +42,7 @@ int main(int argc, char** argv) {
       ->check(granular_langevin::tools::number_above(0.0))
       ->excludes("--bag");
   if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
+  granular_langevin::tools::quiet_rosbag();
 
   if (!bag.empty() && granular_langevin::core::same_file_path(bag, scene_path)) {
     std::cerr << "simulate: --bag " << bag << ": is the scene file itself; name another file\n";

@@ -108,7 +108,7 @@ TEST(Scene, AnNTooLargeForTheMemoryIsRefusedBeforeTheEngineAllocates) {
     EXPECT_NE(std::string(e.what()).find("allowed range here [1, 10000]"), std::string::npos) << e.what();
   }
   // And an engine under an address-space ulimit a little above what the process holds now:
-  // N = 1e7 disks (~1.8 GB) is refused with a SceneError, not a bad_alloc part-way through.
+  // N = 1e7 disks (~3.4 GB) is refused with a SceneError, not a bad_alloc part-way through.
   rlimit saved{};
   ASSERT_EQ(getrlimit(RLIMIT_AS, &saved), 0);
   std::ifstream status("/proc/self/status");

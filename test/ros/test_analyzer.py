@@ -15,6 +15,7 @@ import unittest
 import rosbag
 import rospy
 import rostest
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_msgs.msg import String
 
 from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo, SimStatus
@@ -167,6 +168,13 @@ class Analyzer(unittest.TestCase):
         # (ROS time out of range). Each is now rejected and counted, and the good stream that
         # follows is analysed exactly as analyze_bag analyses it.
         out = os.path.join(self.tmp, "robust.json")
+        rejected = []  # what its /diagnostics said
+        def on_diagnostics(msg):
+            for st in msg.status:
+                values = {kv.key: kv.value for kv in st.values}
+                if "rejected_messages" in values and "robust" in st.name:
+                    rejected.append((st.level, int(values["rejected_messages"])))
+        diagnostics = rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics)
         env = dict(os.environ, ROS_NAMESPACE="robust")
         node = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "_summary_file:=" + out],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -209,9 +217,11 @@ class Analyzer(unittest.TestCase):
             log = node.communicate(timeout=60)[0]
         self.assertTrue(alive, "the analyzer died: " + log[-2000:])
         self.assertEqual(node.returncode, 0, log[-2000:])
+        diagnostics.unregister()
         result = json.load(open(out))
         self.assertEqual(result["rejected_messages"], len(bad), log[-3000:])
         self.assert_same(result)
+        self.assertIn((DiagnosticStatus.WARN, len(bad)), rejected)
 
     def test_a_stalled_analyzer_counts_every_sample_once(self):
         # SIGSTOP for 8 s mid-stream: the publisher's queues overflow and drop batches, and the

@@ -24,7 +24,7 @@ from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 SEED = int(os.environ.get("FUZZ_SEED", "20261223"))
-CASES = {"scenes": 160, "cli": 100, "bags": 60, "messages": 60}
+CASES = {"scenes": 240, "cli": 120, "bags": 90, "messages": 80}
 HANG_SECONDS = 30.0  # a case still running then is a hang
 # Values a careless or hostile file may hold: every one must be refused or run correctly.
 NASTY = [-1, 0, 1e-320, 1e-300, 1e308, -1e308, 2 ** 63, 2 ** 64, 1.5, 1.0000001, "abc", "",
@@ -156,12 +156,13 @@ class Fuzz(unittest.TestCase):
             path = os.path.join(self.tmp, "scene%d.yaml" % k)
             with open(path, "w", encoding="latin-1") as f:
                 f.write(text)
+            if "max_wall_seconds" not in text:
+                text += "\nmax_wall_seconds: 5\n"  # a valid mutant (warmup: 9e99) then still ends
+            with open(path, "w", encoding="latin-1") as f:
+                f.write(text)
             limits = ["--duration", "50"] if rng.random() < 0.5 else []
             r = run([self.simulate(), path, "--json"] + limits, shell_prefix="ulimit -v 8000000; ")
-            with_wall = "max_wall_seconds" in text
-            outcome, detail = judge("scene %d (%r)" % (k, text[-120:]), r, "simulate")
-            if outcome == "hangs" and not limits and not with_wall:
-                outcome, detail = "ran", None  # an accepted duration that is merely long
+            outcome, detail = judge("scene %d (%r)" % (k, text[-160:]), r, "simulate")
             self.record("scene files", outcome, detail)
         self.assertFalse([f for f in self.failures if f[0] == "scene files"], self.failures)
 
@@ -268,8 +269,10 @@ class Fuzz(unittest.TestCase):
                     m.first_sample = rng.choice([2 ** 60, 2 ** 64 - 1])
                 elif field == "length":
                     getattr(m, "Z" if kind == 1 else "phase").append(1.0)
-                elif field in ("Z", "E_K", "phase", "work"):
+                elif field in ("Z", "E_K", "phase"):
                     getattr(m, field)[rng.randrange(n)] = rng.choice([float("nan"), float("inf"), -1e10])
+                elif field == "work":  # any finite work is possible: only a non-number is bad
+                    m.work[rng.randrange(n)] = rng.choice([float("nan"), float("inf"), -float("inf")])
                 else:
                     setattr(m, field, rng.choice(numbers))
                 (com_pub if kind == 1 else plate_pub).publish(m)

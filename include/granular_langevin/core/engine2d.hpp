@@ -41,9 +41,9 @@ namespace granular_langevin::core {
 
 class Engine2D : public EventLoop<Engine2D> {
  public:
-  // Memory held per particle [bytes]: the slope of `simulate`'s peak RSS from N = 1e5 to 1e6
-  // (thermal wall, 2026-12-17). A larger N than fits is refused (memory_limit.hpp).
-  static constexpr double kBytesPerParticle = 183.0;
+  // Memory held per particle at its peak, the event tree and cells included [bytes] (measured
+  // in docs/reliability.md). A larger N than fits is refused (memory_limit.hpp).
+  static constexpr double kBytesPerParticle = 340.0;
   static constexpr const char* kParticles = "2D disks";
   explicit Engine2D(const Scene& scene);
 

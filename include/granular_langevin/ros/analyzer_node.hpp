@@ -4,6 +4,7 @@
 // The estimators are the analysis library's: analyze_bag gives the same numbers offline.
 #pragma once
 
+#include <diagnostic_updater/diagnostic_updater.h>
 #include <ros/ros.h>
 
 #include <chrono>
@@ -36,8 +37,10 @@ class AnalyzerNode {
   void analyze();
   void analyze_guarded();  // analyze(), an exception logged and counted
   nlohmann::json usage() const;  // the node's CPU so far, split by what it did
+  void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
+  diagnostic_updater::Updater updater_;  // rejected messages, gaps, failed analyses
   analysis::AnalysisOptions options_;
   std::size_t update_every_;      // samples between analyses (grows to a quarter of the record)
   std::size_t window_;            // sliding-window length [samples]

@@ -119,7 +119,8 @@ std::string damaged(const std::string& path, const rosbag::MessageInstance& m, c
 // `crc`, if given, gets the CRC-32 of those bytes.
 template <class Msg>
 Msg checked_message(const rosbag::MessageInstance& m, const std::string& path, std::uint32_t* crc = nullptr) {
-  std::vector<std::uint8_t> raw(m.size());
+  thread_local std::vector<std::uint8_t> raw;  // reused: a batch is a megabyte or more
+  raw.resize(m.size());
   ros::serialization::OStream out(raw.data(), static_cast<std::uint32_t>(raw.size()));
   m.write(out);
   if (!laid_out(m.getDataType(), raw))
@@ -290,6 +291,10 @@ TelemetryBag::~TelemetryBag() {
   }
 }
 
+namespace {
+constexpr double kBatchSeconds = 1.0;  // the oldest a batch of simulate --bag gets [wall s]
+}  // namespace
+
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
                          std::size_t samples_per_message, const std::atomic<bool>& stop,
                          std::string* early_stop, std::string* jammed, bool overwrite) {
@@ -319,12 +324,27 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
         failed = true;
       }
     });
+    // A batch goes to the bag when full or kBatchSeconds old, so that a kill or a full disk
+    // loses at most that much of a slow scene (thermal_2d_fig7 makes ~170 samples a wall second:
+    // a full batch of 65536 took minutes). The samples are the same whatever the batches.
     std::vector<core::Sample> batch;
+    std::uint64_t first = stream.next_index();
+    auto started = std::chrono::steady_clock::now();
+    std::size_t slice = 1;  // samples per produce call, grown to ~0.1 wall s of them
     while (!stream.done() && !stop.load() && !failed.load()) {
-      const std::uint64_t first = stream.next_index();
-      if (stream.produce(samples_per_message, batch) == 0) break;
-      pipe.push(batch, first);
+      const auto t0 = std::chrono::steady_clock::now();
+      const std::size_t made = stream.produce(std::min(slice, samples_per_message - batch.size()), batch);
+      const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      slice = took < 0.05 ? std::min(slice * 2, samples_per_message) : std::max<std::size_t>(1, slice / 2);
+      const double age = std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count();
+      if (!batch.empty() && (batch.size() >= samples_per_message || age > kBatchSeconds || made == 0)) {
+        pipe.push(batch, first);
+        first = stream.next_index();
+        started = std::chrono::steady_clock::now();
+      }
+      if (made == 0) break;
     }
+    if (!batch.empty()) pipe.push(batch, first);
     pipe.finish();
   }
   try {

@@ -127,10 +127,12 @@ void feed(analysis::SampleRecord& record, const ComTelemetry& m) {
     const double tolerance = 1e-6 * (s.diameter + s.boundary.amplitude);  // round-off of heights
     for (std::size_t k = 0; k < n; ++k) {
       // Every particle centre is d/2 above the bottom (the plate's z0(t) = A0 sin(omega t)).
-      const double t = m.t_first + double(k) * m.sample_interval;
-      const double bottom = plate ? s.boundary.amplitude * std::sin(s.boundary.omega * t) : 0.0;
-      if (m.Z[k] < bottom + 0.5 * s.diameter - tolerance)
-        reject("telemetry/com.Z", k, "lies below the bottom + d/2", m.Z[k]);
+      if (m.Z[k] < s.boundary.amplitude + 0.5 * s.diameter) {  // else above the plate's top
+        const double t = m.t_first + double(k) * m.sample_interval;
+        const double bottom = plate ? s.boundary.amplitude * std::sin(s.boundary.omega * t) : 0.0;
+        if (m.Z[k] < bottom + 0.5 * s.diameter - tolerance)
+          reject("telemetry/com.Z", k, "lies below the bottom + d/2", m.Z[k]);
+      }
       // The COM's kinetic energy, m V_z^2 / 2 per particle, is part of E_K.
       if (m.E_K[k] < 0.5 * s.mass * m.V_z[k] * m.V_z[k] * (1.0 - 1e-9))
         reject("telemetry/com.E_K", k, "is below m V_z^2 / 2 (the COM's own share)", m.E_K[k]);

@@ -14,8 +14,17 @@
   <arg name="analyzer" default="true"/>
   <arg name="analysis_file" default=""/>     <!-- the analyzer's latest result as JSON -->
   <arg name="linger" default="2.0"/>          <!-- wall s the simulator stays after its last sample -->
-  <arg name="max_duty" default=""/>           <!-- analyzer's CPU share for rolling analyses; "" = its default -->
   <arg name="max_samples" default="0"/>       <!-- analyzer's record cap [samples]; 0 = a quarter of the memory -->
+  <!-- The analyzer's parameters (analyzer.launch says what each is; "" = its default). -->
+  <arg name="bands" default=""/>
+  <arg name="update_every" default=""/>
+  <arg name="update_seconds" default=""/>
+  <arg name="window" default=""/>
+  <arg name="idle_seconds" default=""/>
+  <arg name="max_duty" default=""/>
+  <arg name="max_ordinates" default=""/>
+  <arg name="hann" default=""/>
+  <arg name="segments" default=""/>
 
   <!-- Simulated time everywhere, set before any node starts; the simulator publishes /clock. -->
   <param name="/use_sim_time" value="true"/>
@@ -44,8 +53,16 @@
 
   <include if="$(arg analyzer)" file="$(find granular_langevin)/launch/analyzer.launch">
     <arg name="analysis_file" value="$(arg analysis_file)"/>
-    <arg name="max_duty" value="$(arg max_duty)"/>
     <arg name="max_samples" value="$(arg max_samples)"/>
+    <arg name="bands" value="$(arg bands)"/>
+    <arg name="update_every" value="$(arg update_every)"/>
+    <arg name="update_seconds" value="$(arg update_seconds)"/>
+    <arg name="window" value="$(arg window)"/>
+    <arg name="idle_seconds" value="$(arg idle_seconds)"/>
+    <arg name="max_duty" value="$(arg max_duty)"/>
+    <arg name="max_ordinates" value="$(arg max_ordinates)"/>
+    <arg name="hann" value="$(arg hann)"/>
+    <arg name="segments" value="$(arg segments)"/>
   </include>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"

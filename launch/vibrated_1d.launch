@@ -13,5 +13,17 @@
   <arg name="analyzer" default="true"/>
   <arg name="analysis_file" default=""/>
   <arg name="linger" default="2.0"/>          <!-- wall s the simulator stays after its last sample -->
+  <arg name="samples_per_message" default=""/>
+  <arg name="max_samples" default="0"/>
+  <!-- The analyzer's parameters (analyzer.launch says what each is; "" = its default). -->
+  <arg name="bands" default=""/>
+  <arg name="update_every" default=""/>
+  <arg name="update_seconds" default=""/>
+  <arg name="window" default=""/>
+  <arg name="idle_seconds" default=""/>
+  <arg name="max_duty" default=""/>
+  <arg name="max_ordinates" default=""/>
+  <arg name="hann" default=""/>
+  <arg name="segments" default=""/>
   <include file="$(find granular_langevin)/launch/simulation.launch" pass_all_args="true"/>
 </launch>

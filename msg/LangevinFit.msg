@@ -1,8 +1,11 @@
 # Langevin fit of the COM and the moments it rests on: every field a scalar for rqt_plot
 # (e.g. /analyzer/fit/mu_hat). Hatted values are in units of c/g; errors are standard errors
 # (batch means, or the inverse Hessian of -ln L of the Whittle fit). Two bands are reported.
+# A value that could not be measured (a failed fit, a record too short) is NaN, never a number
+# made up: rqt_plot and matplotlib leave a gap there.
 Header header
 bool ok
+string reason             # why not ok ("" when ok): the analysis's or the first band's message
 uint64 samples
 float64 sim_time_c_over_g
 uint64 gaps               # sequence gaps seen in the telemetry (each restarts the record)

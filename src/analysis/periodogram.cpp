@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <complex>
 #include <memory>
 #include <mutex>
@@ -124,6 +125,28 @@ BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded, 
     ++count;
   }
   flush();
+  return b;
+}
+
+BinnedSpectrum grid_bin(const Periodogram& p, const std::vector<bool>& excluded, double w_scale,
+                        double P_scale, int lo_decade, int hi_decade, int bins_per_decade) {
+  const int bins = (hi_decade - lo_decade) * bins_per_decade;
+  BinnedSpectrum b;
+  b.w.resize(bins), b.P.assign(bins, 0.0), b.P_err.resize(bins), b.count.assign(bins, 0);
+  for (std::size_t k = 1; k < p.w.size(); ++k) {
+    if (k < excluded.size() && excluded[k]) continue;
+    const double bin = std::floor(bins_per_decade * (std::log10(p.w[k] * w_scale) - lo_decade));
+    if (!(bin >= 0.0 && bin < double(bins))) continue;
+    const auto i = static_cast<std::size_t>(bin);
+    b.P[i] += p.P[k] / P_scale;
+    ++b.count[i];
+  }
+  for (int i = 0; i < bins; ++i) {
+    b.w[i] = std::pow(10.0, lo_decade + (i + 0.5) / bins_per_decade);
+    const int n = b.count[i];
+    b.P[i] = n > 0 ? b.P[i] / n : std::numeric_limits<double>::quiet_NaN();
+    b.P_err[i] = n > 0 ? b.P[i] / std::sqrt(double(n)) : std::numeric_limits<double>::quiet_NaN();
+  }
   return b;
 }
 

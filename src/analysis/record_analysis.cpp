@@ -103,6 +103,17 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
                     b.fdr_ratio);
       for (WhittleFit* f : {&b.free, &b.fdt}) f->ok = false, f->message = what;
     }
+    // A fit that failed reports no numbers (NaN here, null in JSON): a plot leaves a gap where
+    // the starting point or a runaway's last step would stretch its axis.
+    constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
+    if (!b.free.ok) {
+      for (double* x : {&b.mu_hat, &b.mu_hat_err, &b.omega_hat, &b.omega_hat_err, &b.amplitude,
+                        &b.amplitude_err, &b.fdr_ratio, &b.fdr_ratio_err})
+        *x = kNone;
+      b.free.gof_chi2_per_dof = kNone;
+    }
+    if (!b.fdt.ok)
+      for (double* x : {&b.mu_hat_fdt, &b.mu_hat_fdt_err, &b.omega_hat_fdt, &b.omega_hat_fdt_err}) *x = kNone;
     a.fits.push_back(b);
   }
 }

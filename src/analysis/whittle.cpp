@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <vector>
 
@@ -187,9 +188,10 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   for (int a = 0; a < m; ++a) identifiable &= fit.cov_log(a, a) > 0.0;
   if (!identifiable) {
     fit.ok = false;
-    fit.message = "parameters not separately identifiable in this band (Hessian condition " +
-                  std::to_string(hi / std::max(lo, 1e-300)) +
-                  "): a strongly overdamped spectrum shows only its corner Omega^2/mu; widen the band past mu";
+    char condition[32];  // std::to_string printed a 1e300 as its 300 digits
+    std::snprintf(condition, sizeof condition, "%.3g", hi / std::max(lo, 1e-300));
+    fit.message = std::string("parameters not separately identifiable in this band (Hessian condition ") +
+                  condition + "): a strongly overdamped spectrum shows only its corner Omega^2/mu; widen the band past mu";
   }
   fit.params = f.params(th);
   fit.neg_log_likelihood = value;

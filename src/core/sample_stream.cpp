@@ -23,6 +23,7 @@ class SampleStream::Engine {
   // virtual call per batch, so the per-sample work inlines into the engine's own loop.
   virtual std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count,
                               std::vector<Sample>& out) = 0;
+  virtual Sample current() = 0;  // the state at the engine's time (sample() between samples)
   virtual double time() const = 0;
   virtual long long events() const = 0;
   virtual long long collisions() const = 0;
@@ -54,6 +55,7 @@ class EngineOf final : public SampleStream::Engine {
     }
     return n;
   }
+  Sample current() override { return sample(); }
   Sample sample() {
     Sample s;
     s.t = e_.time();
@@ -172,6 +174,22 @@ std::size_t SampleStream::produce(std::size_t max_samples, std::vector<Sample>& 
   const std::size_t n = engine_->produce(scene_.warmup, interval_, next_, count, out);
   next_ += n;
   return n;
+}
+
+bool SampleStream::advance_to(double t) {
+  if (done()) return false;
+  // Never past the next sample's time: the engine's clock does not go back for it.
+  const double next = scene_.warmup + double(next_) * interval_;
+  return engine_->advance_to(std::min(t, next));
+}
+
+Sample SampleStream::current() const { return engine_->current(); }
+
+std::uint64_t SampleStream::samples_due_by(double t) const {
+  if (!(t >= scene_.warmup)) return 0;
+  const double k = std::floor((t - scene_.warmup) / interval_) + 1.0;  // samples with t_k <= t
+  const double due = std::min(k, double(last_) + 1.0) - double(next_);
+  return due > 0.0 ? static_cast<std::uint64_t>(due) : 0;
 }
 
 double SampleStream::time() const { return engine_->time(); }

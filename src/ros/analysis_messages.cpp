@@ -1,12 +1,28 @@
 #include "granular_langevin/ros/analysis_messages.hpp"
 
 #include <cmath>
+#include <limits>
 
 namespace granular_langevin::ros_wrappers {
 
 LangevinFit fit_message(const analysis::RecordAnalysis& a) {
   LangevinFit m;
+  // Nothing measured is reported as a number: every value starts as NaN.
+  for (double* x : {&m.sim_time_c_over_g, &m.c, &m.E_K, &m.E_K_err, &m.K_CM, &m.K_CM_err, &m.Z_mean,
+                    &m.Z_mean_err, &m.Z_var, &m.Z_var_err, &m.band_lo, &m.band_hi, &m.mu_hat, &m.mu_hat_err,
+                    &m.omega_hat, &m.omega_hat_err, &m.amplitude, &m.amplitude_err, &m.fdr_ratio,
+                    &m.fdr_ratio_err, &m.gof_chi2_per_dof, &m.mu_hat_fdt, &m.mu_hat_fdt_err, &m.omega_hat_fdt,
+                    &m.omega_hat_fdt_err, &m.band2_lo, &m.band2_hi, &m.band2_mu_hat, &m.band2_mu_hat_err,
+                    &m.band2_omega_hat, &m.band2_omega_hat_err, &m.band2_amplitude, &m.band2_amplitude_err,
+                    &m.band2_gof_chi2_per_dof})
+    *x = std::numeric_limits<double>::quiet_NaN();
   m.ok = a.ok;
+  if (!a.ok) m.reason = a.message;
+  else if (!a.fits.empty() && !a.fits[0].free.ok) m.reason = a.fits[0].free.message;
+  if (a.samples == 0) {  // too short to analyse (reason says how short): no moment either
+    m.gaps = a.gaps, m.lost_samples = a.lost_samples;
+    return m;
+  }
   m.samples = a.samples;
   m.sim_time_c_over_g = a.sim_time_c_over_g;
   m.gaps = a.gaps;
@@ -80,6 +96,13 @@ Spectrum spectrum_message(const analysis::RecordAnalysis& a, std::size_t max_ord
     m.power.push_back(P);
     m.omega_hat.push_back(w * c_over_g);
     m.power_scaled.push_back(P / a.psd_scale);
+  }
+  if (a.samples > 0) {
+    const analysis::BinnedSpectrum grid = analysis::grid_bin(a.spectrum, a.excluded, c_over_g, a.psd_scale,
+                                                             kGridLowDecade, kGridHighDecade);
+    m.grid_omega_hat = grid.w;
+    m.grid_power = grid.P;
+    m.grid_count.assign(grid.count.begin(), grid.count.end());
   }
   m.display_omega_hat = a.display.w;
   m.display_power = a.display.P;

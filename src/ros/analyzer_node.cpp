@@ -57,6 +57,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     if (options_.bands.empty()) throw core::SceneError(pnh_.getNamespace() + "/bands: at least one LO:HI");
   }
   update_every_ = static_cast<std::size_t>(integer_param(pnh_, "update_every", 65536, 64, 1000000000));
+  // Also on a wall-clock cadence: at real_time_factor 1 the Fig. 3 scene makes 65536 samples in 14 h.
+  update_seconds_ = number_param(pnh_, "update_seconds", 2.0, 0.1, 3600.0);
   window_ = static_cast<std::size_t>(integer_param(pnh_, "window", 262144, 64, 1000000000));
   idle_seconds_ = number_param(pnh_, "idle_seconds", 1.0, 0.01, 3600.0);
   // On two cores the analyzer took 83-100 % of one core while the Fig. 3 scene streamed 1.4 M
@@ -75,14 +77,16 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   // Deeper than the one latched message: every scene message that comes is judged and counted.
   scene_sub_ = nh_.subscribe(kSceneTopic, 16, &AnalyzerNode::on_scene, this);
   com_sub_ = nh_.subscribe(kComTopic, kTelemetryQueue, &AnalyzerNode::on_com, this);
+  // Both side channels until the scene says which it has (a replay sends its first batches
+  // right after the scene); on_scene lets go of the other.
   plate_sub_ = nh_.subscribe(kPlateTopic, kTelemetryQueue, &AnalyzerNode::on_plate, this);
   horizontal_sub_ = nh_.subscribe(kHorizontalTopic, kTelemetryQueue, &AnalyzerNode::on_horizontal, this);
   // The simulator's count of the samples it made: what never arrived at the end is counted too.
   status_sub_ = nh_.subscribe(kStatusTopic, 10, &AnalyzerNode::on_status, this);
   fit_pub_ = pnh_.advertise<LangevinFit>("fit", 10);
-  window_fit_pub_ = pnh_.advertise<LangevinFit>("fit/window", 10);
+  window_fit_pub_ = pnh_.advertise<LangevinFit>("window_fit", 10);
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
-  window_spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum/window", 2);
+  window_spectrum_pub_ = pnh_.advertise<Spectrum>("window_spectrum", 2);
   updater_.setHardwareID("granular_langevin analyzer");
   updater_.add("analyzer", this, &AnalyzerNode::diagnose);
   last_data_ = std::chrono::steady_clock::now();
@@ -134,17 +138,39 @@ void AnalyzerNode::on_scene(const SceneInfo& msg) {
       const double expected = double(core::SampleStream::samples_of(scene));
       record_.reserve(static_cast<std::size_t>(
           std::clamp(expected, 0.0, std::min(kMaxReservedSamples, double(max_samples_)))));
-      // Only the channels the scene has: no plate fit in a thermal-wall scene.
-      if (scene.boundary.type == core::BoundaryType::VibratingPlate)
-        plate_fit_pub_ = pnh_.advertise<PlateFit>("fit/plate", 10);
-      else if (scene.boundary.type == core::BoundaryType::ThermalWall)
-        thermal_fit_pub_ = pnh_.advertise<ThermalFit>("fit/thermal", 10);
+      // Only the channels the scene has: no plate fit in a thermal-wall scene, no x in 1D.
+      if (scene.boundary.type == core::BoundaryType::VibratingPlate) {
+        plate_fit_pub_ = pnh_.advertise<PlateFit>("plate_fit", 10);
+      } else {
+        plate_sub_.shutdown();
+        if (scene.boundary.type == core::BoundaryType::ThermalWall)
+          thermal_fit_pub_ = pnh_.advertise<ThermalFit>("thermal_fit", 10);
+      }
+      if (scene.dimension != 2) horizontal_sub_.shutdown();
     }
     have_scene_ = true;
   } catch (const std::exception& e) {  // SceneError, or whatever a malformed message raises
     ++bad_messages_;
     ROS_ERROR("analyzer: the scene message does not validate: %s", e.what());
   }
+}
+
+std::string console_line(const analysis::RecordAnalysis& a, std::size_t record_samples) {
+  char line[512];
+  if (a.samples == 0) {
+    std::snprintf(line, sizeof line, "%zu samples: no fit yet (%s)", record_samples, a.message.c_str());
+    return line;
+  }
+  const int n = std::snprintf(line, sizeof line, "%zu samples, T = %.4g c/g: ", a.samples, a.sim_time_c_over_g);
+  if (a.fits.empty() || !a.fits[0].free.ok) {
+    std::snprintf(line + n, sizeof line - n, "no fit (%s)",
+                  a.fits.empty() ? a.message.c_str() : a.fits[0].free.message.c_str());
+  } else {
+    const analysis::BandFit& b = a.fits[0];
+    std::snprintf(line + n, sizeof line - n, "mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)", b.mu_hat,
+                  b.mu_hat_err, b.omega_hat, b.omega_hat_err, b.lo, b.hi);
+  }
+  return line;
 }
 
 void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
@@ -180,7 +206,8 @@ void AnalyzerNode::analyze() {
   analysed_end_ = record_end();
   const ros::Time stamp(record_.t_first() + double(std::max<std::size_t>(analysed_, 1) - 1) * record_.dt());
   const analysis::RecordAnalysis whole = analysis::analyze_record(record_, options_);
-  if (!whole.ok) ROS_WARN_THROTTLE(10.0, "analyzer: %s", whole.message.c_str());
+  last_line_ = console_line(whole, record_.size());
+  ROS_INFO("analyzer: %s", last_line_.c_str());
   LangevinFit fit = fit_message(whole);
   fit.header.stamp = stamp;
   fit_pub_.publish(fit);
@@ -266,8 +293,11 @@ int AnalyzerNode::run() {
     // data stop.
     const std::size_t step = std::max(update_every_, analysed_ / 4);
     const auto now = std::chrono::steady_clock::now();
-    const bool due = (end >= analysed_end_ + step && now >= next_analysis_) || restarted || idle > idle_seconds_;
-    if (have_scene_ && fresh && n >= 64 && due) {
+    const bool cadence = std::chrono::duration<double>(now - last_analysis_).count() >= update_seconds_;
+    const bool due = ((end >= analysed_end_ + step || cadence) && now >= next_analysis_) || restarted ||
+                     idle > idle_seconds_;
+    if (have_scene_ && fresh && due && (n >= 64 || cadence)) {
+      last_analysis_ = now;
       analyze_guarded();
       // An analysis that took D wall seconds is followed by D (1 / max_duty - 1) without one.
       const auto took = std::chrono::steady_clock::now() - now;
@@ -285,6 +315,7 @@ int AnalyzerNode::run() {
   // Also when a stream ended too short to analyse (a run stopped before its first samples):
   // the summary file then says why ("fewer than 64 samples") instead of not being there.
   if (have_scene_ && (record_end() != analysed_end_ || analyses_ == 0)) analyze_guarded();
+  if (have_scene_) ROS_INFO("analyzer: final: %s", last_line_.c_str());
   ros::shutdown();
   return 0;
 }

@@ -37,7 +37,8 @@ constexpr std::size_t kSamplesInFlight = 4000000;  // publisher queue depth in s
 // short however large the batches and however slow the scene (thermal_2d_fig7 streams ~170
 // samples a wall second: 4096 took 24 s, with no service, /clock or status in between).
 constexpr std::size_t kProduceChunk = 4096;
-constexpr double kLoopSlice = 0.01;        // [wall s]; paced runs simulate rtf x this per loop
+constexpr double kLoopSlice = 0.01;        // [wall s]; samples produced per loop at most
+constexpr double kConsoleSeconds = 5.0;    // between the simulator's progress lines [wall s]
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
                                          "summary_file", "diagnostic_period", "linger", "bag",
@@ -211,6 +212,7 @@ int SimulatorNode::run() {
   wait_for_subscribers();
   wall_start_ = last_telemetry_ = Clock::now();
   last_clock_ = last_status_ = last_states_ = wall_start_ - std::chrono::hours(1);
+  last_console_ = wall_start_;
   sim_start_ = stream_->time();
   events_start_ = stream_->events();
   usage_start_ = core::this_thread_usage();
@@ -227,26 +229,36 @@ int SimulatorNode::run() {
       continue;
     }
     std::size_t chunk = std::min(samples_per_message_ - batch_.size(), loop_chunk_);
+    // Paced: the simulated time due now; the samples due by then, and the engine's clock
+    // moved on to it between them, so that /clock, the status and the particles move at their
+    // wall rates however far apart the samples are (at rtf 1 the Fig. 3 scene samples every
+    // 0.785 wall s).
+    const double due = real_time_factor_ > 0.0
+                           ? sim_start_ + real_time_factor_ * (wall_since(wall_start_) - paused_wall_)
+                           : 0.0;
     if (real_time_factor_ > 0.0)
-      chunk = std::min<std::size_t>(chunk, std::max(1.0, real_time_factor_ * kLoopSlice / stream_->interval()));
+      chunk = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, stream_->samples_due_by(due)));
     if (batch_.empty()) batch_first_ = stream_->next_index();
     const auto t0 = Clock::now();
-    const std::size_t made = stream_->produce(chunk, batch_);
+    const std::size_t made = chunk > 0 ? stream_->produce(chunk, batch_) : 0;
     const double took = wall_since(t0);
     if (made > 0 && took > 0.0)
       loop_chunk_ = static_cast<std::size_t>(std::clamp(double(made) / took * kLoopSlice, 1.0, double(kProduceChunk)));
     if (!batch_.empty()) last_sample_ = batch_.back();
+    if (real_time_factor_ > 0.0 && stream_->samples_due_by(due) == 0 && !stream_->done()) {
+      stream_->advance_to(due);
+      last_sample_ = stream_->current();
+    }
     if (batch_.size() >= samples_per_message_ || wall_since(last_telemetry_) > kTelemetryLatency ||
         stream_->done())
       publish_batch();
     publish_clock(stream_->time(), false);
     publish_status(false);
     publish_states();
-    if (real_time_factor_ > 0.0) {
-      // Pace: simulated time elapsed / rtf is where the wall clock should be.
-      const double due = (stream_->time() - sim_start_) / real_time_factor_ + paused_wall_;
-      const double ahead = due - wall_since(wall_start_);
-      if (ahead > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(ahead));
+    if (real_time_factor_ > 0.0 && stream_->samples_due_by(due) == 0) {
+      // Caught up: wait for the next /clock tick (the engine has nothing due before it).
+      const double wait = clock_period_ - wall_since(t0);
+      if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
     }
   }
   publish_batch();
@@ -299,6 +311,11 @@ void SimulatorNode::publish_status(bool force) {
   s.samples = stream_->next_index();
   s.wall_seconds = wall;
   status_pub_.publish(s);
+  if (wall_since(last_console_) >= kConsoleSeconds) {  // a pulse for whoever watches the console
+    last_console_ = Clock::now();
+    ROS_INFO("simulator: t = %.8g, %llu samples, real_time_factor %.4g, %.4g events/s", s.sim_time,
+             static_cast<unsigned long long>(s.samples), s.real_time_factor, s.events_per_second);
+  }
   PlateStatus p;
   if (plate_status_pub_) {
     p.header = s.header;

@@ -578,3 +578,30 @@ TEST(SampleRecord, LossesOnSeveralChannelsAreCountedOnceAndTheRecordGoesOn) {
   EXPECT_EQ(r.size(), 70u);
   EXPECT_EQ(r.phase.size(), 70u);
 }
+
+// The live display grid: bin k is the same w-hat for every record length, holds the mean of
+// its ordinates, and is NaN until one falls in it.
+TEST(Periodogram, GridBinsAreFixedWhateverTheRecord) {
+  std::vector<double> centres;
+  for (const std::size_t n : {256u, 1000u, 65536u}) {
+    an::Periodogram p;
+    p.dt = 0.1, p.n = n;
+    for (std::size_t k = 0; k <= n / 2; ++k) {
+      p.w.push_back(2.0 * M_PI * double(k) / (double(n) * p.dt));
+      p.P.push_back(3.0);
+    }
+    const an::BinnedSpectrum g = an::grid_bin(p, {}, 2.0, 1.5, -3, 3);
+    ASSERT_EQ(g.w.size(), 60u);
+    if (centres.empty()) centres = g.w;
+    EXPECT_EQ(g.w, centres);  // the same frequencies at every length
+    EXPECT_NEAR(g.w[30], std::pow(10.0, 0.05), 1e-12);
+    int counted = 0;
+    for (std::size_t i = 0; i < g.w.size(); ++i) {
+      counted += g.count[i];
+      if (g.count[i] == 0) EXPECT_TRUE(std::isnan(g.P[i])) << i;
+      else EXPECT_DOUBLE_EQ(g.P[i], 2.0) << i;  // 3 / 1.5
+    }
+    // Every ordinate with k >= 1 lies in [1e-3, 1e3) once scaled by 2 (w up to 2 pi 5 * 2 = 62.8).
+    EXPECT_EQ(counted, int(n / 2));
+  }
+}

@@ -19,7 +19,7 @@ class SceneTopics(unittest.TestCase):
         rospy.wait_for_message("/status", SimStatus, timeout=60.0)
         topics = dict(rospy.get_published_topics())
         self.assertNotIn("/telemetry/plate", topics)
-        self.assertNotIn("/status/plate", topics)
+        self.assertNotIn("/plate_status", topics)
         self.assertEqual(topics.get("/telemetry/horizontal"), "granular_langevin/HorizontalTelemetry")
         self.assertEqual(topics.get("/particles"), "granular_langevin/ParticleStates2D")
 

@@ -37,4 +37,11 @@ struct BinnedSpectrum {
 BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded,
                        int bins_per_decade = 10);
 
+// The same on a fixed grid, for a display that follows bin k over time: bin k holds the
+// ordinates with w * w_scale in [10^(lo + k/b), 10^(lo + (k+1)/b)), b = bins_per_decade, for
+// the decades lo..hi; w is the bin's geometric centre, P the mean of P / P_scale there (NaN
+// where no ordinate falls), count the ordinates.
+BinnedSpectrum grid_bin(const Periodogram& p, const std::vector<bool>& excluded, double w_scale,
+                        double P_scale, int lo_decade, int hi_decade, int bins_per_decade = 10);
+
 }  // namespace granular_langevin::analysis

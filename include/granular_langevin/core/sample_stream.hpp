@@ -70,6 +70,13 @@ class SampleStream {
   // when the engine stops).
   std::size_t produce(std::size_t max_samples, std::vector<Sample>& out);
 
+  // Between samples (a paced stream): the engine's clock moved on to t, but never past the
+  // next sample's time, and the state there read; the samples themselves are unchanged (the
+  // engine's clock only moves between events). advance_to is false once the stream is done.
+  bool advance_to(double t);
+  Sample current() const;
+  std::uint64_t samples_due_by(double t) const;  // samples at times <= t not yet produced
+
   double time() const;            // simulated time the engine has reached [time]
   long long events() const;
   long long collisions() const;

@@ -12,6 +12,8 @@ namespace granular_langevin::ros_wrappers {
 LangevinFit fit_message(const analysis::RecordAnalysis& a);
 PlateFit plate_fit_message(const analysis::PlateAnalysis& p);
 ThermalFit thermal_fit_message(const analysis::ThermalAnalysis& t);
+// The fixed display grid of the Spectrum message, in decades of w-hat.
+inline constexpr int kGridLowDecade = -3, kGridHighDecade = 3;
 // Raw arrays averaged in consecutive blocks so that at most max_ordinates remain.
 Spectrum spectrum_message(const analysis::RecordAnalysis& a, std::size_t max_ordinates);
 

@@ -20,6 +20,10 @@
 
 namespace granular_langevin::ros_wrappers {
 
+// One console line of an analysis: samples, T in c/g, mu-hat and Omega-hat with errors at four
+// significant digits, or why there is no fit.
+std::string console_line(const analysis::RecordAnalysis& a, std::size_t record_samples);
+
 class AnalyzerNode {
  public:
   // Reads and validates the parameters; throws core::SceneError naming the bad one.
@@ -43,6 +47,9 @@ class AnalyzerNode {
   diagnostic_updater::Updater updater_;  // rejected messages, gaps, failed analyses
   analysis::AnalysisOptions options_;
   std::size_t update_every_;      // samples between analyses (grows to a quarter of the record)
+  double update_seconds_;         // wall time between analyses while samples come [wall s]
+  std::chrono::steady_clock::time_point last_analysis_;
+  std::string last_line_;         // the console line of the newest analysis
   std::size_t window_;            // sliding-window length [samples]
   double idle_seconds_;           // analyse what is there after this long without data [wall s]
   double max_duty_;               // largest share of wall time spent in rolling analyses

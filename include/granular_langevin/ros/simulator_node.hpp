@@ -79,7 +79,7 @@ class SimulatorNode {
   std::uint64_t batch_first_ = 0;
   core::Sample last_sample_;
   bool paused_ = false;
-  Clock::time_point wall_start_, last_clock_, last_status_, last_states_, last_telemetry_;
+  Clock::time_point wall_start_, last_clock_, last_status_, last_states_, last_telemetry_, last_console_;
   double sim_start_ = 0.0;       // simulated time when streaming (re)started [time]
   long long events_start_ = 0;   // engine events before streaming (the warm-up's)
   core::ThreadUsage usage_start_;  // the engine thread's CPU and switches when streaming began

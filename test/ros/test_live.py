@@ -1,0 +1,136 @@
+#!/usr/bin/python3
+"""The suite at the speeds at which a person watches it: at real_time_factor 1 and 10 the
+simulator's /status and /clock tick at their wall rates (not once per sample), the analyzer's
+first fit comes within seconds, a fit it cannot make is NaN with a reason, and every scalar
+field path of the topics resolves under rqt_plot's first-prefix rule."""
+import math
+import os
+import signal
+import subprocess
+import threading
+import time
+import unittest
+
+import roslib.message
+import rospy
+import rostest
+from rosgraph_msgs.msg import Clock
+
+from granular_langevin.msg import LangevinFit, SimStatus
+
+# Scalar field paths the README shows for rqt_plot, by launch file.
+PATHS = {"vibrated_1d.launch": ["/status/Z", "/status/real_time_factor", "/status/events_per_second",
+                                "/plate_status/power", "/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat",
+                                "/analyzer/plate_fit/sigma_hat", "/analyzer/plate_fit/zeta"],
+         "thermal_2d.launch": ["/status/Z", "/status/E_K", "/analyzer/fit/mu_hat",
+                               "/analyzer/thermal_fit/K_CM_over_kT_half"]}
+
+
+def rqt_plot_topic(path, topics):
+    """rqt_plot's rule: the first topic on the master whose name is a prefix of the path."""
+    for name, _ in topics:
+        if path.startswith(name + "/"):
+            return name
+    return None
+
+
+class Watch:
+    """Wall times of the messages of one topic, and their values."""
+
+    def __init__(self, topic, cls, value):
+        self.times, self.values = [], []
+        self.lock = threading.Lock()
+        self.sub = rospy.Subscriber(topic, cls, self.on, callback_args=value, queue_size=1000)
+
+    def on(self, msg, value):
+        with self.lock:
+            self.times.append(time.time())
+            self.values.append(value(msg))
+
+    def since(self, t0):
+        with self.lock:
+            return [(t, v) for t, v in zip(self.times, self.values) if t >= t0]
+
+
+class Live(unittest.TestCase):
+    def launch(self, launch, rtf, seconds, check):
+        status = Watch("/status", SimStatus, lambda m: m.sim_time)
+        clock = Watch("/clock", Clock, lambda m: m.clock.to_sec())
+        fits = Watch("/analyzer/fit", LangevinFit, lambda m: m)
+        proc = subprocess.Popen(["roslaunch", "granular_langevin", launch, "real_time_factor:=%g" % rtf,
+                                 "duration:=1e7"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            deadline = time.time() + 120
+            while not status.since(0) and time.time() < deadline:  # the warm-up, then the stream
+                time.sleep(0.1)
+            t0 = time.time()
+            self.assertTrue(status.since(0), "no /status within 120 s")
+            time.sleep(seconds)
+            t1 = time.time()
+            check(status.since(t0), clock.since(t0), fits.since(t0), t0, t1)
+            return rospy.get_published_topics()
+        finally:
+            for w in (status, clock, fits):
+                w.sub.unregister()
+            proc.send_signal(signal.SIGINT)
+            try:
+                proc.communicate(timeout=60)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.communicate()
+
+    def check_rates(self, rtf):
+        def check(status, clock, fits, t0, t1):
+            wall = t1 - t0
+            self.assertGreaterEqual(len(status) / wall, 15.0, "rtf %g: /status %.1f Hz" % (rtf, len(status) / wall))
+            self.assertGreaterEqual(len(clock) / wall, 100.0, "rtf %g: /clock %.1f Hz" % (rtf, len(clock) / wall))
+            ticks = [v for _, v in clock]
+            self.assertTrue(all(b >= a for a, b in zip(ticks, ticks[1:])), "rtf %g: /clock went back" % rtf)
+            # Simulated time advances at rtf x the wall time (within the pacing's slack).
+            advanced = (status[-1][1] - status[0][1]) / (status[-1][0] - status[0][0])
+            self.assertLess(abs(advanced / rtf - 1.0), 0.1, "rtf %g: simulated time ran at %.3g" % (rtf, advanced))
+            # The analyzer on its wall cadence: a first fit within 10 s, then at least every 5 s.
+            self.assertTrue(fits, "rtf %g: no /analyzer/fit in %.0f s" % (rtf, wall))
+            self.assertLess(fits[0][0] - t0, 10.0)
+            stamps = [t0] + [t for t, _ in fits] + [t1]
+            self.assertLess(max(b - a for a, b in zip(stamps[1:], stamps[2:])), 5.0)
+            return fits
+        return check
+
+    def test_1d_plate_at_rtf_1_and_10(self):
+        seen = []
+
+        def check(status, clock, fits, t0, t1):
+            self.check_rates(1.0)(status, clock, fits, t0, t1)
+            seen.extend(m for _, m in fits)
+        topics = self.launch("vibrated_1d.launch", 1.0, 12.0, check)
+        # At rtf 1 the record is a dozen samples: the fit says why it has no numbers.
+        first = seen[0]
+        self.assertFalse(first.ok)
+        self.assertTrue(math.isnan(first.mu_hat) and math.isnan(first.mu_hat_err), first)
+        self.assertIn("fewer than 64 samples", first.reason)
+        self.check_paths(topics, PATHS["vibrated_1d.launch"])
+        self.launch("vibrated_1d.launch", 10.0, 8.0, self.check_rates(10.0))
+
+    def test_2d_thermal_wall_at_rtf_1_and_10(self):
+        self.launch("thermal_2d.launch", 1.0, 8.0, self.check_rates(1.0))
+        topics = self.launch("thermal_2d.launch", 10.0, 8.0, self.check_rates(10.0))
+        self.check_paths(topics, PATHS["thermal_2d.launch"])
+
+    def check_paths(self, topics, paths):
+        names = [n for n, _ in topics]
+        for a in names:  # no published topic is a prefix (at a '/') of another
+            for b in names:
+                self.assertFalse(b.startswith(a + "/"), "%s is a prefix of %s" % (a, b))
+        types = dict(topics)
+        for path in paths:
+            topic = rqt_plot_topic(path, topics)
+            self.assertIsNotNone(topic, "%s: no topic (have %s)" % (path, names))
+            cls = roslib.message.get_message_class(types[topic])
+            field = path[len(topic) + 1:]
+            self.assertIn(field, cls.__slots__, "%s resolves to %s (%s), which has no %s" % (path, topic, types[topic], field))
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_live")
+    rostest.rosrun("granular_langevin", "live", Live)

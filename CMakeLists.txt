@@ -8,7 +8,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 set(ROS_COMPONENTS roscpp std_msgs rosbag rosgraph_msgs std_srvs visualization_msgs
-    diagnostic_msgs diagnostic_updater)
+    diagnostic_msgs diagnostic_updater sensor_msgs tf2_msgs)
 find_package(catkin REQUIRED COMPONENTS ${ROS_COMPONENTS} message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)

@@ -12,12 +12,15 @@ DEBIAN_PACKAGES=(
   libeigen3-dev libfftw3-dev libyaml-cpp-dev zlib1g-dev nlohmann-json3-dev libcli11-dev libpcg-cpp-dev
   googletest libgtest-dev libbenchmark-dev python3-matplotlib
   libdiagnostic-updater-dev python3-diagnostic-msgs python3-visualization-msgs python3-std-srvs
+  libsensor-msgs-dev python3-sensor-msgs libtf2-msgs-dev python3-tf2-msgs
   slurm-wlm munge
 )
 
+# With arguments: those packages instead of the project's own (e.g. rviz for a screenshot).
 ensure_packages() {
-  local missing=()
-  for p in "${DEBIAN_PACKAGES[@]}"; do
+  local missing=() wanted=("$@")
+  [ ${#wanted[@]} -gt 0 ] || wanted=("${DEBIAN_PACKAGES[@]}")
+  for p in "${wanted[@]}"; do
     dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
   done
   if [ ${#missing[@]} -gt 0 ]; then

@@ -86,6 +86,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   fit_pub_ = pnh_.advertise<LangevinFit>("fit", 10);
   window_fit_pub_ = pnh_.advertise<LangevinFit>("window_fit", 10);
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
+  spectrogram_pub_ = pnh_.advertise<sensor_msgs::Image>("spectrogram", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("window_spectrum", 2);
   updater_.setHardwareID("granular_langevin analyzer");
   updater_.add("analyzer", this, &AnalyzerNode::diagnose);
@@ -211,10 +212,18 @@ void AnalyzerNode::analyze() {
   LangevinFit fit = fit_message(whole);
   fit.header.stamp = stamp;
   fit_pub_.publish(fit);
+  // The spectrogram's column is kept whoever listens (one per analysis, cheap); the arrays and
+  // the image are built only for a subscriber.
+  spectrogram_.add(display_grid(whole).P);
   if (spectrum_pub_.getNumSubscribers() > 0) {  // no work for topics nobody subscribes to
     Spectrum s = spectrum_message(whole, max_ordinates_);
     s.header.stamp = stamp;
     spectrum_pub_.publish(s);
+  }
+  if (spectrogram_pub_.getNumSubscribers() > 0) {
+    sensor_msgs::Image img = spectrogram_.image();
+    img.header.stamp = stamp;
+    spectrogram_pub_.publish(img);
   }
   if (whole.plate && plate_fit_pub_) {
     PlateFit p = plate_fit_message(*whole.plate);

@@ -127,13 +127,13 @@ bool bool_param(const ros::NodeHandle& private_nh, const std::string& key, bool 
   return static_cast<bool>(v);
 }
 
-std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key) {
+std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key, bool summary) {
   std::string path;
   private_nh.param<std::string>(key, path, "");
   if (!path.empty() && !core::can_create_file(path))
     throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + path +
                            ": no file can be written there (its directory must exist and be writable)");
-  if (!path.empty() && core::is_bag_file(path))  // e.g. a launch that gave a bag's path twice
+  if (summary && !path.empty() && core::is_bag_file(path))  // e.g. a launch that gave a bag's path twice
     throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + path +
                            ": holds a ROS bag; name another file");
   return path;

@@ -2,6 +2,7 @@
 
 #include <nlohmann/json.hpp>
 #include <rosgraph_msgs/Clock.h>
+#include <tf2_msgs/TFMessage.h>
 #include <visualization_msgs/MarkerArray.h>
 
 #include <algorithm>
@@ -39,6 +40,8 @@ constexpr std::size_t kSamplesInFlight = 4000000;  // publisher queue depth in s
 constexpr std::size_t kProduceChunk = 4096;
 constexpr double kLoopSlice = 0.01;        // [wall s]; samples produced per loop at most
 constexpr double kConsoleSeconds = 5.0;    // between the simulator's progress lines [wall s]
+constexpr const char* kViewFrame = "granular_view";  // the markers' frame (scaled, see marker_array)
+constexpr double kMarkerSize = 0.03;       // the least marker size [units of the scale height H]
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
                                          "summary_file", "diagnostic_period", "linger", "bag",
@@ -88,6 +91,17 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   if (scene_.dimension == 2) particles_pub_ = nh_.advertise<ParticleStates2D>(kParticlesTopic, 2);
   else particles_pub_ = nh_.advertise<ParticleStates1D>(kParticlesTopic, 2);
   markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 2);
+  // The markers' frame, fixed in the world: RViz's fixed frame then exists without other TF.
+  tf_static_pub_ = nh_.advertise<tf2_msgs::TFMessage>("/tf_static", 1, /*latch=*/true);
+  {
+    geometry_msgs::TransformStamped tf;
+    tf.header.frame_id = "world";
+    tf.child_frame_id = kViewFrame;
+    tf.transform.rotation.w = 1.0;
+    tf2_msgs::TFMessage msg;
+    msg.transforms.push_back(tf);
+    tf_static_pub_.publish(msg);
+  }
   clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
   scene_pub_ = nh_.advertise<SceneInfo>(kSceneTopic, 1, /*latch=*/true);
   SceneInfo info = scene_message(scene_, stream_->interval());
@@ -125,7 +139,7 @@ TelemetryBag::Topics SimulatorNode::bag_topics() const {
 }
 
 void SimulatorNode::open_bag(const SceneInfo& scene) {
-  bag_path_ = output_file_param(pnh_, "bag");
+  bag_path_ = output_file_param(pnh_, "bag", /*summary=*/false);  // TelemetryBag judges what is there
   overwrite_ = bool_param(pnh_, "overwrite", false);
   if (bag_path_.empty() && bool_param(pnh_, "record", false)) bag_path_ = default_bag_path();
   if (bag_path_.empty()) return;
@@ -349,24 +363,62 @@ void SimulatorNode::publish_states() {
     particles_pub_.publish(m);
   }
   if (markers) {
-    visualization_msgs::Marker m;
-    m.header.stamp = stamp;
-    m.header.frame_id = "granular";
-    m.ns = "particles";
-    m.type = visualization_msgs::Marker::SPHERE_LIST;
-    m.action = visualization_msgs::Marker::ADD;
-    m.pose.orientation.w = 1.0;
-    m.scale.x = m.scale.y = m.scale.z = scene_.diameter;
-    m.color.r = 0.9, m.color.g = 0.6, m.color.b = 0.1, m.color.a = 1.0;
-    m.points.resize(p.z.size());
-    for (std::size_t i = 0; i < p.z.size(); ++i) {
-      m.points[i].x = p.x.empty() ? 0.0 : p.x[i];
-      m.points[i].z = p.z[i];
+    if (!(view_height_ > 0.0)) {
+      // Fixed at the first frame, from the gas's own temperature (a plate scene starts far
+      // hotter than its steady state, so the scene's initial temperature frames it badly).
+      const double kT = last_sample_.E_K > 0.0 ? 2.0 * last_sample_.E_K / scene_.dimension : scene_.initial_temperature;
+      view_height_ = std::max(kT / (scene_.mass * scene_.gravity), scene_.diameter);
     }
-    visualization_msgs::MarkerArray a;
-    a.markers.push_back(m);
-    markers_pub_.publish(a);
+    markers_pub_.publish(marker_array(p, stamp));
   }
+}
+
+visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::ParticleStates& p, const ros::Time& stamp) const {
+  // A gas spans a few of its scale heights, ~1e5 d in the Fig. 3 scene, where a sphere of one d
+  // is not a pixel: heights are drawn in units of H = k T / (m g), x across the box in units
+  // of L (stretched), and each particle at least kMarkerSize of H (the text marker says so), so
+  // that the shipped view frames any scene.
+  const double H = view_height_;
+  const double x_unit = scene_.dimension == 2 ? scene_.width : H;
+  visualization_msgs::MarkerArray a;
+  visualization_msgs::Marker m;
+  m.header.stamp = stamp;
+  m.header.frame_id = kViewFrame;
+  m.ns = "particles";
+  m.type = visualization_msgs::Marker::SPHERE_LIST;
+  m.action = visualization_msgs::Marker::ADD;
+  m.pose.orientation.w = 1.0;
+  m.scale.x = m.scale.y = m.scale.z = std::max(scene_.diameter / H, kMarkerSize);
+  m.color.r = 0.9, m.color.g = 0.6, m.color.b = 0.1, m.color.a = 1.0;
+  m.points.resize(p.z.size());
+  for (std::size_t i = 0; i < p.z.size(); ++i) {
+    m.points[i].x = p.x.empty() ? 0.0 : p.x[i] / x_unit - 0.5;
+    m.points[i].z = p.z[i] / H;
+  }
+  a.markers.push_back(m);
+  // The bottom: the plate at its height now, or the wall / floor at 0.
+  visualization_msgs::Marker b = m;
+  b.ns = "bottom";
+  b.type = visualization_msgs::Marker::CUBE;
+  b.points.clear();
+  const bool plate = scene_.boundary.type == core::BoundaryType::VibratingPlate;
+  const double z0 = plate ? scene_.boundary.amplitude * std::sin(scene_.boundary.omega * p.t) : 0.0;
+  b.pose.position.z = z0 / H - 0.5 * kMarkerSize;
+  b.scale.x = 1.2, b.scale.y = 0.2, b.scale.z = kMarkerSize;
+  b.color.r = b.color.g = b.color.b = plate ? 0.3 : 0.6;
+  a.markers.push_back(b);
+  visualization_msgs::Marker t = b;
+  t.ns = "scale";
+  t.type = visualization_msgs::Marker::TEXT_VIEW_FACING;
+  t.pose.position.z = -0.15;
+  t.scale.z = 0.08;
+  t.color.r = t.color.g = t.color.b = 0.1;
+  char text[160];
+  std::snprintf(text, sizeof text, "%s, t = %.6g: z in units of kT/(mg) = %.4g d, %s", core::to_string(scene_.boundary.type),
+                p.t, H / scene_.diameter, scene_.dimension == 2 ? "x across the box (stretched)" : "1D column");
+  t.text = text;
+  a.markers.push_back(t);
+  return a;
 }
 
 void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {

@@ -15,8 +15,9 @@ import roslib.message
 import rospy
 import rostest
 from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import Image
 
-from granular_langevin.msg import LangevinFit, SimStatus
+from granular_langevin.msg import LangevinFit, SimStatus, Spectrum
 
 # Scalar field paths the README shows for rqt_plot, by launch file.
 PATHS = {"vibrated_1d.launch": ["/status/Z", "/status/real_time_factor", "/status/events_per_second",
@@ -53,10 +54,11 @@ class Watch:
 
 
 class Live(unittest.TestCase):
-    def launch(self, launch, rtf, seconds, check):
+    def launch(self, launch, rtf, seconds, check, extra=()):
         status = Watch("/status", SimStatus, lambda m: m.sim_time)
         clock = Watch("/clock", Clock, lambda m: m.clock.to_sec())
         fits = Watch("/analyzer/fit", LangevinFit, lambda m: m)
+        watches = [status, clock, fits] + list(extra)
         proc = subprocess.Popen(["roslaunch", "granular_langevin", launch, "real_time_factor:=%g" % rtf,
                                  "duration:=1e7"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
@@ -70,7 +72,7 @@ class Live(unittest.TestCase):
             check(status.since(t0), clock.since(t0), fits.since(t0), t0, t1)
             return rospy.get_published_topics()
         finally:
-            for w in (status, clock, fits):
+            for w in watches:
                 w.sub.unregister()
             proc.send_signal(signal.SIGINT)
             try:
@@ -110,7 +112,20 @@ class Live(unittest.TestCase):
         self.assertTrue(math.isnan(first.mu_hat) and math.isnan(first.mu_hat_err), first)
         self.assertIn("fewer than 64 samples", first.reason)
         self.check_paths(topics, PATHS["vibrated_1d.launch"])
-        self.launch("vibrated_1d.launch", 10.0, 8.0, self.check_rates(10.0))
+        # At rtf 10 the record grows to a spectrum: its fixed grid and the rolling image.
+        spectra = Watch("/analyzer/spectrum", Spectrum, lambda m: (list(m.grid_omega_hat), list(m.grid_power)))
+        images = Watch("/analyzer/spectrogram", Image, lambda m: (m.width, m.height, m.encoding, bytes(m.data)))
+        self.launch("vibrated_1d.launch", 10.0, 10.0, self.check_rates(10.0), extra=(spectra, images))
+        grids = [v for _, v in spectra.since(0)]
+        self.assertGreaterEqual(len(grids), 2)
+        self.assertTrue(all(w == grids[0][0] for w, _ in grids))  # bin k: one w-hat at every update
+        self.assertAlmostEqual(grids[0][0][30], 10 ** 0.05, places=12)
+        self.assertTrue(any(not math.isnan(p) for p in grids[-1][1]))
+        shots = [v for _, v in images.since(0)]
+        self.assertTrue(shots)
+        width, height, encoding, data = shots[-1]
+        self.assertEqual((width, height, encoding), (480, 240, "rgb8"))
+        self.assertGreater(len(set(data)), 2)  # more than the black of empty cells
 
     def test_2d_thermal_wall_at_rtf_1_and_10(self):
         self.launch("thermal_2d.launch", 1.0, 8.0, self.check_rates(1.0))

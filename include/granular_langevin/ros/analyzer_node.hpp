@@ -17,6 +17,7 @@
 #include "granular_langevin/SimStatus.h"
 #include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
+#include "granular_langevin/ros/analysis_messages.hpp"
 
 namespace granular_langevin::ros_wrappers {
 
@@ -60,7 +61,8 @@ class AnalyzerNode {
   ros::Subscriber scene_sub_, com_sub_, plate_sub_, horizontal_sub_, status_sub_;
   std::uint64_t produced_ = 0;  // samples the simulator says it made (its newest status)
   ros::Publisher fit_pub_, window_fit_pub_, plate_fit_pub_, thermal_fit_pub_;
-  ros::Publisher spectrum_pub_, window_spectrum_pub_;
+  ros::Publisher spectrum_pub_, window_spectrum_pub_, spectrogram_pub_;
+  Spectrogram spectrogram_;
 
   analysis::SampleRecord record_;
   bool have_scene_ = false;

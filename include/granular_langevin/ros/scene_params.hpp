@@ -28,8 +28,9 @@ long long integer_param(const ros::NodeHandle& private_nh, const std::string& ke
 bool bool_param(const ros::NodeHandle& private_nh, const std::string& key, bool fallback);
 
 // A node parameter naming a file the node will write ("" if unset: none); throws
-// core::SceneError naming it unless its directory exists and is writable.
-std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key);
+// core::SceneError naming it unless its directory exists and is writable, and, for a
+// `summary` (rewritten whole), if it holds a ROS bag.
+std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key, bool summary = true);
 
 // Replaces the file at `path` whole with `text` (nothing if `path` is empty); a failure (a full
 // disk) is logged, not thrown: the node runs on, and its topics and log still have the result.

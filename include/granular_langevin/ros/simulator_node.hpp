@@ -5,6 +5,7 @@
 #pragma once
 
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <visualization_msgs/MarkerArray.h>
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
 
@@ -44,6 +45,8 @@ class SimulatorNode {
   void publish_clock(double t, bool force);
   void publish_status(bool force);
   void publish_states();
+  // The particles, the bottom and a scale note as RViz markers (frame granular_view).
+  visualization_msgs::MarkerArray marker_array(const core::ParticleStates& p, const ros::Time& stamp) const;
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
   std::string summary_json() const;
   bool pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
@@ -67,10 +70,11 @@ class SimulatorNode {
   double linger_;             // wall seconds to stay up after the last sample (consumers drain)
   std::string bag_path_;      // record every sample and status here (optional); the current bag
   bool overwrite_ = false;    // a bag may replace an existing file
+  double view_height_ = 0.0;  // the markers' height unit H = k T / (m g), set at the first frame [length]
   std::vector<std::string> bags_closed_;  // bags of streams before resets, whole and closed
 
   ros::Publisher com_pub_, horizontal_pub_, plate_pub_, status_pub_, plate_status_pub_;
-  ros::Publisher particles_pub_, markers_pub_, clock_pub_, scene_pub_;
+  ros::Publisher particles_pub_, markers_pub_, clock_pub_, scene_pub_, tf_static_pub_;
   ros::ServiceServer pause_srv_, resume_srv_, reset_srv_;
   diagnostic_updater::Updater updater_;
 

@@ -8,7 +8,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 set(ROS_COMPONENTS roscpp std_msgs rosbag rosgraph_msgs std_srvs visualization_msgs
-    diagnostic_msgs diagnostic_updater sensor_msgs tf2_msgs)
+    diagnostic_msgs diagnostic_updater sensor_msgs tf2_msgs dynamic_reconfigure)
 find_package(catkin REQUIRED COMPONENTS ${ROS_COMPONENTS} message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
@@ -24,6 +24,8 @@ add_message_files(FILES
   SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg SceneInfo.msg
   Spectrum.msg LangevinFit.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg)
 generate_messages(DEPENDENCIES std_msgs)
+# Knobs turned while a node runs (rqt_reconfigure, dynparam): one set per kind of scene.
+generate_dynamic_reconfigure_options(cfg/PlateKnobs.cfg cfg/WallKnobs.cfg cfg/FloorKnobs.cfg cfg/AnalyzerKnobs.cfg)
 
 catkin_package(
   INCLUDE_DIRS include
@@ -78,7 +80,7 @@ add_library(granular_langevin_ros
 target_include_directories(granular_langevin_ros PUBLIC include ${catkin_INCLUDE_DIRS})
 target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core granular_langevin_analysis ${catkin_LIBRARIES}
   PRIVATE ZLIB::ZLIB)
-add_dependencies(granular_langevin_ros ${PROJECT_NAME}_generate_messages_cpp)
+add_dependencies(granular_langevin_ros ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
 target_compile_options(granular_langevin_ros PRIVATE -Wall -Wextra)
 
 # ---- nodes and tools: mains of a few lines ----

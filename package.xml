@@ -25,6 +25,7 @@
   <depend>visualization_msgs</depend>
   <depend>sensor_msgs</depend>
   <depend>tf2_msgs</depend>
+  <depend>dynamic_reconfigure</depend>
   <depend>diagnostic_msgs</depend>
   <depend>diagnostic_updater</depend>
   <build_depend>message_generation</build_depend>

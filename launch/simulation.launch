@@ -26,8 +26,15 @@
   <arg name="hann" default=""/>
   <arg name="segments" default=""/>
 
+  <arg name="ns" default="/"/>               <!-- every topic, service and node under it; / = the root -->
+
   <!-- Simulated time everywhere, set before any node starts; the simulator publishes /clock. -->
   <param name="/use_sim_time" value="true"/>
+
+  <!-- A suite in a namespace has its own clock there (/NS/clock), so that two suites on one
+       master do not drive each other's time. -->
+  <group ns="$(arg ns)">
+  <remap from="/clock" to="$(eval '/' + arg('ns').strip('/') + '/clock')" unless="$(eval arg('ns').strip('/') == '')"/>
 
   <!-- clear_params: an earlier launch on the same master leaves its parameters there (a
        duration:=5 would otherwise still hold for the next launch that does not set it). -->
@@ -67,4 +74,5 @@
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find granular_langevin)/config/rviz/granular.rviz"/>
+  </group>
 </launch>

@@ -14,6 +14,7 @@
   <arg name="analysis_file" default=""/>
   <arg name="linger" default="2.0"/>          <!-- wall s the simulator stays after its last sample -->
   <arg name="samples_per_message" default=""/>
+  <arg name="ns" default="/"/>               <!-- every topic, service and node under it -->
   <arg name="max_samples" default="0"/>
   <!-- The analyzer's parameters (analyzer.launch says what each is; "" = its default). -->
   <arg name="bands" default=""/>

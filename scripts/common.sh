@@ -13,6 +13,7 @@ DEBIAN_PACKAGES=(
   googletest libgtest-dev libbenchmark-dev python3-matplotlib
   libdiagnostic-updater-dev python3-diagnostic-msgs python3-visualization-msgs python3-std-srvs
   libsensor-msgs-dev python3-sensor-msgs libtf2-msgs-dev python3-tf2-msgs
+  libdynamic-reconfigure-config-init-mutex-dev python3-dynamic-reconfigure
   slurm-wlm munge
 )
 

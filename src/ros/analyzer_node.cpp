@@ -37,25 +37,28 @@ constexpr double kWaitSeconds = 0.02;
 constexpr double kDrainSeconds = 2.0;
 }
 
+std::vector<std::pair<double, double>> AnalyzerNode::parse_bands(const std::string& text) const {
+  std::vector<std::pair<double, double>> bands;
+  std::stringstream ss(text);
+  std::string item;
+  while (std::getline(ss, item, ',')) {
+    try {
+      bands.push_back(analysis::parse_band(item));
+    } catch (const std::invalid_argument& e) {
+      throw core::SceneError(pnh_.getNamespace() + "/bands: " + e.what());
+    }
+  }
+  if (bands.empty()) throw core::SceneError(pnh_.getNamespace() + "/bands: at least one LO:HI");
+  return bands;
+}
+
 AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     : nh_(nh), pnh_(private_nh), updater_(nh, private_nh) {
   // A stop request: drain the queue, analyse once more, then shut down (run()). First, before
   // any topic has a connection.
   stop_gracefully();
   std::string bands;
-  if (pnh_.getParam("bands", bands)) {
-    options_.bands.clear();
-    std::stringstream ss(bands);
-    std::string item;
-    while (std::getline(ss, item, ',')) {
-      try {
-        options_.bands.push_back(analysis::parse_band(item));
-      } catch (const std::invalid_argument& e) {
-        throw core::SceneError(pnh_.getNamespace() + "/bands: " + e.what());
-      }
-    }
-    if (options_.bands.empty()) throw core::SceneError(pnh_.getNamespace() + "/bands: at least one LO:HI");
-  }
+  if (pnh_.getParam("bands", bands)) options_.bands = parse_bands(bands);
   update_every_ = static_cast<std::size_t>(integer_param(pnh_, "update_every", 65536, 64, 1000000000));
   // Also on a wall-clock cadence: at real_time_factor 1 the Fig. 3 scene makes 65536 samples in 14 h.
   update_seconds_ = number_param(pnh_, "update_seconds", 2.0, 0.1, 3600.0);
@@ -88,6 +91,20 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   spectrogram_pub_ = pnh_.advertise<sensor_msgs::Image>("spectrogram", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("window_spectrum", 2);
+  knobs_ = std::make_unique<dynamic_reconfigure::Server<AnalyzerKnobsConfig>>(knobs_mutex_, pnh_);
+  {
+    AnalyzerKnobsConfig c = AnalyzerKnobsConfig::__getDefault__();
+    c.bands.clear();
+    for (const auto& [lo, hi] : options_.bands) {
+      std::ostringstream band;
+      band << (c.bands.empty() ? "" : ",") << lo << ":" << hi;
+      c.bands += band.str();
+    }
+    c.update_seconds = update_seconds_;
+    c.max_duty = max_duty_;
+    knobs_->updateConfig(c);  // the parameters in force, not the .cfg defaults
+    knobs_->setCallback([this](AnalyzerKnobsConfig& k, uint32_t level) { on_knobs(k, level); });
+  }
   updater_.setHardwareID("granular_langevin analyzer");
   updater_.add("analyzer", this, &AnalyzerNode::diagnose);
   last_data_ = std::chrono::steady_clock::now();
@@ -118,6 +135,16 @@ void AnalyzerNode::guarded(const Msg& msg) {
 
 void AnalyzerNode::on_status(const SimStatus& msg) { produced_ = msg.samples; }
 
+void AnalyzerNode::on_knobs(AnalyzerKnobsConfig& c, uint32_t /*level*/) {
+  try {
+    options_.bands = parse_bands(c.bands);
+  } catch (const core::SceneError& e) {
+    ROS_ERROR("analyzer: knobs refused: %s", e.what());
+  }
+  update_seconds_ = c.update_seconds;
+  max_duty_ = c.max_duty;
+}
+
 void AnalyzerNode::on_com(const ComTelemetry& msg) { guarded(msg); }
 void AnalyzerNode::on_plate(const PlateTelemetry& msg) { guarded(msg); }
 void AnalyzerNode::on_horizontal(const HorizontalTelemetry& msg) { guarded(msg); }
@@ -130,6 +157,15 @@ void AnalyzerNode::on_scene(const SceneInfo& msg) {
       throw core::SceneError("sample_interval = " + std::to_string(msg.sample_interval) +
                              " is not the interval its scene streams at (" + std::to_string(dt) + ")");
     require_ros_time(scene);
+    if (have_scene_ && msg.yaml != scene_yaml_) {
+      // New physics (the simulator's knobs): its samples are another stream, fitted apart.
+      ROS_INFO("analyzer: a new scene: the record starts again");
+      record_ = analysis::SampleRecord();
+      analysed_ = analysed_end_ = 0;
+      dropped_samples_ = 0;
+      spectrogram_ = Spectrogram();
+    }
+    scene_yaml_ = msg.yaml;
     record_.set_scene(scene);
     if (!have_scene_) {
       // Room for the whole stream at once: a record grown by doubling copies every channel into

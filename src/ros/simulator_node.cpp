@@ -9,6 +9,7 @@
 #include <ctime>
 #include <filesystem>
 #include <thread>
+#include <type_traits>
 
 #include "granular_langevin/ParticleStates1D.h"
 #include "granular_langevin/ParticleStates2D.h"
@@ -111,6 +112,7 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   pause_srv_ = pnh_.advertiseService("pause", &SimulatorNode::pause, this);
   resume_srv_ = pnh_.advertiseService("resume", &SimulatorNode::resume, this);
   reset_srv_ = pnh_.advertiseService("reset", &SimulatorNode::reset, this);
+  serve_knobs();
   updater_.setHardwareID("granular_langevin " + std::string(core::to_string(scene_.boundary.type)));
   updater_.add("simulator", this, &SimulatorNode::diagnose);
 }
@@ -230,6 +232,7 @@ int SimulatorNode::run() {
   sim_start_ = stream_->time();
   events_start_ = stream_->events();
   usage_start_ = core::this_thread_usage();
+  pace_from_here();
   ROS_INFO("simulator: %s, N = %ld, %gD, %llu samples every %g", core::to_string(scene_.boundary.type),
            scene_.N, double(scene_.dimension), static_cast<unsigned long long>(stream_->last_index() + 1),
            stream_->interval());
@@ -247,9 +250,7 @@ int SimulatorNode::run() {
     // moved on to it between them, so that /clock, the status and the particles move at their
     // wall rates however far apart the samples are (at rtf 1 the Fig. 3 scene samples every
     // 0.785 wall s).
-    const double due = real_time_factor_ > 0.0
-                           ? sim_start_ + real_time_factor_ * (wall_since(wall_start_) - paused_wall_)
-                           : 0.0;
+    const double due = real_time_factor_ > 0.0 ? pace_sim_ + real_time_factor_ * wall_since(pace_wall_) : 0.0;
     if (real_time_factor_ > 0.0)
       chunk = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, stream_->samples_due_by(due)));
     if (batch_.empty()) batch_first_ = stream_->next_index();
@@ -470,25 +471,117 @@ bool SimulatorNode::pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Respon
 bool SimulatorNode::resume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   res.success = paused_;
   res.message = paused_ ? "resumed" : "not paused";
+  if (paused_) pace_from_here();
   paused_ = false;
   return true;
+}
+
+void SimulatorNode::pace_from_here() {
+  pace_sim_ = stream_->time();
+  pace_wall_ = Clock::now();
 }
 
 bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   // The same scene and seed from the start: sample indices restart at 0 (consumers see
   // first_sample go back) and /clock jumps back to the end of the warm-up.
+  start_stream(scene_);
+  res.success = true;
+  res.message = "reset to the end of the warm-up";
+  return true;
+}
+
+void SimulatorNode::start_stream(const core::Scene& scene) {
   publish_batch();
   pipe_->drain();  // the old stream's samples leave before the new stream's index 0
-  stream_ = std::make_unique<core::SampleStream>(scene_);
+  auto next = std::make_unique<core::SampleStream>(scene, &core::stop_requested());
+  const bool changed = core::scene_to_yaml(scene) != core::scene_to_yaml(scene_);
+  scene_ = scene;
+  stream_ = std::move(next);
+  if (changed) {  // the latched scene first: consumers judge the new stream by it
+    SceneInfo info = scene_message(scene_, stream_->interval());
+    info.header.stamp = ros::Time(stream_->time());
+    scene_pub_.publish(info);
+    view_height_ = 0.0;
+  }
   if (recording()) roll_bag();  // the pipe's thread is idle: drained, and nothing new yet
   sim_start_ = stream_->time();
   events_start_ = stream_->events();
   usage_start_ = core::this_thread_usage();
   wall_start_ = Clock::now();
   paused_wall_ = 0.0;
-  res.success = true;
-  res.message = "reset to the end of the warm-up";
-  return true;
+  pace_from_here();
+}
+
+void SimulatorNode::serve_knobs() {
+  const ros::NodeHandle knobs(pnh_);
+  const auto serve = [&](auto& server, auto config) {
+    using Config = decltype(config);
+    server = std::make_unique<dynamic_reconfigure::Server<Config>>(knobs_mutex_, knobs);
+    fill_knobs(config);
+    server->updateConfig(config);  // the scene's values, not the .cfg defaults
+    server->setCallback([this](Config& c, uint32_t level) { on_knobs(c, level); });
+  };
+  switch (scene_.boundary.type) {
+    case core::BoundaryType::VibratingPlate: serve(plate_knobs_, PlateKnobsConfig::__getDefault__()); break;
+    case core::BoundaryType::ThermalWall: serve(wall_knobs_, WallKnobsConfig::__getDefault__()); break;
+    case core::BoundaryType::Floor: serve(floor_knobs_, FloorKnobsConfig::__getDefault__()); break;
+  }
+}
+
+template <class Config>
+void SimulatorNode::fill_knobs(Config& c) const {
+  c.real_time_factor = real_time_factor_;
+  c.status_rate = 1.0 / status_period_;
+  c.restitution = scene_.restitution;
+  if constexpr (std::is_same_v<Config, PlateKnobsConfig>) c.Gamma = scene_.boundary.Gamma, c.omega = scene_.boundary.omega;
+  if constexpr (std::is_same_v<Config, WallKnobsConfig>)
+    c.Lambda = scene_.boundary.temperature / (scene_.mass * scene_.gravity * scene_.diameter);
+}
+
+core::Scene SimulatorNode::scene_with(const PlateKnobsConfig& c) const {
+  core::Scene s = scene_;
+  s.restitution = c.restitution;
+  s.boundary.Gamma = c.Gamma, s.boundary.omega = c.omega;
+  s.boundary.amplitude = c.Gamma * s.gravity / (c.omega * c.omega);
+  return s;
+}
+
+core::Scene SimulatorNode::scene_with(const WallKnobsConfig& c) const {
+  core::Scene s = scene_;
+  s.restitution = c.restitution;
+  s.boundary.temperature = c.Lambda * s.mass * s.gravity * s.diameter;
+  return s;
+}
+
+core::Scene SimulatorNode::scene_with(const FloorKnobsConfig& c) const {
+  core::Scene s = scene_;
+  s.restitution = c.restitution;
+  return s;
+}
+
+template <class Config>
+void SimulatorNode::on_knobs(Config& c, uint32_t /*level*/) {
+  // Runs on this node's spinner, between loops of run(): no engine step is in flight.
+  if (c.real_time_factor != real_time_factor_) {
+    real_time_factor_ = c.real_time_factor;
+    clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;
+    pace_from_here();
+  }
+  status_period_ = 1.0 / c.status_rate;
+  core::Scene next = scene_with(c);
+  if (core::scene_to_yaml(next) == core::scene_to_yaml(scene_)) return;
+  try {
+    // The scene file's one validator, on the whole scene as it would run.
+    next = core::load_scene_yaml(core::scene_to_yaml(next), pnh_.getNamespace() + " knobs");
+    ROS_INFO("simulator: new physics: restitution %.6g, %s %.6g, omega %.6g: a new stream segment from the warm-up",
+             next.restitution, next.boundary.type == core::BoundaryType::ThermalWall ? "k T0" : "Gamma",
+             next.boundary.type == core::BoundaryType::ThermalWall ? next.boundary.temperature : next.boundary.Gamma,
+             next.boundary.omega);
+    start_stream(next);
+  } catch (const core::SceneError& e) {
+    ROS_ERROR("simulator: knobs refused, the run goes on unchanged: %s", e.what());
+    fill_knobs(c);  // what the server shows and keeps
+  }
 }
 
 }  // namespace granular_langevin::ros_wrappers

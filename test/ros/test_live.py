@@ -3,8 +3,10 @@
 simulator's /status and /clock tick at their wall rates (not once per sample), the analyzer's
 first fit comes within seconds, a fit it cannot make is NaN with a reason, and every scalar
 field path of the topics resolves under rqt_plot's first-prefix rule."""
+import json
 import math
 import os
+import tempfile
 import signal
 import subprocess
 import threading
@@ -17,7 +19,7 @@ import rostest
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
-from granular_langevin.msg import LangevinFit, SimStatus, Spectrum
+from granular_langevin.msg import LangevinFit, SceneInfo, SimStatus, Spectrum
 
 # Scalar field paths the README shows for rqt_plot, by launch file.
 PATHS = {"vibrated_1d.launch": ["/status/Z", "/status/real_time_factor", "/status/events_per_second",
@@ -131,6 +133,85 @@ class Live(unittest.TestCase):
         self.launch("thermal_2d.launch", 1.0, 8.0, self.check_rates(1.0))
         topics = self.launch("thermal_2d.launch", 10.0, 8.0, self.check_rates(10.0))
         self.check_paths(topics, PATHS["thermal_2d.launch"])
+
+    def test_two_suites_side_by_side_in_namespaces(self):
+        # ns:= puts every topic, service and node (and the clock) under it: two suites on one
+        # master, each analysing all of its own stream and nothing of the other's.
+        tmp = tempfile.mkdtemp(prefix="gl_live_")
+        procs = {}
+        for ns in ("a", "b"):
+            procs[ns] = subprocess.Popen(
+                ["roslaunch", "granular_langevin", "vibrated_1d.launch", "ns:=" + ns, "duration:=2e5", "linger:=1",
+                 "analysis_file:=%s/%s.json" % (tmp, ns), "summary_file:=%s/%s_sim.json" % (tmp, ns)],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        deadline = time.time() + 60
+        topics = []
+        while time.time() < deadline and "/b/clock" not in [n for n, _ in topics]:
+            topics = rospy.get_published_topics()
+            time.sleep(0.5)
+        logs = {ns: p.communicate(timeout=240)[0] for ns, p in procs.items()}
+        names = [n for n, _ in topics]
+        for ns in ("a", "b"):
+            self.assertIn("/%s/telemetry/com" % ns, names)
+            self.assertIn("/%s/clock" % ns, names)
+            sim = json.load(open("%s/%s_sim.json" % (tmp, ns)))
+            result = json.load(open("%s/%s.json" % (tmp, ns)))
+            self.assertEqual(result["gaps"], 0, logs[ns][-2000:])
+            self.assertEqual(result["com_received_samples"], sim["samples"], logs[ns][-2000:])
+            self.assertEqual(result["rejected_messages"], 0)
+        a, b = (json.load(open("%s/%s.json" % (tmp, ns))) for ns in ("a", "b"))
+        for key in ("samples", "mu_hat", "omega_hat", "E_K", "zeta"):  # one scene, one seed
+            self.assertEqual(a[key], b[key], key)
+
+    def test_knobs_while_it_runs(self):
+        import dynamic_reconfigure.client
+        tmp = tempfile.mkdtemp(prefix="gl_knobs_")
+        scenes = Watch("/scene", SceneInfo, lambda m: m.yaml)
+        status = Watch("/status", SimStatus, lambda m: m.sim_time)
+        fits = Watch("/analyzer/fit", LangevinFit, lambda m: m.samples)
+        proc = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=20",
+                                 "duration:=1e7", "record:=true", "bag:=%s/k.bag" % tmp],
+                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            sim = dynamic_reconfigure.client.Client("/simulator", timeout=60)
+            ana = dynamic_reconfigure.client.Client("/analyzer", timeout=60)
+            # A plate scene's knobs: no wall temperature among them.
+            self.assertIn("Gamma", sim.get_configuration())
+            self.assertNotIn("Lambda", sim.get_configuration())
+            # Pacing, at once.
+            sim.update_configuration({"real_time_factor": 60.0})
+            time.sleep(1.0)
+            t0 = time.time()
+            time.sleep(3.0)
+            seen = status.since(t0)
+            rate = (seen[-1][1] - seen[0][1]) / (seen[-1][0] - seen[0][0])
+            self.assertLess(abs(rate / 60.0 - 1.0), 0.1, rate)
+            # The analyzer's cadence.
+            ana.update_configuration({"update_seconds": 0.5})
+            time.sleep(1.0)
+            t0 = time.time()
+            time.sleep(3.0)
+            self.assertGreaterEqual(len(fits.since(t0)), 4)
+            # Physics: a new segment, a new /scene, a new record and a new bag.
+            before = max(v for _, v in fits.since(0))
+            t0 = time.time()
+            sim.update_configuration({"restitution": 0.98})
+            time.sleep(4.0)
+            self.assertIn("restitution: 0.97999999999999998", scenes.since(t0)[-1][1])
+            after = [v for _, v in fits.since(t0 + 1.0)]
+            self.assertTrue(after and max(after) < before, (before, after))
+            self.assertTrue(os.path.exists("%s/k_reset1.bag" % tmp))
+            # A bad value is refused and named; the run goes on with the old one.
+            sim.update_configuration({"Gamma": 1e12, "omega": 1e-9})
+            time.sleep(1.0)
+            self.assertEqual(sim.get_configuration()["Gamma"], 160.0)
+            self.assertIsNone(proc.poll())
+        finally:
+            for w in (scenes, status, fits):
+                w.sub.unregister()
+            proc.send_signal(signal.SIGINT)
+            log = proc.communicate(timeout=60)[0]
+        self.assertIn("knobs refused, the run goes on unchanged", log)
 
     def check_paths(self, topics, paths):
         names = [n for n, _ in topics]

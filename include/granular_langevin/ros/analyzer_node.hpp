@@ -5,11 +5,13 @@
 #pragma once
 
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
 #include <ros/ros.h>
 
 #include <chrono>
 #include <string>
 
+#include "granular_langevin/AnalyzerKnobsConfig.h"
 #include "granular_langevin/ComTelemetry.h"
 #include "granular_langevin/HorizontalTelemetry.h"
 #include "granular_langevin/PlateTelemetry.h"
@@ -41,11 +43,17 @@ class AnalyzerNode {
   void guarded(const Msg& msg);
   void analyze();
   void analyze_guarded();  // analyze(), an exception logged and counted
+  void on_knobs(AnalyzerKnobsConfig& config, uint32_t level);
+  // "LO:HI,LO:HI" in omega-hat; throws core::SceneError naming the parameter.
+  std::vector<std::pair<double, double>> parse_bands(const std::string& text) const;
   nlohmann::json usage() const;  // the node's CPU so far, split by what it did
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
   diagnostic_updater::Updater updater_;  // rejected messages, gaps, failed analyses
+  boost::recursive_mutex knobs_mutex_;
+  std::unique_ptr<dynamic_reconfigure::Server<AnalyzerKnobsConfig>> knobs_;
+  std::string scene_yaml_;  // of the record's scene: another one starts a new record
   analysis::AnalysisOptions options_;
   std::size_t update_every_;      // samples between analyses (grows to a quarter of the record)
   double update_seconds_;         // wall time between analyses while samples come [wall s]

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <diagnostic_updater/diagnostic_updater.h>
+#include <dynamic_reconfigure/server.h>
 #include <visualization_msgs/MarkerArray.h>
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
@@ -15,6 +16,9 @@
 #include <string>
 #include <vector>
 
+#include "granular_langevin/FloorKnobsConfig.h"
+#include "granular_langevin/PlateKnobsConfig.h"
+#include "granular_langevin/WallKnobsConfig.h"
 #include "granular_langevin/core/batch_pipe.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
@@ -52,6 +56,20 @@ class SimulatorNode {
   bool pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   bool resume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   bool reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
+  // A new stream of `scene` from its warm-up (reset, or a physics knob): the old stream's
+  // samples leave first, a new /scene is published, and a recording rolls to the next bag.
+  void start_stream(const core::Scene& scene);
+  void pace_from_here();  // pacing counts from the engine's time now and the wall clock now
+  // dynamic_reconfigure: one set of knobs per kind of scene (no plate terms at a wall).
+  void serve_knobs();
+  template <class Config>
+  void on_knobs(Config& config, uint32_t level);
+  template <class Config>
+  void fill_knobs(Config& config) const;  // the values in force
+  // The scene with the knobs' physics; throws core::SceneError naming a bad value.
+  core::Scene scene_with(const PlateKnobsConfig& c) const;
+  core::Scene scene_with(const WallKnobsConfig& c) const;
+  core::Scene scene_with(const FloorKnobsConfig& c) const;
   double wall_since(Clock::time_point t0) const;
 
   ros::NodeHandle nh_, pnh_;
@@ -77,6 +95,12 @@ class SimulatorNode {
   ros::Publisher particles_pub_, markers_pub_, clock_pub_, scene_pub_, tf_static_pub_;
   ros::ServiceServer pause_srv_, resume_srv_, reset_srv_;
   diagnostic_updater::Updater updater_;
+  std::unique_ptr<dynamic_reconfigure::Server<PlateKnobsConfig>> plate_knobs_;
+  std::unique_ptr<dynamic_reconfigure::Server<WallKnobsConfig>> wall_knobs_;
+  std::unique_ptr<dynamic_reconfigure::Server<FloorKnobsConfig>> floor_knobs_;
+  boost::recursive_mutex knobs_mutex_;  // the servers' own
+  double pace_sim_ = 0.0;           // pacing's origin: simulated time [time] ...
+  Clock::time_point pace_wall_;     // ... at this wall time
 
   std::vector<core::Sample> batch_;
   std::size_t loop_chunk_ = 1;   // samples per loop, from the last loop's rate

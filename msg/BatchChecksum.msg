@@ -1,5 +1,7 @@
-# CRC-32 (zlib's) of the serialized telemetry messages of one batch, written into a bag right
-# after them and in the same chunk: analyze_bag names a damaged batch instead of analysing it.
+# CRC-32 (zlib's) of the telemetry messages of one batch (each one's first_sample, then its
+# t_first and sample_interval for com, then its arrays' bytes in field order; not the headers),
+# written into a bag right after them and in the same chunk: analyze_bag names a damaged batch
+# instead of analysing it.
 Header header
 uint64 first_sample      # the batch's, as in its telemetry messages
 uint32 com               # of /telemetry/com

@@ -30,14 +30,23 @@ TelemetryBag::Topics TelemetryBag::at_root() {
 
 namespace {
 
-// zlib's CRC-32 of a message's serialized bytes: what the bag holds of it.
-template <class Msg>
-std::uint32_t checksum_of(const Msg& msg) {
-  const std::uint32_t n = ros::serialization::serializationLength(msg);
-  std::vector<std::uint8_t> raw(n);
-  ros::serialization::OStream out(raw.data(), n);
-  ros::serialization::serialize(out, msg);
-  return static_cast<std::uint32_t>(crc32(0L, raw.data(), n));
+// zlib's CRC-32 of what a telemetry message says (its indices, times and values, not its
+// header), computed the same way by the writer and the reader, with no copy of the batch.
+uLong crc_of(uLong crc, const void* p, std::size_t bytes) {
+  return crc32(crc, static_cast<const Bytef*>(p), static_cast<uInt>(bytes));
+}
+uLong crc_of(uLong crc, const std::vector<double>& x) { return crc_of(crc, x.data(), 8 * x.size()); }
+
+std::uint32_t checksum_of(const ComTelemetry& m) {
+  uLong c = crc_of(0L, &m.first_sample, 8);
+  c = crc_of(crc_of(c, &m.t_first, 8), &m.sample_interval, 8);
+  return static_cast<std::uint32_t>(crc_of(crc_of(crc_of(c, m.Z), m.V_z), m.E_K));
+}
+std::uint32_t checksum_of(const PlateTelemetry& m) {
+  return static_cast<std::uint32_t>(crc_of(crc_of(crc_of(0L, &m.first_sample, 8), m.phase), m.work));
+}
+std::uint32_t checksum_of(const HorizontalTelemetry& m) {
+  return static_cast<std::uint32_t>(crc_of(crc_of(0L, &m.first_sample, 8), m.E_K_x));
 }
 
 // A bag the disk cannot hold fails mid-run (the recording stops; README): refuse it up front.
@@ -115,17 +124,15 @@ std::string damaged(const std::string& path, const rosbag::MessageInstance& m, c
          ": " + what;
 }
 
-// The message, deserialized from its checked bytes (one read of the record, as instantiate);
-// `crc`, if given, gets the CRC-32 of those bytes.
+// The message, deserialized from its checked bytes (one read of the record, as instantiate).
 template <class Msg>
-Msg checked_message(const rosbag::MessageInstance& m, const std::string& path, std::uint32_t* crc = nullptr) {
+Msg checked_message(const rosbag::MessageInstance& m, const std::string& path) {
   thread_local std::vector<std::uint8_t> raw;  // reused: a batch is a megabyte or more
   raw.resize(m.size());
   ros::serialization::OStream out(raw.data(), static_cast<std::uint32_t>(raw.size()));
   m.write(out);
   if (!laid_out(m.getDataType(), raw))
     throw std::runtime_error(damaged(path, m, "its lengths do not fit its " + std::to_string(raw.size()) + " bytes"));
-  if (crc) *crc = static_cast<std::uint32_t>(crc32(0L, raw.data(), static_cast<uInt>(raw.size())));
   Msg msg;
   ros::serialization::IStream in(raw.data(), static_cast<std::uint32_t>(raw.size()));
   ros::serialization::deserialize(in, msg);
@@ -422,22 +429,19 @@ analysis::SampleRecord read_bag(const std::string& path) {
         scene = true;
       } else if (topic == topics[1]) {
         expect(ros::message_traits::datatype<ComTelemetry>());
-        std::uint32_t crc = 0;
-        const ComTelemetry c = checked_message<ComTelemetry>(m, path, &crc);
-        verify(sums, c.first_sample, crc, &BatchChecksum::com, path, m);
+        const ComTelemetry c = checked_message<ComTelemetry>(m, path);
+        verify(sums, c.first_sample, checksum_of(c), &BatchChecksum::com, path, m);
         feed(record, c);
         ++com;
       } else if (topic == topics[2]) {
         expect(ros::message_traits::datatype<PlateTelemetry>());
-        std::uint32_t crc = 0;
-        const PlateTelemetry p = checked_message<PlateTelemetry>(m, path, &crc);
-        verify(sums, p.first_sample, crc, &BatchChecksum::plate, path, m);
+        const PlateTelemetry p = checked_message<PlateTelemetry>(m, path);
+        verify(sums, p.first_sample, checksum_of(p), &BatchChecksum::plate, path, m);
         feed(record, p);
       } else {
         expect(ros::message_traits::datatype<HorizontalTelemetry>());
-        std::uint32_t crc = 0;
-        const HorizontalTelemetry h = checked_message<HorizontalTelemetry>(m, path, &crc);
-        verify(sums, h.first_sample, crc, &BatchChecksum::horizontal, path, m);
+        const HorizontalTelemetry h = checked_message<HorizontalTelemetry>(m, path);
+        verify(sums, h.first_sample, checksum_of(h), &BatchChecksum::horizontal, path, m);
         feed(record, h);
       }
     } catch (const std::invalid_argument& e) {

@@ -91,7 +91,9 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   spectrogram_pub_ = pnh_.advertise<sensor_msgs::Image>("spectrogram", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("window_spectrum", 2);
-  knobs_ = std::make_unique<dynamic_reconfigure::Server<AnalyzerKnobsConfig>>(knobs_mutex_, pnh_);
+  // Under ~knobs, as the simulator's: what the server writes is not read back as parameters.
+  knobs_ = std::make_unique<dynamic_reconfigure::Server<AnalyzerKnobsConfig>>(knobs_mutex_,
+                                                                             ros::NodeHandle(pnh_, "knobs"));
   {
     AnalyzerKnobsConfig c = AnalyzerKnobsConfig::__getDefault__();
     c.bands.clear();

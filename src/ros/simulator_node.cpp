@@ -46,7 +46,7 @@ constexpr double kMarkerSize = 0.03;       // the least marker size [units of th
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
                                          "summary_file", "diagnostic_period", "linger", "bag",
-                                         "record", "overwrite"};
+                                         "record", "overwrite", "knobs"};
 constexpr const char* kOverwriteOption = "~overwrite = true; launch arg overwrite:=true";
 // A recording with no path named: a new file in the working directory ($ROS_HOME under
 // roslaunch), named by the wall time, so that no earlier recording is in the way.
@@ -513,7 +513,9 @@ void SimulatorNode::start_stream(const core::Scene& scene) {
 }
 
 void SimulatorNode::serve_knobs() {
-  const ros::NodeHandle knobs(pnh_);
+  // Under ~knobs: their values, which the servers write to the parameter server, are then not
+  // taken for scene keys by the next node of this name.
+  const ros::NodeHandle knobs(pnh_, "knobs");
   const auto serve = [&](auto& server, auto config) {
     using Config = decltype(config);
     server = std::make_unique<dynamic_reconfigure::Server<Config>>(knobs_mutex_, knobs);

@@ -173,8 +173,8 @@ class Live(unittest.TestCase):
                                  "duration:=1e7", "record:=true", "bag:=%s/k.bag" % tmp],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:
-            sim = dynamic_reconfigure.client.Client("/simulator", timeout=60)
-            ana = dynamic_reconfigure.client.Client("/analyzer", timeout=60)
+            sim = dynamic_reconfigure.client.Client("/simulator/knobs", timeout=60)
+            ana = dynamic_reconfigure.client.Client("/analyzer/knobs", timeout=60)
             # A plate scene's knobs: no wall temperature among them.
             self.assertIn("Gamma", sim.get_configuration())
             self.assertNotIn("Lambda", sim.get_configuration())

@@ -130,7 +130,20 @@ class Live(unittest.TestCase):
         self.assertGreater(len(set(data)), 2)  # more than the black of empty cells
 
     def test_2d_thermal_wall_at_rtf_1_and_10(self):
-        self.launch("thermal_2d.launch", 1.0, 8.0, self.check_rates(1.0))
+        import dynamic_reconfigure.client
+        scenes = Watch("/scene", SceneInfo, lambda m: m.yaml)
+
+        def check(status, clock, fits, t0, t1):
+            self.check_rates(1.0)(status, clock, fits, t0, t1)
+            # A thermal wall's knobs: its temperature, no plate terms.
+            sim = dynamic_reconfigure.client.Client("/simulator/knobs", timeout=30)
+            self.assertNotIn("Gamma", sim.get_configuration())
+            t = time.time()
+            sim.update_configuration({"Lambda": 500.0})
+            time.sleep(3.0)
+            self.assertIn("temperature: 500", scenes.since(t)[-1][1])
+        self.launch("thermal_2d.launch", 1.0, 8.0, check)
+        scenes.sub.unregister()
         topics = self.launch("thermal_2d.launch", 10.0, 8.0, self.check_rates(10.0))
         self.check_paths(topics, PATHS["thermal_2d.launch"])
 
@@ -141,16 +154,19 @@ class Live(unittest.TestCase):
         procs = {}
         for ns in ("a", "b"):
             procs[ns] = subprocess.Popen(
-                ["roslaunch", "granular_langevin", "vibrated_1d.launch", "ns:=" + ns, "duration:=2e5", "linger:=1",
+                ["roslaunch", "granular_langevin", "vibrated_1d.launch", "ns:=" + ns, "duration:=1e6", "linger:=1",
                  "analysis_file:=%s/%s.json" % (tmp, ns), "summary_file:=%s/%s_sim.json" % (tmp, ns)],
                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-        deadline = time.time() + 60
-        topics = []
-        while time.time() < deadline and "/b/clock" not in [n for n, _ in topics]:
-            topics = rospy.get_published_topics()
-            time.sleep(0.5)
+        # Every topic seen while they run, and whether both ran at once (one snapshot with both).
+        names, together = set(), False
+        deadline = time.time() + 120
+        while time.time() < deadline and any(p.poll() is None for p in procs.values()):
+            now = {n for n, _ in rospy.get_published_topics()}
+            names |= now
+            together |= {"/a/clock", "/b/clock"} <= now
+            time.sleep(0.2)
         logs = {ns: p.communicate(timeout=240)[0] for ns, p in procs.items()}
-        names = [n for n, _ in topics]
+        self.assertTrue(together, "the two suites never ran at the same time")
         for ns in ("a", "b"):
             self.assertIn("/%s/telemetry/com" % ns, names)
             self.assertIn("/%s/clock" % ns, names)
@@ -201,10 +217,29 @@ class Live(unittest.TestCase):
             after = [v for _, v in fits.since(t0 + 1.0)]
             self.assertTrue(after and max(after) < before, (before, after))
             self.assertTrue(os.path.exists("%s/k_reset1.bag" % tmp))
+            # The plate's knobs: Gamma and omega (the amplitude follows), each a new segment.
+            t0 = time.time()
+            sim.update_configuration({"omega": 1.25, "Gamma": 150.0})
+            time.sleep(2.0)
+            yaml = scenes.since(t0)[-1][1]
+            self.assertIn("omega: 1.25", yaml)
+            self.assertIn("amplitude: 96", yaml)  # Gamma g / omega^2 = 150 / 1.5625
+            # The status rate, and the analyzer's bands.
+            sim.update_configuration({"status_rate": 50.0})
+            ana.update_configuration({"bands": "0.3:6,1:10"})
+            time.sleep(1.0)
+            t0 = time.time()
+            time.sleep(2.0)
+            self.assertGreaterEqual(len(status.since(t0)) / 2.0, 40.0)
+            bands = Watch("/analyzer/fit", LangevinFit, lambda m: (m.band_lo, m.band_hi, m.band2_lo))
+            time.sleep(2.0)
+            got = [v for _, v in bands.since(0) if not math.isnan(v[0])]
+            bands.sub.unregister()
+            self.assertTrue(all(v == (0.3, 6.0, 1.0) for v in got), got)
             # A bad value is refused and named; the run goes on with the old one.
             sim.update_configuration({"Gamma": 1e12, "omega": 1e-9})
             time.sleep(1.0)
-            self.assertEqual(sim.get_configuration()["Gamma"], 160.0)
+            self.assertEqual(sim.get_configuration()["Gamma"], 150.0)
             self.assertIsNone(proc.poll())
         finally:
             for w in (scenes, status, fits):

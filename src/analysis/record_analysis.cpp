@@ -191,7 +191,8 @@ void SampleRecord::track(int channel, std::uint64_t first, std::size_t n) {
     gaps_before_ += lost_runs_.size() + 1;
     lost_before_ += lost_in_runs();
     lost_runs_.clear();
-    for (int k = 1; k < 3; ++k) seen_[k].any = false, seen_[k].end = 0;
+    seen_[0] = Seen{true};  // the com account is per stream, as the simulator's /status count
+    seen_[1] = seen_[2] = Seen{};
   }
   if (first < c.end && channel != 0) {  // an overlap of a side channel: nothing new is lost
     c.end = std::max(c.end, first + n);

@@ -39,7 +39,7 @@ constexpr std::size_t kSamplesInFlight = 4000000;  // publisher queue depth in s
 // short however large the batches and however slow the scene (thermal_2d_fig7 streams ~170
 // samples a wall second: 4096 took 24 s, with no service, /clock or status in between).
 constexpr std::size_t kProduceChunk = 4096;
-constexpr double kLoopSlice = 0.01;        // [wall s]; samples produced per loop at most
+constexpr double kLoopSlice = 0.01;        // wall time of sample production per loop [wall s]
 constexpr double kConsoleSeconds = 5.0;    // between the simulator's progress lines [wall s]
 constexpr const char* kViewFrame = "granular_view";  // the markers' frame (scaled, see marker_array)
 constexpr double kMarkerSize = 0.03;       // the least marker size [units of the scale height H]
@@ -260,7 +260,8 @@ int SimulatorNode::run() {
     if (made > 0 && took > 0.0)
       loop_chunk_ = static_cast<std::size_t>(std::clamp(double(made) / took * kLoopSlice, 1.0, double(kProduceChunk)));
     if (!batch_.empty()) last_sample_ = batch_.back();
-    if (real_time_factor_ > 0.0 && stream_->samples_due_by(due) == 0 && !stream_->done()) {
+    const bool caught_up = real_time_factor_ > 0.0 && stream_->samples_due_by(due) == 0;
+    if (caught_up && !stream_->done()) {
       stream_->advance_to(due);
       last_sample_ = stream_->current();
     }
@@ -270,8 +271,8 @@ int SimulatorNode::run() {
     publish_clock(stream_->time(), false);
     publish_status(false);
     publish_states();
-    if (real_time_factor_ > 0.0 && stream_->samples_due_by(due) == 0) {
-      // Caught up: wait for the next /clock tick (the engine has nothing due before it).
+    if (caught_up) {
+      // Wait for the next /clock tick: the engine has nothing due before it.
       const double wait = clock_period_ - wall_since(t0);
       if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
     }
@@ -484,20 +485,19 @@ void SimulatorNode::pace_from_here() {
 bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   // The same scene and seed from the start: sample indices restart at 0 (consumers see
   // first_sample go back) and /clock jumps back to the end of the warm-up.
-  start_stream(scene_);
+  start_stream(scene_, /*new_scene=*/false);
   res.success = true;
   res.message = "reset to the end of the warm-up";
   return true;
 }
 
-void SimulatorNode::start_stream(const core::Scene& scene) {
+void SimulatorNode::start_stream(const core::Scene& scene, bool new_scene) {
   publish_batch();
   pipe_->drain();  // the old stream's samples leave before the new stream's index 0
   auto next = std::make_unique<core::SampleStream>(scene, &core::stop_requested());
-  const bool changed = core::scene_to_yaml(scene) != core::scene_to_yaml(scene_);
   scene_ = scene;
   stream_ = std::move(next);
-  if (changed) {  // the latched scene first: consumers judge the new stream by it
+  if (new_scene) {  // the latched scene first: consumers judge the new stream by it
     SceneInfo info = scene_message(scene_, stream_->interval());
     info.header.stamp = ros::Time(stream_->time());
     scene_pub_.publish(info);
@@ -579,7 +579,7 @@ void SimulatorNode::on_knobs(Config& c, uint32_t /*level*/) {
              next.restitution, next.boundary.type == core::BoundaryType::ThermalWall ? "k T0" : "Gamma",
              next.boundary.type == core::BoundaryType::ThermalWall ? next.boundary.temperature : next.boundary.Gamma,
              next.boundary.omega);
-    start_stream(next);
+    start_stream(next, /*new_scene=*/true);
   } catch (const core::SceneError& e) {
     ROS_ERROR("simulator: knobs refused, the run goes on unchanged: %s", e.what());
     fill_knobs(c);  // what the server shows and keeps

@@ -605,3 +605,20 @@ TEST(Periodogram, GridBinsAreFixedWhateverTheRecord) {
     EXPECT_EQ(counted, int(n / 2));
   }
 }
+
+// A reset (indices from 0 again) is one gap; the com channel's account starts again with the
+// new stream, as the simulator's own sample count does.
+TEST(SampleRecord, ARestartStartsTheComAccountAgain) {
+  an::SampleRecord r;
+  r.set_scene(core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n"));
+  const std::vector<double> x(10, 1.0);
+  r.append_com(0, 0.0, 0.1, x, x, x);
+  r.append_com(20, 2.0, 0.1, x, x, x);  // 10 lost
+  r.append_com(0, 0.0, 0.1, x, x, x);   // the restart
+  r.append_com(10, 1.0, 0.1, x, x, x);
+  EXPECT_EQ(r.gaps(), 2u);              // the loss and the restart
+  EXPECT_EQ(r.lost_samples(), 10u);     // kept across the restart
+  EXPECT_EQ(r.com_received(), 20u);
+  EXPECT_EQ(r.com_lost(), 0u);
+  EXPECT_EQ(r.com_received() + r.com_lost(), r.com_end());
+}

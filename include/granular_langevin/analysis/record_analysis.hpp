@@ -51,8 +51,9 @@ class SampleRecord {
   // samples: the indices in them, each counted once however many channels lost it.
   std::uint64_t gaps() const;
   std::uint64_t lost_samples() const;
-  // The com channel alone: samples received, and indices it lost between them; with the
-  // samples a producer made after the last one received, they add up to all it made.
+  // The com channel alone, in the current stream (a restart starts them again): samples
+  // received, and indices it lost between them; with the samples a producer made after the
+  // last one received, they add up to all it made.
   std::uint64_t com_received() const { return seen_[0].received; }
   std::uint64_t com_lost() const { return seen_[0].lost; }
   std::uint64_t com_end() const { return seen_[0].end; }  // index just past the newest com sample

@@ -57,8 +57,9 @@ class SimulatorNode {
   bool resume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   bool reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   // A new stream of `scene` from its warm-up (reset, or a physics knob): the old stream's
-  // samples leave first, a new /scene is published, and a recording rolls to the next bag.
-  void start_stream(const core::Scene& scene);
+  // samples leave first, a `new_scene` is published on /scene, and a recording rolls to the
+  // next bag.
+  void start_stream(const core::Scene& scene, bool new_scene);
   void pace_from_here();  // pacing counts from the engine's time now and the wall clock now
   // dynamic_reconfigure: one set of knobs per kind of scene (no plate terms at a wall).
   void serve_knobs();

@@ -22,7 +22,7 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 add_message_files(FILES
   ComTelemetry.msg HorizontalTelemetry.msg PlateTelemetry.msg
   SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg SceneInfo.msg
-  Spectrum.msg LangevinFit.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg)
+  Spectrum.msg LangevinFit.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg StreamEnd.msg)
 generate_messages(DEPENDENCIES std_msgs)
 # Knobs turned while a node runs (rqt_reconfigure, dynparam): one set per kind of scene.
 generate_dynamic_reconfigure_options(cfg/PlateKnobs.cfg cfg/WallKnobs.cfg cfg/FloorKnobs.cfg cfg/AnalyzerKnobs.cfg)
@@ -50,6 +50,7 @@ add_library(granular_langevin_core
   src/core/stop_signal.cpp
   src/core/output_file.cpp
   src/core/memory_limit.cpp
+  src/core/steady_state.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen
@@ -126,6 +127,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_output_file.cpp
     test/core/test_simulate_cli.cpp
     test/core/test_batch_means.cpp
+    test/core/test_steady_state.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)
   add_dependencies(test_core simulate)

@@ -5,12 +5,17 @@
 // (relative error times sqrt(T-hat)), beside the Fisher prediction (1.52, 0.676, 1.35)/sqrt(T-hat).
 // Run: rosrun granular_langevin bench_fit_convergence [--regimes]
 // --regimes: instead, a markdown table of fits in under-, critically and over-damped regimes.
+// --calibration [REPLICAS]: instead, whether the reported errors are the scatter: exact records
+// in every damping regime (high-Q and stiff included) and band from 0.2:8 to 0.02:Nyquist,
+// untapered and Hann, fitted as analyze_record fits them; scatter over reported error per
+// parameter, bias over scatter, fits failed, and fits reported ok but > 4 sigma off the truth.
 // --lengths: instead, wall seconds of one periodogram (FFTW plan and transform) at record lengths
 // with large prime factors against the FFT-friendly lengths analyze_record cuts them to, and of
 // analyze_record itself on such a record (medians of 3).
 #include <algorithm>
 #include <chrono>
 #include <functional>
+#include <cstdlib>
 #include <cstring>
 #include <cmath>
 #include <cstdio>
@@ -86,6 +91,85 @@ int regimes() {
   return 0;
 }
 
+// Moment start, as analyze_record's: Var V / Var Z = Omega^2, mu = Omega, A = 2 mu Var V.
+an::LangevinParams moment_start(const an::SyntheticRecord& r) {
+  double vz = 0, vv = 0, mz = 0;
+  for (double z : r.Z) mz += z / double(r.Z.size());
+  for (std::size_t j = 0; j < r.Z.size(); ++j) vz += (r.Z[j] - mz) * (r.Z[j] - mz), vv += r.V[j] * r.V[j];
+  const double Omega = std::sqrt(vv / vz);
+  return {Omega, Omega, 2.0 * Omega * vv / double(r.Z.size())};
+}
+
+int calibration(int reps) {
+  struct Case {
+    const char* name;
+    double mu, Omega, T;
+  };
+  // dt-hat = 0.05 (Nyquist 62.8); A = 2 mu. High Q needs T >> 1 / mu.
+  const double dt = 0.05;
+  const Case cases[] = {{"underdamped (2, 1.5)", 2.0, 1.5, 2000},  {"Fig. 11 (0.6, 1.5)", 0.6, 1.5, 2000},
+                        {"critical (3, 1.5)", 3.0, 1.5, 2000},      {"overdamped (8, 1.5)", 8.0, 1.5, 2000},
+                        {"strongly overdamped (40, 1.5)", 40.0, 1.5, 2000},
+                        {"high Q (0.01, 1.5)", 0.01, 1.5, 50000},    {"stiff (2, 40)", 2.0, 40.0, 2000}};
+  const std::pair<double, double> bands[] = {{0.2, 8.0}, {0.5, 20.0}, {0.05, 30.0}, {0.02, 62.0}};
+  std::printf("Exact synthetic records (A = 2 mu, dt-hat = %.2f), %d replicas per row, fitted free from the\n"
+              "moment start as analyze_record fits them. Per parameter: scatter over mean reported error,\n"
+              "and bias over scatter; 'failed' fits said they cannot tell; '> 4 sigma' counts fits\n"
+              "reported ok with any parameter more than 4 reported errors from the truth.\n\n", dt, reps);
+  std::printf("| regime | T-hat | band | taper | mu | Omega | A | failed | > 4 sigma | goodness of fit |\n"
+              "|---|---|---|---|---|---|---|---|---|---|\n");
+  int total = 0, beyond = 0;
+  std::uint64_t seed = 5000;  // every record its own seed: rows do not share their luck
+  for (const Case& c : cases) {
+    const an::LangevinParams truth{c.mu, c.Omega, 2.0 * c.mu};
+    const std::size_t n = static_cast<std::size_t>(c.T / dt);
+    std::vector<an::SyntheticRecord> recs;
+    for (int k = 0; k < reps; ++k) recs.push_back(an::simulate_langevin(truth, dt, n, seed++));
+    for (const auto& [lo, hi] : bands) {
+      for (const bool hann : {false, true}) {
+        double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0}, rep[3] = {0, 0, 0}, gof = 0;
+        int failed = 0, off = 0;
+        for (const an::SyntheticRecord& r : recs) {
+          const an::Periodogram p = an::periodogram(r.Z.data(), an::fft_length(n - 1), dt, hann, r.V.data());
+          an::WhittleOptions o;
+          o.w_lo = lo, o.w_hi = hi;
+          const an::WhittleFit f = an::whittle_fit(p, {}, o, moment_start(r));
+          ++total;
+          if (!f.ok) {
+            ++failed;
+            continue;
+          }
+          const double v[3] = {f.params.mu, f.params.Omega, f.params.A}, e[3] = {f.mu_err, f.Omega_err, f.A_err};
+          const double t[3] = {truth.mu, truth.Omega, truth.A};
+          bool far = false;
+          for (int a = 0; a < 3; ++a) {
+            s[a] += v[a], s2[a] += v[a] * v[a], rep[a] += e[a];
+            far |= std::abs(v[a] - t[a]) > 4.0 * e[a];
+          }
+          off += far, beyond += far;
+          gof += f.gof_chi2_per_dof;
+        }
+        const int good = reps - failed;
+        std::printf("| %s | %.0f | %g:%g | %s |", c.name, c.T, lo, hi, hann ? "Hann" : "none");
+        const double t[3] = {truth.mu, truth.Omega, truth.A};
+        for (int a = 0; a < 3; ++a) {
+          if (good < 3) {
+            std::printf(" — |");
+            continue;
+          }
+          const double mean = s[a] / good;
+          const double sd = std::sqrt(std::max(0.0, s2[a] / good - mean * mean) * good / (good - 1));
+          std::printf(" %.2f, %+.2f |", sd / (rep[a] / good), (mean - t[a]) / sd);
+        }
+        std::printf(" %d | %d | %.2f |\n", failed, off, good > 0 ? gof / good : 0.0);
+        std::fflush(stdout);
+      }
+    }
+  }
+  std::printf("\n%d fits, %d reported ok beyond 4 sigma\n", total, beyond);
+  return 0;
+}
+
 double median_seconds(const std::function<void()>& run) {
   double t[3];
   for (double& x : t) {
@@ -125,6 +209,7 @@ int lengths() {
 int main(int argc, char** argv) {
   if (argc > 1 && std::strcmp(argv[1], "--regimes") == 0) return regimes();
   if (argc > 1 && std::strcmp(argv[1], "--lengths") == 0) return lengths();
+  if (argc > 1 && std::strcmp(argv[1], "--calibration") == 0) return calibration(argc > 2 ? std::atoi(argv[2]) : 25);
   const an::LangevinParams truth{2.0, 1.5, 4.0};
   const double dt = 0.1, fisher[3] = {1.52, 0.676, 1.35};
   const char* names[3] = {"mu", "Omega", "A"};

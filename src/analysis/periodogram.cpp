@@ -38,10 +38,11 @@ std::size_t fft_length(std::size_t n, std::size_t multiple_of) {
   return best * multiple_of;
 }
 
-Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann) {
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, const double* v) {
   Periodogram out;
   out.dt = dt;
   out.n = n;
+  out.hann = hann;
   if (n < 2) return out;
   double mean = 0.0;
   for (std::size_t j = 0; j < n; ++j) mean += x[j];
@@ -78,6 +79,16 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann) {
     out.w[k] = 2.0 * M_PI * double(k) / (double(n) * dt);
     out.P[k] = scale * (spec[k][0] * spec[k][0] + spec[k][1] * spec[k][1]);
   }
+  if (v != nullptr) {
+    const double dZ = x[0] - x[n], dV = v[0] - v[n];
+    out.X_dZ.resize(n / 2 + 1);
+    out.X_dV.resize(n / 2 + 1);
+    for (std::size_t k = 0; k <= n / 2; ++k) {
+      const std::complex<double> X(scale * spec[k][0], scale * spec[k][1]);
+      out.X_dZ[k] = X * dZ, out.X_dV[k] = X * dV;
+    }
+    out.dZdZ = scale * dZ * dZ, out.dZdV = scale * dZ * dV, out.dVdV = scale * dV * dV;
+  }
   {
     std::lock_guard<std::mutex> lock(fftw_planner);
     fftw_destroy_plan(plan);
@@ -87,17 +98,30 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann) {
   return out;
 }
 
-Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann) {
-  if (segments <= 1) return periodogram(x, n, dt, hann);
+Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann,
+                                 const double* v) {
+  if (segments <= 1) return periodogram(x, n, dt, hann, v);
   const std::size_t m = n / std::size_t(segments);
-  Periodogram sum = periodogram(x, m, dt, hann);
+  const double w = 1.0 / segments;
+  Periodogram sum = periodogram(x, m, dt, hann, v);
+  accumulate(sum, sum, w - 1.0);  // scaled to its weight
   for (int s = 1; s < segments; ++s) {
-    const Periodogram p = periodogram(x + std::size_t(s) * m, m, dt, hann);
-    for (std::size_t k = 0; k < sum.P.size(); ++k) sum.P[k] += p.P[k];
+    const std::size_t at = std::size_t(s) * m;
+    accumulate(sum, periodogram(x + at, m, dt, hann, v ? v + at : nullptr), w);
   }
-  for (double& P : sum.P) P /= segments;
   sum.segments = segments;
   return sum;
+}
+
+void accumulate(Periodogram& sum, const Periodogram& other, double w) {
+  for (std::size_t k = 0; k < sum.P.size(); ++k) sum.P[k] += w * other.P[k];
+  if (!sum.has_end_states()) return;
+  if (!other.has_end_states()) {  // a record without velocities: no end-state moments at all
+    sum.X_dZ.clear(), sum.X_dV.clear();
+    return;
+  }
+  for (std::size_t k = 0; k < sum.X_dZ.size(); ++k) sum.X_dZ[k] += w * other.X_dZ[k], sum.X_dV[k] += w * other.X_dV[k];
+  sum.dZdZ += w * other.dZdZ, sum.dZdV += w * other.dZdV, sum.dVdV += w * other.dVdV;
 }
 
 BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded, int bins_per_decade) {

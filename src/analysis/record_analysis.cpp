@@ -77,12 +77,18 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
     BandFit b;
     b.lo = lo, b.hi = hi;
     WhittleOptions w;
-    w.finite_record = !opt.hann;  // the taper removes the leakage the finite-record model describes
     w.w_lo = lo / c_over_g;
     w.w_hi = std::min(hi / c_over_g, 0.999 * nyquist);
+    // The FDT fit first (two parameters, the firmer footing), then the free fit from it too.
+    WhittleOptions constrained = w;
+    constrained.fdt_kappa = kappa;
+    b.fdt = whittle_fit(a.spectrum, a.excluded, constrained, start);
+    if (b.fdt.ok) w.more_starts.push_back(b.fdt.params);
     b.free = whittle_fit(a.spectrum, a.excluded, w, start);
-    w.fdt_kappa = kappa;
-    b.fdt = whittle_fit(a.spectrum, a.excluded, w, b.free.ok ? b.free.params : start);
+    if (b.free.ok && !b.fdt.ok) {
+      constrained.more_starts.push_back(b.free.params);
+      b.fdt = whittle_fit(a.spectrum, a.excluded, constrained, start);
+    }
     b.mu_hat = b.free.params.mu * c_over_g, b.mu_hat_err = b.free.mu_err * c_over_g;
     b.omega_hat = b.free.params.Omega * c_over_g, b.omega_hat_err = b.free.Omega_err * c_over_g;
     b.amplitude = b.free.params.A * N / (a.c * g), b.amplitude_err = b.free.A_err * N / (a.c * g);
@@ -116,6 +122,14 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
       for (double* x : {&b.mu_hat_fdt, &b.mu_hat_fdt_err, &b.omega_hat_fdt, &b.omega_hat_fdt_err}) *x = kNone;
     a.fits.push_back(b);
   }
+}
+
+// A record that is not a steady state is not what the model describes, whatever its fits say:
+// not ok, and the steady-state note leads the message.
+void not_steady_is_not_ok(RecordAnalysis& a) {
+  if (!a.steady.steady || *a.steady.steady) return;
+  a.message = a.message.empty() ? a.steady.note : a.steady.note + "; and " + a.message;
+  a.ok = false;
 }
 
 // zeta, theta, scaled P_b, sigma-hats and K_CM ratios from the lock-in sums, the noise PSD at
@@ -305,6 +319,12 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   RecordAnalysis a;
   const core::Scene& s = rec.scene();
   a.dimension = s.dimension;
+  a.end = rec.end;
+  if (rec.end && rec.end->collapsed && !opt.before_collapse) {
+    a.refused = true;
+    a.message = core::collapse_refusal(*rec.end, "--before-collapse (before_collapse:=true)");
+    return a;
+  }
   a.gaps = rec.gaps();
   a.lost_samples = rec.lost_samples();
   std::size_t n_all = rec.size();
@@ -359,6 +379,16 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     a.E_K_x = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKx, lo, hi); });
     a.E_K_z = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKz.data(), lo, hi); });
   }
+  {
+    core::SteadyInput st;
+    st.block_time = double(n) * dt / opt.blocks;
+    st.warmup = rec.t_first() + double(offset) * dt;  // all the stream ran before the record
+    for (int b = 0; b < opt.blocks && n >= 2 * std::size_t(opt.blocks); ++b) {
+      const std::size_t lo = n * b / opt.blocks, hi = n * (b + 1) / opt.blocks;
+      st.E_K.push_back(mean_of(EK, lo, hi)), st.Z.push_back(mean_of(Z, lo, hi));
+    }
+    a.steady = core::steady_state(st);
+  }
   a.c = std::sqrt(2.0 * a.E_K.value / m);
   a.kT = D == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // PHYSICS.md section 0
   const double c_over_g = a.c / g;
@@ -368,8 +398,9 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   // Periodogram; exclude k = 0 and the drive, its harmonics and their aliases. Its segments
   // are whole plate periods too, and of a length FFTW transforms fast (the moments above use
   // all n samples; the spectrum the first segments x seg_len of them, a fraction of a percent fewer).
+  // One sample past the last segment is its end state (the exact likelihood's end correction).
   int segments = std::max(1, opt.segments);
-  std::size_t seg_len = fft_length(n / std::size_t(segments), per_period);
+  std::size_t seg_len = fft_length((n - 1) / std::size_t(segments), per_period);
   if (seg_len < 64) {
     if (opt.require_segments) {
       std::ostringstream os;
@@ -377,9 +408,9 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
          << " samples; allowed range here [1, " << std::max<std::size_t>(1, n / 64) << "]";
       throw std::invalid_argument(os.str());
     }
-    segments = 1, seg_len = fft_length(n, per_period);  // live: a short record starts unsegmented
+    segments = 1, seg_len = fft_length(n - 1, per_period);  // live: a short record starts unsegmented
   }
-  a.spectrum = averaged_periodogram(Z, seg_len * std::size_t(segments), dt, segments, opt.hann);
+  a.spectrum = averaged_periodogram(Z, seg_len * std::size_t(segments), dt, segments, opt.hann, V);
   const std::size_t K = a.spectrum.w.size();
   a.excluded.assign(K, false);
   a.excluded[0] = true;
@@ -450,6 +481,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   }
   a.ok = !a.fits.empty() && a.fits.front().free.ok;
   if (!a.ok) a.message = a.fits.empty() ? "no band" : a.fits.front().free.message;
+  not_steady_is_not_ok(a);
   return a;
 }
 
@@ -465,6 +497,12 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
                               const AnalysisOptions& opt) {
   if (parts.empty()) throw std::invalid_argument("no replicas");
   if (parts.size() == 1) return parts.front();
+  for (std::size_t r = 0; r < parts.size(); ++r)
+    if (parts[r].refused) {
+      RecordAnalysis refused = parts[r];
+      refused.message = "replica " + std::to_string(r + 1) + ": " + refused.message;
+      return refused;
+    }
   for (const RecordAnalysis& p : parts)
     if (p.spectrum.P.size() != parts.front().spectrum.P.size())
       throw std::invalid_argument("the replicas were not cut to one length");
@@ -496,11 +534,8 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   a.kT = s.dimension == 1 ? 2.0 * a.E_K.value : a.E_K.value;
   a.sim_time_c_over_g = a.sim_time / (a.c / s.gravity);
   a.psd_scale = std::pow(a.c, 5) / (double(s.N) * std::pow(s.gravity, 3));
-  for (std::size_t k = 0; k < a.spectrum.P.size(); ++k) {
-    double P = 0.0;
-    for (const RecordAnalysis& p : parts) P += w * p.spectrum.P[k];
-    a.spectrum.P[k] = P;
-  }
+  accumulate(a.spectrum, a.spectrum, w - 1.0);  // the first part at its weight
+  for (std::size_t r = 1; r < parts.size(); ++r) accumulate(a.spectrum, parts[r].spectrum, w);
   a.spectrum.segments = 0;
   for (const RecordAnalysis& p : parts) a.spectrum.segments += p.spectrum.segments;
   fit_spectrum(a, s, opt);
@@ -525,8 +560,22 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
     t.K_CM_over_Kz = r2.value, t.K_CM_over_Kz_err = r2.error;
     t.kcm_rescale = s.mass * a.c * a.c / (4.0 * a.K_CM.value);
   }
+  // Steady only if every replica is; the first that is not says why.
+  a.steady = core::SteadyState{};
+  bool all_known = true, all_steady = true;
+  for (std::size_t r = 0; r < parts.size(); ++r) {
+    const core::SteadyState& p = parts[r].steady;
+    all_known &= p.steady.has_value();
+    if (p.steady && !*p.steady && all_steady) {
+      all_steady = false;
+      a.steady = p;
+      a.steady.note = "replica " + std::to_string(r + 1) + ": " + p.note;
+    }
+  }
+  if (all_steady && all_known) a.steady.steady = true;
   a.ok = !a.fits.empty() && a.fits.front().free.ok;
   a.message = a.ok ? "" : (a.fits.empty() ? "no band" : a.fits.front().free.message);
+  not_steady_is_not_ok(a);
   return a;
 }
 }  // namespace
@@ -617,6 +666,17 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   const auto put = [&j](const std::string& key, const core::Estimate& e) { core::put_estimate(j, key, e); };
   j["ok"] = a.ok;
   if (!a.message.empty()) j["message"] = a.message;
+  if (a.end) {  // what the producer said of the stream's end
+    json e;
+    e["stop_reason"] = a.end->stop_reason;
+    e["collapsed"] = a.end->collapsed;
+    e["complete"] = a.end->complete;
+    e["samples"] = a.end->samples;
+    e["time"] = a.end->time;
+    e["note"] = a.end->note;
+    j["stream_end"] = e;
+  }
+  j["refused"] = a.refused;
   j["replicas"] = a.replicas;
   j["samples"] = a.samples;
   j["spectrum_samples"] = a.spectrum.n * std::size_t(std::max(1, a.spectrum.segments));
@@ -631,6 +691,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   put("K_CM", a.K_CM);
   j["c"] = a.c;
   j["kT"] = a.kT;
+  core::put_steady_state(j, a.steady);
   if (a.dimension == 2) {  // no x in 1D
     put("E_K_x", a.E_K_x);
     put("E_K_z", a.E_K_z);

@@ -1,6 +1,7 @@
 #include "granular_langevin/analysis/whittle.hpp"
 
 #include <algorithm>
+#include <complex>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -11,42 +12,79 @@ namespace granular_langevin::analysis {
 namespace {
 
 constexpr int kMaxIterations = 200;  // Fisher scoring needs < 20 from a moment start
+constexpr int kMaxPasses = 12;       // end-state corrections: 2-4 until the optimum stands still
+constexpr double kPassTolerance = 0.01;  // change of every parameter between passes [its error]
 constexpr double kStep = 1e-5;       // finite-difference step in the log-parameters
 constexpr int kGofGroups = 10;       // log-spaced groups of the goodness-of-fit statistic
+// Hann: the DFT of the tapered record is X_k / 2 - (X_{k-1} + X_{k+1}) / 4, whose power is
+// 3/8 of the untapered one (the scale periodogram.cpp divides by).
+constexpr double kHannPower = 3.0 / 8.0;
+// A fit that ends this far outside its band (a factor on either side) walked off, not converged.
+constexpr double kRunawayFactor = 1e3;
+// The most ln S may vary across one block of ordinates (see build_blocks).
+constexpr double kBlockLogSpread = 0.05;
+// The rise of -ln L two standard errors out along a principal axis that still counts as
+// quadratic (2 exactly for a Gaussian likelihood).
+constexpr double kQuadraticRise[2] = {1.0, 4.0};
+// A parameter counts as resolved from a limit when holding it there raises -ln L by more than
+// this: 8 is the rise at 4 standard errors of a Gaussian likelihood.
+constexpr double kResolvedRise = 8.0;
+
+using cd = std::complex<double>;
 
 struct Data {
-  std::vector<double> w, P, n;  // block frequency, mean ordinate, ordinate count
+  std::vector<double> w, P, n;  // block frequency, mean ordinate, ordinate count (x segments)
   std::vector<AliasedPsd::Phase> phase;  // of each w: computed once, not at every evaluation
-  double dt;
-  std::size_t record_length;  // samples per periodogram segment (0: infinite-record model)
+  std::vector<AliasedPsd::Phase> phase_lo, phase_hi;  // of w -+ one ordinate (Hann)
+  std::vector<std::size_t> first;  // each block's first ordinate, as a position in the band's
+  double dt = 0.0;
+  std::size_t record_length = 0;   // samples per segment (0: infinite-record model)
+  bool hann = false;
+  int segments = 1;                // periodograms averaged per ordinate
+  // The model's expectation of block j's mean ordinate: the PSD, or its taper-weighted mean.
+  double model(const AliasedPsd& S, std::size_t j) const {
+    if (!hann) return S.at(phase[j]);
+    return (0.25 * S.at(phase[j]) + 0.0625 * (S.at(phase_lo[j]) + S.at(phase_hi[j]))) / kHannPower;
+  }
 };
 
+// -ln L over th = (ln mu, ln Omega, ln A); without ln A when the FDT fixes A, and without
+// ln Omega when it is held at a given value (a profile).
 class Objective {
  public:
-  Objective(const Data& d, const WhittleOptions& o) : d_(d), o_(o) {}
-  int dim() const { return o_.fdt_kappa ? 2 : 3; }
+  Objective(const Data& d, const WhittleOptions& o, std::optional<double> fixed_log_Omega = std::nullopt)
+      : d_(d), o_(o), fixed_(fixed_log_Omega) {}
+  int dim() const { return (o_.fdt_kappa ? 2 : 3) - (fixed_ ? 1 : 0); }
 
   LangevinParams params(const Eigen::VectorXd& th) const {
     LangevinParams p;
     p.mu = std::exp(th(0));
-    p.Omega = std::exp(th(1));
-    p.A = o_.fdt_kappa ? *o_.fdt_kappa * p.mu : std::exp(th(2));
+    p.Omega = std::exp(fixed_ ? *fixed_ : th(1));
+    p.A = o_.fdt_kappa ? *o_.fdt_kappa * p.mu : std::exp(th(fixed_ ? 1 : 2));
     return p;
+  }
+  Eigen::VectorXd theta(const LangevinParams& p) const {
+    Eigen::VectorXd th(dim());
+    int i = 0;
+    th(i++) = std::log(p.mu);
+    if (!fixed_) th(i++) = std::log(p.Omega);
+    if (!o_.fdt_kappa) th(i++) = std::log(p.A);
+    return th;
   }
 
   double value(const Eigen::VectorXd& th) const {
     const AliasedPsd S(params(th), d_.dt, d_.record_length);
     double f = 0.0;
     for (std::size_t j = 0; j < d_.w.size(); ++j) {
-      const double s = S.at(d_.phase[j]);
+      const double s = d_.model(S, j);
       if (!(s > 0.0) || !std::isfinite(s)) return std::numeric_limits<double>::infinity();
       f += d_.n[j] * (std::log(s) + d_.P[j] / s);
     }
     return f;
   }
 
-  // Gradient of -ln L and the Fisher matrix sum n_j grad ln S_j grad ln S_j^T.
-  void gradient_fisher(const Eigen::VectorXd& th, Eigen::VectorXd& g, Eigen::MatrixXd& F) const {
+  // d ln S_j / d theta for every block (central differences) and the model S_j itself.
+  void log_gradients(const Eigen::VectorXd& th, std::vector<Eigen::VectorXd>& dl, std::vector<double>& S_j) const {
     const int m = dim();
     std::vector<AliasedPsd> plus, minus;
     for (int a = 0; a < m; ++a) {
@@ -57,108 +95,47 @@ class Objective {
       minus.emplace_back(params(t), d_.dt, d_.record_length);
     }
     const AliasedPsd S(params(th), d_.dt, d_.record_length);
-    g = Eigen::VectorXd::Zero(m);
-    F = Eigen::MatrixXd::Zero(m, m);
-    Eigen::VectorXd dl(m);
+    dl.assign(d_.w.size(), Eigen::VectorXd(m));
+    S_j.resize(d_.w.size());
     for (std::size_t j = 0; j < d_.w.size(); ++j) {
-      const AliasedPsd::Phase& e = d_.phase[j];
-      const double s = S.at(e);
-      for (int a = 0; a < m; ++a) dl(a) = std::log(plus[a].at(e) / minus[a].at(e)) / (2 * kStep);
-      g += d_.n[j] * (1.0 - d_.P[j] / s) * dl;
-      F += d_.n[j] * dl * dl.transpose();
+      S_j[j] = d_.model(S, j);
+      for (int a = 0; a < m; ++a) dl[j](a) = std::log(d_.model(plus[a], j) / d_.model(minus[a], j)) / (2 * kStep);
     }
   }
 
-  Eigen::MatrixXd hessian(const Eigen::VectorXd& th) const {
+  // Gradient of -ln L and the Fisher matrix sum n_j grad ln S_j grad ln S_j^T.
+  void gradient_fisher(const Eigen::VectorXd& th, Eigen::VectorXd& g, Eigen::MatrixXd& F) const {
     const int m = dim();
-    Eigen::MatrixXd H(m, m), F;
-    Eigen::VectorXd gp, gm;
-    const double h = 1e-4;
-    for (int a = 0; a < m; ++a) {
-      Eigen::VectorXd t = th;
-      t(a) += h;
-      gradient_fisher(t, gp, F);
-      t(a) -= 2 * h;
-      gradient_fisher(t, gm, F);
-      H.col(a) = (gp - gm) / (2 * h);
+    std::vector<Eigen::VectorXd> dl;
+    std::vector<double> S_j;
+    log_gradients(th, dl, S_j);
+    g = Eigen::VectorXd::Zero(m);
+    F = Eigen::MatrixXd::Zero(m, m);
+    for (std::size_t j = 0; j < d_.w.size(); ++j) {
+      g += d_.n[j] * (1.0 - d_.P[j] / S_j[j]) * dl[j];
+      F += d_.n[j] * dl[j] * dl[j].transpose();
     }
-    return 0.5 * (H + H.transpose());
   }
 
  private:
   const Data& d_;
   const WhittleOptions& o_;
+  std::optional<double> fixed_;
 };
 
-// Under the model each ordinate over S is exponential with mean 1, so a group's weighted mean
-// ratio R_g over N_g ordinates (segments counted) has variance 1 / N_g, and sum_g N_g (R_g -
-// 1)^2 is chi^2 with (groups - parameters) degrees of freedom. Log-spaced groups, so that a
-// misfit in the few low-frequency ordinates (a low-frequency excess) weighs like one near the
-// peak or in the tail.
-double gof_chi2_per_dof(const Data& d, const AliasedPsd& S, int parameters) {
-  const double lo = std::log(d.w.front()), span = std::log(d.w.back()) - lo;
-  std::vector<double> sum(kGofGroups, 0.0), count(kGofGroups, 0.0);
-  for (std::size_t j = 0; j < d.w.size(); ++j) {
-    const int g = span > 0.0
-                      ? std::min(kGofGroups - 1, static_cast<int>((std::log(d.w[j]) - lo) / span * kGofGroups))
-                      : 0;
-    sum[g] += d.n[j] * d.P[j] / S.at(d.phase[j]);
-    count[g] += d.n[j];
-  }
-  double chi2 = 0.0;
-  int groups = 0;
-  for (int g = 0; g < kGofGroups; ++g) {
-    if (count[g] == 0.0) continue;
-    const double R = sum[g] / count[g];
-    chi2 += count[g] * (R - 1.0) * (R - 1.0);
-    ++groups;
-  }
-  const int dof = groups - parameters;
-  return dof > 0 ? chi2 / dof : std::numeric_limits<double>::quiet_NaN();
-}
+struct Optimum {
+  Eigen::VectorXd th;
+  double value = std::numeric_limits<double>::infinity();
+  int iterations = 0;
+};
 
-}  // namespace
-
-WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
-                       const WhittleOptions& options, const LangevinParams& start) {
-  WhittleFit fit;
-  Data d;
-  d.dt = p.dt;
-  d.record_length = options.finite_record ? p.n : 0;
-  std::vector<std::size_t> ks;
-  for (std::size_t k = 1; k + 1 < p.w.size(); ++k) {  // no k = 0, no Nyquist
-    if (p.w[k] < options.w_lo || p.w[k] > options.w_hi) continue;
-    if (k < excluded.size() && excluded[k]) continue;
-    ks.push_back(k);
-  }
-  fit.ordinates = ks.size();
-  if (ks.size() < 8) {
-    fit.message = "fewer than 8 ordinates in the band";
-    return fit;
-  }
-  // Blocks of consecutive ordinates (Gamma likelihood of their mean) keep large records cheap.
-  const std::size_t nb = (ks.size() + options.max_raw_ordinates - 1) / options.max_raw_ordinates;
-  for (std::size_t a = 0; a < ks.size(); a += nb) {
-    const std::size_t b = std::min(ks.size(), a + nb);
-    double w = 0.0, P = 0.0;
-    for (std::size_t q = a; q < b; ++q) w += p.w[ks[q]], P += p.P[ks[q]];
-    d.w.push_back(w / double(b - a));
-    d.P.push_back(P / double(b - a));
-    d.n.push_back(double(b - a) * p.segments);  // each ordinate is a mean of `segments`
-    d.phase.push_back(AliasedPsd::Phase::of(d.w.back(), d.dt));
-  }
-  fit.blocks = d.w.size();
-
-  const Objective f(d, options);
-  const int m = f.dim();
-  Eigen::VectorXd th(m);
-  th(0) = std::log(start.mu);
-  th(1) = std::log(start.Omega);
-  if (m == 3) th(2) = std::log(start.A);
+// Fisher scoring with step halving from th.
+Optimum scoring(const Objective& f, Eigen::VectorXd th) {
+  Optimum o;
   double value = f.value(th);
   Eigen::VectorXd g;
   Eigen::MatrixXd F;
-  for (fit.iterations = 0; fit.iterations < kMaxIterations; ++fit.iterations) {
+  for (o.iterations = 0; o.iterations < kMaxIterations && std::isfinite(value); ++o.iterations) {
     f.gradient_fisher(th, g, F);
     const Eigen::VectorXd step = F.ldlt().solve(-g);
     if (!step.allFinite()) break;
@@ -170,35 +147,369 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     value = trial;
     if (step.norm() * lambda < 1e-9 || gain < 1e-12 * std::abs(value)) break;
   }
-  const Eigen::MatrixXd H = f.hessian(th);
+  o.th = th;
+  o.value = value;
+  return o;
+}
+
+
+// Covariances of the band's raw ordinates under the model at the optimum, in units where each
+// has mean 1 in its block's model: c[L][i] = Cov(P_i, P_{i+L}) / (S_j(i) S_j(i+L)) for lags
+// L = 0, 1, 2 (positions in ks, zero unless the ordinates are neighbours), times `segments`.
+// Untapered, the corrected ordinates are independent; tapered, X_k / 2 - (X_{k-1} + X_{k+1}) / 4
+// correlates them to lag 2.
+struct OrdinateCovariance {
+  std::vector<double> c[3];
+};
+OrdinateCovariance ordinate_covariance(const Data& d, const std::vector<std::size_t>& ks, const Periodogram& p,
+                                       const AliasedPsd& S, const std::vector<double>& S_j) {
+  OrdinateCovariance cov;
+  const std::size_t m = ks.size();
+  for (auto& c : cov.c) c.assign(m, 0.0);
+  std::vector<std::size_t> block(m);
+  for (std::size_t j = 0; j < d.first.size(); ++j) {
+    const std::size_t end = j + 1 < d.first.size() ? d.first[j + 1] : m;
+    for (std::size_t i = d.first[j]; i < end; ++i) block[i] = j;
+  }
+  const double dw = 2.0 * M_PI / (double(p.n) * p.dt);
+  const auto psd = [&](std::size_t k) { return S(dw * double(k)); };
+  for (std::size_t i = 0; i < m; ++i) {
+    const std::size_t k = ks[i];
+    const double Sk = psd(k), s_i = S_j[block[i]];
+    if (!d.hann) {
+      cov.c[0][i] = Sk * Sk / (s_i * s_i);
+      continue;
+    }
+    const double Slo = psd(k - 1), Shi = psd(k + 1);
+    const double v0 = (0.25 * Sk + 0.0625 * (Slo + Shi)) / kHannPower;
+    cov.c[0][i] = v0 * v0 / (s_i * s_i);
+    if (i + 1 < m && ks[i + 1] == k + 1) {
+      const double v1 = 0.125 * (Sk + Shi) / kHannPower;
+      cov.c[1][i] = v1 * v1 / (s_i * S_j[block[i + 1]]);
+    }
+    if (i + 2 < m && ks[i + 2] == k + 2) {
+      const double v2 = 0.0625 * Shi / kHannPower;
+      cov.c[2][i] = v2 * v2 / (s_i * S_j[block[i + 2]]);
+    }
+  }
+  return cov;
+}
+
+// Under the model each ordinate over S has mean 1, so a group's mean ratio R_g over its
+// ordinates has variance Var_g (from the ordinates' covariances: 1 / N_g when independent), and
+// sum_g (R_g - 1)^2 / Var_g is chi^2 with (groups - parameters) degrees of freedom. Log-spaced
+// groups, so that a misfit in the few low-frequency ordinates (a low-frequency excess) weighs
+// like one near the peak or in the tail.
+double gof_chi2_per_dof(const Data& d, const std::vector<double>& S_j, const OrdinateCovariance* cov, int parameters) {
+  const double lo = std::log(d.w.front()), span = std::log(d.w.back()) - lo;
+  const auto group = [&](std::size_t j) {
+    return span > 0.0 ? std::min(kGofGroups - 1, static_cast<int>((std::log(d.w[j]) - lo) / span * kGofGroups)) : 0;
+  };
+  std::vector<double> sum(kGofGroups, 0.0), count(kGofGroups, 0.0), var(kGofGroups, 0.0);
+  for (std::size_t j = 0; j < d.w.size(); ++j) {
+    sum[group(j)] += d.n[j] * d.P[j] / S_j[j];
+    count[group(j)] += d.n[j];
+  }
+  if (cov) {  // sum over pairs within a group of Cov(P_k, P_l) / (S S), per segment
+    const std::size_t m = cov->c[0].size();
+    std::vector<int> g_of(m);
+    for (std::size_t j = 0; j < d.first.size(); ++j) {
+      const std::size_t end = j + 1 < d.first.size() ? d.first[j + 1] : m;
+      for (std::size_t i = d.first[j]; i < end; ++i) g_of[i] = group(j);
+    }
+    for (std::size_t i = 0; i < m; ++i) {
+      var[g_of[i]] += cov->c[0][i];
+      for (std::size_t L = 1; L <= 2; ++L)
+        if (i + L < m && g_of[i + L] == g_of[i]) var[g_of[i]] += 2.0 * cov->c[L][i];
+    }
+  }
+  double chi2 = 0.0;
+  int groups = 0;
+  for (int g = 0; g < kGofGroups; ++g) {
+    if (count[g] == 0.0) continue;
+    const double R = sum[g] / count[g];
+    // count is ordinates x segments, and the covariances are per segment.
+    const double v = cov ? var[g] * d.segments / (count[g] * count[g]) : 1.0 / count[g];
+    chi2 += (R - 1.0) * (R - 1.0) / v;
+    ++groups;
+  }
+  const int dof = groups - parameters;
+  return dof > 0 ? chi2 / dof : std::numeric_limits<double>::quiet_NaN();
+}
+
+std::string format(const char* fmt, double a, double b = 0.0, double c = 0.0, double e = 0.0) {
+  char text[512];  // std::to_string printed a 1e300 as its 300 digits
+  std::snprintf(text, sizeof text, fmt, a, b, c, e);
+  return text;
+}
+
+}  // namespace
+
+// With z = e^{-i w dt},
+// Phi the propagator and den = det(1 - z Phi) = 1 - tr z + det z^2, the first row of
+// (1 - z Phi)^-1 is b = (1 - Phi_11 z, Phi_01 z) / den; tapered, B_k = b_k / 2 - (b_{k-1} +
+// b_{k+1}) / 4; and q |X_k - B_k . Delta|^2 expands into the stored moments.
+std::vector<double> end_corrected(const Periodogram& p, const std::vector<std::size_t>& ks,
+                                  const LangevinParams& params) {
+  const Eigen::Matrix2d Phi = propagator(params, p.dt);
+  const double tr = Phi.trace(), det = Phi.determinant();
+  const double step = -2.0 * M_PI / double(p.n);  // the phase of z_k is k * step
+  const auto b = [&](double k) {
+    const cd z = std::polar(1.0, step * k);
+    const cd den = 1.0 - tr * z + det * z * z;
+    return std::pair<cd, cd>((1.0 - Phi(1, 1) * z) / den, Phi(0, 1) * z / den);
+  };
+  std::vector<double> out(ks.size());
+  for (std::size_t i = 0; i < ks.size(); ++i) {
+    const std::size_t k = ks[i];
+    auto [b0, b1] = b(double(k));
+    if (p.hann) {
+      const auto [l0, l1] = b(double(k) - 1.0);
+      const auto [h0, h1] = b(double(k) + 1.0);
+      b0 = 0.5 * b0 - 0.25 * (l0 + h0);
+      b1 = 0.5 * b1 - 0.25 * (l1 + h1);
+    }
+    out[i] = p.P[k] - 2.0 * (p.X_dZ[k] * std::conj(b0) + p.X_dV[k] * std::conj(b1)).real() +
+             std::norm(b0) * p.dZdZ + 2.0 * (b0 * std::conj(b1)).real() * p.dZdV + std::norm(b1) * p.dVdV;
+  }
+  return out;
+}
+
+WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
+                       const WhittleOptions& options, const LangevinParams& start) {
+  WhittleFit fit;
+  Data d;
+  d.dt = p.dt;
+  d.hann = p.hann;
+  d.segments = p.segments;
+  fit.end_corrected = p.has_end_states();
+  d.record_length = (!fit.end_corrected && !p.hann && options.finite_record) ? p.n : 0;
+  // No k = 0 and no Nyquist; tapered, not their neighbours either (they mix in k = 0, which
+  // the mean removed, and the real Nyquist coefficient).
+  const std::size_t edge = p.hann ? 2 : 1;
+  std::vector<std::size_t> ks;
+  for (std::size_t k = edge; k + edge < p.w.size(); ++k) {
+    if (p.w[k] < options.w_lo || p.w[k] > options.w_hi) continue;
+    if (k < excluded.size() && excluded[k]) continue;
+    ks.push_back(k);
+  }
+  fit.ordinates = ks.size();
+  if (ks.size() < 8) {
+    fit.message = "fewer than 8 ordinates in the band (too few to fit: a longer record or a wider band has more)";
+    return fit;
+  }
+  // Blocks of consecutive ordinates (Gamma likelihood of their mean) keep large records cheap,
+  // but only where the model is nearly flat across a block: a block is the model at its mean
+  // frequency, which a sharp peak (high Q) would smear. So a block ends after nb ordinates or
+  // where ln S (of the parameters the pass starts from) has moved by kBlockLogSpread.
+  const std::size_t nb = (ks.size() + options.max_raw_ordinates - 1) / options.max_raw_ordinates;
+  const double dw = 2.0 * M_PI / (double(p.n) * p.dt);
+  const auto build_blocks = [&](const LangevinParams& model) {
+    d.w.clear(), d.n.clear(), d.first.clear(), d.phase.clear(), d.phase_lo.clear(), d.phase_hi.clear();
+    const AliasedPsd S(model, d.dt, d.record_length);
+    const auto log_S = [&](std::size_t q) { return nb > 1 ? std::log(S(p.w[ks[q]])) : 0.0; };
+    std::size_t a = 0;
+    double log_first = log_S(0);
+    for (std::size_t q = 1; q <= ks.size(); ++q) {
+      const double here = q < ks.size() ? log_S(q) : 0.0;
+      if (q < ks.size() && q - a < nb && std::abs(here - log_first) < kBlockLogSpread) continue;
+      double w = 0.0;
+      for (std::size_t i = a; i < q; ++i) w += p.w[ks[i]];
+      d.w.push_back(w / double(q - a));
+      d.n.push_back(double(q - a) * p.segments);  // each ordinate is a mean of `segments`
+      d.first.push_back(a);
+      d.phase.push_back(AliasedPsd::Phase::of(d.w.back(), d.dt));
+      if (d.hann) {
+        d.phase_lo.push_back(AliasedPsd::Phase::of(d.w.back() - dw, d.dt));
+        d.phase_hi.push_back(AliasedPsd::Phase::of(d.w.back() + dw, d.dt));
+      }
+      a = q, log_first = here;
+    }
+  };
+  const auto block_means = [&](const std::vector<double>& ordinates) {  // ordinates over ks
+    d.P.clear();
+    for (std::size_t j = 0; j < d.first.size(); ++j) {
+      const std::size_t end = j + 1 < d.first.size() ? d.first[j + 1] : ks.size();
+      double P = 0.0;
+      for (std::size_t q = d.first[j]; q < end; ++q) P += ordinates[q];
+      d.P.push_back(P / double(end - d.first[j]));
+    }
+  };
+
+  const Objective f(d, options);
+  const int m = f.dim();
+  // Starts: the given one, the caller's others, and the given one 4x less and more damped at
+  // the same Var V = A / (2 mu): from a single start the free fit of an overdamped band could
+  // walk off to Omega -> 0.
+  std::vector<LangevinParams> starts = {start};
+  starts.insert(starts.end(), options.more_starts.begin(), options.more_starts.end());
+  for (const double factor : {0.25, 4.0}) starts.push_back({start.mu * factor, start.Omega, start.A * factor});
+  Optimum best;
+  LangevinParams reference = start;  // the parameters the end correction assumes
+  for (fit.passes = 1;; ++fit.passes) {
+    build_blocks(reference);
+    if (fit.end_corrected) {
+      block_means(end_corrected(p, ks, reference));
+    } else {
+      std::vector<double> raw(ks.size());
+      for (std::size_t q = 0; q < ks.size(); ++q) raw[q] = p.P[ks[q]];
+      block_means(raw);
+    }
+    Optimum pass;
+    if (fit.passes == 1) {
+      for (const LangevinParams& s : starts) {
+        if (!(s.mu > 0.0 && s.Omega > 0.0 && s.A > 0.0) || !std::isfinite(s.mu * s.Omega * s.A)) continue;
+        Optimum o = scoring(f, f.theta(s));
+        if (o.value < pass.value) pass = o;
+      }
+      if (!std::isfinite(pass.value)) {
+        fit.message = "no starting point gives a finite likelihood";
+        return fit;
+      }
+    } else {
+      pass = scoring(f, best.th);
+    }
+    pass.iterations += best.iterations;
+    // Still: every parameter moved by under kPassTolerance of its standard error.
+    Eigen::VectorXd g;
+    Eigen::MatrixXd F;
+    f.gradient_fisher(pass.th, g, F);
+    const Eigen::VectorXd sigma = F.inverse().diagonal().cwiseMax(0.0).cwiseSqrt();
+    const bool still = fit.passes > 1 && ((pass.th - best.th).cwiseAbs().array() <= kPassTolerance * sigma.array()).all();
+    best = pass;
+    if (still || fit.passes == kMaxPasses) break;
+    reference = f.params(best.th);
+    if (!fit.end_corrected && fit.passes > 1) break;  // only the blocks follow the optimum
+  }
+  fit.blocks = d.w.size();
+  const Eigen::VectorXd& th = best.th;
+  fit.iterations = best.iterations;
+  fit.params = f.params(th);
+  fit.neg_log_likelihood = best.value;
+
+  // The expected information, sum n_j grad ln S_j grad ln S_j^T, not the observed Hessian: a
+  // sharp peak's model holds ~9 digits at best (its denominator cancels), and a second finite
+  // difference of that turned a curvature of ~250 into 77 (high Q, mu = 0.01).
+  Eigen::MatrixXd H;
+  {
+    Eigen::VectorXd g;
+    f.gradient_fisher(th, g, H);
+  }
   const Eigen::LLT<Eigen::MatrixXd> llt(H);
+  const AliasedPsd S(fit.params, d.dt, d.record_length);
+  std::vector<Eigen::VectorXd> dl;
+  std::vector<double> S_j;
+  f.log_gradients(th, dl, S_j);
+  std::optional<OrdinateCovariance> cov;
+  if (d.hann) cov = ordinate_covariance(d, ks, p, S, S_j);
   if (llt.info() != Eigen::Success) {
-    fit.message = "Hessian of -ln L not positive definite at the optimum (band too narrow?)";
-    fit.cov_log = F.inverse();
+    fit.message = "the band's ordinates do not depend on every parameter here (singular information at the best of " +
+                  std::to_string(starts.size()) + " starts)";
+    fit.cov_log = H.completeOrthogonalDecomposition().pseudoInverse();
   } else {
     fit.cov_log = H.inverse();
     fit.ok = true;
+    if (cov) {
+      // Sandwich: J = segments sum_{k,l} u_k u_l^T c_kl, u = d ln S_j / d theta of each ordinate's block.
+      Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, m);
+      const std::size_t mk = ks.size();
+      std::vector<std::size_t> block(mk);
+      for (std::size_t j = 0; j < d.first.size(); ++j) {
+        const std::size_t end = j + 1 < d.first.size() ? d.first[j + 1] : mk;
+        for (std::size_t i = d.first[j]; i < end; ++i) block[i] = j;
+      }
+      for (std::size_t i = 0; i < mk; ++i) {
+        const Eigen::VectorXd& u = dl[block[i]];
+        J += cov->c[0][i] * u * u.transpose();
+        for (std::size_t L = 1; L <= 2; ++L) {
+          if (i + L >= mk || cov->c[L][i] == 0.0) continue;
+          const Eigen::VectorXd& v = dl[block[i + L]];
+          J += cov->c[L][i] * (u * v.transpose() + v * u.transpose());
+        }
+      }
+      J *= double(p.segments);
+      fit.cov_log = fit.cov_log * J * fit.cov_log;
+    }
   }
-  // A fit that converged to a flat valley is not a measurement: in a strongly overdamped
-  // spectrum seen only below w ~ mu, the data fix the corner Omega^2/mu and A/mu^2 but not mu
-  // and Omega apart, and the Hessian is singular to round-off.
-  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(H);
-  const double lo = eig.eigenvalues().minCoeff(), hi = eig.eigenvalues().maxCoeff();
-  bool identifiable = fit.cov_log.allFinite() && lo > 1e-9 * hi;
-  for (int a = 0; a < m; ++a) identifiable &= fit.cov_log(a, a) > 0.0;
-  if (!identifiable) {
-    fit.ok = false;
-    char condition[32];  // std::to_string printed a 1e300 as its 300 digits
-    std::snprintf(condition, sizeof condition, "%.3g", hi / std::max(lo, 1e-300));
-    fit.message = std::string("parameters not separately identifiable in this band (Hessian condition ") +
-                  condition + "): a strongly overdamped spectrum shows only its corner Omega^2/mu; widen the band past mu";
-  }
-  fit.params = f.params(th);
-  fit.neg_log_likelihood = value;
-  fit.gof_chi2_per_dof = gof_chi2_per_dof(d, AliasedPsd(fit.params, d.dt, d.record_length), m);
   fit.mu_err = fit.params.mu * std::sqrt(fit.cov_log(0, 0));
   fit.Omega_err = fit.params.Omega * std::sqrt(fit.cov_log(1, 1));
   fit.A_err = m == 3 ? fit.params.A * std::sqrt(fit.cov_log(2, 2)) : fit.mu_err * *options.fdt_kappa;
+  fit.gof_chi2_per_dof = gof_chi2_per_dof(d, S_j, cov ? &*cov : nullptr, m);
+  if (!fit.ok) return fit;
+
+  // A fit is a measurement only where its error bars mean what they say.
+  const double band_lo = p.w[ks.front()], band_hi = p.w[ks.back()];
+  const auto outside = [&](double x) { return x < band_lo / kRunawayFactor || x > band_hi * kRunawayFactor; };
+  if (outside(fit.params.mu) || outside(fit.params.Omega)) {
+    fit.ok = false;
+    fit.message = format("runaway: from every start the fit walked to mu = %.3g, Omega = %.3g [1/time], "
+                         "far outside the band's %.3g-%.3g, where its ordinates cannot pin them",
+                         fit.params.mu, fit.params.Omega, band_lo, band_hi);
+    return fit;
+  }
+  // The error bars are the likelihood's curvature: they mean what they say only where -ln L is
+  // close to its quadratic. Along each principal axis of the information H, two standard errors out must raise
+  // it by 2 (its quadratic value) within a factor of 2 on each side; a valley that flattens
+  // or walls off sooner (a degenerate optimum, round-off in the model) is no measurement.
+  {
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> axes(H);
+    for (int i = 0; i < m && fit.ok; ++i) {
+      const double lambda = axes.eigenvalues()(i);
+      for (const double side : {-1.0, 1.0}) {
+        const double rise = f.value(th + side * (2.0 / std::sqrt(lambda)) * axes.eigenvectors().col(i)) - best.value;
+        if (rise >= kQuadraticRise[0] && rise <= kQuadraticRise[1]) continue;
+        const Eigen::VectorXd dir = axes.eigenvectors().col(i);
+        fit.ok = false;
+        fit.message = format("not a quadratic optimum: two standard errors along (%.2f ln mu, %.2f ln Omega", dir(0), dir(1)) +
+                      (m == 3 ? format(", %.2f ln A", dir(2)) : std::string()) +
+                      format(") raise -ln L by %.3g, not 2, so the error bars would not mean what they say "
+                             "(fitted mu = %.3g, Omega = %.3g [1/time])",
+                             rise, fit.params.mu, fit.params.Omega);
+        break;
+      }
+    }
+    if (!fit.ok) return fit;
+  }
+  // An Omega the band cannot tell from 0: an overdamped spectrum seen only above its corner
+  // Omega^2 / mu looks like a free particle's, and a fit there sits on a shallow bump whose
+  // curvature says nothing (the likelihood's maximum is on the boundary in most replicas).
+  // Held at Omega / 1e3, the best of the other parameters must be worse by half of what the
+  // error bar claims there, and by kResolvedRise (4 sigma) once that claims more.
+  {
+    const Objective profile(d, options, th(1) - std::log(kRunawayFactor));
+    const Optimum o = scoring(profile, profile.theta(fit.params));
+    // Only a claim the error bar makes is tested: Omega / sigma standard errors from 0 claim
+    // a rise of (Omega / sigma)^2 / 2 there. A tapered -ln L counts each ordinate's information
+    // more than once (overdispersion = the sandwich's inflation of the variance).
+    const double z = fit.params.Omega / fit.Omega_err;
+    const double inflation = fit.cov_log(1, 1) / H.inverse()(1, 1);
+    const double rise = (o.value - best.value) / std::max(1.0, inflation);
+    const double needed = std::min(kResolvedRise, 0.25 * z * z);
+    if (!(rise > needed)) {
+      fit.ok = false;
+      fit.message = format("Omega not resolved: this band cannot tell Omega = %.3g from 0 (held at Omega / 1000, "
+                           "-ln L rises by only %.3g; resolved needs > %.3g): the band lies above the corner "
+                           "Omega^2 / mu = %.3g of an overdamped spectrum, and a band reaching below it resolves Omega",
+                           fit.params.Omega, rise, needed,
+                           fit.params.Omega * fit.params.Omega / fit.params.mu);
+      return fit;
+    }
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(fit.cov_log);
+  const double worst = std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
+  if (!fit.cov_log.allFinite() || !(worst <= kMaxLogError)) {
+    fit.ok = false;
+    const Eigen::VectorXd dir = eig.eigenvectors().col(m - 1);
+    fit.message = format("weakly identified: along (%.2f ln mu, %.2f ln Omega", dir(0), dir(1)) +
+                  (m == 3 ? format(", %.2f ln A", dir(2)) : std::string()) +
+                  format(") the likelihood is so flat that the error is %.2g in the log (a measurement needs "
+                         "< %.2g): a longer record narrows it",
+                         worst, kMaxLogError);
+    if (band_hi < fit.params.mu)
+      fit.message += format("; the band ends below mu = %.3g, where an overdamped spectrum shows only its "
+                            "corner Omega^2 / mu, so a band reaching past mu also separates them",
+                            fit.params.mu);
+  }
   return fit;
 }
 

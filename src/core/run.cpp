@@ -154,6 +154,15 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
   out.energy_input_rate = est(kInput);
   out.dissipation_rate = est(kDiss);
   out.virial_residual = est(kVirial);
+  SteadyInput steady;
+  steady.block_time = block;
+  steady.warmup = scene.warmup;
+  for (const Values& v : block_values) {
+    steady.E_K.push_back(v[kEK]), steady.Z.push_back(v[kZmean]);
+    steady.input.push_back(v[kInput]), steady.dissipation.push_back(v[kDiss]);
+  }
+  steady.stored_energy = scene.N * total[kEK] + scene.N * scene.mass * scene.gravity * total[kZmean];
+  out.steady = steady_state(steady);
   out.c = std::sqrt(2.0 * total[kEK] / scene.mass);
   if constexpr (std::is_same_v<Engine, Engine2D>)
     out.recent_events_per_free_time = engine.recent_events_per_free_time();
@@ -214,14 +223,16 @@ std::optional<bool> wall_force_balanced(const RunSummary& s) {
 }
 
 std::string steady_state_note(const RunSummary& s) {
-  if (wall_force_balanced(s).value_or(true)) return "";
+  const bool balanced = wall_force_balanced(s).value_or(true);
+  if (balanced) return s.steady.note;
   const double Mg = double(s.scene.N) * s.scene.mass * s.scene.gravity;
   std::ostringstream os;
-  os << std::setprecision(3) << "not a steady state: the mean wall force is " << s.wall_force.value / Mg
-     << " +- " << s.wall_force.error / Mg << " M g over the averaged time (M g in a steady state, "
-     << "PHYSICS.md 4.4; the difference is M dV_z / T): the averages are of a transient, which a "
-        "longer warmup or duration lets settle";
-  return os.str();
+  os << std::setprecision(3) << (s.steady.note.empty() ? "not a steady state: the" : "; and the")
+     << " mean wall force is " << s.wall_force.value / Mg << " +- " << s.wall_force.error / Mg
+     << " M g over the averaged time (M g in a steady state; the difference is M dV_z / T)";
+  if (s.steady.note.empty())
+    os << ": the averages are of a transient, which a longer warmup or duration lets settle";
+  return s.steady.note + os.str();
 }
 
 std::string jammed_note(const RunSummary& s) {
@@ -270,6 +281,7 @@ nlohmann::json to_json(const RunSummary& s) {
   put("wall_force", s.wall_force);
   if (const std::optional<bool> balanced = wall_force_balanced(s)) j["wall_force_balanced"] = *balanced;
   else j["wall_force_balanced"] = nullptr;
+  put_steady_state(j, s.steady);
   put("pair_flux", s.pair_flux);
   put("energy_input_rate", s.energy_input_rate);
   put("dissipation_rate", s.dissipation_rate);

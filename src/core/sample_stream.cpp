@@ -157,6 +157,13 @@ SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop) : 
     if (!engine_->advance_to(t)) break;
   }
   engine_->start_averaging();
+  block_E_K_.assign(std::size_t(std::max(1, scene.blocks)), 0.0);
+  block_Z_ = block_E_K_;
+}
+
+std::uint64_t SampleStream::block_first(int b) const {
+  const double total = double(last_) + 1.0, B = double(block_E_K_.size());
+  return static_cast<std::uint64_t>(std::ceil(double(b) * total / B));
 }
 
 SampleStream::~SampleStream() = default;
@@ -172,7 +179,12 @@ std::size_t SampleStream::produce(std::size_t max_samples, std::vector<Sample>& 
   const std::size_t count = static_cast<std::size_t>(std::min<std::uint64_t>(max_samples, last_ + 1 - next_));
   out.reserve(out.size() + count);
   const std::size_t n = engine_->produce(scene_.warmup, interval_, next_, count, out);
-  next_ += n;
+  // Into the averaging blocks, for the steady-state test; indices map to blocks as the run's.
+  const double per_sample = double(block_E_K_.size()) / (double(last_) + 1.0);
+  for (std::size_t i = out.size() - n; i < out.size(); ++i, ++next_) {
+    const auto b = std::min(block_E_K_.size() - 1, static_cast<std::size_t>(double(next_) * per_sample));
+    block_E_K_[b] += out[i].E_K, block_Z_[b] += out[i].Z;
+  }
   return n;
 }
 
@@ -246,6 +258,44 @@ std::string jammed_note(const SampleStream& stream) {
   return jammed_note(stream.recent_events_per_free_time(), stream.scene(), stream.collapsed());
 }
 
+SteadyState SampleStream::steady() const {
+  SteadyInput in;
+  const int B = static_cast<int>(block_E_K_.size());
+  in.block_time = (double(last_) + 1.0) * interval_ / B;
+  in.warmup = scene_.warmup;
+  for (int b = 0; b < B && block_first(b + 1) <= next_; ++b) {  // the blocks filled
+    const double n = double(block_first(b + 1) - block_first(b));
+    if (n == 0.0) continue;
+    in.E_K.push_back(block_E_K_[std::size_t(b)] / n), in.Z.push_back(block_Z_[std::size_t(b)] / n);
+  }
+  return steady_state(in);
+}
+
+StreamEnd stream_end(const SampleStream& s, const std::string& cut_off) {
+  StreamEnd e;
+  e.stop_reason = s.stop_reason() != "none" || cut_off.empty() ? s.stop_reason() : cut_off;
+  e.collapsed = s.collapsed();
+  e.samples = s.next_index();
+  e.complete = e.samples == s.last_index() + 1;
+  e.time = s.time();
+  e.note = early_stop_note(s);
+  if (e.note.empty() && !e.complete)
+    e.note = "cut off (" + e.stop_reason + ") after " + std::to_string(e.samples) + " of " +
+             std::to_string(s.last_index() + 1) + " samples";
+  e.steady = s.steady();
+  return e;
+}
+
+std::string collapse_refusal(const StreamEnd& end, const std::string& option) {
+  if (!end.collapsed) return "";
+  std::ostringstream os;
+  os << "the stream ended in inelastic collapse at t = " << end.time << " after " << end.samples
+     << " samples: its last stretch is a cluster collapsing, not the gas the fit models, so it is not "
+        "analysed; " << option << " analyses the samples before the collapse (the steady-state test "
+        "then says whether they are a steady state)";
+  return os.str();
+}
+
 nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds) {
   const Scene& s = stream.scene();
   nlohmann::json j;
@@ -264,6 +314,7 @@ nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds) {
   if (s.dimension == 2) j["events_per_free_time"] = stream.recent_events_per_free_time();
   j["stop_reason"] = stream.stop_reason();
   j["energy_residual"] = stream.energy_residual();
+  put_steady_state(j, stream.steady());
   return j;
 }
 

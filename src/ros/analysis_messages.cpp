@@ -17,6 +17,9 @@ LangevinFit fit_message(const analysis::RecordAnalysis& a) {
                     &m.band2_gof_chi2_per_dof})
     *x = std::numeric_limits<double>::quiet_NaN();
   m.ok = a.ok;
+  m.refused = a.refused;
+  m.steady = a.steady.steady ? (*a.steady.steady ? 1 : 0) : -1;
+  m.steady_note = a.steady.note;
   if (!a.ok) m.reason = a.message;
   else if (!a.fits.empty() && !a.fits[0].free.ok) m.reason = a.fits[0].free.message;
   if (a.samples == 0) {  // too short to analyse (reason says how short): no moment either

@@ -76,6 +76,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   summary_file_ = output_file_param(pnh_, "summary_file");
   options_.hann = bool_param(pnh_, "hann", false);  // Hann taper before the periodogram
   options_.segments = static_cast<int>(integer_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
+  // A stream that ended in collapse is refused unless asked: then the samples before it.
+  options_.before_collapse = bool_param(pnh_, "before_collapse", false);
 
   // Deeper than the one latched message: every scene message that comes is judged and counted.
   scene_sub_ = nh_.subscribe(kSceneTopic, 16, &AnalyzerNode::on_scene, this);
@@ -86,6 +88,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   horizontal_sub_ = nh_.subscribe(kHorizontalTopic, kTelemetryQueue, &AnalyzerNode::on_horizontal, this);
   // The simulator's count of the samples it made: what never arrived at the end is counted too.
   status_sub_ = nh_.subscribe(kStatusTopic, 10, &AnalyzerNode::on_status, this);
+  stream_end_sub_ = nh_.subscribe(kStreamEndTopic, 4, &AnalyzerNode::on_stream_end, this);
   fit_pub_ = pnh_.advertise<LangevinFit>("fit", 10);
   window_fit_pub_ = pnh_.advertise<LangevinFit>("window_fit", 10);
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
@@ -136,6 +139,15 @@ void AnalyzerNode::guarded(const Msg& msg) {
 }
 
 void AnalyzerNode::on_status(const SimStatus& msg) { produced_ = msg.samples; }
+
+void AnalyzerNode::on_stream_end(const StreamEnd& msg) {
+  // A reset or a new scene ends the old stream while the next one starts: its end says nothing
+  // of the record, which restarts with the new stream.
+  if (msg.stop_reason == "reset" || msg.stop_reason == "new_scene") return;
+  record_.end = stream_end_from_message(msg);
+  if (record_.end->collapsed && !options_.before_collapse)
+    ROS_ERROR("analyzer: %s", core::collapse_refusal(*record_.end, "before_collapse:=true").c_str());
+}
 
 void AnalyzerNode::on_knobs(AnalyzerKnobsConfig& c, uint32_t /*level*/) {
   try {
@@ -213,10 +225,13 @@ std::string console_line(const analysis::RecordAnalysis& a, std::size_t record_s
 }
 
 void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
-  if (failed_analyses_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
+  if (last_refused_) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "the stream collapsed: not analysed");
+  else if (failed_analyses_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
+  else if (last_steady_ == 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
   else if (bad_messages_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "bad messages rejected");
   else if (record_.gaps() > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "samples lost in gaps");
   else status.summary(diagnostic_msgs::DiagnosticStatus::OK, have_scene_ ? "analysing" : "waiting for /scene");
+  status.add("steady", last_steady_ == 1 ? "true" : last_steady_ == 0 ? "false" : "unknown");
   status.add("rejected_messages", bad_messages_);
   status.add("failed_analyses", failed_analyses_);
   status.add("gaps", record_.gaps());
@@ -250,6 +265,9 @@ void AnalyzerNode::analyze() {
   LangevinFit fit = fit_message(whole);
   fit.header.stamp = stamp;
   fit_pub_.publish(fit);
+  last_refused_ = whole.refused;
+  if (fit.steady == 0 && last_steady_ != 0) ROS_WARN("analyzer: %s", fit.steady_note.c_str());
+  last_steady_ = fit.steady;
   // The spectrogram's column is kept whoever listens (one per analysis, cheap); the arrays and
   // the image are built only for a subscriber.
   spectrogram_.add(display_grid(whole).P);

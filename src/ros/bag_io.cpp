@@ -25,7 +25,7 @@ TelemetryBag::Topics TelemetryBag::at_root() {
   const std::string root = "/";
   return Topics{root + kSceneTopic, root + kComTopic, root + kHorizontalTopic,
                 root + kPlateTopic, root + kStatusTopic, root + kPlateStatusTopic,
-                root + kChecksumTopic};
+                root + kChecksumTopic, root + kStreamEndTopic};
 }
 
 namespace {
@@ -112,6 +112,8 @@ bool laid_out(const std::string& type, const std::vector<std::uint8_t>& raw) {
     c.skip(c.u32()), c.skip(1 + 4 + 8 + 8);
   } else if (type == ros::message_traits::datatype<BatchChecksum>()) {
     c.skip(8 + 4 + 4 + 4);
+  } else if (type == ros::message_traits::datatype<StreamEnd>()) {
+    c.skip(c.u32()), c.skip(1 + 1 + 8), c.skip(c.u32()), c.skip(1), c.skip(c.u32());
   } else {
     return false;  // not one of ours
   }
@@ -245,6 +247,17 @@ void TelemetryBag::write(const TelemetryBatch& b) {
   written_samples_ += b.com.Z.size();
 }
 
+void TelemetryBag::write(const StreamEnd& end) {
+  const std::lock_guard<std::mutex> lock(mutex_);
+  guard_locked([&] {
+    flush_status_locked();
+    rosbag::Bag& bag = open_bag();
+    bag.setChunkThreshold(0);  // its own chunk: on disk before the index is
+    bag.write(topics_.stream_end, bag_time(end.header.stamp), end);
+    bag.setChunkThreshold(kChunkBytes);
+  });
+}
+
 void TelemetryBag::write(const SimStatus& status, const PlateStatus* plate) {
   bool full = false;
   {
@@ -300,6 +313,7 @@ TelemetryBag::~TelemetryBag() {
 
 namespace {
 constexpr double kBatchSeconds = 1.0;  // the oldest a batch of simulate --bag gets [wall s]
+bool failed_write(const TelemetryBag& bag) { return !bag.error().empty(); }
 }  // namespace
 
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
@@ -355,6 +369,7 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
     pipe.finish();
   }
   try {
+    if (!failed_write(bag)) bag.write(stream_end_message(core::stream_end(stream, stop.load() ? "interrupted" : "")));
     bag.close();
   } catch (const rosbag::BagException&) {  // the index did not fit: error() says so below
   }
@@ -449,6 +464,14 @@ analysis::SampleRecord read_bag(const std::string& path) {
                                ": " + e.what());
     } catch (const core::SceneError& e) {
       throw std::runtime_error(path + ": the scene in the bag does not validate: " + e.what());
+    }
+  }
+  {
+    rosbag::View ends(bag, rosbag::TopicQuery(root + kStreamEndTopic));
+    for (const rosbag::MessageInstance& m : ends) {  // older bags have none
+      if (m.getDataType() != ros::message_traits::datatype<StreamEnd>())
+        throw std::runtime_error(path + ": " + m.getTopic() + " carries " + m.getDataType());
+      record.end = stream_end_from_message(checked_message<StreamEnd>(m, path));
     }
   }
   if (com == 0 && scene)  // e.g. a run stopped (collapse, resolution) before its first sample

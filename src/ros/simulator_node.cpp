@@ -105,6 +105,7 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   }
   clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
   scene_pub_ = nh_.advertise<SceneInfo>(kSceneTopic, 1, /*latch=*/true);
+  stream_end_pub_ = nh_.advertise<StreamEnd>(kStreamEndTopic, 1, /*latch=*/true);
   SceneInfo info = scene_message(scene_, stream_->interval());
   info.header.stamp = ros::Time(stream_->time());
   scene_pub_.publish(info);
@@ -137,7 +138,7 @@ TelemetryBag::Topics SimulatorNode::bag_topics() const {
   const std::string com = topic(com_pub_);  // .../telemetry/com: the checksums beside it
   return TelemetryBag::Topics{topic(scene_pub_), com, topic(horizontal_pub_),
                               topic(plate_pub_), topic(status_pub_), topic(plate_status_pub_),
-                              com.substr(0, com.rfind('/') + 1) + "checksum"};
+                              com.substr(0, com.rfind('/') + 1) + "checksum", topic(stream_end_pub_)};
 }
 
 void SimulatorNode::open_bag(const SceneInfo& scene) {
@@ -281,6 +282,7 @@ int SimulatorNode::run() {
   pipe_->finish();  // every batch published before the summary counts them
   publish_clock(stream_->time(), true);
   publish_status(true);
+  publish_stream_end(core::stop_requested() ? "interrupted" : "");
   record([&] { bag_->close(); });  // whole and readable before the summary says so
   const std::string summary = summary_json();
   for (const std::string& note : {core::jammed_note(*stream_), core::early_stop_note(*stream_)})
@@ -292,6 +294,15 @@ int SimulatorNode::run() {
   ros::WallDuration(linger_).sleep();
   ros::shutdown();
   return 0;
+}
+
+void SimulatorNode::publish_stream_end(const std::string& cut_off) {
+  const core::StreamEnd end = core::stream_end(*stream_, cut_off);
+  const StreamEnd msg = stream_end_message(end);
+  stream_end_pub_.publish(msg);
+  record([&] { bag_->write(msg); });
+  if (end.collapsed) ROS_ERROR("simulator: %s", core::collapse_refusal(end, "the analyzer's before_collapse:=true").c_str());
+  if (end.steady.steady && !*end.steady.steady) ROS_WARN("simulator: %s", end.steady.note.c_str());
 }
 
 void SimulatorNode::publish_batch() {
@@ -494,6 +505,7 @@ bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Respon
 void SimulatorNode::start_stream(const core::Scene& scene, bool new_scene) {
   publish_batch();
   pipe_->drain();  // the old stream's samples leave before the new stream's index 0
+  publish_stream_end(new_scene ? "new_scene" : "reset");  // the old stream's end, into its bag
   auto next = std::make_unique<core::SampleStream>(scene, &core::stop_requested());
   scene_ = scene;
   stream_ = std::move(next);

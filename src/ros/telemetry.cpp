@@ -58,6 +58,32 @@ core::Scene scene_from_message(const SceneInfo& msg) {
   return core::load_scene_yaml(msg.yaml, "scene message");
 }
 
+StreamEnd stream_end_message(const core::StreamEnd& e) {
+  StreamEnd m;
+  m.header.stamp = ros::Time(std::min(e.time, kMaxRosTime));
+  m.stop_reason = e.stop_reason;
+  m.collapsed = e.collapsed;
+  m.complete = e.complete;
+  m.samples = e.samples;
+  m.note = e.note;
+  m.steady = e.steady.steady ? (*e.steady.steady ? 1 : 0) : -1;
+  m.steady_note = e.steady.note;
+  return m;
+}
+
+core::StreamEnd stream_end_from_message(const StreamEnd& m) {
+  core::StreamEnd e;
+  e.stop_reason = m.stop_reason;
+  e.collapsed = m.collapsed;
+  e.complete = m.complete;
+  e.samples = m.samples;
+  e.time = m.header.stamp.toSec();
+  e.note = m.note;
+  if (m.steady >= 0) e.steady.steady = m.steady == 1;
+  e.steady.note = m.steady_note;
+  return e;
+}
+
 namespace {
 void check_finite(const std::vector<double>& x, const char* field, std::size_t n) {
   if (x.size() != n)

@@ -25,6 +25,9 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("--hann", hann, "Hann taper before the periodogram (less leakage at high frequency)");
   app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
+  bool before_collapse = false;
+  app.add_flag("--before-collapse", before_collapse,
+               "analyse a stream that ended in inelastic collapse (the samples before it; refused by default)");
   if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
   granular_langevin::tools::quiet_rosbag();
   try {
@@ -35,7 +38,13 @@ int main(int argc, char** argv) {
     options.hann = hann;
     options.segments = segments;
     options.require_segments = true;  // asked for: a count the record cannot hold is an error
+    options.before_collapse = before_collapse;
     const an::RecordAnalysis a = granular_langevin::ros_wrappers::analyze_bags(paths, options);
+    if (a.refused) {
+      std::cerr << "analyze_bag: " << a.message << "\n";
+      return 2;
+    }
+    if (a.steady.steady && !*a.steady.steady) std::cerr << "analyze_bag: " << a.steady.note << "\n";
     nlohmann::json j = an::to_json(a);
     if (spectrum) j["spectrum"] = an::spectrum_json(a);
     if (json) std::cout << j.dump() << "\n";

@@ -70,6 +70,8 @@ int main(int argc, char** argv) {
         return 2;
       }
       if (!j.value("bag_complete", true)) write_failed = true;
+      if (const std::string note = j.value("steady_note", std::string()); !note.empty())
+        std::cerr << "simulate: " << note << "\n";
     } else {
       core::RunOptions options;
       options.profile_bin = profile_bin * scene.diameter;

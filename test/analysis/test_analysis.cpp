@@ -454,37 +454,154 @@ TEST(AnalysisOptions, BandsParseOrNameTheBadText) {
   }
 }
 
-// Short records fitted up to Nyquist (T-hat = 500, dt-hat = 0.1, band w-hat <= 31), where leakage
-// (PHYSICS.md 6.2) outgrows the w^-4 tail: the infinite-record model biases mu by ~+19 % and
-// the finite-record model (the default) removes it. Means over 100 replicas against their own
-// standard errors.
-TEST(WhittleFit, FiniteRecordModelRemovesTheLeakageBiasOfShortRecords) {
+// The exact finite-record identity behind the likelihood: for the sampled Langevin process
+// s_{j+1} = Phi s_j + e_j, the DFT of Z over n samples is X_k = b_k . Delta + z_k [(1 - z_k
+// Phi)^-1 E_k]_Z with Delta = s_0 - s_n and E_k the DFT of the innovations. So the corrected
+// ordinate q |X_k - b_k . Delta|^2 is q |z [(1 - z Phi)^-1 E_k]_Z|^2, which this computes from the
+// innovations themselves, untapered and tapered (the taper mixing neighbours as X_k / 2 -
+// (X_{k-1} + X_{k+1}) / 4), in every regime, at a short record where the raw ordinates are
+// leakage by orders of magnitude near Nyquist.
+TEST(EndCorrection, CorrectedOrdinatesAreTheFilteredInnovations) {
+  using cd = std::complex<double>;
+  const double dt = 0.1;
+  const std::size_t n = 512;
+  for (const Regime& r : kRegimes) {
+    const an::LangevinParams p = params(r);
+    const an::SyntheticRecord rec = an::simulate_langevin(p, dt, n + 1, 17);
+    const Eigen::Matrix2d Phi = an::propagator(p, dt);
+    std::vector<cd> E0(n / 2 + 2), E1(n / 2 + 2);  // DFT of the innovations, k = 0 .. n/2 + 1
+    for (std::size_t k = 0; k < E0.size(); ++k) {
+      for (std::size_t j = 0; j < n; ++j) {
+        const Eigen::Vector2d s(rec.Z[j], rec.V[j]), next(rec.Z[j + 1], rec.V[j + 1]);
+        const Eigen::Vector2d e = next - Phi * s;
+        const cd zj = std::polar(1.0, -2.0 * M_PI * double(k) * double(j) / double(n));
+        E0[k] += e(0) * zj, E1[k] += e(1) * zj;
+      }
+    }
+    const auto filtered = [&](std::size_t k) {  // z [(1 - z Phi)^-1 E_k]_Z
+      const cd z = std::polar(1.0, -2.0 * M_PI * double(k) / double(n));
+      const cd den = 1.0 - Phi.trace() * z + Phi.determinant() * z * z;
+      return z * ((1.0 - Phi(1, 1) * z) * E0[k] + Phi(0, 1) * z * E1[k]) / den;
+    };
+    for (const bool hann : {false, true}) {
+      const an::Periodogram per = an::periodogram(rec.Z.data(), n, dt, hann, rec.V.data());
+      ASSERT_TRUE(per.has_end_states());
+      std::vector<std::size_t> ks;
+      for (std::size_t k = 2; k + 2 < per.w.size(); ++k) ks.push_back(k);
+      const std::vector<double> corrected = an::end_corrected(per, ks, p);
+      const double q = dt / (double(n) * (hann ? 3.0 / 8.0 : 1.0));
+      double leakage = 0.0;  // the largest raw / corrected ratio seen
+      for (std::size_t i = 0; i < ks.size(); ++i) {
+        const std::size_t k = ks[i];
+        const cd Y = hann ? 0.5 * filtered(k) - 0.25 * (filtered(k - 1) + filtered(k + 1)) : filtered(k);
+        const double expected = q * std::norm(Y);
+        ASSERT_NEAR(corrected[i], expected, 1e-8 * per.P[k] + 1e-12 * expected) << r.name << " hann " << hann << " k " << k;
+        leakage = std::max(leakage, per.P[k] / expected);
+      }
+      if (!hann) EXPECT_GT(leakage, 10.0) << r.name << ": the raw ordinates should be far off here";
+    }
+  }
+}
+
+// Short records fitted up to Nyquist (T-hat = 500, dt-hat = 0.1, band w-hat <= 31), where the
+// end effect outgrows the w^-4 tail: the infinite-record model biases mu by ~+19 %, and the
+// exact end-corrected likelihood has no bias and honest errors. Means over 100 replicas
+// against their own standard errors.
+TEST(WhittleFit, EndCorrectionRemovesTheLeakageBiasOfShortRecords) {
   const double dt = 0.1;
   const std::size_t n = 5000;
   const int replicas = 100;
-  for (const bool finite : {true, false}) {
-    double s[2] = {0, 0}, s2[2] = {0, 0};
+  for (const bool corrected : {true, false}) {
+    double s[2] = {0, 0}, s2[2] = {0, 0}, reported = 0.0;
+    int fitted = 0;
     for (int k = 0; k < replicas; ++k) {
-      const an::SyntheticRecord rec = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 3000 + k);
-      const an::Periodogram p = an::periodogram(rec.Z.data(), n, dt);
+      const an::SyntheticRecord rec = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n + 1, 3000 + k);
+      const an::Periodogram p = an::periodogram(rec.Z.data(), n, dt, false, corrected ? rec.V.data() : nullptr);
       an::WhittleOptions o;
       o.w_hi = 0.999 * M_PI / dt;
-      o.finite_record = finite;
+      o.finite_record = false;  // without end states: the infinite-record PSD
       const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
-      ASSERT_TRUE(f.ok) << f.message;
+      if (!f.ok) continue;
+      ++fitted;
+      EXPECT_EQ(f.end_corrected, corrected);
       const double rel[2] = {f.params.mu / 2.0 - 1.0, f.params.Omega / 1.5 - 1.0};
       for (int a = 0; a < 2; ++a) s[a] += rel[a], s2[a] += rel[a] * rel[a];
+      reported += f.mu_err / 2.0;
     }
-    double bias[2], se[2];
+    ASSERT_GE(fitted, replicas - 3) << "corrected " << corrected;
+    double bias[2], sd[2];
     for (int a = 0; a < 2; ++a) {
-      bias[a] = s[a] / replicas;
-      se[a] = std::sqrt((s2[a] / replicas - bias[a] * bias[a]) / (replicas - 1));
+      bias[a] = s[a] / fitted;
+      sd[a] = std::sqrt((s2[a] / fitted - bias[a] * bias[a]) * fitted / (fitted - 1));
     }
-    if (finite) {
-      EXPECT_LT(std::abs(bias[0]), 4.0 * se[0]) << "mu bias " << bias[0] << " +- " << se[0];
-      EXPECT_LT(std::abs(bias[1]), 4.0 * se[1]) << "Omega bias " << bias[1] << " +- " << se[1];
+    if (corrected) {
+      for (int a = 0; a < 2; ++a) EXPECT_LT(std::abs(bias[a]), 4.0 * sd[a] / std::sqrt(fitted)) << "parameter " << a;
+      EXPECT_NEAR(sd[0] / (reported / fitted), 1.0, 0.25) << "mu: scatter over reported error";
     } else {
       EXPECT_GT(bias[0], 0.1) << "the infinite-record model was expected to overestimate mu here";
+    }
+  }
+}
+
+// The error bars against the scatter over replicas of exact records, as analyze_record fits
+// them (moment start, end states, free fit), in the regimes and bands where a fit must be
+// honest: scatter over mean reported error in [0.8, 1.25] for mu, Omega and A, no significant
+// bias, no fit reported ok beyond 4 sigma, and in bands that cannot identify the model, every
+// fit says so. bench_fit_convergence --calibration prints the full table.
+TEST(WhittleFit, ErrorBarsAreTheScatterInEveryRegimeAndBand) {
+  struct Case {
+    const char* name;
+    double mu, Omega, T, lo, hi;
+    bool hann, identifiable;
+  };
+  const double dt = 0.05;
+  const Case cases[] = {{"paper", 2.0, 1.5, 2000, 0.2, 8.0, false, true},
+                        {"paper, Hann", 2.0, 1.5, 2000, 0.2, 8.0, true, true},
+                        {"paper to Nyquist", 2.0, 1.5, 2000, 0.02, 62.0, false, true},
+                        {"paper to Nyquist, Hann", 2.0, 1.5, 2000, 0.02, 62.0, true, true},
+                        {"critical, 0.5:20", 3.0, 1.5, 2000, 0.5, 20.0, false, true},
+                        {"overdamped to Nyquist", 8.0, 1.5, 2000, 0.02, 62.0, false, true},
+                        {"high Q to Nyquist", 0.01, 1.5, 20000, 0.02, 62.0, false, true},
+                        {"stiff, below its resonance", 2.0, 40.0, 2000, 0.2, 8.0, false, false},
+                        {"strongly overdamped, below mu", 40.0, 1.5, 2000, 0.2, 8.0, false, false}};
+  const int replicas = 60;
+  std::uint64_t seed = 70000;
+  for (const Case& c : cases) {
+    const an::LangevinParams truth{c.mu, c.Omega, 2.0 * c.mu};
+    const double t[3] = {truth.mu, truth.Omega, truth.A};
+    const std::size_t n = static_cast<std::size_t>(c.T / dt);
+    double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0}, rep[3] = {0, 0, 0};
+    int good = 0;
+    for (int k = 0; k < replicas; ++k) {
+      const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, seed++);
+      double mz = 0.0, vz = 0.0, vv = 0.0;
+      for (double z : r.Z) mz += z / double(n);
+      for (std::size_t j = 0; j < n; ++j) vz += (r.Z[j] - mz) * (r.Z[j] - mz), vv += r.V[j] * r.V[j];
+      const double Omega0 = std::sqrt(vv / vz);
+      const an::Periodogram p = an::periodogram(r.Z.data(), an::fft_length(n - 1), dt, c.hann, r.V.data());
+      an::WhittleOptions o;
+      o.w_lo = c.lo, o.w_hi = c.hi;
+      const an::WhittleFit f = an::whittle_fit(p, {}, o, {Omega0, Omega0, 2.0 * Omega0 * vv / double(n)});
+      if (!f.ok) continue;
+      ++good;
+      const double v[3] = {f.params.mu, f.params.Omega, f.params.A}, e[3] = {f.mu_err, f.Omega_err, f.A_err};
+      for (int a = 0; a < 3; ++a) {
+        s[a] += v[a], s2[a] += v[a] * v[a], rep[a] += e[a];
+        EXPECT_LT(std::abs(v[a] - t[a]), 4.0 * e[a]) << c.name << ", replica " << k << ", parameter " << a;
+      }
+    }
+    if (!c.identifiable) {
+      EXPECT_EQ(good, 0) << c.name << ": fits reported ok in a band that cannot identify the model";
+      continue;
+    }
+    ASSERT_GE(good, replicas - 2) << c.name;
+    for (int a = 0; a < 3; ++a) {
+      const double mean = s[a] / good;
+      const double sd = std::sqrt((s2[a] / good - mean * mean) * good / (good - 1));
+      const double ratio = sd / (rep[a] / good);
+      EXPECT_GE(ratio, 0.8) << c.name << ", parameter " << a;
+      EXPECT_LE(ratio, 1.25) << c.name << ", parameter " << a;
+      EXPECT_LT(std::abs(mean - t[a]), 4.0 * sd / std::sqrt(good)) << c.name << ", bias of parameter " << a;
     }
   }
 }

@@ -238,10 +238,13 @@ TEST(SimulateCli, AveragesOfATransientAreFlaggedAsNotSteady) {
   EXPECT_EQ(j["wall_force_balanced"], false);
   EXPECT_LT(j["wall_force"].get<double>(), 0.9 * 1000.0);
   const Result note = run(falling + " --json", Stream::Err);
-  EXPECT_NE(note.out.find("not a steady state: the mean wall force is"), std::string::npos) << note.out;
+  EXPECT_NE(note.out.find("not a steady state: E_K fell by"), std::string::npos) << note.out;
+  EXPECT_NE(note.out.find("the mean wall force is 0.4"), std::string::npos) << note.out;
+  EXPECT_EQ(j["steady"], false);
   // The shipped Fig. 3 scene balances, and says nothing.
   const Result fig3 = run("config/scenes/vibrated_1d_fig3.yaml --duration 2000 --json", Stream::Both);
   EXPECT_EQ(nlohmann::json::parse(fig3.out)["wall_force_balanced"], true) << fig3.out;
+  EXPECT_EQ(nlohmann::json::parse(fig3.out)["steady"], true) << fig3.out;
 }
 
 TEST(SimulateCli, ASceneInOtherUnitsGivesTheSameDimensionlessSummary) {

@@ -3,6 +3,7 @@
 // E[P_k] -> S_aliased(w_k) and Var x = int S dw / 2 pi. Computed with FFTW (r2c).
 #pragma once
 
+#include <complex>
 #include <cstddef>
 #include <vector>
 
@@ -14,6 +15,16 @@ struct Periodogram {
   int segments = 1;         // periodograms averaged per ordinate (Bartlett): each is Gamma(segments)
   std::vector<double> w;    // w_k, k = 0 .. n/2 [rad/time]
   std::vector<double> P;    // P_k [x^2 time]
+  bool hann = false;        // P of the Hann-tapered record
+
+  // End states, for the exact finite-record likelihood (docs/analysis.md section 3): each
+  // segment's jump Delta = (Z, V)(first sample) - (Z, V)(sample after its last), as moments
+  // with the ordinates. With X_k the (tapered) DFT and q = dt / (n * taper power) the scale of
+  // P_k = q |X_k|^2: X_dZ[k] and X_dV[k] are the means over segments of q X_k dZ and q X_k dV,
+  // and dZdZ, dZdV, dVdV those of q dZ^2, q dZ dV and q dV^2. Empty without a velocity record.
+  std::vector<std::complex<double>> X_dZ, X_dV;
+  double dZdZ = 0.0, dZdV = 0.0, dVdV = 0.0;
+  bool has_end_states() const { return !X_dZ.empty(); }
 };
 
 // The largest length <= n that is `multiple_of` times a product of 2, 3, 5 and 7, or 0 if
@@ -23,11 +34,18 @@ struct Periodogram {
 // a percent apart, so cutting to one loses almost nothing.
 std::size_t fft_length(std::size_t n, std::size_t multiple_of = 1);
 
-// Hann taper optional (then scaled so that a white spectrum keeps its level).
-Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false);
+// Hann taper optional (then scaled so that a white spectrum keeps its level). With the
+// velocity v (v = dx/dt), also the end states: x[n] and v[n] must then exist, one sample past
+// the n transformed.
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false,
+                        const double* v = nullptr);
 // Bartlett: the mean of the periodograms of `segments` consecutive non-overlapping segments of
 // n / segments samples each (less variance per ordinate, coarser frequency grid).
-Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann = false);
+Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments,
+                                 bool hann = false, const double* v = nullptr);
+// Adds `other` (same length and taper) into `sum` with weight w: P and the end-state moments,
+// so that means over segments and replicas are one operation.
+void accumulate(Periodogram& sum, const Periodogram& other, double w);
 
 // Log-binned display spectrum: mean P (not mean log P) per bin, and the count of ordinates.
 struct BinnedSpectrum {

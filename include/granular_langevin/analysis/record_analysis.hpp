@@ -18,7 +18,9 @@
 #include "granular_langevin/analysis/periodogram.hpp"
 #include "granular_langevin/analysis/whittle.hpp"
 #include "granular_langevin/core/run.hpp"
+#include "granular_langevin/core/sample_stream.hpp"
 #include "granular_langevin/core/scene.hpp"
+#include "granular_langevin/core/steady_state.hpp"
 
 namespace granular_langevin::analysis {
 
@@ -61,6 +63,8 @@ class SampleRecord {
   bool has_horizontal() const { return scene_.dimension == 2; }
 
   std::vector<double> Z, V_z, E_K, E_K_x, phase, work;
+  // How the stream ended, once its producer said so (a bag's /stream_end, the live topic).
+  std::optional<core::StreamEnd> end;
 
  private:
   void drop_front(std::size_t samples);  // from every channel that has them
@@ -94,6 +98,9 @@ struct AnalysisOptions {
   bool require_segments = false;
   std::size_t last = 0;         // analyse only the last `last` samples (sliding window); 0 = all
   std::size_t length = 0;       // analyse at most this many (replicas cut to a common length)
+  // A stream that ended in collapse is refused (RecordAnalysis::refused) unless this is set:
+  // then the samples before the collapse are analysed.
+  bool before_collapse = false;
 };
 
 struct BandFit {
@@ -129,11 +136,14 @@ struct ThermalAnalysis {
 struct RecordAnalysis {
   bool ok = false;
   std::string message;
+  bool refused = false;                 // a collapsed stream, not analysed (message says why)
+  std::optional<core::StreamEnd> end;   // the record's, when known
   int dimension = 1;
   std::size_t samples = 0;
   double dt = 0.0, sim_time = 0.0, sim_time_c_over_g = 0.0;
   std::uint64_t gaps = 0, lost_samples = 0;
   core::Estimate E_K, E_K_x, E_K_z, Z_mean, Z_var, K_CM;
+  core::SteadyState steady;             // drift of E_K and Z over the record's blocks
   double V_var = 0.0;                   // Var V_z (the fits' starting point) [length^2/time^2]
   int replicas = 1;
   double c = 0.0, kT = 0.0;

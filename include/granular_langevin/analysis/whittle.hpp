@@ -1,8 +1,15 @@
-// Whittle maximum-likelihood fit of the Langevin model to a periodogram (PHYSICS.md 6.3):
+// Whittle maximum-likelihood fit of the Langevin model to a periodogram (docs/analysis.md):
 //   -ln L = sum_k [ln S(w_k) + P_k / S(w_k)]  over the band, excluding k = 0, Nyquist and the
 // drive bins, with S the exact aliased PSD of the sampled process. Parameters are
-// (ln mu, ln Omega, ln A), or (ln mu, ln Omega) with A = kappa mu fixed by the FDT. Error bars
-// from the inverse Hessian of -ln L (no factor 2: that belongs with chi^2 = -2 ln L).
+// (ln mu, ln Omega, ln A), or (ln mu, ln Omega) with A = kappa mu fixed by the FDT.
+// With the segments' end states known, P_k is first freed of the record's end effect: for the
+// sampled Langevin process the DFT is X_k = b_k . Delta + (filtered white noise), exactly, with
+// Delta the jump between the first state and the one after the last, so |X_k - b_k . Delta|^2
+// are independent exponentials of mean S(w_k) at every record length and in every band. b_k
+// depends on the parameters, so the fit is repeated with b_k from its own optimum until that
+// stands still. Error bars from the inverse Hessian of -ln L; with the Hann taper, whose
+// neighbouring ordinates are correlated, from the sandwich H^-1 J H^-1 with J the score's
+// variance under those correlations.
 // Hand-written: the model, its exclusions and the Gamma likelihood are the product; a generic
 // optimiser adds nothing for 2-3 parameters and Fisher scoring converges in a few steps.
 #pragma once
@@ -23,10 +30,16 @@ struct WhittleOptions {
   double w_lo = 0.0, w_hi = 0.0;         // band [rad/time]
   std::optional<double> fdt_kappa;       // A = kappa mu (FDT-constrained fit) [length^2/time^2]
   std::size_t max_raw_ordinates = 20000; // beyond this, average consecutive ordinates in blocks
-  // Model the expected periodogram of the periodogram's own record length (PHYSICS.md 6.2:
-  // leakage biases short records), not the infinite-record PSD. Only for untapered periodograms.
+  // Further starting points (e.g. the other fit's optimum): the fit keeps the best optimum.
+  std::vector<LangevinParams> more_starts;
+  // A periodogram without end states (no velocity record) is modelled by its expected value
+  // (the finite-record mean, PHYSICS.md 6.2); `false` models it by the infinite-record PSD.
   bool finite_record = true;
 };
+
+// A fit's reported standard error in a log-parameter above this is no measurement: the
+// likelihood is then too far from Gaussian for an error bar to mean what it says.
+constexpr double kMaxLogError = 1.0 / 3.0;
 
 struct WhittleFit {
   bool ok = false;
@@ -35,15 +48,21 @@ struct WhittleFit {
   double mu_err = 0.0, Omega_err = 0.0, A_err = 0.0;  // standard errors (physical units)
   Eigen::MatrixXd cov_log;   // covariance of the fitted log-parameters
   std::size_t ordinates = 0, blocks = 0;
-  int iterations = 0;
+  int iterations = 0;        // Fisher-scoring steps of the kept optimum, all passes
+  int passes = 0;            // end-state corrections until the optimum stood still
+  bool end_corrected = false;  // the exact finite-record likelihood (end states known)
   double neg_log_likelihood = 0.0;
-  // Goodness of fit: chi^2 per degree of freedom of the band's periodogram over the fitted
-  // model, in kGofGroups log-spaced groups of ordinates (whittle.cpp). 1.1-1.3 on average when
-  // the model describes the band (the Whittle fit is not the chi^2 minimiser, so its parameters
-  // take fewer degrees of freedom than counted); >> 1 when it does not, which `ok` (the
-  // parameters are identifiable) cannot see. NaN with too few groups.
+  // Goodness of fit: chi^2 per degree of freedom of the band's ordinates over the fitted model,
+  // in kGofGroups log-spaced groups (whittle.cpp), the groups' variances including the taper's
+  // correlations. ~1 when the model describes the band; >> 1 when it does not, which `ok` (the
+  // parameters are identified) cannot see. NaN with too few groups.
   double gof_chi2_per_dof = std::numeric_limits<double>::quiet_NaN();
 };
+
+// The ordinates ks of a periodogram with end states, freed of the end effect under the
+// parameters: q |X_k - b_k . Delta|^2 (see above), from the stored moments.
+std::vector<double> end_corrected(const Periodogram& p, const std::vector<std::size_t>& ks,
+                                  const LangevinParams& params);
 
 WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
                        const WhittleOptions& options, const LangevinParams& start);

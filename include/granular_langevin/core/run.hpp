@@ -9,17 +9,14 @@
 #include <string>
 
 #include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/estimate.hpp"
 #include "granular_langevin/core/height_profile.hpp"
 #include "granular_langevin/core/scene.hpp"
+#include "granular_langevin/core/steady_state.hpp"
 #include "granular_langevin/core/tallies.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 
 namespace granular_langevin::core {
-
-struct Estimate {
-  double value = 0.0;
-  double error = 0.0;  // standard error from batch means, lag-1 corrected (NaN with fewer than two blocks)
-};
 
 struct PlateSummary {
   Estimate zeta;        // COM response amplitude over A0 (lock-in, noise bias subtracted)
@@ -53,6 +50,7 @@ struct RunSummary {
   Estimate energy_input_rate;  // wall input per time [energy/time]
   Estimate dissipation_rate;   // pair loss per time [energy/time]
   Estimate virial_residual;    // (2<K_z> - M g <Z> + wall and pair virials) / (M g <Z>)
+  SteadyState steady;          // drift of E_K and Z between the halves, energy balance
   double c = 0.0;              // thermal velocity sqrt(2 E_K / m) [length/time]
   double recent_events_per_free_time = 0.0;  // at the end (2D; 0 in 1D): see jammed_note
   double energy_residual = 0.0;
@@ -83,12 +81,6 @@ struct RunOptions {
 
 RunSummary run_scene(const Scene& scene, const RunOptions& options = {});  // 1D or 2D by dimension
 
-// j[key] = value and j[key + "_err"] = its standard error: every estimate in every JSON.
-inline void put_estimate(nlohmann::json& j, const std::string& key, const Estimate& e) {
-  j[key] = e.value;
-  j[key + "_err"] = e.error;
-}
-
 // Bromberg-Livne-Meerson lambda = (sqrt(pi)/2) N_h sqrt(1 - r^2), N_h = N d / L (PHYSICS.md
 // section 2.2; 2D scenes). Density inversion at the wall above lambda_c = 1.0656859208.
 double bromberg_meerson_lambda(const Scene& scene);
@@ -108,7 +100,8 @@ std::string early_stop_note(const RunSummary& summary);
 // blocks (no error bar). It cannot see a slow relaxation whose COM velocity is ~0 at both ends
 // (a cooling gas), nor a transient so sparse in wall impacts that its error bar hides it.
 std::optional<bool> wall_force_balanced(const RunSummary& summary);
-// One line for a run whose wall force does not balance (wall_force_balanced false); else empty.
+// One line for a run that is not a steady state (SteadyState's note, or else a wall force that
+// does not balance); empty for a steady one.
 std::string steady_state_note(const RunSummary& summary);
 // The run's jammed note (sample_stream.hpp), from its recent events per disk per d / c.
 std::string jammed_note(const RunSummary& summary);

@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "granular_langevin/core/scene.hpp"
+#include "granular_langevin/core/steady_state.hpp"
 
 namespace granular_langevin::core {
 
@@ -85,6 +86,8 @@ class SampleStream {
   std::string stop_reason() const;
   double energy_residual() const;
   ParticleStates particles() const;  // O(N): only when someone wants them
+  // The steady-state test over the scene's averaging blocks the samples so far have filled.
+  SteadyState steady() const;
 
   class Engine;  // the 1D or 2D engine behind one interface
 
@@ -95,12 +98,32 @@ class SampleStream {
   double interval_ = 0.0;
   std::uint64_t next_ = 0, last_ = 0;
   bool interrupted_ = false;
+  // Per averaging block (scene.blocks of the planned samples): sums of E_K and Z.
+  std::vector<double> block_E_K_, block_Z_;
+  std::uint64_t block_first(int b) const;  // the first sample index of block b
   static constexpr double kWarmupSlice = 64.0;  // warm-up steps between looks at `stop` [sample intervals]
 };
 
-// What a streamed run did: scene identity, samples, events, stop, audit; wall_seconds is the
-// caller's measure of the streaming time.
+// What a streamed run did: scene identity, samples, events, stop, audit, steady state;
+// wall_seconds is the caller's measure of the streaming time.
 nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds);
+
+// How a stream ended, as its bag and its latched topic carry it to every consumer.
+struct StreamEnd {
+  std::string stop_reason = "none";  // a StopReason's name, or why the stream was cut off
+  bool collapsed = false;            // inelastic collapse: its last samples are a collapsing cluster
+  bool complete = false;             // every planned sample was produced
+  std::uint64_t samples = 0;         // produced: indices 0 .. samples - 1
+  double time = 0.0;                 // simulated time the engine reached [time]
+  std::string note;                  // the early-stop note ("" for a complete stream)
+  SteadyState steady;
+};
+// `cut_off`, when not empty, is why the caller ended the stream before the engine did
+// ("interrupted", "reset", "new_scene").
+StreamEnd stream_end(const SampleStream& stream, const std::string& cut_off = "");
+// One line for analyses of a collapsed stream (empty unless end.collapsed): why it is refused,
+// and the option that analyses the samples before the collapse.
+std::string collapse_refusal(const StreamEnd& end, const std::string& option);
 
 // One line for a run that stopped before the end of its duration (stop_reason collapsed,
 // max_events or max_wall_seconds): where it stopped, then `what` it has (its averages or its

@@ -17,6 +17,7 @@
 #include "granular_langevin/PlateTelemetry.h"
 #include "granular_langevin/SceneInfo.h"
 #include "granular_langevin/SimStatus.h"
+#include "granular_langevin/StreamEnd.h"
 #include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/analysis_messages.hpp"
@@ -39,6 +40,7 @@ class AnalyzerNode {
   void on_plate(const PlateTelemetry& msg);
   void on_horizontal(const HorizontalTelemetry& msg);
   void on_status(const SimStatus& msg);
+  void on_stream_end(const StreamEnd& msg);
   template <class Msg>
   void guarded(const Msg& msg);
   void analyze();
@@ -66,7 +68,7 @@ class AnalyzerNode {
   std::size_t max_samples_;       // memory cap of the record [samples]
   std::string summary_file_;
 
-  ros::Subscriber scene_sub_, com_sub_, plate_sub_, horizontal_sub_, status_sub_;
+  ros::Subscriber scene_sub_, com_sub_, plate_sub_, horizontal_sub_, status_sub_, stream_end_sub_;
   std::uint64_t produced_ = 0;  // samples the simulator says it made (its newest status)
   ros::Publisher fit_pub_, window_fit_pub_, plate_fit_pub_, thermal_fit_pub_;
   ros::Publisher spectrum_pub_, window_spectrum_pub_, spectrogram_pub_;
@@ -79,6 +81,8 @@ class AnalyzerNode {
   std::uint64_t record_end() const { return record_.first_index() + record_.size(); }
   std::uint64_t bad_messages_ = 0;     // rejected: logged and skipped
   std::uint64_t failed_analyses_ = 0;
+  bool last_refused_ = false;  // the last analysis refused a collapsed stream
+  int last_steady_ = -1;       // the last analysis's steady-state verdict (LangevinFit.steady)
   std::uint64_t dropped_samples_ = 0;  // the record's oldest, gone past max_samples_
   std::chrono::steady_clock::time_point first_data_, last_data_;
   bool have_data_ = false;

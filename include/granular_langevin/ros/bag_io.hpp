@@ -35,7 +35,7 @@ namespace granular_langevin::ros_wrappers {
 class TelemetryBag {
  public:
   struct Topics {  // resolved names
-    std::string scene, com, horizontal, plate, status, plate_status, checksum;
+    std::string scene, com, horizontal, plate, status, plate_status, checksum, stream_end;
   };
   static Topics at_root();  // "/scene", "/telemetry/com", ...
   // Throws std::invalid_argument naming the path if no bag can be written there, if a file is
@@ -53,6 +53,8 @@ class TelemetryBag {
   // Status is queued and written with the next batch (or at close, or once kMaxPending wait), so
   // that the engine's thread, which publishes it, does not wait while a batch goes to disk.
   void write(const SimStatus& status, const PlateStatus* plate);
+  // How the stream ended: after its last batch, so that a reader meets it after all telemetry.
+  void write(const StreamEnd& end);
   void close();  // idempotent; the destructor closes too, and swallows a failure there
   ~TelemetryBag();
   std::uint64_t telemetry_messages() const { return telemetry_messages_; }  // batches written

@@ -48,6 +48,8 @@ class SimulatorNode {
   void publish_batch();
   void publish_clock(double t, bool force);
   void publish_status(bool force);
+  // How the current stream ended, latched and into its bag; `cut_off` as core::stream_end's.
+  void publish_stream_end(const std::string& cut_off);
   void publish_states();
   // The particles, the bottom and a scale note as RViz markers (frame granular_view).
   visualization_msgs::MarkerArray marker_array(const core::ParticleStates& p, const ros::Time& stamp) const;
@@ -93,7 +95,7 @@ class SimulatorNode {
   std::vector<std::string> bags_closed_;  // bags of streams before resets, whole and closed
 
   ros::Publisher com_pub_, horizontal_pub_, plate_pub_, status_pub_, plate_status_pub_;
-  ros::Publisher particles_pub_, markers_pub_, clock_pub_, scene_pub_, tf_static_pub_;
+  ros::Publisher particles_pub_, markers_pub_, clock_pub_, scene_pub_, tf_static_pub_, stream_end_pub_;
   ros::ServiceServer pause_srv_, resume_srv_, reset_srv_;
   diagnostic_updater::Updater updater_;
   std::unique_ptr<dynamic_reconfigure::Server<PlateKnobsConfig>> plate_knobs_;

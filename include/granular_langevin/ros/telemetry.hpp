@@ -11,6 +11,7 @@
 #include "granular_langevin/HorizontalTelemetry.h"
 #include "granular_langevin/PlateTelemetry.h"
 #include "granular_langevin/SceneInfo.h"
+#include "granular_langevin/StreamEnd.h"
 #include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
 
@@ -24,6 +25,7 @@ inline constexpr const char* kPlateTopic = "telemetry/plate";            // plat
 inline constexpr const char* kStatusTopic = "status";
 inline constexpr const char* kPlateStatusTopic = "plate_status";         // plate scenes only
 inline constexpr const char* kChecksumTopic = "telemetry/checksum";     // in bags only
+inline constexpr const char* kStreamEndTopic = "stream_end";             // latched
 inline constexpr const char* kParticlesTopic = "particles";
 inline constexpr const char* kMarkersTopic = "markers";
 
@@ -53,6 +55,10 @@ void require_ros_time(const core::Scene& scene);
 SceneInfo scene_message(const core::Scene& scene, double sample_interval);
 // The scene back from its message (validated like a scene file); throws core::SceneError.
 core::Scene scene_from_message(const SceneInfo& msg);
+
+// How a stream ended, both ways (stamp: the time the engine reached).
+StreamEnd stream_end_message(const core::StreamEnd& end);
+core::StreamEnd stream_end_from_message(const StreamEnd& msg);
 
 // Telemetry messages into a record (the analyzer node and analyze_bag share these). A bad
 // batch throws std::invalid_argument naming the field: NaN or Inf, mismatched lengths, and,

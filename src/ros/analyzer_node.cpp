@@ -145,6 +145,7 @@ void AnalyzerNode::on_stream_end(const StreamEnd& msg) {
   // of the record, which restarts with the new stream.
   if (msg.stop_reason == "reset" || msg.stop_reason == "new_scene") return;
   record_.end = stream_end_from_message(msg);
+  end_news_ = true;  // analysed again, with what the end says, even if no sample follows
   if (record_.end->collapsed && !options_.before_collapse)
     ROS_ERROR("analyzer: %s", core::collapse_refusal(*record_.end, "before_collapse:=true").c_str());
 }
@@ -350,7 +351,7 @@ int AnalyzerNode::run() {
     // its older half can be as long as it was at the last analysis.
     const std::size_t n = record_.size();
     const std::uint64_t end = record_end();
-    const bool fresh = end != analysed_end_;      // new data, or a restarted stream
+    const bool fresh = end != analysed_end_ || end_news_;  // new data or news of the end, or a restart
     const bool restarted = end < analysed_end_;  // a reset stream starts over at index 0
     const double idle = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_data_).count();
     // Re-analyse every update_every samples, but at most every quarter of the record (the cost
@@ -363,6 +364,7 @@ int AnalyzerNode::run() {
                      idle > idle_seconds_;
     if (have_scene_ && fresh && due && (n >= 64 || cadence)) {
       last_analysis_ = now;
+      end_news_ = false;
       analyze_guarded();
       // An analysis that took D wall seconds is followed by D (1 / max_duty - 1) without one.
       const auto took = std::chrono::steady_clock::now() - now;

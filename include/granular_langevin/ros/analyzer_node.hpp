@@ -82,6 +82,7 @@ class AnalyzerNode {
   std::uint64_t bad_messages_ = 0;     // rejected: logged and skipped
   std::uint64_t failed_analyses_ = 0;
   bool last_refused_ = false;  // the last analysis refused a collapsed stream
+  bool end_news_ = false;      // a /stream_end came since the last analysis
   int last_steady_ = -1;       // the last analysis's steady-state verdict (LangevinFit.steady)
   std::uint64_t dropped_samples_ = 0;  // the record's oldest, gone past max_samples_
   std::chrono::steady_clock::time_point first_data_, last_data_;

@@ -81,11 +81,13 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
   }
   if (v != nullptr) {
     const double dZ = x[0] - x[n], dV = v[0] - v[n];
-    out.X_dZ.resize(n / 2 + 1);
-    out.X_dV.resize(n / 2 + 1);
+    for (auto* e : {&out.X_dZ, &out.X_dV}) {
+      e->reserve(n / 2 + 1);
+      core::advise_huge_pages(*e);
+    }
     for (std::size_t k = 0; k <= n / 2; ++k) {
       const std::complex<double> X(scale * spec[k][0], scale * spec[k][1]);
-      out.X_dZ[k] = X * dZ, out.X_dV[k] = X * dV;
+      out.X_dZ.push_back(X * dZ), out.X_dV.push_back(X * dV);
     }
     out.dZdZ = scale * dZ * dZ, out.dZdV = scale * dZ * dV, out.dVdV = scale * dV * dV;
   }

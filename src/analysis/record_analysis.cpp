@@ -59,9 +59,10 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
   const double M = double(s.N) * s.mass, g = s.gravity, N = double(s.N);
   const double c_over_g = a.c / g, dt = a.dt;
   const std::size_t K = a.spectrum.w.size();
-  // Display: scaled, log-binned.
-  Periodogram scaled = a.spectrum;
-  for (std::size_t k = 0; k < K; ++k) scaled.w[k] *= c_over_g, scaled.P[k] /= a.psd_scale;
+  // Display: scaled, log-binned (the ordinates only: the end states are twice their size).
+  Periodogram scaled;
+  scaled.w.resize(K), scaled.P.resize(K);
+  for (std::size_t k = 0; k < K; ++k) scaled.w[k] = a.spectrum.w[k] * c_over_g, scaled.P[k] = a.spectrum.P[k] / a.psd_scale;
   a.display = log_bin(scaled, a.excluded, opt.bins_per_decade);
 
   // Whittle fits per band, from a moment start: Var V / Var Z = Omega^2 under the model.

@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <sstream>
 #include <vector>
 
 namespace granular_langevin::analysis {
@@ -48,26 +49,35 @@ struct Data {
   }
 };
 
-// -ln L over th = (ln mu, ln Omega, ln A); without ln A when the FDT fixes A, and without
-// ln Omega when it is held at a given value (a profile).
+// One of (ln mu, ln Omega) held at a value: a profile of the likelihood.
+struct Held {
+  int index;     // 0: ln mu, 1: ln Omega
+  double value;
+};
+
+// -ln L over th = (ln mu, ln Omega, ln A); without ln A when the FDT fixes A, and without a
+// held parameter.
 class Objective {
  public:
-  Objective(const Data& d, const WhittleOptions& o, std::optional<double> fixed_log_Omega = std::nullopt)
-      : d_(d), o_(o), fixed_(fixed_log_Omega) {}
-  int dim() const { return (o_.fdt_kappa ? 2 : 3) - (fixed_ ? 1 : 0); }
+  Objective(const Data& d, const WhittleOptions& o, std::optional<Held> held = std::nullopt)
+      : d_(d), o_(o), held_(held) {}
+  int dim() const { return (o_.fdt_kappa ? 2 : 3) - (held_ ? 1 : 0); }
 
   LangevinParams params(const Eigen::VectorXd& th) const {
+    double x[2];
+    int i = 0;
+    for (int a = 0; a < 2; ++a) x[a] = held_ && held_->index == a ? held_->value : th(i++);
     LangevinParams p;
-    p.mu = std::exp(th(0));
-    p.Omega = std::exp(fixed_ ? *fixed_ : th(1));
-    p.A = o_.fdt_kappa ? *o_.fdt_kappa * p.mu : std::exp(th(fixed_ ? 1 : 2));
+    p.mu = std::exp(x[0]);
+    p.Omega = std::exp(x[1]);
+    p.A = o_.fdt_kappa ? *o_.fdt_kappa * p.mu : std::exp(th(i));
     return p;
   }
   Eigen::VectorXd theta(const LangevinParams& p) const {
     Eigen::VectorXd th(dim());
     int i = 0;
-    th(i++) = std::log(p.mu);
-    if (!fixed_) th(i++) = std::log(p.Omega);
+    if (!held_ || held_->index != 0) th(i++) = std::log(p.mu);
+    if (!held_ || held_->index != 1) th(i++) = std::log(p.Omega);
     if (!o_.fdt_kappa) th(i++) = std::log(p.A);
     return th;
   }
@@ -83,8 +93,8 @@ class Objective {
     return f;
   }
 
-  // d ln S_j / d theta for every block (central differences) and the model S_j itself.
-  void log_gradients(const Eigen::VectorXd& th, std::vector<Eigen::VectorXd>& dl, std::vector<double>& S_j) const {
+  // d ln S_j / d theta for every block (column j, central differences) and the model S_j itself.
+  void log_gradients(const Eigen::VectorXd& th, Eigen::MatrixXd& dl, std::vector<double>& S_j) const {
     const int m = dim();
     std::vector<AliasedPsd> plus, minus;
     for (int a = 0; a < m; ++a) {
@@ -95,32 +105,31 @@ class Objective {
       minus.emplace_back(params(t), d_.dt, d_.record_length);
     }
     const AliasedPsd S(params(th), d_.dt, d_.record_length);
-    dl.assign(d_.w.size(), Eigen::VectorXd(m));
+    dl.resize(m, Eigen::Index(d_.w.size()));
     S_j.resize(d_.w.size());
     for (std::size_t j = 0; j < d_.w.size(); ++j) {
       S_j[j] = d_.model(S, j);
-      for (int a = 0; a < m; ++a) dl[j](a) = std::log(d_.model(plus[a], j) / d_.model(minus[a], j)) / (2 * kStep);
+      for (int a = 0; a < m; ++a)
+        dl(a, Eigen::Index(j)) = std::log(d_.model(plus[a], j) / d_.model(minus[a], j)) / (2 * kStep);
     }
   }
 
   // Gradient of -ln L and the Fisher matrix sum n_j grad ln S_j grad ln S_j^T.
   void gradient_fisher(const Eigen::VectorXd& th, Eigen::VectorXd& g, Eigen::MatrixXd& F) const {
-    const int m = dim();
-    std::vector<Eigen::VectorXd> dl;
+    Eigen::MatrixXd dl;
     std::vector<double> S_j;
     log_gradients(th, dl, S_j);
-    g = Eigen::VectorXd::Zero(m);
-    F = Eigen::MatrixXd::Zero(m, m);
-    for (std::size_t j = 0; j < d_.w.size(); ++j) {
-      g += d_.n[j] * (1.0 - d_.P[j] / S_j[j]) * dl[j];
-      F += d_.n[j] * dl[j] * dl[j].transpose();
-    }
+    const auto J = Eigen::Index(d_.w.size());
+    Eigen::VectorXd residual(J), n(J);
+    for (Eigen::Index j = 0; j < J; ++j) n(j) = d_.n[j], residual(j) = d_.n[j] * (1.0 - d_.P[j] / S_j[j]);
+    g = dl * residual;
+    F = dl * n.asDiagonal() * dl.transpose();
   }
 
  private:
   const Data& d_;
   const WhittleOptions& o_;
-  std::optional<double> fixed_;
+  std::optional<Held> held_;
 };
 
 struct Optimum {
@@ -254,18 +263,24 @@ std::vector<double> end_corrected(const Periodogram& p, const std::vector<std::s
   const Eigen::Matrix2d Phi = propagator(params, p.dt);
   const double tr = Phi.trace(), det = Phi.determinant();
   const double step = -2.0 * M_PI / double(p.n);  // the phase of z_k is k * step
-  const auto b = [&](double k) {
-    const cd z = std::polar(1.0, step * k);
+  const cd z1 = std::polar(1.0, step);
+  const auto b = [&](const cd& z) {
     const cd den = 1.0 - tr * z + det * z * z;
-    return std::pair<cd, cd>((1.0 - Phi(1, 1) * z) / den, Phi(0, 1) * z / den);
+    const cd inv = std::conj(den) / std::norm(den);  // not libgcc's general complex division
+    return std::pair<cd, cd>((1.0 - Phi(1, 1) * z) * inv, Phi(0, 1) * z * inv);
   };
   std::vector<double> out(ks.size());
+  cd z;
   for (std::size_t i = 0; i < ks.size(); ++i) {
     const std::size_t k = ks[i];
-    auto [b0, b1] = b(double(k));
+    // z_k by rotation from its neighbour, exact again every kResync steps (the rotations' round-off
+    // grows by ~1e-16 each, and a sharp peak's denominator keeps only ~7 digits of it).
+    constexpr std::size_t kResync = 256;
+    z = i > 0 && ks[i - 1] + 1 == k && k % kResync != 0 ? z * z1 : std::polar(1.0, step * double(k));
+    auto [b0, b1] = b(z);
     if (p.hann) {
-      const auto [l0, l1] = b(double(k) - 1.0);
-      const auto [h0, h1] = b(double(k) + 1.0);
+      const auto [l0, l1] = b(z * std::conj(z1));
+      const auto [h0, h1] = b(z * z1);
       b0 = 0.5 * b0 - 0.25 * (l0 + h0);
       b1 = 0.5 * b1 - 0.25 * (l1 + h1);
     }
@@ -307,12 +322,20 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   const auto build_blocks = [&](const LangevinParams& model) {
     d.w.clear(), d.n.clear(), d.first.clear(), d.phase.clear(), d.phase_lo.clear(), d.phase_hi.clear();
     const AliasedPsd S(model, d.dt, d.record_length);
-    const auto log_S = [&](std::size_t q) { return nb > 1 ? std::log(S(p.w[ks[q]])) : 0.0; };
-    std::size_t a = 0;
-    double log_first = log_S(0);
-    for (std::size_t q = 1; q <= ks.size(); ++q) {
-      const double here = q < ks.size() ? log_S(q) : 0.0;
-      if (q < ks.size() && q - a < nb && std::abs(here - log_first) < kBlockLogSpread) continue;
+    const auto log_S = [&](std::size_t q) { return std::log(S(p.w[ks[q]])); };
+    for (std::size_t a = 0; a < ks.size();) {
+      // A whole block of nb when ln S at its ends and middle stays within the spread (cheap:
+      // three evaluations); else ordinate by ordinate up to where it leaves it.
+      std::size_t q = std::min(ks.size(), a + nb);
+      if (q - a > 1) {
+        const double first = log_S(a);
+        const bool flat = std::abs(log_S(q - 1) - first) < kBlockLogSpread &&
+                          std::abs(log_S(a + (q - a) / 2) - first) < kBlockLogSpread;
+        if (!flat) {
+          q = a + 1;
+          while (q < std::min(ks.size(), a + nb) && std::abs(log_S(q) - first) < kBlockLogSpread) ++q;
+        }
+      }
       double w = 0.0;
       for (std::size_t i = a; i < q; ++i) w += p.w[ks[i]];
       d.w.push_back(w / double(q - a));
@@ -323,7 +346,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
         d.phase_lo.push_back(AliasedPsd::Phase::of(d.w.back() - dw, d.dt));
         d.phase_hi.push_back(AliasedPsd::Phase::of(d.w.back() + dw, d.dt));
       }
-      a = q, log_first = here;
+      a = q;
     }
   };
   const auto block_means = [&](const std::vector<double>& ordinates) {  // ordinates over ks
@@ -397,7 +420,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   }
   const Eigen::LLT<Eigen::MatrixXd> llt(H);
   const AliasedPsd S(fit.params, d.dt, d.record_length);
-  std::vector<Eigen::VectorXd> dl;
+  Eigen::MatrixXd dl;
   std::vector<double> S_j;
   f.log_gradients(th, dl, S_j);
   std::optional<OrdinateCovariance> cov;
@@ -419,11 +442,11 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
         for (std::size_t i = d.first[j]; i < end; ++i) block[i] = j;
       }
       for (std::size_t i = 0; i < mk; ++i) {
-        const Eigen::VectorXd& u = dl[block[i]];
+        const Eigen::VectorXd u = dl.col(Eigen::Index(block[i]));
         J += cov->c[0][i] * u * u.transpose();
         for (std::size_t L = 1; L <= 2; ++L) {
           if (i + L >= mk || cov->c[L][i] == 0.0) continue;
-          const Eigen::VectorXd& v = dl[block[i + L]];
+          const Eigen::VectorXd v = dl.col(Eigen::Index(block[i + L]));
           J += cov->c[L][i] * (u * v.transpose() + v * u.transpose());
         }
       }
@@ -470,29 +493,41 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     }
     if (!fit.ok) return fit;
   }
-  // An Omega the band cannot tell from 0: an overdamped spectrum seen only above its corner
-  // Omega^2 / mu looks like a free particle's, and a fit there sits on a shallow bump whose
-  // curvature says nothing (the likelihood's maximum is on the boundary in most replicas).
-  // Held at Omega / 1e3, the best of the other parameters must be worse by half of what the
-  // error bar claims there, and by kResolvedRise (4 sigma) once that claims more.
+  // A mu or Omega the band cannot tell from its limits (0 or infinity): an overdamped spectrum
+  // seen only above its corner Omega^2 / mu looks like a free particle's (Omega -> 0), one seen
+  // only below mu like a spectrum without that corner (mu -> infinity), a resonance above the
+  // band like white noise (Omega -> infinity). A fit there sits on a shallow bump whose curvature
+  // says nothing: the likelihood's maximum is at the limit in most replicas, and the few
+  // interior ones scattered far beyond their error bars. Held at 1000 times less and more, the
+  // best of the other parameters must be worse by half of what the error bar claims there (for
+  // 0, (x / sigma)^2 / 2), and by kResolvedRise (4 sigma) once that claims more. A tapered
+  // -ln L counts each ordinate's information more than once: its rise is divided by the
+  // sandwich's inflation of the variance.
   {
-    const Objective profile(d, options, th(1) - std::log(kRunawayFactor));
-    const Optimum o = scoring(profile, profile.theta(fit.params));
-    // Only a claim the error bar makes is tested: Omega / sigma standard errors from 0 claim
-    // a rise of (Omega / sigma)^2 / 2 there. A tapered -ln L counts each ordinate's information
-    // more than once (overdispersion = the sandwich's inflation of the variance).
-    const double z = fit.params.Omega / fit.Omega_err;
-    const double inflation = fit.cov_log(1, 1) / H.inverse()(1, 1);
-    const double rise = (o.value - best.value) / std::max(1.0, inflation);
-    const double needed = std::min(kResolvedRise, 0.25 * z * z);
-    if (!(rise > needed)) {
-      fit.ok = false;
-      fit.message = format("Omega not resolved: this band cannot tell Omega = %.3g from 0 (held at Omega / 1000, "
-                           "-ln L rises by only %.3g; resolved needs > %.3g): the band lies above the corner "
-                           "Omega^2 / mu = %.3g of an overdamped spectrum, and a band reaching below it resolves Omega",
-                           fit.params.Omega, rise, needed,
-                           fit.params.Omega * fit.params.Omega / fit.params.mu);
-      return fit;
+    const char* names[2] = {"mu", "Omega"};
+    const double values[2] = {fit.params.mu, fit.params.Omega}, errors[2] = {fit.mu_err, fit.Omega_err};
+    const Eigen::MatrixXd H_inv = H.inverse();
+    for (int a = 0; a < 2; ++a) {
+      const double inflation = std::max(1.0, fit.cov_log(a, a) / H_inv(a, a));
+      for (const double side : {-1.0, 1.0}) {
+        const Objective profile(d, options, Held{a, th(a) + side * std::log(kRunawayFactor)});
+        const Optimum o = scoring(profile, profile.theta(fit.params));
+        const double z = values[a] / errors[a];
+        const double needed = side < 0 ? std::min(kResolvedRise, 0.25 * z * z) : kResolvedRise;
+        const double rise = (o.value - best.value) / inflation;
+        if (rise > needed) continue;
+        fit.ok = false;
+        std::ostringstream os;
+        os.precision(3);
+        os << names[a] << " not resolved: this band cannot tell " << names[a] << " = " << values[a] << " from "
+           << (side < 0 ? "0" : "infinity") << " (held at 1000 times " << (side < 0 ? "less" : "more")
+           << ", -ln L rises by only " << rise << ", where a resolved value needs > " << needed
+           << "): the band does not reach across the features that fix it (the corner Omega^2 / mu = "
+           << fit.params.Omega * fit.params.Omega / fit.params.mu << " and mu of an overdamped spectrum, or "
+           << "the resonance at Omega); a band that does resolves it";
+        fit.message = os.str();
+        return fit;
+      }
     }
   }
   const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(fit.cov_log);

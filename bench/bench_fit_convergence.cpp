@@ -1,4 +1,4 @@
-// Error against run time of the Langevin fit (issue 5, PHYSICS.md section 6.3): exact synthetic
+// Error against run time of the Langevin fit (docs/analysis.md): exact synthetic
 // records (mu-hat = 2, Omega-hat = 1.5, A-hat = 4, dt-hat = 0.1, band w-hat <= 8, all three free)
 // of growing length T-hat; the scatter of the estimates over replicas, the mean reported error,
 // the wall seconds per fit, the log-log slope of scatter against T-hat and its constant
@@ -41,8 +41,8 @@ Replicas fit_replicas(const an::LangevinParams& truth, double dt, std::size_t n,
   Replicas r;
   double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0};
   for (int k = 0; k < reps; ++k) {
-    const an::SyntheticRecord rec = an::simulate_langevin(truth, dt, n, 1000 + k);
-    const an::Periodogram p = an::periodogram(rec.Z.data(), n, dt);
+    const an::SyntheticRecord rec = an::simulate_langevin(truth, dt, n + 1, 1000 + k);  // + its end state
+    const an::Periodogram p = an::periodogram(rec.Z.data(), n, dt, false, rec.V.data());
     an::WhittleOptions o;
     o.w_hi = w_hi;
     const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
@@ -76,7 +76,7 @@ int regimes() {
                        {"overdamped (8.0, 1.5)", 8.0, 1.5, 8.0},
                        {"strongly overdamped (40, 1.5), band <= 8", 40.0, 1.5, 8.0},
                        {"strongly overdamped (40, 1.5), band <= 31 (Nyquist)", 40.0, 1.5, 31.0}};
-  std::printf("Exact synthetic records, A = 2 mu (FDT, kT = m c^2 = 1), dt-hat = 0.1, T-hat = 8000,\n"
+  std::printf("Exact synthetic records, A = 2 mu (FDT, kT = m c^2 = 1), dt-hat = 0.1, T-hat = 8000, end states,\n"
               "band w-hat <= 8 unless stated, all three free, 20 replicas: mean +- scatter (mean reported\n"
               "error) over the fits not flagged as failed (not identifiable in the band); their mean\n"
               "goodness of fit (chi^2 per dof, ~1 when the model describes the band).\n\n");
@@ -85,8 +85,13 @@ int regimes() {
   for (const Case& g : list) {
     const Replicas r = fit_replicas({g.mu, g.Omega, 2.0 * g.mu}, 0.1, 80000, 20, g.w_hi);
     std::printf("| %s |", g.name);
-    for (int a = 0; a < 3; ++a) std::printf(" %.4f +- %.4f (%.4f) |", r.mean[a], r.sd[a], r.reported[a]);
-    std::printf(" %d | %.2f |\n", r.failed, r.gof);
+    const bool any = r.failed < 19;  // a scatter needs two fits
+    for (int a = 0; a < 3; ++a) {
+      if (any) std::printf(" %.4f +- %.4f (%.4f) |", r.mean[a], r.sd[a], r.reported[a]);
+      else std::printf(" — |");
+    }
+    if (any) std::printf(" %d | %.2f |\n", r.failed, r.gof);
+    else std::printf(" %d | — |\n", r.failed);
   }
   return 0;
 }
@@ -222,9 +227,9 @@ int main(int argc, char** argv) {
     const int reps = T > 50000 ? 16 : 40;
     double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0}, rep[3] = {0, 0, 0}, wall = 0.0;
     for (int k = 0; k < reps; ++k) {
-      const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, 1000 + k);
+      const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n + 1, 1000 + k);  // + its end state
       const auto t0 = std::chrono::steady_clock::now();
-      const an::Periodogram p = an::periodogram(r.Z.data(), n, dt);
+      const an::Periodogram p = an::periodogram(r.Z.data(), n, dt, false, r.V.data());
       an::WhittleOptions o;
       o.w_hi = 8.0;
       const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
@@ -255,7 +260,7 @@ int main(int argc, char** argv) {
     // constant at slope -1/2: mean of rel err * sqrt(T)
     double c = 0;
     for (std::size_t i = 0; i < logT.size(); ++i) c += std::exp(logErr[a][i] + 0.5 * logT[i]) / logT.size();
-    std::printf("  %-6s slope %+.3f (expected -0.5), constant %.3f (Fisher, PHYSICS 6.3: %.3f)\n", names[a],
+    std::printf("  %-6s slope %+.3f (expected -0.5), constant %.3f (Fisher, docs/physics.md §6.3: %.3f)\n", names[a],
                 slope, c, fisher[a]);
   }
   return 0;

@@ -12,6 +12,7 @@
   <arg name="max_ordinates" default=""/>  <!-- raw spectrum arrays are block-averaged beyond this; "" = 65536 -->
   <arg name="hann" default=""/>  <!-- Hann taper before the periodogram (true/false); "" = false -->
   <arg name="segments" default=""/>  <!-- Bartlett segments; "" = 1 -->
+  <arg name="before_collapse" default=""/>  <!-- analyse a collapsed stream's samples (true/false); "" = false -->
   <!-- clear_params: parameters an earlier launch left on the master (a max_samples cap) go. -->
   <node pkg="granular_langevin" type="analyzer" name="analyzer" output="screen" clear_params="true">
     <param name="summary_file" value="$(arg analysis_file)"/>
@@ -25,5 +26,6 @@
     <param name="max_ordinates" value="$(arg max_ordinates)" type="int" unless="$(eval arg('max_ordinates') == '')"/>
     <param name="hann" value="$(arg hann)" type="bool" unless="$(eval arg('hann') == '')"/>
     <param name="segments" value="$(arg segments)" type="int" unless="$(eval arg('segments') == '')"/>
+    <param name="before_collapse" value="$(arg before_collapse)" type="bool" unless="$(eval arg('before_collapse') == '')"/>
   </node>
 </launch>

@@ -19,6 +19,7 @@
   <arg name="max_ordinates" default=""/>
   <arg name="hann" default=""/>
   <arg name="segments" default=""/>
+  <arg name="before_collapse" default=""/>
   <include file="$(find granular_langevin)/launch/analyzer.launch">
     <arg name="analysis_file" value="$(arg analysis_file)"/>
     <arg name="max_samples" value="$(arg max_samples)"/>
@@ -31,5 +32,6 @@
     <arg name="max_ordinates" value="$(arg max_ordinates)"/>
     <arg name="hann" value="$(arg hann)"/>
     <arg name="segments" value="$(arg segments)"/>
+    <arg name="before_collapse" value="$(arg before_collapse)"/>
   </include>
 </launch>

@@ -25,6 +25,7 @@
   <arg name="max_ordinates" default=""/>
   <arg name="hann" default=""/>
   <arg name="segments" default=""/>
+  <arg name="before_collapse" default=""/>
 
   <arg name="ns" default="/"/>               <!-- every topic, service and node under it; / = the root -->
 
@@ -70,6 +71,7 @@
     <arg name="max_ordinates" value="$(arg max_ordinates)"/>
     <arg name="hann" value="$(arg hann)"/>
     <arg name="segments" value="$(arg segments)"/>
+    <arg name="before_collapse" value="$(arg before_collapse)"/>
   </include>
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"

@@ -26,5 +26,6 @@
   <arg name="max_ordinates" default=""/>
   <arg name="hann" default=""/>
   <arg name="segments" default=""/>
+  <arg name="before_collapse" default=""/>
   <include file="$(find granular_langevin)/launch/simulation.launch" pass_all_args="true"/>
 </launch>

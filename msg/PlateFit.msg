@@ -1,4 +1,4 @@
-# Plate scenes only: drive response and power injection (PHYSICS.md section 3.2), scalars.
+# Plate scenes only: drive response and power injection (docs/physics.md §3.2), scalars.
 Header header
 float64 zeta              # lock-in COM response over A0, bias-corrected
 float64 zeta_err

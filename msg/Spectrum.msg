@@ -1,4 +1,4 @@
-# COM power spectrum of the analysed record (two-sided, angular; PHYSICS.md section 0).
+# COM power spectrum of the analysed record (two-sided, angular; docs/physics.md §0).
 # Raw arrays are the periodogram ordinates k >= 1, averaged in consecutive blocks of
 # `block` ordinates when the record is long (block = 1: raw). Scaled: w-hat = w c/g and
 # P / (c^5 / (N g^3)). The display spectrum is log-binned (mean P per bin, with its count).

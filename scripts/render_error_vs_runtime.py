@@ -28,8 +28,9 @@ lines = ["# Error against run time", "",
          " over the replicas is the error of one run of that length. Wall seconds are per run, on"
          " one core of this machine (%s cores, shared), warm-up and analysis included. 'reported'"
          " is the mean one-run error (batch means over 32 blocks with the lag-1 correction of"
-         " core/batch_means.hpp, or the inverse Hessian of the"
-         " Whittle fit, band 0.2-8). Slope and constant: relative error = C (T c/g)^slope by least"
+         " core/batch_means.hpp, or the Whittle fit's, band 0.2-8, from the exact end-corrected"
+         " likelihood of docs/analysis.md; a fit that cannot tell reports no value, and is not"
+         " counted). Slope and constant: relative error = C (T c/g)^slope by least"
          " squares over the durations; the wall time for 1 %% and 10 %% follows from the same fit"
          " against wall seconds." % (datetime.date.today().isoformat(), cores), ""]
 for key, title in SCENES:
@@ -41,19 +42,26 @@ for key, title in SCENES:
               "|---|" + "---|" * (len(rows) + 4)]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for n in names:
-        rel = [r["estimates"][n]["relative_error"] for r in rows]
-        rep = [r["estimates"][n]["reported"] for r in rows]
-        means = [r["estimates"][n]["mean"] for r in rows]
-        sim = [r["sim_time_c_over_g"] for r in rows]
-        wall = [r["wall_seconds"] for r in rows]
-        ok = all(v > 0 for v in rel)
+        # A fit that could not tell in a run reports nothing there: the rows count the runs that
+        # measured it, and a duration where fewer than 2 did has no scatter.
+        measured = [r for r in rows if r["estimates"][n].get("relative_error") is not None]
+        rel = [r["estimates"][n]["relative_error"] for r in measured]
+        sim = [r["sim_time_c_over_g"] for r in measured]
+        wall = [r["wall_seconds"] for r in measured]
+        ok = len(rel) >= 2 and all(v > 0 for v in rel)
         slope, C = fit_loglog(sim, rel) if ok else (float("nan"), float("nan"))
         ws, wc = fit_loglog(wall, rel) if ok else (float("nan"), float("nan"))
         need = lambda target: (target / wc) ** (1.0 / ws) if ok and ws < 0 else float("nan")  # noqa: E731
         cells = []
-        for m, e, rp in zip(means, rel, rep):
-            rr = ("; reported %.2g" % (rp / abs(m))) if isinstance(rp, float) and m else ""
-            cells.append("%.2e%s" % (e, rr))
+        for r in rows:
+            e = r["estimates"][n]
+            count = e.get("measured", r["replicas"])
+            of = "" if count == r["replicas"] else " (%d of %d runs fitted)" % (count, r["replicas"])
+            if e.get("relative_error") is None:
+                cells.append("no fit%s" % of)
+                continue
+            rr = ("; reported %.2g" % (e["reported"] / abs(e["mean"]))) if e["mean"] else ""
+            cells.append("%.2e%s%s" % (e["relative_error"], rr, of))
         lines.append("| %s | %s | %.2f | %.3g | %.3g | %.3g |" % (n, " | ".join(cells), slope, C, need(0.1), need(0.01)))
         axes[0].loglog(sim, rel, "o-", label=n)
         axes[1].loglog(wall, rel, "o-", label=n)

@@ -1,4 +1,4 @@
-# 1D elastic rods on a thermal wall: exact equilibrium (PHYSICS.md section 4.1).
+# 1D elastic rods on a thermal wall: exact equilibrium (docs/physics.md §4.1).
 # <Z> = l + N d / 2 = 6, Var Z = l^2 / N = 0.1, K_CM = E_K = k T0 / 2 = 0.5, pair flux 45.
 dimension: 1
 N: 10

@@ -391,7 +391,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     a.steady = core::steady_state(st);
   }
   a.c = std::sqrt(2.0 * a.E_K.value / m);
-  a.kT = D == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // PHYSICS.md section 0
+  a.kT = D == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // docs/physics.md §0
   const double c_over_g = a.c / g;
   a.sim_time_c_over_g = a.sim_time / c_over_g;
   a.psd_scale = std::pow(a.c, 5) / (N * g * g * g);
@@ -437,7 +437,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     PlateAnalysis p;
     const double wd = s.boundary.omega;
     const double *ph = sub(rec.phase), *work = sub(rec.work);
-    // Lock-in (PHYSICS.md 3.2), bias-corrected with the noise PSD at the drive, estimated from
+    // Lock-in (docs/physics.md §3.2), bias-corrected with the noise PSD at the drive, estimated from
     // the ordinates around the drive bin. Over the periodogram's own samples: at high drive
     // frequencies that noise is mostly leakage set by the stretch's end points, so the lock-in
     // and the ordinates must share them.

@@ -30,6 +30,9 @@ constexpr double kQuadraticRise[2] = {1.0, 4.0};
 // A parameter counts as resolved from a limit when holding it there raises -ln L by more than
 // this: 8 is the rise at 4 standard errors of a Gaussian likelihood.
 constexpr double kResolvedRise = 8.0;
+constexpr int kProfileIterations = 30;
+// The band's edges as limits: a parameter is also held this factor beyond each edge.
+constexpr double kEdgeFactor = 3.0;  // steps of a profile's refit (see the limit tests)
 
 using cd = std::complex<double>;
 
@@ -138,13 +141,16 @@ struct Optimum {
   int iterations = 0;
 };
 
-// Fisher scoring with step halving from th.
-Optimum scoring(const Objective& f, Eigen::VectorXd th) {
+// Fisher scoring with step halving from th; at most max_iterations steps, and none once the
+// value is below stop_below (a question already answered).
+Optimum scoring(const Objective& f, Eigen::VectorXd th, int max_iterations = kMaxIterations,
+                double stop_below = -std::numeric_limits<double>::infinity()) {
   Optimum o;
   double value = f.value(th);
   Eigen::VectorXd g;
   Eigen::MatrixXd F;
-  for (o.iterations = 0; o.iterations < kMaxIterations && std::isfinite(value); ++o.iterations) {
+  for (o.iterations = 0; o.iterations < max_iterations && std::isfinite(value) && !(value < stop_below);
+       ++o.iterations) {
     f.gradient_fisher(th, g, F);
     const Eigen::VectorXd step = F.ldlt().solve(-g);
     if (!step.allFinite()) break;
@@ -507,24 +513,41 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     const char* names[2] = {"mu", "Omega"};
     const double values[2] = {fit.params.mu, fit.params.Omega}, errors[2] = {fit.mu_err, fit.Omega_err};
     const Eigen::MatrixXd H_inv = H.inverse();
+    // The limits, and the band's own edges: a feature claimed just inside the band (a resonance
+    // at its upper edge) must also be told from one beyond it.
+    struct Limit {
+      double value;        // where the parameter is held [1/time]
+      const char* what;
+    };
     for (int a = 0; a < 2; ++a) {
       const double inflation = std::max(1.0, fit.cov_log(a, a) / H_inv(a, a));
-      for (const double side : {-1.0, 1.0}) {
-        const Objective profile(d, options, Held{a, th(a) + side * std::log(kRunawayFactor)});
-        const Optimum o = scoring(profile, profile.theta(fit.params));
-        const double z = values[a] / errors[a];
-        const double needed = side < 0 ? std::min(kResolvedRise, 0.25 * z * z) : kResolvedRise;
+      const double x = values[a];
+      std::vector<Limit> limits = {{x / kRunawayFactor, "0"}, {x * kRunawayFactor, "infinity"}};
+      if (x > band_lo / kEdgeFactor) limits.push_back({band_lo / kEdgeFactor, "a value below the band"});
+      if (x < band_hi * kEdgeFactor) limits.push_back({band_hi * kEdgeFactor, "a value above the band"});
+      for (const Limit& limit : limits) {
+        const Objective profile(d, options, Held{a, std::log(limit.value)});
+        // The error bar claims |x - held| / sigma standard errors to there (to a limit at
+        // infinity, any number: then kResolvedRise).
+        const bool infinite = limit.value > x * (kRunawayFactor / 2);
+        const double z = std::abs(x - limit.value) / errors[a];
+        const double needed = infinite ? kResolvedRise : std::min(kResolvedRise, 0.25 * z * z);
+        // A profile that stays above the bar for kProfileIterations steps is taken as above it:
+        // those that fall below (a band that cannot tell) get there within a few.
+        const Optimum o = scoring(profile, profile.theta(fit.params), kProfileIterations,
+                                  best.value + needed * inflation);
         const double rise = (o.value - best.value) / inflation;
         if (rise > needed) continue;
         fit.ok = false;
         std::ostringstream os;
         os.precision(3);
-        os << names[a] << " not resolved: this band cannot tell " << names[a] << " = " << values[a] << " from "
-           << (side < 0 ? "0" : "infinity") << " (held at 1000 times " << (side < 0 ? "less" : "more")
-           << ", -ln L rises by only " << rise << ", where a resolved value needs > " << needed
+        os << names[a] << " not resolved: this band cannot tell " << names[a] << " = " << x << " from "
+           << limit.what << " (held at " << limit.value << ", -ln L rises by only " << rise
+           << ", where a resolved value needs > " << needed
            << "): the band does not reach across the features that fix it (the corner Omega^2 / mu = "
            << fit.params.Omega * fit.params.Omega / fit.params.mu << " and mu of an overdamped spectrum, or "
-           << "the resonance at Omega); a band that does resolves it";
+           << "the resonance at Omega), or the record is too short to: a band that does, or a longer "
+              "record, resolves it";
         fit.message = os.str();
         return fit;
       }

@@ -261,7 +261,7 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
   double vout = bottom_.rebound(vin, wall_velocity);
   bool lock = false;
   if (can_ride_ && vout - wall_velocity < lock_speed_) {
-    // Chattering guard (PHYSICS.md section 5): ride the plate while it pushes (rest on a
+    // Chattering guard (docs/physics.md §5): ride the plate while it pushes (rest on a
     // floor); otherwise leave at w_lock so that round-off cannot bring the rod back at once.
     lock = support_can_carry();
     vout = wall_velocity + (lock ? 0.0 : lock_speed_);

@@ -11,7 +11,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int kMaxIterations = 200;  // bisection halves a bracket to round-off in < 1100 steps;
                                      // Newton-with-bisection needs far fewer: this bounds both.
 
-// The gap and its first two derivatives along one flight (PHYSICS.md section 5).
+// The gap and its first two derivatives along one flight (docs/physics.md §5).
 struct Gap {
   double h0, v, g, A0, omega, sin0, cos0;
 

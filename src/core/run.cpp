@@ -169,7 +169,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
   if (scene.boundary.type == BoundaryType::VibratingPlate) {
     PlateSummary p;
     p.zeta = est(kZeta);
-    // Noise bias: E[X^2 + Y^2] = (A0 zeta)^2 + Var X + Var Y (PHYSICS.md 3.2: 4 S(omega) / T),
+    // Noise bias: E[X^2 + Y^2] = (A0 zeta)^2 + Var X + Var Y (docs/physics.md §3.2: 4 S(omega) / T),
     // with the variances of the whole-record X and Y from their batch-means errors.
     const Estimate X = est(kLockX), Y = est(kLockY);
     if (X.error == X.error && Y.error == Y.error) {

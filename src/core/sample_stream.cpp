@@ -108,9 +108,9 @@ class EngineOf final : public SampleStream::Engine {
 }  // namespace
 
 double SampleStream::default_interval(const Scene& s) {
-  // 8 phase-locked samples per plate period (PHYSICS.md 3.2's minimum): against 16, the Fig. 3
+  // 8 phase-locked samples per plate period (docs/physics.md §3.2's minimum): against 16, the Fig. 3
   // estimates (zeta, theta, mu-hat, Omega-hat, sigma-hat, K_CM, P_b) moved by under 0.3 of their
-  // errors on one trajectory, and streaming costs the engine half as much (README, issue 4).
+  // errors on one trajectory, and streaming costs the engine half as much (docs/performance.md).
   if (s.boundary.type == BoundaryType::VibratingPlate) return s.boundary.period() / 8.0;
   const double c = std::sqrt(s.dimension * s.initial_temperature / s.mass);
   return c / s.gravity / 20.0;
@@ -214,7 +214,7 @@ double SampleStream::energy_residual() const { return engine_->energy_residual()
 ParticleStates SampleStream::particles() const { return engine_->particles(); }
 
 namespace {
-// The remedy both notes point to (PHYSICS.md section 7), off by default because it changes the physics.
+// The remedy both notes point to (docs/physics.md §7), off by default because it changes the physics.
 constexpr const char* kTCModel = "the TC model (scene key tc, e.g. 1e-4)";
 }  // namespace
 
@@ -228,7 +228,7 @@ std::string early_stop_note(const std::string& stop_reason, double t, const Scen
     note << "; a particle was headed above " << kResolvedHeight
          << " d, where " << kBeyondResolvedHeight << " (see max_height)";
   if (stop_reason == to_string(StopReason::Collapsed)) {
-    note << "; inelastic collapse (PHYSICS.md section 7): events piled up at one instant, or a "
+    note << "; inelastic collapse (docs/physics.md §7): events piled up at one instant, or a "
             "cluster ground to a halt with impacts drained of relative speed (below "
          << CollapseDetector::kDrainedSpeed << " c), and the paper excluded such runs";
     if (scene.tc > 0.0) note << "; the TC model at tc = " << scene.tc << " did not prevent it (a larger tc may)";

@@ -29,7 +29,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // /clock at most every wall millisecond when paced, every 10 ms at full speed: each tick is a
 // send() to every node on sim time (rosout, rosbag record, the analyzer, ...) made on the
 // engine's thread, and at 1 kHz they were 60 % of its context switches under rosbag record
-// (1137 a second; 332 at 100 Hz: README).
+// (1137 a second; 332 at 100 Hz: docs/performance.md).
 constexpr double kClockPeriodPaced = 1e-3;     // [wall s]
 constexpr double kClockPeriodFullSpeed = 1e-2; // [wall s]
 constexpr double kTelemetryLatency = 0.05; // a partial batch goes out after 50 wall ms
@@ -438,15 +438,20 @@ void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   const double wall = std::max(1e-9, wall_since(wall_start_) - paused_wall_);
   const double residual = stream_->energy_residual();
   const bool jammed = !core::jammed_note(*stream_).empty();
+  const core::SteadyState steady = stream_->steady();  // over the averaging blocks filled so far
   if (stream_->collapsed()) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "inelastic collapse: stopped");
   else if (std::abs(residual) > 1e-9) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "energy audit off");
   else if (jammed) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "nearly jammed: crawling (see tc)");
+  else if (steady.steady && !*steady.steady)
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
   else if (paused_) status.summary(diagnostic_msgs::DiagnosticStatus::OK, "paused");
   else status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
   status.add("real_time_factor", (stream_->time() - sim_start_) / wall);
   status.add("events_per_second", double(stream_->events() - events_start_) / wall);
   status.add("energy_residual", residual);
   status.add("collapsed", stream_->collapsed());
+  status.add("steady", steady.steady ? (*steady.steady ? "true" : "false") : "unknown");
+  status.add("steady_note", steady.note);
   if (stream_->scene().dimension == 2)  // 1D reports no jam (resting rods ride)
     status.add("events_per_free_time", stream_->recent_events_per_free_time());
   status.add("sim_time", stream_->time());

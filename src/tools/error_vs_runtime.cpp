@@ -115,15 +115,19 @@ int main(int argc, char** argv) {
     row["sim_time_c_over_g"] = simg;
     if (good.size() >= 2) {
       for (std::size_t q = 0; q < good.front()->e.size(); ++q) {
-        double s = 0, s2 = 0, rep = 0;
+        // Over the runs that measured it: a fit that could not tell reports NaN, not a number.
+        double s = 0, s2 = 0, rep = 0, n = 0;
         for (const Run* r : good) {
-          const double v = r->e[q].second.value;
-          s += v, s2 += v * v, rep += r->e[q].second.error / good.size();
+          const core::Estimate& e = r->e[q].second;
+          if (!std::isfinite(e.value) || !std::isfinite(e.error)) continue;
+          s += e.value, s2 += e.value * e.value, rep += e.error, ++n;
         }
-        const double n = double(good.size()), mean = s / n;
+        nlohmann::json& est = row["estimates"][good.front()->e[q].first];
+        est["measured"] = n;  // of the runs
+        if (n < 2) continue;
+        const double mean = s / n;
         const double sd = std::sqrt(std::max(0.0, s2 / n - mean * mean) * n / (n - 1));
-        row["estimates"][good.front()->e[q].first] = {
-            {"mean", mean}, {"scatter", sd}, {"relative_error", sd / std::abs(mean)}, {"reported", rep}};
+        est["mean"] = mean, est["scatter"] = sd, est["relative_error"] = sd / std::abs(mean), est["reported"] = rep / n;
       }
     }
     out.push_back(row);

@@ -1,5 +1,5 @@
 // The analysis library against exact results: the aliased model PSD, Parseval, and the Whittle
-// fit on exact synthetic Langevin records (PHYSICS.md section 6) in all damping regimes, with
+// fit on exact synthetic Langevin records (docs/physics.md §6) in all damping regimes, with
 // error bars checked against the scatter over replicas; lock-in with its bias correction.
 #include <gtest/gtest.h>
 

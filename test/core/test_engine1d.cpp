@@ -1,4 +1,4 @@
-// 1D engine against exact oracles (PHYSICS.md sections 4.1, 4.3, 4.4), energy conservation,
+// 1D engine against exact oracles (docs/physics.md sections 4.1, 4.3, 4.4), energy conservation,
 // inelastic collapse, and the stiff and extreme cases of the engine issue.
 #include <gtest/gtest.h>
 

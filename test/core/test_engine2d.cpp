@@ -1,4 +1,4 @@
-// 2D engine against exact oracles (PHYSICS.md sections 4.2, 4.4), conservation laws, periodic
+// 2D engine against exact oracles (docs/physics.md sections 4.2, 4.4), conservation laws, periodic
 // images, and the stiff and extreme cases of the 2D engine issue.
 #include <gtest/gtest.h>
 

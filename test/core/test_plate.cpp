@@ -1,4 +1,4 @@
-// Plate time of impact (PHYSICS.md section 5): brute force, bouncing-ball orbits, locking rule.
+// Plate time of impact (docs/physics.md §5): brute force, bouncing-ball orbits, locking rule.
 #include <gtest/gtest.h>
 
 #include <cmath>

@@ -85,7 +85,7 @@ TEST(SimulateCli, ThermalWall2DSceneReportsComponentsAndLambdaButNoPlate) {
   for (const char* key : {"E_K", "E_K_x", "E_K_z", "lambda", "min_separation", "L_hat", "Lambda",
                           "events_per_free_time"})
     EXPECT_TRUE(j.contains(key)) << key;
-  // A dilute fluid: far below the jammed 1e3 (README, Batch CLI).
+  // A dilute fluid: far below the jammed 1e3 (docs/cli.md).
   EXPECT_GT(j["events_per_free_time"].get<double>(), 0.0);
   EXPECT_LT(j["events_per_free_time"].get<double>(), 1.0);
   for (const char* key : {"zeta", "theta", "P_b", "Gamma", "omega_hat"})

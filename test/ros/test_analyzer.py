@@ -76,7 +76,7 @@ class Analyzer(unittest.TestCase):
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         live = json.load(open(out))
         self.assert_same(live)
-        # The node's own cost while the data came, split by what it did (README, issue 4).
+        # The node's own cost while the data came, split by what it did (docs/performance.md).
         u = live["analyzer_usage"]
         self.assertGreater(u["data_wall_seconds"], 0.0)
         self.assertGreaterEqual(u["analyses"], 1)  # the rolling ones before the final

@@ -21,7 +21,7 @@ from sensor_msgs.msg import Image
 
 from granular_langevin.msg import LangevinFit, SceneInfo, SimStatus, Spectrum
 
-# Scalar field paths the README shows for rqt_plot, by launch file.
+# Scalar field paths for rqt_plot (README, docs/ros.md), by launch file.
 PATHS = {"vibrated_1d.launch": ["/status/Z", "/status/real_time_factor", "/status/events_per_second",
                                 "/plate_status/power", "/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat",
                                 "/analyzer/plate_fit/sigma_hat", "/analyzer/plate_fit/zeta"],

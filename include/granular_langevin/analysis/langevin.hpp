@@ -1,4 +1,4 @@
-// The damped-oscillator Langevin model of the COM (PHYSICS.md sections 2 and 6):
+// The damped-oscillator Langevin model of the COM (docs/physics.md sections 2 and 6):
 //   dV = [-Omega^2 (Z - Zbar) - mu V] dt + sqrt(A) dW,   A = I / M^2,
 // its exact discretisation (Norrelykke & Flyvbjerg 2011) for synthetic records, and the exact
 // power spectrum of its samples at spacing dt (aliasing included). Valid in the under-,
@@ -30,7 +30,7 @@ double continuous_psd(const LangevinParams& p, double w);
 // parameter set, and the phase factors once per frequency: a fit evaluates it ~100 times at
 // each of up to 20000 frequencies per band.
 // With record_length n > 0 it is instead the expected periodogram of an n-sample record at its
-// Fourier frequencies (PHYSICS.md 6.2, end effect or leakage): with z^n = 1 the finite-record sum
+// Fourier frequencies (docs/physics.md §6.2, end effect or leakage): with z^n = 1 the finite-record sum
 // reduces to S_al - (2 dt / n) Re[B (1 - B)^-2 (1 - Phi^n) C]_zz. The correction is ~2 Var Z /
 // (T w^2), which outgrows the w^-4 tail of a short record (8 % at T = 1638 in w = 10-31).
 class AliasedPsd {

@@ -1,4 +1,4 @@
-// Periodogram in the paper's convention (PHYSICS.md section 0): two-sided, angular frequency,
+// Periodogram in the paper's convention (docs/physics.md §0): two-sided, angular frequency,
 // P_k = (dt / n) |sum_j (x_j - xbar) e^{-i w_k j dt}|^2 at w_k = 2 pi k / (n dt), so that
 // E[P_k] -> S_aliased(w_k) and Var x = int S dw / 2 pi. Computed with FFTW (r2c).
 #pragma once
@@ -30,7 +30,7 @@ struct Periodogram {
 // The largest length <= n that is `multiple_of` times a product of 2, 3, 5 and 7, or 0 if
 // n < multiple_of. FFTW's cost depends on the length's prime factors, not only its size: here
 // a record of a prime 4000037 samples took 2.4 s (plan and transform) against 0.2 s for
-// 4000000, and 7.1 s against 0.85 s at 1e7 (README). Near n such lengths are a fraction of
+// 4000000, and 7.1 s against 0.85 s at 1e7 (docs/performance.md). Near n such lengths are a fraction of
 // a percent apart, so cutting to one loses almost nothing.
 std::size_t fft_length(std::size_t n, std::size_t multiple_of = 1);
 

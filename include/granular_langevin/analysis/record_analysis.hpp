@@ -1,5 +1,5 @@
 // Every estimate the analyzer reports, from one contiguous record of the sample stream
-// (PHYSICS.md sections 0, 2, 3, 6): moments with batch-means errors, the COM periodogram and its
+// (docs/physics.md sections 0, 2, 3, 6): moments with batch-means errors, the COM periodogram and its
 // log-binned display, Whittle fits of the Langevin model in several bands (free and
 // FDT-constrained), and, per scene, the plate response (zeta, theta, P_b, sigma_hat) or the
 // thermal-wall ratios (K_CM over kT/2 and over m<v_z^2>/2, lambda against lambda_c).

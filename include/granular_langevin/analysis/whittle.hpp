@@ -33,7 +33,7 @@ struct WhittleOptions {
   // Further starting points (e.g. the other fit's optimum): the fit keeps the best optimum.
   std::vector<LangevinParams> more_starts;
   // A periodogram without end states (no velocity record) is modelled by its expected value
-  // (the finite-record mean, PHYSICS.md 6.2); `false` models it by the infinite-record PSD.
+  // (the finite-record mean, docs/physics.md §6.2); `false` models it by the infinite-record PSD.
   bool finite_record = true;
 };
 

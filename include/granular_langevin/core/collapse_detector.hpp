@@ -1,4 +1,4 @@
-// Inelastic-collapse detection (PHYSICS.md section 7): infinitely many collisions accumulating in
+// Inelastic-collapse detection (docs/physics.md §7): infinitely many collisions accumulating in
 // finite time. The engine then stops and flags the run instead of spinning. Two signatures:
 //  - Events piling up at one instant: a run of consecutive events whose time steps are all below
 //    1e-12 of the system's time scale (a 1D column, a small gas).
@@ -10,7 +10,7 @@
 //    per free-flight time d / c, with impacts whose normal relative speed is below kDrainedSpeed
 //    c among them, for kGrindingIntervals intervals in a row. A hot gas at r = 0.9 (N = 500,
 //    Lambda = 1000) has such micro-collapses too, and they let go: at most 7 such intervals in a
-//    row over 2.7e8 events (README, Stability).
+//    row over 2.7e8 events (docs/stability.md).
 #pragma once
 
 #include <algorithm>

@@ -1,4 +1,4 @@
-// Exact event-based time integrals of the centre of mass (PHYSICS.md section 3.1).
+// Exact event-based time integrals of the centre of mass (docs/physics.md §3.1).
 //
 // Pair collisions conserve momentum, so between two *boundary* events Z(t) is one parabola and
 // the total kinetic energy K(t) is a parabola minus the step losses of the pair collisions in
@@ -61,7 +61,7 @@ class ComIntegrals {
   void keep_moments(bool on) { keep_moments_ = on; }
 
   // Inline: the sample stream reads all three at every sample, and out of line they were about
-  // a third of its per-sample instructions (callgrind, README). Riding rods add a plate term.
+  // a third of its per-sample instructions (callgrind, docs/performance.md). Riding rods add a plate term.
   double Z(double t) const {  // centre-of-mass height [length]
     const double s = t - t_ref_;
     const double z = (sum_z_ + s * (P_ / m_ - 0.5 * double(N_ - n_locked_) * g_ * s)) / double(N_);

@@ -1,5 +1,5 @@
 // Exact event-driven engine for a column of N inelastic hard rods under gravity on a vibrating
-// plate, a thermal wall or a static floor (PHYSICS.md sections 1, 3, 5, 7).
+// plate, a thermal wall or a static floor (docs/physics.md sections 1, 3, 5, 7).
 //
 // Rods are kept in the freely falling frame: rod i is z_i(t) = b_i + u_i t - g t^2 / 2 in the
 // engine's local time t, so a pair prediction is one division and a collision four updates.

@@ -5,7 +5,7 @@
 // collision rewrites three adjacent leaves, which almost always share one group of 16: one
 // group minimum per level repairs all three. Measured on the N = 100, r = 0.99, Gamma = 160
 // column: a binary winner tree spent ~60 % of the run in its walks to the root (7.8 M events/s);
-// see README for the figures with this tree.
+// see docs/performance.md for the figures with this tree.
 #pragma once
 
 #include <cstdint>
@@ -78,7 +78,7 @@ class EventTree {
     // Scalar loads in a reduction tree, not 16-byte SSE2 loads: an update stores one leaf (or
     // one group minimum) and reloads its group at once, and a 16-byte load over an 8-byte store
     // still in the store buffer cannot be forwarded from it and waits for it to retire. Same
-    // minimum either way; 12.7 -> 14.2 M events/s on the Fig. 3 column, 2D within noise (README).
+    // minimum either way; 12.7 -> 14.2 M events/s on the Fig. 3 column, 2D within noise (docs/performance.md).
     double m[8];
     for (int k = 0; k < 8; ++k) m[k] = p[k] < p[k + 8] ? p[k] : p[k + 8];
     for (int k = 0; k < 4; ++k) m[k] = m[k] < m[k + 4] ? m[k] : m[k + 4];
@@ -89,7 +89,7 @@ class EventTree {
   // First index in the group holding m (m is known to be there).
   static int group_argmin(const double* p, double m) {
 #if defined(__SSE2__)
-    // 16-byte loads kept here: scalar ones measured 5 % slower (README).
+    // 16-byte loads kept here: scalar ones measured 5 % slower (docs/performance.md).
     const __m128d mm = _mm_set1_pd(m);
     unsigned mask = 0;
     for (int k = 0; k < kFan; k += 2)

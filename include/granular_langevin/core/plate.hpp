@@ -1,5 +1,5 @@
 // Sinusoidally vibrating plate z0(t) = A0 sin(omega t) and the guaranteed first-root time of
-// impact of a particle in free flight above it (PHYSICS.md section 5).
+// impact of a particle in free flight above it (docs/physics.md §5).
 //
 // Hand-written because it is the product: no library root finder guarantees the *first* root of
 // a parabola minus a sinusoid, and a missed root lets a particle fall through the plate.

@@ -1,4 +1,4 @@
-// Random streams (pcg-cpp) and the thermal-wall flux law (PHYSICS.md section 4.3).
+// Random streams (pcg-cpp) and the thermal-wall flux law (docs/physics.md §4.3).
 #pragma once
 
 #include <pcg_random.hpp>

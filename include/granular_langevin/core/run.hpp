@@ -81,7 +81,7 @@ struct RunOptions {
 
 RunSummary run_scene(const Scene& scene, const RunOptions& options = {});  // 1D or 2D by dimension
 
-// Bromberg-Livne-Meerson lambda = (sqrt(pi)/2) N_h sqrt(1 - r^2), N_h = N d / L (PHYSICS.md
+// Bromberg-Livne-Meerson lambda = (sqrt(pi)/2) N_h sqrt(1 - r^2), N_h = N d / L (docs/physics.md
 // section 2.2; 2D scenes). Density inversion at the wall above lambda_c = 1.0656859208.
 double bromberg_meerson_lambda(const Scene& scene);
 constexpr double kLambdaCritical = 1.0656859208;
@@ -92,7 +92,7 @@ nlohmann::json to_json(const RunSummary& summary);
 // block cut short is not averaged; empty when the run went to its end.
 std::string early_stop_note(const RunSummary& summary);
 
-// Whether the mean wall force balances gravity (PHYSICS.md 4.4), the steady-state check a run
+// Whether the mean wall force balances gravity (docs/physics.md §4.4), the steady-state check a run
 // can make on itself: it is M g + M (V_end - V_start) / T exactly, so in a steady run it sits
 // well within its batch error of M g (under 0.5 sigma in each of the 136 runs of the default
 // Figs. 1/2 grid), while a COM still falling or in flight shows as a trend. false when it is

@@ -1,5 +1,5 @@
 // The one stream of centre-of-mass samples that every consumer reads: the ROS publisher, the
-// rosbag writer of `simulate --bag`, and the analyzer's estimators (DESIGN.md). Sample k is the
+// rosbag writer of `simulate --bag`, and the analyzer's estimators (docs/architecture.md §1). Sample k is the
 // exact state at t_k = warmup + k * interval: the engine is advanced to t_k and read there, so
 // the same scene and seed give the same samples whoever consumes them.
 #pragma once

@@ -1,7 +1,7 @@
 // CPU time and context switches of the calling thread (Linux getrusage(RUSAGE_THREAD)). The
 // streaming benchmark reads the engine thread's share of its wall time from it: an engine that
 // waited for its CPU (preempted by the node's or a subscriber's threads) is told apart from one
-// that ran slower while on it (README, issue 4).
+// that ran slower while on it (docs/performance.md).
 #pragma once
 
 #include <nlohmann/json.hpp>

@@ -31,7 +31,7 @@ namespace granular_langevin::ros_wrappers {
 // never taken in the other order). A recorder inside the simulator, not
 // `rosbag record` beside it, because roslaunch stops all nodes at once on Ctrl-C, and rosbag
 // record then closed its bag before the simulator's last batches arrived (it missed 16 k and
-// 47 k of ~6e6 samples in two runs: README).
+// 47 k of ~6e6 samples in two runs: docs/performance.md).
 class TelemetryBag {
  public:
   struct Topics {  // resolved names

@@ -3,7 +3,7 @@
 // master's XML-RPC shutdown request (`rosnode kill`, a new node of the same name), all set
 // core::stop_requested(); the node's loop then finishes and calls ros::shutdown() itself.
 // roscpp's own handlers closed the publishers and subscribers at once: a simulator cut
-// mid-stream lost 131-389 k samples it had made, the analyzer the tail of its queue (README).
+// mid-stream lost 131-389 k samples it had made, the analyzer the tail of its queue (docs/performance.md).
 #pragma once
 
 namespace granular_langevin::ros_wrappers {

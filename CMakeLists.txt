@@ -51,6 +51,7 @@ add_library(granular_langevin_core
   src/core/output_file.cpp
   src/core/memory_limit.cpp
   src/core/steady_state.cpp
+  src/core/replicas.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen

@@ -169,15 +169,24 @@ void verify(const std::map<std::uint64_t, BatchChecksum>& sums, std::uint64_t fi
 
 }  // namespace
 
+namespace {
+// rosbag loads its encryptor plugin through class_loader on open and drops it on destruction,
+// and that is not thread-safe: two bags opened at once (simulate --replicas --bag) failed with
+// "Could not create object of class type rosbag::NoEncryptor".
+std::mutex rosbag_plugins;
+}  // namespace
+
 TelemetryBag::TelemetryBag(const std::string& path, Topics topics, const core::Scene& scene, bool overwrite,
                            const std::string& overwrite_option)
-    : bag_(std::make_unique<rosbag::Bag>()), topics_(std::move(topics)), path_(path) {
+    : topics_(std::move(topics)), path_(path) {
   // Everything that can refuse the run before the file is touched: an existing bag is never
   // truncated by a run that does not start.
   core::SampleStream::require_memory(scene);
   check_room(path, scene);
   core::create_new_file(path, overwrite, overwrite_option);  // O_EXCL | O_NOFOLLOW: rosbag then opens that file
   try {
+    const std::lock_guard<std::mutex> plugins(rosbag_plugins);
+    bag_ = std::make_unique<rosbag::Bag>();  // its plugin loader too
     bag_->open(path, rosbag::bagmode::Write);
   } catch (const rosbag::BagException& e) {
     (void)bag_.release();  // a half-opened bag: let go (see the member's comment)
@@ -289,6 +298,7 @@ void TelemetryBag::close_locked() {
     flush_status_locked();
     bag_->close();
   });
+  const std::lock_guard<std::mutex> plugins(rosbag_plugins);
   bag_.reset();
 }
 

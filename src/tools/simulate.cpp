@@ -1,17 +1,20 @@
-// simulate SCENE.yaml [--duration T] [--seed S] [--json] [--bag OUT.bag | --profile BIN]: a
-// batch run without a ROS master; with --bag, the sample stream is written to a bag instead of
-// averaged; with --profile, the summary adds the height profile and the last positions.
+// simulate SCENE.yaml [--duration T] [--seed S] [--json] [--bag OUT.bag | --profile BIN]
+//          [--replicas K [--threads T]]: a batch run without a ROS master; with --bag, the sample
+// stream is written to a bag instead of averaged; with --profile, the summary adds the height
+// profile and the last positions; with --replicas, K independent runs on T threads, merged.
 #include <CLI/CLI.hpp>
 
 #include <iostream>
 #include <stdexcept>
 
 #include "granular_langevin/core/output_file.hpp"
+#include "granular_langevin/core/replicas.hpp"
 #include "granular_langevin/core/run.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/bag_io.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 #include "cli_support.hpp"
+#include "simulate_replicas.hpp"
 
 int main(int argc, char** argv) {
   namespace core = granular_langevin::core;
@@ -41,7 +44,16 @@ int main(int argc, char** argv) {
                  "last positions to the summary")
       ->check(granular_langevin::tools::number_above(0.0))
       ->excludes("--bag");
+  int replicas = 1, threads = 0;
+  app.add_option("--replicas", replicas,
+                 "independent replicas (replica k's seed derived from the scene's), merged in one summary; "
+                 "with --bag, one bag per replica (OUT_r0.bag ...) and their merged analysis")
+      ->check(granular_langevin::tools::whole_number(1, 4096));
+  app.add_option("--threads", threads, "threads for the replicas (default: one each, at most the cores)")
+      ->check(granular_langevin::tools::whole_number(1, 4096))
+      ->needs("--replicas");
   if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
+  if (threads == 0) threads = core::default_replica_threads(replicas);
   granular_langevin::tools::quiet_rosbag();
 
   if (!bag.empty() && granular_langevin::core::same_file_path(bag, scene_path)) {
@@ -54,6 +66,13 @@ int main(int argc, char** argv) {
   if (duration > 0.0) scene.duration = duration;
   if (seed >= 0) scene.seed = static_cast<std::uint64_t>(seed);
 
+  if (replicas > 1) {
+    if (profile_bin > 0.0) {
+      std::cerr << "simulate: --profile: with one replica only (--replicas " << replicas << ")\n";
+      return 2;
+    }
+    return granular_langevin::tools::run_replicas(scene, replicas, threads, bag, overwrite, samples_per_message, json);
+  }
   try {
     nlohmann::json j;
     std::string early_stop;  // a run or stream that ended before its duration says so on stderr

@@ -68,6 +68,45 @@ class Cli(unittest.TestCase):
             self.assertEqual(len(a[key]), summary["samples"], key)
             self.assertEqual(a[key], b[key], key)  # bit for bit
 
+    def test_replicas_are_the_same_trajectories_whatever_the_threads(self):
+        def run(*args):
+            r = subprocess.run(["rosrun", "granular_langevin", "simulate", scene("vibrated_1d_fig3.yaml"),
+                                "--duration", "2e4", "--json"] + list(args), stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, timeout=240, text=True)
+            self.assertEqual(r.returncode, 0, r.stderr)
+            return json.loads(r.stdout)
+
+        one, two = run("--replicas", "3", "--threads", "1"), run("--replicas", "3", "--threads", "2")
+        self.assertEqual(one["replicas"], 3)
+        self.assertEqual(one["seeds"], two["seeds"])
+        self.assertEqual(one["seeds"][0], 1)  # replica 0 is the scene's own seed: the plain run
+        plain = run()
+        for a, b in zip(one["replica_summaries"], two["replica_summaries"]):
+            for key in ("E_K", "E_K_err", "Z_mean", "zeta", "P_b", "events"):
+                self.assertEqual(a[key], b[key], key)  # bit for bit
+        self.assertEqual(one["replica_summaries"][0]["E_K"], plain["E_K"])
+        # The merged estimate is the replicas' mean, its error that of the mean.
+        values = [p["E_K"] for p in one["replica_summaries"]]
+        errors = [p["E_K_err"] for p in one["replica_summaries"]]
+        self.assertAlmostEqual(one["E_K"], sum(values) / 3, delta=1e-9 * one["E_K"])
+        self.assertAlmostEqual(one["E_K_err"], sum(e * e for e in errors) ** 0.5 / 3, delta=1e-9 * one["E_K_err"])
+        self.assertEqual(one["events"], sum(p["events"] for p in one["replica_summaries"]))
+
+    def test_replica_bags_analyse_as_analyze_bag_does(self):
+        bag = os.path.join(self.tmp, "rep.bag")
+        r = subprocess.run(["rosrun", "granular_langevin", "simulate", scene("vibrated_1d_fig3.yaml"),
+                            "--duration", "2e5", "--replicas", "2", "--bag", bag, "--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=240, text=True)
+        self.assertEqual(r.returncode, 0, r.stderr)
+        merged = json.loads(r.stdout)
+        paths = [os.path.join(self.tmp, "rep_r0.bag"), os.path.join(self.tmp, "rep_r1.bag")]
+        self.assertEqual(merged["bags"], paths)
+        a = subprocess.run(["rosrun", "granular_langevin", "analyze_bag"] + paths + ["--json"],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=240, text=True)
+        self.assertEqual(a.returncode, 0, a.stderr)
+        self.assertEqual(merged["analysis"], json.loads(a.stdout))  # bit for bit
+        self.assertEqual(merged["analysis"]["replicas"], 2)
+
     def test_recorded_launch_equals_simulate_bag_1d_plate(self):
         self.check_same("vibrated_1d.launch", scene("vibrated_1d_fig3.yaml"), 2e4,
                         ["/telemetry/com/Z", "/telemetry/com/V_z", "/telemetry/com/E_K",
@@ -153,8 +192,14 @@ class Cli(unittest.TestCase):
         self.assertEqual(first.timestamp.to_nsec(), 1)  # the bag's time: ros::TIME_MIN
         r = subprocess.run(["rosrun", "granular_langevin", "analyze_bag", bag, "--json"],
                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, timeout=120, text=True)
-        self.assertEqual(r.returncode, 0, r.stderr)
-        analysed = json.loads(r.stdout)["samples"]  # whole plate periods of 8 samples
+        # Without a warm-up the 2000 time units are the gas settling from its start: analysed, and
+        # said to be no steady state (so its fits are not what the model describes).
+        analysis = json.loads(r.stdout)
+        self.assertIs(analysis["steady"], False)
+        self.assertIn("not a steady state", r.stderr)
+        self.assertIn("(this run's is 0)", r.stderr)
+        self.assertIn(r.returncode, (0, 3), r.stderr)  # 3: a band's fit failed on the transient
+        analysed = analysis["samples"]  # whole plate periods of 8 samples
         self.assertTrue(summary["samples"] - 8 < analysed <= summary["samples"], analysed)
 
     def test_bag_of_a_run_stopped_before_its_first_sample_says_so(self):

@@ -1,0 +1,76 @@
+// simulate --replicas K: K independent replicas of one scene on T threads. Without --bag their
+// run summaries merged (core::merge_summaries); with --bag OUT.bag, one bag per replica
+// (OUT_r0.bag, OUT_r1.bag, ...) and, under "analysis", the merged analysis of those bags:
+// analyze_bag OUT_r0.bag OUT_r1.bag ... prints the same.
+#pragma once
+
+#include <chrono>
+#include <iostream>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "granular_langevin/core/replicas.hpp"
+#include "granular_langevin/core/run.hpp"
+#include "granular_langevin/core/stop_signal.hpp"
+#include "granular_langevin/ros/bag_io.hpp"
+
+namespace granular_langevin::tools {
+
+inline std::string replica_bag(const std::string& bag, int k) {
+  const bool suffix = bag.size() > 4 && bag.compare(bag.size() - 4, 4, ".bag") == 0;
+  return (suffix ? bag.substr(0, bag.size() - 4) : bag) + "_r" + std::to_string(k) + ".bag";
+}
+
+inline int run_replicas(const core::Scene& scene, int replicas, int threads, const std::string& bag,
+                        bool overwrite, std::size_t samples_per_message, bool json) {
+  std::vector<nlohmann::json> parts(static_cast<std::size_t>(replicas));
+  std::vector<std::string> paths;
+  for (int k = 0; !bag.empty() && k < replicas; ++k) paths.push_back(replica_bag(bag, k));
+  const auto t0 = std::chrono::steady_clock::now();
+  if (!bag.empty()) core::install_stop_signals();  // Ctrl-C: every bag closed and readable
+  try {
+    core::for_each_replica(replicas, threads, [&](int k) {
+      core::Scene s = scene;
+      s.seed = core::replica_seed(scene.seed, k);
+      if (bag.empty()) {
+        parts[std::size_t(k)] = core::to_json(core::run_scene(s));
+      } else {
+        parts[std::size_t(k)] = ros_wrappers::write_bag(s, paths[std::size_t(k)], samples_per_message,
+                                                        core::stop_requested(), nullptr, nullptr, overwrite);
+      }
+    });
+  } catch (const std::invalid_argument& e) {  // a bag that cannot be written there
+    std::cerr << "simulate: --bag " << e.what() << "\n";
+    return 2;
+  } catch (const core::SceneError& e) {
+    std::cerr << "simulate: " << e.what() << "\n";
+    return 2;
+  } catch (const std::exception& e) {
+    std::cerr << "simulate: " << e.what() << "\n";
+    return 1;
+  }
+  nlohmann::json j = core::merge_summaries(parts);
+  j["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  j["threads"] = threads;
+  bool complete = true;
+  if (!bag.empty()) {
+    for (const nlohmann::json& p : parts) complete &= p.value("bag_complete", true);
+    j["bags"] = paths;
+    try {
+      j["analysis"] = analysis::to_json(ros_wrappers::analyze_bags(paths, analysis::AnalysisOptions{}));
+    } catch (const std::exception& e) {  // e.g. a stream too short to analyse: the bags still stand
+      j["analysis_error"] = e.what();
+    }
+  }
+  if (const std::string note = j.value("steady_note", std::string()); !note.empty())
+    std::cerr << "simulate: " << note << "\n";
+  if (json) {
+    std::cout << j.dump() << "\n";
+  } else {
+    for (const auto& [key, value] : j.items()) std::cout << key << ": " << value << "\n";
+  }
+  return complete ? 0 : 1;
+}
+
+}  // namespace granular_langevin::tools

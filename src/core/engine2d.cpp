@@ -14,7 +14,7 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // side of a cell edge, and a cell of exactly d (L = 10 d) does not pull in a fourth column.
 constexpr double kCellMargin = 1e-6;
 // Disks per cell the re-cut aims at in the dense parts (kTargetPerCell) and at most in the
-// dilute parts (kDiluteOccupancy); tuned on the N = 1000 and N = 200 scenes (docs/performance.md).
+// dilute parts (kDiluteOccupancy); tuned on the shipped N = 1000 and N = 200 scenes (docs/engine.md).
 constexpr double kTargetPerCell = 1.0;
 constexpr double kDiluteOccupancy = 8.0;
 constexpr std::size_t kOverfull = 24;  // a cell this full asks for an early re-cut
@@ -183,7 +183,7 @@ void Engine2D::predict_pairs(int i) {
   // lower bound beats the disk's own wall and cell events (only a pair before those can be its
   // next event); then the few survivors get the square root and division. Whether a neighbour
   // approaches is a coin flip, so a branchy loop mispredicts on every other candidate, and a
-  // fully branch-free loop pays a square root and a division for each (both slower: docs/performance.md).
+  // fully branch-free loop pays a square root and a division for each (both slower: docs/engine.md).
   const Body& a = body_[i];
   Plan& p = plan_[i];
   const double t = now_, d2 = d_ * d_;

@@ -108,9 +108,8 @@ class EngineOf final : public SampleStream::Engine {
 }  // namespace
 
 double SampleStream::default_interval(const Scene& s) {
-  // 8 phase-locked samples per plate period (docs/physics.md §3.2's minimum): against 16, the Fig. 3
-  // estimates (zeta, theta, mu-hat, Omega-hat, sigma-hat, K_CM, P_b) moved by under 0.3 of their
-  // errors on one trajectory, and streaming costs the engine half as much (docs/performance.md).
+  // 8 phase-locked samples per plate period (docs/physics.md §3.2's minimum): more moved no
+  // estimate beyond its error, and cost the engine twice the streaming (docs/performance.md).
   if (s.boundary.type == BoundaryType::VibratingPlate) return s.boundary.period() / 8.0;
   const double c = std::sqrt(s.dimension * s.initial_temperature / s.mass);
   return c / s.gravity / 20.0;

@@ -64,8 +64,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   update_seconds_ = number_param(pnh_, "update_seconds", 2.0, 0.1, 3600.0);
   window_ = static_cast<std::size_t>(integer_param(pnh_, "window", 262144, 64, 1000000000));
   idle_seconds_ = number_param(pnh_, "idle_seconds", 1.0, 0.01, 3600.0);
-  // On two cores the analyzer took 83-100 % of one core while the Fig. 3 scene streamed 1.4 M
-  // samples/s, and slowed the simulator on the other (docs/performance.md).
+  // Unbounded, the rolling analyses took most of a core while a fast scene streamed, and on a
+  // two-core machine slowed the simulator on the other (docs/performance.md).
   max_duty_ = number_param(pnh_, "max_duty", 0.25, 0.01, 1.0);
   max_ordinates_ = static_cast<std::size_t>(integer_param(pnh_, "max_ordinates", 65536, 16, 100000000));
   const double cap = number_param(pnh_, "max_samples", 0.0, 0.0, 1e12);  // 0: from the memory
@@ -184,8 +184,8 @@ void AnalyzerNode::on_scene(const SceneInfo& msg) {
     record_.set_scene(scene);
     if (!have_scene_) {
       // Room for the whole stream at once: a record grown by doubling copies every channel into
-      // fresh pages at each step, and on this VM the page faults of that copying took more of
-      // the analyzer's core than the analyses did (docs/performance.md). Capped (the capacity is virtual
+      // fresh pages at each step, and the page faults of that copying can cost the analyzer more
+      // than its analyses (docs/performance.md). Capped (the capacity is virtual
       // until written; a longer stream grows on from there).
       const double expected = double(core::SampleStream::samples_of(scene));
       record_.reserve(static_cast<std::size_t>(

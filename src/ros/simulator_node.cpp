@@ -28,8 +28,7 @@ namespace {
 constexpr double kInf = std::numeric_limits<double>::infinity();
 // /clock at most every wall millisecond when paced, every 10 ms at full speed: each tick is a
 // send() to every node on sim time (rosout, rosbag record, the analyzer, ...) made on the
-// engine's thread, and at 1 kHz they were 60 % of its context switches under rosbag record
-// (1137 a second; 332 at 100 Hz: docs/performance.md).
+// engine's thread, and at full speed they were most of its context switches.
 constexpr double kClockPeriodPaced = 1e-3;     // [wall s]
 constexpr double kClockPeriodFullSpeed = 1e-2; // [wall s]
 constexpr double kTelemetryLatency = 0.05; // a partial batch goes out after 50 wall ms

@@ -28,10 +28,9 @@ struct Periodogram {
 };
 
 // The largest length <= n that is `multiple_of` times a product of 2, 3, 5 and 7, or 0 if
-// n < multiple_of. FFTW's cost depends on the length's prime factors, not only its size: here
-// a record of a prime 4000037 samples took 2.4 s (plan and transform) against 0.2 s for
-// 4000000, and 7.1 s against 0.85 s at 1e7 (docs/performance.md). Near n such lengths are a fraction of
-// a percent apart, so cutting to one loses almost nothing.
+// n < multiple_of. FFTW's cost depends on the length's prime factors, not only its size (a
+// prime length costs several times a smooth one: docs/performance.md), and near n such lengths
+// are a fraction of a percent apart, so cutting to one loses almost nothing.
 std::size_t fft_length(std::size_t n, std::size_t multiple_of = 1);
 
 // Hann taper optional (then scaled so that a white spectrum keeps its level). With the

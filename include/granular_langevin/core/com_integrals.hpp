@@ -60,8 +60,8 @@ class ComIntegrals {
   // false: advance_to() moves the state only and moments() stays zero (for a sample stream).
   void keep_moments(bool on) { keep_moments_ = on; }
 
-  // Inline: the sample stream reads all three at every sample, and out of line they were about
-  // a third of its per-sample instructions (callgrind, docs/performance.md). Riding rods add a plate term.
+  // Inline: the sample stream reads all three at every sample, where a call costs more than
+  // the arithmetic. Riding rods add a plate term.
   double Z(double t) const {  // centre-of-mass height [length]
     const double s = t - t_ref_;
     const double z = (sum_z_ + s * (P_ / m_ - 0.5 * double(N_ - n_locked_) * g_ * s)) / double(N_);

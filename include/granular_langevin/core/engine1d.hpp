@@ -22,8 +22,8 @@ namespace granular_langevin::core {
 
 class Engine1D : public EventLoop<Engine1D> {
  public:
-  // Memory held per particle [bytes]: the slope of `simulate`'s peak RSS from N = 1e5 to 1e6
-  // (thermal wall, 2026-12-17). A larger N than fits is refused (memory_limit.hpp).
+  // Memory held per particle [bytes]: the slope of `simulate`'s peak RSS against N
+  // (docs/performance.md). A larger N than fits is refused (memory_limit.hpp).
   static constexpr double kBytesPerParticle = 49.0;
   static constexpr const char* kParticles = "1D rods";
   explicit Engine1D(const Scene& scene);

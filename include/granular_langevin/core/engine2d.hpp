@@ -2,7 +2,7 @@
 // and unbounded in height, above a thermal wall, a vibrating plate or a static floor
 // (docs/physics.md sections 1, 3, 4.2-4.4, 5, 7).
 //
-// Hand-written because it is the product. The scheme, chosen by measurement (docs/performance.md):
+// Hand-written because it is the product. The scheme, chosen by measurement (docs/engine.md):
 //  - Free-fall frame: disk i is x = x0 + vx t, z = z0 + u t - g t^2 / 2 in the local time t, so
 //    nothing is updated between a disk's own events, and gravity cancels in every pair: a pair
 //    prediction is a straight-line ray-circle test.

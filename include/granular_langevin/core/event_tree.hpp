@@ -3,9 +3,8 @@
 // Hand-written because it is the engine's hot path. In 1D each slot is one neighbour pair (plus
 // one boundary slot), so no invalidation counters or heap handles are needed, and a pair
 // collision rewrites three adjacent leaves, which almost always share one group of 16: one
-// group minimum per level repairs all three. Measured on the N = 100, r = 0.99, Gamma = 160
-// column: a binary winner tree spent ~60 % of the run in its walks to the root (7.8 M events/s);
-// see docs/performance.md for the figures with this tree.
+// group minimum per level repairs all three, where a binary tree's walks to the root dominated
+// the run (docs/performance.md).
 #pragma once
 
 #include <cstdint>
@@ -77,8 +76,8 @@ class EventTree {
   static double group_min(const double* p) {
     // Scalar loads in a reduction tree, not 16-byte SSE2 loads: an update stores one leaf (or
     // one group minimum) and reloads its group at once, and a 16-byte load over an 8-byte store
-    // still in the store buffer cannot be forwarded from it and waits for it to retire. Same
-    // minimum either way; 12.7 -> 14.2 M events/s on the Fig. 3 column, 2D within noise (docs/performance.md).
+    // still in the store buffer cannot be forwarded from it and waits for it to retire. The
+    // minimum is the same either way (docs/performance.md).
     double m[8];
     for (int k = 0; k < 8; ++k) m[k] = p[k] < p[k + 8] ? p[k] : p[k + 8];
     for (int k = 0; k < 4; ++k) m[k] = m[k] < m[k + 4] ? m[k] : m[k + 4];
@@ -89,7 +88,7 @@ class EventTree {
   // First index in the group holding m (m is known to be there).
   static int group_argmin(const double* p, double m) {
 #if defined(__SSE2__)
-    // 16-byte loads kept here: scalar ones measured 5 % slower (docs/performance.md).
+    // 16-byte loads kept here: no store precedes this search, and scalar loads were slower.
     const __m128d mm = _mm_set1_pd(m);
     unsigned mask = 0;
     for (int k = 0; k < kFan; k += 2)

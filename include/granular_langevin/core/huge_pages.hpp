@@ -1,6 +1,6 @@
 // A hint to back a large buffer that is not yet touched with 2 MB pages (Linux transparent huge
-// pages in "madvise" mode, as on this machine kind). Each 4 kB page fault costs microseconds on
-// these VMs, and `analyze_bag` of a 5e6-sample record spent ~40 % of its time in them (docs/performance.md).
+// pages in "madvise" mode), because 4 kB page faults on virtual machines are slow enough to
+// dominate a pass over a long record (docs/performance.md).
 // Only a hint: nothing happens where THP is off or already "always", or off Linux, and the
 // buffer's contents and the results are the same either way.
 #pragma once

@@ -87,7 +87,7 @@ class AnalyzerNode {
   std::uint64_t dropped_samples_ = 0;  // the record's oldest, gone past max_samples_
   std::chrono::steady_clock::time_point first_data_, last_data_;
   bool have_data_ = false;
-  // Where the node's CPU goes (summary file, README issue 4): the main thread's in analyses and
+  // Where the node's CPU goes (summary file): the main thread's in analyses and
   // in all else (deserialising and storing telemetry), and the whole process's from the start.
   core::ThreadUsage process_start_, main_start_;
   double analysis_cpu_ = 0.0;  // [s]

@@ -30,8 +30,7 @@ namespace granular_langevin::ros_wrappers {
 // its pipe's thread and status on its own: a mutex for the bag, a second for the status queue,
 // never taken in the other order). A recorder inside the simulator, not
 // `rosbag record` beside it, because roslaunch stops all nodes at once on Ctrl-C, and rosbag
-// record then closed its bag before the simulator's last batches arrived (it missed 16 k and
-// 47 k of ~6e6 samples in two runs: docs/performance.md).
+// record then closed its bag before the simulator's last batches arrived.
 class TelemetryBag {
  public:
   struct Topics {  // resolved names

@@ -2,8 +2,8 @@
 // stopping one only asks: SIGINT and SIGTERM (Ctrl-C, the end of a launch, kill), and the
 // master's XML-RPC shutdown request (`rosnode kill`, a new node of the same name), all set
 // core::stop_requested(); the node's loop then finishes and calls ros::shutdown() itself.
-// roscpp's own handlers closed the publishers and subscribers at once: a simulator cut
-// mid-stream lost 131-389 k samples it had made, the analyzer the tail of its queue (docs/performance.md).
+// roscpp's own handlers closed the publishers and subscribers at once, so a simulator cut
+// mid-stream lost samples it had made, and the analyzer the tail of its queue.
 #pragma once
 
 namespace granular_langevin::ros_wrappers {

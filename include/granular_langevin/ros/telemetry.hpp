@@ -29,11 +29,9 @@ inline constexpr const char* kStreamEndTopic = "stream_end";             // latc
 inline constexpr const char* kParticlesTopic = "particles";
 inline constexpr const char* kMarkersTopic = "markers";
 
-// Samples per telemetry message, for the node and `simulate --bag` alike. At full speed each
+// Samples per telemetry message, for the node and `simulate --bag` alike: large, because each
 // message costs the engine a few wake-ups on its CPU (the pipe, roscpp's poll thread and the
-// subscribers' receive threads): on the Fig. 3 scene with the analyzer the engine thread was
-// preempted 350-400 times a second at 4096 and ~100 at 65536, on its CPU 0.93 against 0.97 of
-// the wall time, 11.2 against 12.4 M events/s (medians of 3, docs/performance.md). The node still sends a
+// subscribers' receive threads; docs/performance.md has the figures). The node still sends a
 // partial batch after 50 wall ms, so slow or paced runs keep their latency.
 inline constexpr std::size_t kDefaultSamplesPerMessage = 65536;
 

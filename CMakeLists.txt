@@ -27,6 +27,9 @@ generate_messages(DEPENDENCIES std_msgs)
 # Knobs turned while a node runs (rqt_reconfigure, dynparam): one set per kind of scene.
 generate_dynamic_reconfigure_options(cfg/PlateKnobs.cfg cfg/WallKnobs.cfg cfg/FloorKnobs.cfg cfg/AnalyzerKnobs.cfg)
 
+# Every target of ours, libraries, tools, nodes, tests and benches, with the same warnings.
+add_compile_options(-Wall -Wextra -Wpedantic)
+
 catkin_package(
   INCLUDE_DIRS include
   LIBRARIES granular_langevin_core granular_langevin_analysis granular_langevin_ros
@@ -56,7 +59,6 @@ add_library(granular_langevin_core
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen
   Threads::Threads)
-target_compile_options(granular_langevin_core PRIVATE -Wall -Wextra)
 
 # ---- ROS-free analysis: spectra, Langevin model, Whittle fits, estimators (FFTW, Eigen) ----
 add_library(granular_langevin_analysis
@@ -67,7 +69,6 @@ add_library(granular_langevin_analysis
 )
 target_include_directories(granular_langevin_analysis PUBLIC include)
 target_link_libraries(granular_langevin_analysis PUBLIC granular_langevin_core PkgConfig::FFTW3 Eigen3::Eigen)
-target_compile_options(granular_langevin_analysis PRIVATE -Wall -Wextra)
 
 # ---- thin ROS wrappers: parameters, messages, publishers, bags ----
 add_library(granular_langevin_ros
@@ -83,7 +84,6 @@ target_include_directories(granular_langevin_ros PUBLIC include ${catkin_INCLUDE
 target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core granular_langevin_analysis ${catkin_LIBRARIES}
   PRIVATE ZLIB::ZLIB)
 add_dependencies(granular_langevin_ros ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
-target_compile_options(granular_langevin_ros PRIVATE -Wall -Wextra)
 
 # ---- nodes and tools: mains of a few lines ----
 add_executable(simulator src/nodes/simulator.cpp)

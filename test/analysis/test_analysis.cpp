@@ -420,10 +420,14 @@ TEST(SampleRecord, MemoryCapKeepsTheNewestSamplesAligned) {
     std::vector<double> index(batch), twice(batch);
     for (std::size_t k = 0; k < batch; ++k) index[k] = double(first + k), twice[k] = 2.0 * double(first + k);
     const bool plate_first = (first / batch) % 3 == 0;  // the side channel sometimes leads
-    if (plate_first) EXPECT_TRUE(r.append_plate(first, twice, index));
+    if (plate_first) {
+      EXPECT_TRUE(r.append_plate(first, twice, index));
+    }
     EXPECT_TRUE(r.append_com(first, double(first) * dt, dt, index, index, index));
     dropped += r.keep_at_most(cap);
-    if (!plate_first) EXPECT_TRUE(r.append_plate(first, twice, index));
+    if (!plate_first) {
+      EXPECT_TRUE(r.append_plate(first, twice, index));
+    }
     dropped += r.keep_at_most(cap);
     largest = std::max(largest, r.size());
   }
@@ -498,7 +502,9 @@ TEST(EndCorrection, CorrectedOrdinatesAreTheFilteredInnovations) {
         ASSERT_NEAR(corrected[i], expected, 1e-8 * per.P[k] + 1e-12 * expected) << r.name << " hann " << hann << " k " << k;
         leakage = std::max(leakage, per.P[k] / expected);
       }
-      if (!hann) EXPECT_GT(leakage, 10.0) << r.name << ": the raw ordinates should be far off here";
+      if (!hann) {
+        EXPECT_GT(leakage, 10.0) << r.name << ": the raw ordinates should be far off here";
+      }
     }
   }
 }

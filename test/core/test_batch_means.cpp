@@ -61,7 +61,9 @@ TEST(BatchMeans, ErrorsMatchTheExactVarianceOfTheMeanOfAnAr1Series) {
     // correction errs on the safe side (its rho is never negative) by at most ~8 % in the error.
     EXPECT_GT(c.corrected, 0.9) << "tau = " << tau;
     EXPECT_LT(c.corrected, 1.3) << "tau = " << tau;
-    if (tau >= 128.0) EXPECT_LT(c.plain, 0.65) << "tau = " << tau << ": the case needs the correction";
+    if (tau >= 128.0) {
+      EXPECT_LT(c.plain, 0.65) << "tau = " << tau << ": the case needs the correction";
+    }
   }
 }
 

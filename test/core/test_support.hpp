@@ -61,7 +61,9 @@ inline RunSummary expect_completes_or_flagged(const Scene& s, const std::string&
   ::testing::Test::RecordProperty("outcome", r.collapsed ? "collapsed" : r.stop_reason);
   ::testing::Test::RecordProperty("events", std::to_string(r.events));
   EXPECT_TRUE(r.stop_reason == "collapsed" || r.stop_reason == "max_events") << what << ": " << r.stop_reason;
-  if (!r.collapsed) EXPECT_EQ(r.events, s.max_events) << what;
+  if (!r.collapsed) {
+    EXPECT_EQ(r.events, s.max_events) << what;
+  }
   expect_clean(r, what);
   EXPECT_LT(wall, max_wall_seconds) << what;
   return r;

@@ -8,6 +8,7 @@
 #include <limits>
 #include <map>
 #include <sstream>
+#include <utility>
 #include <vector>
 
 #include "granular_langevin/core/batch_means.hpp"
@@ -22,14 +23,16 @@ constexpr double kRoundOffNoise = 1e-12;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // Value over [0, n) and its batch-means standard error over `blocks` equal blocks (lag-1
-// corrected: core/batch_means.hpp).
+// corrected: core/batch_means.hpp); the block values into `means` if given (none when too few).
 core::Estimate batch_estimate(std::size_t n, int blocks,
-                              const std::function<double(std::size_t, std::size_t)>& value) {
+                              const std::function<double(std::size_t, std::size_t)>& value,
+                              std::vector<double>* block_values = nullptr) {
   core::Estimate e{value(0, n), kNaN};
   if (blocks < 2 || n < 2 * std::size_t(blocks)) return e;
   std::vector<double> means(blocks);
   for (int b = 0; b < blocks; ++b) means[b] = value(n * b / blocks, n * (b + 1) / blocks);
   e.error = core::batch_means_error(means).error;
+  if (block_values) *block_values = std::move(means);
   return e;
 }
 
@@ -369,8 +372,10 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   const double M = double(s.N) * s.mass, g = s.gravity, m = s.mass, N = double(s.N);
   const int D = s.dimension;
 
-  a.E_K = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EK, lo, hi); });
-  a.Z_mean = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(Z, lo, hi); });
+  // The block means of E_K and Z are also the steady-state test's.
+  core::SteadyInput st;
+  a.E_K = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EK, lo, hi); }, &st.E_K);
+  a.Z_mean = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(Z, lo, hi); }, &st.Z);
   a.Z_var = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return var_of(Z, lo, hi); });
   a.K_CM = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return 0.5 * M * mean_square(V, lo, hi); });
   const double* EKx = D == 2 ? sub(rec.E_K_x) : nullptr;
@@ -380,16 +385,9 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
     a.E_K_x = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKx, lo, hi); });
     a.E_K_z = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKz.data(), lo, hi); });
   }
-  {
-    core::SteadyInput st;
-    st.block_time = double(n) * dt / opt.blocks;
-    st.warmup = rec.t_first() + double(offset) * dt;  // all the stream ran before the record
-    for (int b = 0; b < opt.blocks && n >= 2 * std::size_t(opt.blocks); ++b) {
-      const std::size_t lo = n * b / opt.blocks, hi = n * (b + 1) / opt.blocks;
-      st.E_K.push_back(mean_of(EK, lo, hi)), st.Z.push_back(mean_of(Z, lo, hi));
-    }
-    a.steady = core::steady_state(st);
-  }
+  st.block_time = double(n) * dt / opt.blocks;
+  st.warmup = rec.t_first() + double(offset) * dt;  // all the stream ran before the record
+  a.steady = core::steady_state(st);
   a.c = std::sqrt(2.0 * a.E_K.value / m);
   a.kT = D == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // docs/physics.md §0
   const double c_over_g = a.c / g;

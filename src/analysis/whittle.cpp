@@ -41,6 +41,8 @@ struct Data {
   std::vector<AliasedPsd::Phase> phase;  // of each w: computed once, not at every evaluation
   std::vector<AliasedPsd::Phase> phase_lo, phase_hi;  // of w -+ one ordinate (Hann)
   std::vector<std::size_t> first;  // each block's first ordinate, as a position in the band's
+  std::vector<std::size_t> block;  // the block of each of the band's ordinates (by position)
+  std::size_t end(std::size_t j) const { return j + 1 < first.size() ? first[j + 1] : block.size(); }
   double dt = 0.0;
   std::size_t record_length = 0;   // samples per segment (0: infinite-record model)
   bool hann = false;
@@ -181,11 +183,7 @@ OrdinateCovariance ordinate_covariance(const Data& d, const std::vector<std::siz
   OrdinateCovariance cov;
   const std::size_t m = ks.size();
   for (auto& c : cov.c) c.assign(m, 0.0);
-  std::vector<std::size_t> block(m);
-  for (std::size_t j = 0; j < d.first.size(); ++j) {
-    const std::size_t end = j + 1 < d.first.size() ? d.first[j + 1] : m;
-    for (std::size_t i = d.first[j]; i < end; ++i) block[i] = j;
-  }
+  const std::vector<std::size_t>& block = d.block;
   const double dw = 2.0 * M_PI / (double(p.n) * p.dt);
   const auto psd = [&](std::size_t k) { return S(dw * double(k)); };
   for (std::size_t i = 0; i < m; ++i) {
@@ -228,10 +226,7 @@ double gof_chi2_per_dof(const Data& d, const std::vector<double>& S_j, const Ord
   if (cov) {  // sum over pairs within a group of Cov(P_k, P_l) / (S S), per segment
     const std::size_t m = cov->c[0].size();
     std::vector<int> g_of(m);
-    for (std::size_t j = 0; j < d.first.size(); ++j) {
-      const std::size_t end = j + 1 < d.first.size() ? d.first[j + 1] : m;
-      for (std::size_t i = d.first[j]; i < end; ++i) g_of[i] = group(j);
-    }
+    for (std::size_t i = 0; i < m; ++i) g_of[i] = group(d.block[i]);
     for (std::size_t i = 0; i < m; ++i) {
       var[g_of[i]] += cov->c[0][i];
       for (std::size_t L = 1; L <= 2; ++L)
@@ -327,6 +322,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   const double dw = 2.0 * M_PI / (double(p.n) * p.dt);
   const auto build_blocks = [&](const LangevinParams& model) {
     d.w.clear(), d.n.clear(), d.first.clear(), d.phase.clear(), d.phase_lo.clear(), d.phase_hi.clear();
+    d.block.resize(ks.size());
     const AliasedPsd S(model, d.dt, d.record_length);
     const auto log_S = [&](std::size_t q) { return std::log(S(p.w[ks[q]])); };
     for (std::size_t a = 0; a < ks.size();) {
@@ -346,6 +342,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
       for (std::size_t i = a; i < q; ++i) w += p.w[ks[i]];
       d.w.push_back(w / double(q - a));
       d.n.push_back(double(q - a) * p.segments);  // each ordinate is a mean of `segments`
+      std::fill(d.block.begin() + std::ptrdiff_t(a), d.block.begin() + std::ptrdiff_t(q), d.first.size());
       d.first.push_back(a);
       d.phase.push_back(AliasedPsd::Phase::of(d.w.back(), d.dt));
       if (d.hann) {
@@ -358,10 +355,9 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   const auto block_means = [&](const std::vector<double>& ordinates) {  // ordinates over ks
     d.P.clear();
     for (std::size_t j = 0; j < d.first.size(); ++j) {
-      const std::size_t end = j + 1 < d.first.size() ? d.first[j + 1] : ks.size();
       double P = 0.0;
-      for (std::size_t q = d.first[j]; q < end; ++q) P += ordinates[q];
-      d.P.push_back(P / double(end - d.first[j]));
+      for (std::size_t q = d.first[j]; q < d.end(j); ++q) P += ordinates[q];
+      d.P.push_back(P / double(d.end(j) - d.first[j]));
     }
   };
 
@@ -374,6 +370,10 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   starts.insert(starts.end(), options.more_starts.begin(), options.more_starts.end());
   for (const double factor : {0.25, 4.0}) starts.push_back({start.mu * factor, start.Omega, start.A * factor});
   Optimum best;
+  // The expected information at the kept optimum, sum n_j grad ln S_j grad ln S_j^T, not the
+  // observed Hessian: a sharp peak's model holds ~9 digits at best (its denominator cancels),
+  // and a second finite difference of it is noise (docs/analysis.md §4.1).
+  Eigen::MatrixXd H;
   LangevinParams reference = start;  // the parameters the end correction assumes
   for (fit.passes = 1;; ++fit.passes) {
     build_blocks(reference);
@@ -401,9 +401,8 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     pass.iterations += best.iterations;
     // Still: every parameter moved by under kPassTolerance of its standard error.
     Eigen::VectorXd g;
-    Eigen::MatrixXd F;
-    f.gradient_fisher(pass.th, g, F);
-    const Eigen::VectorXd sigma = F.inverse().diagonal().cwiseMax(0.0).cwiseSqrt();
+    f.gradient_fisher(pass.th, g, H);
+    const Eigen::VectorXd sigma = H.inverse().diagonal().cwiseMax(0.0).cwiseSqrt();
     const bool still = fit.passes > 1 && ((pass.th - best.th).cwiseAbs().array() <= kPassTolerance * sigma.array()).all();
     best = pass;
     if (still || fit.passes == kMaxPasses) break;
@@ -416,14 +415,6 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   fit.params = f.params(th);
   fit.neg_log_likelihood = best.value;
 
-  // The expected information, sum n_j grad ln S_j grad ln S_j^T, not the observed Hessian: a
-  // sharp peak's model holds ~9 digits at best (its denominator cancels), and a second finite
-  // difference of that turned a curvature of ~250 into 77 (high Q, mu = 0.01).
-  Eigen::MatrixXd H;
-  {
-    Eigen::VectorXd g;
-    f.gradient_fisher(th, g, H);
-  }
   const Eigen::LLT<Eigen::MatrixXd> llt(H);
   const AliasedPsd S(fit.params, d.dt, d.record_length);
   Eigen::MatrixXd dl;
@@ -442,11 +433,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
       // Sandwich: J = segments sum_{k,l} u_k u_l^T c_kl, u = d ln S_j / d theta of each ordinate's block.
       Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, m);
       const std::size_t mk = ks.size();
-      std::vector<std::size_t> block(mk);
-      for (std::size_t j = 0; j < d.first.size(); ++j) {
-        const std::size_t end = j + 1 < d.first.size() ? d.first[j + 1] : mk;
-        for (std::size_t i = d.first[j]; i < end; ++i) block[i] = j;
-      }
+      const std::vector<std::size_t>& block = d.block;
       for (std::size_t i = 0; i < mk; ++i) {
         const Eigen::VectorXd u = dl.col(Eigen::Index(block[i]));
         J += cov->c[0][i] * u * u.transpose();

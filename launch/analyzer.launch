@@ -2,6 +2,7 @@
      included by simulation.launch and replay.launch. -->
 <launch>
   <arg name="analysis_file" default=""/>     <!-- the analyzer's latest result as JSON -->
+  <arg name="replicas" default="1"/>          <!-- the simulator's replicas, merged (replica k under replica<k>/) -->
   <arg name="max_samples" default="0"/>       <!-- record cap [samples]; 0 = a quarter of the memory -->
   <arg name="bands" default=""/>  <!-- first and second fit bands in omega-hat, "LO:HI,LO:HI"; "" = 0.2:8,0.5:20 -->
   <arg name="update_every" default=""/>  <!-- samples between analyses; "" = 65536 -->
@@ -16,6 +17,7 @@
   <!-- clear_params: parameters an earlier launch left on the master (a max_samples cap) go. -->
   <node pkg="granular_langevin" type="analyzer" name="analyzer" output="screen" clear_params="true">
     <param name="summary_file" value="$(arg analysis_file)"/>
+    <param name="replicas" value="$(arg replicas)" type="int"/>
     <param name="max_samples" value="$(arg max_samples)" type="double"/>
     <param name="bands" value="$(arg bands)" type="str" unless="$(eval arg('bands') == '')"/>
     <param name="update_every" value="$(arg update_every)" type="int" unless="$(eval arg('update_every') == '')"/>

@@ -4,6 +4,7 @@
   <arg name="scene"/>
   <arg name="duration" default=""/>          <!-- averaged simulated time; "" = the scene's -->
   <arg name="seed" default=""/>              <!-- "" = the scene's -->
+  <arg name="replicas" default="1"/>         <!-- independent replicas, each on its own thread, merged by the analyzer -->
   <arg name="real_time_factor" default="0"/> <!-- 0 = as fast as possible, 1 = real time -->
   <arg name="samples_per_message" default=""/> <!-- "" = the node's default -->
   <arg name="record" default="false"/>
@@ -45,6 +46,7 @@
     <param name="duration" value="$(arg duration)" type="double" unless="$(eval arg('duration') == '')"/>
     <param name="seed" value="$(arg seed)" type="int" unless="$(eval arg('seed') == '')"/>
     <param name="real_time_factor" value="$(arg real_time_factor)" type="double"/>
+    <param name="replicas" value="$(arg replicas)" type="int"/>
     <param name="samples_per_message" value="$(arg samples_per_message)" type="int"
            unless="$(eval arg('samples_per_message') == '')"/>
     <param name="summary_file" value="$(arg summary_file)"/>
@@ -61,6 +63,7 @@
 
   <include if="$(arg analyzer)" file="$(find granular_langevin)/launch/analyzer.launch">
     <arg name="analysis_file" value="$(arg analysis_file)"/>
+    <arg name="replicas" value="$(arg replicas)"/>
     <arg name="max_samples" value="$(arg max_samples)"/>
     <arg name="bands" value="$(arg bands)"/>
     <arg name="update_every" value="$(arg update_every)"/>

@@ -1,9 +1,10 @@
 <!-- 2D disks on a thermal wall (default: the paper's Fig. 6 scene).
-     roslaunch granular_langevin thermal_2d.launch [scene:=...] [duration:=T] [record:=true bag:=OUT.bag] [rviz:=true] -->
+     roslaunch granular_langevin thermal_2d.launch [scene:=...] [duration:=T] [replicas:=K] [record:=true bag:=OUT.bag] [rviz:=true] -->
 <launch>
   <arg name="scene" default="$(find granular_langevin)/config/scenes/thermal_2d_fig6.yaml"/>
   <arg name="duration" default=""/>
   <arg name="seed" default=""/>
+  <arg name="replicas" default="1"/>         <!-- independent replicas, merged by the analyzer -->
   <arg name="real_time_factor" default="0"/>
   <arg name="record" default="false"/>
   <arg name="bag" default=""/>               <!-- "" = granular_langevin_DATE_TIME.bag in $ROS_HOME -->

@@ -1,9 +1,10 @@
 <!-- 1D rods on a vibrating plate (default: the paper's Fig. 3 scene).
-     roslaunch granular_langevin vibrated_1d.launch [scene:=...] [duration:=T] [record:=true bag:=OUT.bag] [rviz:=true] -->
+     roslaunch granular_langevin vibrated_1d.launch [scene:=...] [duration:=T] [replicas:=K] [record:=true bag:=OUT.bag] [rviz:=true] -->
 <launch>
   <arg name="scene" default="$(find granular_langevin)/config/scenes/vibrated_1d_fig3.yaml"/>
   <arg name="duration" default=""/>
   <arg name="seed" default=""/>
+  <arg name="replicas" default="1"/>         <!-- independent replicas, merged by the analyzer -->
   <arg name="real_time_factor" default="0"/>
   <arg name="record" default="false"/>
   <arg name="bag" default=""/>               <!-- "" = granular_langevin_DATE_TIME.bag in $ROS_HOME -->

@@ -46,3 +46,4 @@ float64 band2_gof_chi2_per_dof
 int8 steady               # 1 steady, 0 not (steady_note says why), -1 too few blocks to tell
 string steady_note
 bool refused              # a collapsed stream: not analysed (reason says why)
+uint32 replicas           # independent replicas merged in this fit (1: one stream)

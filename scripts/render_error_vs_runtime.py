@@ -9,6 +9,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
 docs, cores = sys.argv[1], sys.argv[2]
+K = int(cores)  # replicas on every core of this machine: one run's wall time, K runs' data
 SCENES = [("fig3", "Fig. 3 scene: 1D, N = 100, r = 0.99, Gamma = 160 (vibrated_1d_fig3.yaml)"),
           ("fig6", "Fig. 6 scene: 2D, N = 200, L-hat = 10, Lambda = 1000, r = 0.999 (thermal_2d_fig6.yaml)")]
 
@@ -32,14 +33,20 @@ lines = ["# Error against run time", "",
          " likelihood of docs/analysis.md; a fit that cannot tell reports no value, and is not"
          " counted). Slope and constant: relative error = C (T c/g)^slope by least"
          " squares over the durations; the wall time for 1 %% and 10 %% follows from the same fit"
-         " against wall seconds." % (datetime.date.today().isoformat(), cores), ""]
+         " against wall seconds. K = %d: the same wall time buys K independent replicas, one per"
+         " core (`simulate --replicas %d`, the node's `replicas:=%d`), whose merged error is the"
+         " one-run error over sqrt(K): the runs above were measured %d at a time, one per core, so"
+         " their wall seconds are those of a K-replica round (docs/performance.md: K = 2 streams"
+         " 1.95-2.01x the samples per wall second of K = 1), and the 1/sqrt(K) is measured by the"
+         " rostest `replicas` (merged over one replica's error bar: 0.69-0.71)."
+         % (datetime.date.today().isoformat(), cores, K, K, K, K), ""]
 for key, title in SCENES:
     rows = json.load(open("%s/data/error_vs_runtime_%s.json" % (docs, key)))
     names = list(rows[0]["estimates"].keys())
     lines += ["## " + title, "",
               "| estimate | " + " | ".join("T c/g = %.3g (%.2g s)" % (r["sim_time_c_over_g"], r["wall_seconds"]) for r in rows)
-              + " | slope (sim) | C (sim) | wall s for 10 % | wall s for 1 % |",
-              "|---|" + "---|" * (len(rows) + 4)]
+              + " | slope (sim) | C (sim) | wall s for 10 %% | wall s for 1 %% | wall s for 10 %%, K = %d | wall s for 1 %%, K = %d |" % (K, K),
+              "|---|" + "---|" * (len(rows) + 6)]
     fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
     for n in names:
         # A fit that could not tell in a run reports nothing there: the rows count the runs that
@@ -51,7 +58,8 @@ for key, title in SCENES:
         ok = len(rel) >= 2 and all(v > 0 for v in rel)
         slope, C = fit_loglog(sim, rel) if ok else (float("nan"), float("nan"))
         ws, wc = fit_loglog(wall, rel) if ok else (float("nan"), float("nan"))
-        need = lambda target: (target / wc) ** (1.0 / ws) if ok and ws < 0 else float("nan")  # noqa: E731
+        # Wall time of one round for a relative error `target` with k replicas merged.
+        need = lambda target, k=1: (target * math.sqrt(k) / wc) ** (1.0 / ws) if ok and ws < 0 else float("nan")  # noqa: E731
         cells = []
         for r in rows:
             e = r["estimates"][n]
@@ -62,11 +70,14 @@ for key, title in SCENES:
                 continue
             rr = ("; reported %.2g" % (e["reported"] / abs(e["mean"]))) if e["mean"] else ""
             cells.append("%.2e%s%s" % (e["relative_error"], rr, of))
-        lines.append("| %s | %s | %.2f | %.3g | %.3g | %.3g |" % (n, " | ".join(cells), slope, C, need(0.1), need(0.01)))
+        lines.append("| %s | %s | %.2f | %.3g | %.3g | %.3g | %.3g | %.3g |" % (
+            n, " | ".join(cells), slope, C, need(0.1), need(0.01), need(0.1, K), need(0.01, K)))
         axes[0].loglog(sim, rel, "o-", label=n)
-        axes[1].loglog(wall, rel, "o-", label=n)
+        line, = axes[1].loglog(wall, rel, "o-", label=n)
+        if K > 1:
+            axes[1].loglog(wall, [v / math.sqrt(K) for v in rel], "--", color=line.get_color(), alpha=0.6)
     axes[0].set_xlabel("simulated time  T c/g")
-    axes[1].set_xlabel("wall seconds per run (one core)")
+    axes[1].set_xlabel("wall seconds per run (one core); dashed: K = %d replicas, one per core" % K)
     for ax in axes:
         ax.set_ylabel("relative error (scatter over replicas)")
         ax.grid(True, which="both", alpha=0.3)

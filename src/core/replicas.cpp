@@ -17,6 +17,11 @@ std::uint64_t replica_seed(std::uint64_t seed, int k) {
   return (seed % kModulus + (std::uint64_t(k) * kStride) % kModulus) % kModulus;
 }
 
+std::string replica_path(const std::string& path, int k) {
+  const bool suffix = path.size() > 4 && path.compare(path.size() - 4, 4, ".bag") == 0;
+  return (suffix ? path.substr(0, path.size() - 4) : path) + "_r" + std::to_string(k) + ".bag";
+}
+
 int default_replica_threads(int replicas) {
   cpu_set_t set;
   int cores = 1;

@@ -18,6 +18,7 @@ LangevinFit fit_message(const analysis::RecordAnalysis& a) {
     *x = std::numeric_limits<double>::quiet_NaN();
   m.ok = a.ok;
   m.refused = a.refused;
+  m.replicas = static_cast<uint32_t>(a.replicas);
   m.steady = a.steady.steady ? (*a.steady.steady ? 1 : 0) : -1;
   m.steady_note = a.steady.note;
   if (!a.ok) m.reason = a.message;

@@ -45,10 +45,10 @@ std::vector<std::pair<double, double>> AnalyzerNode::parse_bands(const std::stri
     try {
       bands.push_back(analysis::parse_band(item));
     } catch (const std::invalid_argument& e) {
-      throw core::SceneError(pnh_.getNamespace() + "/bands: " + e.what());
+      throw core::ConfigError(pnh_.getNamespace() + "/bands: " + e.what());
     }
   }
-  if (bands.empty()) throw core::SceneError(pnh_.getNamespace() + "/bands: at least one LO:HI");
+  if (bands.empty()) throw core::ConfigError(pnh_.getNamespace() + "/bands: at least one LO:HI");
   return bands;
 }
 
@@ -70,7 +70,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   max_ordinates_ = static_cast<std::size_t>(integer_param(pnh_, "max_ordinates", 65536, 16, 100000000));
   const double cap = number_param(pnh_, "max_samples", 0.0, 0.0, 1e12);  // 0: from the memory
   if (cap > 0.0 && cap < kMinSamplesCap)
-    throw core::SceneError(pnh_.getNamespace() + "/max_samples = " + std::to_string(cap) +
+    throw core::ConfigError(pnh_.getNamespace() + "/max_samples = " + std::to_string(cap) +
                            ": must be 0 (a quarter of the memory) or at least " + std::to_string(int(kMinSamplesCap)));
   max_samples_ = static_cast<std::size_t>(cap > 0.0 ? cap : default_max_samples());
   summary_file_ = output_file_param(pnh_, "summary_file");
@@ -78,17 +78,13 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   options_.segments = static_cast<int>(integer_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
   // A stream that ended in collapse is refused unless asked: then the samples before it.
   options_.before_collapse = bool_param(pnh_, "before_collapse", false);
+  const auto replicas = static_cast<std::size_t>(integer_param(pnh_, "replicas", 1, 1, 256));
 
-  // Deeper than the one latched message: every scene message that comes is judged and counted.
-  scene_sub_ = nh_.subscribe(kSceneTopic, 16, &AnalyzerNode::on_scene, this);
-  com_sub_ = nh_.subscribe(kComTopic, kTelemetryQueue, &AnalyzerNode::on_com, this);
-  // Both side channels until the scene says which it has (a replay sends its first batches
-  // right after the scene); on_scene lets go of the other.
-  plate_sub_ = nh_.subscribe(kPlateTopic, kTelemetryQueue, &AnalyzerNode::on_plate, this);
-  horizontal_sub_ = nh_.subscribe(kHorizontalTopic, kTelemetryQueue, &AnalyzerNode::on_horizontal, this);
+  records_.resize(replicas);
+  sources_.resize(replicas);
+  for (std::size_t k = 0; k < replicas; ++k) subscribe(k);
   // The simulator's count of the samples it made: what never arrived at the end is counted too.
   status_sub_ = nh_.subscribe(kStatusTopic, 10, &AnalyzerNode::on_status, this);
-  stream_end_sub_ = nh_.subscribe(kStreamEndTopic, 4, &AnalyzerNode::on_stream_end, this);
   fit_pub_ = pnh_.advertise<LangevinFit>("fit", 10);
   window_fit_pub_ = pnh_.advertise<LangevinFit>("window_fit", 10);
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
@@ -117,13 +113,67 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   main_start_ = core::this_thread_usage();
 }
 
+void AnalyzerNode::subscribe(std::size_t k) {
+  ros::NodeHandle nh = k == 0 ? nh_ : ros::NodeHandle(nh_, kReplicaPrefix + std::to_string(k));
+  Source& s = sources_[k];
+  const auto on = [this, k](auto tag) {
+    using Msg = decltype(tag);
+    return boost::function<void(const boost::shared_ptr<Msg const>&)>(
+        [this, k](const boost::shared_ptr<Msg const>& m) { guarded(k, *m); });
+  };
+  // Deeper than the one latched message: every scene message that comes is judged and counted.
+  s.scene = nh.subscribe<SceneInfo>(kSceneTopic, 16, [this, k](const SceneInfo::ConstPtr& m) { on_scene(k, *m); });
+  s.com = nh.subscribe<ComTelemetry>(kComTopic, kTelemetryQueue, on(ComTelemetry()));
+  // Both side channels until the scene says which it has (a replay sends its first batches
+  // right after the scene); on_scene lets go of the other.
+  s.plate = nh.subscribe<PlateTelemetry>(kPlateTopic, kTelemetryQueue, on(PlateTelemetry()));
+  s.horizontal = nh.subscribe<HorizontalTelemetry>(kHorizontalTopic, kTelemetryQueue, on(HorizontalTelemetry()));
+  s.stream_end = nh.subscribe<StreamEnd>(kStreamEndTopic, 4, [this, k](const StreamEnd::ConstPtr& m) { on_stream_end(k, *m); });
+}
+
+bool AnalyzerNode::have_scene() const {
+  for (const Source& s : sources_)
+    if (!s.have_scene) return false;
+  return true;
+}
+
+std::size_t AnalyzerNode::record_size() const {
+  std::size_t n = records_.front().size();
+  for (const auto& r : records_) n = std::min(n, r.size());
+  return n;
+}
+
+std::uint64_t AnalyzerNode::record_end() const {
+  std::uint64_t end = records_.front().first_index() + records_.front().size();
+  for (const auto& r : records_) end = std::min<std::uint64_t>(end, r.first_index() + r.size());
+  return end;
+}
+
+std::uint64_t AnalyzerNode::gaps() const {
+  std::uint64_t n = 0;
+  for (const auto& r : records_) n += r.gaps();
+  return n;
+}
+
+std::uint64_t AnalyzerNode::lost_samples() const {
+  std::uint64_t n = 0;
+  for (const auto& r : records_) n += r.lost_samples();
+  return n;
+}
+
+analysis::RecordAnalysis AnalyzerNode::analyze_records(const analysis::AnalysisOptions& options) const {
+  return records_.size() == 1 ? analysis::analyze_record(records_.front(), options)
+                              : analysis::analyze_replicas(records_, options);
+}
+
 // A bad message (NaN, wrong lengths, a scene that does not validate) is reported and
 // skipped: the node never crashes on its input.
 template <class Msg>
-void AnalyzerNode::guarded(const Msg& msg) {
+void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
+  analysis::SampleRecord& record = records_[k];
   try {
-    feed(record_, msg);
-    if (const std::size_t dropped = record_.keep_at_most(max_samples_)) {
+    feed(record, msg);
+    if (const std::size_t dropped = record.keep_at_most(max_samples_)) {
       if (dropped_samples_ == 0)
         ROS_WARN("analyzer: the record reached max_samples = %zu (memory): from now on the whole-record "
                  "fit covers the newest %zu or more samples; analyze_bag --window gives the same offline",
@@ -140,67 +190,67 @@ void AnalyzerNode::guarded(const Msg& msg) {
 
 void AnalyzerNode::on_status(const SimStatus& msg) { produced_ = msg.samples; }
 
-void AnalyzerNode::on_stream_end(const StreamEnd& msg) {
+void AnalyzerNode::on_stream_end(std::size_t k, const StreamEnd& msg) {
   // A reset or a new scene ends the old stream while the next one starts: its end says nothing
   // of the record, which restarts with the new stream.
   if (msg.stop_reason == "reset" || msg.stop_reason == "new_scene") return;
-  record_.end = stream_end_from_message(msg);
+  analysis::SampleRecord& record = records_[k];
+  record.end = stream_end_from_message(msg);
   end_news_ = true;  // analysed again, with what the end says, even if no sample follows
-  if (record_.end->collapsed && !options_.before_collapse)
-    ROS_ERROR("analyzer: %s", core::collapse_refusal(*record_.end, "before_collapse:=true").c_str());
+  if (record.end->collapsed && !options_.before_collapse)
+    ROS_ERROR("analyzer: %s%s", records_.size() > 1 ? ("replica " + std::to_string(k) + ": ").c_str() : "",
+              core::collapse_refusal(*record.end, "before_collapse:=true").c_str());
 }
 
 void AnalyzerNode::on_knobs(AnalyzerKnobsConfig& c, uint32_t /*level*/) {
   try {
     options_.bands = parse_bands(c.bands);
-  } catch (const core::SceneError& e) {
+  } catch (const core::ConfigError& e) {
     ROS_ERROR("analyzer: knobs refused: %s", e.what());
   }
   update_seconds_ = c.update_seconds;
   max_duty_ = c.max_duty;
 }
 
-void AnalyzerNode::on_com(const ComTelemetry& msg) { guarded(msg); }
-void AnalyzerNode::on_plate(const PlateTelemetry& msg) { guarded(msg); }
-void AnalyzerNode::on_horizontal(const HorizontalTelemetry& msg) { guarded(msg); }
-
-void AnalyzerNode::on_scene(const SceneInfo& msg) {
+void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
+  Source& source = sources_[k];
+  analysis::SampleRecord& record = records_[k];
   try {
     const core::Scene scene = scene_from_message(msg);
     const double dt = core::SampleStream::interval_of(scene);
     if (!(std::abs(msg.sample_interval - dt) <= 1e-12 * dt))
-      throw core::SceneError("sample_interval = " + std::to_string(msg.sample_interval) +
+      throw core::ConfigError("sample_interval = " + std::to_string(msg.sample_interval) +
                              " is not the interval its scene streams at (" + std::to_string(dt) + ")");
     require_ros_time(scene);
-    if (have_scene_ && msg.yaml != scene_yaml_) {
+    if (source.have_scene && msg.yaml != source.scene_yaml) {
       // New physics (the simulator's knobs): its samples are another stream, fitted apart.
-      ROS_INFO("analyzer: a new scene: the record starts again");
-      record_ = analysis::SampleRecord();
+      if (k == 0) ROS_INFO("analyzer: a new scene: the record starts again");
+      record = analysis::SampleRecord();
       analysed_ = analysed_end_ = 0;
       dropped_samples_ = 0;
       spectrogram_ = Spectrogram();
     }
-    scene_yaml_ = msg.yaml;
-    record_.set_scene(scene);
-    if (!have_scene_) {
+    source.scene_yaml = msg.yaml;
+    record.set_scene(scene);
+    if (!source.have_scene) {
       // Room for the whole stream at once: a record grown by doubling copies every channel into
       // fresh pages at each step, and the page faults of that copying can cost the analyzer more
       // than its analyses (docs/performance.md). Capped (the capacity is virtual
       // until written; a longer stream grows on from there).
       const double expected = double(core::SampleStream::samples_of(scene));
-      record_.reserve(static_cast<std::size_t>(
+      record.reserve(static_cast<std::size_t>(
           std::clamp(expected, 0.0, std::min(kMaxReservedSamples, double(max_samples_)))));
       // Only the channels the scene has: no plate fit in a thermal-wall scene, no x in 1D.
       if (scene.boundary.type == core::BoundaryType::VibratingPlate) {
-        plate_fit_pub_ = pnh_.advertise<PlateFit>("plate_fit", 10);
+        if (!plate_fit_pub_) plate_fit_pub_ = pnh_.advertise<PlateFit>("plate_fit", 10);
       } else {
-        plate_sub_.shutdown();
-        if (scene.boundary.type == core::BoundaryType::ThermalWall)
+        source.plate.shutdown();
+        if (scene.boundary.type == core::BoundaryType::ThermalWall && !thermal_fit_pub_)
           thermal_fit_pub_ = pnh_.advertise<ThermalFit>("thermal_fit", 10);
       }
-      if (scene.dimension != 2) horizontal_sub_.shutdown();
+      if (scene.dimension != 2) source.horizontal.shutdown();
     }
-    have_scene_ = true;
+    source.have_scene = true;
   } catch (const std::exception& e) {  // SceneError, or whatever a malformed message raises
     ++bad_messages_;
     ROS_ERROR("analyzer: the scene message does not validate: %s", e.what());
@@ -230,14 +280,15 @@ void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   else if (failed_analyses_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
   else if (last_steady_ == 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
   else if (bad_messages_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "bad messages rejected");
-  else if (record_.gaps() > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "samples lost in gaps");
-  else status.summary(diagnostic_msgs::DiagnosticStatus::OK, have_scene_ ? "analysing" : "waiting for /scene");
+  else if (gaps() > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "samples lost in gaps");
+  else status.summary(diagnostic_msgs::DiagnosticStatus::OK, have_scene() ? "analysing" : "waiting for /scene");
   status.add("steady", last_steady_ == 1 ? "true" : last_steady_ == 0 ? "false" : "unknown");
   status.add("rejected_messages", bad_messages_);
   status.add("failed_analyses", failed_analyses_);
-  status.add("gaps", record_.gaps());
-  status.add("lost_samples", record_.lost_samples());
-  status.add("record_samples", record_.size());
+  status.add("replicas", records_.size());
+  status.add("gaps", gaps());
+  status.add("lost_samples", lost_samples());
+  status.add("record_samples", record_size());
   status.add("analyses", analyses_);
 }
 
@@ -257,11 +308,12 @@ nlohmann::json AnalyzerNode::usage() const {
 void AnalyzerNode::analyze() {
   const nlohmann::json used = usage();  // before this analysis: the last one's is the stream's
   const double cpu0 = core::this_thread_usage().cpu_seconds;
-  analysed_ = record_.size();
+  analysed_ = record_size();
   analysed_end_ = record_end();
-  const ros::Time stamp(record_.t_first() + double(std::max<std::size_t>(analysed_, 1) - 1) * record_.dt());
-  const analysis::RecordAnalysis whole = analysis::analyze_record(record_, options_);
-  last_line_ = console_line(whole, record_.size());
+  const analysis::SampleRecord& lead = records_.front();
+  const ros::Time stamp(lead.t_first() + double(std::max<std::size_t>(analysed_, 1) - 1) * lead.dt());
+  const analysis::RecordAnalysis whole = analyze_records(options_);
+  last_line_ = console_line(whole, record_size());
   ROS_INFO("analyzer: %s", last_line_.c_str());
   LangevinFit fit = fit_message(whole);
   fit.header.stamp = stamp;
@@ -292,11 +344,11 @@ void AnalyzerNode::analyze() {
     t.header.stamp = stamp;
     thermal_fit_pub_.publish(t);
   }
-  if (record_.size() > window_ &&
+  if (record_size() > window_ &&
       (window_fit_pub_.getNumSubscribers() > 0 || window_spectrum_pub_.getNumSubscribers() > 0)) {
     analysis::AnalysisOptions w = options_;
     w.last = window_;
-    const analysis::RecordAnalysis win = analysis::analyze_record(record_, w);
+    const analysis::RecordAnalysis win = analyze_records(w);
     LangevinFit wf = fit_message(win);
     wf.header.stamp = stamp;
     window_fit_pub_.publish(wf);
@@ -315,11 +367,15 @@ void AnalyzerNode::analyze() {
     j["dropped_samples"] = dropped_samples_;      // oldest samples gone past max_samples
     // Every sample the simulator made, counted once: received, lost in a gap, or not (yet)
     // arrived after the newest one received (the stream's end, cut off by a stall).
-    j["produced_samples"] = std::max(produced_, record_.com_end());
-    j["com_received_samples"] = record_.com_received();
-    j["com_lost_samples"] = record_.com_lost();
-    j["unreceived_samples"] = produced_ > record_.com_end() ? produced_ - record_.com_end() : 0;
-    j["record_samples"] = record_.size();         // analyze_bag --window this many: the same fit
+    // Replicas: summed over them (the simulator's status counts all replicas' samples).
+    std::uint64_t received = 0, lost = 0, com_end = 0;
+    for (const analysis::SampleRecord& r : records_)
+      received += r.com_received(), lost += r.com_lost(), com_end += r.com_end();
+    j["produced_samples"] = std::max(produced_, com_end);
+    j["com_received_samples"] = received;
+    j["com_lost_samples"] = lost;
+    j["unreceived_samples"] = produced_ > com_end ? produced_ - com_end : 0;
+    j["record_samples"] = record_size();          // analyze_bag --window this many: the same fit
     j["analyzer_usage"] = used;
     write_output_file(summary_file_, j.dump() + "\n");  // replaced whole: never read half-written
   }
@@ -333,7 +389,7 @@ void AnalyzerNode::analyze_guarded() {
     updater_.force_update();
   } catch (const std::exception& e) {
     // The record is the data, not this analysis: the node goes on and analyses again later.
-    analysed_ = record_.size();
+    analysed_ = record_size();
     analysed_end_ = record_end();
     ++failed_analyses_;
     ROS_ERROR_THROTTLE(10.0, "analyzer: an analysis failed and was skipped: %s", e.what());
@@ -349,7 +405,7 @@ int AnalyzerNode::run() {
     queue.callAvailable(ros::WallDuration(kWaitSeconds));
     // Stream indices, not sizes: under the memory cap a record that took a batch and dropped
     // its older half can be as long as it was at the last analysis.
-    const std::size_t n = record_.size();
+    const std::size_t n = record_size();
     const std::uint64_t end = record_end();
     const bool fresh = end != analysed_end_ || end_news_;  // new data or news of the end, or a restart
     const bool restarted = end < analysed_end_;  // a reset stream starts over at index 0
@@ -362,7 +418,7 @@ int AnalyzerNode::run() {
     const bool cadence = std::chrono::duration<double>(now - last_analysis_).count() >= update_seconds_;
     const bool due = ((end >= analysed_end_ + step || cadence) && now >= next_analysis_) || restarted ||
                      idle > idle_seconds_;
-    if (have_scene_ && fresh && due && (n >= 64 || cadence)) {
+    if (have_scene() && fresh && due && (n >= 64 || cadence)) {
       last_analysis_ = now;
       end_news_ = false;
       analyze_guarded();
@@ -381,8 +437,8 @@ int AnalyzerNode::run() {
   }
   // Also when a stream ended too short to analyse (a run stopped before its first samples):
   // the summary file then says why ("fewer than 64 samples") instead of not being there.
-  if (have_scene_ && (record_end() != analysed_end_ || analyses_ == 0)) analyze_guarded();
-  if (have_scene_) ROS_INFO("analyzer: final: %s", last_line_.c_str());
+  if (have_scene() && (record_end() != analysed_end_ || analyses_ == 0)) analyze_guarded();
+  if (have_scene()) ROS_INFO("analyzer: final: %s", last_line_.c_str());
   ros::shutdown();
   return 0;
 }

@@ -101,7 +101,7 @@ double number_param(const ros::NodeHandle& private_nh, const std::string& key, d
     std::ostringstream os;
     os << private_nh.getNamespace() << "/" << key << " = " << describe(v)
        << " is outside the allowed range [" << lo << ", " << hi << "]";
-    throw core::SceneError(os.str());
+    throw core::ConfigError(os.str());
   }
   return x;
 }
@@ -112,7 +112,7 @@ long long integer_param(const ros::NodeHandle& private_nh, const std::string& ke
   if (x != std::floor(x)) {  // 1.5 is not rounded down to 1
     XmlRpc::XmlRpcValue v;
     private_nh.getParam(key, v);
-    throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + describe(v) +
+    throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + describe(v) +
                            " is not an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
   }
   return static_cast<long long>(x);
@@ -122,7 +122,7 @@ bool bool_param(const ros::NodeHandle& private_nh, const std::string& key, bool 
   XmlRpc::XmlRpcValue v;
   if (!private_nh.getParam(key, v)) return fallback;
   if (v.getType() != XmlRpc::XmlRpcValue::TypeBoolean)  // "abc" is not taken for the default
-    throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + describe(v) +
+    throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + describe(v) +
                            " is not a boolean (true or false)");
   return static_cast<bool>(v);
 }
@@ -131,10 +131,10 @@ std::string output_file_param(const ros::NodeHandle& private_nh, const std::stri
   std::string path;
   private_nh.param<std::string>(key, path, "");
   if (!path.empty() && !core::can_create_file(path))
-    throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + path +
+    throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + path +
                            ": no file can be written there (its directory must exist and be writable)");
   if (summary && !path.empty() && core::is_bag_file(path))  // e.g. a launch that gave a bag's path twice
-    throw core::SceneError(private_nh.getNamespace() + "/" + key + " = " + path +
+    throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + path +
                            ": holds a ROS bag; name another file");
   return path;
 }

@@ -16,6 +16,7 @@
 #include "granular_langevin/PlateStatus.h"
 #include "granular_langevin/SimStatus.h"
 #include "granular_langevin/core/output_file.hpp"
+#include "granular_langevin/core/replicas.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/graceful_stop.hpp"
@@ -45,7 +46,8 @@ constexpr double kMarkerSize = 0.03;       // the least marker size [units of th
 const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
                                          "summary_file", "diagnostic_period", "linger", "bag",
-                                         "record", "overwrite", "knobs"};
+                                         "record", "overwrite", "knobs", "replicas"};
+constexpr long long kMaxReplicas = 256;
 constexpr const char* kOverwriteOption = "~overwrite = true; launch arg overwrite:=true";
 // A recording with no path named: a new file in the working directory ($ROS_HOME under
 // roslaunch), named by the wall time, so that no earlier recording is in the way.
@@ -73,21 +75,17 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   wait_timeout_ = number_param(pnh_, "wait_timeout", 30.0, 0.0, 3600.0);
   summary_file_ = output_file_param(pnh_, "summary_file");
   linger_ = number_param(pnh_, "linger", 0.2, 0.0, 3600.0);
+  replica_count_ = static_cast<int>(integer_param(pnh_, "replicas", 1, 1, kMaxReplicas));
 
   require_ros_time(scene_);
-  // SIGINT, SIGTERM or rosnode kill during a long warm-up end it, and the run with it.
-  stream_ = std::make_unique<core::SampleStream>(scene_, &core::stop_requested());
-  const core::SampleChannels ch = stream_->channels();
-  // Publisher queues hold ~4e6 samples, whatever the batch size: a consumer at full speed loses
-  // nothing (at 5e5, 1000 batches of 512, rosbag record dropped ~3 % of the plate batches).
-  const auto queue = static_cast<uint32_t>(std::max<std::size_t>(16, kSamplesInFlight / samples_per_message_ + 1));
-  com_pub_ = nh_.advertise<ComTelemetry>(kComTopic, queue);
-  if (ch.horizontal) horizontal_pub_ = nh_.advertise<HorizontalTelemetry>(kHorizontalTopic, queue);
-  if (ch.plate) {
-    plate_pub_ = nh_.advertise<PlateTelemetry>(kPlateTopic, queue);
-    plate_status_pub_ = nh_.advertise<PlateStatus>(kPlateStatusTopic, 10);
+  for (int k = 0; k < replica_count_; ++k) {
+    replicas_.push_back(std::make_unique<Replica>());
+    replicas_.back()->index = k;
   }
+  build_streams(scene_);
+  for (auto& r : replicas_) advertise(*r);
   status_pub_ = nh_.advertise<SimStatus>(kStatusTopic, 10);
+  if (lead().channels().plate) plate_status_pub_ = nh_.advertise<PlateStatus>(kPlateStatusTopic, 10);
   if (scene_.dimension == 2) particles_pub_ = nh_.advertise<ParticleStates2D>(kParticlesTopic, 2);
   else particles_pub_ = nh_.advertise<ParticleStates1D>(kParticlesTopic, 2);
   markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 2);
@@ -103,12 +101,13 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     tf_static_pub_.publish(msg);
   }
   clock_pub_ = nh_.advertise<rosgraph_msgs::Clock>("/clock", 10);
-  scene_pub_ = nh_.advertise<SceneInfo>(kSceneTopic, 1, /*latch=*/true);
-  stream_end_pub_ = nh_.advertise<StreamEnd>(kStreamEndTopic, 1, /*latch=*/true);
-  SceneInfo info = scene_message(scene_, stream_->interval());
-  info.header.stamp = ros::Time(stream_->time());
-  scene_pub_.publish(info);
-  open_bag(info);
+  bag_param_ = output_file_param(pnh_, "bag", /*summary=*/false);  // TelemetryBag judges what is there
+  overwrite_ = bool_param(pnh_, "overwrite", false);
+  if (bag_param_.empty() && bool_param(pnh_, "record", false)) bag_param_ = default_bag_path();
+  for (auto& r : replicas_) {
+    publish_scene(*r);
+    open_bag(*r);
+  }
   pause_srv_ = pnh_.advertiseService("pause", &SimulatorNode::pause, this);
   resume_srv_ = pnh_.advertiseService("resume", &SimulatorNode::resume, this);
   reset_srv_ = pnh_.advertiseService("reset", &SimulatorNode::reset, this);
@@ -117,68 +116,105 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   updater_.add("simulator", this, &SimulatorNode::diagnose);
 }
 
+SimulatorNode::~SimulatorNode() { stop_workers(); }
+
+void SimulatorNode::build_streams(const core::Scene& scene) {
+  // SIGINT, SIGTERM or rosnode kill during a long warm-up end it, and the run with it.
+  core::for_each_replica(replica_count_, core::default_replica_threads(replica_count_), [&](int k) {
+    Replica& r = *replicas_[std::size_t(k)];
+    r.scene = scene;
+    r.scene.seed = core::replica_seed(scene.seed, k);
+    r.stream = std::make_unique<core::SampleStream>(r.scene, &core::stop_requested());
+    r.samples = r.stream->next_index();
+    r.events = r.stream->events();
+    r.done = r.stream->done();
+    r.collapsed = r.stream->collapsed();
+    r.energy_residual = r.stream->energy_residual();
+  });
+}
+
+void SimulatorNode::advertise(Replica& r) {
+  ros::NodeHandle nh = r.index == 0 ? nh_ : ros::NodeHandle(nh_, kReplicaPrefix + std::to_string(r.index));
+  const core::SampleChannels ch = r.stream->channels();
+  // Publisher queues hold ~4e6 samples, whatever the batch size: a consumer at full speed loses
+  // nothing (at 5e5, 1000 batches of 512, rosbag record dropped ~3 % of the plate batches).
+  const auto queue = static_cast<uint32_t>(std::max<std::size_t>(16, kSamplesInFlight / samples_per_message_ + 1));
+  r.com = nh.advertise<ComTelemetry>(kComTopic, queue);
+  if (ch.horizontal) r.horizontal = nh.advertise<HorizontalTelemetry>(kHorizontalTopic, queue);
+  if (ch.plate) r.plate = nh.advertise<PlateTelemetry>(kPlateTopic, queue);
+  r.scene_info = nh.advertise<SceneInfo>(kSceneTopic, 1, /*latch=*/true);
+  r.stream_end = nh.advertise<StreamEnd>(kStreamEndTopic, 1, /*latch=*/true);
+}
+
+void SimulatorNode::publish_scene(Replica& r) {
+  SceneInfo info = scene_message(r.scene, r.stream->interval());
+  info.header.stamp = ros::Time(r.stream->time());
+  r.scene_info.publish(info);
+}
+
 template <class Write>
-void SimulatorNode::record(const Write& write) {
-  if (!recording()) return;
+void SimulatorNode::record(Replica& r, const Write& write) {
+  if (!r.recording()) return;
   try {
     write();
   } catch (const rosbag::BagException& e) {
     // Disk full or the like: the run goes on, streaming; the bag keeps what was written.
-    if (!bag_failed_.exchange(true))
+    if (!r.bag_failed.exchange(true))
       ROS_ERROR("simulator: bag %s: %s; recording stopped, the run goes on. The bag holds %llu whole "
                 "batches (%llu samples): `rosbag reindex %s` makes them readable",
-                bag_path_.c_str(), e.what(), static_cast<unsigned long long>(bag_->telemetry_messages()),
-                static_cast<unsigned long long>(bag_->written_samples()), bag_path_.c_str());
+                r.bag_path.c_str(), e.what(), static_cast<unsigned long long>(r.bag->telemetry_messages()),
+                static_cast<unsigned long long>(r.bag->written_samples()), r.bag_path.c_str());
   }
 }
 
 TelemetryBag::Topics SimulatorNode::bag_topics() const {
+  const Replica& r = *replicas_.front();
   const auto topic = [](const ros::Publisher& p) { return p ? p.getTopic() : std::string(); };
-  const std::string com = topic(com_pub_);  // .../telemetry/com: the checksums beside it
-  return TelemetryBag::Topics{topic(scene_pub_), com, topic(horizontal_pub_),
-                              topic(plate_pub_), topic(status_pub_), topic(plate_status_pub_),
-                              com.substr(0, com.rfind('/') + 1) + "checksum", topic(stream_end_pub_)};
+  const std::string com = topic(r.com);  // .../telemetry/com: the checksums beside it
+  return TelemetryBag::Topics{topic(r.scene_info), com, topic(r.horizontal),
+                              topic(r.plate), topic(status_pub_), topic(plate_status_pub_),
+                              com.substr(0, com.rfind('/') + 1) + "checksum", topic(r.stream_end)};
 }
 
-void SimulatorNode::open_bag(const SceneInfo& scene) {
-  bag_path_ = output_file_param(pnh_, "bag", /*summary=*/false);  // TelemetryBag judges what is there
-  overwrite_ = bool_param(pnh_, "overwrite", false);
-  if (bag_path_.empty() && bool_param(pnh_, "record", false)) bag_path_ = default_bag_path();
-  if (bag_path_.empty()) return;
-  if (core::same_file_path(bag_path_, summary_file_))
-    throw core::SceneError(pnh_.getNamespace() + "/bag and " + pnh_.getNamespace() + "/summary_file both name " +
-                           bag_path_ + ": give each output its own file");
+void SimulatorNode::open_bag(Replica& r) {
+  if (bag_param_.empty()) return;
+  r.bag_path = replica_count_ == 1 ? bag_param_ : core::replica_path(bag_param_, r.index);
+  if (core::same_file_path(r.bag_path, summary_file_))
+    throw core::ConfigError(pnh_.getNamespace() + "/bag and " + pnh_.getNamespace() + "/summary_file both name " +
+                           r.bag_path + ": give each output its own file");
   try {
-    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics(), scene_, overwrite_, kOverwriteOption);
+    r.bag = std::make_unique<TelemetryBag>(r.bag_path, bag_topics(), r.scene, overwrite_, kOverwriteOption);
   } catch (const std::invalid_argument& e) {
-    throw core::SceneError(pnh_.getNamespace() + "/bag = " + e.what());
+    throw core::ConfigError(pnh_.getNamespace() + "/bag = " + e.what());
   }
-  ROS_INFO("simulator: recording to %s", std::filesystem::absolute(bag_path_).c_str());
-  record([&] { bag_->write(scene); });
+  ROS_INFO("simulator: recording to %s", std::filesystem::absolute(r.bag_path).c_str());
+  SceneInfo info = scene_message(r.scene, r.stream->interval());
+  info.header.stamp = ros::Time(r.stream->time());
+  record(r, [&] { r.bag->write(info); });
 }
 
-void SimulatorNode::roll_bag() {
+void SimulatorNode::roll_bag(Replica& r) {
   // One stream per bag: the new stream restarts at index 0, and in the same bag analyze_bag
   // would take the restart for a gap and keep only the stream after it.
-  record([&] { bag_->close(); });
-  if (bag_failed_) return;
-  const std::string first = bags_closed_.empty() ? bag_path_ : bags_closed_.front();
+  record(r, [&] { r.bag->close(); });
+  if (r.bag_failed) return;
+  const std::string first = r.bags_closed.empty() ? r.bag_path : r.bags_closed.front();
   const std::string stem = first.size() > 4 && first.compare(first.size() - 4, 4, ".bag") == 0
                                ? first.substr(0, first.size() - 4) : first;
-  bags_closed_.push_back(bag_path_);
-  bag_path_ = stem + "_reset" + std::to_string(bags_closed_.size()) + ".bag";
+  r.bags_closed.push_back(r.bag_path);
+  r.bag_path = stem + "_reset" + std::to_string(r.bags_closed.size()) + ".bag";
   try {
-    bag_ = std::make_unique<TelemetryBag>(bag_path_, bag_topics(), scene_, overwrite_, kOverwriteOption);
+    r.bag = std::make_unique<TelemetryBag>(r.bag_path, bag_topics(), r.scene, overwrite_, kOverwriteOption);
   } catch (const std::exception& e) {
-    bag_failed_ = true;
+    r.bag_failed = true;
     ROS_ERROR("simulator: after the reset: %s; recording stopped, the run goes on", e.what());
     return;
   }
-  SceneInfo info = scene_message(scene_, stream_->interval());
-  info.header.stamp = ros::Time(stream_->time());
-  record([&] { bag_->write(info); });
+  SceneInfo info = scene_message(r.scene, r.stream->interval());
+  info.header.stamp = ros::Time(r.stream->time());
+  record(r, [&] { r.bag->write(info); });
   ROS_INFO("simulator: reset: the stream so far is in %s, the new one goes to %s",
-           bags_closed_.back().c_str(), bag_path_.c_str());
+           r.bags_closed.back().c_str(), r.bag_path.c_str());
 }
 
 double SimulatorNode::wall_since(Clock::time_point t0) const {
@@ -190,12 +226,14 @@ void SimulatorNode::wait_for_subscribers() {
   const auto t0 = Clock::now();
   const auto ready = [&] {
     const auto n = static_cast<uint32_t>(wait_subscribers_);
-    return com_pub_.getNumSubscribers() >= n &&
-           (!horizontal_pub_ || horizontal_pub_.getNumSubscribers() >= n) &&
-           (!plate_pub_ || plate_pub_.getNumSubscribers() >= n);
+    for (const auto& r : replicas_)
+      if (r->com.getNumSubscribers() < n || (r->horizontal && r->horizontal.getNumSubscribers() < n) ||
+          (r->plate && r->plate.getNumSubscribers() < n))
+        return false;
+    return true;
   };
   while (ros::ok() && !core::stop_requested() && !ready() && wall_since(t0) < wait_timeout_) {
-    publish_clock(stream_->time(), true);
+    publish_clock(lead().time(), true);
     ros::spinOnce();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
@@ -204,39 +242,110 @@ void SimulatorNode::wait_for_subscribers() {
              wait_timeout_);
 }
 
-int SimulatorNode::run() {
+void SimulatorNode::start_pipe(Replica& r) {
   // Messages are built and published on the pipe's thread: the engine does not wait for them.
-  const double interval = stream_->interval();
-  const core::SampleChannels channels = stream_->channels();
-  pipe_ = std::make_unique<core::BatchPipe>([this, interval, channels](const std::vector<core::Sample>& samples,
-                                                                       std::uint64_t first) {
+  const double interval = r.stream->interval();
+  const core::SampleChannels channels = r.stream->channels();
+  r.pipe = std::make_unique<core::BatchPipe>([this, &r, interval, channels](const std::vector<core::Sample>& samples,
+                                                                            std::uint64_t first) {
     // No work for topics nobody subscribes to: unless a bag records them, the samples are
     // counted, no message is built.
-    const bool listened = com_pub_.getNumSubscribers() > 0 ||
-                          (plate_pub_ && plate_pub_.getNumSubscribers() > 0) ||
-                          (horizontal_pub_ && horizontal_pub_.getNumSubscribers() > 0);
-    if (!listened && !recording()) return;
+    const bool listened = r.com.getNumSubscribers() > 0 || (r.plate && r.plate.getNumSubscribers() > 0) ||
+                          (r.horizontal && r.horizontal.getNumSubscribers() > 0);
+    if (!listened && !r.recording()) return;
     const TelemetryBatch b = to_messages(samples, first, interval, channels);
     if (listened) {
-      com_pub_.publish(b.com);
-      if (b.horizontal) horizontal_pub_.publish(*b.horizontal);
-      if (b.plate) plate_pub_.publish(*b.plate);
-      ++messages_;
+      r.com.publish(b.com);
+      if (b.horizontal) r.horizontal.publish(*b.horizontal);
+      if (b.plate) r.plate.publish(*b.plate);
+      ++r.messages;
     }
-    record([&] { bag_->write(b); });
+    record(r, [&] { r.bag->write(b); });
   });
+}
+
+bool SimulatorNode::step(Replica& r, double due, bool paced) {
+  core::SampleStream& stream = *r.stream;
+  std::size_t chunk = std::min(samples_per_message_ - r.batch.size(), r.loop_chunk);
+  // Paced: the simulated time due now; the samples due by then, and the engine's clock
+  // moved on to it between them, so that /clock, the status and the particles move at their
+  // wall rates however far apart the samples are (at rtf 1 the Fig. 3 scene samples every
+  // 0.785 wall s).
+  if (paced) chunk = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, stream.samples_due_by(due)));
+  if (r.batch.empty()) r.batch_first = stream.next_index();
+  const auto t0 = Clock::now();
+  const std::size_t made = chunk > 0 ? stream.produce(chunk, r.batch) : 0;
+  const double took = wall_since(t0);
+  if (made > 0 && took > 0.0)
+    r.loop_chunk = static_cast<std::size_t>(std::clamp(double(made) / took * kLoopSlice, 1.0, double(kProduceChunk)));
+  if (!r.batch.empty()) r.last_sample = r.batch.back();
+  const bool caught_up = paced && stream.samples_due_by(due) == 0;
+  if (caught_up && !stream.done()) {
+    stream.advance_to(due);
+    r.last_sample = stream.current();
+  }
+  if (r.batch.size() >= samples_per_message_ || wall_since(r.last_telemetry) > kTelemetryLatency || stream.done())
+    publish_batch(r);
+  r.samples = stream.next_index();
+  r.events = stream.events();
+  r.collapsed = stream.collapsed();
+  r.energy_residual = stream.energy_residual();
+  r.done = stream.done();
+  return caught_up;
+}
+
+void SimulatorNode::drive(Replica& r) {
+  try {
+    while (!workers_stop_ && !core::stop_requested() && !r.stream->done()) {
+      if (paused_) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        continue;
+      }
+      // Caught up: nothing is due before the next wall millisecond.
+      if (step(r, due_.load(), paced_.load()))
+        std::this_thread::sleep_for(std::chrono::duration<double>(kClockPeriodPaced));
+    }
+  } catch (const std::exception& e) {  // the other replicas go on; this one ends here
+    ROS_ERROR("simulator: replica %d stopped: %s", r.index, e.what());
+  }
+  r.done = true;
+}
+
+void SimulatorNode::start_workers() {
+  workers_stop_ = false;
+  for (auto& r : replicas_)
+    if (r->index > 0) r->worker = std::thread([this, &r] { drive(*r); });
+}
+
+void SimulatorNode::stop_workers() {
+  workers_stop_ = true;
+  for (auto& r : replicas_)
+    if (r->worker.joinable()) r->worker.join();
+}
+
+bool SimulatorNode::all_done() const {
+  for (const auto& r : replicas_)
+    if (!(r->index == 0 ? r->stream->done() : r->done.load())) return false;
+  return true;
+}
+
+int SimulatorNode::run() {
+  for (auto& r : replicas_) start_pipe(*r);
   wait_for_subscribers();
-  wall_start_ = last_telemetry_ = Clock::now();
+  wall_start_ = Clock::now();
+  for (auto& r : replicas_) r->last_telemetry = wall_start_;
   last_clock_ = last_status_ = last_states_ = wall_start_ - std::chrono::hours(1);
   last_console_ = wall_start_;
-  sim_start_ = stream_->time();
-  events_start_ = stream_->events();
+  sim_start_ = lead().time();
+  events_start_ = total_events();
   usage_start_ = core::this_thread_usage();
   pace_from_here();
-  ROS_INFO("simulator: %s, N = %ld, %gD, %llu samples every %g", core::to_string(scene_.boundary.type),
-           scene_.N, double(scene_.dimension), static_cast<unsigned long long>(stream_->last_index() + 1),
-           stream_->interval());
-  while (ros::ok() && !core::stop_requested() && !stream_->done()) {
+  ROS_INFO("simulator: %s, N = %ld, %gD, %llu samples every %g%s", core::to_string(scene_.boundary.type), scene_.N,
+           double(scene_.dimension), static_cast<unsigned long long>(lead().last_index() + 1), lead().interval(),
+           replica_count_ > 1 ? (", " + std::to_string(replica_count_) + " replicas").c_str() : "");
+  start_workers();
+  Replica& r0 = *replicas_.front();
+  while (ros::ok() && !core::stop_requested() && !all_done()) {
     ros::spinOnce();
     if (paused_) {
       const auto t0 = Clock::now();
@@ -245,47 +354,35 @@ int SimulatorNode::run() {
       paused_wall_ += wall_since(t0);
       continue;
     }
-    std::size_t chunk = std::min(samples_per_message_ - batch_.size(), loop_chunk_);
-    // Paced: the simulated time due now; the samples due by then, and the engine's clock
-    // moved on to it between them, so that /clock, the status and the particles move at their
-    // wall rates however far apart the samples are (at rtf 1 the Fig. 3 scene samples every
-    // 0.785 wall s).
-    const double due = real_time_factor_ > 0.0 ? pace_sim_ + real_time_factor_ * wall_since(pace_wall_) : 0.0;
-    if (real_time_factor_ > 0.0)
-      chunk = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, stream_->samples_due_by(due)));
-    if (batch_.empty()) batch_first_ = stream_->next_index();
+    const bool paced = real_time_factor_ > 0.0;
+    const double due = paced ? pace_sim_ + real_time_factor_ * wall_since(pace_wall_) : 0.0;
+    due_ = due, paced_ = paced;  // for the other replicas' threads
     const auto t0 = Clock::now();
-    const std::size_t made = chunk > 0 ? stream_->produce(chunk, batch_) : 0;
-    const double took = wall_since(t0);
-    if (made > 0 && took > 0.0)
-      loop_chunk_ = static_cast<std::size_t>(std::clamp(double(made) / took * kLoopSlice, 1.0, double(kProduceChunk)));
-    if (!batch_.empty()) last_sample_ = batch_.back();
-    const bool caught_up = real_time_factor_ > 0.0 && stream_->samples_due_by(due) == 0;
-    if (caught_up && !stream_->done()) {
-      stream_->advance_to(due);
-      last_sample_ = stream_->current();
-    }
-    if (batch_.size() >= samples_per_message_ || wall_since(last_telemetry_) > kTelemetryLatency ||
-        stream_->done())
-      publish_batch();
-    publish_clock(stream_->time(), false);
+    const bool waiting = lead().done() || step(r0, due, paced);  // caught up, or the others still run
+    publish_clock(lead().time(), false);
     publish_status(false);
     publish_states();
-    if (caught_up) {
+    if (waiting) {
       // Wait for the next /clock tick: the engine has nothing due before it.
       const double wait = clock_period_ - wall_since(t0);
       if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
     }
   }
-  publish_batch();
-  pipe_->finish();  // every batch published before the summary counts them
-  publish_clock(stream_->time(), true);
+  stop_workers();  // they end at their stream's end, or now, asked to stop
+  for (auto& r : replicas_) {
+    publish_batch(*r);
+    r->pipe->finish();  // every batch published before the summary counts them
+  }
+  publish_clock(lead().time(), true);
   publish_status(true);
-  publish_stream_end(core::stop_requested() ? "interrupted" : "");
-  record([&] { bag_->close(); });  // whole and readable before the summary says so
+  for (auto& r : replicas_) {
+    publish_stream_end(*r, core::stop_requested() ? "interrupted" : "");
+    record(*r, [&] { r->bag->close(); });  // whole and readable before the summary says so
+  }
   const std::string summary = summary_json();
-  for (const std::string& note : {core::jammed_note(*stream_), core::early_stop_note(*stream_)})
-    if (!note.empty()) ROS_WARN("simulator: %s", note.c_str());
+  for (const auto& r : replicas_)
+    for (const std::string& note : {core::jammed_note(*r->stream), core::early_stop_note(*r->stream)})
+      if (!note.empty()) ROS_WARN("simulator: %s%s", replica_label(*r).c_str(), note.c_str());
   ROS_INFO("simulator: done: %s", summary.c_str());
   write_output_file(summary_file_, summary + "\n");
   // Let the last messages leave and consumers drain before the publishers close. Wall time:
@@ -295,19 +392,37 @@ int SimulatorNode::run() {
   return 0;
 }
 
-void SimulatorNode::publish_stream_end(const std::string& cut_off) {
-  const core::StreamEnd end = core::stream_end(*stream_, cut_off);
-  const StreamEnd msg = stream_end_message(end);
-  stream_end_pub_.publish(msg);
-  record([&] { bag_->write(msg); });
-  if (end.collapsed) ROS_ERROR("simulator: %s", core::collapse_refusal(end, "the analyzer's before_collapse:=true").c_str());
-  if (end.steady.steady && !*end.steady.steady) ROS_WARN("simulator: %s", end.steady.note.c_str());
+std::string SimulatorNode::replica_label(const Replica& r) const {
+  return replica_count_ > 1 ? "replica " + std::to_string(r.index) + ": " : "";
 }
 
-void SimulatorNode::publish_batch() {
-  if (batch_.empty()) return;
-  last_telemetry_ = Clock::now();
-  pipe_->push(batch_, batch_first_);  // leaves batch_ empty
+long long SimulatorNode::total_events() const {
+  long long n = 0;
+  for (const auto& r : replicas_) n += r->index == 0 ? r->stream->events() : r->events.load();
+  return n;
+}
+
+std::uint64_t SimulatorNode::total_samples() const {
+  std::uint64_t n = 0;
+  for (const auto& r : replicas_) n += r->index == 0 ? r->stream->next_index() : r->samples.load();
+  return n;
+}
+
+void SimulatorNode::publish_stream_end(Replica& r, const std::string& cut_off) {
+  const core::StreamEnd end = core::stream_end(*r.stream, cut_off);
+  const StreamEnd msg = stream_end_message(end);
+  r.stream_end.publish(msg);
+  record(r, [&] { r.bag->write(msg); });
+  const std::string who = replica_label(r);
+  if (end.collapsed)
+    ROS_ERROR("simulator: %s%s", who.c_str(), core::collapse_refusal(end, "the analyzer's before_collapse:=true").c_str());
+  if (end.steady.steady && !*end.steady.steady) ROS_WARN("simulator: %s%s", who.c_str(), end.steady.note.c_str());
+}
+
+void SimulatorNode::publish_batch(Replica& r) {
+  if (r.batch.empty()) return;
+  r.last_telemetry = Clock::now();
+  r.pipe->push(r.batch, r.batch_first);  // leaves the batch empty
 }
 
 void SimulatorNode::publish_clock(double t, bool force) {
@@ -322,19 +437,27 @@ void SimulatorNode::publish_status(bool force) {
   if (!force && wall_since(last_status_) < status_period_) return;
   last_status_ = Clock::now();
   const double wall = std::max(1e-9, wall_since(wall_start_) - paused_wall_);
+  // Merged over the replicas: samples and events summed, collapsed if any did, the energy
+  // audit's worst; the time, rate and state are replica 0's (the clock).
+  const Replica& r0 = *replicas_.front();
   SimStatus s;
-  s.header.stamp = ros::Time(stream_->time());
-  s.sim_time = stream_->time();
-  s.Z = last_sample_.Z;
-  s.V_z = last_sample_.V_z;
-  s.E_K = last_sample_.E_K;
-  s.real_time_factor = (stream_->time() - sim_start_) / wall;
-  s.events_per_second = double(stream_->events() - events_start_) / wall;
-  s.energy_residual = stream_->energy_residual();
-  s.collapsed = stream_->collapsed();
+  s.header.stamp = ros::Time(lead().time());
+  s.sim_time = lead().time();
+  s.Z = r0.last_sample.Z;
+  s.V_z = r0.last_sample.V_z;
+  s.E_K = r0.last_sample.E_K;
+  s.real_time_factor = (lead().time() - sim_start_) / wall;
+  s.events = static_cast<uint64_t>(total_events());
+  s.events_per_second = double(total_events() - events_start_) / wall;
+  s.energy_residual = lead().energy_residual();
+  s.collapsed = lead().collapsed();
+  for (const auto& r : replicas_)
+    if (r->index > 0) {
+      if (std::abs(r->energy_residual.load()) > std::abs(s.energy_residual)) s.energy_residual = r->energy_residual;
+      s.collapsed = s.collapsed || r->collapsed;
+    }
   s.paused = paused_;
-  s.events = static_cast<uint64_t>(stream_->events());
-  s.samples = stream_->next_index();
+  s.samples = total_samples();
   s.wall_seconds = wall;
   status_pub_.publish(s);
   if (wall_since(last_console_) >= kConsoleSeconds) {  // a pulse for whoever watches the console
@@ -345,13 +468,14 @@ void SimulatorNode::publish_status(bool force) {
   PlateStatus p;
   if (plate_status_pub_) {
     p.header = s.header;
-    p.phase = last_sample_.plate_phase;
-    p.work = last_sample_.plate_work;
-    const double streamed = last_sample_.t - scene_.warmup;
+    p.phase = r0.last_sample.plate_phase;
+    p.work = r0.last_sample.plate_work;
+    const double streamed = r0.last_sample.t - scene_.warmup;
     p.power = streamed > 0.0 ? p.work / streamed : 0.0;
     plate_status_pub_.publish(p);
   }
-  record([&] { bag_->write(s, plate_status_pub_ ? &p : nullptr); });
+  Replica& lead_replica = *replicas_.front();  // its bag holds the merged status
+  record(lead_replica, [&] { lead_replica.bag->write(s, plate_status_pub_ ? &p : nullptr); });
   updater_.force_update();
 }
 
@@ -360,7 +484,7 @@ void SimulatorNode::publish_states() {
   const bool markers = markers_pub_.getNumSubscribers() > 0;
   if ((!states && !markers) || wall_since(last_states_) < states_period_) return;
   last_states_ = Clock::now();
-  const core::ParticleStates p = stream_->particles();
+  const core::ParticleStates p = lead().particles();
   const ros::Time stamp(p.t);
   if (states && scene_.dimension == 2) {
     ParticleStates2D m;
@@ -378,7 +502,8 @@ void SimulatorNode::publish_states() {
     if (!(view_height_ > 0.0)) {
       // Fixed at the first frame, from the gas's own temperature (a plate scene starts far
       // hotter than its steady state, so the scene's initial temperature frames it badly).
-      const double kT = last_sample_.E_K > 0.0 ? 2.0 * last_sample_.E_K / scene_.dimension : scene_.initial_temperature;
+      const double E_K = replicas_.front()->last_sample.E_K;
+      const double kT = E_K > 0.0 ? 2.0 * E_K / scene_.dimension : scene_.initial_temperature;
       view_height_ = std::max(kT / (scene_.mass * scene_.gravity), scene_.diameter);
     }
     markers_pub_.publish(marker_array(p, stamp));
@@ -435,43 +560,64 @@ visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::Particle
 
 void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   const double wall = std::max(1e-9, wall_since(wall_start_) - paused_wall_);
-  const double residual = stream_->energy_residual();
-  const bool jammed = !core::jammed_note(*stream_).empty();
-  const core::SteadyState steady = stream_->steady();  // over the averaging blocks filled so far
-  if (stream_->collapsed()) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "inelastic collapse: stopped");
+  // Replica 0's engine: the others' are read on their own threads (the status merges their counts).
+  const double residual = lead().energy_residual();
+  const bool jammed = !core::jammed_note(lead()).empty();
+  const core::SteadyState steady = lead().steady();  // over the averaging blocks filled so far
+  bool collapsed = false;
+  for (const auto& r : replicas_) collapsed = collapsed || (r->index == 0 ? lead().collapsed() : r->collapsed.load());
+  if (collapsed) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "inelastic collapse: stopped");
   else if (std::abs(residual) > 1e-9) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "energy audit off");
   else if (jammed) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "nearly jammed: crawling (see tc)");
   else if (steady.steady && !*steady.steady)
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
   else if (paused_) status.summary(diagnostic_msgs::DiagnosticStatus::OK, "paused");
   else status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
-  status.add("real_time_factor", (stream_->time() - sim_start_) / wall);
-  status.add("events_per_second", double(stream_->events() - events_start_) / wall);
+  status.add("replicas", replica_count_);
+  status.add("real_time_factor", (lead().time() - sim_start_) / wall);
+  status.add("events_per_second", double(total_events() - events_start_) / wall);
   status.add("energy_residual", residual);
-  status.add("collapsed", stream_->collapsed());
+  status.add("collapsed", collapsed);
   status.add("steady", steady.steady ? (*steady.steady ? "true" : "false") : "unknown");
   status.add("steady_note", steady.note);
-  if (stream_->scene().dimension == 2)  // 1D reports no jam (resting rods ride)
-    status.add("events_per_free_time", stream_->recent_events_per_free_time());
-  status.add("sim_time", stream_->time());
-  status.add("samples", stream_->next_index());
+  if (scene_.dimension == 2)  // 1D reports no jam (resting rods ride)
+    status.add("events_per_free_time", lead().recent_events_per_free_time());
+  status.add("sim_time", lead().time());
+  status.add("samples", total_samples());
 }
 
 std::string SimulatorNode::summary_json() const {
   const double wall = std::max(1e-9, wall_since(wall_start_) - paused_wall_);
-  nlohmann::json j = core::stream_summary(*stream_, wall);
-  // Rates over the streamed part only (the warm-up ran before the clock started).
-  j["events_per_wall_second"] = double(stream_->events() - events_start_) / wall;
-  j["real_time_factor"] = (stream_->time() - sim_start_) / wall;
-  j["telemetry_messages"] = messages_.load();
-  if (bag_) {
-    j["bag"] = bag_path_;
-    if (!bags_closed_.empty()) j["bags_before_resets"] = bags_closed_;
-    j["bag_messages"] = bag_->telemetry_messages();  // telemetry batches whole in the bag
-    j["bag_samples"] = bag_->written_samples();      // the samples in them
-    j["bag_complete"] = !bag_failed_.load();         // false: a write failed, recording stopped
-    if (const std::string error = bag_->error(); !error.empty()) j["bag_error"] = error;
+  std::vector<nlohmann::json> parts;
+  std::uint64_t messages = 0;
+  for (const auto& r : replicas_) {
+    nlohmann::json p = core::stream_summary(*r->stream, wall);
+    messages += r->messages.load();
+    if (r->bag) {
+      p["bag"] = r->bag_path;
+      if (!r->bags_closed.empty()) p["bags_before_resets"] = r->bags_closed;
+      p["bag_messages"] = r->bag->telemetry_messages();  // telemetry batches whole in the bag
+      p["bag_samples"] = r->bag->written_samples();      // the samples in them
+      p["bag_complete"] = !r->bag_failed.load();         // false: a write failed, recording stopped
+      if (const std::string error = r->bag->error(); !error.empty()) p["bag_error"] = error;
+    }
+    parts.push_back(std::move(p));
   }
+  nlohmann::json j = core::merge_summaries(parts);
+  if (replica_count_ > 1) {
+    bool complete = true;
+    nlohmann::json bags = nlohmann::json::array();
+    for (const auto& r : replicas_) {
+      complete = complete && !r->bag_failed.load();
+      if (r->bag) bags.push_back(r->bag_path);
+    }
+    if (!bags.empty()) j["bags"] = bags, j["bag_complete"] = complete;
+  }
+  // Rates over the streamed part only (the warm-up ran before the clock started); events of
+  // every replica, the simulated time of one.
+  j["events_per_wall_second"] = double(total_events() - events_start_) / wall;
+  j["real_time_factor"] = (lead().time() - sim_start_) / wall;
+  j["telemetry_messages"] = messages;
   j["interrupted"] = core::stop_requested().load();  // a signal or rosnode kill ended the stream
   core::put_engine_usage(j, core::this_thread_usage() - usage_start_, wall);  // run() calls this
   return j.dump();
@@ -493,7 +639,7 @@ bool SimulatorNode::resume(std_srvs::Trigger::Request&, std_srvs::Trigger::Respo
 }
 
 void SimulatorNode::pace_from_here() {
-  pace_sim_ = stream_->time();
+  pace_sim_ = lead().time();
   pace_wall_ = Clock::now();
 }
 
@@ -507,25 +653,26 @@ bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Respon
 }
 
 void SimulatorNode::start_stream(const core::Scene& scene, bool new_scene) {
-  publish_batch();
-  pipe_->drain();  // the old stream's samples leave before the new stream's index 0
-  publish_stream_end(new_scene ? "new_scene" : "reset");  // the old stream's end, into its bag
-  auto next = std::make_unique<core::SampleStream>(scene, &core::stop_requested());
-  scene_ = scene;
-  stream_ = std::move(next);
-  if (new_scene) {  // the latched scene first: consumers judge the new stream by it
-    SceneInfo info = scene_message(scene_, stream_->interval());
-    info.header.stamp = ros::Time(stream_->time());
-    scene_pub_.publish(info);
-    view_height_ = 0.0;
+  stop_workers();
+  for (auto& r : replicas_) {
+    publish_batch(*r);
+    r->pipe->drain();  // the old stream's samples leave before the new stream's index 0
+    publish_stream_end(*r, new_scene ? "new_scene" : "reset");  // the old stream's end, into its bag
   }
-  if (recording()) roll_bag();  // the pipe's thread is idle: drained, and nothing new yet
-  sim_start_ = stream_->time();
-  events_start_ = stream_->events();
+  build_streams(scene);
+  scene_ = scene;
+  for (auto& r : replicas_) {
+    if (new_scene) publish_scene(*r);  // the latched scene first: consumers judge the new stream by it
+    if (r->recording()) roll_bag(*r);  // the pipe's thread is idle: drained, and nothing new yet
+  }
+  if (new_scene) view_height_ = 0.0;
+  sim_start_ = lead().time();
+  events_start_ = total_events();
   usage_start_ = core::this_thread_usage();
   wall_start_ = Clock::now();
   paused_wall_ = 0.0;
   pace_from_here();
+  start_workers();
 }
 
 void SimulatorNode::serve_knobs() {

@@ -87,7 +87,7 @@ inline int parse_arguments(CLI::App& app, int argc, char** argv) {
 inline std::optional<core::Scene> load_scene_or_report(const std::string& tool, const std::string& path) {
   try {
     return core::load_scene_file(path);
-  } catch (const core::SceneError& e) {
+  } catch (const core::ConfigError& e) {  // a scene or an option: names it
     std::cerr << tool << ": " << e.what() << "\n";
     return std::nullopt;
   }

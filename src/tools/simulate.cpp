@@ -114,7 +114,7 @@ int main(int argc, char** argv) {
                 << j.value("bag_samples", 0) << " samples): `rosbag reindex " << bag << "` makes them readable\n";
       return 1;
     }
-  } catch (const core::SceneError& e) {
+  } catch (const core::ConfigError& e) {  // a scene or an option: names it
     std::cerr << "simulate: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {  // e.g. a disk that fills up while the bag is written

@@ -17,16 +17,11 @@
 
 namespace granular_langevin::tools {
 
-inline std::string replica_bag(const std::string& bag, int k) {
-  const bool suffix = bag.size() > 4 && bag.compare(bag.size() - 4, 4, ".bag") == 0;
-  return (suffix ? bag.substr(0, bag.size() - 4) : bag) + "_r" + std::to_string(k) + ".bag";
-}
-
 inline int run_replicas(const core::Scene& scene, int replicas, int threads, const std::string& bag,
                         bool overwrite, std::size_t samples_per_message, bool json) {
   std::vector<nlohmann::json> parts(static_cast<std::size_t>(replicas));
   std::vector<std::string> paths;
-  for (int k = 0; !bag.empty() && k < replicas; ++k) paths.push_back(replica_bag(bag, k));
+  for (int k = 0; !bag.empty() && k < replicas; ++k) paths.push_back(core::replica_path(bag, k));
   const auto t0 = std::chrono::steady_clock::now();
   if (!bag.empty()) core::install_stop_signals();  // Ctrl-C: every bag closed and readable
   try {
@@ -43,7 +38,7 @@ inline int run_replicas(const core::Scene& scene, int replicas, int threads, con
   } catch (const std::invalid_argument& e) {  // a bag that cannot be written there
     std::cerr << "simulate: --bag " << e.what() << "\n";
     return 2;
-  } catch (const core::SceneError& e) {
+  } catch (const core::ConfigError& e) {  // a scene or an option: names it
     std::cerr << "simulate: " << e.what() << "\n";
     return 2;
   } catch (const std::exception& e) {

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <string>
 #include <vector>
 
 #include "granular_langevin/core/run.hpp"
@@ -16,6 +17,8 @@ namespace granular_langevin::core {
 // Replica k of seed s: s itself for k = 0 (one replica is the plain run), then a fixed odd
 // stride mod 2^53 + 1, so that replica k is the same trajectory whatever the thread count.
 std::uint64_t replica_seed(std::uint64_t seed, int k);
+// Where replica k of a run writes the file named `path`: OUT.bag -> OUT_r<k>.bag.
+std::string replica_path(const std::string& path, int k);
 // The threads a run of K replicas uses by default: K, at most the cores this process may use.
 int default_replica_threads(int replicas);
 

@@ -10,10 +10,13 @@
 #include <stdexcept>
 #include <string>
 
+#include "granular_langevin/core/config_error.hpp"
+
 namespace granular_langevin::core {
 
-struct SceneError : std::runtime_error {
-  using std::runtime_error::runtime_error;
+// A scene (file, message or keys) that does not validate: one kind of configuration error.
+struct SceneError : ConfigError {
+  using ConfigError::ConfigError;
 };
 
 enum class BoundaryType { VibratingPlate, ThermalWall, Floor };

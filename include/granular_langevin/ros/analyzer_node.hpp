@@ -1,6 +1,8 @@
 // The analyzer node: subscribes to the simulator's scene and telemetry (live, or from
 // `rosbag play --clock`), keeps the record, and every so many new samples publishes the
 // analysis of the whole record and of a sliding window: spectra (arrays) and fits (scalars).
+// With `replicas` K > 1 it keeps one record per replica of the simulator (replica k under
+// replica<k>/) and analyses them merged (analysis::analyze_replicas).
 // The estimators are the analysis library's: analyze_bag gives the same numbers offline.
 #pragma once
 
@@ -30,23 +32,33 @@ std::string console_line(const analysis::RecordAnalysis& a, std::size_t record_s
 
 class AnalyzerNode {
  public:
-  // Reads and validates the parameters; throws core::SceneError naming the bad one.
+  // Reads and validates the parameters; throws core::ConfigError (a bad scene: core::SceneError) naming the bad one.
   AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh);
   int run();  // until shutdown
 
  private:
-  void on_scene(const SceneInfo& msg);
-  void on_com(const ComTelemetry& msg);
-  void on_plate(const PlateTelemetry& msg);
-  void on_horizontal(const HorizontalTelemetry& msg);
+  // One replica's subscriptions and what its scene said (its record is records_[k]).
+  struct Source {
+    ros::Subscriber scene, com, plate, horizontal, stream_end;
+    std::string scene_yaml;  // of the record's scene: another one starts a new record
+    bool have_scene = false;
+  };
+  void subscribe(std::size_t k);
+  void on_scene(std::size_t k, const SceneInfo& msg);
   void on_status(const SimStatus& msg);
-  void on_stream_end(const StreamEnd& msg);
+  void on_stream_end(std::size_t k, const StreamEnd& msg);
   template <class Msg>
-  void guarded(const Msg& msg);
+  void guarded(std::size_t k, const Msg& msg);
+  // The records analysed as one (a single record: analysis::analyze_record's result).
+  analysis::RecordAnalysis analyze_records(const analysis::AnalysisOptions& options) const;
+  bool have_scene() const;  // of every replica
+  std::size_t record_size() const;  // samples every record has
+  std::uint64_t gaps() const;
+  std::uint64_t lost_samples() const;
   void analyze();
   void analyze_guarded();  // analyze(), an exception logged and counted
   void on_knobs(AnalyzerKnobsConfig& config, uint32_t level);
-  // "LO:HI,LO:HI" in omega-hat; throws core::SceneError naming the parameter.
+  // "LO:HI,LO:HI" in omega-hat; throws core::ConfigError naming the parameter.
   std::vector<std::pair<double, double>> parse_bands(const std::string& text) const;
   nlohmann::json usage() const;  // the node's CPU so far, split by what it did
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
@@ -55,7 +67,6 @@ class AnalyzerNode {
   diagnostic_updater::Updater updater_;  // rejected messages, gaps, failed analyses
   boost::recursive_mutex knobs_mutex_;
   std::unique_ptr<dynamic_reconfigure::Server<AnalyzerKnobsConfig>> knobs_;
-  std::string scene_yaml_;  // of the record's scene: another one starts a new record
   analysis::AnalysisOptions options_;
   std::size_t update_every_;      // samples between analyses (grows to a quarter of the record)
   double update_seconds_;         // wall time between analyses while samples come [wall s]
@@ -68,17 +79,17 @@ class AnalyzerNode {
   std::size_t max_samples_;       // memory cap of the record [samples]
   std::string summary_file_;
 
-  ros::Subscriber scene_sub_, com_sub_, plate_sub_, horizontal_sub_, status_sub_, stream_end_sub_;
-  std::uint64_t produced_ = 0;  // samples the simulator says it made (its newest status)
+  ros::Subscriber status_sub_;
+  std::vector<Source> sources_;  // one per replica
+  std::uint64_t produced_ = 0;  // samples the simulator says it made (its newest status: all replicas')
   ros::Publisher fit_pub_, window_fit_pub_, plate_fit_pub_, thermal_fit_pub_;
   ros::Publisher spectrum_pub_, window_spectrum_pub_, spectrogram_pub_;
   Spectrogram spectrogram_;
 
-  analysis::SampleRecord record_;
-  bool have_scene_ = false;
+  std::vector<analysis::SampleRecord> records_;  // one per replica
   std::size_t analysed_ = 0;      // record size at the last analysis
   std::uint64_t analysed_end_ = 0;  // stream index just past the record then
-  std::uint64_t record_end() const { return record_.first_index() + record_.size(); }
+  std::uint64_t record_end() const;  // stream index every record has reached
   std::uint64_t bad_messages_ = 0;     // rejected: logged and skipped
   std::uint64_t failed_analyses_ = 0;
   bool last_refused_ = false;  // the last analysis refused a collapsed stream

@@ -17,7 +17,7 @@ namespace granular_langevin::ros_wrappers {
 core::Scene load_scene_from_params(const ros::NodeHandle& private_nh,
                                    const std::set<std::string>& node_keys);
 
-// A node parameter that must be a finite number in [lo, hi]; throws core::SceneError naming it.
+// A node parameter that must be a finite number in [lo, hi]; throws core::ConfigError naming it.
 double number_param(const ros::NodeHandle& private_nh, const std::string& key, double fallback,
                     double lo, double hi);
 
@@ -28,7 +28,7 @@ long long integer_param(const ros::NodeHandle& private_nh, const std::string& ke
 bool bool_param(const ros::NodeHandle& private_nh, const std::string& key, bool fallback);
 
 // A node parameter naming a file the node will write ("" if unset: none); throws
-// core::SceneError naming it unless its directory exists and is writable, and, for a
+// core::ConfigError naming it unless its directory exists and is writable, and, for a
 // `summary` (rewritten whole), if it holds a ROS bag.
 std::string output_file_param(const ros::NodeHandle& private_nh, const std::string& key, bool summary = true);
 

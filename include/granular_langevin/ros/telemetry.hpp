@@ -28,6 +28,9 @@ inline constexpr const char* kChecksumTopic = "telemetry/checksum";     // in ba
 inline constexpr const char* kStreamEndTopic = "stream_end";             // latched
 inline constexpr const char* kParticlesTopic = "particles";
 inline constexpr const char* kMarkersTopic = "markers";
+// Replica k >= 1 of a run with several: its scene, telemetry and stream end under replica<k>/
+// (replica0 is the plain names; no topic is a prefix of another).
+inline constexpr const char* kReplicaPrefix = "replica";
 
 // Samples per telemetry message, for the node and `simulate --bag` alike: large, because each
 // message costs the engine a few wake-ups on its CPU (the pipe, roscpp's poll thread and the

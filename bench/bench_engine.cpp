@@ -1,5 +1,5 @@
 // Events per wall second of the 1D engine (docs/physics.md scenes: Gamma = 160, r = 0.99 and 0.9999)
-// and of the 2D engine (issue 3's thermal-wall scenes), with where the 2D work goes.
+// and of the 2D engine (the thermal-wall scenes of the 2D speed targets), with where the 2D work goes.
 // Run: rosrun granular_langevin bench_engine --benchmark_repetitions=5
 //        --benchmark_report_aggregates_only=true   (quote the medians)
 #include <benchmark/benchmark.h>

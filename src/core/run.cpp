@@ -133,7 +133,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
   out.events = engine.events();
   out.collisions = engine.collisions();
   out.collapsed = engine.collapsed();
-  out.stop_reason = to_string(engine.stop_reason());
+  out.stop_reason = engine.stop_reason();
   out.energy_residual = engine.energy_residual();
   out.min_separation = (scene.diameter + engine.min_gap()) / scene.diameter;
   out.min_wall_clearance = engine.min_plate_clearance() / scene.diameter;
@@ -262,7 +262,7 @@ nlohmann::json to_json(const RunSummary& s) {
   j["events_per_wall_second"] = s.wall_seconds > 0.0 ? double(s.events) / s.wall_seconds : 0.0;
   put_engine_usage(j, s.engine_usage, s.wall_seconds);
   j["collapsed"] = s.collapsed;
-  j["stop_reason"] = s.stop_reason;
+  j["stop_reason"] = to_string(s.stop_reason);
   j["blocks"] = s.blocks_completed;
   put("E_K", s.E_K);
   if (s.scene.dimension == 2) {

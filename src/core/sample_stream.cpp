@@ -208,7 +208,7 @@ long long SampleStream::events() const { return engine_->events(); }
 long long SampleStream::collisions() const { return engine_->collisions(); }
 bool SampleStream::collapsed() const { return engine_->collapsed(); }
 double SampleStream::recent_events_per_free_time() const { return engine_->recent_events_per_free_time(); }
-std::string SampleStream::stop_reason() const { return to_string(engine_->stop_reason()); }
+StopReason SampleStream::stop_reason() const { return engine_->stop_reason(); }
 double SampleStream::energy_residual() const { return engine_->energy_residual(); }
 ParticleStates SampleStream::particles() const { return engine_->particles(); }
 
@@ -217,16 +217,16 @@ namespace {
 constexpr const char* kTCModel = "the TC model (scene key tc, e.g. 1e-4)";
 }  // namespace
 
-std::string early_stop_note(const std::string& stop_reason, double t, const Scene& scene,
+std::string early_stop_note(StopReason stop_reason, double t, const Scene& scene,
                             const std::string& what) {
-  if (stop_reason == "none") return {};
+  if (stop_reason == StopReason::None) return {};
   std::ostringstream note;
-  note << "stopped early (" << stop_reason << ") at t = " << t << " of " << scene.warmup + scene.duration
+  note << "stopped early (" << to_string(stop_reason) << ") at t = " << t << " of " << scene.warmup + scene.duration
        << " (warmup " << scene.warmup << " + duration " << scene.duration << "): " << what;
-  if (stop_reason == to_string(StopReason::ResolutionLost))
+  if (stop_reason == StopReason::ResolutionLost)
     note << "; a particle was headed above " << kResolvedHeight
          << " d, where " << kBeyondResolvedHeight << " (see max_height)";
-  if (stop_reason == to_string(StopReason::Collapsed)) {
+  if (stop_reason == StopReason::Collapsed) {
     note << "; inelastic collapse (docs/physics.md §7): events piled up at one instant, or a "
             "cluster ground to a halt with impacts drained of relative speed (below "
          << CollapseDetector::kDrainedSpeed << " c), and the paper excluded such runs";
@@ -272,7 +272,7 @@ SteadyState SampleStream::steady() const {
 
 StreamEnd stream_end(const SampleStream& s, const std::string& cut_off) {
   StreamEnd e;
-  e.stop_reason = s.stop_reason() != "none" || cut_off.empty() ? s.stop_reason() : cut_off;
+  e.stop_reason = s.stop_reason() != StopReason::None || cut_off.empty() ? to_string(s.stop_reason()) : cut_off;
   e.collapsed = s.collapsed();
   e.samples = s.next_index();
   e.complete = e.samples == s.last_index() + 1;
@@ -311,7 +311,7 @@ nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds) {
   j["events_per_wall_second"] = wall_seconds > 0.0 ? double(stream.events()) / wall_seconds : 0.0;
   j["collapsed"] = stream.collapsed();
   if (s.dimension == 2) j["events_per_free_time"] = stream.recent_events_per_free_time();
-  j["stop_reason"] = stream.stop_reason();
+  j["stop_reason"] = to_string(stream.stop_reason());
   j["energy_residual"] = stream.energy_residual();
   put_steady_state(j, stream.steady());
   return j;

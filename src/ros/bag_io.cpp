@@ -49,7 +49,7 @@ std::uint32_t checksum_of(const HorizontalTelemetry& m) {
   return static_cast<std::uint32_t>(crc_of(crc_of(0L, &m.first_sample, 8), m.E_K_x));
 }
 
-// A bag the disk cannot hold fails mid-run (the recording stops; README): refuse it up front.
+// A bag the disk cannot hold fails mid-run (the recording stops there): refuse it up front.
 // Z, V_z, E_K, and E_K_x in 2D, plate phase and work with a plate, 8 bytes each a sample.
 void check_room(const std::string& path, const core::Scene& scene) {
   const double channels = 3 + (scene.dimension == 2 ? 1 : 0) +

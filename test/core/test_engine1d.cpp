@@ -231,7 +231,7 @@ TEST(RidingStack, AColumnAtRestRidesThePlateWithItsExactMeans) {
   const long N = 10;
   const double A0 = 0.5;  // Gamma = 0.5 with g = omega = 1
   const core::RunSummary r = core::run_scene(lossy_plate_scene(N, 0.9, A0, 1e4));
-  ASSERT_EQ(r.stop_reason, "none");
+  ASSERT_EQ(r.stop_reason, core::StopReason::None);
   EXPECT_LT(r.events, 100000);
   EXPECT_NEAR(r.Z_mean.value, 0.5 * N, 2e-3);
   EXPECT_NEAR(r.E_K.value, 0.25 * A0 * A0, 1e-4);  // <cos^2> = 1/2
@@ -263,7 +263,7 @@ TEST(RidingStack, StacksThatLiftOffAndLandKeepTheIntegralsAndTheIdentities) {
 
   const long N = 10;
   const core::RunSummary r = core::run_scene(lossy_plate_scene(N, 0.9, 1.5, 1e3));
-  ASSERT_EQ(r.stop_reason, "none");
+  ASSERT_EQ(r.stop_reason, core::StopReason::None);
   EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));
   EXPECT_WITHIN_SIGMAS(r.pair_flux, N * (N - 1) / 2.0);
   EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
@@ -288,7 +288,7 @@ TEST(RidingStack, ElasticRodsOnALossyFloorComeToRestAsOneStack) {
   s.initial_temperature = 1.0;
   s.max_events = 10000000;
   const core::RunSummary r = core::run_scene(s);
-  ASSERT_EQ(r.stop_reason, "none");
+  ASSERT_EQ(r.stop_reason, core::StopReason::None);
   EXPECT_LT(r.events, 100000);
   EXPECT_NEAR(r.Z_mean.value, 0.5 * N, 1e-12);
   EXPECT_LT(r.E_K.value, 1e-12);
@@ -303,19 +303,19 @@ TEST(RidingStack, PaperColumnOnALossyPlateIsNotAFalseCollapse) {
   // form stacks. Before stacks could ride, two rods at rest on the plate found their contacts
   // again at one instant, and the run was flagged "collapsed" at t = 1784.
   const core::RunSummary r = core::run_scene(lossy_plate_scene(100, 0.99, 160.0, 1e4));
-  EXPECT_EQ(r.stop_reason, "none");
+  EXPECT_EQ(r.stop_reason, core::StopReason::None);
   expect_clean(r, "Fig. 3, e_w 0.5");
 }
 
 // ---- Inelastic collapse (section 7) --------------------------------------------------------
 
-TEST(Collapse, StrongInelasticityIsFlaggedWithinSeconds) {
-  const auto t0 = std::chrono::steady_clock::now();
+TEST(Collapse, StrongInelasticityIsFlaggedEarly) {
+  // Early in events, not wall seconds: the count is the same on any machine.
   const core::RunSummary r = core::run_scene(plate_scene(100, 0.8, 160.0, 1e7));
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_TRUE(r.collapsed);
-  EXPECT_EQ(r.stop_reason, "collapsed");
-  EXPECT_LT(wall, 10.0);
+  EXPECT_EQ(r.stop_reason, core::StopReason::Collapsed);
+  EXPECT_LT(r.end_time, 1e3);  // of the 1e7 asked for
+  EXPECT_LT(r.events, 10'000'000LL);
 }
 
 TEST(Collapse, NearlyElasticColumnIsNotFlagged) {
@@ -342,7 +342,7 @@ TEST(ResolutionLimit, LaunchBeyondTheResolvedHeightStopsA1DRun) {
   core::Scene s = plate_scene(100, 0.99, 1e6, 1.0);
   s.warmup = 0.0;
   const core::RunSummary r = core::run_scene(s);
-  EXPECT_EQ(r.stop_reason, "resolution_lost");
+  EXPECT_EQ(r.stop_reason, core::StopReason::ResolutionLost);
   EXPECT_GT(r.max_height, core::kResolvedHeight);
   EXPECT_EQ(r.blocks_completed, 0);
 }
@@ -367,7 +367,7 @@ TEST_P(Extreme1D, CompletesCleanlyOrIsFlagged) {
   s.duration = 1e12 * s.boundary.period();
   s.warmup = 0.0;
   s.max_events = 5000000;
-  core::testing::expect_completes_or_flagged(s, c.name, 120.0);
+  core::testing::expect_completes_or_flagged(s, c.name);
 }
 
 INSTANTIATE_TEST_SUITE_P(

@@ -256,7 +256,7 @@ TEST_P(Extreme2D, CompletesCleanlyOrIsFlagged) {
   core::Scene s = thermal_2d(c.N, c.L_hat, c.Lambda, c.r, 1e300);
   s.warmup = 0.0;
   s.max_events = 3000000;
-  core::testing::expect_completes_or_flagged(s, c.name, 60.0);
+  core::testing::expect_completes_or_flagged(s, c.name);
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -289,14 +289,14 @@ core::Scene cold_bed_2d() {
   return s;
 }
 
-TEST(GrindingCollapse, AFrozenRowInAColdBedIsFlaggedWithinSeconds) {
-  const auto t0 = std::chrono::steady_clock::now();
+TEST(GrindingCollapse, AFrozenRowInAColdBedIsFlaggedEarly) {
+  // Early in events, not wall seconds (max_wall_seconds is only the net under a regression).
   const core::RunSummary r = core::run_scene(cold_bed_2d());
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  EXPECT_EQ(r.stop_reason, "collapsed") << "t = " << r.end_time << ", " << r.events << " events";
+  EXPECT_EQ(r.stop_reason, core::StopReason::Collapsed) << "t = " << r.end_time << ", " << r.events << " events";
   EXPECT_GT(r.end_time, 6.0);
   EXPECT_LT(r.end_time, 7.0);
-  EXPECT_LT(wall, 40.0);
+  // Without the grinding detector the same bed ran on to 2e8 events and beyond.
+  EXPECT_LT(r.events, 50'000'000LL);
   EXPECT_GT(r.recent_events_per_free_time, core::kJammedRate);
   EXPECT_EQ(core::jammed_note(r), "");  // the collapse note says it
 }
@@ -306,7 +306,7 @@ TEST(GrindingCollapse, TheTCModelKeepsTheColdBedGoing) {
   s.tc = 1e-4;
   s.duration = 8.0;
   const core::RunSummary r = core::run_scene(s);
-  EXPECT_EQ(r.stop_reason, "none");
+  EXPECT_EQ(r.stop_reason, core::StopReason::None);
   EXPECT_DOUBLE_EQ(r.end_time, 8.0);
   expect_clean(r, "cold bed, tc = 1e-4");
   EXPECT_LT(r.recent_events_per_free_time, core::kJammedRate);
@@ -326,7 +326,7 @@ TEST(GrindingCollapse, AJammedBedIsNamedAsSuch) {
   s.duration = 50.0;  // max_events ends it first, at t ~ 5.3
   s.max_events = 5000000;
   const core::RunSummary r = core::run_scene(s);
-  EXPECT_EQ(r.stop_reason, "max_events");
+  EXPECT_EQ(r.stop_reason, core::StopReason::MaxEvents);
   EXPECT_GT(r.recent_events_per_free_time, core::kJammedRate);
   EXPECT_NE(core::jammed_note(r).find("a larger tc than 0.0001"), std::string::npos) << core::jammed_note(r);
   expect_clean(r, "jammed bed");
@@ -335,7 +335,7 @@ TEST(GrindingCollapse, AJammedBedIsNamedAsSuch) {
   std::vector<core::Sample> samples;
   while (!stream.done()) stream.produce(4096, samples), samples.clear();
   EXPECT_EQ(stream.events(), r.events);  // the same trajectory
-  EXPECT_EQ(stream.stop_reason(), "max_events");
+  EXPECT_EQ(stream.stop_reason(), core::StopReason::MaxEvents);
   EXPECT_EQ(core::jammed_note(stream), core::jammed_note(r));
 }
 
@@ -348,7 +348,7 @@ TEST(GrindingCollapse, MicroCollapsesThatLetGoAreNotFlagged) {
   s.seed = 1;
   s.max_events = 22000000;
   const core::RunSummary r = core::run_scene(s);
-  EXPECT_EQ(r.stop_reason, "max_events") << "t = " << r.end_time;
+  EXPECT_EQ(r.stop_reason, core::StopReason::MaxEvents) << "t = " << r.end_time;
   EXPECT_GT(r.end_time, 264.0);
   expect_clean(r, "r = 0.9, Lambda = 1000");
   EXPECT_GT(r.recent_events_per_free_time, 0.0);
@@ -404,7 +404,7 @@ TEST(Extreme2DPlate, HugeGammaKeepsContactsWithinThePositionResolution) {
     core::Scene s = plate_2d(100, Gamma);
     s.max_events = 3000000;
     const core::RunSummary r =
-        core::testing::expect_completes_or_flagged(s, "Gamma " + std::to_string(Gamma), 60.0);
+        core::testing::expect_completes_or_flagged(s, "Gamma " + std::to_string(Gamma));
     EXPECT_FALSE(r.collapsed) << Gamma;
   }
 }
@@ -415,7 +415,7 @@ TEST(Extreme2D, HalfAMillionDisksStartWithoutAFalseCollapse) {
   core::Scene s = thermal_2d(500000, 5000, 1000, 0.99, 1e300);
   s.warmup = 0.0;
   s.max_events = 300000;
-  const core::RunSummary r = core::testing::expect_completes_or_flagged(s, "N = 5e5", 60.0);
+  const core::RunSummary r = core::testing::expect_completes_or_flagged(s, "N = 5e5");
   EXPECT_FALSE(r.collapsed);
   EXPECT_GT(r.end_time, 0.0);
 }
@@ -435,6 +435,6 @@ TEST(ResolutionLimit, LaunchesBeyondTheResolvedHeightStopTheRun) {
   core::Engine2D e(t);
   EXPECT_EQ(e.stop_reason(), core::StopReason::ResolutionLost);
   const core::RunSummary r = core::run_scene(t);
-  EXPECT_EQ(r.stop_reason, "resolution_lost");
+  EXPECT_EQ(r.stop_reason, core::StopReason::ResolutionLost);
   EXPECT_EQ(r.blocks_completed, 0);
 }

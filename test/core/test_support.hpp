@@ -52,20 +52,18 @@ inline void expect_clean(const RunSummary& r, const std::string& what) {
 }
 
 // A stiff or extreme case: run the scene (with its max_events) and require that it completed
-// cleanly or was flagged as collapsed, never hanging past max_wall_seconds of wall time.
-inline RunSummary expect_completes_or_flagged(const Scene& s, const std::string& what,
-                                              double max_wall_seconds) {
-  const auto t0 = std::chrono::steady_clock::now();
+// all its events cleanly or was flagged as collapsed: a bounded outcome on any machine, whatever
+// its speed (the event cap, not the wall clock, ends a run that would stall).
+inline RunSummary expect_completes_or_flagged(const Scene& s, const std::string& what) {
   const RunSummary r = run_scene(s);
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-  ::testing::Test::RecordProperty("outcome", r.collapsed ? "collapsed" : r.stop_reason);
+  ::testing::Test::RecordProperty("outcome", r.collapsed ? "collapsed" : to_string(r.stop_reason));
   ::testing::Test::RecordProperty("events", std::to_string(r.events));
-  EXPECT_TRUE(r.stop_reason == "collapsed" || r.stop_reason == "max_events") << what << ": " << r.stop_reason;
+  EXPECT_TRUE(r.stop_reason == StopReason::Collapsed || r.stop_reason == StopReason::MaxEvents)
+      << what << ": " << to_string(r.stop_reason);
   if (!r.collapsed) {
     EXPECT_EQ(r.events, s.max_events) << what;
   }
   expect_clean(r, what);
-  EXPECT_LT(wall, max_wall_seconds) << what;
   return r;
 }
 

@@ -9,6 +9,7 @@
 #include <string>
 
 #include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/engine_common.hpp"
 #include "granular_langevin/core/estimate.hpp"
 #include "granular_langevin/core/height_profile.hpp"
 #include "granular_langevin/core/scene.hpp"
@@ -37,7 +38,7 @@ struct RunSummary {
   ThreadUsage engine_usage;    // of the calling thread over wall_seconds
   long long events = 0, collisions = 0;
   bool collapsed = false;
-  std::string stop_reason = "none";
+  StopReason stop_reason = StopReason::None;  // a name (to_string) only in output
   int blocks_completed = 0;
 
   Estimate E_K;                // time-averaged kinetic energy per particle [energy]

@@ -12,6 +12,7 @@
 #include <string>
 #include <vector>
 
+#include "granular_langevin/core/engine_common.hpp"
 #include "granular_langevin/core/scene.hpp"
 #include "granular_langevin/core/steady_state.hpp"
 
@@ -83,7 +84,7 @@ class SampleStream {
   long long collisions() const;
   bool collapsed() const;
   double recent_events_per_free_time() const;  // Engine2D's; 0 in 1D
-  std::string stop_reason() const;
+  StopReason stop_reason() const;
   double energy_residual() const;
   ParticleStates particles() const;  // O(N): only when someone wants them
   // The steady-state test over the scene's averaging blocks the samples so far have filled.
@@ -127,8 +128,8 @@ std::string collapse_refusal(const StreamEnd& end, const std::string& option);
 
 // One line for a run that stopped before the end of its duration (stop_reason collapsed,
 // max_events or max_wall_seconds): where it stopped, then `what` it has (its averages or its
-// samples); empty when stop_reason is "none".
-std::string early_stop_note(const std::string& stop_reason, double t, const Scene& scene,
+// samples); empty when stop_reason is None.
+std::string early_stop_note(StopReason stop_reason, double t, const Scene& scene,
                             const std::string& what);
 // The stream's: how many of its samples were produced (all of them are in its bag or published).
 std::string early_stop_note(const SampleStream& stream);

@@ -55,6 +55,7 @@ add_library(granular_langevin_core
   src/core/memory_limit.cpp
   src/core/steady_state.cpp
   src/core/replicas.cpp
+  src/core/physics.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen
@@ -112,7 +113,7 @@ install(TARGETS granular_langevin_core granular_langevin_analysis granular_lange
 install(DIRECTORY include/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
 install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 
-# ---- tests: ROS-free gtests of the core ----
+# ---- tests: ROS-free gtests of the core and the analysis ----
 if(CATKIN_ENABLE_TESTING)
   catkin_add_gtest(test_core
     test/core/test_scene.cpp
@@ -126,13 +127,16 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_huge_pages.cpp
     test/core/test_thread_usage.cpp
     test/core/test_output_file.cpp
-    test/core/test_simulate_cli.cpp
     test/core/test_batch_means.cpp
     test/core/test_steady_state.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)
-  add_dependencies(test_core simulate)
-  target_compile_definitions(test_core PRIVATE SIMULATE_EXE="$<TARGET_FILE:simulate>")
+
+  # ---- tests of the command-line tools (they link ROS for bags): the binaries as users run them ----
+  catkin_add_gtest(test_tools test/tools/test_simulate_cli.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  target_link_libraries(test_tools nlohmann_json::nlohmann_json gtest_main)
+  add_dependencies(test_tools simulate)
+  target_compile_definitions(test_tools PRIVATE SIMULATE_EXE="$<TARGET_FILE:simulate>")
 
   catkin_add_gtest(test_analysis test/analysis/test_analysis.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_analysis granular_langevin_analysis gtest_main)

@@ -199,11 +199,6 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options) {
   return run_engine<Engine1D>(scene, options, wall0, usage0);
 }
 
-double bromberg_meerson_lambda(const Scene& s) {
-  return 0.5 * std::sqrt(M_PI) * (double(s.N) * s.diameter / s.width) *
-         std::sqrt(1.0 - s.restitution * s.restitution);
-}
-
 std::string early_stop_note(const RunSummary& s) {
   const int n = s.blocks_completed;
   std::ostringstream what;
@@ -273,6 +268,7 @@ nlohmann::json to_json(const RunSummary& s) {
     if (s.scene.boundary.type == BoundaryType::ThermalWall) {
       j["Lambda"] = s.scene.boundary.temperature / (s.scene.mass * s.scene.gravity * s.scene.diameter);
       j["lambda"] = bromberg_meerson_lambda(s.scene);
+      j["lambda_c"] = kLambdaCritical;
     }
   }
   put("Z_mean", s.Z_mean);

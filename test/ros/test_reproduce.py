@@ -9,6 +9,7 @@ import glob
 import json
 import math
 import os
+import shutil
 import subprocess
 import tempfile
 import unittest
@@ -50,6 +51,34 @@ class Reproduce(unittest.TestCase):
                 self.assertLess(abs(a - b), 4 * err, "%s at %s: quick %g, reference %g +- %g" % (name, key, a, b, err))
         self.assertGreaterEqual(shared, min_points)
         self.assertGreaterEqual(compared, min_compared)
+
+    def test_runs_from_a_package_without_the_repositorys_workspace(self):
+        # The package as someone else's catkin workspace holds it: its scripts and config, no
+        # .catkin_ws beside them; the binaries come from the sourced ROS environment (catkin's
+        # lookup, as rosrun's), or from --bin; without either, one line says what to do.
+        pkg = tempfile.mkdtemp(prefix="gl_pkg_")
+        for d in ("scripts", "config"):
+            shutil.copytree(os.path.join(REPO, d), os.path.join(pkg, d))
+        script = os.path.join(pkg, "scripts", "reproduce")
+        out = os.path.join(pkg, "out")
+
+        def run(*extra, env=None):
+            return subprocess.run(["/usr/bin/python3", script, "3", "--quick", "--out", out] + list(extra),
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=600, env=env)
+        r = run()
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertTrue(os.path.isfile(os.path.join(out, "fig3_quick.png")))
+        home = os.environ.get("ROS_HOME", os.path.expanduser("~/.ros"))
+        self.assertTrue(glob.glob(os.path.join(home, "granular_langevin", "reproduce", "quick", "*")))
+        bare = {k: v for k, v in os.environ.items() if k not in ("CMAKE_PREFIX_PATH", "ROS_PACKAGE_PATH")}
+        bare["PATH"] = "/usr/bin:/bin"
+        r = run("--store", os.path.join(pkg, "store"), env=bare)
+        self.assertEqual(r.returncode, 1)
+        self.assertIn("simulate not found: source the setup.bash", r.stderr)
+        bin_dir = os.path.dirname(subprocess.run(["catkin_find", "--first-only", "--libexec", "granular_langevin",
+                                                  "simulate"], stdout=subprocess.PIPE, text=True).stdout.strip())
+        r = run("--store", os.path.join(pkg, "store"), "--bin", bin_dir, env=bare)
+        self.assertEqual(r.returncode, 0, r.stderr)
 
     def test_quick_fig5_agrees_with_the_reference(self):
         self.check("5", "fig5_full.json", 6, 15)

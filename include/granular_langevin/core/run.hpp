@@ -12,6 +12,7 @@
 #include "granular_langevin/core/engine_common.hpp"
 #include "granular_langevin/core/estimate.hpp"
 #include "granular_langevin/core/height_profile.hpp"
+#include "granular_langevin/core/physics.hpp"
 #include "granular_langevin/core/scene.hpp"
 #include "granular_langevin/core/steady_state.hpp"
 #include "granular_langevin/core/tallies.hpp"
@@ -82,10 +83,6 @@ struct RunOptions {
 
 RunSummary run_scene(const Scene& scene, const RunOptions& options = {});  // 1D or 2D by dimension
 
-// Bromberg-Livne-Meerson lambda = (sqrt(pi)/2) N_h sqrt(1 - r^2), N_h = N d / L (docs/physics.md
-// section 2.2; 2D scenes). Density inversion at the wall above lambda_c = 1.0656859208.
-double bromberg_meerson_lambda(const Scene& scene);
-constexpr double kLambdaCritical = 1.0656859208;
 nlohmann::json to_json(const RunSummary& summary);
 
 // For a run that stopped before the end of its duration (collapse, max_events,

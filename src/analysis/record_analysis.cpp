@@ -319,22 +319,26 @@ std::size_t SampleRecord::size() const {
 
 // ---- analysis -----------------------------------------------------------------------------
 
-RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& opt) {
-  RecordAnalysis a;
+namespace {
+
+// The stretch of a record an analysis covers: its first sample, its length (whole plate periods
+// where the period is a whole number of samples) and views of its channels (no copies: a
+// 1e7-sample record is 80 MB per channel).
+struct Stretch {
+  std::size_t offset = 0, n = 0, per_period = 1;
+  double dt = 0.0;
+  const double *Z = nullptr, *V = nullptr, *EK = nullptr, *EKx = nullptr, *phase = nullptr, *work = nullptr;
+  std::vector<double> EKz;  // 2D: E_K - E_K_x, built once
+};
+
+// The stretch `opt` asks for, or nullopt with a.message saying why the record is too short.
+std::optional<Stretch> analysed_stretch(const SampleRecord& rec, const AnalysisOptions& opt, RecordAnalysis& a) {
   const core::Scene& s = rec.scene();
-  a.dimension = s.dimension;
-  a.end = rec.end;
-  if (rec.end && rec.end->collapsed && !opt.before_collapse) {
-    a.refused = true;
-    a.message = core::collapse_refusal(*rec.end, "--before-collapse (before_collapse:=true)");
-    return a;
-  }
-  a.gaps = rec.gaps();
-  a.lost_samples = rec.lost_samples();
-  std::size_t n_all = rec.size();
-  const std::size_t offset = (opt.last > 0 && opt.last < n_all) ? n_all - opt.last : 0;
-  std::size_t n = n_all - offset;
-  const double dt = rec.dt();
+  Stretch st;
+  const std::size_t n_all = rec.size();
+  st.offset = (opt.last > 0 && opt.last < n_all) ? n_all - opt.last : 0;
+  std::size_t n = n_all - st.offset;
+  const double dt = st.dt = rec.dt();
   // What a too-short record has, and the duration `need` samples take at its spacing (the
   // stream samples t = 0 too).
   const auto too_few = [&](const char* what, std::size_t have, std::size_t need) {
@@ -347,59 +351,66 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   };
   if (n < 64 || !(dt > 0.0)) {
     a.message = too_few("", n, 64);
-    return a;
+    return std::nullopt;
   }
   if (opt.length > 0 && opt.length < n) n = opt.length;
-  const bool plate = rec.has_plate();
   // Samples per plate period when that is an integer: the record and the periodogram's segments
   // are then whole periods, so that the drive and its harmonics sit on bins.
-  std::size_t per_period = 1;
-  if (plate) {
+  if (rec.has_plate()) {
     const double m = s.boundary.period() / dt;
-    if (std::abs(m - std::round(m)) < 1e-9 * m) per_period = static_cast<std::size_t>(std::llround(m));
+    if (std::abs(m - std::round(m)) < 1e-9 * m) st.per_period = static_cast<std::size_t>(std::llround(m));
   }
-  n = n / per_period * per_period;
+  n = n / st.per_period * st.per_period;
   if (n < 64) {
-    a.message = too_few(" in whole plate periods", n, (64 + per_period - 1) / per_period * per_period);
-    return a;
+    a.message = too_few(" in whole plate periods", n, (64 + st.per_period - 1) / st.per_period * st.per_period);
+    return std::nullopt;
   }
-  a.samples = n;
-  a.dt = dt;
-  a.sim_time = double(n) * dt;
-  // Views of the analysed stretch (no copies: a 1e7-sample record is 80 MB per channel).
-  const auto sub = [&](const std::vector<double>& x) { return x.data() + offset; };
-  const double *Z = sub(rec.Z), *V = sub(rec.V_z), *EK = sub(rec.E_K);
-  const double M = double(s.N) * s.mass, g = s.gravity, m = s.mass, N = double(s.N);
-  const int D = s.dimension;
-
-  // The block means of E_K and Z are also the steady-state test's.
-  core::SteadyInput st;
-  a.E_K = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EK, lo, hi); }, &st.E_K);
-  a.Z_mean = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(Z, lo, hi); }, &st.Z);
-  a.Z_var = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return var_of(Z, lo, hi); });
-  a.K_CM = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return 0.5 * M * mean_square(V, lo, hi); });
-  const double* EKx = D == 2 ? sub(rec.E_K_x) : nullptr;
-  if (D == 2) {
-    std::vector<double> EKz(n);
-    for (std::size_t j = 0; j < n; ++j) EKz[j] = EK[j] - EKx[j];
-    a.E_K_x = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKx, lo, hi); });
-    a.E_K_z = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(EKz.data(), lo, hi); });
+  st.n = n;
+  const auto view = [&](const std::vector<double>& x) { return x.data() + st.offset; };
+  st.Z = view(rec.Z), st.V = view(rec.V_z), st.EK = view(rec.E_K);
+  if (s.dimension == 2) {
+    st.EKx = view(rec.E_K_x);
+    st.EKz.resize(n);
+    for (std::size_t j = 0; j < n; ++j) st.EKz[j] = st.EK[j] - st.EKx[j];
   }
-  st.block_time = double(n) * dt / opt.blocks;
-  st.warmup = rec.t_first() + double(offset) * dt;  // all the stream ran before the record
-  a.steady = core::steady_state(st);
-  a.c = std::sqrt(2.0 * a.E_K.value / m);
-  a.kT = D == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // docs/physics.md §0
-  const double c_over_g = a.c / g;
-  a.sim_time_c_over_g = a.sim_time / c_over_g;
-  a.psd_scale = std::pow(a.c, 5) / (N * g * g * g);
+  if (rec.has_plate()) st.phase = view(rec.phase), st.work = view(rec.work);
+  return st;
+}
 
-  // Periodogram; exclude k = 0 and the drive, its harmonics and their aliases. Its segments
-  // are whole plate periods too, and of a length FFTW transforms fast (the moments above use
-  // all n samples; the spectrum the first segments x seg_len of them, a fraction of a percent fewer).
-  // One sample past the last segment is its end state (the exact likelihood's end correction).
+// Moments with batch-means errors, the steady-state test on their block means, and the scales
+// (c, kT) every later stage uses.
+void moments(const Stretch& st, const SampleRecord& rec, const AnalysisOptions& opt, RecordAnalysis& a) {
+  const core::Scene& s = rec.scene();
+  const std::size_t n = st.n;
+  const double M = double(s.N) * s.mass;
+  core::SteadyInput in;  // the block means of E_K and Z are also the steady-state test's
+  a.E_K = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(st.EK, lo, hi); }, &in.E_K);
+  a.Z_mean = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(st.Z, lo, hi); }, &in.Z);
+  a.Z_var = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return var_of(st.Z, lo, hi); });
+  a.K_CM = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return 0.5 * M * mean_square(st.V, lo, hi); });
+  if (s.dimension == 2) {
+    a.E_K_x = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(st.EKx, lo, hi); });
+    a.E_K_z = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(st.EKz.data(), lo, hi); });
+  }
+  in.block_time = double(n) * st.dt / opt.blocks;
+  in.warmup = rec.t_first() + double(st.offset) * st.dt;  // all the stream ran before the record
+  a.steady = core::steady_state(in);
+  a.c = std::sqrt(2.0 * a.E_K.value / s.mass);
+  a.kT = s.dimension == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // docs/physics.md §0
+  a.sim_time_c_over_g = a.sim_time / (a.c / s.gravity);
+  a.psd_scale = std::pow(a.c, 5) / (double(s.N) * s.gravity * s.gravity * s.gravity);
+  a.V_var = var_of(st.V, 0, n);
+}
+
+// The periodogram, and the ordinates left out of fits: k = 0 and the drive, its harmonics and
+// their aliases. Its segments are whole plate periods too, and of a length FFTW transforms fast
+// (the moments use all n samples; the spectrum the first segments x seg_len of them, a fraction
+// of a percent fewer). One sample past the last segment is its end state (the exact
+// likelihood's end correction). Returns the ordinate spacing [1/time].
+double spectrum(const Stretch& st, const core::Scene& s, const AnalysisOptions& opt, RecordAnalysis& a) {
+  const std::size_t n = st.n;
   int segments = std::max(1, opt.segments);
-  std::size_t seg_len = fft_length((n - 1) / std::size_t(segments), per_period);
+  std::size_t seg_len = fft_length((n - 1) / std::size_t(segments), st.per_period);
   if (seg_len < 64) {
     if (opt.require_segments) {
       std::ostringstream os;
@@ -407,14 +418,14 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
          << " samples; allowed range here [1, " << std::max<std::size_t>(1, n / 64) << "]";
       throw std::invalid_argument(os.str());
     }
-    segments = 1, seg_len = fft_length(n - 1, per_period);  // live: a short record starts unsegmented
+    segments = 1, seg_len = fft_length(n - 1, st.per_period);  // live: a short record starts unsegmented
   }
-  a.spectrum = averaged_periodogram(Z, seg_len * std::size_t(segments), dt, segments, opt.hann, V);
+  a.spectrum = averaged_periodogram(st.Z, seg_len * std::size_t(segments), st.dt, segments, opt.hann, st.V);
   const std::size_t K = a.spectrum.w.size();
   a.excluded.assign(K, false);
   a.excluded[0] = true;
-  const double dw = 2.0 * M_PI / (double(seg_len) * dt), ws = 2.0 * M_PI / dt;
-  if (plate) {
+  const double dw = 2.0 * M_PI / (double(seg_len) * st.dt), ws = 2.0 * M_PI / st.dt;
+  if (st.phase) {
     const double wd = s.boundary.omega;
     for (int j = 1; j <= 64; ++j) {
       double f = std::fmod(j * wd, ws);
@@ -424,60 +435,88 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
         if (k >= 0 && k < long(K)) a.excluded[k] = true;
     }
   }
-  a.V_var = var_of(V, 0, n);
-  fit_spectrum(a, s, opt);
+  return dw;
+}
 
-  // K_CM over an energy, per block: the ratio's own batch means (its parts fluctuate together).
-  const auto kcm_over = [&](std::size_t lo, std::size_t hi, const double* energy) {
-    return 0.5 * M * mean_square(V, lo, hi) / mean_of(energy, lo, hi);
-  };
-  if (plate) {
-    PlateAnalysis p;
-    const double wd = s.boundary.omega;
-    const double *ph = sub(rec.phase), *work = sub(rec.work);
-    // Lock-in (docs/physics.md §3.2), bias-corrected with the noise PSD at the drive, estimated from
-    // the ordinates around the drive bin. Over the periodogram's own samples: at high drive
-    // frequencies that noise is mostly leakage set by the stretch's end points, so the lock-in
-    // and the ordinates must share them.
-    const std::size_t n_lock = a.spectrum.n * std::size_t(a.spectrum.segments);
-    const double zbar = mean_of(Z, 0, n_lock);
-    double X = 0.0, Y = 0.0;
-    for (std::size_t j = 0; j < n_lock; ++j) X += (Z[j] - zbar) * std::sin(ph[j]), Y += (Z[j] - zbar) * std::cos(ph[j]);
-    p.lockin_X = X * (2.0 / double(n_lock)), p.lockin_Y = Y * (2.0 / double(n_lock));
-    const long kd = std::lround(wd / dw);
-    double S_d = 0.0;
-    int used = 0;
-    for (long q = 2; q <= 21; ++q)
-      for (const long k : {kd - q, kd + q})
-        if (k > 0 && k < long(K) && !a.excluded[k]) S_d += a.spectrum.P[k], ++used;
-    p.S_drive = used ? S_d / used : 0.0;
-    // Plate power from the cumulative work, with batch-means errors.
-    const auto power = [&](std::size_t lo, std::size_t hi) {
-      return (work[hi - 1] - work[lo]) / (double(hi - 1 - lo) * dt);
-    };
-    p.P_b = batch_estimate(n, opt.blocks, power);
-    p.K_CM_over_E_K = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EK); });
-    plate_derived(p, a, s);
-    a.plate = p;
-  } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
-    ThermalAnalysis t;
-    t.kcm_rescale = m * a.c * a.c / (4.0 * a.K_CM.value);
-    // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
-    const double f = D == 1 ? 1.0 : 2.0;
-    const core::Estimate r1 = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EK); });
-    t.K_CM_over_kT_half = f * r1.value, t.K_CM_over_kT_half_err = f * r1.error;
-    if (D == 2) {
-      std::vector<double> EKz(n);
-      for (std::size_t j = 0; j < n; ++j) EKz[j] = EK[j] - EKx[j];
-      const core::Estimate r2 =
-          batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return kcm_over(lo, hi, EKz.data()); });
-      t.K_CM_over_Kz = r2.value, t.K_CM_over_Kz_err = r2.error;
-      t.lambda = core::bromberg_meerson_lambda(s);
-    } else {
-      t.K_CM_over_Kz = r1.value, t.K_CM_over_Kz_err = r1.error;
-    }
-    a.thermal = t;
+// K_CM over an energy, per block: the ratio's own batch means (its parts fluctuate together).
+core::Estimate kcm_over(const Stretch& st, double M, int blocks, const double* energy) {
+  return batch_estimate(st.n, blocks, [&](std::size_t lo, std::size_t hi) {
+    return 0.5 * M * mean_square(st.V, lo, hi) / mean_of(energy, lo, hi);
+  });
+}
+
+PlateAnalysis plate_analysis(const Stretch& st, const core::Scene& s, const AnalysisOptions& opt, double dw,
+                             const RecordAnalysis& a) {
+  PlateAnalysis p;
+  const double wd = s.boundary.omega, dt = st.dt;
+  const double *Z = st.Z, *ph = st.phase, *work = st.work;
+  // Lock-in (docs/physics.md §3.2), bias-corrected with the noise PSD at the drive, estimated from
+  // the ordinates around the drive bin. Over the periodogram's own samples: at high drive
+  // frequencies that noise is mostly leakage set by the stretch's end points, so the lock-in
+  // and the ordinates must share them.
+  const std::size_t n_lock = a.spectrum.n * std::size_t(a.spectrum.segments);
+  const double zbar = mean_of(Z, 0, n_lock);
+  double X = 0.0, Y = 0.0;
+  for (std::size_t j = 0; j < n_lock; ++j) X += (Z[j] - zbar) * std::sin(ph[j]), Y += (Z[j] - zbar) * std::cos(ph[j]);
+  p.lockin_X = X * (2.0 / double(n_lock)), p.lockin_Y = Y * (2.0 / double(n_lock));
+  const long K = long(a.spectrum.w.size()), kd = std::lround(wd / dw);
+  double S_d = 0.0;
+  int used = 0;
+  for (long q = 2; q <= 21; ++q)
+    for (const long k : {kd - q, kd + q})
+      if (k > 0 && k < K && !a.excluded[k]) S_d += a.spectrum.P[k], ++used;
+  p.S_drive = used ? S_d / used : 0.0;
+  // Plate power from the cumulative work, with batch-means errors.
+  const auto power = [&](std::size_t lo, std::size_t hi) { return (work[hi - 1] - work[lo]) / (double(hi - 1 - lo) * dt); };
+  p.P_b = batch_estimate(st.n, opt.blocks, power);
+  p.K_CM_over_E_K = kcm_over(st, double(s.N) * s.mass, opt.blocks, st.EK);
+  plate_derived(p, a, s);
+  return p;
+}
+
+ThermalAnalysis thermal_analysis(const Stretch& st, const core::Scene& s, const AnalysisOptions& opt,
+                                 const RecordAnalysis& a) {
+  ThermalAnalysis t;
+  const double M = double(s.N) * s.mass;
+  t.kcm_rescale = s.mass * a.c * a.c / (4.0 * a.K_CM.value);
+  // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
+  const double f = s.dimension == 1 ? 1.0 : 2.0;
+  const core::Estimate r1 = kcm_over(st, M, opt.blocks, st.EK);
+  t.K_CM_over_kT_half = f * r1.value, t.K_CM_over_kT_half_err = f * r1.error;
+  if (s.dimension == 2) {
+    const core::Estimate r2 = kcm_over(st, M, opt.blocks, st.EKz.data());
+    t.K_CM_over_Kz = r2.value, t.K_CM_over_Kz_err = r2.error;
+    t.lambda = core::bromberg_meerson_lambda(s);
+  } else {
+    t.K_CM_over_Kz = r1.value, t.K_CM_over_Kz_err = r1.error;
   }
+  return t;
+}
+
+}  // namespace
+
+RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& opt) {
+  RecordAnalysis a;
+  const core::Scene& s = rec.scene();
+  a.dimension = s.dimension;
+  a.end = rec.end;
+  if (rec.end && rec.end->collapsed && !opt.before_collapse) {
+    a.refused = true;
+    a.message = core::collapse_refusal(*rec.end, "--before-collapse (before_collapse:=true)");
+    return a;
+  }
+  a.gaps = rec.gaps();
+  a.lost_samples = rec.lost_samples();
+  const std::optional<Stretch> st = analysed_stretch(rec, opt, a);
+  if (!st) return a;
+  a.samples = st->n;
+  a.dt = st->dt;
+  a.sim_time = double(st->n) * st->dt;
+  moments(*st, rec, opt, a);
+  const double dw = spectrum(*st, s, opt, a);
+  fit_spectrum(a, s, opt);
+  if (st->phase) a.plate = plate_analysis(*st, s, opt, dw, a);
+  else if (s.boundary.type == core::BoundaryType::ThermalWall) a.thermal = thermal_analysis(*st, s, opt, a);
   a.ok = !a.fits.empty() && a.fits.front().free.ok;
   if (!a.ok) a.message = a.fits.empty() ? "no band" : a.fits.front().free.message;
   not_steady_is_not_ok(a);

@@ -8,7 +8,6 @@
 #include <iomanip>
 #include <limits>
 #include <sstream>
-#include <type_traits>
 #include <vector>
 
 #include "granular_langevin/core/batch_means.hpp"
@@ -122,7 +121,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
   if (out.profile) {
     for (long i = 0; i < engine.N(); ++i) {
       out.final_z.push_back(engine.z(i));
-      if constexpr (std::is_same_v<Engine, Engine2D>) out.final_x.push_back(engine.x(i));
+      if constexpr (Engine::kDimension == 2) out.final_x.push_back(engine.x(i));
     }
   }
 
@@ -164,15 +163,14 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
   steady.stored_energy = scene.N * total[kEK] + scene.N * scene.mass * scene.gravity * total[kZmean];
   out.steady = steady_state(steady);
   out.c = std::sqrt(2.0 * total[kEK] / scene.mass);
-  if constexpr (std::is_same_v<Engine, Engine2D>)
-    out.recent_events_per_free_time = engine.recent_events_per_free_time();
+  out.recent_events_per_free_time = engine.recent_events_per_free_time();
   if (scene.boundary.type == BoundaryType::VibratingPlate) {
     PlateSummary p;
     p.zeta = est(kZeta);
     // Noise bias: E[X^2 + Y^2] = (A0 zeta)^2 + Var X + Var Y (docs/physics.md §3.2: 4 S(omega) / T),
     // with the variances of the whole-record X and Y from their batch-means errors.
     const Estimate X = est(kLockX), Y = est(kLockY);
-    if (X.error == X.error && Y.error == Y.error) {
+    if (!std::isnan(X.error) && !std::isnan(Y.error)) {  // fewer than 2 blocks: no errors, no bias
       const double R2 = X.value * X.value + Y.value * Y.value;
       p.zeta_bias = X.error * X.error + Y.error * Y.error;
       p.zeta.value = std::sqrt(std::max(0.0, R2 - p.zeta_bias)) / scene.boundary.amplitude;

@@ -4,7 +4,6 @@
 #include <cmath>
 #include <iomanip>
 #include <sstream>
-#include <type_traits>
 
 #include "granular_langevin/core/engine1d.hpp"
 #include "granular_langevin/core/engine2d.hpp"
@@ -62,7 +61,7 @@ class EngineOf final : public SampleStream::Engine {
     s.Z = e_.Z();
     s.V_z = e_.V();
     s.E_K = e_.K() / N_;
-    if constexpr (std::is_same_v<E, Engine2D>) s.E_K_x = e_.K_x() / N_;  // no x in 1D
+    if constexpr (E::kDimension == 2) s.E_K_x = e_.K_x() / N_;  // no x in 1D
     if (e_.plate()) {
       s.plate_phase = e_.plate_phase();
       s.plate_work = e_.wall_work();
@@ -73,10 +72,7 @@ class EngineOf final : public SampleStream::Engine {
   long long events() const override { return e_.events(); }
   long long collisions() const override { return e_.collisions(); }
   bool collapsed() const override { return e_.collapsed(); }
-  double recent_events_per_free_time() const override {
-    if constexpr (std::is_same_v<E, Engine2D>) return e_.recent_events_per_free_time();
-    return 0.0;  // 1D: resting rods ride the plate or the stack below, no jam to report
-  }
+  double recent_events_per_free_time() const override { return e_.recent_events_per_free_time(); }
   StopReason stop_reason() const override { return e_.stop_reason(); }
   double energy_residual() override { return e_.energy_residual(); }
   ParticleStates particles() const override {
@@ -85,17 +81,11 @@ class EngineOf final : public SampleStream::Engine {
     const long n = e_.N();
     p.z.resize(n);
     p.v_z.resize(n);
-    for (long i = 0; i < n; ++i) p.z[i] = e_.z(i);
-    if constexpr (std::is_same_v<E, Engine2D>) {
+    for (long i = 0; i < n; ++i) p.z[i] = e_.z(i), p.v_z[i] = e_.vz(i);
+    if constexpr (E::kDimension == 2) {  // no x in 1D
       p.x.resize(n);
       p.v_x.resize(n);
-      for (long i = 0; i < n; ++i) {
-        p.x[i] = e_.x(i);
-        p.v_x[i] = e_.vx(i);
-        p.v_z[i] = e_.vz(i);
-      }
-    } else {
-      for (long i = 0; i < n; ++i) p.v_z[i] = e_.v(i);
+      for (long i = 0; i < n; ++i) p.x[i] = e_.x(i), p.v_x[i] = e_.vx(i);
     }
     return p;
   }

@@ -108,7 +108,9 @@ class Reproduce(unittest.TestCase):
                 self.assertLess(fit["mu_hat"] + 3 * fit["mu_hat_err"], 1.2, fit)
                 self.assertGreater(m["K_CM_over_kT_half"] - 1, 3 * m["K_CM_over_kT_half_err"], m["K_CM_over_kT_half"])
         # the merged record is its two replicas' records together (equal lengths per point)
-        replica_samples = [json.load(open(p))["samples"] for p in glob.glob(os.path.join(store, "*_bag.json"))]
+        points = [json.load(open(p)) for p in glob.glob(os.path.join(store, "*_replicas2.json"))]
+        self.assertEqual(len(points), 7)  # one simulate --replicas 2 process per point
+        replica_samples = [p["samples"] for j in points for p in j["replica_summaries"]]
         self.assertEqual(len(replica_samples), 14)
         for m in merged:
             self.assertEqual(m["samples"] % 2, 0)

@@ -2,8 +2,8 @@
 """scripts/reproduce --slurm against a real single-node Slurm (Debian's slurm-wlm with munge)
 that the test starts on this machine and stops afterwards: the array job's tasks fill the run
 store, the figure renders, and a later local render re-runs nothing; spectrum figures run one
-task per replica, figures that share their runs (7 and 11) submit them once, and the replicas
-merge after the job."""
+task per point with a core per replica, figures that share their runs (7 and 11) submit them
+once, and the replicas merge after the job."""
 import glob
 import json
 import os
@@ -61,11 +61,14 @@ class Slurm(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stdout + r.stderr)
         self.assertIn("Fig. 11: runs shared with Fig. 7", r.stdout)
         self.assertEqual(r.stdout.count("Slurm array job"), 1)
-        bags = glob.glob(os.path.join(store, "quick", "*_bag.json"))
+        points = glob.glob(os.path.join(store, "quick", "*_replicas2.json"))
         logs = glob.glob(os.path.join(store, "quick", "slurm", "fig7_*.log"))
-        self.assertEqual(len(bags), 4)   # 2 points x 2 replicas, one task each
-        self.assertEqual(len(logs), 4)
-        merged = glob.glob(os.path.join(store, "quick", "*_merged_1-2.json"))
+        self.assertEqual(len(points), 2)  # 2 points, one task each with a core per replica
+        self.assertEqual(len(logs), 2)
+        self.assertEqual(len(glob.glob(os.path.join(store, "quick", "*_replicas2_r[01].bag"))), 4)
+        with open(os.path.join(store, "quick", "slurm", "fig7.sbatch")) as f:
+            self.assertIn("--cpus-per-task=2", f.read())
+        merged = glob.glob(os.path.join(store, "quick", "*_merged_1-2654435762.json"))
         self.assertEqual(len(merged), 2)
         for m in merged:
             with open(m) as f:

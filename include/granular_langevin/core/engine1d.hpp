@@ -26,6 +26,7 @@ class Engine1D : public EventLoop<Engine1D> {
   // (docs/performance.md). A larger N than fits is refused (memory_limit.hpp).
   static constexpr double kBytesPerParticle = 49.0;
   static constexpr const char* kParticles = "1D rods";
+  static constexpr int kDimension = 1;  // drivers read both engines alike and branch on this
   explicit Engine1D(const Scene& scene);
 
 
@@ -53,6 +54,9 @@ class Engine1D : public EventLoop<Engine1D> {
 
   double z(long i) const;        // rod centre height at the current time [length]
   double v(long i) const;        // rod velocity at the current time [length/time]
+  double vz(long i) const { return v(i); }  // the 2D engine's name for it
+  // Resting rods ride the plate or the stack below: no jam to report (the 2D engine's rate).
+  double recent_events_per_free_time() const { return 0.0; }
   double Z() const { return integ_.Z(now_); }
   double z_shift() const { return integ_.shift(); }  // reference height of the moments [length]
   double V() const { return integ_.V(now_); }

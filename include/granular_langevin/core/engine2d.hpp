@@ -45,6 +45,7 @@ class Engine2D : public EventLoop<Engine2D> {
   // in docs/reliability.md). A larger N than fits is refused (memory_limit.hpp).
   static constexpr double kBytesPerParticle = 340.0;
   static constexpr const char* kParticles = "2D disks";
+  static constexpr int kDimension = 2;
   explicit Engine2D(const Scene& scene);
 
 

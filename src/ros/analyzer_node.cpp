@@ -263,7 +263,9 @@ std::string console_line(const analysis::RecordAnalysis& a, std::size_t record_s
     std::snprintf(line, sizeof line, "%zu samples: no fit yet (%s)", record_samples, a.message.c_str());
     return line;
   }
-  const int n = std::snprintf(line, sizeof line, "%zu samples, T = %.4g c/g: ", a.samples, a.sim_time_c_over_g);
+  const int n = std::snprintf(line, sizeof line, "%zu samples%s, T = %.4g c/g: ", a.samples,
+                              a.replicas > 1 ? (" of " + std::to_string(a.replicas) + " replicas").c_str() : "",
+                              a.sim_time_c_over_g);
   if (a.fits.empty() || !a.fits[0].free.ok) {
     std::snprintf(line + n, sizeof line - n, "no fit (%s)",
                   a.fits.empty() ? a.message.c_str() : a.fits[0].free.message.c_str());

@@ -462,8 +462,10 @@ void SimulatorNode::publish_status(bool force) {
   status_pub_.publish(s);
   if (wall_since(last_console_) >= kConsoleSeconds) {  // a pulse for whoever watches the console
     last_console_ = Clock::now();
-    ROS_INFO("simulator: t = %.8g, %llu samples, real_time_factor %.4g, %.4g events/s", s.sim_time,
-             static_cast<unsigned long long>(s.samples), s.real_time_factor, s.events_per_second);
+    ROS_INFO("simulator: t = %.8g, %llu samples%s, real_time_factor %.4g, %.4g events/s", s.sim_time,
+             static_cast<unsigned long long>(s.samples),
+             replica_count_ > 1 ? (" of " + std::to_string(replica_count_) + " replicas").c_str() : "",
+             s.real_time_factor, s.events_per_second);
   }
   PlateStatus p;
   if (plate_status_pub_) {

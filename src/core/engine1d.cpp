@@ -24,21 +24,8 @@ const char* to_string(StopReason reason) {
 
 Engine1D::Engine1D(const Scene& scene)
     : EventLoop(scene),
-      scene_(scene),
-      N_(scene.N),
-      m_(scene.mass),
-      d_(scene.diameter),
-      g_(scene.gravity),
-      r_(scene.restitution),
-      bottom_(scene),
-      plate_(bottom_.plate()),
       can_ride_(scene.boundary.type != BoundaryType::ThermalWall),
-      tree_(static_cast<int>(scene.N)),
-      integ_(scene.N, scene.mass, scene.gravity,
-             scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
-             scene.boundary.amplitude),
-      min_gap_(std::numeric_limits<double>::infinity()),
-      min_clear_(std::numeric_limits<double>::infinity()) {
+      tree_(static_cast<int>(scene.N)) {
   const double floor_height = -bottom_.lowest();  // the rods' bottoms start above +A0 or 0
 
   // Initial state: an ideal isothermal column at the initial temperature (the exact 1D
@@ -55,7 +42,6 @@ Engine1D::Engine1D(const Scene& scene)
     b_[i] = floor_height + y[i] + (double(i) + 0.5) * d_;
     u_[i] = std::sqrt(kT / m_) * standard_normal(init);
   }
-  if (scene.tc > 0.0) last_collision_.assign(N_, -std::numeric_limits<double>::infinity());
 
   rebase_every_ = std::max<long long>(1 << 16, 8LL * N_);
   rebase_after_ = plate_ ? 4.0 * plate_->period() : std::sqrt(kT / m_) / g_;
@@ -88,13 +74,6 @@ double Engine1D::total_energy() const {
   double U = 0.0;
   for (long i = 0; i < N_; ++i) U += m_ * g_ * z(i);
   return kinetic_energy() + U;
-}
-
-double Engine1D::energy_residual() {
-  credit_locked_interval();  // a ride in progress has done work not yet tallied
-  Tallies life = tallies_before_averaging_;
-  life += tallies_;
-  return audit_residual(energy_0_, total_energy(), life);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -191,12 +170,7 @@ void Engine1D::pair_collision(int i) {
   const double gap = (b_[i + 1] - b_[i] - d_) - w * t;
   if (gap < min_gap_) min_gap_ = gap;
   if (w > 0.0) {
-    double r = r_;
-    if (!last_collision_.empty()) {
-      // TC model: a collision within t_c of either rod's previous one is elastic.
-      if (t - last_collision_[i] < scene_.tc || t - last_collision_[i + 1] < scene_.tc) r = 1.0;
-      last_collision_[i] = last_collision_[i + 1] = t;
-    }
+    const double r = restitution_(i, i + 1, t);
     const double delta = 0.5 * (1.0 + r) * w;
     u_[i] = ui - delta;
     u_[i + 1] = uj + delta;
@@ -402,7 +376,7 @@ void Engine1D::rebase() {
   now_ -= offset;
   for (long i = 0; i < N_; ++i) set_rod(static_cast<int>(i), zs[i], vs[i]);
   lock_time_ -= offset;
-  for (auto& t : last_collision_) t -= offset;
+  restitution_.fold(offset);
 
   // Invariants, checked here rather than per event: no overlap, no rod below the bottom.
   for (long i = 0; i + 1 < N_; ++i) min_gap_ = std::min(min_gap_, zs[i + 1] - zs[i] - d_);
@@ -443,20 +417,6 @@ Tallies Engine1D::tallies() {
   Tallies t = tallies_;
   t.pair_virial = d_ * t.pair_impulse;  // in 1D every pair contact is exactly d apart
   return t;
-}
-
-void Engine1D::start_averaging() {
-  credit_locked_interval();
-  integ_.advance_to(now_);
-  integ_.clear();
-  integ_.set_shift(Z());
-  tallies_before_averaging_ += tallies_;
-  tallies_ = Tallies{};
-}
-
-ComMoments Engine1D::moments() {
-  integ_.advance_to(now_);
-  return integ_.moments();
 }
 
 }  // namespace granular_langevin::core

@@ -30,21 +30,8 @@ long floor_div(long j, long n) { return j >= 0 ? j / n : -((-j + n - 1) / n); }
 
 Engine2D::Engine2D(const Scene& scene)
     : EventLoop(scene),
-      scene_(scene),
-      N_(scene.N),
-      m_(scene.mass),
-      d_(scene.diameter),
-      g_(scene.gravity),
-      r_(scene.restitution),
       L_(scene.width),
-      bottom_(scene),
-      plate_(bottom_.plate()),
-      tree_(static_cast<int>(scene.N)),
-      integ_(scene.N, scene.mass, scene.gravity,
-             scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
-             scene.boundary.amplitude),
-      min_gap_(kInf),
-      min_clear_(kInf) {
+      tree_(static_cast<int>(scene.N)) {
   if (scene.dimension != 2 || !(L_ >= d_))
     throw SceneError("Engine2D needs a 2D scene with width >= diameter");
   body_.resize(N_);
@@ -52,7 +39,6 @@ Engine2D::Engine2D(const Scene& scene)
   count_.assign(N_, 0);
   cell_.assign(N_, -1);
   pos_.assign(N_, -1);
-  if (scene.tc > 0.0) last_collision_.assign(N_, -kInf);
 
   // Initial state: a loose lattice (spacing >= 1.1 d) whose rows spread over about twice the
   // isothermal scale height kT/(m g), Maxwellian velocities, then P_x = 0 exactly as the paper
@@ -113,12 +99,6 @@ double Engine2D::momentum_x() const {
   double P = 0.0;
   for (const auto& b : body_) P += m_ * b.vx;
   return P;
-}
-
-double Engine2D::energy_residual() {
-  Tallies life = tallies_before_averaging_;
-  life += tallies_;
-  return audit_residual(energy_0_, total_energy(), life);
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -384,12 +364,7 @@ void Engine2D::pair_collision(int i, int j, double shift) {
   const double vn = dvx * nx + dvz * nz;
   if (vn < 0.0) {
     detector_.impact(vn);
-    double r = r_;
-    if (!last_collision_.empty()) {
-      // TC model: a collision within t_c of either disk's previous one is elastic.
-      if (t - last_collision_[i] < scene_.tc || t - last_collision_[j] < scene_.tc) r = 1.0;
-      last_collision_[i] = last_collision_[j] = t;
-    }
+    const double r = restitution_(i, j, t);
     const double delta = 0.5 * (1.0 + r) * vn;  // < 0
     const double jx = delta * nx, jz = delta * nz;  // velocity change of j (i gets minus)
     const double kx_before = a.vx * a.vx + b.vx * b.vx;
@@ -716,7 +691,7 @@ void Engine2D::rebase() {
   }
   check_resolution(apex, d_);
   now_ = t_new;
-  for (auto& t : last_collision_) t -= offset;
+  restitution_.fold(offset);
 
   const double c = std::sqrt(2.0 * kinetic_energy() / (N_ * m_));  // thermal speed [length/time]
   // The interval since the last rebase: a cluster grinding to a halt (collapse_detector.hpp).
@@ -752,19 +727,6 @@ void Engine2D::set_particle(long i, double x, double z, double vx, double vz) {
   life += tallies_;
   energy_0_ = total_energy() - life.energy_gain();
   rebase();
-}
-
-void Engine2D::start_averaging() {
-  integ_.advance_to(now_);
-  integ_.clear();
-  integ_.set_shift(Z());
-  tallies_before_averaging_ += tallies_;
-  tallies_ = Tallies{};
-}
-
-ComMoments Engine2D::moments() {
-  integ_.advance_to(now_);
-  return integ_.moments();
 }
 
 }  // namespace granular_langevin::core

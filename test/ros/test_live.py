@@ -7,7 +7,6 @@ import json
 import math
 import os
 import tempfile
-import signal
 import subprocess
 import threading
 import time
@@ -16,6 +15,7 @@ import unittest
 import roslib.message
 import rospy
 import rostest
+from launch_support import interrupt
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
@@ -76,12 +76,7 @@ class Live(unittest.TestCase):
         finally:
             for w in watches:
                 w.sub.unregister()
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.communicate(timeout=60)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.communicate()
+            interrupt(proc)
 
     def check_rates(self, rtf):
         def check(status, clock, fits, t0, t1):
@@ -244,8 +239,7 @@ class Live(unittest.TestCase):
         finally:
             for w in (scenes, status, fits):
                 w.sub.unregister()
-            proc.send_signal(signal.SIGINT)
-            log = proc.communicate(timeout=60)[0]
+            log = interrupt(proc)[0]
         self.assertIn("knobs refused, the run goes on unchanged", log)
 
     def check_paths(self, topics, paths):

@@ -6,7 +6,6 @@ every replica's bag, and the topics stay prefix-free for rqt_plot."""
 import json
 import math
 import os
-import signal
 import subprocess
 import tempfile
 import threading
@@ -15,6 +14,7 @@ import unittest
 
 import rospy
 import rostest
+from launch_support import interrupt
 import rosbag
 from std_srvs.srv import Trigger
 
@@ -136,12 +136,7 @@ class Replicas(unittest.TestCase):
         finally:
             for s in subs:
                 s.unregister()
-            proc.send_signal(signal.SIGINT)
-            try:
-                proc.communicate(timeout=60)
-            except subprocess.TimeoutExpired:
-                proc.kill()
-                proc.communicate()
+            interrupt(proc)
         # Every replica's bag rolled at the reset; each is whole and ends with its stream's end.
         for k in (0, 1):
             for name in ("paced_r%d.bag" % k, "paced_r%d_reset1.bag" % k):

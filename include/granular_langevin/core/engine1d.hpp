@@ -34,21 +34,12 @@ class Engine1D : public EventLoop<Engine1D> {
   // the caller keeps the column ordered and above the bottom.
   void set_particle(long i, double z, double v);
 
-  // Averaging: zero the moments and tallies and take Z(now) as the reference height.
-  void start_averaging();
-  ComMoments moments();          // integrals since start_averaging(), up to now
-  // false: no moments (a sample stream reads the state at its samples); moments() stays zero.
-  void keep_moments(bool on) { integ_.keep_moments(on); }
   Tallies tallies();              // since start_averaging(), a ride in progress credited
   double wall_work() {            // tallies().wall_work without the copy (read per sample)
     if (riding_) credit_locked_interval();
     return tallies_.wall_work;
   }
 
-  long N() const { return N_; }
-  const Scene& scene() const { return scene_; }
-  const Plate* plate() const { return plate_; }
-  double plate_phase() const { return phase_at(now_); }  // omega t mod 2 pi [rad], 0 without a plate
   bool locked() const { return riding_ > 0; }
   long riding() const { return riding_; }  // rods riding the bottom as one stack (0: none)
 
@@ -57,32 +48,15 @@ class Engine1D : public EventLoop<Engine1D> {
   double vz(long i) const { return v(i); }  // the 2D engine's name for it
   // Resting rods ride the plate or the stack below: no jam to report (the 2D engine's rate).
   double recent_events_per_free_time() const { return 0.0; }
-  double Z() const { return integ_.Z(now_); }
-  double z_shift() const { return integ_.shift(); }  // reference height of the moments [length]
-  double V() const { return integ_.V(now_); }
-  double K() const { return integ_.K(now_); }      // total kinetic energy, O(1) [energy]
-  double K_x() const { return integ_.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
   double kinetic_energy() const;  // from the rods, not from the integrals [energy]
   double total_energy() const;    // kinetic + m g z summed over rods [energy]
-
-  // Energy audit over the whole run: (E_now - E_0) - (wall input - pair loss + snap), relative to the
-  // largest of |E_0|, |E_now|, the input and the loss. Round-off level when all is well.
-  double energy_residual();
-  double min_gap() const { return min_gap_; }              // smallest pair gap seen [length]
-  double min_plate_clearance() const { return min_clear_; }  // rod bottom minus wall [length]
-  // Highest rod centre seen (top rod at rebases, rod 0's apex after each wall impact)
-  // [length]: positions carry a round-off of a few ulps of
-  // this, which bounds how well gaps and clearances can be resolved.
-  double max_height() const { return max_height_; }
-
-  bool collapsed() const { return detector_.collapsed(); }
 
  private:
   friend class EventLoop<Engine1D>;
   double next_event_time() const { return tree_.min_time(); }
   enum class BoundaryEvent { WallHit, PlateHit, ImpactCheck, Detach };
   EventKind process_next_event(double until);  // the next event in the tree (due: no bookkeeping)
-  double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
+  void credit_work_in_progress() { credit_locked_interval(); }  // a ride in progress
   int boundary_slot() const { return N_ - 1; }
 
   double pair_time(int i) const; // predicted collision time of rods i and i + 1 (local)
@@ -108,31 +82,17 @@ class Engine1D : public EventLoop<Engine1D> {
   void resync_integrals();
   void start_clock();
 
-  Scene scene_;
-  long N_;
-  double m_, d_, g_, r_;
-  Bottom bottom_;
-  const Plate* plate_;            // the bottom's plate, or null
   bool can_ride_;                 // rods can come to rest on the bottom (not a thermal wall)
 
   std::vector<double> b_, u_;     // free-fall-frame intercept [length] and velocity [length/time]
-  std::vector<double> last_collision_;  // local time of each rod's last pair collision (TC model)
   std::vector<double> scratch_z_, scratch_v_;  // rebase workspace
   EventTree tree_;
   BoundaryEvent boundary_event_ = BoundaryEvent::WallHit;
-
-  long long rebase_every_;        // events between rebases
-  double rebase_after_;           // local time that forces a rebase [time]
 
   long riding_ = 0;               // rods 0 .. riding_ - 1 ride the bottom as one stack
   double lock_time_ = 0.0, lock_energy_ = 0.0;
   double lock_speed_ = 0.0;       // relative speed below which a rod rides [length/time]
 
-  ComIntegrals integ_;
-  double energy_0_ = 0.0;
-  double min_gap_, min_clear_;
-  double max_height_ = 0.0;
-  CollapseDetector detector_;
 };
 
 }  // namespace granular_langevin::core

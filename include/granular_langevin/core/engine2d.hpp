@@ -53,17 +53,9 @@ class Engine2D : public EventLoop<Engine2D> {
   // starts); the caller keeps the disks apart and above the bottom. Re-cuts the cells.
   void set_particle(long i, double x, double z, double vx, double vz);
 
-  void start_averaging();  // zero moments and tallies; take Z(now) as the reference height
-  ComMoments moments();    // integrals since start_averaging(), up to now
-  // false: no moments (a sample stream reads the state at its samples); moments() stays zero.
-  void keep_moments(bool on) { integ_.keep_moments(on); }
   Tallies tallies() const { return tallies_; }
   double wall_work() const { return tallies_.wall_work; }
 
-  long N() const { return N_; }
-  const Scene& scene() const { return scene_; }
-  const Plate* plate() const { return plate_; }
-  double plate_phase() const { return phase_at(now_); }
   double width() const { return L_; }  // L [length]
 
   double x(long i) const;   // in [0, L) [length]
@@ -73,21 +65,10 @@ class Engine2D : public EventLoop<Engine2D> {
   double z(long i) const;   // [length]
   double vx(long i) const { return body_[i].vx; }
   double vz(long i) const { return body_[i].u - g_ * now_; }
-  double Z() const { return integ_.Z(now_); }
-  double z_shift() const { return integ_.shift(); }
-  double V() const { return integ_.V(now_); }
-  double K() const { return integ_.K(now_); }      // total kinetic energy, O(1) [energy]
-  double K_x() const { return integ_.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
   double kinetic_energy() const;  // from the disks [energy]
   double total_energy() const;    // kinetic + m g z [energy]
   double momentum_x() const;      // total P_x, conserved exactly by every event [momentum]
 
-  double energy_residual();  // as Engine1D: round-off level when all is well
-  double min_gap() const { return min_gap_; }  // smallest centre distance minus d seen [length]
-  double min_plate_clearance() const { return min_clear_; }  // bottom of a disk minus wall [length]
-  double max_height() const { return max_height_; }          // highest centre seen [length]
-
-  bool collapsed() const { return detector_.collapsed(); }
   // Events per disk per free-flight time d / c lately (CollapseDetector): ~1-100 in a fluid.
   double recent_events_per_free_time() const { return detector_.recent_events_per_free_time(); }
 
@@ -129,7 +110,7 @@ class Engine2D : public EventLoop<Engine2D> {
   };
 
   EventKind process_next_event(double until);
-  double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
+  void credit_work_in_progress() {}  // every event's work is tallied as it happens
 
   void predict_pairs(int i);  // best pair of disk i from its neighbour cells
   bool promote_runner_up(int i);  // a stale best replaced by the runner-up; false: rescan
@@ -155,16 +136,11 @@ class Engine2D : public EventLoop<Engine2D> {
   void resync_integrals();
   void check_invariants();      // overlap and clearance over neighbour pairs (at rebases)
 
-  Scene scene_;
-  long N_;
-  double m_, d_, g_, r_, L_;
-  Bottom bottom_;
-  const Plate* plate_;  // the bottom's plate, or null
+  double L_;  // periodic width [length]
 
   std::vector<Body> body_;
   std::vector<Plan> plan_;
   std::vector<std::uint32_t> count_;       // collision counters (and wraps)
-  std::vector<double> last_collision_;     // TC model: local time of each disk's last collision
   EventTree tree_;
 
   // Cells: row k spans [row_lo_[k], row_lo_[k + 1]) (row_lo_[0] = -inf, the last row is
@@ -208,13 +184,6 @@ class Engine2D : public EventLoop<Engine2D> {
   std::vector<Candidate> candidates_;      // predict_pairs' workspace (grows, never overflows)
   bool recut_requested_ = false;
 
-  long long rebase_every_;
-  double rebase_after_;
-
-  ComIntegrals integ_;
-  double energy_0_ = 0.0;
-  double min_gap_, min_clear_, max_height_ = 0.0;
-  CollapseDetector detector_;
   double interval_start_ = 0.0;  // local time of the last rebase [time]
   double interval_speed_ = 0.0;  // thermal speed c then [length/time]
   WorkCounts work_;

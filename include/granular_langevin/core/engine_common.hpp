@@ -6,7 +6,10 @@
 #include <cmath>
 #include <limits>
 #include <memory>
+#include <vector>
 
+#include "granular_langevin/core/collapse_detector.hpp"
+#include "granular_langevin/core/com_integrals.hpp"
 #include "granular_langevin/core/memory_limit.hpp"
 #include "granular_langevin/core/plate.hpp"
 #include "granular_langevin/core/random.hpp"
@@ -101,10 +104,36 @@ class Bottom {
   Rng rng_;
 };
 
+// The restitution of a pair collision, with the TC model (docs/physics.md): a collision within
+// t_c of either particle's previous one is elastic, so that a cluster cannot collapse in finite
+// time. One rule for both engines.
+class PairRestitution {
+ public:
+  explicit PairRestitution(const Scene& s) : r_(s.restitution), tc_(s.tc) {
+    if (s.tc > 0.0) last_.assign(s.N, -std::numeric_limits<double>::infinity());
+  }
+  // For particles i and j colliding at local time t, which becomes the last collision of both.
+  double operator()(long i, long j, double t) {
+    if (last_.empty()) return r_;
+    const double r = t - last_[i] < tc_ || t - last_[j] < tc_ ? 1.0 : r_;
+    last_[i] = last_[j] = t;
+    return r;
+  }
+  void fold(double offset) {  // the local clock moved back by `offset`
+    for (double& t : last_) t -= offset;
+  }
+
+ private:
+  double r_, tc_;
+  std::vector<double> last_;  // local time of each particle's last pair collision (TC model only)
+};
+
 // What both engines share around their events (CRTP: Derived supplies kBytesPerParticle,
-// kParticles, next_event_time() and process_next_event(until), which processes the next event
-// if it is due by local time `until`, else returns NotDue, and calls finish_event() after it):
-// the local clock, the advance loop, the run limits, and the event and collision counts.
+// kParticles, next_event_time(), process_next_event(until), which processes the next event
+// if it is due by local time `until`, else returns NotDue, and calls finish_event() after it,
+// total_energy(), and credit_work_in_progress(), which tallies work done but not yet counted):
+// the local clock, the advance loop, the run limits, the event and collision counts, and the
+// scene's constants, bottom, COM integrals, energy audit and round-off watch.
 template <class Derived>
 class EventLoop {
  public:
@@ -134,13 +163,58 @@ class EventLoop {
            tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
   }
 
+  // Averaging: zero the moments and tallies and take Z(now) as the reference height.
+  void start_averaging() {
+    self().credit_work_in_progress();
+    integ_.advance_to(now_);
+    integ_.clear();
+    integ_.set_shift(Z());
+    tallies_before_averaging_ += tallies_;
+    tallies_ = Tallies{};
+  }
+  ComMoments moments() {  // integrals since start_averaging(), up to now
+    integ_.advance_to(now_);
+    return integ_.moments();
+  }
+  // false: no moments (a sample stream reads the state at its samples); moments() stays zero.
+  void keep_moments(bool on) { integ_.keep_moments(on); }
+  // Energy audit over the whole run: (E_now - E_0) - (wall input - pair loss + snap), relative
+  // to the largest of |E_0|, |E_now|, the input and the loss. Round-off level when all is well.
+  double energy_residual() {
+    self().credit_work_in_progress();
+    Tallies life = tallies_before_averaging_;
+    life += tallies_;
+    return audit_residual(energy_0_, self().total_energy(), life);
+  }
+
+  long N() const { return N_; }
+  const Scene& scene() const { return scene_; }
+  const Plate* plate() const { return plate_; }
+  double plate_phase() const { return phase_at(now_); }  // omega t mod 2 pi [rad], 0 without a plate
+  double Z() const { return integ_.Z(now_); }
+  double z_shift() const { return integ_.shift(); }  // reference height of the moments [length]
+  double V() const { return integ_.V(now_); }
+  double K() const { return integ_.K(now_); }      // total kinetic energy, O(1) [energy]
+  double K_x() const { return integ_.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
+  double min_gap() const { return min_gap_; }  // smallest pair gap (centre distance minus d) seen [length]
+  double min_plate_clearance() const { return min_clear_; }  // particle bottom minus wall [length]
+  // Highest centre seen [length]: positions carry a round-off of a few ulps of this, which
+  // bounds how well gaps and clearances can be resolved.
+  double max_height() const { return max_height_; }
+  bool collapsed() const { return detector_.collapsed(); }
+
  protected:
   // Runs before Derived allocates its per-particle arrays: an N that cannot fit is refused.
   EventLoop(const Scene& scene)
-      : clock_(scene.boundary.period()), max_events_(scene.max_events),
-        max_wall_seconds_(scene.max_wall_seconds), wall_start_(steady_seconds()) {
-    require_memory(scene.N, Derived::kBytesPerParticle, Derived::kParticles);
-  }
+      : clock_(scene.boundary.period()), N_(checked(scene).N), m_(scene.mass),
+        d_(scene.diameter), g_(scene.gravity), r_(scene.restitution), bottom_(scene), plate_(bottom_.plate()),
+        restitution_(scene),
+        integ_(scene.N, scene.mass, scene.gravity,
+               scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
+               scene.boundary.amplitude),
+        scene_(scene), max_events_(scene.max_events), max_wall_seconds_(scene.max_wall_seconds), wall_start_(steady_seconds()) {}
+
+  double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
 
   // After each event: the event-count limit; the wall clock only after a rebase (a system call).
   void finish_event(bool rebased) {
@@ -156,6 +230,20 @@ class EventLoop {
   Tallies tallies_, tallies_before_averaging_;
   StopReason stop_ = StopReason::None;
 
+  long N_;
+  double m_, d_, g_, r_;  // mass [mass], diameter [length], gravity [length/time^2], restitution
+  Bottom bottom_;
+  const Plate* plate_;  // the bottom's plate, or null
+  PairRestitution restitution_;
+  long long rebase_every_ = 0;  // events between rebases
+  double rebase_after_ = 0.0;   // local time that forces a rebase [time]
+  ComIntegrals integ_;
+  double energy_0_ = 0.0;       // total energy at the start, the audit's reference [energy]
+  double min_gap_ = std::numeric_limits<double>::infinity(), min_clear_ = std::numeric_limits<double>::infinity();
+  double max_height_ = 0.0;
+  CollapseDetector detector_;
+  Scene scene_;  // last: the event loop's hot members above share cache lines
+
   // Called with each new record height (an apex at launch, the top at a rebase) [length].
   void check_resolution(double height, double diameter) {
     if (!(height <= kResolvedHeight * diameter) && stop_ == StopReason::None)
@@ -164,6 +252,10 @@ class EventLoop {
 
  private:
   Derived& self() { return static_cast<Derived&>(*this); }
+  static const Scene& checked(const Scene& scene) {  // before any per-particle array
+    require_memory(scene.N, Derived::kBytesPerParticle, Derived::kParticles);
+    return scene;
+  }
   long long max_events_;
   double max_wall_seconds_;
   double wall_start_;  // steady-clock seconds at construction

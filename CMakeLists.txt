@@ -43,6 +43,7 @@ add_library(granular_langevin_core
   src/core/com_integrals.cpp
   src/core/engine1d.cpp
   src/core/engine2d.cpp
+  src/core/density_cells.cpp
   src/core/run.cpp
   src/core/batch_means.cpp
   src/core/sample_stream.cpp
@@ -129,6 +130,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_output_file.cpp
     test/core/test_batch_means.cpp
     test/core/test_steady_state.cpp
+    test/core/test_density_cells.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)
 

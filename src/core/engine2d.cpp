@@ -9,36 +9,18 @@ namespace granular_langevin::core {
 namespace {
 constexpr double kNever = EventTree::kNever;
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// Cells are at least d (1 + kCellMargin) on a side, and neighbour ranges reach d (1 +
-// kCellMargin / 2): a partner within d is found even if round-off put a disk on the wrong
-// side of a cell edge, and a cell of exactly d (L = 10 d) does not pull in a fourth column.
-constexpr double kCellMargin = 1e-6;
-// Disks per cell the re-cut aims at in the dense parts (kTargetPerCell) and at most in the
-// dilute parts (kDiluteOccupancy); tuned on the shipped N = 1000 and N = 200 scenes (docs/engine.md).
-constexpr double kTargetPerCell = 1.0;
-constexpr double kDiluteOccupancy = 8.0;
-constexpr std::size_t kOverfull = 24;  // a cell this full asks for an early re-cut
-// Columns per store at most: a disk entering or leaving a store shifts the store's arrays and
-// renumbers its later cells, so a store as wide as a row made each move between rows cost
-// O(L-hat). At L-hat = 1000 (N = 1e5, ~800 columns a row) that was ~18 % of the run (memmove,
-// insert, remove). The L-hat = 10 rows have at most 9 columns: one store each, as before.
-constexpr int kStoreCols = 32;
-
-long floor_div(long j, long n) { return j >= 0 ? j / n : -((-j + n - 1) / n); }
-
 }  // namespace
 
 Engine2D::Engine2D(const Scene& scene)
     : EventLoop(scene),
       L_(scene.width),
-      tree_(static_cast<int>(scene.N)) {
+      tree_(static_cast<int>(scene.N)),
+      cells_(scene.N, scene.width, scene.diameter) {
   if (scene.dimension != 2 || !(L_ >= d_))
     throw SceneError("Engine2D needs a 2D scene with width >= diameter");
   body_.resize(N_);
   plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0, true, Due::Wall, false, -1, 0, kNever, 0.0});
   count_.assign(N_, 0);
-  cell_.assign(N_, -1);
-  pos_.assign(N_, -1);
 
   // Initial state: a loose lattice (spacing >= 1.1 d) whose rows spread over about twice the
   // isothermal scale height kT/(m g), Maxwellian velocities, then P_x = 0 exactly as the paper
@@ -119,21 +101,21 @@ void Engine2D::predict_wall(int i) {
 
 void Engine2D::predict_cell(int i) {
   Plan& p = plan_[i];
-  const int c = cell_[i], k = cell_row_[c];
+  const int c = cells_.cell(i), k = cells_.row_of(c);
   const double zi = z(i), v = vz(i);
   double best = kNever;
   std::int8_t exit = -1;
   if (k + 1 < rows()) {  // up through the row's top, if the apex lies above it
-    const double h = row_lo_[k + 1] - zi;
+    const double h = cells_.row_lo(k + 1) - zi;
     const double disc = v * v - 2.0 * g_ * h;
     if (v > 0.0 && disc > 0.0) best = h <= 0.0 ? 0.0 : 2.0 * h / (v + std::sqrt(disc)), exit = 0;
   }
-  if (exit != 0 && k > 0) best = fall_time(zi - row_lo_[k], v, g_), exit = 1;
+  if (exit != 0 && k > 0) best = fall_time(zi - cells_.row_lo(k), v, g_), exit = 1;
   const double vx = body_[i].vx;
-  if (vx != 0.0 && row_cols_[k] > 1) {  // a one-column row has no x edges: x runs free there
-    const double w = row_width_[k];
-    const int col = c - row_first_[k];
-    const double edge = vx > 0.0 ? (col + 1 == row_cols_[k] ? L_ : (col + 1) * w) : col * w;
+  if (vx != 0.0 && cells_.row_cols(k) > 1) {  // a one-column row has no x edges: x runs free there
+    const double w = cells_.row_width(k);
+    const int col = c - cells_.row_first(k);
+    const double edge = vx > 0.0 ? (col + 1 == cells_.row_cols(k) ? L_ : (col + 1) * w) : col * w;
     const double s = std::max(0.0, (edge - x_free(i)) / vx);
     if (s < best) best = s, exit = vx > 0.0 ? 2 : 3;
   }
@@ -170,11 +152,11 @@ void Engine2D::predict_pairs(int i) {
   const double xi = a.x0 + a.vx * t, zi = a.z0 + a.u * t;  // g t^2 / 2 cancels in differences
   const double horizon = std::min(p.t_wall, p.t_cell) - t;
   int kept = 0;
-  const int c = cell_[i];
-  for (int n = nbr_begin_[c]; n < nbr_begin_[c + 1]; ++n) {
-    const Span& span = spans_[n];
-    const RowStore& row = stores_[span.store];
-    const int lo = cell_begin_[span.first_cell], hi = cell_end_[span.last_cell];
+  const int c = cells_.cell(i);
+  for (int n = cells_.spans_begin(c); n < cells_.spans_begin(c + 1); ++n) {
+    const Span& span = cells_.span(n);
+    const DensityCells::Store& row = cells_.store(span.store);
+    const int lo = cells_.cell_begin(span.first_cell), hi = cells_.cell_end(span.last_cell);
     work_.pair_tests += hi - lo;
     if (candidates_.size() < static_cast<std::size_t>(kept + hi - lo))
       candidates_.resize(2 * static_cast<std::size_t>(kept + hi - lo));
@@ -260,7 +242,7 @@ void Engine2D::sweep_span(int i, const Span& span, int lo, int hi, double horizo
   // d of k L during that window need a test. The window lies inside [0, horizon], which is
   // finite (every disk falls back to the wall), so the image loop is bounded.
   const Body& a = body_[i];
-  const RowStore& row = stores_[span.store];
+  const DensityCells::Store& row = cells_.store(span.store);
   const double t = now_, d2 = d_ * d_;
   const double xi = a.x0 + a.vx * t, zi = a.z0 + a.u * t;
   for (int q = lo; q < hi; ++q) {
@@ -417,30 +399,30 @@ void Engine2D::wall_collision(int i) {
 
 void Engine2D::cell_crossing(int i) {
   ++work_.cell_crossings;
-  const int c = cell_[i], k = cell_row_[c], cols = row_cols_[k];
-  const int col = c - row_first_[k];
+  const int c = cells_.cell(i), k = cells_.row_of(c), cols = cells_.row_cols(k);
+  const int col = c - cells_.row_first(k);
   const std::int8_t exit = plan_[i].cell_exit;
   const int dir = exit == 2 ? 1 : -1;
   if ((exit == 2 && col + 1 < cols) || (exit == 3 && col > 0)) {
-    if (cell_store_[c + dir] == cell_store_[c]) step_column(i, dir);
-    else remove(i), insert(i, c + dir);  // into the row's next store
+    if (cells_.store_of(c + dir) == cells_.store_of(c)) recut_requested_ |= cells_.step_column(i, dir);
+    else cells_.remove(i), insert(i, c + dir);  // into the row's next store
   } else {
     int row = k, to = col;
     if (exit == 0 || exit == 1) {
       row = exit == 0 ? k + 1 : k - 1;
-      if (row_cols_[row] > 1 && cols == 1) {
+      if (cells_.row_cols(row) > 1 && cols == 1) {
         // From a row where x runs free into one with columns: bring x back into [0, L).
         const double wraps = std::floor(x_free(i) / L_);
         if (wraps != 0.0) body_[i].x0 -= wraps * L_, ++count_[i];
       }
-      to = std::clamp(static_cast<int>(std::floor(x_free(i) / row_width_[row])), 0, row_cols_[row] - 1);
+      to = std::clamp(static_cast<int>(std::floor(x_free(i) / cells_.row_width(row))), 0, cells_.row_cols(row) - 1);
     } else {  // through x = L or x = 0: wrap; the disk's images moved, so bump its counter
       to = exit == 2 ? 0 : cols - 1;
       body_[i].x0 += exit == 2 ? -L_ : L_;
       ++count_[i];
     }
-    remove(i);
-    insert(i, row_first_[row] + to);
+    cells_.remove(i);
+    insert(i, cells_.row_first(row) + to);
   }
   predict_cell(i);
   predict_pairs(i);
@@ -450,183 +432,11 @@ void Engine2D::cell_crossing(int i) {
 // ---------------------------------------------------------------------------------------------
 // Cells
 
-int Engine2D::cell_of(double x, double z) const {
-  const int k = static_cast<int>(std::upper_bound(row_lo_.begin() + 1, row_lo_.end(), z) -
-                                 row_lo_.begin()) - 1;
-  const int col = std::clamp(static_cast<int>(std::floor(x / row_width_[k])), 0, row_cols_[k] - 1);
-  return row_first_[k] + col;
-}
-
-void Engine2D::insert(int i, int cell) {
-  const int s = cell_store_[cell];
-  RowStore& store = stores_[s];
-  const int at = cell_end_[cell];
-  store.insert(at, i, body_[i]);
-  for (int q = at; q < static_cast<int>(store.disks.size()); ++q) pos_[store.disks[q].id] = q;
-  cell_[i] = cell;
-  ++cell_end_[cell];
-  for (int c = cell + 1; c < store_end_cell_[s]; ++c) ++cell_begin_[c], ++cell_end_[c];
-  if (static_cast<std::size_t>(cell_end_[cell] - cell_begin_[cell]) > kOverfull)
-    recut_requested_ = true;
-}
-
-void Engine2D::remove(int i) {
-  const int cell = cell_[i], s = cell_store_[cell];
-  RowStore& store = stores_[s];
-  const int at = pos_[i];
-  store.erase(at);
-  for (int q = at; q < static_cast<int>(store.disks.size()); ++q) pos_[store.disks[q].id] = q;
-  --cell_end_[cell];
-  for (int c = cell + 1; c < store_end_cell_[s]; ++c) --cell_begin_[c], --cell_end_[c];
-}
-
-void Engine2D::step_column(int i, int dir) {
-  // Swap the disk to the edge of its range that borders the target cell, then move the border
-  // (the target is in the same store).
-  const int cell = cell_[i];
-  RowStore& row = stores_[cell_store_[cell]];
-  const int edge = dir > 0 ? cell_end_[cell] - 1 : cell_begin_[cell];
-  const int other = row.disks[edge].id, at = pos_[i];
-  row.swap(at, edge);
-  pos_[other] = at;
-  pos_[i] = edge;
-  if (dir > 0) --cell_end_[cell], --cell_begin_[cell + 1];
-  else ++cell_begin_[cell], ++cell_end_[cell - 1];
-  const int target = cell + dir;
-  cell_[i] = target;
-  if (static_cast<std::size_t>(cell_end_[target] - cell_begin_[target]) > kOverfull)
-    recut_requested_ = true;
-}
-
 void Engine2D::recut_cells() {
   ++work_.recuts;
-  std::vector<double> h(N_);
-  for (long i = 0; i < N_; ++i) h[i] = z(i);
-  std::sort(h.begin(), h.end());
-
-  const double side_min = d_ * (1.0 + kCellMargin);
-  const int nx_max = static_cast<int>(std::clamp<double>(std::floor(L_ / side_min), 1.0,
-                                                         double(std::max(1L, N_))));
-  const long m_full = std::max(1L, static_cast<long>(std::ceil(kTargetPerCell * nx_max)));
-  row_lo_.assign(1, -kInf);
-  row_cols_.clear();
-  // Rows bottom-up, from the local number density n of the next m_full disks: where the gas is
-  // dense (mean free path below d) a cell is side_min wide, one disk; where it is dilute,
-  // crossings outnumber collisions, and a cell grows towards kDiluteOccupancy disks, but never
-  // beyond a mean free path. Rows are at least side_min high, and each takes at least one
-  // disk, so there are at most N rows.
-  const auto cell_side = [&](double n_local) {  // n_local [1/length^2] -> cell side [length]
-    const double mean_free_path = 1.0 / (2.0 * std::sqrt(2.0) * n_local * d_);
-    return std::max(side_min, std::min(std::sqrt(kDiluteOccupancy / n_local), mean_free_path));
-  };
-  double lo = h.empty() ? 0.0 : h[0] - 0.5 * d_;
-  long p = 0;
-  while (N_ - p > m_full) {
-    const auto top_for = [&](long m) { return std::max(0.5 * (h[p + m - 1] + h[p + m]), lo + side_min); };
-    const double n_local = double(m_full) / (L_ * (top_for(m_full) - lo));  // [1/length^2]
-    const double side = cell_side(n_local);
-    const int cols = std::clamp(static_cast<int>(L_ / side), 1, nx_max);
-    const long m = std::clamp(static_cast<long>(std::ceil(n_local * L_ * side)), 1L, N_ - p - 1);
-    const double top = top_for(m);
-    if (!(top > lo)) {  // lo + side_min == lo: heights far beyond kResolvedHeight d
-      check_resolution(kInf, d_);
-      ++p;  // so the loop still ends; the run stops after this event
-    }
-    row_cols_.push_back(cols);
-    row_lo_.push_back(top);
-    lo = top;
-    while (p < N_ && h[p] < top) ++p;
-  }
-  // The top row is unbounded above; its columns follow the density of its own disks, up to the
-  // highest, like the rows below: the dilute hot tail is where columns cost the most crossings.
-  {
-    const long m = N_ - p;
-    const double height = std::max(h.empty() ? 0.0 : h.back() + 0.5 * d_ - lo, side_min);
-    const double n_local = double(m) / (L_ * height);  // [1/length^2]
-    const double side = cell_side(n_local);
-    const int cols_for_disks = std::clamp(static_cast<int>(m / kTargetPerCell), 1, nx_max);
-    row_cols_.push_back(std::clamp(static_cast<int>(L_ / side), 1, cols_for_disks));
-  }
-
-  const int n_rows = rows();
-  row_width_.resize(n_rows);
-  row_first_.resize(n_rows + 1);
-  row_first_[0] = 0;
-  for (int k = 0; k < n_rows; ++k) {
-    row_width_[k] = L_ / row_cols_[k];
-    row_first_[k + 1] = row_first_[k] + row_cols_[k];
-  }
-  const int n_cells = row_first_[n_rows];
-  cell_row_.resize(n_cells);
-  // Each row's columns in ceil(cols / kStoreCols) stores of near-equal width, bottom-up.
-  cell_store_.resize(n_cells);
-  store_end_cell_.clear();
-  for (int k = 0; k < n_rows; ++k) {
-    const int parts = (row_cols_[k] + kStoreCols - 1) / kStoreCols;
-    for (int part = 0; part < parts; ++part) {
-      const int first = row_first_[k] + row_cols_[k] * part / parts;
-      const int end = row_first_[k] + row_cols_[k] * (part + 1) / parts;
-      for (int c = first; c < end; ++c) cell_store_[c] = static_cast<int>(store_end_cell_.size());
-      store_end_cell_.push_back(end);
-    }
-  }
-  nbr_begin_.assign(1, 0);
-  spans_.clear();
-  const double reach = d_ * (1.0 + 0.5 * kCellMargin);
-  for (int k = 0; k < n_rows; ++k) {
-    for (int c = 0; c < row_cols_[k]; ++c) {
-      cell_row_[row_first_[k] + c] = k;
-      // Every (cell, image) of rows k-1..k+1 that overlaps this cell's x-range widened by d,
-      // as runs of adjacent cells with one shift.
-      const double lo_x = c * row_width_[k] - reach, hi_x = (c + 1) * row_width_[k] + reach;
-      for (int q = std::max(0, k - 1); q <= std::min(n_rows - 1, k + 1); ++q) {
-        if (row_cols_[k] == 1 || row_cols_[q] == 1) {  // x runs free on one side: sweep images
-          for (int first = row_first_[q]; first < row_first_[q + 1];) {  // of every store of row q
-            const int end = store_end_cell_[cell_store_[first]];
-            spans_.push_back(Span{cell_store_[first], first, end - 1, 0.0, true});
-            first = end;
-          }
-          continue;
-        }
-        const long n = row_cols_[q];
-        const long j_lo = static_cast<long>(std::floor(lo_x / row_width_[q]));
-        const long j_hi = static_cast<long>(std::ceil(hi_x / row_width_[q])) - 1;
-        for (long j = j_lo; j <= j_hi; ++j) {
-          const long wrap = floor_div(j, n);
-          const int cell = row_first_[q] + static_cast<int>(j - wrap * n);
-          const double shift = double(wrap) * L_;
-          if (j > j_lo && spans_.back().shift == shift && spans_.back().store == cell_store_[cell])
-            spans_.back().last_cell = cell;
-          else
-            spans_.push_back(Span{cell_store_[cell], cell, cell, shift, false});
-        }
-      }
-      nbr_begin_.push_back(static_cast<int>(spans_.size()));
-    }
-  }
-  // Fill the stores by counting sort on the cell index.
-  std::vector<int> cell_of_disk(N_), count(n_cells, 0);
-  for (long i = 0; i < N_; ++i) ++count[cell_of_disk[i] = cell_of(x_free(i), z(i))];
-  const int n_stores = static_cast<int>(store_end_cell_.size());
-  stores_.resize(n_stores);
-  cell_begin_.resize(n_cells);
-  cell_end_.resize(n_cells);
-  for (int s = 0, c = 0; s < n_stores; ++s) {
-    int offset = 0;
-    for (; c < store_end_cell_[s]; ++c) {
-      cell_begin_[c] = cell_end_[c] = offset;
-      offset += count[c];
-    }
-    RowStore& store = stores_[s];
-    store.disks.resize(offset);
-  }
-  for (long i = 0; i < N_; ++i) {
-    const int c = cell_of_disk[i];
-    const int at = cell_end_[c]++;
-    stores_[cell_store_[c]].disks[at] = Mirror{body_[i], static_cast<int>(i)};
-    cell_[i] = c;
-    pos_[i] = at;
-  }
+  std::vector<double> x(N_), h(N_);
+  for (long i = 0; i < N_; ++i) x[i] = x_free(i), h[i] = z(i);
+  if (!cells_.recut(x, h, body_)) check_resolution(kInf, d_);
   recut_requested_ = false;
 }
 
@@ -637,11 +447,11 @@ void Engine2D::check_invariants() {
   for (long i = 0; i < N_; ++i) {
     const Body& a = body_[i];
     const double xi = a.x0 + a.vx * t, zi = a.z0 + a.u * t;
-    const int c = cell_[i];
-    for (int n = nbr_begin_[c]; n < nbr_begin_[c + 1]; ++n) {
-      const Span& span = spans_[n];
-      const std::vector<Mirror>& members = stores_[span.store].disks;
-      for (int q = cell_begin_[span.first_cell]; q < cell_end_[span.last_cell]; ++q) {
+    const int c = cells_.cell(i);
+    for (int n = cells_.spans_begin(c); n < cells_.spans_begin(c + 1); ++n) {
+      const Span& span = cells_.span(n);
+      const std::vector<Mirror>& members = cells_.store(span.store).disks;
+      for (int q = cells_.cell_begin(span.first_cell); q < cells_.cell_end(span.last_cell); ++q) {
         const int j = members[q].id;
         if (j <= i) continue;
         const Body& b = body_[j];

@@ -30,6 +30,7 @@
 
 #include "granular_langevin/core/collapse_detector.hpp"
 #include "granular_langevin/core/com_integrals.hpp"
+#include "granular_langevin/core/density_cells.hpp"
 #include "granular_langevin/core/engine_common.hpp"
 #include "granular_langevin/core/event_tree.hpp"
 #include "granular_langevin/core/plate.hpp"
@@ -78,17 +79,16 @@ class Engine2D : public EventLoop<Engine2D> {
     long long cell_crossings = 0, stale = 0, pair_tests = 0, recuts = 0;
   };
   const WorkCounts& work() const { return work_; }
-  int rows() const { return static_cast<int>(row_cols_.size()); }
-  int cells() const { return static_cast<int>(cell_begin_.size()); }
-  int stores() const { return static_cast<int>(stores_.size()); }  // at least one per row
+  int rows() const { return cells_.rows(); }
+  int cells() const { return cells_.cells(); }
+  int stores() const { return cells_.stores(); }  // at least one per row
 
  private:
   friend class EventLoop<Engine2D>;
   double next_event_time() const { return tree_.min_time(); }
-  // x = x0 + vx t, z = z0 + u t - g t^2 / 2 in local time t (u is vz at t = 0).
-  struct Body {
-    double x0, z0, vx, u;
-  };
+  using Body = DiskPath;  // x = x0 + vx t, z = z0 + u t - g t^2 / 2 (u is vz at t = 0)
+  using Mirror = DensityCells::Mirror;
+  using Span = DensityCells::Span;
   enum class Due : std::uint8_t { Pair, Cell, Wall, WallCheck };
   // Each disk's three candidate events; the earliest sits in the event tree.
   struct Plan {
@@ -118,7 +118,6 @@ class Engine2D : public EventLoop<Engine2D> {
   void predict_cell(int i);
   void predict_wall(int i);
   void schedule(int i);       // push the earliest of the three into the tree
-  struct Span;
   void sweep_span(int i, const Span& span, int lo, int hi, double horizon, int& kept);
   void predict_all(int i) { predict_wall(i), predict_cell(i), predict_pairs(i), schedule(i); }
 
@@ -126,11 +125,8 @@ class Engine2D : public EventLoop<Engine2D> {
   void wall_collision(int i);
   void cell_crossing(int i);
 
-  int cell_of(double x, double z) const;
-  void insert(int i, int cell);     // at the end of the cell's range in its store
-  void remove(int i);
-  void step_column(int i, int dir);  // to the next (+1) or previous (-1) cell of the same row
-  void mirror(int i) { stores_[cell_store_[cell_[i]]].set(pos_[i], body_[i]); }  // body_[i] changed
+  void insert(int i, int cell) { recut_requested_ |= cells_.insert(i, cell, body_[i]); }
+  void mirror(int i) { cells_.set(i, body_[i]); }  // body_[i] changed
   void recut_cells();           // density-following rows and columns from the current heights
   void rebase();
   void resync_integrals();
@@ -143,42 +139,9 @@ class Engine2D : public EventLoop<Engine2D> {
   std::vector<std::uint32_t> count_;       // collision counters (and wraps)
   EventTree tree_;
 
-  // Cells: row k spans [row_lo_[k], row_lo_[k + 1]) (row_lo_[0] = -inf, the last row is
-  // unbounded above), with row_cols_[k] columns of width row_width_[k] starting at cell
-  // row_first_[k]. A row's columns are cut into stores of at most kStoreCols columns (one per
-  // row in narrow boxes); the disks of a store sit in stores_[s] ordered by column, cell c's
-  // being [cell_begin_[c], cell_end_[c]) there: adjacent cells of a store form one contiguous
-  // span, so a prediction walks ~4 spans instead of ~10 cells. Each store mirrors its disks'
-  // trajectories as one array of records (trajectory and index): a span is one contiguous run,
-  // and a prediction's survivors are re-read from the cache lines its filter just read (at
-  // N = 1e5, body_[j] was a cache miss per survivor).
-  struct Mirror : Body {
-    int id;
-  };
-  struct RowStore {
-    std::vector<Mirror> disks;
-    void insert(int at, int i, const Body& b) { disks.insert(disks.begin() + at, Mirror{b, i}); }
-    void erase(int at) { disks.erase(disks.begin() + at); }
-    void swap(int p, int q) { std::swap(disks[p], disks[q]); }
-    void set(int at, const Body& b) { static_cast<Body&>(disks[at]) = b; }
-  };
-  struct Span {
-    int store, first_cell, last_cell;  // cells first..last (inclusive) of one store
-    double shift;                      // x shift of their images [length]
-    bool sweep;                        // x runs free in this row or the disk's: sweep the images
-  };
-  std::vector<double> row_lo_, row_width_;
-  std::vector<int> row_cols_, row_first_;
-  std::vector<int> cell_row_;
-  std::vector<RowStore> stores_;
-  std::vector<int> cell_store_;            // each cell's store
-  std::vector<int> store_end_cell_;        // one past each store's last cell
-  std::vector<int> cell_begin_, cell_end_;
-  std::vector<int> nbr_begin_;             // each cell's spans: spans_[nbr_begin_[c] ..]
-  std::vector<Span> spans_;
-  std::vector<int> cell_, pos_;            // each disk's cell and index in its store
+  DensityCells cells_;  // rows and columns that follow the density, their stores and spans
   struct Candidate {
-    const Mirror* disk;  // into stores_: valid for one prediction (nothing moves meanwhile)
+    const Mirror* disk;  // into the cells' stores: valid for one prediction (nothing moves meanwhile)
     double shift;        // of the partner's image [length]
   };
   std::vector<Candidate> candidates_;      // predict_pairs' workspace (grows, never overflows)

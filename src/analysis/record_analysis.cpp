@@ -93,37 +93,35 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
       constrained.more_starts.push_back(b.free.params);
       b.fdt = whittle_fit(a.spectrum, a.excluded, constrained, start);
     }
-    b.mu_hat = b.free.params.mu * c_over_g, b.mu_hat_err = b.free.mu_err * c_over_g;
-    b.omega_hat = b.free.params.Omega * c_over_g, b.omega_hat_err = b.free.Omega_err * c_over_g;
-    b.amplitude = b.free.params.A * N / (a.c * g), b.amplitude_err = b.free.A_err * N / (a.c * g);
-    b.mu_hat_fdt = b.fdt.params.mu * c_over_g, b.mu_hat_fdt_err = b.fdt.mu_err * c_over_g;
-    b.omega_hat_fdt = b.fdt.params.Omega * c_over_g, b.omega_hat_fdt_err = b.fdt.Omega_err * c_over_g;
-    b.fdr_ratio = b.free.params.A * M / (2.0 * b.free.params.mu * a.kT);
+    b.mu_hat.value = b.free.params.mu * c_over_g, b.mu_hat.error = b.free.mu_err * c_over_g;
+    b.omega_hat.value = b.free.params.Omega * c_over_g, b.omega_hat.error = b.free.Omega_err * c_over_g;
+    b.amplitude.value = b.free.params.A * N / (a.c * g), b.amplitude.error = b.free.A_err * N / (a.c * g);
+    b.mu_hat_fdt.value = b.fdt.params.mu * c_over_g, b.mu_hat_fdt.error = b.fdt.mu_err * c_over_g;
+    b.omega_hat_fdt.value = b.fdt.params.Omega * c_over_g, b.omega_hat_fdt.error = b.fdt.Omega_err * c_over_g;
+    b.fdr_ratio.value = b.free.params.A * M / (2.0 * b.free.params.mu * a.kT);
     if (b.free.cov_log.rows() == 3) {
       const auto& C = b.free.cov_log;
-      b.fdr_ratio_err = b.fdr_ratio * std::sqrt(std::max(0.0, C(0, 0) + C(2, 2) - 2.0 * C(0, 2)));
+      b.fdr_ratio.error = b.fdr_ratio.value * std::sqrt(std::max(0.0, C(0, 0) + C(2, 2) - 2.0 * C(0, 2)));
     }
-    if (b.fdr_ratio < kRoundOffNoise) {
+    if (b.fdr_ratio.value < kRoundOffNoise) {
       // Nothing but round-off in the band (rods riding the plate move only with the drive):
       // whatever the fit found there, it is not a measurement, and not a damping regime.
       char what[160];
       std::snprintf(what, sizeof what,
                     "no fluctuation in this band: its noise intensity is %.1e of the FDT level "
                     "(round-off), so the COM moves only with the drive",
-                    b.fdr_ratio);
+                    b.fdr_ratio.value);
       for (WhittleFit* f : {&b.free, &b.fdt}) f->ok = false, f->message = what;
     }
     // A fit that failed reports no numbers (NaN here, null in JSON): a plot leaves a gap where
     // the starting point or a runaway's last step would stretch its axis.
     constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
     if (!b.free.ok) {
-      for (double* x : {&b.mu_hat, &b.mu_hat_err, &b.omega_hat, &b.omega_hat_err, &b.amplitude,
-                        &b.amplitude_err, &b.fdr_ratio, &b.fdr_ratio_err})
-        *x = kNone;
+      for (core::Estimate* e : {&b.mu_hat, &b.omega_hat, &b.amplitude, &b.fdr_ratio}) *e = {kNone, kNone};
       b.free.gof_chi2_per_dof = kNone;
     }
     if (!b.fdt.ok)
-      for (double* x : {&b.mu_hat_fdt, &b.mu_hat_fdt_err, &b.omega_hat_fdt, &b.omega_hat_fdt_err}) *x = kNone;
+      for (core::Estimate* e : {&b.mu_hat_fdt, &b.omega_hat_fdt}) *e = {kNone, kNone};
     a.fits.push_back(b);
   }
 }
@@ -153,11 +151,9 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
   p.zeta_bias = R2 > 0.0 ? bias / R2 : 0.0;
   const double scale = M * g * A0 * wd;
   p.P_b_scaled = {p.P_b.value / scale, p.P_b.error / scale};
-  p.sigma_hat_zeta = p.zeta.value * p.drive_omega_hat;
-  p.sigma_hat_zeta_err = p.zeta.error * p.drive_omega_hat;
+  p.sigma_hat_zeta = {p.zeta.value * p.drive_omega_hat, p.zeta.error * p.drive_omega_hat};
   const double sp = 2.0 * a.c / (M * g * A0 * A0 * wd * wd);
-  p.sigma_hat_P_b = p.P_b.value * sp;
-  p.sigma_hat_P_b_err = p.P_b.error * sp;
+  p.sigma_hat_P_b = {p.P_b.value * sp, p.P_b.error * sp};
   // excess = k zeta^2 / E_K: d excess / d zeta = 2 k zeta / E_K (no division by zeta, which
   // is 0 when the response is below its noise).
   const double k = N * m * A0 * A0 * wd * wd / 4.0, zeta = p.zeta.value, excess = k * zeta * zeta / a.E_K.value;
@@ -482,13 +478,13 @@ ThermalAnalysis thermal_analysis(const Stretch& st, const core::Scene& s, const 
   // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
   const double f = s.dimension == 1 ? 1.0 : 2.0;
   const core::Estimate r1 = kcm_over(st, M, opt.blocks, st.EK);
-  t.K_CM_over_kT_half = f * r1.value, t.K_CM_over_kT_half_err = f * r1.error;
+  t.K_CM_over_kT_half = {f * r1.value, f * r1.error};
   if (s.dimension == 2) {
     const core::Estimate r2 = kcm_over(st, M, opt.blocks, st.EKz.data());
-    t.K_CM_over_Kz = r2.value, t.K_CM_over_Kz_err = r2.error;
+    t.K_CM_over_Kz = r2;
     t.lambda = core::bromberg_meerson_lambda(s);
   } else {
-    t.K_CM_over_Kz = r1.value, t.K_CM_over_Kz_err = r1.error;
+    t.K_CM_over_Kz = r1;
   }
   return t;
 }
@@ -589,13 +585,12 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   if (a.thermal) {
     ThermalAnalysis& t = *a.thermal;
     const core::Estimate r1 = pool([](const RecordAnalysis& p) {
-      return core::Estimate{p.thermal->K_CM_over_kT_half, p.thermal->K_CM_over_kT_half_err};
+      return p.thermal->K_CM_over_kT_half;
     });
     const core::Estimate r2 = pool([](const RecordAnalysis& p) {
-      return core::Estimate{p.thermal->K_CM_over_Kz, p.thermal->K_CM_over_Kz_err};
+      return p.thermal->K_CM_over_Kz;
     });
-    t.K_CM_over_kT_half = r1.value, t.K_CM_over_kT_half_err = r1.error;
-    t.K_CM_over_Kz = r2.value, t.K_CM_over_Kz_err = r2.error;
+    t.K_CM_over_kT_half = r1, t.K_CM_over_Kz = r2;
     t.kcm_rescale = s.mass * a.c * a.c / (4.0 * a.K_CM.value);
   }
   // Steady only if every replica is; the first that is not says why.
@@ -739,12 +734,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     json f;
     f["band"] = {b.lo, b.hi};
     f["ok"] = b.free.ok;
-    f["mu_hat"] = b.mu_hat, f["mu_hat_err"] = b.mu_hat_err;
-    f["omega_hat"] = b.omega_hat, f["omega_hat_err"] = b.omega_hat_err;
-    f["amplitude"] = b.amplitude, f["amplitude_err"] = b.amplitude_err;
-    f["fdr_ratio"] = b.fdr_ratio, f["fdr_ratio_err"] = b.fdr_ratio_err;
-    f["mu_hat_fdt"] = b.mu_hat_fdt, f["mu_hat_fdt_err"] = b.mu_hat_fdt_err;
-    f["omega_hat_fdt"] = b.omega_hat_fdt, f["omega_hat_fdt_err"] = b.omega_hat_fdt_err;
+    for_each_estimate(b, [&f](const char* key, const core::Estimate& e) { core::put_estimate(f, key, e); });
     f["ordinates"] = b.free.ordinates;
     f["gof_chi2_per_dof"] = b.free.gof_chi2_per_dof;
     fits.push_back(f);
@@ -762,8 +752,8 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     put("P_b", p.P_b);
     put("P_b_scaled", p.P_b_scaled);
     j["zeta_bias_correction"] = p.zeta_bias;
-    j["sigma_hat"] = p.sigma_hat_zeta, j["sigma_hat_err"] = p.sigma_hat_zeta_err;
-    j["sigma_hat_P_b"] = p.sigma_hat_P_b, j["sigma_hat_P_b_err"] = p.sigma_hat_P_b_err;
+    put("sigma_hat", p.sigma_hat_zeta);
+    put("sigma_hat_P_b", p.sigma_hat_P_b);
     j["drive_omega_hat"] = p.drive_omega_hat;
     j["A0_omega_over_c"] = p.A0_omega_over_c;
     put("K_CM_over_E_K", p.K_CM_over_E_K);
@@ -771,8 +761,8 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   }
   if (a.thermal) {
     const ThermalAnalysis& t = *a.thermal;
-    j["K_CM_over_kT_half"] = t.K_CM_over_kT_half, j["K_CM_over_kT_half_err"] = t.K_CM_over_kT_half_err;
-    j["K_CM_over_Kz"] = t.K_CM_over_Kz, j["K_CM_over_Kz_err"] = t.K_CM_over_Kz_err;
+    put("K_CM_over_kT_half", t.K_CM_over_kT_half);
+    put("K_CM_over_Kz", t.K_CM_over_Kz);
     if (t.lambda > 0.0) j["lambda"] = t.lambda, j["lambda_c"] = t.lambda_c;
     j["kcm_rescale"] = t.kcm_rescale;
   }

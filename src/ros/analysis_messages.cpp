@@ -5,6 +5,10 @@
 
 namespace granular_langevin::ros_wrappers {
 
+namespace {
+void put(double& value, double& error, const core::Estimate& e) { value = e.value, error = e.error; }  // X, X_err
+}  // namespace
+
 LangevinFit fit_message(const analysis::RecordAnalysis& a) {
   LangevinFit m;
   // Nothing measured is reported as a number: every value starts as NaN.
@@ -32,27 +36,27 @@ LangevinFit fit_message(const analysis::RecordAnalysis& a) {
   m.gaps = a.gaps;
   m.lost_samples = a.lost_samples;
   m.c = a.c;
-  m.E_K = a.E_K.value, m.E_K_err = a.E_K.error;
-  m.K_CM = a.K_CM.value, m.K_CM_err = a.K_CM.error;
-  m.Z_mean = a.Z_mean.value, m.Z_mean_err = a.Z_mean.error;
-  m.Z_var = a.Z_var.value, m.Z_var_err = a.Z_var.error;
+  put(m.E_K, m.E_K_err, a.E_K);
+  put(m.K_CM, m.K_CM_err, a.K_CM);
+  put(m.Z_mean, m.Z_mean_err, a.Z_mean);
+  put(m.Z_var, m.Z_var_err, a.Z_var);
   if (!a.fits.empty()) {
     const analysis::BandFit& b = a.fits[0];
     m.band_lo = b.lo, m.band_hi = b.hi;
-    m.mu_hat = b.mu_hat, m.mu_hat_err = b.mu_hat_err;
-    m.omega_hat = b.omega_hat, m.omega_hat_err = b.omega_hat_err;
-    m.amplitude = b.amplitude, m.amplitude_err = b.amplitude_err;
-    m.fdr_ratio = b.fdr_ratio, m.fdr_ratio_err = b.fdr_ratio_err;
+    put(m.mu_hat, m.mu_hat_err, b.mu_hat);
+    put(m.omega_hat, m.omega_hat_err, b.omega_hat);
+    put(m.amplitude, m.amplitude_err, b.amplitude);
+    put(m.fdr_ratio, m.fdr_ratio_err, b.fdr_ratio);
     m.gof_chi2_per_dof = b.free.gof_chi2_per_dof;
-    m.mu_hat_fdt = b.mu_hat_fdt, m.mu_hat_fdt_err = b.mu_hat_fdt_err;
-    m.omega_hat_fdt = b.omega_hat_fdt, m.omega_hat_fdt_err = b.omega_hat_fdt_err;
+    put(m.mu_hat_fdt, m.mu_hat_fdt_err, b.mu_hat_fdt);
+    put(m.omega_hat_fdt, m.omega_hat_fdt_err, b.omega_hat_fdt);
   }
   if (a.fits.size() > 1) {
     const analysis::BandFit& b = a.fits[1];
     m.band2_lo = b.lo, m.band2_hi = b.hi;
-    m.band2_mu_hat = b.mu_hat, m.band2_mu_hat_err = b.mu_hat_err;
-    m.band2_omega_hat = b.omega_hat, m.band2_omega_hat_err = b.omega_hat_err;
-    m.band2_amplitude = b.amplitude, m.band2_amplitude_err = b.amplitude_err;
+    put(m.band2_mu_hat, m.band2_mu_hat_err, b.mu_hat);
+    put(m.band2_omega_hat, m.band2_omega_hat_err, b.omega_hat);
+    put(m.band2_amplitude, m.band2_amplitude_err, b.amplitude);
     m.band2_gof_chi2_per_dof = b.free.gof_chi2_per_dof;
   }
   return m;
@@ -60,23 +64,23 @@ LangevinFit fit_message(const analysis::RecordAnalysis& a) {
 
 PlateFit plate_fit_message(const analysis::PlateAnalysis& p) {
   PlateFit m;
-  m.zeta = p.zeta.value, m.zeta_err = p.zeta.error;
-  m.theta = p.theta.value, m.theta_err = p.theta.error;
-  m.P_b = p.P_b.value, m.P_b_err = p.P_b.error;
-  m.P_b_scaled = p.P_b_scaled.value, m.P_b_scaled_err = p.P_b_scaled.error;
-  m.sigma_hat = p.sigma_hat_zeta, m.sigma_hat_err = p.sigma_hat_zeta_err;
-  m.sigma_hat_P_b = p.sigma_hat_P_b, m.sigma_hat_P_b_err = p.sigma_hat_P_b_err;
+  put(m.zeta, m.zeta_err, p.zeta);
+  put(m.theta, m.theta_err, p.theta);
+  put(m.P_b, m.P_b_err, p.P_b);
+  put(m.P_b_scaled, m.P_b_scaled_err, p.P_b_scaled);
+  put(m.sigma_hat, m.sigma_hat_err, p.sigma_hat_zeta);
+  put(m.sigma_hat_P_b, m.sigma_hat_P_b_err, p.sigma_hat_P_b);
   m.drive_omega_hat = p.drive_omega_hat;
   m.A0_omega_over_c = p.A0_omega_over_c;
-  m.K_CM_over_E_K = p.K_CM_over_E_K.value, m.K_CM_over_E_K_err = p.K_CM_over_E_K.error;
-  m.K_CM_over_E_K_model = p.K_CM_over_E_K_model.value, m.K_CM_over_E_K_model_err = p.K_CM_over_E_K_model.error;
+  put(m.K_CM_over_E_K, m.K_CM_over_E_K_err, p.K_CM_over_E_K);
+  put(m.K_CM_over_E_K_model, m.K_CM_over_E_K_model_err, p.K_CM_over_E_K_model);
   return m;
 }
 
 ThermalFit thermal_fit_message(const analysis::ThermalAnalysis& t) {
   ThermalFit m;
-  m.K_CM_over_kT_half = t.K_CM_over_kT_half, m.K_CM_over_kT_half_err = t.K_CM_over_kT_half_err;
-  m.K_CM_over_Kz = t.K_CM_over_Kz, m.K_CM_over_Kz_err = t.K_CM_over_Kz_err;
+  put(m.K_CM_over_kT_half, m.K_CM_over_kT_half_err, t.K_CM_over_kT_half);
+  put(m.K_CM_over_Kz, m.K_CM_over_Kz_err, t.K_CM_over_Kz);
   m.lambda = t.lambda, m.lambda_c = t.lambda_c;
   return m;
 }
@@ -122,8 +126,8 @@ Spectrum spectrum_message(const analysis::RecordAnalysis& a, std::size_t max_ord
     // The first band's fit as the continuous-time model in scaled units: A-hat / D-hat.
     const analysis::BandFit& b = a.fits[0];
     for (const double wh : a.display.w) {
-      const double d = b.omega_hat * b.omega_hat - wh * wh;
-      m.model_power.push_back(b.amplitude / (d * d + b.mu_hat * b.mu_hat * wh * wh));
+      const double d = b.omega_hat.value * b.omega_hat.value - wh * wh;
+      m.model_power.push_back(b.amplitude.value / (d * d + b.mu_hat.value * b.mu_hat.value * wh * wh));
     }
   }
   return m;

@@ -271,8 +271,8 @@ std::string console_line(const analysis::RecordAnalysis& a, std::size_t record_s
                   a.fits.empty() ? a.message.c_str() : a.fits[0].free.message.c_str());
   } else {
     const analysis::BandFit& b = a.fits[0];
-    std::snprintf(line + n, sizeof line - n, "mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)", b.mu_hat,
-                  b.mu_hat_err, b.omega_hat, b.omega_hat_err, b.lo, b.hi);
+    std::snprintf(line + n, sizeof line - n, "mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)", b.mu_hat.value,
+                  b.mu_hat.error, b.omega_hat.value, b.omega_hat.error, b.lo, b.hi);
   }
   return line;
 }

@@ -27,15 +27,15 @@ std::vector<std::pair<std::string, core::Estimate>> estimates(const an::RecordAn
   std::vector<std::pair<std::string, core::Estimate>> e = {
       {"E_K", a.E_K}, {"Z_mean", a.Z_mean}, {"K_CM", a.K_CM}};
   if (!a.fits.empty()) {
-    e.push_back({"mu_hat", {a.fits[0].mu_hat, a.fits[0].mu_hat_err}});
-    e.push_back({"omega_hat", {a.fits[0].omega_hat, a.fits[0].omega_hat_err}});
+    e.push_back({"mu_hat", a.fits[0].mu_hat});
+    e.push_back({"omega_hat", a.fits[0].omega_hat});
   }
   if (a.plate) {
     e.push_back({"zeta", a.plate->zeta});
     e.push_back({"P_b", a.plate->P_b});
     e.push_back({"K_CM_over_E_K", a.plate->K_CM_over_E_K});
   }
-  if (a.thermal) e.push_back({"K_CM_over_kT_half", {a.thermal->K_CM_over_kT_half, a.thermal->K_CM_over_kT_half_err}});
+  if (a.thermal) e.push_back({"K_CM_over_kT_half", a.thermal->K_CM_over_kT_half});
   return e;
 }
 

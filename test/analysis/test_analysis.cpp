@@ -174,8 +174,8 @@ TEST(RecordAnalysis, PrimeLengthRecordsUseEverySampleAndAFastSpectrum) {
     for (double z : r.Z) mean += z / double(n);
     EXPECT_NEAR(a.Z_mean.value, mean, 1e-12);  // all n samples
     const an::BandFit& f = a.fits.front();
-    EXPECT_LT(std::abs(f.mu_hat - 2.0), 4 * f.mu_hat_err);
-    EXPECT_LT(std::abs(f.omega_hat - 1.5), 4 * f.omega_hat_err);
+    EXPECT_LT(std::abs(f.mu_hat.value - 2.0), 4 * f.mu_hat.error);
+    EXPECT_LT(std::abs(f.omega_hat.value - 1.5), 4 * f.omega_hat.error);
     EXPECT_EQ(an::to_json(a)["spectrum_samples"], a.spectrum.n * segments);
   }
   // On a plate with 13 samples per period (a prime): segments stay whole periods.
@@ -309,8 +309,8 @@ TEST(RecordAnalysis, RecoversDriveResponseAndLangevinParameters) {
     // E_K is exact here, so the error is all zeta's: relative 2 sigma_zeta / zeta of the excess.
     EXPECT_NEAR(model.error / (model.value - 1.0), 2.0 * a.plate->zeta.error / a.plate->zeta.value, 1e-9);
     const an::BandFit& f = a.fits.front();
-    fit_ok += std::abs(f.mu_hat - 2.0) < 4.0 * f.mu_hat_err && std::abs(f.omega_hat - 1.5) < 4.0 * f.omega_hat_err &&
-              std::abs(f.fdr_ratio - 1.0) < 4.0 * f.fdr_ratio_err;
+    fit_ok += std::abs(f.mu_hat.value - 2.0) < 4.0 * f.mu_hat.error && std::abs(f.omega_hat.value - 1.5) < 4.0 * f.omega_hat.error &&
+              std::abs(f.fdr_ratio.value - 1.0) < 4.0 * f.fdr_ratio.error;
     EXPECT_EQ(a.fits.size(), 2u);
   }
   EXPECT_GE(zeta_ok, replicas - 1);
@@ -658,9 +658,9 @@ TEST(RecordAnalysis, ReplicasMergeIntoOneSpectrum) {
   EXPECT_EQ(all.samples, 4 * n);
   EXPECT_EQ(all.spectrum.segments, 4);
   const an::BandFit& f = all.fits.front();
-  EXPECT_LT(std::abs(f.mu_hat - 2.0), 4 * f.mu_hat_err);
-  EXPECT_LT(std::abs(f.omega_hat - 1.5), 4 * f.omega_hat_err);
-  EXPECT_NEAR(f.mu_hat_err / one.fits.front().mu_hat_err, 0.5, 0.15);
+  EXPECT_LT(std::abs(f.mu_hat.value - 2.0), 4 * f.mu_hat.error);
+  EXPECT_LT(std::abs(f.omega_hat.value - 1.5), 4 * f.omega_hat.error);
+  EXPECT_NEAR(f.mu_hat.error / one.fits.front().mu_hat.error, 0.5, 0.15);
   // One seed twice is one trajectory twice (a bag given twice): refused, naming both records.
   std::vector<an::SampleRecord> twice = {recs[0], recs[1], recs[0]};
   try {

@@ -106,11 +106,19 @@ struct AnalysisOptions {
 struct BandFit {
   double lo = 0.0, hi = 0.0;    // band in omega-hat
   WhittleFit free, fdt;         // physical units
-  double mu_hat = 0.0, mu_hat_err = 0.0, omega_hat = 0.0, omega_hat_err = 0.0;
-  double amplitude = 0.0, amplitude_err = 0.0;      // A-hat = A N / (c g)
-  double mu_hat_fdt = 0.0, mu_hat_fdt_err = 0.0, omega_hat_fdt = 0.0, omega_hat_fdt_err = 0.0;
-  double fdr_ratio = 0.0, fdr_ratio_err = 0.0;      // I / (2 M mu kT) = A-hat / (D/2 ... ) form
+  core::Estimate mu_hat, omega_hat;       // in units of g / c
+  core::Estimate amplitude;               // A-hat = A N / (c g)
+  core::Estimate mu_hat_fdt, omega_hat_fdt;  // the FDT-constrained fit's
+  core::Estimate fdr_ratio;               // I / (2 M mu kT): 1 when the FDT holds
 };
+
+// A band fit's estimates by the names they have in JSON (X and X_err) and in LangevinFit: the
+// one list the JSON writer walks.
+template <class F>
+void for_each_estimate(const BandFit& b, F&& f) {
+  f("mu_hat", b.mu_hat), f("omega_hat", b.omega_hat), f("amplitude", b.amplitude), f("fdr_ratio", b.fdr_ratio);
+  f("mu_hat_fdt", b.mu_hat_fdt), f("omega_hat_fdt", b.omega_hat_fdt);
+}
 
 struct PlateAnalysis {
   double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) sum (Z - Zbar) {sin, cos} phase [length]
@@ -118,15 +126,15 @@ struct PlateAnalysis {
   double drive_omega_hat = 0.0, A0_omega_over_c = 0.0;
   core::Estimate zeta, theta, P_b, P_b_scaled;
   double zeta_bias = 0.0;       // 4 S(omega)/T subtracted from (A0 zeta)^2, relative
-  double sigma_hat_zeta = 0.0, sigma_hat_zeta_err = 0.0;   // zeta omega-hat (leading order)
-  double sigma_hat_P_b = 0.0, sigma_hat_P_b_err = 0.0;     // 2 P_b c / (M g A0^2 omega^2)
+  core::Estimate sigma_hat_zeta;  // zeta omega-hat (leading order)
+  core::Estimate sigma_hat_P_b;   // 2 P_b c / (M g A0^2 omega^2)
   core::Estimate K_CM_over_E_K;        // measured: batch means of the ratio itself (K_CM and E_K move together)
   core::Estimate K_CM_over_E_K_model;  // 1 + N m (A0 zeta w)^2 / (4 E_K), its error from zeta's and E_K's
 };
 
 struct ThermalAnalysis {
-  double K_CM_over_kT_half = 0.0, K_CM_over_kT_half_err = 0.0;
-  double K_CM_over_Kz = 0.0, K_CM_over_Kz_err = 0.0;       // K_CM / (m <v_z^2> / 2)
+  core::Estimate K_CM_over_kT_half;  // K_CM / (kT / 2)
+  core::Estimate K_CM_over_Kz;       // K_CM / (m <v_z^2> / 2)
   double lambda = 0.0, lambda_c = core::kLambdaCritical;   // Bromberg-Livne-Meerson
   // Eq. (pscmhsc-2d_2): I_CM / [4 (c/g)^3 K_CM / M] = (scaled PSD) * m c^2 / (4 K_CM); the
   // display spectrum times this factor is to be compared with mu-hat / D-hat.

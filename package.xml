@@ -30,6 +30,7 @@
   <depend>diagnostic_updater</depend>
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
+  <exec_depend>python3-yaml</exec_depend>  <!-- scripts/reproduce writes its scenes with PyYAML -->
 
   <build_depend>nlohmann-json-dev</build_depend>
   <build_depend>libcli11-dev</build_depend>

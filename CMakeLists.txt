@@ -111,8 +111,15 @@ install(TARGETS granular_langevin_core granular_langevin_analysis granular_lange
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
-install(DIRECTORY include/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION})
+# Through include/granular_langevin/: a workspace may link include/ itself (scripts/common.sh does).
+install(DIRECTORY include/granular_langevin/ DESTINATION ${CATKIN_GLOBAL_INCLUDE_DESTINATION}/granular_langevin)
 install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
+# The Python tools, with the package they import beside them (it finds the binaries and the
+# scenes through the ROS environment when installed).
+catkin_install_python(PROGRAMS scripts/reproduce scripts/plot_spectrum scripts/bench_replicas
+                      DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
+install(DIRECTORY scripts/granular_scripts DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
+        PATTERN "__pycache__" EXCLUDE)
 
 # ---- tests: ROS-free gtests of the core and the analysis ----
 if(CATKIN_ENABLE_TESTING)

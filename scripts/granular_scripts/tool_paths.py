@@ -5,8 +5,24 @@ import os
 import shutil
 import subprocess
 
-REPO = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))
 PACKAGE = "granular_langevin"
+SCRIPTS = os.path.dirname(os.path.dirname(os.path.realpath(__file__)))  # the scripts, as run or installed
+
+
+def _package_root():
+    """The package's directory: the repository the scripts sit in, else (scripts installed by
+    catkin_install_python) the package's share directory, as rospack finds it."""
+    here = os.path.dirname(SCRIPTS)
+    if os.path.isdir(os.path.join(here, "config", "scenes")):
+        return here
+    try:
+        import rospkg
+        return rospkg.RosPack().get_path(PACKAGE)
+    except Exception:  # no ROS environment: the paths below name what is missing
+        return here
+
+
+REPO = _package_root()
 
 
 def find_tool(name, bin_dir=None):

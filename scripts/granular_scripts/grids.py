@@ -11,20 +11,24 @@ def plate_scene(N, r, Gamma, duration, warmup):
     return {"dimension": 1, "N": N, "restitution": r, "duration": duration, "warmup": warmup,
             "boundary": {"type": "vibrating_plate", "Gamma": Gamma, "omega": 1.0}}
 
+
 def thermal_2d_scene(N, r, duration, warmup):
     return {"dimension": 2, "N": N, "L_hat": 10, "restitution": r, "duration": duration,
             "warmup": warmup, "boundary": {"type": "thermal_wall", "Lambda": 1000}}
+
 
 def replicas_of(scene, replicas):
     """A spectrum point: `replicas` independent runs of the scene, made by one simulate process
     (--replicas: replica 0 is seed 1, replica k the seed simulate derives from it)."""
     return {"scene": dict(scene, seed=1), "replicas": replicas}
 
+
 def spectra_1d(quick, long_runs, replicas):
     T = 2.0e6 if long_runs else 2.0e5  # omega = 1: T / 2 pi plate periods
     pts = [(100, 0.99, 160), (20, 0.99, 40), (100, 0.999, 640)] if quick else \
         [(10, 0.99, 40), (20, 0.99, 160), (100, 0.99, 160), (100, 0.999, 640), (100, 0.9999, 2560), (1000, 0.999, 160)]
     return [replicas_of(plate_scene(N, r, G, T, T / 10), replicas) for N, r, G in pts]
+
 
 def spectra_2d(quick, long_runs, replicas, elastic):
     # Durations in units of d = g = 1, about 300 c/g per replica in quick runs (c/g is about 45
@@ -38,10 +42,12 @@ def spectra_2d(quick, long_runs, replicas, elastic):
             [(200, 0.98, 4.0e3), (200, 0.99, 6.0e3), (500, 0.995, 5.0e3), (500, 0.99, 3.5e3)]
     return [replicas_of(thermal_2d_scene(N, r, T * stretch, T * stretch / 10), replicas) for N, r, T in pts]
 
+
 def profiles_2d(quick, long_runs):
     # Fig. 10: N = 500 across lambda_c (lambda = 0.89, 1.77, 2.80).
     T = 1.0e4 if long_runs else 1.0e3
     return [thermal_2d_scene(500, r, T, T / 5) for r in (0.9998, 0.9992, 0.998)]
+
 
 def grids(quick, long_runs=None, replicas=None):
     """The sweeps; long_runs (default: not quick) sets the run lengths independently of the
@@ -63,6 +69,8 @@ def grids(quick, long_runs=None, replicas=None):
             "4": spectra_1d(quick, long_runs, R), "6": spectra_2d(quick, long_runs, R, elastic=True),
             "7": fig7, "11": fig7, "10": profiles_2d(quick, long_runs)}
 
+
 FIGURES = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "10", "11")
+
 
 SPECTRUM_FIGURES = ("4", "6", "7", "11")

@@ -9,16 +9,28 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 SIGMA_HAT = 1.5
 
+
 def lambda_c(res):
     """lambda_c as the runs' own JSON gives it (simulate's constant, not a copy); None for runs
     stored by a simulate that did not report it."""
     return next((r["lambda_c"] for r in res if "lambda_c" in r), None)
+
 
 def by_N(results):
     groups = {}
     for r in results:
         groups.setdefault(r["N"], []).append(r)
     return sorted(groups.items())
+
+
+def save_log_log(fig, ax, out, xlabel, ylabel, title):
+    """Log-log axes with their labels, title and legend, written to `out`."""
+    ax.set_xscale("log"), ax.set_yscale("log")
+    ax.set_xlabel(xlabel), ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=9)
+    ax.legend(fontsize=7)
+    fig.tight_layout(), fig.savefig(out, dpi=110)
+
 
 def fig1(res, out):
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -27,11 +39,8 @@ def fig1(res, out):
                     fmt="o", ms=3, label="N = %d" % N)
     w = sorted(r["omega_hat"] for r in res)
     ax.plot(w, [SIGMA_HAT / x for x in w], "k--", label="paper: $\\hat\\sigma/\\hat\\omega$, $\\hat\\sigma$ = 1.5")
-    ax.set_xscale("log"), ax.set_yscale("log")
-    ax.set_xlabel("$\\hat\\omega = \\omega c/g$"), ax.set_ylabel("$\\zeta$")
-    ax.set_title("Fig. 1: COM response amplitude (lock-in)", fontsize=9)
-    ax.legend(fontsize=7)
-    fig.tight_layout(), fig.savefig(out, dpi=110)
+    save_log_log(fig, ax, out, "$\\hat\\omega = \\omega c/g$", "$\\zeta$", "Fig. 1: COM response amplitude (lock-in)")
+
 
 def fig2(res, out):
     fig, ax = plt.subplots(figsize=(6, 4.5))
@@ -40,11 +49,8 @@ def fig2(res, out):
                     yerr=[r["P_b_scaled_err"] for r in rs], fmt="o", ms=3, label="N = %d" % N)
     x = sorted(1 / r["A0_omega_over_c"] for r in res)
     ax.plot(x, [SIGMA_HAT / 2 / v for v in x], "k--", label="paper: $(\\hat\\sigma/2)(A_0\\omega/c)$, $\\hat\\sigma$ = 1.5")
-    ax.set_xscale("log"), ax.set_yscale("log")
-    ax.set_xlabel("$c / A_0\\omega$"), ax.set_ylabel("$P_b / (M g A_0 \\omega)$")
-    ax.set_title("Fig. 2: power injected by the plate", fontsize=9)
-    ax.legend(fontsize=7)
-    fig.tight_layout(), fig.savefig(out, dpi=110)
+    save_log_log(fig, ax, out, "$c / A_0\\omega$", "$P_b / (M g A_0 \\omega)$", "Fig. 2: power injected by the plate")
+
 
 def fig5(res, out):
     """K_CM / E_K against E_K in units of m g A0 (docs/physics.md §1: the paper's "E_K << 10"
@@ -74,6 +80,7 @@ def fig5(res, out):
     ax.set_title("Fig. 5: N = 100, $\\Gamma$ = 10 to 2560", fontsize=9)
     ax.legend(fontsize=7)
     fig.tight_layout(), fig.savefig(out, dpi=110)
+
 
 def fig8_9(res, out, figure):
     """Fig. 8: K_CM / (kT/2) against kT/2 (kT = E_K in 2D, units m g d), with the paper's guide
@@ -109,13 +116,16 @@ def fig8_9(res, out, figure):
     ax.legend(fontsize=7)
     fig.tight_layout(), fig.savefig(out, dpi=110)
 
+
 def point_label(sc):
     b = sc["boundary"]
     lab = "N = %d, r = %g" % (sc["N"], sc["restitution"])
     return lab + (", $\\Gamma$ = %g" % b["Gamma"] if "Gamma" in b else "")
 
+
 def lorentzian(w, mu, om, amp):
     return [amp / ((om * om - x * x) ** 2 + (mu * x) ** 2) for x in w]
+
 
 def fig_spectra(res, out, figure):
     """Figs. 4, 6, 7: log-binned scaled spectra I_CM / (c^5 / N g^3) of several points, merged
@@ -152,6 +162,7 @@ def fig_spectra(res, out, figure):
     ax.legend(fontsize=6)
     fig.tight_layout(), fig.savefig(out, dpi=110)
 
+
 def rebin(z, phi, err, k):
     """Profile bins merged k at a time (the mean of k bins; errors as independent)."""
     n = len(z) // k
@@ -160,12 +171,14 @@ def rebin(z, phi, err, k):
     ee = [math.sqrt(sum(e * e for e in err[i * k:(i + 1) * k])) / k for i in range(n)]
     return zz, pp, ee
 
+
 def above_contact(p):
     """The profile's bins from z = d/2 up (no centre is lower: a bin reaching below d/2 would
     read low by the empty part), errors of unresolved bins as 0."""
     first = next(i for i, z in enumerate(p["z_hat"]) if z - p["bin_hat"] / 2 >= 0.5 - 1e-12)
     err = [e if e is not None else 0.0 for e in p["packing_fraction_err"]]
     return p["z_hat"][first:], p["packing_fraction"][first:], err[first:]
+
 
 def height_quantile(p, q):
     """The height below which a fraction q of the time-averaged mass lies [d]."""
@@ -175,6 +188,7 @@ def height_quantile(p, q):
         if acc >= q * tot:
             return z
     return p["z_hat"][-1]
+
 
 def fig10(res, out):
     """Snapshots (the last configuration) and time-averaged packing-fraction profiles, up to
@@ -206,6 +220,7 @@ def fig10(res, out):
                  fontsize=8)
     fig.tight_layout(), fig.savefig(out, dpi=110)
 
+
 def summary_points(results):
     """The values a figure shows, per (N, r, Gamma), for reference files and comparisons."""
     pts = []
@@ -217,6 +232,7 @@ def summary_points(results):
                     "zeta": r.get("zeta"), "zeta_err": r.get("zeta_err"),
                     "P_b_scaled": r.get("P_b_scaled"), "P_b_scaled_err": r.get("P_b_scaled_err")})
     return sorted(pts, key=lambda p: (p["N"], p["restitution"], p["Gamma"] or 0))
+
 
 def spectrum_points(results):
     """Per point of a spectrum figure: the merged fits in both bands and the energy ratios."""
@@ -234,6 +250,7 @@ def spectrum_points(results):
         pts.append(p)
     return sorted(pts, key=lambda p: (p["N"], -p["restitution"], p["Gamma"] or 0))
 
+
 def profile_points(results):
     """Per Fig. 10 run: where the time-averaged packing fraction peaks (10 d bins), its value
     there and in the lowest bin, and whether the densest layer floats (density inversion)."""
@@ -250,6 +267,7 @@ def profile_points(results):
                     "K_CM_over_kT_half_err": r["K_CM"] / (r["E_K"] / 2) *
                     math.hypot(r["K_CM_err"] / r["K_CM"], r["E_K_err"] / r["E_K"]), "frames": p["frames"]})
     return sorted(pts, key=lambda p: p["lambda"])
+
 
 def write_points(path, figure, size, points):
     if path:

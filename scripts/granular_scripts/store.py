@@ -11,7 +11,10 @@ import yaml
 from granular_scripts.grids import SPECTRUM_FIGURES
 from granular_scripts.tool_paths import REPO, SCRIPTS, find_tool
 
+
 BIN_DIR = None  # --bin: where simulate and analyze_bag are (else the sourced ROS environment's)
+
+
 STORED_ONLY = False  # --stored: render from the runs already in the store, run nothing
 
 
@@ -28,10 +31,12 @@ def tool(name):
 def run_key(scene):
     return hashlib.sha1(json.dumps(scene, sort_keys=True).encode()).hexdigest()[:16]
 
+
 def describe(scene):
     b = scene["boundary"]
     return "N=%s r=%s%s%s" % (scene["N"], scene["restitution"], " Gamma=%s" % b["Gamma"] if "Gamma" in b else "",
                               " seed %s" % scene["seed"] if "seed" in scene else "")
+
 
 def run(scene, store, tag="", extra=()):
     """One run, stored as JSON next to its scene; a stored run is not run again. tag names a
@@ -57,10 +62,12 @@ def run(scene, store, tag="", extra=()):
     os.replace(path + ".part", path)  # a run is stored whole or not at all
     return res
 
+
 def replica_bags(point, store):
     """The bags simulate --replicas R --bag OUT.bag writes: OUT_r0.bag ... OUT_r<R-1>.bag."""
     stem = os.path.join(store, "%s_replicas%d" % (run_key(point["scene"]), point["replicas"]))
     return stem + ".bag", [stem + "_r%d.bag" % k for k in range(point["replicas"])]
+
 
 def run_replicas(point, store, threads=1):
     """A spectrum point's replicas in one process on `threads` threads, a bag each (the JSON,
@@ -69,8 +76,10 @@ def run_replicas(point, store, threads=1):
     return run(point["scene"], store, "_replicas%d" % point["replicas"],
                ["--replicas", str(point["replicas"]), "--threads", str(threads), "--bag", out])
 
+
 def run_profile(scene, store):
     return run(scene, store, "_profile", ["--profile", "0.5"])
+
 
 def run_task(figure, scene, store):
     if figure in SPECTRUM_FIGURES:  # a Slurm task with a core per replica
@@ -78,6 +87,7 @@ def run_task(figure, scene, store):
     if figure == "10":
         return run_profile(scene, store)
     return run(scene, store)
+
 
 def merged_spectra(points, store, jobs):
     """Runs every point's replicas (one process each, its replicas on as many of the `jobs` cores
@@ -116,6 +126,7 @@ def merged_spectra(points, store, jobs):
         out.append(res)
     return out
 
+
 def sweep(scenes, store, jobs, runner=run):
     os.makedirs(store, exist_ok=True)
     with cf.ThreadPoolExecutor(max_workers=jobs) as pool:
@@ -125,6 +136,7 @@ def sweep(scenes, store, jobs, runner=run):
     for r in dropped:
         print("  excluded (inelastic collapse): " + describe(r["scene"]))
     return kept, dropped
+
 
 def fig3(store, out, quick):
     scene = os.path.join(REPO, "config", "scenes", "vibrated_1d_fig3.yaml")

@@ -5,6 +5,7 @@ import math
 import sys
 
 import matplotlib
+import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
@@ -16,11 +17,10 @@ SCENES = [("fig3", "Fig. 3 scene: 1D, N = 100, r = 0.99, Gamma = 160 (vibrated_1
 
 def fit_loglog(x, y):
     """Least squares of log y = log C + slope log x; returns (slope, C)."""
-    lx, ly = [math.log(v) for v in x], [math.log(v) for v in y]
-    mx, my = sum(lx) / len(lx), sum(ly) / len(ly)
-    sxx = sum((a - mx) ** 2 for a in lx)
-    slope = sum((a - mx) * (b - my) for a, b in zip(lx, ly)) / sxx if sxx > 0 else float("nan")
-    return slope, math.exp(my - slope * mx)
+    if len(set(x)) < 2:
+        return float("nan"), float("nan")
+    slope, log_c = np.polyfit(np.log(x), np.log(y), 1)
+    return slope, math.exp(log_c)
 
 
 lines = ["# Error against run time", "",

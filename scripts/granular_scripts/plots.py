@@ -3,6 +3,7 @@ import json
 import math
 
 import matplotlib
+import numpy as np
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 
@@ -166,10 +167,9 @@ def fig_spectra(res, out, figure):
 def rebin(z, phi, err, k):
     """Profile bins merged k at a time (the mean of k bins; errors as independent)."""
     n = len(z) // k
-    zz = [sum(z[i * k:(i + 1) * k]) / k for i in range(n)]
-    pp = [sum(phi[i * k:(i + 1) * k]) / k for i in range(n)]
-    ee = [math.sqrt(sum(e * e for e in err[i * k:(i + 1) * k])) / k for i in range(n)]
-    return zz, pp, ee
+    blocks = lambda x: np.asarray(x[:n * k], dtype=float).reshape(n, k)  # noqa: E731
+    return (blocks(z).mean(axis=1).tolist(), blocks(phi).mean(axis=1).tolist(),
+            (np.sqrt((blocks(err) ** 2).sum(axis=1)) / k).tolist())
 
 
 def above_contact(p):
@@ -182,12 +182,9 @@ def above_contact(p):
 
 def height_quantile(p, q):
     """The height below which a fraction q of the time-averaged mass lies [d]."""
-    tot, acc = sum(p["packing_fraction"]), 0.0
-    for z, x in zip(p["z_hat"], p["packing_fraction"]):
-        acc += x
-        if acc >= q * tot:
-            return z
-    return p["z_hat"][-1]
+    mass = np.cumsum(p["packing_fraction"])
+    at = int(np.searchsorted(mass, q * mass[-1]))  # the first bin whose running mass reaches it
+    return p["z_hat"][min(at, len(mass) - 1)]
 
 
 def fig10(res, out):

@@ -1,12 +1,45 @@
 #include "granular_langevin/ros/analysis_messages.hpp"
 
 #include <cmath>
+#include <cstring>
+#include <stdexcept>
+#include <string>
 #include <limits>
 
 namespace granular_langevin::ros_wrappers {
 
 namespace {
 void put(double& value, double& error, const core::Estimate& e) { value = e.value, error = e.error; }  // X, X_err
+
+// Where LangevinFit keeps each estimate analysis::for_each_estimate names (the list the JSON
+// walks too): every one for the first band, the three the message has room for in the second.
+struct FitFields {
+  const char* name;
+  double LangevinFit::*value;
+  double LangevinFit::*error;
+};
+constexpr FitFields kBand1[] = {
+    {"mu_hat", &LangevinFit::mu_hat, &LangevinFit::mu_hat_err},
+    {"omega_hat", &LangevinFit::omega_hat, &LangevinFit::omega_hat_err},
+    {"amplitude", &LangevinFit::amplitude, &LangevinFit::amplitude_err},
+    {"fdr_ratio", &LangevinFit::fdr_ratio, &LangevinFit::fdr_ratio_err},
+    {"mu_hat_fdt", &LangevinFit::mu_hat_fdt, &LangevinFit::mu_hat_fdt_err},
+    {"omega_hat_fdt", &LangevinFit::omega_hat_fdt, &LangevinFit::omega_hat_fdt_err}};
+constexpr FitFields kBand2[] = {
+    {"mu_hat", &LangevinFit::band2_mu_hat, &LangevinFit::band2_mu_hat_err},
+    {"omega_hat", &LangevinFit::band2_omega_hat, &LangevinFit::band2_omega_hat_err},
+    {"amplitude", &LangevinFit::band2_amplitude, &LangevinFit::band2_amplitude_err}};
+
+// The band's estimates into their fields; `every`: each listed estimate must have one (a new
+// estimate without a field in the first band fails here, not silently).
+template <std::size_t N>
+void put_band(LangevinFit& m, const analysis::BandFit& b, const FitFields (&fields)[N], bool every) {
+  analysis::for_each_estimate(b, [&](const char* name, const core::Estimate& e) {
+    for (const FitFields& f : fields)
+      if (std::strcmp(f.name, name) == 0) return put(m.*f.value, m.*f.error, e);
+    if (every) throw std::logic_error(std::string("LangevinFit has no field for the estimate ") + name);
+  });
+}
 }  // namespace
 
 LangevinFit fit_message(const analysis::RecordAnalysis& a) {
@@ -43,20 +76,13 @@ LangevinFit fit_message(const analysis::RecordAnalysis& a) {
   if (!a.fits.empty()) {
     const analysis::BandFit& b = a.fits[0];
     m.band_lo = b.lo, m.band_hi = b.hi;
-    put(m.mu_hat, m.mu_hat_err, b.mu_hat);
-    put(m.omega_hat, m.omega_hat_err, b.omega_hat);
-    put(m.amplitude, m.amplitude_err, b.amplitude);
-    put(m.fdr_ratio, m.fdr_ratio_err, b.fdr_ratio);
+    put_band(m, b, kBand1, /*every=*/true);
     m.gof_chi2_per_dof = b.free.gof_chi2_per_dof;
-    put(m.mu_hat_fdt, m.mu_hat_fdt_err, b.mu_hat_fdt);
-    put(m.omega_hat_fdt, m.omega_hat_fdt_err, b.omega_hat_fdt);
   }
   if (a.fits.size() > 1) {
     const analysis::BandFit& b = a.fits[1];
     m.band2_lo = b.lo, m.band2_hi = b.hi;
-    put(m.band2_mu_hat, m.band2_mu_hat_err, b.mu_hat);
-    put(m.band2_omega_hat, m.band2_omega_hat_err, b.omega_hat);
-    put(m.band2_amplitude, m.band2_amplitude_err, b.amplitude);
+    put_band(m, b, kBand2, /*every=*/false);
     m.band2_gof_chi2_per_dof = b.free.gof_chi2_per_dof;
   }
   return m;

@@ -49,12 +49,29 @@ class Replicas(unittest.TestCase):
 
     def test_live_merge_is_two_single_runs_merged_with_errors_of_twice_the_data(self):
         live = self.path("live.bag")
+        fits = []
+        sub = rospy.Subscriber("/analyzer/fit", LangevinFit, fits.append, queue_size=100)
         r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "replicas:=2", "duration:=%g" % DURATION,
                  "record:=true", "bag:=" + live, "analysis_file:=" + self.path("analysis.json"),
                  "summary_file:=" + self.path("summary.json")])
         self.assertEqual(r.returncode, 0, r.stdout[-3000:] + r.stderr[-2000:])
+        sub.unregister()
         with open(self.path("analysis.json")) as f:
             merged = json.load(f)
+        # The last LangevinFit is the final analysis, field for field (message and JSON are
+        # filled from one list of estimates).
+        self.assertTrue(fits, "no /analyzer/fit")
+        last = fits[-1]
+        self.assertEqual(last.replicas, 2)
+        band1, band2 = merged["fits"][0], merged["fits"][1]
+        pairs = [(k, band1[k]) for k in ("mu_hat", "omega_hat", "amplitude", "fdr_ratio", "mu_hat_fdt",
+                                         "omega_hat_fdt")]
+        pairs += [(k + "_err", band1[k + "_err"]) for k, _ in list(pairs)]
+        pairs += [("band2_" + k, band2[k]) for k in ("mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err",
+                                                     "amplitude", "amplitude_err")]
+        for field, value in pairs:
+            got = getattr(last, field)
+            self.assertTrue(got == value or (value is None and math.isnan(got)), (field, got, value))
         with open(self.path("summary.json")) as f:
             summary = json.load(f)
         self.assertEqual(summary["replicas"], 2)

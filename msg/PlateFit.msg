@@ -18,3 +18,4 @@ float64 K_CM_over_E_K
 float64 K_CM_over_E_K_err
 float64 K_CM_over_E_K_model   # 1 + N m (A0 zeta omega)^2 / (4 E_K)
 float64 K_CM_over_E_K_model_err
+uint32 replicas              # independent replicas merged in this fit (1: one stream)

@@ -6,3 +6,4 @@ float64 K_CM_over_Kz      # K_CM / (m <v_z^2> / 2)
 float64 K_CM_over_Kz_err
 float64 lambda            # 2D: (sqrt(pi)/2) (N / L-hat) sqrt(1 - r^2); 0 in 1D
 float64 lambda_c          # 1.0656859208
+uint32 replicas           # independent replicas merged in this fit (1: one stream)

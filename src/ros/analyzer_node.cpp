@@ -338,11 +338,13 @@ void AnalyzerNode::analyze() {
   }
   if (whole.plate && plate_fit_pub_) {
     PlateFit p = plate_fit_message(*whole.plate);
+    p.replicas = static_cast<uint32_t>(whole.replicas);
     p.header.stamp = stamp;
     plate_fit_pub_.publish(p);
   }
   if (whole.thermal && thermal_fit_pub_) {
     ThermalFit t = thermal_fit_message(*whole.thermal);
+    t.replicas = static_cast<uint32_t>(whole.replicas);
     t.header.stamp = stamp;
     thermal_fit_pub_.publish(t);
   }

@@ -18,7 +18,7 @@ from launch_support import interrupt
 import rosbag
 from std_srvs.srv import Trigger
 
-from granular_langevin.msg import ComTelemetry, LangevinFit, SimStatus
+from granular_langevin.msg import ComTelemetry, LangevinFit, PlateFit, SimStatus
 
 SCENE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes",
                      "vibrated_1d_fig3.yaml")
@@ -119,6 +119,8 @@ class Replicas(unittest.TestCase):
                 rospy.Subscriber("/replica1/telemetry/com", ComTelemetry, on(1), queue_size=1000)]
         fits = []
         subs.append(rospy.Subscriber("/analyzer/fit", LangevinFit, lambda m: fits.append(m), queue_size=100))
+        plate_fits = []
+        subs.append(rospy.Subscriber("/analyzer/plate_fit", PlateFit, plate_fits.append, queue_size=100))
         status = []
         subs.append(rospy.Subscriber("/status", SimStatus, lambda m: status.append(m), queue_size=100))
         live = self.path("paced.bag")
@@ -140,6 +142,7 @@ class Replicas(unittest.TestCase):
             self.assertGreater(last.real_time_factor, 5.0)
             self.assertLess(last.real_time_factor, 15.0)
             self.assertTrue(any(f.replicas == 2 for f in fits), [f.replicas for f in fits])
+            self.assertTrue(any(f.replicas == 2 for f in plate_fits), [f.replicas for f in plate_fits])
             topics = [name for name, _ in rospy.get_published_topics()]
             for a in topics:
                 for b in topics:

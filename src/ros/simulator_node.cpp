@@ -40,6 +40,9 @@ constexpr std::size_t kSamplesInFlight = 4000000;  // publisher queue depth in s
 // samples a wall second: 4096 took 24 s, with no service, /clock or status in between).
 constexpr std::size_t kProduceChunk = 4096;
 constexpr double kLoopSlice = 0.01;        // wall time of sample production per loop [wall s]
+// A replica's thread copies its counts for the node's thread this often, at the fastest status
+// rate: the energy audit in them is a sum over the particles, not for every loop.
+constexpr double kSnapshotPeriod = 1e-2;  // [wall s]
 constexpr double kConsoleSeconds = 5.0;    // between the simulator's progress lines [wall s]
 constexpr const char* kViewFrame = "granular_view";  // the markers' frame (scaled, see marker_array)
 constexpr double kMarkerSize = 0.03;       // the least marker size [units of the scale height H]
@@ -125,12 +128,16 @@ void SimulatorNode::build_streams(const core::Scene& scene) {
     r.scene = scene;
     r.scene.seed = core::replica_seed(scene.seed, k);
     r.stream = std::make_unique<core::SampleStream>(r.scene, &core::stop_requested());
-    r.samples = r.stream->next_index();
-    r.events = r.stream->events();
     r.done = r.stream->done();
-    r.collapsed = r.stream->collapsed();
-    r.energy_residual = r.stream->energy_residual();
+    snapshot(r);
   });
+}
+
+void SimulatorNode::snapshot(Replica& r) {
+  r.samples = r.stream->next_index();
+  r.events = r.stream->events();
+  r.collapsed = r.stream->collapsed();
+  r.energy_residual = r.stream->energy_residual();
 }
 
 void SimulatorNode::advertise(Replica& r) {
@@ -269,8 +276,7 @@ bool SimulatorNode::step(Replica& r, double due, bool paced) {
   std::size_t chunk = std::min(samples_per_message_ - r.batch.size(), r.loop_chunk);
   // Paced: the simulated time due now; the samples due by then, and the engine's clock
   // moved on to it between them, so that /clock, the status and the particles move at their
-  // wall rates however far apart the samples are (at rtf 1 the Fig. 3 scene samples every
-  // 0.785 wall s).
+  // wall rates however far apart the samples are.
   if (paced) chunk = static_cast<std::size_t>(std::min<std::uint64_t>(chunk, stream.samples_due_by(due)));
   if (r.batch.empty()) r.batch_first = stream.next_index();
   const auto t0 = Clock::now();
@@ -286,16 +292,12 @@ bool SimulatorNode::step(Replica& r, double due, bool paced) {
   }
   if (r.batch.size() >= samples_per_message_ || wall_since(r.last_telemetry) > kTelemetryLatency || stream.done())
     publish_batch(r);
-  r.samples = stream.next_index();
-  r.events = stream.events();
-  r.collapsed = stream.collapsed();
-  r.energy_residual = stream.energy_residual();
-  r.done = stream.done();
   return caught_up;
 }
 
 void SimulatorNode::drive(Replica& r) {
   try {
+    auto last_snapshot = Clock::now();
     while (!workers_stop_ && !core::stop_requested() && !r.stream->done()) {
       if (paused_) {
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -304,7 +306,9 @@ void SimulatorNode::drive(Replica& r) {
       // Caught up: nothing is due before the next wall millisecond.
       if (step(r, due_.load(), paced_.load()))
         std::this_thread::sleep_for(std::chrono::duration<double>(kClockPeriodPaced));
+      if (wall_since(last_snapshot) >= kSnapshotPeriod) snapshot(r), last_snapshot = Clock::now();
     }
+    snapshot(r);
   } catch (const std::exception& e) {  // the other replicas go on; this one ends here
     ROS_ERROR("simulator: replica %d stopped: %s", r.index, e.what());
   }

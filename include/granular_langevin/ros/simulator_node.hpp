@@ -58,6 +58,7 @@ class SimulatorNode {
     core::Sample last_sample;
     std::size_t loop_chunk = 1;  // samples per loop, from the last loop's rate
     Clock::time_point last_telemetry;
+    // k >= 1: copied by snapshot() for the node's thread (replica 0 is read directly).
     std::atomic<std::uint64_t> samples{0};  // made so far (the stream's next index)
     std::atomic<long long> events{0};
     std::atomic<bool> done{false}, collapsed{false};
@@ -84,6 +85,7 @@ class SimulatorNode {
   // late; true when a paced stream has caught up with `due`.
   bool step(Replica& r, double due, bool paced);
   void drive(Replica& r);  // replica k >= 1's thread: step until done, stopped or asked to stop
+  void snapshot(Replica& r);  // its counts into its atomics, from the thread that drives it
   void start_workers();
   void stop_workers();     // asks, then joins
   bool all_done() const;

@@ -22,7 +22,7 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 add_message_files(FILES
   ComTelemetry.msg HorizontalTelemetry.msg PlateTelemetry.msg
   SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg SceneInfo.msg
-  Spectrum.msg LangevinFit.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg StreamEnd.msg)
+  Spectrum.msg LangevinFit.msg FitProgress.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg StreamEnd.msg)
 generate_messages(DEPENDENCIES std_msgs)
 # Knobs turned while a node runs (rqt_reconfigure, dynparam): one set per kind of scene.
 generate_dynamic_reconfigure_options(cfg/PlateKnobs.cfg cfg/WallKnobs.cfg cfg/FloorKnobs.cfg cfg/AnalyzerKnobs.cfg)
@@ -116,7 +116,7 @@ install(DIRECTORY include/granular_langevin/ DESTINATION ${CATKIN_GLOBAL_INCLUDE
 install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 # The Python tools, with the package they import beside them (it finds the binaries and the
 # scenes through the ROS environment when installed).
-catkin_install_python(PROGRAMS scripts/reproduce scripts/plot_spectrum scripts/bench_replicas
+catkin_install_python(PROGRAMS scripts/reproduce scripts/plot_spectrum scripts/bench_replicas scripts/replay_bag
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY scripts/granular_scripts DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
         PATTERN "__pycache__" EXCLUDE)
@@ -161,6 +161,7 @@ if(CATKIN_ENABLE_TESTING)
   add_rostest(test/ros/reproduce.test DEPENDENCIES simulate)
   add_rostest(test/ros/fuzz.test DEPENDENCIES simulate analyze_bag analyzer)
   add_rostest(test/ros/live.test DEPENDENCIES simulator analyzer)
+  add_rostest(test/ros/watch.test DEPENDENCIES simulator analyzer)
   add_rostest(test/ros/collapse.test DEPENDENCIES simulator analyzer analyze_bag)
   add_rostest(test/ros/replicas.test DEPENDENCIES simulator simulate analyzer analyze_bag)
 endif()

@@ -1,19 +1,19 @@
-<!-- The analyzer node with its launch arguments (every parameter of the node; "" = its default);
-     included by simulation.launch and replay.launch. -->
+<!-- The analyzer node with its launch arguments (every parameter of the node; empty = its
+     default); included by simulation.launch and replay.launch. -->
 <launch>
-  <arg name="analysis_file" default=""/>     <!-- the analyzer's latest result as JSON -->
-  <arg name="replicas" default="1"/>          <!-- the simulator's replicas, merged (replica k under replica<k>/) -->
-  <arg name="max_samples" default="0"/>       <!-- record cap [samples]; 0 = a quarter of the memory -->
-  <arg name="bands" default=""/>  <!-- first and second fit bands in omega-hat, "LO:HI,LO:HI"; "" = 0.2:8,0.5:20 -->
-  <arg name="update_every" default=""/>  <!-- samples between analyses; "" = 65536 -->
-  <arg name="update_seconds" default=""/>  <!-- wall s between analyses while samples come; "" = 2 -->
-  <arg name="window" default=""/>  <!-- sliding-window length [samples]; "" = 262144 -->
-  <arg name="idle_seconds" default=""/>  <!-- analyse what is there after this long without data [wall s]; "" = 1 -->
-  <arg name="max_duty" default=""/>  <!-- CPU share for rolling analyses; "" = 0.25 -->
-  <arg name="max_ordinates" default=""/>  <!-- raw spectrum arrays are block-averaged beyond this; "" = 65536 -->
-  <arg name="hann" default=""/>  <!-- Hann taper before the periodogram (true/false); "" = false -->
-  <arg name="segments" default=""/>  <!-- Bartlett segments; "" = 1 -->
-  <arg name="before_collapse" default=""/>  <!-- analyse a collapsed stream's samples (true/false); "" = false -->
+  <arg name="analysis_file" default="" doc="the analyzer's latest result as JSON; empty = none"/>
+  <arg name="replicas" default="1" doc="the simulator's replicas [1, 256], merged (replica k under replica&lt;k&gt;/)"/>
+  <arg name="max_samples" default="0" doc="record cap [samples]; 0 = a quarter of the memory"/>
+  <arg name="bands" default="" doc="fit bands in omega-hat, LO:HI,LO:HI; empty = 0.2:8,0.5:20"/>
+  <arg name="update_every" default="" doc="samples between analyses [64, 1e9]; empty = 65536"/>
+  <arg name="update_seconds" default="" doc="wall s between analyses while samples come [0.1, 3600]; empty = 2"/>
+  <arg name="window" default="" doc="the rolling window fit's length [64, 1e9] samples; empty = 262144"/>
+  <arg name="idle_seconds" default="" doc="analyse what is there after this long without data [0.01, 3600] wall s; empty = 1"/>
+  <arg name="max_duty" default="" doc="largest share of wall time in rolling analyses [0.01, 1]; empty = 0.25"/>
+  <arg name="max_ordinates" default="" doc="raw spectrum arrays are block-averaged beyond this [16, 1e8]; empty = 65536"/>
+  <arg name="hann" default="" doc="Hann taper before the periodogram (true/false); empty = false"/>
+  <arg name="segments" default="" doc="Bartlett segments [1, 1e5]; empty = 1"/>
+  <arg name="before_collapse" default="" doc="analyse a collapsed stream's samples (true/false); empty = false"/>
   <!-- clear_params: parameters an earlier launch left on the master (a max_samples cap) go. -->
   <node pkg="granular_langevin" type="analyzer" name="analyzer" output="screen" clear_params="true">
     <param name="summary_file" value="$(arg analysis_file)"/>

@@ -1,25 +1,27 @@
-<!-- Replay a recorded bag with its simulated clock into the analyzer.
-     roslaunch granular_langevin replay.launch bag:=RUN.bag [rate:=1000] [analysis_file:=OUT.json] [max_samples:=N] -->
+<!-- Replay a recorded bag with its simulated clock into the analyzer, as fast as the analyzer
+     takes it (rate empty: from the bag, a pace that loses no sample), then end.
+     roslaunch granular_langevin replay.launch bag:=RUN.bag [rate:=R] [analysis_file:=OUT.json] -->
 <launch>
-  <arg name="bag"/>
-  <arg name="rate" default="1000"/>  <!-- simulated time units per wall second / bag rate -->
-  <arg name="analysis_file" default=""/>
-  <arg name="exit_when_done" default="true"/>
-  <arg name="max_samples" default="0"/>  <!-- analyzer's record cap [samples]; 0 = a quarter of the memory -->
+  <arg name="bag" doc="the bag to replay (simulate --bag, or record:=true)"/>
+  <arg name="rate" default="" doc="rosbag play rate (simulated time per wall second); empty = from the bag: samples_per_second of its samples"/>
+  <arg name="samples_per_second" default="2e6" doc="with rate empty: samples replayed per wall second"/>
+  <arg name="exit_when_done" default="true" doc="the end of the bag ends the launch"/>
+  <arg name="analysis_file" default="" doc="the analyzer's latest result as JSON; empty = none"/>
+  <arg name="max_samples" default="0" doc="record cap [samples]; 0 = a quarter of the memory"/>
+  <arg name="bands" default="" doc="fit bands in omega-hat, LO:HI,LO:HI; empty = 0.2:8,0.5:20"/>
+  <arg name="update_every" default="" doc="samples between analyses [64, 1e9]; empty = 65536"/>
+  <arg name="update_seconds" default="" doc="wall s between analyses while samples come [0.1, 3600]; empty = 2"/>
+  <arg name="window" default="" doc="the rolling window fit's length [64, 1e9] samples; empty = 262144"/>
+  <arg name="idle_seconds" default="" doc="analyse what is there after this long without data [0.01, 3600] wall s; empty = 1"/>
+  <arg name="max_duty" default="" doc="largest share of wall time in rolling analyses [0.01, 1]; empty = 0.25"/>
+  <arg name="max_ordinates" default="" doc="raw spectrum arrays are block-averaged beyond this [16, 1e8]; empty = 65536"/>
+  <arg name="hann" default="" doc="Hann taper before the periodogram (true/false); empty = false"/>
+  <arg name="segments" default="" doc="Bartlett segments [1, 1e5]; empty = 1"/>
+  <arg name="before_collapse" default="" doc="analyse a collapsed stream's samples (true/false); empty = false"/>
   <param name="/use_sim_time" value="true"/>
-  <node pkg="rosbag" type="play" name="play" output="screen" required="$(arg exit_when_done)"
-        args="--clock --delay 2 --rate $(arg rate) $(arg bag)"/>  <!-- delay: subscribers first -->
-  <!-- The analyzer's parameters (analyzer.launch says what each is; "" = its default). -->
-  <arg name="bands" default=""/>
-  <arg name="update_every" default=""/>
-  <arg name="update_seconds" default=""/>
-  <arg name="window" default=""/>
-  <arg name="idle_seconds" default=""/>
-  <arg name="max_duty" default=""/>
-  <arg name="max_ordinates" default=""/>
-  <arg name="hann" default=""/>
-  <arg name="segments" default=""/>
-  <arg name="before_collapse" default=""/>
+  <!-- replay_bag runs rosbag play with the rate; delay: the analyzer subscribes first. -->
+  <node pkg="granular_langevin" type="replay_bag" name="play" output="screen" required="$(arg exit_when_done)"
+        args="$(arg bag) --rate '$(arg rate)' --samples-per-second $(arg samples_per_second) --delay 2"/>
   <include file="$(find granular_langevin)/launch/analyzer.launch">
     <arg name="analysis_file" value="$(arg analysis_file)"/>
     <arg name="max_samples" value="$(arg max_samples)"/>

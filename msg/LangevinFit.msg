@@ -1,11 +1,13 @@
-# Langevin fit of the COM and the moments it rests on: every field a scalar for rqt_plot
-# (e.g. /analyzer/fit/mu_hat). Hatted values are in units of c/g; errors are standard errors
-# (batch means, or the inverse Hessian of -ln L of the Whittle fit). Two bands are reported.
-# A value that could not be measured (a failed fit, a record too short) is NaN, never a number
-# made up: rqt_plot and matplotlib leave a gap there.
+# Langevin fit of the COM in one band and the moments it rests on: every field a scalar for
+# rqt_plot (e.g. /analyzer/fit/mu_hat). Hatted values are in units of c/g; errors are standard
+# errors (batch means, or the inverse Hessian of -ln L of the Whittle fit). Published only when
+# the band's fit is made (the first band on ~fit, band k on ~band<k>_fit), so that a plot's
+# autoscale never meets a NaN; until then ~progress says why not and how long it takes. Only
+# the FDT-constrained fit's fields can be NaN, where that fit alone fails.
 Header header
 bool ok
-string reason             # why not ok ("" when ok): the analysis's or the first band's message
+string reason             # why not ok ("" when ok): the analysis's (e.g. not a steady state)
+uint32 band               # which band, from 1
 uint64 samples
 float64 sim_time_c_over_g
 uint64 gaps               # sequence gaps seen in the telemetry (each restarts the record)
@@ -19,7 +21,7 @@ float64 Z_mean
 float64 Z_mean_err
 float64 Z_var
 float64 Z_var_err
-float64 band_lo           # first band, in omega-hat
+float64 band_lo           # the band, in omega-hat
 float64 band_hi
 float64 mu_hat
 float64 mu_hat_err
@@ -34,15 +36,6 @@ float64 mu_hat_fdt        # FDT-constrained fit (amplitude fixed by kT)
 float64 mu_hat_fdt_err
 float64 omega_hat_fdt
 float64 omega_hat_fdt_err
-float64 band2_lo          # second band
-float64 band2_hi
-float64 band2_mu_hat
-float64 band2_mu_hat_err
-float64 band2_omega_hat
-float64 band2_omega_hat_err
-float64 band2_amplitude
-float64 band2_amplitude_err
-float64 band2_gof_chi2_per_dof
 int8 steady               # 1 steady, 0 not (steady_note says why), -1 too few blocks to tell
 string steady_note
 bool refused              # a collapsed stream: not analysed (reason says why)

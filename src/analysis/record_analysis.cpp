@@ -126,6 +126,15 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
   }
 }
 
+// The first band's verdict on the whole analysis, and the forecast of the stream time a fit
+// needs (per replica: the pooled information grows with each replica's length).
+void first_band_verdict(RecordAnalysis& a) {
+  a.ok = !a.fits.empty() && a.fits.front().free.ok;
+  a.message = a.ok ? "" : (a.fits.empty() ? "no band" : a.fits.front().free.message);
+  a.needed_sim_time = a.ok ? 0.0 : a.fits.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                   : a.fits.front().free.record_factor * a.sim_time / double(a.replicas);
+}
+
 // A record that is not a steady state is not what the model describes, whatever its fits say:
 // not ok, and the steady-state note leads the message.
 void not_steady_is_not_ok(RecordAnalysis& a) {
@@ -358,7 +367,8 @@ std::optional<Stretch> analysed_stretch(const SampleRecord& rec, const AnalysisO
   }
   n = n / st.per_period * st.per_period;
   if (n < 64) {
-    a.message = too_few(" in whole plate periods", n, (64 + st.per_period - 1) / st.per_period * st.per_period);
+    const std::size_t need = (64 + st.per_period - 1) / st.per_period * st.per_period;
+    a.message = too_few(" in whole plate periods", n, need);
     return std::nullopt;
   }
   st.n = n;
@@ -390,6 +400,7 @@ void moments(const Stretch& st, const SampleRecord& rec, const AnalysisOptions& 
   }
   in.block_time = double(n) * st.dt / opt.blocks;
   in.warmup = rec.t_first() + double(st.offset) * st.dt;  // all the stream ran before the record
+  in.gas_time = std::sqrt(2.0 * a.E_K.value / s.mass) / s.gravity;  // c/g
   a.steady = core::steady_state(in);
   a.c = std::sqrt(2.0 * a.E_K.value / s.mass);
   a.kT = s.dimension == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // docs/physics.md §0
@@ -513,8 +524,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   fit_spectrum(a, s, opt);
   if (st->phase) a.plate = plate_analysis(*st, s, opt, dw, a);
   else if (s.boundary.type == core::BoundaryType::ThermalWall) a.thermal = thermal_analysis(*st, s, opt, a);
-  a.ok = !a.fits.empty() && a.fits.front().free.ok;
-  if (!a.ok) a.message = a.fits.empty() ? "no band" : a.fits.front().free.message;
+  first_band_verdict(a);
   not_steady_is_not_ok(a);
   return a;
 }
@@ -534,7 +544,7 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   for (std::size_t r = 0; r < parts.size(); ++r)
     if (parts[r].refused) {
       RecordAnalysis refused = parts[r];
-      refused.message = "replica " + std::to_string(r + 1) + ": " + refused.message;
+      refused.message = "replica " + std::to_string(r) + ": " + refused.message;  // as its topics: replica<k>/
       return refused;
     }
   for (const RecordAnalysis& p : parts)
@@ -602,12 +612,11 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
     if (p.steady && !*p.steady && all_steady) {
       all_steady = false;
       a.steady = p;
-      a.steady.note = "replica " + std::to_string(r + 1) + ": " + p.note;
+      a.steady.note = "replica " + std::to_string(r) + ": " + p.note;
     }
   }
   if (all_steady && all_known) a.steady.steady = true;
-  a.ok = !a.fits.empty() && a.fits.front().free.ok;
-  a.message = a.ok ? "" : (a.fits.empty() ? "no band" : a.fits.front().free.message);
+  first_band_verdict(a);
   not_steady_is_not_ok(a);
   return a;
 }

@@ -311,6 +311,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   }
   fit.ordinates = ks.size();
   if (ks.size() < 8) {
+    fit.record_factor = 8.0 / double(std::max<std::size_t>(ks.size(), 1));
     fit.message = "fewer than 8 ordinates in the band (too few to fit: a longer record or a wider band has more)";
     return fit;
   }
@@ -526,6 +527,9 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
         const double rise = (o.value - best.value) / inflation;
         if (rise > needed) continue;
         fit.ok = false;
+        // The rise grows as the record; a bar set by z grows with it too, so at least a
+        // quarter more record, the parameters settling meanwhile.
+        fit.record_factor = std::max(1.25, needed / std::max(rise, 1e-3 * needed));
         std::ostringstream os;
         os.precision(3);
         os << names[a] << " not resolved: this band cannot tell " << names[a] << " = " << x << " from "
@@ -544,6 +548,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   const double worst = std::sqrt(std::max(0.0, eig.eigenvalues().maxCoeff()));
   if (!fit.cov_log.allFinite() || !(worst <= kMaxLogError)) {
     fit.ok = false;
+    if (std::isfinite(worst)) fit.record_factor = std::max(1.25, (worst / kMaxLogError) * (worst / kMaxLogError));
     const Eigen::VectorXd dir = eig.eigenvectors().col(m - 1);
     fit.message = format("weakly identified: along (%.2f ln mu, %.2f ln Omega", dir(0), dir(1)) +
                   (m == 3 ? format(", %.2f ln A", dir(2)) : std::string()) +

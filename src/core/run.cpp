@@ -160,6 +160,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options,
     steady.E_K.push_back(v[kEK]), steady.Z.push_back(v[kZmean]);
     steady.input.push_back(v[kInput]), steady.dissipation.push_back(v[kDiss]);
   }
+  steady.gas_time = std::sqrt(2.0 * total[kEK] / scene.mass) / scene.gravity;  // c/g
   steady.stored_energy = scene.N * total[kEK] + scene.N * scene.mass * scene.gravity * total[kZmean];
   out.steady = steady_state(steady);
   out.c = std::sqrt(2.0 * total[kEK] / scene.mass);

@@ -257,6 +257,11 @@ SteadyState SampleStream::steady() const {
     if (n == 0.0) continue;
     in.E_K.push_back(block_E_K_[std::size_t(b)] / n), in.Z.push_back(block_Z_[std::size_t(b)] / n);
   }
+  if (!in.E_K.empty()) {
+    double E_K = 0.0;
+    for (const double e : in.E_K) E_K += e / double(in.E_K.size());
+    in.gas_time = std::sqrt(2.0 * E_K / scene_.mass) / scene_.gravity;  // c/g
+  }
   return steady_state(in);
 }
 

@@ -57,6 +57,15 @@ SteadyState steady_state(const SteadyInput& in) {
   SteadyState s;
   const std::size_t B = std::min(in.E_K.size(), in.Z.size());
   if (B < 4) return s;
+  if (in.block_time < in.gas_time) {
+    std::ostringstream os;
+    os.precision(3);
+    os << "too short to tell: each averaging block spans " << in.block_time / in.gas_time
+       << " c/g, and a verdict needs blocks of at least one c/g (" << double(B) * in.gas_time
+       << " time units in all)";
+    s.note = os.str();
+    return s;
+  }
   s.E_K_drift = drift(in.E_K);
   s.Z_drift = drift(in.Z);
   if (in.input.size() == B && in.dissipation.size() == B) {

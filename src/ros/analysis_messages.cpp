@@ -5,6 +5,7 @@
 #include <stdexcept>
 #include <string>
 #include <limits>
+#include <optional>
 
 namespace granular_langevin::ros_wrappers {
 
@@ -12,58 +13,49 @@ namespace {
 void put(double& value, double& error, const core::Estimate& e) { value = e.value, error = e.error; }  // X, X_err
 
 // Where LangevinFit keeps each estimate analysis::for_each_estimate names (the list the JSON
-// walks too): every one for the first band, the three the message has room for in the second.
+// walks too): a listed estimate without a field fails here, not silently.
 struct FitFields {
   const char* name;
   double LangevinFit::*value;
   double LangevinFit::*error;
 };
-constexpr FitFields kBand1[] = {
+constexpr FitFields kFitFields[] = {
     {"mu_hat", &LangevinFit::mu_hat, &LangevinFit::mu_hat_err},
     {"omega_hat", &LangevinFit::omega_hat, &LangevinFit::omega_hat_err},
     {"amplitude", &LangevinFit::amplitude, &LangevinFit::amplitude_err},
     {"fdr_ratio", &LangevinFit::fdr_ratio, &LangevinFit::fdr_ratio_err},
     {"mu_hat_fdt", &LangevinFit::mu_hat_fdt, &LangevinFit::mu_hat_fdt_err},
     {"omega_hat_fdt", &LangevinFit::omega_hat_fdt, &LangevinFit::omega_hat_fdt_err}};
-constexpr FitFields kBand2[] = {
-    {"mu_hat", &LangevinFit::band2_mu_hat, &LangevinFit::band2_mu_hat_err},
-    {"omega_hat", &LangevinFit::band2_omega_hat, &LangevinFit::band2_omega_hat_err},
-    {"amplitude", &LangevinFit::band2_amplitude, &LangevinFit::band2_amplitude_err}};
 
-// The band's estimates into their fields; `every`: each listed estimate must have one (a new
-// estimate without a field in the first band fails here, not silently).
-template <std::size_t N>
-void put_band(LangevinFit& m, const analysis::BandFit& b, const FitFields (&fields)[N], bool every) {
+void put_band(LangevinFit& m, const analysis::BandFit& b) {
   analysis::for_each_estimate(b, [&](const char* name, const core::Estimate& e) {
-    for (const FitFields& f : fields)
+    for (const FitFields& f : kFitFields)
       if (std::strcmp(f.name, name) == 0) return put(m.*f.value, m.*f.error, e);
-    if (every) throw std::logic_error(std::string("LangevinFit has no field for the estimate ") + name);
+    throw std::logic_error(std::string("LangevinFit has no field for the estimate ") + name);
   });
+}
+
+// What a first fit of the first band takes where the record cannot forecast it [c/g]: the
+// shipped scenes' first fits came at 20-180 c/g.
+constexpr double kTypicalFitCg = 150.0;
+
+// c/g of the analysis [time], 0 before its moments.
+double c_over_g(const analysis::RecordAnalysis& a) {
+  return a.sim_time_c_over_g > 0.0 ? a.sim_time / a.sim_time_c_over_g : 0.0;
 }
 }  // namespace
 
-LangevinFit fit_message(const analysis::RecordAnalysis& a) {
+std::optional<LangevinFit> fit_message(const analysis::RecordAnalysis& a, std::size_t band) {
+  if (a.samples == 0 || band >= a.fits.size() || !a.fits[band].free.ok) return std::nullopt;
+  const analysis::BandFit& b = a.fits[band];
   LangevinFit m;
-  // Nothing measured is reported as a number: every value starts as NaN.
-  for (double* x : {&m.sim_time_c_over_g, &m.c, &m.E_K, &m.E_K_err, &m.K_CM, &m.K_CM_err, &m.Z_mean,
-                    &m.Z_mean_err, &m.Z_var, &m.Z_var_err, &m.band_lo, &m.band_hi, &m.mu_hat, &m.mu_hat_err,
-                    &m.omega_hat, &m.omega_hat_err, &m.amplitude, &m.amplitude_err, &m.fdr_ratio,
-                    &m.fdr_ratio_err, &m.gof_chi2_per_dof, &m.mu_hat_fdt, &m.mu_hat_fdt_err, &m.omega_hat_fdt,
-                    &m.omega_hat_fdt_err, &m.band2_lo, &m.band2_hi, &m.band2_mu_hat, &m.band2_mu_hat_err,
-                    &m.band2_omega_hat, &m.band2_omega_hat_err, &m.band2_amplitude, &m.band2_amplitude_err,
-                    &m.band2_gof_chi2_per_dof})
-    *x = std::numeric_limits<double>::quiet_NaN();
   m.ok = a.ok;
+  m.reason = a.message;
+  m.band = static_cast<uint32_t>(band + 1);
   m.refused = a.refused;
   m.replicas = static_cast<uint32_t>(a.replicas);
   m.steady = a.steady.steady ? (*a.steady.steady ? 1 : 0) : -1;
   m.steady_note = a.steady.note;
-  if (!a.ok) m.reason = a.message;
-  else if (!a.fits.empty() && !a.fits[0].free.ok) m.reason = a.fits[0].free.message;
-  if (a.samples == 0) {  // too short to analyse (reason says how short): no moment either
-    m.gaps = a.gaps, m.lost_samples = a.lost_samples;
-    return m;
-  }
   m.samples = a.samples;
   m.sim_time_c_over_g = a.sim_time_c_over_g;
   m.gaps = a.gaps;
@@ -73,19 +65,65 @@ LangevinFit fit_message(const analysis::RecordAnalysis& a) {
   put(m.K_CM, m.K_CM_err, a.K_CM);
   put(m.Z_mean, m.Z_mean_err, a.Z_mean);
   put(m.Z_var, m.Z_var_err, a.Z_var);
-  if (!a.fits.empty()) {
-    const analysis::BandFit& b = a.fits[0];
-    m.band_lo = b.lo, m.band_hi = b.hi;
-    put_band(m, b, kBand1, /*every=*/true);
-    m.gof_chi2_per_dof = b.free.gof_chi2_per_dof;
-  }
-  if (a.fits.size() > 1) {
-    const analysis::BandFit& b = a.fits[1];
-    m.band2_lo = b.lo, m.band2_hi = b.hi;
-    put_band(m, b, kBand2, /*every=*/false);
-    m.band2_gof_chi2_per_dof = b.free.gof_chi2_per_dof;
-  }
+  m.band_lo = b.lo, m.band_hi = b.hi;
+  put_band(m, b);
+  m.gof_chi2_per_dof = b.free.gof_chi2_per_dof;
   return m;
+}
+
+FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressContext& context) {
+  FitProgress m;
+  m.samples = context.record_samples;
+  m.replicas = static_cast<uint32_t>(a.replicas);
+  m.segments = context.segments;
+  m.gaps = a.gaps;
+  m.lost_samples = a.lost_samples;
+  m.refused = a.refused;
+  m.steady = a.steady.steady ? (*a.steady.steady ? 1 : 0) : -1;
+  m.steady_note = a.steady.note;
+  m.fitted = !a.fits.empty() && a.fits.front().free.ok && a.samples > 0;
+  m.sim_time_c_over_g = a.sim_time_c_over_g;
+  m.pace_c_over_g_per_s = context.pace_c_over_g_per_s;
+  m.state = a.refused ? "refused" : m.fitted ? (m.steady == 0 ? "not_steady" : "fitted") : "collecting";
+  // Before the moments there is no c/g: the samples' mean E_K gives it.
+  const double cg = c_over_g(a) > 0.0 ? c_over_g(a) : context.c_over_g_guess;  // [time]
+  if (!m.fitted && !a.refused && cg > 0.0) {
+    // This record's forecast where the failed check gives one; else what a first fit takes.
+    m.forecast = std::isfinite(a.needed_sim_time) && a.needed_sim_time > 0.0;
+    const double needed = m.forecast ? a.needed_sim_time : kTypicalFitCg * cg;  // [time]
+    m.needed_c_over_g = needed / cg;
+    const double have = context.record_samples > 0 ? context.record_time : 0.0;  // one stream's [time]
+    if (context.pace_time_per_s > 0.0) m.seconds_to_fit = std::max(0.0, needed - have) / context.pace_time_per_s;
+  }
+  if (!m.fitted && !a.refused) m.reason = forecast_text(m, context) + a.message;
+  else if (a.refused || !a.ok) m.reason = a.message;
+  return m;
+}
+
+std::string forecast_text(const FitProgress& m, const ProgressContext& context) {
+  if (!(m.needed_c_over_g > 0.0)) return "";
+  char text[320];
+  int n = m.forecast ? std::snprintf(text, sizeof text, "T = %.3g c/g of ~%.3g needed", m.sim_time_c_over_g, m.needed_c_over_g)
+                     : std::snprintf(text, sizeof text, "T = %.3g c/g; a first fit typically needs ~%.3g", m.sim_time_c_over_g,
+                                     m.needed_c_over_g);
+  if (m.seconds_to_fit > 0.0) {
+    n += std::snprintf(text + n, sizeof text - std::size_t(n), ": ~%s at this pace", duration_text(m.seconds_to_fit).c_str());
+    // A wait longer than a person watches: the pace that gives the fit in a minute.
+    if (m.seconds_to_fit > 90.0 && context.paced)
+      n += std::snprintf(text + n, sizeof text - std::size_t(n), "; real_time_factor %.2g gives it in ~60 s",
+                         m.seconds_to_fit * context.pace_time_per_s / 60.0);
+  }
+  std::snprintf(text + n, sizeof text - std::size_t(n), ". ");
+  return text;
+}
+
+std::string duration_text(double seconds) {
+  char text[32];
+  if (seconds < 120.0) std::snprintf(text, sizeof text, "%.0f s", seconds);
+  else if (seconds < 7200.0) std::snprintf(text, sizeof text, "%.0f min", seconds / 60.0);
+  else if (seconds < 172800.0) std::snprintf(text, sizeof text, "%.0f h", seconds / 3600.0);
+  else std::snprintf(text, sizeof text, "%.0f days", seconds / 86400.0);
+  return text;
 }
 
 PlateFit plate_fit_message(const analysis::PlateAnalysis& p) {

@@ -35,6 +35,8 @@ constexpr double kWaitSeconds = 0.02;
 // Asked to stop, the node feeds the queued telemetry to the final analysis for at most this
 // long, and until nothing came for kWaitSeconds [wall s].
 constexpr double kDrainSeconds = 2.0;
+// The record's pace is measured over this much wall time [wall s].
+constexpr double kPaceSeconds = 20.0;
 }
 
 std::vector<std::pair<double, double>> AnalyzerNode::parse_bands(const std::string& text) const {
@@ -86,6 +88,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   // The simulator's count of the samples it made: what never arrived at the end is counted too.
   status_sub_ = nh_.subscribe(kStatusTopic, 10, &AnalyzerNode::on_status, this);
   fit_pub_ = pnh_.advertise<LangevinFit>("fit", 10);
+  progress_pub_ = pnh_.advertise<FitProgress>("progress", 10);
   window_fit_pub_ = pnh_.advertise<LangevinFit>("window_fit", 10);
   spectrum_pub_ = pnh_.advertise<Spectrum>("spectrum", 2);
   spectrogram_pub_ = pnh_.advertise<sensor_msgs::Image>("spectrogram", 2);
@@ -95,12 +98,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
                                                                              ros::NodeHandle(pnh_, "knobs"));
   {
     AnalyzerKnobsConfig c = AnalyzerKnobsConfig::__getDefault__();
-    c.bands.clear();
-    for (const auto& [lo, hi] : options_.bands) {
-      std::ostringstream band;
-      band << (c.bands.empty() ? "" : ",") << lo << ":" << hi;
-      c.bands += band.str();
-    }
+    c.bands = bands_text();
     c.update_seconds = update_seconds_;
     c.max_duty = max_duty_;
     knobs_->updateConfig(c);  // the parameters in force, not the .cfg defaults
@@ -173,6 +171,7 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
   analysis::SampleRecord& record = records_[k];
   try {
     feed(record, msg);
+    last_stamp_ = std::max(last_stamp_, msg.header.stamp);
     if (const std::size_t dropped = record.keep_at_most(max_samples_)) {
       if (dropped_samples_ == 0)
         ROS_WARN("analyzer: the record reached max_samples = %zu (memory): from now on the whole-record "
@@ -203,13 +202,27 @@ void AnalyzerNode::on_stream_end(std::size_t k, const StreamEnd& msg) {
 }
 
 void AnalyzerNode::on_knobs(AnalyzerKnobsConfig& c, uint32_t /*level*/) {
+  // All or nothing: a refused value leaves every knob as it was, and the server reports those.
   try {
+    if (!(c.update_seconds >= 0.1 && c.update_seconds <= 3600.0))
+      throw core::ConfigError("update_seconds = " + std::to_string(c.update_seconds) + ": allowed [0.1, 3600] wall s");
+    if (!(c.max_duty >= 0.01 && c.max_duty <= 1.0))
+      throw core::ConfigError("max_duty = " + std::to_string(c.max_duty) + ": allowed [0.01, 1]");
     options_.bands = parse_bands(c.bands);
+    update_seconds_ = c.update_seconds;
+    max_duty_ = c.max_duty;
   } catch (const core::ConfigError& e) {
-    ROS_ERROR("analyzer: knobs refused: %s", e.what());
+    ROS_ERROR("analyzer: knobs refused, the analysis goes on unchanged: %s", e.what());
   }
-  update_seconds_ = c.update_seconds;
-  max_duty_ = c.max_duty;
+  c.bands = bands_text();
+  c.update_seconds = update_seconds_;
+  c.max_duty = max_duty_;
+}
+
+std::string AnalyzerNode::bands_text() const {
+  std::ostringstream text;
+  for (const auto& [lo, hi] : options_.bands) text << (text.tellp() > 0 ? "," : "") << lo << ":" << hi;
+  return text.str();
 }
 
 void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
@@ -224,8 +237,12 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
     require_ros_time(scene);
     if (source.have_scene && msg.yaml != source.scene_yaml) {
       // New physics (the simulator's knobs): its samples are another stream, fitted apart.
-      if (k == 0) ROS_INFO("analyzer: a new scene: the record starts again");
+      if (k == 0) {
+        ++segments_;
+        ROS_INFO("analyzer: a new segment (new physics): the record starts again");
+      }
       record = analysis::SampleRecord();
+      pace_points_.clear();
       analysed_ = analysed_end_ = 0;
       dropped_samples_ = 0;
       spectrogram_ = Spectrogram();
@@ -250,6 +267,7 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
       }
       if (scene.dimension != 2) source.horizontal.shutdown();
     }
+    if (!source.have_scene && k == 0) segments_ = std::max<std::uint32_t>(segments_, 1);
     source.have_scene = true;
   } catch (const std::exception& e) {  // SceneError, or whatever a malformed message raises
     ++bad_messages_;
@@ -257,24 +275,35 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
   }
 }
 
-std::string console_line(const analysis::RecordAnalysis& a, std::size_t record_samples) {
-  char line[512];
-  if (a.samples == 0) {
-    std::snprintf(line, sizeof line, "%zu samples: no fit yet (%s)", record_samples, a.message.c_str());
-    return line;
-  }
-  const int n = std::snprintf(line, sizeof line, "%zu samples%s, T = %.4g c/g: ", a.samples,
-                              a.replicas > 1 ? (" of " + std::to_string(a.replicas) + " replicas").c_str() : "",
-                              a.sim_time_c_over_g);
-  if (a.fits.empty() || !a.fits[0].free.ok) {
-    std::snprintf(line + n, sizeof line - n, "no fit (%s)",
-                  a.fits.empty() ? a.message.c_str() : a.fits[0].free.message.c_str());
+std::string console_line(const analysis::RecordAnalysis& a, const FitProgress& progress, const std::string& forecast) {
+  char line[1024];
+  const int n = std::snprintf(line, sizeof line, "%llu samples%s%s", static_cast<unsigned long long>(progress.samples),
+                              a.replicas > 1 ? (" of " + std::to_string(a.replicas) + " replicas each").c_str() : "",
+                              a.samples > 0 ? ", " : ": ");
+  if (a.samples == 0 || a.fits.empty() || !a.fits[0].free.ok) {
+    // The forecast and the failure's name; the whole reason is on ~progress.
+    const std::string why = a.refused ? a.message : a.message.substr(0, a.message.find(':'));
+    std::snprintf(line + n, sizeof line - std::size_t(n), "no fit yet: %s(%s)", forecast.c_str(), why.c_str());
   } else {
     const analysis::BandFit& b = a.fits[0];
-    std::snprintf(line + n, sizeof line - n, "mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)", b.mu_hat.value,
-                  b.mu_hat.error, b.omega_hat.value, b.omega_hat.error, b.lo, b.hi);
+    std::snprintf(line + n, sizeof line - std::size_t(n), "T = %.4g c/g: mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)",
+                  a.sim_time_c_over_g, b.mu_hat.value, b.mu_hat.error, b.omega_hat.value, b.omega_hat.error, b.lo, b.hi);
   }
   return line;
+}
+
+double AnalyzerNode::pace_time_per_s() const {
+  if (pace_points_.size() < 2) return 0.0;
+  const double wall = std::chrono::duration<double>(pace_points_.back().first - pace_points_.front().first).count();
+  return wall > 0.0 ? (pace_points_.back().second - pace_points_.front().second) / wall : 0.0;
+}
+
+double AnalyzerNode::c_over_g_guess() const {
+  const analysis::SampleRecord& r = records_.front();
+  if (r.E_K.empty() || !have_scene()) return 0.0;
+  double E_K = 0.0;
+  for (const double e : r.E_K) E_K += e / double(r.E_K.size());
+  return std::sqrt(2.0 * E_K / r.scene().mass) / r.scene().gravity;
 }
 
 void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
@@ -312,17 +341,45 @@ void AnalyzerNode::analyze() {
   const double cpu0 = core::this_thread_usage().cpu_seconds;
   analysed_ = record_size();
   analysed_end_ = record_end();
-  const analysis::SampleRecord& lead = records_.front();
-  const ros::Time stamp(lead.t_first() + double(std::max<std::size_t>(analysed_, 1) - 1) * lead.dt());
+  const ros::Time stamp = last_stamp_;  // the clock's, which goes forward across segments
   const analysis::RecordAnalysis whole = analyze_records(options_);
-  last_line_ = console_line(whole, record_size());
+  // The pace over the last kPaceSeconds of wall time: a knob or a pause changes it.
+  const analysis::SampleRecord& lead = records_.front();
+  const auto now = std::chrono::steady_clock::now();
+  pace_points_.emplace_back(now, lead.t_first() + double(record_size()) * lead.dt());
+  while (pace_points_.size() > 2 &&
+         std::chrono::duration<double>(now - pace_points_[1].first).count() > kPaceSeconds)
+    pace_points_.pop_front();
+  ProgressContext context;
+  context.record_samples = record_size();
+  context.record_time = double(record_size()) * lead.dt();
+  context.segments = segments_;
+  context.pace_time_per_s = pace_time_per_s();
+  context.c_over_g_guess = c_over_g_guess();
+  const double cg = whole.sim_time_c_over_g > 0.0 ? whole.sim_time / whole.sim_time_c_over_g : context.c_over_g_guess;
+  context.pace_c_over_g_per_s = cg > 0.0 ? context.pace_time_per_s / cg : 0.0;
+  FitProgress progress = progress_message(whole, context);
+  progress.header.stamp = stamp;
+  progress_pub_.publish(progress);
+  last_line_ = console_line(whole, progress, forecast_text(progress, context));
   ROS_INFO("analyzer: %s", last_line_.c_str());
-  LangevinFit fit = fit_message(whole);
-  fit.header.stamp = stamp;
-  fit_pub_.publish(fit);
+  // Each band's fit, only where it has one: no NaN for rqt_plot's autoscale to meet.
+  for (std::size_t k = 0; k < whole.fits.size(); ++k) {
+    std::optional<LangevinFit> fit = fit_message(whole, k);
+    if (!fit) continue;
+    fit->header.stamp = stamp;
+    if (k == 0) {
+      fit_pub_.publish(*fit);
+      continue;
+    }
+    while (band_fit_pubs_.size() < k)
+      band_fit_pubs_.push_back(pnh_.advertise<LangevinFit>("band" + std::to_string(band_fit_pubs_.size() + 2) + "_fit", 10));
+    band_fit_pubs_[k - 1].publish(*fit);
+  }
+  const int steady = progress.steady;
   last_refused_ = whole.refused;
-  if (fit.steady == 0 && last_steady_ != 0) ROS_WARN("analyzer: %s", fit.steady_note.c_str());
-  last_steady_ = fit.steady;
+  if (steady == 0 && last_steady_ != 0) ROS_WARN("analyzer: %s", progress.steady_note.c_str());
+  last_steady_ = steady;
   // The spectrogram's column is kept whoever listens (one per analysis, cheap); the arrays and
   // the image are built only for a subscriber.
   spectrogram_.add(display_grid(whole).P);
@@ -353,9 +410,10 @@ void AnalyzerNode::analyze() {
     analysis::AnalysisOptions w = options_;
     w.last = window_;
     const analysis::RecordAnalysis win = analyze_records(w);
-    LangevinFit wf = fit_message(win);
-    wf.header.stamp = stamp;
-    window_fit_pub_.publish(wf);
+    if (std::optional<LangevinFit> wf = fit_message(win)) {
+      wf->header.stamp = stamp;
+      window_fit_pub_.publish(*wf);
+    }
     if (window_spectrum_pub_.getNumSubscribers() > 0) {
       Spectrum s = spectrum_message(win, max_ordinates_);
       s.header.stamp = stamp;
@@ -413,6 +471,11 @@ int AnalyzerNode::run() {
     const std::uint64_t end = record_end();
     const bool fresh = end != analysed_end_ || end_news_;  // new data or news of the end, or a restart
     const bool restarted = end < analysed_end_;  // a reset stream starts over at index 0
+    if (restarted) {
+      ++segments_;
+      pace_points_.clear();
+      ROS_INFO("analyzer: a new segment (reset): the record starts again");
+    }
     const double idle = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_data_).count();
     // Re-analyse every update_every samples, but at most every quarter of the record (the cost
     // of one analysis grows with it) and within the duty budget, and whatever is there once the

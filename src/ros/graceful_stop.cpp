@@ -3,7 +3,12 @@
 #include <ros/ros.h>
 #include <ros/xmlrpc_manager.h>
 
+#include <csignal>
+#include <fstream>
+#include <iterator>
 #include <string>
+
+#include <unistd.h>
 
 #include "granular_langevin/core/stop_signal.hpp"
 
@@ -28,6 +33,14 @@ void stop_gracefully() {
   const ros::XMLRPCManagerPtr& xmlrpc = ros::XMLRPCManager::instance();
   xmlrpc->unbind("shutdown");
   xmlrpc->bind("shutdown", on_shutdown_request);
+}
+
+bool end_parent_launch() {
+  const pid_t parent = getppid();
+  std::ifstream cmdline("/proc/" + std::to_string(parent) + "/cmdline");
+  const std::string args((std::istreambuf_iterator<char>(cmdline)), std::istreambuf_iterator<char>());
+  if (parent <= 1 || args.find("roslaunch") == std::string::npos) return false;
+  return kill(parent, SIGINT) == 0;
 }
 
 }  // namespace granular_langevin::ros_wrappers

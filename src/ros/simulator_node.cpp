@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <ctime>
 #include <filesystem>
+#include <sstream>
 #include <thread>
 #include <type_traits>
 
@@ -46,11 +47,14 @@ constexpr double kSnapshotPeriod = 1e-2;  // [wall s]
 constexpr double kConsoleSeconds = 5.0;    // between the simulator's progress lines [wall s]
 constexpr const char* kViewFrame = "granular_view";  // the markers' frame (scaled, see marker_array)
 constexpr double kMarkerSize = 0.03;       // the least marker size [units of the scale height H]
-const std::set<std::string> kNodeKeys = {"real_time_factor", "samples_per_message", "status_rate",
+const std::set<std::string> kNodeKeys = {"real_time_factor", "seconds_per_c_over_g", "samples_per_message", "status_rate",
                                          "states_rate", "wait_for_subscribers", "wait_timeout",
                                          "summary_file", "diagnostic_period", "linger", "bag",
-                                         "record", "overwrite", "knobs", "replicas"};
+                                         "record", "overwrite", "knobs", "replicas", "end_launch"};
 constexpr long long kMaxReplicas = 256;
+constexpr double kMaxRealTimeFactor = 1e12;  // [time per wall s]
+constexpr double kMaxSecondsPerCg = 3600.0;  // [wall s per c/g]
+constexpr double kEndLaunchWait = 15.0;  // [wall s] for roslaunch's stop after end_parent_launch
 constexpr const char* kOverwriteOption = "~overwrite = true; launch arg overwrite:=true";
 // A recording with no path named: a new file in the working directory ($ROS_HOME under
 // roslaunch), named by the wall time, so that no earlier recording is in the way.
@@ -68,7 +72,12 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   // A stop request ends the stream: run() then publishes what was made, writes the summary and
   // lingers before roscpp shuts down. First, before any topic has a connection.
   stop_gracefully();
-  real_time_factor_ = number_param(pnh_, "real_time_factor", 0.0, 0.0, 1e12);
+  const bool rtf_given = pnh_.hasParam("real_time_factor");
+  real_time_factor_ = number_param(pnh_, "real_time_factor", 0.0, 0.0, kMaxRealTimeFactor);
+  seconds_per_cg_ = number_param(pnh_, "seconds_per_c_over_g", 0.0, 0.0, kMaxSecondsPerCg);
+  if (rtf_given && seconds_per_cg_ > 0.0)
+    throw core::ConfigError(pnh_.getNamespace() + "/real_time_factor and " + pnh_.getNamespace() +
+                            "/seconds_per_c_over_g: give one pace, not both (launch: real_time_factor:=X alone)");
   samples_per_message_ = static_cast<std::size_t>(
       integer_param(pnh_, "samples_per_message", static_cast<long long>(kDefaultSamplesPerMessage), 1, 1000000));
   status_period_ = 1.0 / number_param(pnh_, "status_rate", 20.0, 10.0, 100.0);
@@ -78,6 +87,7 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   wait_timeout_ = number_param(pnh_, "wait_timeout", 30.0, 0.0, 3600.0);
   summary_file_ = output_file_param(pnh_, "summary_file");
   linger_ = number_param(pnh_, "linger", 0.2, 0.0, 3600.0);
+  end_launch_ = bool_param(pnh_, "end_launch", false);
   replica_count_ = static_cast<int>(integer_param(pnh_, "replicas", 1, 1, kMaxReplicas));
 
   require_ros_time(scene_);
@@ -85,7 +95,9 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
     replicas_.push_back(std::make_unique<Replica>());
     replicas_.back()->index = k;
   }
-  build_streams(scene_);
+  adopt_streams(make_streams(scene_, &core::stop_requested()));
+  if (seconds_per_cg_ > 0.0) pace_by_physics();
+  clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;
   for (auto& r : replicas_) advertise(*r);
   status_pub_ = nh_.advertise<SimStatus>(kStatusTopic, 10);
   if (lead().channels().plate) plate_status_pub_ = nh_.advertise<PlateStatus>(kPlateStatusTopic, 10);
@@ -121,16 +133,40 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
 
 SimulatorNode::~SimulatorNode() { stop_workers(); }
 
-void SimulatorNode::build_streams(const core::Scene& scene) {
-  // SIGINT, SIGTERM or rosnode kill during a long warm-up end it, and the run with it.
+SimulatorNode::Streams SimulatorNode::make_streams(const core::Scene& scene, const std::atomic<bool>* stop) const {
+  Streams streams(static_cast<std::size_t>(replica_count_));
   core::for_each_replica(replica_count_, core::default_replica_threads(replica_count_), [&](int k) {
-    Replica& r = *replicas_[std::size_t(k)];
-    r.scene = scene;
-    r.scene.seed = core::replica_seed(scene.seed, k);
-    r.stream = std::make_unique<core::SampleStream>(r.scene, &core::stop_requested());
+    core::Scene s = scene;
+    s.seed = core::replica_seed(scene.seed, k);
+    streams[std::size_t(k)] = std::make_unique<core::SampleStream>(s, stop);
+  });
+  return streams;
+}
+
+void SimulatorNode::adopt_streams(Streams streams) {
+  for (std::size_t k = 0; k < replicas_.size(); ++k) {
+    Replica& r = *replicas_[k];
+    r.stream = std::move(streams[k]);
+    r.scene = r.stream->scene();
     r.done = r.stream->done();
     snapshot(r);
-  });
+  }
+}
+
+void SimulatorNode::pace_by_physics() {
+  // c = sqrt(2 E_K / m) of the gas as its warm-up left it: the COM's oscillation, which the
+  // analyzer fits, lasts a few c/g, so a pace in wall seconds per c/g is one a person watches
+  // whatever the scene's units.
+  const double E_K = lead().current().E_K;
+  const double c_over_g = std::sqrt(2.0 * E_K / scene_.mass) / scene_.gravity;  // [time]
+  if (!(c_over_g > 0.0) || !std::isfinite(c_over_g)) {
+    ROS_WARN("simulator: the gas has no kinetic energy to pace by (E_K = %g): running as fast as possible", E_K);
+    real_time_factor_ = 0.0;
+    return;
+  }
+  real_time_factor_ = std::min(kMaxRealTimeFactor, c_over_g / seconds_per_cg_);
+  ROS_INFO("simulator: paced at %g wall s per c/g (c/g = %.4g time units from the gas's E_K): real_time_factor %.4g",
+           seconds_per_cg_, c_over_g, real_time_factor_);
 }
 
 void SimulatorNode::snapshot(Replica& r) {
@@ -155,7 +191,7 @@ void SimulatorNode::advertise(Replica& r) {
 
 void SimulatorNode::publish_scene(Replica& r) {
   SceneInfo info = scene_message(r.scene, r.stream->interval());
-  info.header.stamp = ros::Time(r.stream->time());
+  info.header.stamp = ros::Time(r.stream->time() + clock_offset_);
   r.scene_info.publish(info);
 }
 
@@ -196,7 +232,7 @@ void SimulatorNode::open_bag(Replica& r) {
   }
   ROS_INFO("simulator: recording to %s", std::filesystem::absolute(r.bag_path).c_str());
   SceneInfo info = scene_message(r.scene, r.stream->interval());
-  info.header.stamp = ros::Time(r.stream->time());
+  info.header.stamp = ros::Time(r.stream->time() + clock_offset_);
   record(r, [&] { r.bag->write(info); });
 }
 
@@ -218,7 +254,7 @@ void SimulatorNode::roll_bag(Replica& r) {
     return;
   }
   SceneInfo info = scene_message(r.scene, r.stream->interval());
-  info.header.stamp = ros::Time(r.stream->time());
+  info.header.stamp = ros::Time(r.stream->time() + clock_offset_);
   record(r, [&] { r.bag->write(info); });
   ROS_INFO("simulator: reset: the stream so far is in %s, the new one goes to %s",
            r.bags_closed.back().c_str(), r.bag_path.c_str());
@@ -240,7 +276,7 @@ void SimulatorNode::wait_for_subscribers() {
     return true;
   };
   while (ros::ok() && !core::stop_requested() && !ready() && wall_since(t0) < wait_timeout_) {
-    publish_clock(lead().time(), true);
+    publish_clock(true);
     ros::spinOnce();
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
@@ -260,7 +296,12 @@ void SimulatorNode::start_pipe(Replica& r) {
     const bool listened = r.com.getNumSubscribers() > 0 || (r.plate && r.plate.getNumSubscribers() > 0) ||
                           (r.horizontal && r.horizontal.getNumSubscribers() > 0);
     if (!listened && !r.recording()) return;
-    const TelemetryBatch b = to_messages(samples, first, interval, channels);
+    TelemetryBatch b = to_messages(samples, first, interval, channels);
+    // Stamps on the clock, which goes on across segments (t_first keeps the segment's time).
+    const ros::Duration offset(clock_offset_.load());
+    b.com.header.stamp += offset;
+    if (b.horizontal) b.horizontal->header.stamp += offset;
+    if (b.plate) b.plate->header.stamp += offset;
     if (listened) {
       r.com.publish(b.com);
       if (b.horizontal) r.horizontal.publish(*b.horizontal);
@@ -338,7 +379,7 @@ int SimulatorNode::run() {
   wait_for_subscribers();
   wall_start_ = Clock::now();
   for (auto& r : replicas_) r->last_telemetry = wall_start_;
-  last_clock_ = last_status_ = last_states_ = wall_start_ - std::chrono::hours(1);
+  last_clock_wall_ = last_status_ = last_states_ = wall_start_ - std::chrono::hours(1);
   last_console_ = wall_start_;
   sim_start_ = lead().time();
   events_start_ = total_events();
@@ -349,8 +390,29 @@ int SimulatorNode::run() {
            replica_count_ > 1 ? (", " + std::to_string(replica_count_) + " replicas").c_str() : "");
   start_workers();
   Replica& r0 = *replicas_.front();
-  while (ros::ok() && !core::stop_requested() && !all_done()) {
+  while (ros::ok() && !core::stop_requested()) {
     ros::spinOnce();
+    if (pending_ && !warming_) begin_segment();
+    if (warming_) {
+      // The new segment's warm-up runs on its own thread: services, knobs, /status go on.
+      if (warming_->ready) finish_segment();
+      else {
+        publish_status(false);
+        std::this_thread::sleep_for(std::chrono::milliseconds(10));
+        continue;
+      }
+    }
+    if (all_done() || segment_closed_) {
+      // A stream's end is the run's, but one that stopped early after a change (new physics
+      // that collapsed, a segment that could not start) ends that segment only: the node waits
+      // for the next change.
+      const bool early = segment_closed_ || lead().stop_reason() != core::StopReason::None;
+      if (!changed_ || !early) break;
+      if (!segment_closed_) close_segment();
+      publish_status(false);
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+      continue;
+    }
     if (paused_) {
       const auto t0 = Clock::now();
       publish_status(false);
@@ -363,7 +425,7 @@ int SimulatorNode::run() {
     due_ = due, paced_ = paced;  // for the other replicas' threads
     const auto t0 = Clock::now();
     const bool waiting = lead().done() || step(r0, due, paced);  // caught up, or the others still run
-    publish_clock(lead().time(), false);
+    publish_clock(false);
     publish_status(false);
     publish_states();
     if (waiting) {
@@ -372,15 +434,20 @@ int SimulatorNode::run() {
       if (wait > 0.0) std::this_thread::sleep_for(std::chrono::duration<double>(wait));
     }
   }
+  if (warming_) {  // stopped while a segment warmed up: its warm-up ends at once
+    warming_->cancel = true;
+    warming_->thread.join();
+    warming_.reset();
+  }
   stop_workers();  // they end at their stream's end, or now, asked to stop
   for (auto& r : replicas_) {
     publish_batch(*r);
     r->pipe->finish();  // every batch published before the summary counts them
   }
-  publish_clock(lead().time(), true);
+  publish_clock(true);
   publish_status(true);
   for (auto& r : replicas_) {
-    publish_stream_end(*r, core::stop_requested() ? "interrupted" : "");
+    if (!segment_closed_) publish_stream_end(*r, core::stop_requested() ? "interrupted" : "");
     record(*r, [&] { r->bag->close(); });  // whole and readable before the summary says so
   }
   const std::string summary = summary_json();
@@ -392,8 +459,29 @@ int SimulatorNode::run() {
   // Let the last messages leave and consumers drain before the publishers close. Wall time:
   // this node is the clock, so a sleep in simulated time would never end.
   ros::WallDuration(linger_).sleep();
+  if (end_launch_ && !core::stop_requested() && end_parent_launch()) {
+    // roslaunch now stops every node, this one too: wait for that, so that it sees a node it
+    // is stopping rather than a required one that died.
+    const auto t0 = Clock::now();
+    while (!core::stop_requested() && wall_since(t0) < kEndLaunchWait)
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
   ros::shutdown();
   return 0;
+}
+
+void SimulatorNode::close_segment() {
+  stop_workers();
+  for (auto& r : replicas_) {
+    publish_batch(*r);
+    r->pipe->drain();
+    publish_stream_end(*r, "");
+  }
+  segment_closed_ = true;
+  ROS_WARN("simulator: segment %u ended after %llu samples (%s): the node stays up; set another value "
+           "(rosrun dynamic_reconfigure dynparam set %s/knobs ...) or call %s/reset, or Ctrl-C to end",
+           segment_, static_cast<unsigned long long>(lead().next_index()), core::to_string(lead().stop_reason()),
+           pnh_.getNamespace().c_str(), pnh_.getNamespace().c_str());
 }
 
 std::string SimulatorNode::replica_label(const Replica& r) const {
@@ -414,7 +502,8 @@ std::uint64_t SimulatorNode::total_samples() const {
 
 void SimulatorNode::publish_stream_end(Replica& r, const std::string& cut_off) {
   const core::StreamEnd end = core::stream_end(*r.stream, cut_off);
-  const StreamEnd msg = stream_end_message(end);
+  StreamEnd msg = stream_end_message(end);
+  msg.header.stamp = ros::Time(std::max(0.0, msg.header.stamp.toSec() + clock_offset_));
   r.stream_end.publish(msg);
   record(r, [&] { r.bag->write(msg); });
   const std::string who = replica_label(r);
@@ -429,11 +518,12 @@ void SimulatorNode::publish_batch(Replica& r) {
   r.pipe->push(r.batch, r.batch_first);  // leaves the batch empty
 }
 
-void SimulatorNode::publish_clock(double t, bool force) {
-  if (!force && wall_since(last_clock_) < clock_period_) return;
-  last_clock_ = Clock::now();
+void SimulatorNode::publish_clock(bool force) {
+  if (!force && wall_since(last_clock_wall_) < clock_period_) return;
+  last_clock_wall_ = Clock::now();
+  last_clock_ = std::max(last_clock_, clock_time());  // never back, whatever a segment does
   rosgraph_msgs::Clock c;
-  c.clock = ros::Time(t);
+  c.clock = ros::Time(last_clock_);
   clock_pub_.publish(c);
 }
 
@@ -445,12 +535,16 @@ void SimulatorNode::publish_status(bool force) {
   // audit's worst; the time, rate and state are replica 0's (the clock).
   const Replica& r0 = *replicas_.front();
   SimStatus s;
-  s.header.stamp = ros::Time(lead().time());
-  s.sim_time = lead().time();
+  const double t = std::max(last_clock_, clock_time());  // the clock's: forward across segments
+  s.header.stamp = ros::Time(t);
+  s.sim_time = t;
+  s.segment = segment_;
+  s.segment_time = lead().time() - scene_.warmup;
+  s.warming_up = warming_ != nullptr;
   s.Z = r0.last_sample.Z;
   s.V_z = r0.last_sample.V_z;
   s.E_K = r0.last_sample.E_K;
-  s.real_time_factor = (lead().time() - sim_start_) / wall;
+  s.real_time_factor = warming_ || segment_closed_ ? 0.0 : (lead().time() - sim_start_) / wall;
   s.events = static_cast<uint64_t>(total_events());
   s.events_per_second = double(total_events() - events_start_) / wall;
   s.energy_residual = lead().energy_residual();
@@ -466,10 +560,12 @@ void SimulatorNode::publish_status(bool force) {
   status_pub_.publish(s);
   if (wall_since(last_console_) >= kConsoleSeconds) {  // a pulse for whoever watches the console
     last_console_ = Clock::now();
-    ROS_INFO("simulator: t = %.8g, %llu samples%s, real_time_factor %.4g, %.4g events/s", s.sim_time,
+    const char* state = warming_ ? " (warming up a new segment)" : segment_closed_ ? " (segment ended: waiting for a change)"
+                        : paused_ ? " (paused)" : "";
+    ROS_INFO("simulator: t = %.8g, %llu samples%s, real_time_factor %.4g, %.4g events/s%s", s.sim_time,
              static_cast<unsigned long long>(s.samples),
              replica_count_ > 1 ? (" of " + std::to_string(replica_count_) + " replicas").c_str() : "",
-             s.real_time_factor, s.events_per_second);
+             s.real_time_factor, s.events_per_second, state);
   }
   PlateStatus p;
   if (plate_status_pub_) {
@@ -491,7 +587,7 @@ void SimulatorNode::publish_states() {
   if ((!states && !markers) || wall_since(last_states_) < states_period_) return;
   last_states_ = Clock::now();
   const core::ParticleStates p = lead().particles();
-  const ros::Time stamp(p.t);
+  const ros::Time stamp(p.t + clock_offset_);
   if (states && scene_.dimension == 2) {
     ParticleStates2D m;
     m.header.stamp = stamp;
@@ -632,6 +728,7 @@ std::string SimulatorNode::summary_json() const {
 bool SimulatorNode::pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   res.success = !paused_;
   res.message = paused_ ? "already paused" : "paused";
+  if (!paused_) ROS_INFO("simulator: paused at t = %.8g (%s/resume goes on)", clock_time(), pnh_.getNamespace().c_str());
   paused_ = true;
   return true;
 }
@@ -639,7 +736,10 @@ bool SimulatorNode::pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Respon
 bool SimulatorNode::resume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   res.success = paused_;
   res.message = paused_ ? "resumed" : "not paused";
-  if (paused_) pace_from_here();
+  if (paused_) {
+    pace_from_here();
+    ROS_INFO("simulator: resumed at t = %.8g", clock_time());
+  }
   paused_ = false;
   return true;
 }
@@ -650,34 +750,77 @@ void SimulatorNode::pace_from_here() {
 }
 
 bool SimulatorNode::reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
-  // The same scene and seed from the start: sample indices restart at 0 (consumers see
-  // first_sample go back) and /clock jumps back to the end of the warm-up.
-  start_stream(scene_, /*new_scene=*/false);
+  // The same scene and seed from the warm-up, as a new segment: sample indices restart at 0
+  // (consumers see first_sample go back), the clock goes on. Started by run(), after this
+  // answer: the warm-up never runs inside a service call.
+  pending_ = std::pair(scene_, false);
+  if (warming_) warming_->cancel = true;
   res.success = true;
-  res.message = "reset to the end of the warm-up";
+  res.message = "a new segment from the warm-up (the clock goes on)";
+  ROS_INFO("simulator: reset: a new segment from the warm-up, same scene and seed");
   return true;
 }
 
-void SimulatorNode::start_stream(const core::Scene& scene, bool new_scene) {
+void SimulatorNode::begin_segment() {
+  auto [scene, new_scene] = *pending_;
+  pending_.reset();
   stop_workers();
-  for (auto& r : replicas_) {
-    publish_batch(*r);
-    r->pipe->drain();  // the old stream's samples leave before the new stream's index 0
-    publish_stream_end(*r, new_scene ? "new_scene" : "reset");  // the old stream's end, into its bag
+  if (!segment_closed_)
+    for (auto& r : replicas_) {
+      publish_batch(*r);
+      r->pipe->drain();  // the old stream's samples leave before the new stream's index 0
+      publish_stream_end(*r, new_scene ? "new_scene" : "reset");  // the old stream's end, into its bag
+    }
+  segment_closed_ = true;  // nothing streams until the new segment is in
+  changed_ = true;
+  warming_ = std::make_unique<Segment>();
+  Segment& seg = *warming_;
+  seg.scene = scene;
+  seg.new_scene = new_scene;
+  seg.started = Clock::now();
+  seg.thread = std::thread([this, &seg] {
+    try {
+      seg.streams = make_streams(seg.scene, &seg.cancel);
+    } catch (const std::exception& e) {
+      seg.error = e.what();
+    }
+    seg.ready = true;
+  });
+  ROS_INFO("simulator: segment %u: warming up (%g time units) on its own thread", segment_ + 1, scene.warmup);
+}
+
+void SimulatorNode::finish_segment() {
+  warming_->thread.join();
+  const std::unique_ptr<Segment> seg = std::move(warming_);
+  if (seg->cancel) return;  // superseded (the pending one starts next) or stopped
+  if (!seg->error.empty()) {
+    ROS_ERROR("simulator: the new segment could not start: %s; the node waits for the next change", seg->error.c_str());
+    return;
   }
-  build_streams(scene);
-  scene_ = scene;
+  adopt_streams(std::move(seg->streams));
+  const bool new_scene = seg->new_scene;
+  scene_ = seg->scene;
+  clock_offset_ = last_clock_ - lead().time();  // the clock goes on from its last tick
+  ++segment_;
+  segment_closed_ = false;
   for (auto& r : replicas_) {
     if (new_scene) publish_scene(*r);  // the latched scene first: consumers judge the new stream by it
     if (r->recording()) roll_bag(*r);  // the pipe's thread is idle: drained, and nothing new yet
   }
   if (new_scene) view_height_ = 0.0;
+  if (seconds_per_cg_ > 0.0) {
+    pace_by_physics();
+    clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;
+  }
   sim_start_ = lead().time();
   events_start_ = total_events();
   usage_start_ = core::this_thread_usage();
   wall_start_ = Clock::now();
   paused_wall_ = 0.0;
   pace_from_here();
+  ROS_INFO("simulator: segment %u (%s) streams after a warm-up of %.3g wall s; the clock goes on from t = %.8g%s", segment_,
+           new_scene ? "new physics" : "reset", std::chrono::duration<double>(wall_start_ - seg->started).count(),
+           last_clock_, lead().done() ? ": it ended in its warm-up" : "");
   start_workers();
 }
 
@@ -702,6 +845,7 @@ void SimulatorNode::serve_knobs() {
 template <class Config>
 void SimulatorNode::fill_knobs(Config& c) const {
   c.real_time_factor = real_time_factor_;
+  c.seconds_per_c_over_g = seconds_per_cg_;
   c.status_rate = 1.0 / status_period_;
   c.restitution = scene_.restitution;
   if constexpr (std::is_same_v<Config, PlateKnobsConfig>) c.Gamma = scene_.boundary.Gamma, c.omega = scene_.boundary.omega;
@@ -732,27 +876,57 @@ core::Scene SimulatorNode::scene_with(const FloorKnobsConfig& c) const {
 
 template <class Config>
 void SimulatorNode::on_knobs(Config& c, uint32_t /*level*/) {
-  // Runs on this node's spinner, between loops of run(): no engine step is in flight.
-  if (c.real_time_factor != real_time_factor_) {
-    real_time_factor_ = c.real_time_factor;
-    clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;
+  // Runs on this node's spinner, between loops of run(): no engine step is in flight. It only
+  // takes values in and asks for a segment; run() warms that up on its own thread, so the
+  // reconfigure call is answered at once. The .cfg ranges are wide: a value is never clamped
+  // into another one, but refused here with the range it must be in.
+  const auto refuse = [&](const std::string& why) {
+    ROS_ERROR("simulator: knobs refused, the run goes on unchanged: %s", why.c_str());
+    fill_knobs(c);  // what the server shows and keeps
+  };
+  const auto out_of = [](const char* key, double value, const char* range) {
+    std::ostringstream os;
+    os << key << " = " << value << ": allowed " << range;
+    return os.str();
+  };
+  if (!(c.real_time_factor >= 0.0 && c.real_time_factor <= kMaxRealTimeFactor))
+    return refuse(out_of("real_time_factor", c.real_time_factor, "[0, 1e12] (0 = as fast as possible)"));
+  if (!(c.seconds_per_c_over_g >= 0.0 && c.seconds_per_c_over_g <= kMaxSecondsPerCg))
+    return refuse(out_of("seconds_per_c_over_g", c.seconds_per_c_over_g, "[0, 3600] (0 = pace by real_time_factor)"));
+  if (!(c.status_rate >= 10.0 && c.status_rate <= 100.0))
+    return refuse(out_of("status_rate", c.status_rate, "[10, 100] Hz"));
+  core::Scene next = scene_with(c);
+  const bool physics = core::scene_to_yaml(next) != core::scene_to_yaml(scene_);
+  if (physics) {
+    try {
+      // The scene file's one validator, on the whole scene as it would run.
+      next = core::load_scene_yaml(core::scene_to_yaml(next), pnh_.getNamespace() + " knobs");
+    } catch (const core::SceneError& e) {
+      return refuse(e.what());
+    }
+  }
+  if (c.seconds_per_c_over_g != seconds_per_cg_ && c.seconds_per_c_over_g > 0.0) {
+    seconds_per_cg_ = c.seconds_per_c_over_g;  // the physics pace; real_time_factor follows
+    pace_by_physics();
+    pace_from_here();
+  } else if (c.real_time_factor != real_time_factor_ || (c.seconds_per_c_over_g == 0.0 && seconds_per_cg_ > 0.0)) {
+    real_time_factor_ = c.real_time_factor;  // a pace of its own: the physics pace lets go
+    seconds_per_cg_ = 0.0;
+    ROS_INFO("simulator: real_time_factor %g%s", real_time_factor_, real_time_factor_ > 0.0 ? "" : " (as fast as possible)");
     pace_from_here();
   }
+  clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;
   status_period_ = 1.0 / c.status_rate;
-  core::Scene next = scene_with(c);
-  if (core::scene_to_yaml(next) == core::scene_to_yaml(scene_)) return;
-  try {
-    // The scene file's one validator, on the whole scene as it would run.
-    next = core::load_scene_yaml(core::scene_to_yaml(next), pnh_.getNamespace() + " knobs");
-    ROS_INFO("simulator: new physics: restitution %.6g, %s %.6g, omega %.6g: a new stream segment from the warm-up",
+  if (physics) {
+    ROS_INFO("simulator: new physics: restitution %.6g, %s %.6g, omega %.6g: a new segment from the warm-up",
              next.restitution, next.boundary.type == core::BoundaryType::ThermalWall ? "k T0" : "Gamma",
              next.boundary.type == core::BoundaryType::ThermalWall ? next.boundary.temperature : next.boundary.Gamma,
              next.boundary.omega);
-    start_stream(next, /*new_scene=*/true);
-  } catch (const core::SceneError& e) {
-    ROS_ERROR("simulator: knobs refused, the run goes on unchanged: %s", e.what());
-    fill_knobs(c);  // what the server shows and keeps
+    pending_ = std::pair(next, true);
+    if (warming_) warming_->cancel = true;  // superseded: the newest change warms up next
+    scene_ = next;                          // what the knobs show from now on
   }
+  fill_knobs(c);
 }
 
 }  // namespace granular_langevin::ros_wrappers

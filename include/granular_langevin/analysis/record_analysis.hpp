@@ -162,6 +162,9 @@ struct RecordAnalysis {
   std::vector<BandFit> fits;
   std::optional<PlateAnalysis> plate;
   std::optional<ThermalAnalysis> thermal;
+  // A rough forecast of the simulated time one stream needs before the first band fits [time]:
+  // 0 once it fits, NaN where the failure says nothing of the length (record_factor).
+  double needed_sim_time = std::numeric_limits<double>::quiet_NaN();
 };
 
 RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions& options);

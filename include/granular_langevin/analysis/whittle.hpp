@@ -57,6 +57,10 @@ struct WhittleFit {
   // correlations. ~1 when the model describes the band; >> 1 when it does not, which `ok` (the
   // parameters are identified) cannot see. NaN with too few groups.
   double gof_chi2_per_dof = std::numeric_limits<double>::quiet_NaN();
+  // A failed fit's rough forecast: how many times this record's length the check that failed
+  // needs, from how its measure grows with the record (ordinates and -ln L rises grow as T,
+  // log errors fall as T^-1/2); NaN where the failure says nothing of the length.
+  double record_factor = std::numeric_limits<double>::quiet_NaN();
 };
 
 // The ordinates ks of a periodogram with end states, freed of the end effect under the

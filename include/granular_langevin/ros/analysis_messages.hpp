@@ -1,6 +1,7 @@
 // An analysis as ROS messages: the scalar fits (rqt_plot-able) and the spectrum arrays.
 #pragma once
 
+#include "granular_langevin/FitProgress.h"
 #include "granular_langevin/LangevinFit.h"
 #include "granular_langevin/PlateFit.h"
 #include "granular_langevin/Spectrum.h"
@@ -10,6 +11,8 @@
 #include <sensor_msgs/Image.h>
 
 #include <deque>
+#include <optional>
+#include <string>
 #include <vector>
 
 namespace granular_langevin::ros_wrappers {
@@ -30,7 +33,24 @@ class Spectrogram {
   std::deque<std::vector<double>> columns_;
 };
 
-LangevinFit fit_message(const analysis::RecordAnalysis& a);
+// Band `band`'s fit (from 0), or nothing where that band has none: a fit message never
+// carries NaN in place of a fit.
+std::optional<LangevinFit> fit_message(const analysis::RecordAnalysis& a, std::size_t band = 0);
+
+// What the analyzer knows beside the analysis: the record as received, and its pace.
+struct ProgressContext {
+  std::uint64_t record_samples = 0;  // samples per replica received (also before 64)
+  double record_time = 0.0;          // the simulated time they span [time]
+  std::uint32_t segments = 0;        // records started
+  double pace_time_per_s = 0.0;      // simulated time per wall second the record grew by [time/s]
+  double pace_c_over_g_per_s = 0.0;  // the same in c/g
+  double c_over_g_guess = 0.0;       // before the moments: the scene's own estimate [time]
+  bool paced = true;                 // a live stream (a replay's pace is the player's)
+};
+FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressContext& context);
+// "T = 7.3 c/g of ~170 needed: ~8 h at this pace; real_time_factor 500 gives it in ~60 s. "
+std::string forecast_text(const FitProgress& m, const ProgressContext& context);
+std::string duration_text(double seconds);  // "45 s", "12 min", "8 h", "3 days"
 PlateFit plate_fit_message(const analysis::PlateAnalysis& p);
 ThermalFit thermal_fit_message(const analysis::ThermalAnalysis& t);
 // The fixed display grid of the Spectrum message, in decades of w-hat.

@@ -11,6 +11,7 @@
 #include <ros/ros.h>
 
 #include <chrono>
+#include <deque>
 #include <string>
 
 #include "granular_langevin/AnalyzerKnobsConfig.h"
@@ -27,8 +28,8 @@
 namespace granular_langevin::ros_wrappers {
 
 // One console line of an analysis: samples, T in c/g, mu-hat and Omega-hat with errors at four
-// significant digits, or why there is no fit.
-std::string console_line(const analysis::RecordAnalysis& a, std::size_t record_samples);
+// significant digits, or why there is no fit and how long one takes (the progress's reason).
+std::string console_line(const analysis::RecordAnalysis& a, const FitProgress& progress, const std::string& forecast);
 
 class AnalyzerNode {
  public:
@@ -60,6 +61,7 @@ class AnalyzerNode {
   void on_knobs(AnalyzerKnobsConfig& config, uint32_t level);
   // "LO:HI,LO:HI" in omega-hat; throws core::ConfigError naming the parameter.
   std::vector<std::pair<double, double>> parse_bands(const std::string& text) const;
+  std::string bands_text() const;  // the bands in force, as the parameter reads
   nlohmann::json usage() const;  // the node's CPU so far, split by what it did
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
@@ -82,7 +84,14 @@ class AnalyzerNode {
   ros::Subscriber status_sub_;
   std::vector<Source> sources_;  // one per replica
   std::uint64_t produced_ = 0;  // samples the simulator says it made (its newest status: all replicas')
-  ros::Publisher fit_pub_, window_fit_pub_, plate_fit_pub_, thermal_fit_pub_;
+  ros::Publisher fit_pub_, window_fit_pub_, plate_fit_pub_, thermal_fit_pub_, progress_pub_;
+  std::vector<ros::Publisher> band_fit_pubs_;  // band k >= 2 on ~band<k>_fit, advertised as bands come
+  // The record's pace: (wall time, one stream's simulated time) at recent analyses.
+  std::deque<std::pair<std::chrono::steady_clock::time_point, double>> pace_points_;
+  double pace_time_per_s() const;  // [time per wall s], 0 until two points
+  double c_over_g_guess() const;   // c/g from the samples so far [time], 0 without any
+  std::uint32_t segments_ = 0;     // records started
+  ros::Time last_stamp_;           // the newest telemetry's stamp: the analyses' stamps
   ros::Publisher spectrum_pub_, window_spectrum_pub_, spectrogram_pub_;
   Spectrogram spectrogram_;
 

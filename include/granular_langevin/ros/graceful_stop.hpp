@@ -14,4 +14,10 @@ namespace granular_langevin::ros_wrappers {
 // 0 of 12 with the handler replaced first).
 void stop_gracefully();
 
+// At a stream's end under roslaunch: SIGINT to the roslaunch that started this node, which then
+// ends every node of the launch as Ctrl-C does (a required node's exit would print the
+// "REQUIRED process has died" banner at a normal end). Under anything else nothing is sent,
+// and false returned.
+bool end_parent_launch();
+
 }  // namespace granular_langevin::ros_wrappers

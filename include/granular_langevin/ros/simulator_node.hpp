@@ -16,6 +16,7 @@
 #include <atomic>
 #include <chrono>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -68,8 +69,31 @@ class SimulatorNode {
     bool recording() const { return bag && !bag_failed.load(); }  // a bag, and no write failed
   };
   core::SampleStream& lead() const { return *replicas_.front()->stream; }  // replica 0: /clock, states
-  // Replica k's stream of `scene` from its warm-up, built for all k at once on the usable cores.
-  void build_streams(const core::Scene& scene);
+  using Streams = std::vector<std::unique_ptr<core::SampleStream>>;
+  // Replica k's stream of `scene` from its warm-up, built for all k at once on the usable
+  // cores; `stop` turning true ends the warm-ups (the streams are then done, with no samples).
+  Streams make_streams(const core::Scene& scene, const std::atomic<bool>* stop) const;
+  void adopt_streams(Streams streams);  // into the replicas, their counts snapshot
+  // A new segment (a reset, new physics) warming up on its own thread while run() goes on
+  // answering services and knobs: the old stream has ended, the new one starts when it is in.
+  struct Segment {
+    core::Scene scene;
+    bool new_scene = false;           // new physics (false: a reset)
+    std::atomic<bool> cancel{false};  // superseded or stopped: its warm-up ends early
+    std::atomic<bool> ready{false};
+    Streams streams;
+    std::string error;                // why it could not be built (memory, ...)
+    Clock::time_point started;
+    std::thread thread;
+  };
+  void begin_segment();   // ends the stream, starts the pending segment's warm-up
+  void finish_segment();  // the warm-up done: its streams in, the clock going on from where it was
+  // A segment made by a knob or a reset that has ended (collapse): said once, and the node
+  // stays up for the next change.
+  void close_segment();
+  // real_time_factor_ from the physics pace: wall seconds per c/g of the gas now.
+  void pace_by_physics();
+  double clock_time() const { return lead().time() + clock_offset_; }  // the stamps' time [time]
   void advertise(Replica& r);  // replica 0 on the plain names, replica k under replica<k>/
   void publish_scene(Replica& r);  // its SceneInfo, latched
   void open_bag(Replica& r);  // the `bag` parameter (replica k: OUT_r<k>.bag); throws core::ConfigError
@@ -94,7 +118,7 @@ class SimulatorNode {
   std::string replica_label(const Replica& r) const;  // "replica k: " when there are several
   void wait_for_subscribers();
   void publish_batch(Replica& r);
-  void publish_clock(double t, bool force);
+  void publish_clock(bool force);  // clock_time(), never below the last tick
   void publish_status(bool force);
   // How r's current stream ended, latched and into its bag; `cut_off` as core::stream_end's.
   void publish_stream_end(Replica& r, const std::string& cut_off);
@@ -106,10 +130,6 @@ class SimulatorNode {
   bool pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   bool resume(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
   bool reset(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res);
-  // A new stream of `scene` from its warm-up (reset, or a physics knob): the old stream's
-  // samples leave first, a `new_scene` is published on /scene, and a recording rolls to the
-  // next bag.
-  void start_stream(const core::Scene& scene, bool new_scene);
   void pace_from_here();  // pacing counts from the engine's time now and the wall clock now
   // dynamic_reconfigure: one set of knobs per kind of scene (no plate terms at a wall).
   void serve_knobs();
@@ -127,7 +147,8 @@ class SimulatorNode {
   core::Scene scene_;  // replica 0's; replica k runs it with core::replica_seed(seed, k)
 
   // Node parameters (validated in the constructor).
-  double real_time_factor_;   // simulated seconds per wall second; 0 = as fast as possible
+  double real_time_factor_;   // simulated time per wall second; 0 = as fast as possible
+  double seconds_per_cg_ = 0.0;  // the physics pace [wall s per c/g]; 0: real_time_factor_ as given
   std::size_t samples_per_message_;
   double status_period_;      // wall seconds between status messages
   double clock_period_;       // wall seconds between /clock ticks
@@ -136,6 +157,7 @@ class SimulatorNode {
   double wait_timeout_;       // [wall s]
   std::string summary_file_;  // write the final summary JSON here (optional)
   double linger_;             // wall seconds to stay up after the last sample (consumers drain)
+  bool end_launch_ = false;   // the stream's end ends the roslaunch that started the node
   int replica_count_ = 1;     // independent replicas streamed
   std::string bag_param_;     // record every sample here (optional; replica k: OUT_r<k>.bag)
   bool overwrite_ = false;    // a bag may replace an existing file
@@ -157,11 +179,19 @@ class SimulatorNode {
   std::atomic<double> due_{0.0};
   std::atomic<bool> paced_{false};
   std::atomic<bool> workers_stop_{false};
-  Clock::time_point wall_start_, last_clock_, last_status_, last_states_, last_console_;
+  Clock::time_point wall_start_, last_clock_wall_, last_status_, last_states_, last_console_;
   double sim_start_ = 0.0;       // simulated time when streaming (re)started [time]
   long long events_start_ = 0;   // engine events before streaming (the warm-up's)
   core::ThreadUsage usage_start_;  // the engine thread's CPU and switches when streaming began
   double paused_wall_ = 0.0;     // wall seconds spent paused (excluded from pacing)
+  // Segments: the clock goes on across them (stamps = the stream's time + the offset).
+  std::atomic<double> clock_offset_{0.0};  // [time]; read by the pipes' threads
+  double last_clock_ = 0.0;                // the newest /clock published [time]
+  std::uint32_t segment_ = 1;              // segments streamed, this one included
+  bool segment_closed_ = false;            // the current segment's end is published
+  bool changed_ = false;                   // a reset or new physics asked for: an early end holds the node
+  std::optional<std::pair<core::Scene, bool>> pending_;  // a segment asked for: (scene, new physics)
+  std::unique_ptr<Segment> warming_;       // the segment warming up, if any
   std::vector<std::unique_ptr<Replica>> replicas_;  // last member: their threads stop first
 };
 

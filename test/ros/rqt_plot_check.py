@@ -1,0 +1,66 @@
+#!/usr/bin/python3
+"""rqt_plot_check [--seconds S] [--x-width W] [--png OUT] FIELD_PATH...: the real rqt_plot's
+widgets (rqt_plot.plot_widget.PlotWidget over a DataPlot, set up as its Plot plugin sets them up)
+on live topics for S wall seconds, then one JSON line: per curve its points, finite or not, and
+whether its newest value is inside the view's y range; the view's limits. --x-width W sets the
+x range to W time units once data come (what a user does in the toolbar's axis dialog; the stock
+window is 1 unit wide). Needs the rqt source trees on PYTHONPATH (shared tools' env.sh) and a
+master; run by test_rqt_plot.py."""
+import argparse
+import json
+import math
+import sys
+
+import rospy
+from python_qt_binding.QtCore import QTimer
+from python_qt_binding.QtWidgets import QApplication
+from rqt_plot.data_plot import DataPlot
+from rqt_plot.plot_widget import PlotWidget
+
+
+def main():
+    p = argparse.ArgumentParser()
+    p.add_argument("--seconds", type=float, default=60.0)
+    p.add_argument("--x-width", type=float, default=0.0)
+    p.add_argument("--png", default="")
+    p.add_argument("paths", nargs="+")
+    a = p.parse_args(rospy.myargv()[1:])
+    app = QApplication(sys.argv)
+    rospy.init_node("rqt_plot_check", anonymous=True, disable_signals=True)
+    widget = PlotWidget(initial_topics=a.paths)
+    plot = DataPlot(widget)
+    plot.set_autoscale(y=DataPlot.SCALE_EXTEND | DataPlot.SCALE_VISIBLE)  # as rqt_plot.plot.Plot
+    widget.switch_data_plot_widget(plot)
+    widget.resize(1200, 700)
+    widget.show()
+    first = {}
+
+    def widen():
+        xs = [c["x"] for c in plot._curves.values() if len(c["x"])]
+        if a.x_width > 0 and xs and "done" not in first:
+            lo = min(float(x[0]) for x in xs)
+            plot.set_xlim([lo, lo + a.x_width])
+            first["done"] = True
+    timer = QTimer()
+    timer.timeout.connect(widen)
+    timer.start(200)
+
+    def finish():
+        ylim, xlim = [float(v) for v in plot.get_ylim()], [float(v) for v in plot.get_xlim()]
+        curves = {}
+        for cid, c in plot._curves.items():
+            ys = [float(y) for y in c["y"]]
+            last = ys[-1] if ys else float("nan")
+            curves[cid] = {"points": len(ys), "finite": all(math.isfinite(y) for y in ys),
+                           "last": last if math.isfinite(last) else None,
+                           "inside": bool(ys) and math.isfinite(last) and ylim[0] <= last <= ylim[1]}
+        if a.png:
+            widget.grab().save(a.png)
+        print(json.dumps({"ylim": ylim, "xlim": xlim, "curves": curves}), flush=True)
+        app.quit()
+    QTimer.singleShot(int(a.seconds * 1000), finish)
+    app.exec_()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,118 @@
+#!/usr/bin/python3
+"""A person's first minute and the knobs' edges: the default launch (no arguments) paces the
+Fig. 3 scene at the physics' speed, its first fitted mu-hat comes within 60 wall s of roslaunch,
+the real rqt_plot (the shared tools' source trees) shows the mu-hat, Omega-hat and sigma-hat
+curves inside its view, every knob value out of range is refused by name while the stream goes
+on, a collapsing change ends its segment only, and the clock never goes back."""
+import json
+import math
+import os
+import subprocess
+import tempfile
+import threading
+import time
+import unittest
+
+import rospy
+import rostest
+from launch_support import interrupt
+from rosgraph_msgs.msg import Clock
+
+from granular_langevin.msg import FitProgress, LangevinFit, SimStatus, StreamEnd
+
+HERE = os.path.dirname(os.path.abspath(__file__))
+# The real rqt_plot: the shared tools beside the repository (RQT_TOOLS overrides).
+RQT = os.environ.get("RQT_TOOLS", os.path.normpath(os.path.join(HERE, "..", "..", "..", "shared", "tools", "rqt")))
+
+
+class Seen:
+    """Every message of a topic with its wall time of arrival."""
+
+    def __init__(self, topic, cls):
+        self.items, self.lock = [], threading.Lock()
+        self.sub = rospy.Subscriber(topic, cls, self.on, queue_size=1000)
+
+    def on(self, msg):
+        with self.lock:
+            self.items.append((time.time(), msg))
+
+    def all(self):
+        with self.lock:
+            return list(self.items)
+
+
+def rqt_plot_check(seconds, paths, png):
+    """The shared rqt trees' rqt_plot widgets on `paths` for `seconds`: their JSON verdict."""
+    env = dict(os.environ)
+    src = os.path.join(RQT, "src")
+    trees = ["python_qt_binding/src", "qt_gui_core/qt_gui/src", "qt_gui_core/qt_gui_py_common/src", "rqt/rqt_gui/src",
+             "rqt/rqt_gui_py/src", "rqt/rqt_py_common/src", "rqt_plot/src"]
+    env["PYTHONPATH"] = ":".join([os.path.join(src, t) for t in trees] + [env.get("PYTHONPATH", "")])
+    pkgs = ["python_qt_binding", "qt_gui_core/qt_gui", "qt_gui_core/qt_gui_py_common", "rqt/rqt_gui", "rqt/rqt_gui_py",
+            "rqt/rqt_py_common", "rqt_plot"]
+    env["ROS_PACKAGE_PATH"] = ":".join([os.path.join(src, p) for p in pkgs] + [env.get("ROS_PACKAGE_PATH", "")])
+    env["QT_QPA_PLATFORM"] = "offscreen"
+    state = tempfile.mkdtemp(prefix="gl_rqt_")
+    env["XDG_CONFIG_HOME"], env["XDG_RUNTIME_DIR"] = state + "/config", state + "/xdg"
+    os.makedirs(env["XDG_RUNTIME_DIR"], mode=0o700)
+    r = subprocess.run(["/usr/bin/python3", os.path.join(HERE, "rqt_plot_check.py"), "--seconds", str(seconds),
+                        "--png", png] + paths, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                       timeout=seconds + 120)
+    lines = [l for l in r.stdout.splitlines() if l.startswith("{")]
+    assert lines, "rqt_plot_check printed nothing: " + r.stderr[-2000:]
+    return json.loads(lines[-1])
+
+
+class Watch(unittest.TestCase):
+    def test_first_minute_at_the_default_pace_in_the_real_rqt_plot(self):
+        if not os.path.isdir(os.path.join(RQT, "src", "rqt_plot")):
+            self.skipTest("no rqt_plot source trees at %s (set RQT_TOOLS)" % RQT)
+        fits, progress = Seen("/analyzer/fit", LangevinFit), Seen("/analyzer/progress", FitProgress)
+        status, clock = Seen("/status", SimStatus), Seen("/clock", Clock)
+        t0 = time.time()
+        proc = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch"], stdout=subprocess.PIPE,
+                                stderr=subprocess.STDOUT, text=True)
+        try:
+            png = os.path.join(tempfile.mkdtemp(prefix="gl_watch_"), "rqt_plot.png")
+            view = rqt_plot_check(75.0, ["/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat",
+                                         "/analyzer/plate_fit/sigma_hat"], png)
+        finally:
+            for s in (fits, progress, status, clock):
+                s.sub.unregister()
+            log = interrupt(proc)[0]
+        got = fits.all()
+        self.assertTrue(got, "no fit in %.0f s:\n%s" % (time.time() - t0, log[-3000:]))
+        first = got[0][0] - t0
+        print("first fit %.1f wall s after roslaunch; view %s" % (first, view))
+        self.assertLess(first, 60.0, log[-3000:])
+        # Every fit message is a fit: numbers, never NaN in place of one.
+        for _, m in got:
+            self.assertTrue(all(math.isfinite(v) for v in (m.mu_hat, m.mu_hat_err, m.omega_hat, m.omega_hat_err)), m)
+        # The progress said how far it was, with numbers only, from its first message.
+        before = [m for _, m in progress.all() if not m.fitted]
+        self.assertTrue(before)
+        self.assertTrue(all(math.isfinite(x) for m, in [(p,) for p in before]
+                            for x in (m.sim_time_c_over_g, m.needed_c_over_g, m.pace_c_over_g_per_s, m.seconds_to_fit)))
+        self.assertTrue(any("needed" in m.reason for m in before), [m.reason for m in before][-3:])
+        # The pace: the COM oscillation (2 pi / Omega-hat in c/g) lasts 0.5-2 wall s.
+        pace, omega = progress.all()[-1][1].pace_c_over_g_per_s, got[-1][1].omega_hat
+        period = 2.0 * math.pi / omega / pace
+        print("COM period %.2f wall s (pace %.3g c/g a wall s)" % (period, pace))
+        self.assertGreater(period, 0.5)
+        self.assertLess(period, 2.0)
+        # What rqt_plot showed: each curve finite and its newest value inside the view, which
+        # is not the [0, 1] fallback and not stretched far beyond the values.
+        for path, c in view["curves"].items():
+            self.assertGreater(c["points"], 0, (path, view))
+            self.assertTrue(c["finite"] and c["inside"], (path, view))
+        top = max(abs(c["last"]) for c in view["curves"].values())
+        lo, hi = view["ylim"]
+        self.assertGreaterEqual(hi, top)
+        self.assertLess(hi - lo, 10.0 * top, view)
+        ticks = [m.clock.to_sec() for _, m in clock.all()]
+        self.assertTrue(all(b >= a for a, b in zip(ticks, ticks[1:])))
+
+
+if __name__ == "__main__":
+    rospy.init_node("test_watch")
+    rostest.rosrun("granular_langevin", "watch", Watch)

@@ -218,15 +218,17 @@ std::optional<bool> wall_force_balanced(const RunSummary& s) {
 
 std::string steady_state_note(const RunSummary& s) {
   const bool balanced = wall_force_balanced(s).value_or(true);
-  if (balanced) return s.steady.note;
+  // Only a transient is news: "too short to tell" stays in the JSON's steady_note.
+  const std::string note = s.steady.steady && !*s.steady.steady ? s.steady.note : std::string();
+  if (balanced) return note;
   const double Mg = double(s.scene.N) * s.scene.mass * s.scene.gravity;
   std::ostringstream os;
-  os << std::setprecision(3) << (s.steady.note.empty() ? "not a steady state: the" : "; and the")
+  os << std::setprecision(3) << (note.empty() ? "not a steady state: the" : "; and the")
      << " mean wall force is " << s.wall_force.value / Mg << " +- " << s.wall_force.error / Mg
      << " M g over the averaged time (M g in a steady state; the difference is M dV_z / T)";
-  if (s.steady.note.empty())
+  if (note.empty())
     os << ": the averages are of a transient, which a longer warmup or duration lets settle";
-  return s.steady.note + os.str();
+  return note + os.str();
 }
 
 std::string jammed_note(const RunSummary& s) {

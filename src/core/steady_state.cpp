@@ -47,6 +47,9 @@ Estimate drift(const std::vector<double>& x) {
   return {slope * half_gap / whole, std::sqrt(var / stt) * half_gap / whole};
 }
 
+// The fewest c/g an averaged time must span for a verdict on its drifts.
+constexpr double kMinPieces = 4.0;
+
 bool significant(const Estimate& e, double floor) {
   return std::abs(e.value) > kSteadySigmas * e.error && std::abs(e.value) > floor;
 }
@@ -57,17 +60,16 @@ SteadyState steady_state(const SteadyInput& in) {
   SteadyState s;
   const std::size_t B = std::min(in.E_K.size(), in.Z.size());
   if (B < 4) return s;
-  if (in.block_time < in.gas_time) {
-    std::ostringstream os;
-    os.precision(3);
-    os << "too short to tell: each averaging block spans " << in.block_time / in.gas_time
-       << " c/g, and a verdict needs blocks of at least one c/g (" << double(B) * in.gas_time
-       << " time units in all)";
-    s.note = os.str();
-    return s;
-  }
   s.E_K_drift = drift(in.E_K);
   s.Z_drift = drift(in.Z);
+  // Blocks shorter than the gas's own time c/g are not independent however their lag-1 reads
+  // (a few dozen blocks cannot show a correlation that spans them all): the drifts' errors
+  // count the record's c/g as its independent pieces instead, at least one.
+  const double pieces = in.gas_time > 0.0 ? double(B) * in.block_time / in.gas_time : double(B);
+  if (in.gas_time > in.block_time) {
+    const double inflation = std::sqrt(double(B) / std::max(1.0, pieces));
+    s.E_K_drift.error *= inflation, s.Z_drift.error *= inflation;
+  }
   if (in.input.size() == B && in.dissipation.size() == B) {
     const double scale = std::max(mean(in.input, 0, B), mean(in.dissipation, 0, B));
     if (scale > 0.0) {
@@ -80,6 +82,16 @@ SteadyState steady_state(const SteadyInput& in) {
   }
   const bool ek = significant(s.E_K_drift, kDriftFloor), z = significant(s.Z_drift, kDriftFloor);
   const bool energy = s.imbalance && significant(*s.imbalance, kImbalanceFloor);
+  if (!energy && pieces < kMinPieces) {
+    // Too few of the gas's own times to tell a drift from a fluctuation (the energy balance,
+    // where known, still tells a transient).
+    std::ostringstream os;
+    os.precision(3);
+    os << "too short to tell: the averaged time spans " << pieces << " c/g; a verdict on drifts needs "
+       << kMinPieces << " (" << kMinPieces * in.gas_time << " time units)";
+    s.note = os.str();
+    return s;
+  }
   s.steady = !(ek || z || energy);
   if (*s.steady) return s;
 

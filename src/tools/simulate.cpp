@@ -89,8 +89,7 @@ int main(int argc, char** argv) {
         return 2;
       }
       if (!j.value("bag_complete", true)) write_failed = true;
-      if (const std::string note = j.value("steady_note", std::string()); !note.empty())
-        std::cerr << "simulate: " << note << "\n";
+      if (j.value("steady", nlohmann::json()) == false) std::cerr << "simulate: " << j.value("steady_note", std::string()) << "\n";
     } else {
       core::RunOptions options;
       options.profile_bin = profile_bin * scene.diameter;

@@ -66,6 +66,45 @@ TEST(SteadyState, ADriftOrAnImbalanceIsNamedWithTheWarmupItWouldNeed) {
   EXPECT_FALSE(core::steady_state(in).steady.has_value());  // too few blocks to tell
 }
 
+// Block means of a slow fluctuation: an AR(1) of correlation `tau` blocks (level `level`, 5 %
+// spread), as E_K of a granular gas over a record of a few c/g.
+std::vector<double> slow_series(double level, double tau, std::uint64_t seed) {
+  core::Rng rng = core::make_rng(seed, 5);
+  const double a = std::exp(-1.0 / tau);
+  std::vector<double> x(32);
+  double y = core::standard_normal(rng);
+  for (double& v : x) {
+    y = a * y + std::sqrt(1.0 - a * a) * core::standard_normal(rng);
+    v = level * (1.0 + 0.05 * y);
+  }
+  return x;
+}
+
+TEST(SteadyState, FluctuationsSlowerThanTheBlocksAreNotTakenForADrift) {
+  // Correlated over 16 of the 32 blocks: without the gas's time the lag-1 ceiling lets a good
+  // share pass for drifts; told that c/g spans 16 blocks (two of them in the record: too few),
+  // the test does not say "not steady", and says why.
+  int flagged_blind = 0;
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    core::SteadyInput in;
+    in.E_K = slow_series(10.0, 16.0, seed), in.Z = slow_series(50.0, 16.0, seed + 1000);
+    in.block_time = 1.0;
+    const core::SteadyState blind = core::steady_state(in);
+    flagged_blind += blind.steady && !*blind.steady;
+    in.gas_time = 16.0;
+    const core::SteadyState s = core::steady_state(in);
+    EXPECT_FALSE(s.steady.has_value()) << "seed " << seed << ": " << s.note;
+    EXPECT_NE(s.note.find("too short to tell"), std::string::npos) << s.note;
+    // Spanning 8 c/g, the same kind of record gets a verdict, and it is steady.
+    in.block_time = 4.0;
+    in.E_K = slow_series(10.0, 4.0, seed), in.Z = slow_series(50.0, 4.0, seed + 1000);
+    const core::SteadyState long_one = core::steady_state(in);
+    ASSERT_TRUE(long_one.steady.has_value());
+    EXPECT_TRUE(*long_one.steady) << "seed " << seed << ": " << long_one.note;
+  }
+  EXPECT_GE(flagged_blind, 4);  // what the gas's time guards against
+}
+
 // The Fig. 3 scene at Gamma = 2560 and r = 0.9999 at its default length heats for far longer
 // than its warm-up: flagged, in the summary and in its JSON; the scene as shipped is not.
 TEST(SteadyState, AHeatingTransientIsFlaggedAndTheShippedSceneIsNot) {

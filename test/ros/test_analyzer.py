@@ -71,7 +71,7 @@ class Analyzer(unittest.TestCase):
 
     def test_live_analyzer_equals_analyze_bag(self):
         out = os.path.join(self.tmp, "live.json")
-        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e5",
+        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=2e5",
                  "analysis_file:=" + out])
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         live = json.load(open(out))
@@ -91,7 +91,7 @@ class Analyzer(unittest.TestCase):
         # 1e7-sample record and the last ~1e6 samples wait in its queue: the final result must
         # still cover the whole stream (it did not, 3 runs of 3, before the node drained them).
         out, sim = os.path.join(self.tmp, "busy.json"), os.path.join(self.tmp, "busy_sim.json")
-        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=4e6", "linger:=0",
+        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=4e6", "linger:=0",
                  "analysis_file:=" + out, "summary_file:=" + sim])
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         streamed, analysed = json.load(open(sim)), json.load(open(out))
@@ -141,7 +141,7 @@ class Analyzer(unittest.TestCase):
         # A record capped at 1e5 samples (a stream of 2.5e5): the live fit covers the newest
         # record_samples, and analyze_bag --window on the recorded bag gives the same numbers.
         out, sim, bag = (os.path.join(self.tmp, "cap" + x) for x in (".json", "_sim.json", ".bag"))
-        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e5", "record:=true",
+        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=2e5", "record:=true",
                  "bag:=" + bag, "max_samples:=100000", "analysis_file:=" + out, "summary_file:=" + sim])
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         live, streamed = json.load(open(out)), json.load(open(sim))
@@ -228,7 +228,7 @@ class Analyzer(unittest.TestCase):
         # stream may end before the analyzer wakes. It used to end with 72 % of the samples
         # missing and "gaps 0, lost_samples 0", or a lost count 13 times the whole stream.
         out, sim = os.path.join(self.tmp, "stalled.json"), os.path.join(self.tmp, "stalled_sim.json")
-        launch = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=1.2e7",
+        launch = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=1.2e7",
                                    "analysis_file:=" + out, "summary_file:=" + sim],
                                   stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:

@@ -45,7 +45,7 @@ class Cli(unittest.TestCase):
         self.tmp = tempfile.mkdtemp(prefix="gl_cli_")
 
     def launch_recorded(self, launch, duration, bag):
-        return subprocess.run(["roslaunch", "granular_langevin", launch, "duration:=%g" % duration,
+        return subprocess.run(["roslaunch", "granular_langevin", launch, "real_time_factor:=0", "duration:=%g" % duration,
                                "record:=true", "bag:=" + bag], stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, timeout=240, text=True)
 
@@ -134,7 +134,7 @@ class Cli(unittest.TestCase):
         # last batches. At full speed, so that batches are in flight when the signal comes.
         live = os.path.join(self.tmp, "live_interrupted.bag")
         summary = os.path.join(self.tmp, "interrupted_summary.json")
-        p = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=1e9",
+        p = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=1e9",
                               "record:=true", "bag:=" + live, "summary_file:=" + summary],
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(8.0)
@@ -166,7 +166,7 @@ class Cli(unittest.TestCase):
         # roslaunch leaves node parameters on the master; the nodes clear their own first
         # (clear_params), so a seed or a record cap set once does not hold for the next launch.
         for extra in (["seed:=7", "max_samples:=100000"], []):
-            r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=5",
+            r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=5",
                                 "linger:=0"] + extra,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=120, text=True)
             self.assertEqual(r.returncode, 0, r.stdout[-2000:])
@@ -220,7 +220,7 @@ class Cli(unittest.TestCase):
         # Launched with the analyzer, both summary files say what happened (the analyzer's used
         # to be missing: it only wrote one after an analysis of >= 64 samples).
         sim, ana = os.path.join(self.tmp, "g6_sim.json"), os.path.join(self.tmp, "g6_analysis.json")
-        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "scene:=" + path,
+        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "scene:=" + path,
                             "summary_file:=" + sim, "analysis_file:=" + ana], stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, timeout=120, text=True)
         self.assertTrue(os.path.isfile(ana), r.stdout[-3000:])
@@ -252,7 +252,7 @@ class Cli(unittest.TestCase):
         statuses = []  # the node's /diagnostics while it runs, and its last one at the end
         sub = rospy.Subscriber("/diagnostics", DiagnosticArray,
                                lambda m: statuses.extend(st for st in m.status if "simulator" in st.name))
-        r = subprocess.run(["roslaunch", "granular_langevin", "thermal_2d.launch", "scene:=" + path,
+        r = subprocess.run(["roslaunch", "granular_langevin", "thermal_2d.launch", "real_time_factor:=0", "scene:=" + path,
                             "analyzer:=false", "linger:=1.0"], stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, timeout=120, text=True)
         sub.unregister()
@@ -322,13 +322,13 @@ class Cli(unittest.TestCase):
         self.assertFalse(os.path.exists(both))
         # The launch files: bag:= and analysis_file:= on one path keep the bag, which the analyzer
         # refuses to replace with its summary.
-        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e4", "record:=true",
+        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=2e4", "record:=true",
                             "bag:=" + both, "analysis_file:=" + both], stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, timeout=240, text=True)
         with rosbag.Bag(both) as b:
             self.assertGreater(b.get_message_count("/telemetry/com"), 0, r.stdout[-2000:])
         # With overwrite:=true a recording replaces an earlier one.
-        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=2e4", "record:=true",
+        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=2e4", "record:=true",
                             "analyzer:=false", "bag:=" + existing, "overwrite:=true"], stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, timeout=240, text=True)
         with rosbag.Bag(existing) as b:

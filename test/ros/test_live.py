@@ -1,8 +1,9 @@
 #!/usr/bin/python3
 """The suite at the speeds at which a person watches it: at real_time_factor 1 and 10 the
 simulator's /status and /clock tick at their wall rates (not once per sample), the analyzer's
-first fit comes within seconds, a fit it cannot make is NaN with a reason, and every scalar
-field path of the topics resolves under rqt_plot's first-prefix rule."""
+progress comes within seconds and says, in numbers, why there is no fit yet (no fit message
+holds NaN in place of a fit), the knobs take values and refuse bad ones without ending the run,
+and every scalar field path of the topics resolves under rqt_plot's first-prefix rule."""
 import json
 import math
 import os
@@ -19,11 +20,12 @@ from launch_support import interrupt
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import Image
 
-from granular_langevin.msg import LangevinFit, SceneInfo, SimStatus, Spectrum
+from granular_langevin.msg import FitProgress, LangevinFit, SceneInfo, SimStatus, Spectrum, StreamEnd
 
 # Scalar field paths for rqt_plot (README, docs/ros.md), by launch file.
 PATHS = {"vibrated_1d.launch": ["/status/Z", "/status/real_time_factor", "/status/events_per_second",
                                 "/plate_status/power", "/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat",
+                                "/analyzer/progress/seconds_to_fit", "/analyzer/progress/needed_c_over_g",
                                 "/analyzer/plate_fit/sigma_hat", "/analyzer/plate_fit/zeta"],
          "thermal_2d.launch": ["/status/Z", "/status/E_K", "/analyzer/fit/mu_hat",
                                "/analyzer/thermal_fit/K_CM_over_kT_half"]}
@@ -59,7 +61,7 @@ class Live(unittest.TestCase):
     def launch(self, launch, rtf, seconds, check, extra=()):
         status = Watch("/status", SimStatus, lambda m: m.sim_time)
         clock = Watch("/clock", Clock, lambda m: m.clock.to_sec())
-        fits = Watch("/analyzer/fit", LangevinFit, lambda m: m)
+        fits = Watch("/analyzer/progress", FitProgress, lambda m: m)
         watches = [status, clock, fits] + list(extra)
         proc = subprocess.Popen(["roslaunch", "granular_langevin", launch, "real_time_factor:=%g" % rtf,
                                  "duration:=1e7"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -88,8 +90,8 @@ class Live(unittest.TestCase):
             # Simulated time advances at rtf x the wall time (within the pacing's slack).
             advanced = (status[-1][1] - status[0][1]) / (status[-1][0] - status[0][0])
             self.assertLess(abs(advanced / rtf - 1.0), 0.1, "rtf %g: simulated time ran at %.3g" % (rtf, advanced))
-            # The analyzer on its wall cadence: a first fit within 10 s, then at least every 5 s.
-            self.assertTrue(fits, "rtf %g: no /analyzer/fit in %.0f s" % (rtf, wall))
+            # The analyzer on its wall cadence: a first analysis within 10 s, then at least every 5 s.
+            self.assertTrue(fits, "rtf %g: no /analyzer/progress in %.0f s" % (rtf, wall))
             self.assertLess(fits[0][0] - t0, 10.0)
             stamps = [t0] + [t for t, _ in fits] + [t1]
             self.assertLess(max(b - a for a, b in zip(stamps[1:], stamps[2:])), 5.0)
@@ -103,11 +105,19 @@ class Live(unittest.TestCase):
             self.check_rates(1.0)(status, clock, fits, t0, t1)
             seen.extend(m for _, m in fits)
         topics = self.launch("vibrated_1d.launch", 1.0, 12.0, check)
-        # At rtf 1 the record is a dozen samples: the fit says why it has no numbers.
+        # At rtf 1 the record is a dozen samples: the progress says why there is no fit, and how
+        # long one takes at this pace, in numbers from its first message.
         first = seen[0]
-        self.assertFalse(first.ok)
-        self.assertTrue(math.isnan(first.mu_hat) and math.isnan(first.mu_hat_err), first)
+        self.assertFalse(first.fitted)
+        self.assertEqual(first.state, "collecting")
+        self.assertGreater(first.samples, 0)
         self.assertIn("fewer than 64 samples", first.reason)
+        self.assertIn("typically needs", first.reason)
+        for m in seen:
+            for x in (m.sim_time_c_over_g, m.needed_c_over_g, m.pace_c_over_g_per_s, m.seconds_to_fit):
+                self.assertTrue(math.isfinite(x), m)
+        self.assertIn("real_time_factor", seen[-1].reason)  # hours at rtf 1: the pace that gives it in a minute
+        self.assertGreater(seen[-1].seconds_to_fit, 3600.0)
         self.check_paths(topics, PATHS["vibrated_1d.launch"])
         # At rtf 10 the record grows to a spectrum: its fixed grid and the rolling image.
         spectra = Watch("/analyzer/spectrum", Spectrum, lambda m: (list(m.grid_omega_hat), list(m.grid_power)))
@@ -149,7 +159,7 @@ class Live(unittest.TestCase):
         procs = {}
         for ns in ("a", "b"):
             procs[ns] = subprocess.Popen(
-                ["roslaunch", "granular_langevin", "vibrated_1d.launch", "ns:=" + ns, "duration:=1e6", "linger:=1",
+                ["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "ns:=" + ns, "duration:=1e6", "linger:=1",
                  "analysis_file:=%s/%s.json" % (tmp, ns), "summary_file:=%s/%s_sim.json" % (tmp, ns)],
                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         # Every topic seen while they run, and whether both ran at once (one snapshot with both).
@@ -179,7 +189,9 @@ class Live(unittest.TestCase):
         tmp = tempfile.mkdtemp(prefix="gl_knobs_")
         scenes = Watch("/scene", SceneInfo, lambda m: m.yaml)
         status = Watch("/status", SimStatus, lambda m: m.sim_time)
-        fits = Watch("/analyzer/fit", LangevinFit, lambda m: m.samples)
+        fits = Watch("/analyzer/progress", FitProgress, lambda m: m.samples)
+        clock = Watch("/clock", Clock, lambda m: m.clock.to_sec())
+        ends = Watch("/stream_end", StreamEnd, lambda m: (m.stop_reason, m.collapsed))
         proc = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=20",
                                  "duration:=1e7", "record:=true", "bag:=%s/k.bag" % tmp],
                                 stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -226,21 +238,48 @@ class Live(unittest.TestCase):
             t0 = time.time()
             time.sleep(2.0)
             self.assertGreaterEqual(len(status.since(t0)) / 2.0, 40.0)
-            bands = Watch("/analyzer/fit", LangevinFit, lambda m: (m.band_lo, m.band_hi, m.band2_lo))
-            time.sleep(2.0)
-            got = [v for _, v in bands.since(0) if not math.isnan(v[0])]
-            bands.sub.unregister()
-            self.assertTrue(all(v == (0.3, 6.0, 1.0) for v in got), got)
-            # A bad value is refused and named; the run goes on with the old one.
-            sim.update_configuration({"Gamma": 1e12, "omega": 1e-9})
-            time.sleep(1.0)
-            self.assertEqual(sim.get_configuration()["Gamma"], 150.0)
+            self.assertEqual(ana.get_configuration()["bands"], "0.3:6,1:10")
+            ana.update_configuration({"bands": "8:2"})  # refused: what the server reports stays
+            self.assertEqual(ana.get_configuration()["bands"], "0.3:6,1:10")
+            # A bad value is refused and named, never clamped into another; the call answers at
+            # once and the run goes on with the old values.
+            for bad in ({"Gamma": 1e12, "omega": 1e-9}, {"Gamma": -5.0}, {"Gamma": 0.0}, {"restitution": 0.0},
+                        {"restitution": 5.0}, {"omega": float("nan")}, {"real_time_factor": float("nan")},
+                        {"real_time_factor": -1.0}, {"status_rate": 1000.0}, {"seconds_per_c_over_g": -1.0}):
+                t = time.time()
+                sim.update_configuration(bad)
+                self.assertLess(time.time() - t, 3.0, bad)
+                config = sim.get_configuration()
+                self.assertEqual((config["Gamma"], config["omega"], config["restitution"], config["status_rate"]),
+                                 (150.0, 1.25, 0.98, 50.0), bad)
+                self.assertEqual(config["real_time_factor"], 60.0, bad)
             self.assertIsNone(proc.poll())
+            # New physics that collapses at once ends its segment only: /stream_end says so, the
+            # node stays up, and the next change streams again.
+            t0 = time.time()
+            sim.update_configuration({"restitution": 0.3})
+            deadline = time.time() + 60
+            while time.time() < deadline and not any(c for _, (r, c) in ends.since(t0)):
+                time.sleep(0.2)
+            self.assertTrue(any(c for _, (r, c) in ends.since(t0)), ends.since(t0))
+            time.sleep(2.0)
+            self.assertIsNone(proc.poll())
+            t0 = time.time()
+            sim.update_configuration({"restitution": 0.99})
+            time.sleep(6.0)
+            seen = status.since(t0 + 3.0)
+            self.assertGreater(seen[-1][1], seen[0][1])  # streaming again
+            self.assertIsNone(proc.poll())
+            # The clock went forward through every segment.
+            ticks = [v for _, v in clock.since(0)]
+            self.assertTrue(all(b >= a for a, b in zip(ticks, ticks[1:])))
         finally:
-            for w in (scenes, status, fits):
+            for w in (scenes, status, fits, clock, ends):
                 w.sub.unregister()
             log = interrupt(proc)[0]
         self.assertIn("knobs refused, the run goes on unchanged", log)
+        self.assertIn("ended after", log)  # the collapsed segment, said once
+        self.assertNotIn("REQUIRED process", log)
 
     def check_paths(self, topics, paths):
         names = [n for n, _ in topics]

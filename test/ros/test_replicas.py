@@ -51,7 +51,7 @@ class Replicas(unittest.TestCase):
         live = self.path("live.bag")
         fits = []
         sub = rospy.Subscriber("/analyzer/fit", LangevinFit, fits.append, queue_size=100)
-        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "replicas:=2", "duration:=%g" % DURATION,
+        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "replicas:=2", "duration:=%g" % DURATION,
                  "record:=true", "bag:=" + live, "analysis_file:=" + self.path("analysis.json"),
                  "summary_file:=" + self.path("summary.json")])
         self.assertEqual(r.returncode, 0, r.stdout[-3000:] + r.stderr[-2000:])
@@ -124,7 +124,7 @@ class Replicas(unittest.TestCase):
         status = []
         subs.append(rospy.Subscriber("/status", SimStatus, lambda m: status.append(m), queue_size=100))
         live = self.path("paced.bag")
-        proc = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "replicas:=2",
+        proc = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "replicas:=2",
                                  "real_time_factor:=10", "duration:=1e6", "record:=true", "bag:=" + live,
                                  "update_seconds:=1"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:

@@ -238,7 +238,8 @@ TEST(SimulateCli, AveragesOfATransientAreFlaggedAsNotSteady) {
   EXPECT_EQ(j["wall_force_balanced"], false);
   EXPECT_LT(j["wall_force"].get<double>(), 0.9 * 1000.0);
   const Result note = run(falling + " --json", Stream::Err);
-  EXPECT_NE(note.out.find("not a steady state: E_K fell by"), std::string::npos) << note.out;
+  // The energy balance tells it (the E_K drift over 0.2 c/g cannot be told from a fluctuation).
+  EXPECT_NE(note.out.find("not a steady state: the energy input is"), std::string::npos) << note.out;
   EXPECT_NE(note.out.find("the mean wall force is 0.4"), std::string::npos) << note.out;
   EXPECT_EQ(j["steady"], false);
   // The shipped Fig. 3 scene balances, and says nothing.

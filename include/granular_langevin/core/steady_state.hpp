@@ -21,7 +21,7 @@ constexpr double kDriftFloor = 0.005;
 constexpr double kImbalanceFloor = 0.01;
 
 struct SteadyState {
-  std::optional<bool> steady;  // nullopt: fewer than 4 blocks, or blocks shorter than gas_time
+  std::optional<bool> steady;  // nullopt: fewer than 4 blocks, too few to tell
   // The blocks' linear trend as the change between the halves' centres, over |whole mean|.
   Estimate E_K_drift, Z_drift;
   std::optional<Estimate> imbalance;  // (input - dissipation) / max(input, dissipation)
@@ -32,9 +32,9 @@ struct SteadyInput {
   std::vector<double> E_K, Z;  // block means, in time order [energy], [length]
   double block_time = 0.0;     // simulated time per block [time]
   double warmup = 0.0;         // the warm-up before the first block [time]
-  // The gas's own time c/g [time]: blocks shorter than it hold correlated fluctuations that pass
-  // for a drift (Fig. 3 records of a few c/g were "not steady" in 2 of 3 seeds), so no verdict
-  // is given until each block spans it. 0: not known, no minimum.
+  // The gas's own time c/g [time]: blocks shorter than it hold correlated fluctuations that
+  // passed for a drift (Fig. 3 records of a few c/g were "not steady" in 2 of 3 seeds), so the
+  // drifts' errors count pieces of c/g, not blocks, as independent. 0: not known.
   double gas_time = 0.0;
   // Energy input and dissipation rates per block [energy/time] (empty: not known), and the
   // mean energy the gas holds (kinetic and potential) [energy].

@@ -78,6 +78,7 @@ add_library(granular_langevin_ros
   src/ros/telemetry.cpp
   src/ros/bag_io.cpp
   src/ros/analysis_messages.cpp
+  src/ros/spectrogram.cpp
   src/ros/analyzer_node.cpp
   src/ros/simulator_node.cpp
   src/ros/graceful_stop.cpp

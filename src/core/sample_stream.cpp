@@ -217,7 +217,7 @@ std::string early_stop_note(StopReason stop_reason, double t, const Scene& scene
     note << "; a particle was headed above " << kResolvedHeight
          << " d, where " << kBeyondResolvedHeight << " (see max_height)";
   if (stop_reason == StopReason::Collapsed) {
-    note << "; inelastic collapse (docs/physics.md §7): events piled up at one instant, or a "
+    note << "; inelastic collapse (docs/physics.md, section 7): events piled up at one instant, or a "
             "cluster ground to a halt with impacts drained of relative speed (below "
          << CollapseDetector::kDrainedSpeed << " c), and the paper excluded such runs";
     if (scene.tc > 0.0) note << "; the TC model at tc = " << scene.tc << " did not prevent it (a larger tc may)";

@@ -153,7 +153,7 @@ analysis::BinnedSpectrum display_grid(const analysis::RecordAnalysis& a) {
   const double c_over_g = a.sim_time_c_over_g > 0.0 ? a.sim_time / a.sim_time_c_over_g : 0.0;
   analysis::Periodogram none;  // a record too short: every bin NaN
   return analysis::grid_bin(a.samples > 0 ? a.spectrum : none, a.excluded, c_over_g, a.psd_scale, kGridLowDecade,
-                            kGridHighDecade);
+                            kGridHighDecade, kGridBinsPerDecade);
 }
 
 Spectrum spectrum_message(const analysis::RecordAnalysis& a, std::size_t max_ordinates) {
@@ -195,42 +195,6 @@ Spectrum spectrum_message(const analysis::RecordAnalysis& a, std::size_t max_ord
     }
   }
   return m;
-}
-
-void Spectrogram::add(const std::vector<double>& grid_power) {
-  columns_.push_back(grid_power);
-  if (columns_.size() > kColumns) columns_.pop_front();
-}
-
-sensor_msgs::Image Spectrogram::image() const {
-  sensor_msgs::Image img;
-  const std::size_t rows = columns_.empty() ? 0 : columns_.back().size();
-  img.height = static_cast<uint32_t>(rows * kCell);
-  img.width = static_cast<uint32_t>(kColumns * kCell);
-  img.encoding = "rgb8";
-  img.step = img.width * 3;
-  img.data.assign(std::size_t(img.step) * img.height, 0);
-  // The colour scale spans the finite log powers shown.
-  double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-  for (const auto& c : columns_)
-    for (const double P : c)
-      if (P > 0.0 && std::isfinite(P)) lo = std::min(lo, std::log10(P)), hi = std::max(hi, std::log10(P));
-  const std::size_t offset = kColumns - columns_.size();  // the newest column at the right
-  for (std::size_t x = 0; x < columns_.size(); ++x) {
-    for (std::size_t y = 0; y < rows; ++y) {
-      const double P = columns_[x][y];
-      if (!(P > 0.0 && std::isfinite(P))) continue;
-      const double u = hi > lo ? (std::log10(P) - lo) / (hi - lo) : 0.5;
-      // Dark blue -> teal -> yellow, a perceptually ordered ramp.
-      const uint8_t rgb[3] = {static_cast<uint8_t>(255.0 * u), static_cast<uint8_t>(40.0 + 200.0 * u),
-                              static_cast<uint8_t>(120.0 * (1.0 - u) + 30.0)};
-      const std::size_t row0 = (rows - 1 - y) * kCell, col0 = (offset + x) * kCell;
-      for (int dy = 0; dy < kCell; ++dy)
-        for (int dx = 0; dx < kCell; ++dx)
-          std::copy(rgb, rgb + 3, img.data.begin() + std::ptrdiff_t((row0 + dy) * img.step + (col0 + dx) * 3));
-    }
-  }
-  return img;
 }
 
 }  // namespace granular_langevin::ros_wrappers

@@ -245,7 +245,7 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
       pace_points_.clear();
       analysed_ = analysed_end_ = 0;
       dropped_samples_ = 0;
-      spectrogram_ = Spectrogram();
+      spectrogram_ = Spectrogram(kGridLowDecade, kGridBinsPerDecade);
     }
     source.scene_yaml = msg.yaml;
     record.set_scene(scene);
@@ -382,7 +382,7 @@ void AnalyzerNode::analyze() {
   last_steady_ = steady;
   // The spectrogram's column is kept whoever listens (one per analysis, cheap); the arrays and
   // the image are built only for a subscriber.
-  spectrogram_.add(display_grid(whole).P);
+  spectrogram_.add(display_grid(whole).P, progress.fitted ? whole.fits.front().omega_hat.value : std::nan(""));
   if (spectrum_pub_.getNumSubscribers() > 0) {  // no work for topics nobody subscribes to
     Spectrum s = spectrum_message(whole, max_ordinates_);
     s.header.stamp = stamp;

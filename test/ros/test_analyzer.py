@@ -155,6 +155,26 @@ class Analyzer(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assert_same(live, json.loads(r.stdout))
 
+    def test_default_replay_of_a_whole_default_length_bag_equals_analyze_bag_in_every_key(self):
+        # The Fig. 3 scene at its own length (2e6 time units, 2.5e6 samples): replay.launch with
+        # no rate plays it as fast as the analyzer takes it, and loses nothing.
+        bag, out = os.path.join(self.tmp, "full.bag"), os.path.join(self.tmp, "full_replay.json")
+        r = run(["rosrun", "granular_langevin", "simulate", os.path.join(SCENES, "vibrated_1d_fig3.yaml"),
+                 "--bag", bag, "--json"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        r = run(["rosrun", "granular_langevin", "analyze_bag", bag, "--json"])
+        offline = json.loads(r.stdout)
+        t0 = time.time()
+        r = run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + bag, "analysis_file:=" + out])
+        wall = time.time() - t0
+        self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
+        replayed = json.load(open(out))
+        print("replay of %d samples: %.1f wall s" % (offline["samples"], wall))
+        self.assertLess(wall, 120.0, r.stdout[-2000:])  # not the old rate:=1000's half hour
+        self.assertEqual(replayed["gaps"], 0)
+        for k, v in offline.items():  # every key of the offline analysis, nested ones too
+            self.assertEqual(replayed.get(k), v, k)
+
     def test_replayed_bag_through_the_analyzer_equals_analyze_bag(self):
         out = os.path.join(self.tmp, "replay.json")
         r = run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + self.bag, "rate:=1e5",

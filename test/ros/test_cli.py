@@ -147,6 +147,37 @@ class Cli(unittest.TestCase):
         self.assertGreater(made["samples"], 1000)
         self.assertEqual(len(read_samples(live)["/telemetry/com/Z"]), made["samples"])
 
+    def test_one_parameter_list_the_readme_the_launch_files_and_the_nodes_agree_on(self):
+        # The README's `name (type, default, range)` bullets, the nodes' own parameter names
+        # (read from their sources) and the launch files' args: one list. Every arg has a doc
+        # and a default, so that roslaunch --ros-args lists none as required.
+        import re
+        import xml.etree.ElementTree as ET
+        root = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..")
+        readme = open(os.path.join(root, "README.md")).read()
+        def bullets(section):
+            text = readme.split("### " + section, 1)[1].split("\n### ", 1)[0].split("\n## ", 1)[0]
+            return set(re.findall(r"^- `(\w+)` \(", text, re.M))
+        sim_src = open(os.path.join(root, "src", "ros", "simulator_node.cpp")).read()
+        keys = set(re.findall(r'"(\w+)"', sim_src.split("kNodeKeys = {", 1)[1].split("};", 1)[0]))
+        self.assertEqual(bullets("simulator"), (keys | {"scene"}) - {"knobs", "diagnostic_period"})
+        ana_src = open(os.path.join(root, "src", "ros", "analyzer_node.cpp")).read()
+        ana = set(re.findall(r'_param\(pnh_, "(\w+)"', ana_src)) | set(re.findall(r'getParam\("(\w+)"', ana_src))
+        self.assertEqual(bullets("analyzer"), ana)
+        def args(name):
+            tree = ET.parse(os.path.join(root, "launch", name))
+            return {a.get("name"): a for a in tree.getroot().iter("arg") if a.get("value") is None}
+        for launch in ("vibrated_1d.launch", "thermal_2d.launch", "vibrated_2d_lab.launch", "replay.launch",
+                       "analyzer.launch"):
+            for name, a in args(launch).items():
+                self.assertIsNotNone(a.get("doc"), "%s: arg %s has no doc" % (launch, name))
+                if launch != "replay.launch" or name != "bag":  # the one a replay cannot do without
+                    self.assertIsNotNone(a.get("default"), "%s: arg %s has no default" % (launch, name))
+        launch_args = set(args("vibrated_1d.launch"))
+        self.assertLessEqual(bullets("simulator") - {"wait_for_subscribers"}, launch_args)
+        self.assertLessEqual({"analysis_file" if k == "summary_file" else k for k in bullets("analyzer")}, launch_args)
+        self.assertEqual(set(args("vibrated_1d.launch")), set(args("thermal_2d.launch")))
+
     def test_scene_launch_files_pass_simulation_launch_arguments_on(self):
         # vibrated_1d.launch and thermal_2d.launch include simulation.launch with pass_all_args:
         # its node parameters must reach the nodes through them (dumped, no master needed).

@@ -24,6 +24,7 @@
 #include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/thread_usage.hpp"
 #include "granular_langevin/ros/analysis_messages.hpp"
+#include "granular_langevin/ros/spectrogram.hpp"
 
 namespace granular_langevin::ros_wrappers {
 
@@ -93,7 +94,7 @@ class AnalyzerNode {
   std::uint32_t segments_ = 0;     // records started
   ros::Time last_stamp_;           // the newest telemetry's stamp: the analyses' stamps
   ros::Publisher spectrum_pub_, window_spectrum_pub_, spectrogram_pub_;
-  Spectrogram spectrogram_;
+  Spectrogram spectrogram_{kGridLowDecade, kGridBinsPerDecade};
 
   std::vector<analysis::SampleRecord> records_;  // one per replica
   std::size_t analysed_ = 0;      // record size at the last analysis

@@ -187,7 +187,11 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
   }
 }
 
-void AnalyzerNode::on_status(const SimStatus& msg) { produced_ = msg.samples; }
+void AnalyzerNode::on_status(const SimStatus& msg) {
+  produced_ = msg.samples;
+  if (msg.paused != paused_) ROS_INFO("analyzer: the stream %s", msg.paused ? "is paused: the record waits" : "goes on");
+  paused_ = msg.paused;
+}
 
 void AnalyzerNode::on_stream_end(std::size_t k, const StreamEnd& msg) {
   // A reset or a new scene ends the old stream while the next one starts: its end says nothing
@@ -471,9 +475,10 @@ int AnalyzerNode::run() {
     const std::uint64_t end = record_end();
     const bool fresh = end != analysed_end_ || end_news_;  // new data or news of the end, or a restart
     const bool restarted = end < analysed_end_;  // a reset stream starts over at index 0
-    if (restarted) {
+    if (restarted) {  // said once: the record's end is where the new stream is now
       ++segments_;
       pace_points_.clear();
+      analysed_end_ = end, analysed_ = n;
       ROS_INFO("analyzer: a new segment (reset): the record starts again");
     }
     const double idle = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_data_).count();

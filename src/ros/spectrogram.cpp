@@ -26,7 +26,7 @@ constexpr Glyph kFont[] = {
     {'W', {5, 5, 5, 7, 5}}, {' ', {0, 0, 0, 0, 0}}};
 constexpr int kScale = 2;                       // font pixels per glyph pixel
 constexpr int kAdvance = 4 * kScale;            // glyph width and gap [pixels]
-constexpr int kLeft = 40, kTop = 16, kBottom = 8, kBarGap = 8, kBarWidth = 12, kRight = 44;  // [pixels]
+constexpr int kLeft = 40, kTop = 24, kBottom = 8, kBarGap = 8, kBarWidth = 12, kRight = 44;  // [pixels]
 
 struct Canvas {
   sensor_msgs::Image& img;

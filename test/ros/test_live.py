@@ -131,7 +131,7 @@ class Live(unittest.TestCase):
         shots = [v for _, v in images.since(0)]
         self.assertTrue(shots)
         width, height, encoding, data = shots[-1]
-        self.assertEqual((width, height, encoding), (584, 264, "rgb8"))  # the grid with its axis and colour bar
+        self.assertEqual((width, height, encoding), (584, 272, "rgb8"))  # the grid with its axis and colour bar
         self.assertGreater(len(set(data)), 2)  # more than the black of empty cells
 
     def test_2d_thermal_wall_at_rtf_1_and_10(self):

@@ -92,6 +92,7 @@ class AnalyzerNode {
   double pace_time_per_s() const;  // [time per wall s], 0 until two points
   double c_over_g_guess() const;   // c/g from the samples so far [time], 0 without any
   std::uint32_t segments_ = 0;     // records started
+  bool paused_ = false;            // the simulator's status says paused
   ros::Time last_stamp_;           // the newest telemetry's stamp: the analyses' stamps
   ros::Publisher spectrum_pub_, window_spectrum_pub_, spectrogram_pub_;
   Spectrogram spectrogram_{kGridLowDecade, kGridBinsPerDecade};

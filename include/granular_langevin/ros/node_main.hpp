@@ -5,6 +5,7 @@
 
 #include <ros/ros.h>
 
+#include <cstdio>
 #include <exception>
 
 #include "granular_langevin/core/config_error.hpp"
@@ -13,6 +14,9 @@ namespace granular_langevin::ros_wrappers {
 
 template <class Node>
 int node_main(int argc, char** argv, const char* name) {
+  // Line by line into roslaunch's pipe: block-buffered, the two nodes' lines reached the
+  // console out of order and late.
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);
   ros::init(argc, argv, name, ros::init_options::NoSigintHandler);
   // Held outside the try: if the node's constructor throws, its handles go, and the last handle
   // going shuts roscpp down, which would swallow the ROS_FATAL below.

@@ -514,6 +514,7 @@ RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& op
   }
   a.gaps = rec.gaps();
   a.lost_samples = rec.lost_samples();
+  a.unverified_samples = rec.unverified_samples;
   const std::optional<Stretch> st = analysed_stretch(rec, opt, a);
   if (!st) return a;
   a.samples = st->n;
@@ -560,8 +561,10 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   RecordAnalysis a = parts.front();
   a.replicas = static_cast<int>(parts.size());
   a.samples = 0, a.sim_time = 0.0, a.gaps = 0, a.lost_samples = 0;
+  a.unverified_samples = 0;
   for (const RecordAnalysis& p : parts)
-    a.samples += p.samples, a.sim_time += p.sim_time, a.gaps += p.gaps, a.lost_samples += p.lost_samples;
+    a.samples += p.samples, a.sim_time += p.sim_time, a.gaps += p.gaps, a.lost_samples += p.lost_samples,
+    a.unverified_samples += p.unverified_samples;
   a.E_K = pool([](const RecordAnalysis& p) { return p.E_K; });
   a.E_K_x = pool([](const RecordAnalysis& p) { return p.E_K_x; });
   a.E_K_z = pool([](const RecordAnalysis& p) { return p.E_K_z; });
@@ -727,6 +730,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   j["sim_time_c_over_g"] = a.sim_time_c_over_g;
   j["gaps"] = a.gaps;
   j["lost_samples"] = a.lost_samples;
+  j["unverified_samples"] = a.unverified_samples;
   put("E_K", a.E_K);
   put("Z_mean", a.Z_mean);
   put("Z_var", a.Z_var);

@@ -35,8 +35,17 @@ bool write_all(int fd, const std::string& text) {
 }
 }  // namespace
 
+bool exists_not_regular(const std::string& path) {
+  struct stat st {};
+  if (::stat(path.c_str(), &st) != 0) return false;  // nothing there (a dangling link: nothing)
+  return !S_ISREG(st.st_mode);
+}
+
 bool is_bag_file(const std::string& path) {
-  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_CLOEXEC);
+  // Only a regular file is looked into: opening a FIFO waits for a writer, a device may answer.
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) != 0 || !S_ISREG(st.st_mode)) return false;
+  const int fd = ::open(path.c_str(), O_RDONLY | O_NOFOLLOW | O_NONBLOCK | O_CLOEXEC);
   if (fd < 0) return false;
   char head[8] = {};
   const ssize_t n = ::read(fd, head, sizeof head);
@@ -48,6 +57,10 @@ void write_file_atomically(const std::string& path, const std::string& text) {
   // The temporary is made new (mkstemp: O_EXCL, a random name), so no planted file or link
   // beside the target is followed or overwritten; rename replaces a link, it does not follow it.
   if (is_bag_file(path)) throw std::runtime_error(path + ": is a ROS bag; a summary never replaces one");
+  // A rename over a device or a FIFO would replace it (/dev/full became a JSON file).
+  if (exists_not_regular(path))
+    throw std::runtime_error(path + ": exists and is not a regular file (a device, FIFO, socket or directory); "
+                             "a summary is written only to a regular file or a new one");
   std::string tmp = path + ".tmpXXXXXX";
   const int fd = ::mkstemp(tmp.data());
   if (fd < 0) throw std::runtime_error(path + ": cannot create a temporary file beside it (" + reason() + ")");
@@ -67,8 +80,7 @@ void write_file_atomically(const std::string& path, const std::string& text) {
 }
 
 bool can_create_file(const std::string& path) {
-  std::error_code error;
-  if (path.empty() || path.back() == '/' || std::filesystem::is_directory(path, error)) return false;
+  if (path.empty() || path.back() == '/' || exists_not_regular(path)) return false;
   return ::access(directory_of(path).c_str(), W_OK | X_OK) == 0;
 }
 

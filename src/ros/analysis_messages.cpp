@@ -54,7 +54,7 @@ std::optional<LangevinFit> fit_message(const analysis::RecordAnalysis& a, std::s
   m.band = static_cast<uint32_t>(band + 1);
   m.refused = a.refused;
   m.replicas = static_cast<uint32_t>(a.replicas);
-  m.steady = a.steady.steady ? (*a.steady.steady ? 1 : 0) : -1;
+  m.steady = static_cast<int8_t>(core::steady_code(a.steady));
   m.steady_note = a.steady.note;
   m.samples = a.samples;
   m.sim_time_c_over_g = a.sim_time_c_over_g;
@@ -79,7 +79,7 @@ FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressCo
   m.gaps = a.gaps;
   m.lost_samples = a.lost_samples;
   m.refused = a.refused;
-  m.steady = a.steady.steady ? (*a.steady.steady ? 1 : 0) : -1;
+  m.steady = static_cast<int8_t>(core::steady_code(a.steady));
   m.steady_note = a.steady.note;
   m.fitted = !a.fits.empty() && a.fits.front().free.ok && a.samples > 0;
   m.sim_time_c_over_g = a.sim_time_c_over_g;

@@ -398,6 +398,9 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
 }
 
 analysis::SampleRecord read_bag(const std::string& path) {
+  // Opening a FIFO would wait for a writer, and a device is no recording: neither is opened.
+  if (core::exists_not_regular(path))
+    throw std::runtime_error(path + ": is not a regular file (a directory, FIFO, device or socket), so not a bag");
   rosbag::Bag bag;
   try {
     bag.open(path, rosbag::bagmode::Read);
@@ -440,6 +443,11 @@ analysis::SampleRecord read_bag(const std::string& path) {
   }
   bool scene = false;
   std::size_t com = 0;
+  // A recording cut short (kill -9) and reindexed can end in batches whose checksums were never
+  // written: past the last checksum they are an unverified tail, counted and left out; a
+  // checksum missing before it is damage.
+  const std::uint64_t last_verified = sums.empty() ? 0 : sums.rbegin()->first;
+  const auto unverified = [&](std::uint64_t first) { return !sums.empty() && first > last_verified; };
   for (const rosbag::MessageInstance& m : view) {
     const std::string& topic = m.getTopic();
     const auto expect = [&](const std::string& type) {
@@ -455,17 +463,23 @@ analysis::SampleRecord read_bag(const std::string& path) {
       } else if (topic == topics[1]) {
         expect(ros::message_traits::datatype<ComTelemetry>());
         const ComTelemetry c = checked_message<ComTelemetry>(m, path);
+        if (unverified(c.first_sample)) {
+          record.unverified_samples += c.Z.size();
+          continue;
+        }
         verify(sums, c.first_sample, checksum_of(c), &BatchChecksum::com, path, m);
         feed(record, c);
         ++com;
       } else if (topic == topics[2]) {
         expect(ros::message_traits::datatype<PlateTelemetry>());
         const PlateTelemetry p = checked_message<PlateTelemetry>(m, path);
+        if (unverified(p.first_sample)) continue;
         verify(sums, p.first_sample, checksum_of(p), &BatchChecksum::plate, path, m);
         feed(record, p);
       } else {
         expect(ros::message_traits::datatype<HorizontalTelemetry>());
         const HorizontalTelemetry h = checked_message<HorizontalTelemetry>(m, path);
+        if (unverified(h.first_sample)) continue;
         verify(sums, h.first_sample, checksum_of(h), &BatchChecksum::horizontal, path, m);
         feed(record, h);
       }

@@ -66,7 +66,7 @@ StreamEnd stream_end_message(const core::StreamEnd& e) {
   m.complete = e.complete;
   m.samples = e.samples;
   m.note = e.note;
-  m.steady = e.steady.steady ? (*e.steady.steady ? 1 : 0) : -1;
+  m.steady = static_cast<int8_t>(core::steady_code(e.steady));
   m.steady_note = e.steady.note;
   return m;
 }

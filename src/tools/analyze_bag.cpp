@@ -45,6 +45,9 @@ int main(int argc, char** argv) {
       return 2;
     }
     if (a.steady.steady && !*a.steady.steady) std::cerr << "analyze_bag: " << a.steady.note << "\n";
+    if (a.unverified_samples > 0)
+      std::cerr << "analyze_bag: " << a.unverified_samples << " samples after the last verified batch (a recording "
+                << "cut short, reindexed) are left out: the analysis is of the verified batches before them\n";
     nlohmann::json j = an::to_json(a);
     if (spectrum) j["spectrum"] = an::spectrum_json(a);
     if (json) std::cout << j.dump() << "\n";

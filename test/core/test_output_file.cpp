@@ -2,6 +2,8 @@
 // truncate-and-write shows readers empty and half-written files); a path whose directory is
 // missing is refused up front, and a failed write says which path and leaves no temporary file.
 #include <gtest/gtest.h>
+#include <sys/stat.h>
+#include <sys/sysmacros.h>
 #include <unistd.h>
 
 #include <atomic>
@@ -10,6 +12,7 @@
 #include <iterator>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "granular_langevin/core/output_file.hpp"
 
@@ -43,6 +46,38 @@ TEST(OutputFile, ReadersSeeOnlyWholeVersions) {
   EXPECT_EQ(read_all(path), a);  // the last version (k = 299)
   for (const auto& entry : std::filesystem::directory_iterator(::testing::TempDir()))
     EXPECT_EQ(entry.path().string().find("summary.json.tmp"), std::string::npos) << entry.path();
+}
+
+TEST(OutputFile, SpecialFilesAreNeverReplacedNorOpened) {
+  // Made privately in the test's own folder, never a system path: a FIFO (opening it to read
+  // would block until a writer comes), a character device like /dev/null (as root) and a
+  // directory.
+  const std::string fifo = ::testing::TempDir() + "summary.fifo", device = ::testing::TempDir() + "summary.dev";
+  std::remove(fifo.c_str()), std::remove(device.c_str());
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  std::vector<std::string> special = {fifo, ::testing::TempDir() + "."};
+  const bool have_device = ::mknod(device.c_str(), S_IFCHR | 0600, makedev(1, 3)) == 0;
+  if (have_device) special.push_back(device);
+  for (const std::string& path : special) {
+    EXPECT_TRUE(core::exists_not_regular(path)) << path;
+    EXPECT_FALSE(core::can_create_file(path)) << path;
+    EXPECT_FALSE(core::is_bag_file(path)) << path;  // returns at once, a FIFO included
+  }
+  try {
+    core::write_file_atomically(fifo, "{}");
+    FAIL() << "a FIFO was replaced";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("not a regular file"), std::string::npos) << e.what();
+  }
+  struct stat st {};
+  ASSERT_EQ(::stat(fifo.c_str(), &st), 0);
+  EXPECT_TRUE(S_ISFIFO(st.st_mode));  // still the FIFO
+  if (have_device) {
+    EXPECT_THROW(core::write_file_atomically(device, "{}"), std::runtime_error);
+    ASSERT_EQ(::stat(device.c_str(), &st), 0);
+    EXPECT_TRUE(S_ISCHR(st.st_mode));  // still the device
+  }
+  std::remove(fifo.c_str()), std::remove(device.c_str());
 }
 
 TEST(OutputFile, BadPathsAreRefusedAndNamed) {

@@ -49,9 +49,9 @@ class Cli(unittest.TestCase):
                                "record:=true", "bag:=" + bag], stdout=subprocess.PIPE,
                               stderr=subprocess.STDOUT, timeout=240, text=True)
 
-    def simulate_bag(self, scene_file, duration, bag):
+    def simulate_bag(self, scene_file, duration, bag, *extra):
         r = subprocess.run(["rosrun", "granular_langevin", "simulate", scene_file, "--duration",
-                            "%g" % duration, "--bag", bag, "--json"], stdout=subprocess.PIPE,
+                            "%g" % duration, "--bag", bag, "--json"] + list(extra), stdout=subprocess.PIPE,
                            stderr=subprocess.PIPE, timeout=240, text=True)
         self.assertEqual(r.returncode, 0, r.stderr)
         return json.loads(r.stdout)
@@ -304,6 +304,67 @@ class Cli(unittest.TestCase):
         self.assertIn(r.returncode, (0, 3), r.stderr)
         self.assertEqual(json.loads(r.stdout)["gaps"], 0)
         return len(read_samples(bag)["/telemetry/com/Z"])  # contiguous from 0 (read_samples checks)
+
+    def analyze(self, bag):
+        r = subprocess.run(["rosrun", "granular_langevin", "analyze_bag", bag, "--json"], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, timeout=120, text=True)
+        self.assertIn(r.returncode, (0, 3), r.stderr)  # 3: a band's fit failed, the analysis stands
+        return json.loads(r.stdout), r.stderr
+
+    def test_a_killed_recording_analyses_from_its_verified_batches(self):
+        # kill -9 leaves the last batch without its checksum after rosbag reindex: the batches
+        # before it analyse, the tail is counted as unverified_samples and left out. First the
+        # exact shape (a copy without the last checksum), then real kills at seeded moments.
+        bag = os.path.join(self.tmp, "whole.bag")
+        self.simulate_bag(scene("vibrated_1d_fig3.yaml"), 2e4, bag, "--samples-per-message", "4096")
+        cut, shorter = os.path.join(self.tmp, "cut.bag"), os.path.join(self.tmp, "shorter.bag")
+        with rosbag.Bag(bag) as src:
+            msgs = list(src.read_messages())
+        last = max(m.first_sample for t, m, _ in msgs if t == "/telemetry/com")
+        tail = [m for t, m, _ in msgs if t == "/telemetry/com" and m.first_sample == last][0]
+        with rosbag.Bag(cut, "w") as a, rosbag.Bag(shorter, "w") as b:
+            for t, m, stamp in msgs:
+                is_last = getattr(m, "first_sample", None) == last
+                if not (t == "/telemetry/checksum" and is_last):
+                    a.write(t, m, stamp)
+                if not (is_last and t.startswith("/telemetry/")):
+                    b.write(t, m, stamp)
+        got, err = self.analyze(cut)
+        self.assertEqual(got["unverified_samples"], len(tail.Z))
+        self.assertIn("left out", err)
+        reference, _ = self.analyze(shorter)  # the same bag without that batch at all
+        self.assertEqual(reference["unverified_samples"], 0)
+        for k, v in reference.items():
+            if k != "unverified_samples":
+                self.assertEqual(got[k], v, k)
+        # A checksum missing before the last one is damage, named, and refused.
+        middle = sorted(m.first_sample for t, m, _ in msgs if t == "/telemetry/checksum")[1]
+        holed = os.path.join(self.tmp, "holed.bag")
+        with rosbag.Bag(holed, "w") as a:
+            for t, m, stamp in msgs:
+                if not (t == "/telemetry/checksum" and m.first_sample == middle):
+                    a.write(t, m, stamp)
+        r = subprocess.run(["rosrun", "granular_langevin", "analyze_bag", holed, "--json"], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, timeout=120, text=True)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("no checksum for a batch at first_sample %d" % middle, r.stderr)
+        import random
+        rng = random.Random(35)
+        for k in range(3):
+            killed = os.path.join(self.tmp, "killed%d.bag" % k)
+            p = subprocess.Popen(["rosrun", "granular_langevin", "simulate", scene("vibrated_1d_fig3.yaml"),
+                                  "--duration", "1e8", "--samples-per-message", "4096", "--bag", killed],
+                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            time.sleep(1.5 + 3.0 * rng.random())
+            subprocess.run(["pkill", "-9", "-f", "simulate .*killed%d.bag" % k])
+            p.wait(timeout=30)
+            r = subprocess.run(["rosbag", "reindex", killed], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               timeout=120, text=True)
+            self.assertEqual(r.returncode, 0, r.stdout)
+            got, err = self.analyze(killed)
+            self.assertEqual(got["gaps"], 0)
+            self.assertGreater(got["samples"], 0)
+            self.assertNotIn("damaged", err)
 
     def test_a_full_disk_loses_nothing_that_was_counted(self):
         # A file-size ulimit stands in for a full disk (writes past it fail with EFBIG). Each

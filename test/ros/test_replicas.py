@@ -18,7 +18,7 @@ from launch_support import interrupt
 import rosbag
 from std_srvs.srv import Trigger
 
-from granular_langevin.msg import ComTelemetry, LangevinFit, PlateFit, SimStatus
+from granular_langevin.msg import ComTelemetry, FitProgress, LangevinFit, PlateFit, SimStatus
 
 SCENE = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes",
                      "vibrated_1d_fig3.yaml")
@@ -49,13 +49,14 @@ class Replicas(unittest.TestCase):
 
     def test_live_merge_is_two_single_runs_merged_with_errors_of_twice_the_data(self):
         live = self.path("live.bag")
-        fits = []
+        fits, band2_fits = [], []
         sub = rospy.Subscriber("/analyzer/fit", LangevinFit, fits.append, queue_size=100)
+        sub2 = rospy.Subscriber("/analyzer/band2_fit", LangevinFit, band2_fits.append, queue_size=100)
         r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "replicas:=2", "duration:=%g" % DURATION,
                  "record:=true", "bag:=" + live, "analysis_file:=" + self.path("analysis.json"),
                  "summary_file:=" + self.path("summary.json")])
         self.assertEqual(r.returncode, 0, r.stdout[-3000:] + r.stderr[-2000:])
-        sub.unregister()
+        sub.unregister(), sub2.unregister()
         with open(self.path("analysis.json")) as f:
             merged = json.load(f)
         # The last LangevinFit is the final analysis, field for field (message and JSON are
@@ -67,11 +68,17 @@ class Replicas(unittest.TestCase):
         pairs = [(k, band1[k]) for k in ("mu_hat", "omega_hat", "amplitude", "fdr_ratio", "mu_hat_fdt",
                                          "omega_hat_fdt")]
         pairs += [(k + "_err", band1[k + "_err"]) for k, _ in list(pairs)]
-        pairs += [("band2_" + k, band2[k]) for k in ("mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err",
-                                                     "amplitude", "amplitude_err")]
         for field, value in pairs:
             got = getattr(last, field)
             self.assertTrue(got == value or (value is None and math.isnan(got)), (field, got, value))
+        # The second band on its own topic, published only when it has a fit.
+        if band2["mu_hat"] is None:
+            self.assertFalse(band2_fits and band2_fits[-1].sim_time_c_over_g == last.sim_time_c_over_g)
+        else:
+            self.assertTrue(band2_fits)
+            self.assertEqual(band2_fits[-1].band, 2)
+            for k in ("mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "amplitude_err"):
+                self.assertEqual(getattr(band2_fits[-1], k), band2[k], k)
         with open(self.path("summary.json")) as f:
             summary = json.load(f)
         self.assertEqual(summary["replicas"], 2)
@@ -117,14 +124,14 @@ class Replicas(unittest.TestCase):
             return cb
         subs = [rospy.Subscriber("/telemetry/com", ComTelemetry, on(0), queue_size=1000),
                 rospy.Subscriber("/replica1/telemetry/com", ComTelemetry, on(1), queue_size=1000)]
-        fits = []
-        subs.append(rospy.Subscriber("/analyzer/fit", LangevinFit, lambda m: fits.append(m), queue_size=100))
+        fits = []  # no fit at rtf 10 in seconds: the progress carries the replica count
+        subs.append(rospy.Subscriber("/analyzer/progress", FitProgress, lambda m: fits.append(m), queue_size=100))
         plate_fits = []
         subs.append(rospy.Subscriber("/analyzer/plate_fit", PlateFit, plate_fits.append, queue_size=100))
         status = []
         subs.append(rospy.Subscriber("/status", SimStatus, lambda m: status.append(m), queue_size=100))
         live = self.path("paced.bag")
-        proc = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "replicas:=2",
+        proc = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "replicas:=2",
                                  "real_time_factor:=10", "duration:=1e6", "record:=true", "bag:=" + live,
                                  "update_seconds:=1"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
         try:

@@ -3,6 +3,7 @@
 markers only on request; the pause / resume services; the status rate is checked by hztest."""
 import os
 import threading
+import time
 import unittest
 
 import rosbag
@@ -58,9 +59,16 @@ class SceneTopics(unittest.TestCase):
         threading.Event().wait(1.0)
         before = rospy.wait_for_message("/status", SimStatus, timeout=10.0)
         self.assertTrue(rospy.ServiceProxy("/simulator/reset", Trigger)().success)
+        # A new segment, warmed up on its own thread: sample indices restart at 0, the clock goes
+        # on (never back), and the segment's own time starts again from its warm-up's end.
+        deadline = time.time() + 30
         after = rospy.wait_for_message("/status", SimStatus, timeout=10.0)
-        self.assertLess(after.samples, before.samples)   # sample indices restart at 0
-        self.assertLess(after.sim_time, before.sim_time)  # back towards the warm-up's end
+        while (after.segment < 2 or after.warming_up) and time.time() < deadline:
+            after = rospy.wait_for_message("/status", SimStatus, timeout=10.0)
+        self.assertEqual(after.segment, 2)
+        self.assertLess(after.samples, before.samples)
+        self.assertGreaterEqual(after.sim_time, before.sim_time)
+        self.assertLess(after.segment_time, before.segment_time)
         # The simulator's bag: the stream before the reset is closed, whole, in a bag of its own
         # (one contiguous stream from index 0); the new stream goes to OUT_reset1.bag.
         old = "/tmp/granular_langevin_scene_topics.bag"

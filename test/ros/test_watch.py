@@ -20,7 +20,7 @@ from rosgraph_msgs.msg import Clock
 
 from granular_langevin.msg import FitProgress, LangevinFit, SimStatus, StreamEnd
 
-HERE = os.path.dirname(os.path.abspath(__file__))
+HERE = os.path.dirname(os.path.realpath(__file__))  # the repository's, not the workspace link's
 # The real rqt_plot: the shared tools beside the repository (RQT_TOOLS overrides).
 RQT = os.environ.get("RQT_TOOLS", os.path.normpath(os.path.join(HERE, "..", "..", "..", "shared", "tools", "rqt")))
 
@@ -66,6 +66,8 @@ def rqt_plot_check(seconds, paths, png):
 class Watch(unittest.TestCase):
     def test_first_minute_at_the_default_pace_in_the_real_rqt_plot(self):
         if not os.path.isdir(os.path.join(RQT, "src", "rqt_plot")):
+            # CI has the shared tools beside the clone: there their absence is a failure.
+            self.assertNotEqual(os.environ.get("CI"), "true", "no rqt_plot source trees at %s" % RQT)
             self.skipTest("no rqt_plot source trees at %s (set RQT_TOOLS)" % RQT)
         fits, progress = Seen("/analyzer/fit", LangevinFit), Seen("/analyzer/progress", FitProgress)
         status, clock = Seen("/status", SimStatus), Seen("/clock", Clock)

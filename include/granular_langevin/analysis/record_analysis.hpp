@@ -65,6 +65,9 @@ class SampleRecord {
   std::vector<double> Z, V_z, E_K, E_K_x, phase, work;
   // How the stream ended, once its producer said so (a bag's /stream_end, the live topic).
   std::optional<core::StreamEnd> end;
+  // Samples a bag held past its last verified batch (a recording cut short and reindexed: the
+  // batches after the last checksum), left out of the record.
+  std::uint64_t unverified_samples = 0;
 
  private:
   void drop_front(std::size_t samples);  // from every channel that has them
@@ -150,6 +153,7 @@ struct RecordAnalysis {
   std::size_t samples = 0;
   double dt = 0.0, sim_time = 0.0, sim_time_c_over_g = 0.0;
   std::uint64_t gaps = 0, lost_samples = 0;
+  std::uint64_t unverified_samples = 0;  // the record's (summed over replicas)
   core::Estimate E_K, E_K_x, E_K_z, Z_mean, Z_var, K_CM;
   core::SteadyState steady;             // drift of E_K and Z over the record's blocks
   double V_var = 0.0;                   // Var V_z (the fits' starting point) [length^2/time^2]

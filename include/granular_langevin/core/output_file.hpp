@@ -9,11 +9,12 @@ namespace granular_langevin::core {
 
 // Writes `text` to a new temporary file beside `path` (O_EXCL, random name), syncs it, then
 // renames it over `path` (atomic on one file system). Throws std::runtime_error naming the path
-// if a step fails, or if `path` holds a ROS bag (a summary never replaces a recording).
+// if a step fails, if `path` holds a ROS bag (a summary never replaces a recording), or if it is
+// there and not a regular file.
 void write_file_atomically(const std::string& path, const std::string& text);
 
-// Whether a file can be created at `path`: it is not a directory, and its directory exists and
-// is writable. Checked when a node starts, so that a bad path is a parameter error, not a result
+// Whether a file can be created at `path`: nothing or a regular file is there (not a directory,
+// device, FIFO or socket, which a rename would replace), and its directory exists and is writable. Checked when a node starts, so that a bad path is a parameter error, not a result
 // lost at the end.
 bool can_create_file(const std::string& path);
 
@@ -26,7 +27,11 @@ void create_new_file(const std::string& path, bool overwrite, const std::string&
 // Whether `a` and `b` name one file (after resolving ".", "..", and links that exist).
 bool same_file_path(const std::string& a, const std::string& b);
 
-// Whether `path` starts with the ROS bag magic "#ROSBAG ".
+// Whether something that is not a regular file is at `path` (links followed).
+bool exists_not_regular(const std::string& path);
+
+// Whether `path` is a regular file starting with the ROS bag magic "#ROSBAG " (never opens
+// anything else: a FIFO would block the open).
 bool is_bag_file(const std::string& path);
 
 }  // namespace granular_langevin::core

@@ -43,6 +43,8 @@ struct SteadyInput {
 };
 
 SteadyState steady_state(const SteadyInput& in);
+// The verdict as the messages carry it: 1 steady, 0 not, -1 too short to tell.
+inline int steady_code(const SteadyState& s) { return s.steady ? (*s.steady ? 1 : 0) : -1; }
 // steady (true/false/null), steady_note, E_K_drift(_err), Z_drift(_err), energy_imbalance(_err).
 void put_steady_state(nlohmann::json& j, const SteadyState& s);
 

@@ -66,11 +66,13 @@ def main(out, rqt):
     launch = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "duration:=1e7"],
                               stdout=log, stderr=subprocess.STDOUT)
     try:
-        time.sleep(3)
+        rospy.init_node("watch_screenshots", anonymous=True)
+        # rqt_plot resolves its topics when it starts: once the analyzer has the scene.
+        from granular_langevin.msg import FitProgress
+        rospy.wait_for_message("/analyzer/progress", FitProgress, timeout=60)
         fits = rqt_plot(rqt, 70, ["/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat", "/analyzer/plate_fit/sigma_hat"],
                         os.path.join(out, "rqt_plot_fits.png"))
         com = rqt_plot(rqt, 30, ["/status/Z"], os.path.join(out, "rqt_plot_status_z.png"))
-        rospy.init_node("watch_screenshots", anonymous=True)
         print(com.communicate()[0].strip().splitlines()[-1])
         print(fits.communicate()[0].strip().splitlines()[-1])
         save_image("/analyzer/spectrogram", os.path.join(out, "spectrogram.png"))

@@ -51,6 +51,13 @@ class MapReader {
 
   bool has(const std::string& key) const { return static_cast<bool>(node_[key]); }
 
+  // A number is written as one: quoted ('100') or tagged text (!!str 10) is a string, which
+  // yaml-cpp would otherwise read as the number it spells.
+  void require_unquoted(const std::string& key, const YAML::Node& value) {
+    if (value.IsScalar() && (value.Tag() == "!" || value.Tag() == "tag:yaml.org,2002:str"))
+      fail(key, "= '" + value.Scalar() + "' is text (quoted or !!str), not a number: write it without quotes");
+  }
+
   // A real number in [lo, hi] (or (lo, hi] etc.: open ends are given by the flags).
   double real(const std::string& key, double fallback, double lo, double hi, bool lo_open = false,
               bool hi_open = false, bool required = false) {
@@ -61,6 +68,7 @@ class MapReader {
       return fallback;
     }
     double x = 0.0;
+    require_unquoted(key, value);
     try {
       x = value.as<double>();
     } catch (const YAML::Exception&) {
@@ -83,6 +91,7 @@ class MapReader {
       return fallback;
     }
     double x = 0.0;
+    require_unquoted(key, value);
     try {
       x = value.as<double>();
     } catch (const YAML::Exception&) {

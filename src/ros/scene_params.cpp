@@ -19,7 +19,11 @@ YAML::Node to_yaml(XmlRpc::XmlRpcValue& v) {
     case XmlRpc::XmlRpcValue::TypeBoolean: return YAML::Node(static_cast<bool>(v));
     case XmlRpc::XmlRpcValue::TypeInt: return YAML::Node(static_cast<int>(v));
     case XmlRpc::XmlRpcValue::TypeDouble: return YAML::Node(static_cast<double>(v));
-    case XmlRpc::XmlRpcValue::TypeString: return YAML::Node(static_cast<std::string>(v));
+    case XmlRpc::XmlRpcValue::TypeString: {  // text, as a quoted scalar: never read as a number
+      YAML::Node text(static_cast<std::string>(v));
+      text.SetTag("!");
+      return text;
+    }
     case XmlRpc::XmlRpcValue::TypeArray: {
       YAML::Node seq(YAML::NodeType::Sequence);
       for (int k = 0; k < v.size(); ++k) seq.push_back(to_yaml(v[k]));
@@ -132,7 +136,8 @@ std::string output_file_param(const ros::NodeHandle& private_nh, const std::stri
   private_nh.param<std::string>(key, path, "");
   if (!path.empty() && !core::can_create_file(path))
     throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + path +
-                           ": no file can be written there (its directory must exist and be writable)");
+                           ": no file can be written there (its directory must exist and be writable, and "
+                           "anything already there must be a regular file, not a device, FIFO or directory)");
   if (summary && !path.empty() && core::is_bag_file(path))  // e.g. a launch that gave a bag's path twice
     throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + path +
                            ": holds a ROS bag; name another file");

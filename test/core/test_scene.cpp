@@ -1,4 +1,6 @@
 #include <gtest/gtest.h>
+
+#include <tuple>
 #include <sys/resource.h>
 
 #include <fstream>
@@ -151,6 +153,17 @@ TEST(Scene, AmbiguousYamlIsRefusedNotReadOneWay) {
   // The value as written: 1.0000001 is not shown as "1".
   const std::string r = error_of(replace(kGood, "restitution: 0.9", "restitution: 1.0000001"));
   EXPECT_NE(r.find("'restitution' = 1.0000001 is outside the allowed range (0, 1]"), std::string::npos) << r;
+}
+
+TEST(Scene, AQuotedNumberIsTextAndRefusedWhereANumberIsExpected) {
+  for (const auto& [from, to, key] : {std::tuple{"N: 10", "N: '10'", "'N'"}, std::tuple{"N: 10", "N: \"10\"", "'N'"},
+                                      std::tuple{"N: 10", "N: !!str 10", "'N'"},
+                                      std::tuple{"restitution: 0.9", "restitution: '0.9'", "'restitution'"}}) {
+    const std::string e = error_of(replace(kGood, from, to));
+    EXPECT_NE(e.find(key), std::string::npos) << to << ": " << e;
+    EXPECT_NE(e.find("is text (quoted or !!str), not a number"), std::string::npos) << to << ": " << e;
+  }
+  EXPECT_EQ(error_of(kGood), "");  // the same numbers unquoted
 }
 
 TEST(Scene, DerivedAndUnitValuesThatOverflowAreRefused) {

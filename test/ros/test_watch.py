@@ -74,10 +74,14 @@ class Watch(unittest.TestCase):
         t0 = time.time()
         proc = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch"], stdout=subprocess.PIPE,
                                 stderr=subprocess.STDOUT, text=True)
+        paths = ["/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat", "/analyzer/plate_fit/sigma_hat"]
         try:
+            # rqt_plot resolves its topics once, when it starts: a user opens it once the launch
+            # is up, which the analyzer's first progress shows (~plate_fit exists from then on).
+            while not progress.all() and time.time() - t0 < 60:
+                time.sleep(0.1)
             png = os.path.join(tempfile.mkdtemp(prefix="gl_watch_"), "rqt_plot.png")
-            view = rqt_plot_check(75.0, ["/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat",
-                                         "/analyzer/plate_fit/sigma_hat"], png)
+            view = rqt_plot_check(75.0 - (time.time() - t0), paths, png)
         finally:
             for s in (fits, progress, status, clock):
                 s.sub.unregister()
@@ -104,6 +108,7 @@ class Watch(unittest.TestCase):
         self.assertLess(period, 2.0)
         # What rqt_plot showed: each curve finite and its newest value inside the view, which
         # is not the [0, 1] fallback and not stretched far beyond the values.
+        self.assertEqual(sorted(view["curves"]), sorted(paths), view)  # rqt_plot took every path
         for path, c in view["curves"].items():
             self.assertGreater(c["points"], 0, (path, view))
             self.assertTrue(c["finite"] and c["inside"], (path, view))

@@ -1,27 +1,27 @@
 <!-- Replay a recorded bag with its simulated clock into the analyzer, as fast as the analyzer
-     takes it (rate empty: from the bag, a pace that loses no sample), then end.
+     takes it (rate auto: from the bag, a pace that loses no sample), then end.
      roslaunch granular_langevin replay.launch bag:=RUN.bag [rate:=R] [analysis_file:=OUT.json] -->
 <launch>
   <arg name="bag" doc="the bag to replay (simulate --bag, or record:=true)"/>
-  <arg name="rate" default="" doc="rosbag play rate (simulated time per wall second); empty = from the bag: samples_per_second of its samples"/>
-  <arg name="samples_per_second" default="2e6" doc="with rate empty: samples replayed per wall second"/>
+  <arg name="rate" default="auto" doc="rosbag play rate (simulated time per wall second); auto = from the bag: samples_per_second of its samples"/>
+  <arg name="samples_per_second" default="2e6" doc="with rate auto: samples replayed per wall second"/>
   <arg name="exit_when_done" default="true" doc="the end of the bag ends the launch"/>
-  <arg name="analysis_file" default="" doc="the analyzer's latest result as JSON; empty = none"/>
+  <arg name="analysis_file" default="none" doc="the analyzer's latest result as JSON; none = no file"/>
   <arg name="max_samples" default="0" doc="record cap [samples]; 0 = a quarter of the memory"/>
-  <arg name="bands" default="" doc="fit bands in omega-hat, LO:HI,LO:HI; empty = 0.2:8,0.5:20"/>
-  <arg name="update_every" default="" doc="samples between analyses [64, 1e9]; empty = 65536"/>
-  <arg name="update_seconds" default="" doc="wall s between analyses while samples come [0.1, 3600]; empty = 2"/>
-  <arg name="window" default="" doc="the rolling window fit's length [64, 1e9] samples; empty = 262144"/>
-  <arg name="idle_seconds" default="" doc="analyse what is there after this long without data [0.01, 3600] wall s; empty = 1"/>
-  <arg name="max_duty" default="" doc="largest share of wall time in rolling analyses [0.01, 1]; empty = 0.25"/>
-  <arg name="max_ordinates" default="" doc="raw spectrum arrays are block-averaged beyond this [16, 1e8]; empty = 65536"/>
-  <arg name="hann" default="" doc="Hann taper before the periodogram (true/false); empty = false"/>
-  <arg name="segments" default="" doc="Bartlett segments [1, 1e5]; empty = 1"/>
-  <arg name="before_collapse" default="" doc="analyse a collapsed stream's samples (true/false); empty = false"/>
+  <arg name="bands" default="0.2:8,0.5:20" doc="analyzer fit bands in omega-hat, LO:HI,LO:HI"/>
+  <arg name="update_every" default="65536" doc="samples between analyses [64, 1e9]"/>
+  <arg name="update_seconds" default="2" doc="wall s between analyses while samples come [0.1, 3600]"/>
+  <arg name="window" default="262144" doc="the rolling window fit's length [64, 1e9] samples"/>
+  <arg name="idle_seconds" default="1" doc="analyse what is there after this long without data [0.01, 3600] wall s"/>
+  <arg name="max_duty" default="0.25" doc="largest share of wall time in rolling analyses [0.01, 1]"/>
+  <arg name="max_ordinates" default="65536" doc="raw spectrum arrays are block-averaged beyond this [16, 1e8]"/>
+  <arg name="hann" default="false" doc="Hann taper before the periodogram (true/false)"/>
+  <arg name="segments" default="1" doc="Bartlett segments [1, 1e5]"/>
+  <arg name="before_collapse" default="false" doc="analyse a collapsed stream's samples (true/false)"/>
   <param name="/use_sim_time" value="true"/>
   <!-- replay_bag runs rosbag play with the rate; delay: the analyzer subscribes first. -->
   <node pkg="granular_langevin" type="replay_bag" name="play" output="screen" required="$(arg exit_when_done)"
-        args="$(arg bag) --rate '$(arg rate)' --samples-per-second $(arg samples_per_second) --delay 2"/>
+        args="$(arg bag) --rate $(arg rate) --samples-per-second $(arg samples_per_second) --delay 2"/>
   <include file="$(find granular_langevin)/launch/analyzer.launch">
     <arg name="analysis_file" value="$(arg analysis_file)"/>
     <arg name="max_samples" value="$(arg max_samples)"/>

@@ -172,7 +172,8 @@ class Cli(unittest.TestCase):
             for name, a in args(launch).items():
                 self.assertIsNotNone(a.get("doc"), "%s: arg %s has no doc" % (launch, name))
                 if launch != "replay.launch" or name != "bag":  # the one a replay cannot do without
-                    self.assertIsNotNone(a.get("default"), "%s: arg %s has no default" % (launch, name))
+                    # Not empty either: roslaunch --ros-args lists an empty default as required.
+                    self.assertTrue(a.get("default"), "%s: arg %s has no default" % (launch, name))
         launch_args = set(args("vibrated_1d.launch"))
         self.assertLessEqual(bullets("simulator") - {"wait_for_subscribers"}, launch_args)
         self.assertLessEqual({"analysis_file" if k == "summary_file" else k for k in bullets("analyzer")}, launch_args)

@@ -84,14 +84,23 @@ bool can_create_file(const std::string& path) {
   return ::access(directory_of(path).c_str(), W_OK | X_OK) == 0;
 }
 
-void create_new_file(const std::string& path, bool overwrite, const std::string& overwrite_option) {
+bool check_new_file(const std::string& path, bool overwrite, const std::string& overwrite_option) {
+  if (path.empty() || path.back() == '/') throw std::invalid_argument(path + ": names a directory; name a file");
   struct stat st {};
-  if (::lstat(path.c_str(), &st) == 0) {
-    if (S_ISLNK(st.st_mode)) throw std::invalid_argument(path + ": is a symbolic link; name the file itself");
-    if (!S_ISREG(st.st_mode)) throw std::invalid_argument(path + ": exists and is not a regular file");
-    if (!overwrite) throw std::invalid_argument(path + ": exists; not overwritten (" + overwrite_option + " replaces it)");
-    if (::unlink(path.c_str()) != 0) throw std::invalid_argument(path + ": cannot remove it (" + reason() + ")");
+  if (::lstat(path.c_str(), &st) != 0) {
+    if (::access(directory_of(path).c_str(), W_OK | X_OK) != 0)
+      throw std::invalid_argument(path + ": its directory " + directory_of(path) + " is missing or not writable");
+    return false;
   }
+  if (S_ISLNK(st.st_mode)) throw std::invalid_argument(path + ": is a symbolic link; name the file itself");
+  if (!S_ISREG(st.st_mode)) throw std::invalid_argument(path + ": exists and is not a regular file");
+  if (!overwrite) throw std::invalid_argument(path + ": exists; not overwritten (" + overwrite_option + " replaces it)");
+  return true;
+}
+
+void create_new_file(const std::string& path, bool overwrite, const std::string& overwrite_option) {
+  if (check_new_file(path, overwrite, overwrite_option) && ::unlink(path.c_str()) != 0)
+    throw std::invalid_argument(path + ": cannot remove it (" + reason() + ")");
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
   if (fd < 0) throw std::invalid_argument(path + ": cannot create it (" + reason() + ")");
   ::close(fd);

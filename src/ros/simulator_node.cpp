@@ -119,6 +119,16 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   bag_param_ = output_file_param(pnh_, "bag", /*summary=*/false);  // TelemetryBag judges what is there
   overwrite_ = bool_param(pnh_, "overwrite", false);
   if (bag_param_.empty() && bool_param(pnh_, "record", false)) bag_param_ = default_bag_path();
+  // Every replica's bag judged before any is made: a refusal leaves no bag behind.
+  for (auto& r : replicas_) {
+    if (bag_param_.empty()) break;
+    const std::string path = replica_count_ == 1 ? bag_param_ : core::replica_path(bag_param_, r->index);
+    try {
+      core::check_new_file(path, overwrite_, kOverwriteOption);
+    } catch (const std::invalid_argument& e) {
+      throw core::ConfigError(pnh_.getNamespace() + "/bag = " + e.what());
+    }
+  }
   for (auto& r : replicas_) {
     publish_scene(*r);
     open_bag(*r);

@@ -5,6 +5,7 @@
 #pragma once
 
 #include <chrono>
+#include <filesystem>
 #include <iostream>
 #include <stdexcept>
 #include <string>
@@ -12,6 +13,9 @@
 
 #include "granular_langevin/core/replicas.hpp"
 #include "granular_langevin/core/run.hpp"
+#include <filesystem>
+
+#include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/bag_io.hpp"
 
@@ -22,6 +26,17 @@ inline int run_replicas(const core::Scene& scene, int replicas, int threads, con
   std::vector<nlohmann::json> parts(static_cast<std::size_t>(replicas));
   std::vector<std::string> paths;
   for (int k = 0; !bag.empty() && k < replicas; ++k) paths.push_back(core::replica_path(bag, k));
+  // Every bag's path judged before any work: a refusal of one must not leave the others written.
+  if (!bag.empty() && (bag.back() == '/' || std::filesystem::is_directory(bag))) {
+    std::cerr << "simulate: --bag " << bag << ": is a directory; name a file (OUT.bag makes OUT_r0.bag ...)\n";
+    return 2;
+  }
+  try {
+    for (const std::string& p : paths) core::check_new_file(p, overwrite, "--overwrite");
+  } catch (const std::invalid_argument& e) {
+    std::cerr << "simulate: --bag " << e.what() << "; no bag written\n";
+    return 2;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   if (!bag.empty()) core::install_stop_signals();  // Ctrl-C: every bag closed and readable
   try {

@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iterator>
@@ -195,7 +196,7 @@ TEST(SimulateCli, BadArgumentsExitTwoNamingTheOptionAndItsRange) {
            {"--bag config/scenes/vibrated_1d_fig3.yaml", "is the scene file itself"},
            {"--duration 1e10 --bag /tmp/never.bag", "'warmup' + 'duration' = 1e+10 is past what ROS time stamps hold"},
            {"--profile 1 --bag /tmp/x.bag", "excludes"},
-           {"--bag /nonexistent/x.bag", "--bag /nonexistent/x.bag: cannot create it (No such file or directory)"},
+           {"--bag /nonexistent/x.bag", "--bag /nonexistent/x.bag: its directory /nonexistent is missing or not writable"},
            {"--bag /dev/full", "--bag /dev/full: exists and is not a regular file"}}) {
     const Result r = run(scene + args);
     EXPECT_EQ(r.status, 2) << args << ": " << r.out;
@@ -291,4 +292,37 @@ TEST(SimulateCli, ASceneInOtherUnitsGivesTheSameDimensionlessSummary) {
   for (const char* key : {"min_separation", "max_height", "position_resolution", "zeta", "theta", "P_b_scaled",
                           "omega_hat", "A0_omega_over_c"})
     EXPECT_TRUE(close(p[key].get<double>(), q[key].get<double>(), 1e-9)) << key << ": " << p[key] << " vs " << q[key];
+}
+
+TEST(SimulateCli, ReplicaBagsAreJudgedBeforeAnyIsWritten) {
+  // One replica's bag refused (there already, a directory, no such folder): no bag at all, where
+  // replica 0 used to write a full OUT_r0.bag before replica 1 was refused.
+  const std::string out = ::testing::TempDir() + "judged.bag", r0 = ::testing::TempDir() + "judged_r0.bag",
+                    r1 = ::testing::TempDir() + "judged_r1.bag";
+  std::remove(r0.c_str());
+  std::ofstream(r1) << "an earlier file";
+  const std::string scene = "config/scenes/vibrated_1d_fig3.yaml --duration 1000 --replicas 2 --bag ";
+  const Result there = run(scene + out, Stream::Err);
+  EXPECT_EQ(there.status, 2) << there.out;
+  EXPECT_NE(there.out.find("judged_r1.bag: exists; not overwritten"), std::string::npos) << there.out;
+  EXPECT_FALSE(std::filesystem::exists(r0));
+  const Result dir = run(scene + ::testing::TempDir(), Stream::Err);
+  EXPECT_EQ(dir.status, 2) << dir.out;
+  EXPECT_NE(dir.out.find("is a directory"), std::string::npos) << dir.out;
+  const Result missing = run(scene + "/nonexistent/x.bag", Stream::Err);
+  EXPECT_EQ(missing.status, 2) << missing.out;
+  EXPECT_NE(missing.out.find("missing or not writable"), std::string::npos) << missing.out;
+  std::remove(r1.c_str());
+}
+
+TEST(SimulateCli, AFileSizeLimitIsAFullDiskNotAKill) {
+  // ulimit -f: writes fail with EFBIG as on a full disk (SIGXFSZ is ignored), so the run ends
+  // with exit 1, the summary printed and the bag readable after reindex, not killed by the signal.
+  const std::string bag = ::testing::TempDir() + "limited.bag";
+  const Result r = run("config/scenes/vibrated_1d_fig3.yaml --duration 2e5 --overwrite --json --bag " + bag,
+                       Stream::Out, "ulimit -f 200; ");
+  EXPECT_EQ(r.status, 1) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["bag_complete"], false);
+  EXPECT_NE(j["bag_error"].get<std::string>().find("Error writing"), std::string::npos) << r.out;
 }

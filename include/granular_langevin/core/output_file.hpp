@@ -23,6 +23,9 @@ bool can_create_file(const std::string& path);
 // then removed first; a symbolic link or a non-regular file is always refused. Throws
 // std::invalid_argument naming the path and the cause.
 void create_new_file(const std::string& path, bool overwrite, const std::string& overwrite_option);
+// create_new_file's checks alone, nothing created or removed (for judging several outputs before
+// writing any); true when a file is there to be replaced.
+bool check_new_file(const std::string& path, bool overwrite, const std::string& overwrite_option);
 
 // Whether `a` and `b` name one file (after resolving ".", "..", and links that exist).
 bool same_file_path(const std::string& a, const std::string& b);

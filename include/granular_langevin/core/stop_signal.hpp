@@ -8,7 +8,7 @@
 
 namespace granular_langevin::core {
 
-void install_stop_signals();                // SIGINT and SIGTERM call request_stop()
+void install_stop_signals();                // SIGINT and SIGTERM call request_stop(); SIGXFSZ ignored (a full disk)
 void request_stop();                        // async-signal-safe
 const std::atomic<bool>& stop_requested();  // set once request_stop() was called
 

@@ -35,6 +35,8 @@ constexpr double kWaitSeconds = 0.02;
 // Asked to stop, the node feeds the queued telemetry to the final analysis for at most this
 // long, and until nothing came for kWaitSeconds [wall s].
 constexpr double kDrainSeconds = 2.0;
+// Without every replica's scene this long after the start, some replica never streams [wall s].
+constexpr double kMissingReplicaSeconds = 10.0;
 // The record's pace is measured over this much wall time [wall s].
 constexpr double kPaceSeconds = 20.0;
 }
@@ -311,7 +313,9 @@ double AnalyzerNode::c_over_g_guess() const {
 }
 
 void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
-  if (last_refused_) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "the stream collapsed: not analysed");
+  if (!missing_replicas_.empty())
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "replicas missing:" + missing_replicas_);
+  else if (last_refused_) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "the stream collapsed: not analysed");
   else if (failed_analyses_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
   else if (last_steady_ == 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
   else if (bad_messages_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "bad messages rejected");
@@ -465,10 +469,31 @@ void AnalyzerNode::analyze_guarded() {
 
 int AnalyzerNode::run() {
   ros::CallbackQueue& queue = *ros::getGlobalCallbackQueue();
+  const auto started = std::chrono::steady_clock::now();
+  bool missing_said = false;
   while (ros::ok() && !core::stop_requested()) {
     // Wait for telemetry rather than poll every 2 ms: a third fewer context switches over a
     // streamed run (docs/performance.md), and no wake-ups at all while nothing arrives.
     queue.callAvailable(ros::WallDuration(kWaitSeconds));
+    // Some replicas' scenes came and others not: the simulator runs fewer replicas than this
+    // analyzer waits for, and nothing would ever be analysed. Said once, loudly.
+    if (!missing_said && !have_scene() &&
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - started).count() > kMissingReplicaSeconds) {
+      std::string missing;
+      bool any = false;
+      for (std::size_t k = 0; k < sources_.size(); ++k) {
+        any = any || sources_[k].have_scene;
+        if (!sources_[k].have_scene) missing += " " + sources_[k].scene.getTopic();
+      }
+      if (any) {
+        missing_said = true;
+        missing_replicas_ = missing;
+        ROS_ERROR("analyzer: replicas = %zu, but no scene on%s after %.0f s: does the simulator run %zu replicas? "
+                  "Nothing is analysed until every replica streams",
+                  sources_.size(), missing.c_str(), kMissingReplicaSeconds, sources_.size());
+        updater_.force_update();
+      }
+    }
     // Stream indices, not sizes: under the memory cap a record that took a batch and dropped
     // its older half can be as long as it was at the last analysis.
     const std::size_t n = record_size();

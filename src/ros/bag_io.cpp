@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <set>
 #include <sstream>
 #include <stdexcept>
 
@@ -397,6 +398,27 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
   return j;
 }
 
+namespace {
+// The namespace of the one suite a bag holds: "/" for the plain topics, "/NAME/" for a suite
+// recorded under ns:=NAME (its topics all under it). Several suites: refused, naming them.
+std::string suite_root(rosbag::Bag& bag, const std::string& path) {
+  std::set<std::string> roots;
+  rosbag::View all(bag);
+  for (const rosbag::ConnectionInfo* c : all.getConnections()) {
+    const std::string& t = c->topic;
+    const std::string tail = std::string("/") + kSceneTopic;
+    if (t.size() >= tail.size() && t.compare(t.size() - tail.size(), tail.size(), tail) == 0 &&
+        t.find("/" + std::string(kReplicaPrefix)) == std::string::npos)
+      roots.insert(t.substr(0, t.size() - tail.size() + 1));
+  }
+  if (roots.size() <= 1 || roots.count("/")) return roots.empty() || roots.count("/") ? "/" : *roots.begin();
+  std::string names;
+  for (const std::string& r : roots) names += " " + r;
+  throw std::runtime_error(path + ": holds the scenes of several suites (" + names.substr(1) +
+                           "): one suite a bag, as the launch files record it");
+}
+}  // namespace
+
 analysis::SampleRecord read_bag(const std::string& path) {
   // Opening a FIFO would wait for a writer, and a device is no recording: neither is opened.
   if (core::exists_not_regular(path))
@@ -410,7 +432,7 @@ analysis::SampleRecord read_bag(const std::string& path) {
                              "); if its writer was cut short, `rosbag reindex " + path +
                              "` recovers what was written");
   }
-  const std::string root = "/";
+  const std::string root = suite_root(bag, path);
   const std::vector<std::string> topics = {root + kSceneTopic, root + kComTopic, root + kPlateTopic,
                                            root + kHorizontalTopic};
   const std::map<std::uint64_t, BatchChecksum> sums = read_checksums(bag, root + kChecksumTopic, path);

@@ -367,6 +367,30 @@ class Cli(unittest.TestCase):
             self.assertGreater(got["samples"], 0)
             self.assertNotIn("damaged", err)
 
+    def test_a_namespaced_recording_analyses(self):
+        # ns:=NAME record:=true: every topic of the bag under /NAME; analyze_bag finds the one
+        # suite ("no /telemetry/com messages" before), and refuses a bag holding two.
+        bag = os.path.join(self.tmp, "ns.bag")
+        r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "ns:=suite1",
+                            "duration:=2e4", "record:=true", "bag:=" + bag], stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, timeout=240, text=True)
+        self.assertEqual(r.returncode, 0, r.stdout[-2000:])
+        got, _ = self.analyze(bag)
+        plain = os.path.join(self.tmp, "plain.bag")
+        self.simulate_bag(scene("vibrated_1d_fig3.yaml"), 2e4, plain)
+        reference, _ = self.analyze(plain)  # the same scene and seed, on the plain topics
+        for k in ("samples", "E_K", "Z_mean", "mu_hat", "zeta"):
+            self.assertEqual(got[k], reference[k], k)
+        two = os.path.join(self.tmp, "two.bag")
+        with rosbag.Bag(bag) as a, rosbag.Bag(two, "w") as b:
+            for t, m, stamp in a.read_messages():
+                b.write(t, m, stamp)
+                b.write(t.replace("/suite1/", "/suite2/"), m, stamp)
+        r = subprocess.run(["rosrun", "granular_langevin", "analyze_bag", two], stdout=subprocess.PIPE,
+                           stderr=subprocess.PIPE, timeout=120, text=True)
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("several suites (/suite1/ /suite2/)", r.stderr)
+
     def test_a_full_disk_loses_nothing_that_was_counted(self):
         # A file-size ulimit stands in for a full disk (writes past it fail with EFBIG). Each
         # batch closes its bag chunk, so every batch the summary counts is recovered by

@@ -47,6 +47,23 @@ class Replicas(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         return json.loads(r.stdout)
 
+    def test_an_analyzer_waiting_for_replicas_that_never_stream_says_so(self):
+        # replicas:=2 on the analyzer, one replica on the simulator: it used to publish nothing,
+        # log nothing and exit 0. Now one ERROR line names the replica's missing scene topic.
+        sim = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "analyzer:=false",
+                                "duration:=1e7", "ns:=lone"], stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                               text=True)
+        env = dict(os.environ, ROS_NAMESPACE="lone")
+        ana = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "_replicas:=2"], env=env,
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        try:
+            time.sleep(16.0)
+        finally:
+            log = interrupt(ana)[0]
+            interrupt(sim)
+        self.assertIn("no scene on /lone/replica1/scene", log)
+        self.assertIn("does the simulator run 2 replicas?", log)
+
     def test_live_merge_is_two_single_runs_merged_with_errors_of_twice_the_data(self):
         live = self.path("live.bag")
         fits, band2_fits = [], []

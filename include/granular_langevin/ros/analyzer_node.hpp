@@ -93,6 +93,7 @@ class AnalyzerNode {
   double c_over_g_guess() const;   // c/g from the samples so far [time], 0 without any
   std::uint32_t segments_ = 0;     // records started
   bool paused_ = false;            // the simulator's status says paused
+  std::string missing_replicas_;   // scene topics of replicas that never streamed (said once)
   ros::Time last_stamp_;           // the newest telemetry's stamp: the analyses' stamps
   ros::Publisher spectrum_pub_, window_spectrum_pub_, spectrogram_pub_;
   Spectrogram spectrogram_{kGridLowDecade, kGridBinsPerDecade};

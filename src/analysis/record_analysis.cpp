@@ -747,6 +747,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     json f;
     f["band"] = {b.lo, b.hi};
     f["ok"] = b.free.ok;
+    f["message"] = b.free.ok ? std::string() : b.free.message;  // why this band has no fit
     for_each_estimate(b, [&f](const char* key, const core::Estimate& e) { core::put_estimate(f, key, e); });
     f["ordinates"] = b.free.ordinates;
     f["gof_chi2_per_dof"] = b.free.gof_chi2_per_dof;

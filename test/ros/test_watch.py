@@ -8,6 +8,7 @@ import json
 import math
 import os
 import subprocess
+import sys
 import tempfile
 import threading
 import time
@@ -21,6 +22,9 @@ from rosgraph_msgs.msg import Clock
 from granular_langevin.msg import FitProgress, LangevinFit, SimStatus, StreamEnd
 
 HERE = os.path.dirname(os.path.realpath(__file__))  # the repository's, not the workspace link's
+sys.path.insert(0, os.path.join(HERE, "..", "..", "scripts"))
+from granular_scripts import watch  # noqa: E402  (the rqt trees' environment, one definition)
+
 # The real rqt_plot: the shared tools beside the repository (RQT_TOOLS overrides).
 RQT = os.environ.get("RQT_TOOLS", os.path.normpath(os.path.join(HERE, "..", "..", "..", "shared", "tools", "rqt")))
 
@@ -43,21 +47,9 @@ class Seen:
 
 def rqt_plot_check(seconds, paths, png):
     """The shared rqt trees' rqt_plot widgets on `paths` for `seconds`: their JSON verdict."""
-    env = dict(os.environ)
-    src = os.path.join(RQT, "src")
-    trees = ["python_qt_binding/src", "qt_gui_core/qt_gui/src", "qt_gui_core/qt_gui_py_common/src", "rqt/rqt_gui/src",
-             "rqt/rqt_gui_py/src", "rqt/rqt_py_common/src", "rqt_plot/src"]
-    env["PYTHONPATH"] = ":".join([os.path.join(src, t) for t in trees] + [env.get("PYTHONPATH", "")])
-    pkgs = ["python_qt_binding", "qt_gui_core/qt_gui", "qt_gui_core/qt_gui_py_common", "rqt/rqt_gui", "rqt/rqt_gui_py",
-            "rqt/rqt_py_common", "rqt_plot"]
-    env["ROS_PACKAGE_PATH"] = ":".join([os.path.join(src, p) for p in pkgs] + [env.get("ROS_PACKAGE_PATH", "")])
-    env["QT_QPA_PLATFORM"] = "offscreen"
-    state = tempfile.mkdtemp(prefix="gl_rqt_")
-    env["XDG_CONFIG_HOME"], env["XDG_RUNTIME_DIR"] = state + "/config", state + "/xdg"
-    os.makedirs(env["XDG_RUNTIME_DIR"], mode=0o700)
     r = subprocess.run(["/usr/bin/python3", os.path.join(HERE, "rqt_plot_check.py"), "--seconds", str(seconds),
-                        "--png", png] + paths, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                       timeout=seconds + 120)
+                        "--png", png] + paths, env=watch.rqt_env(RQT), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                       text=True, timeout=seconds + 120)
     lines = [l for l in r.stdout.splitlines() if l.startswith("{")]
     assert lines, "rqt_plot_check printed nothing: " + r.stderr[-2000:]
     return json.loads(lines[-1])

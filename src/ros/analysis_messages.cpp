@@ -109,7 +109,7 @@ std::string forecast_text(const FitProgress& m, const ProgressContext& context) 
   if (m.seconds_to_fit > 0.0) {
     n += std::snprintf(text + n, sizeof text - std::size_t(n), ": ~%s at this pace", duration_text(m.seconds_to_fit).c_str());
     // A wait longer than a person watches: the pace that gives the fit in a minute.
-    if (m.seconds_to_fit > 90.0 && context.paced)
+    if (m.seconds_to_fit > 90.0)
       n += std::snprintf(text + n, sizeof text - std::size_t(n), "; real_time_factor %.2g gives it in ~60 s",
                          m.seconds_to_fit * context.pace_time_per_s / 60.0);
   }

@@ -27,7 +27,6 @@ struct ProgressContext {
   double pace_time_per_s = 0.0;      // simulated time per wall second the record grew by [time/s]
   double pace_c_over_g_per_s = 0.0;  // the same in c/g
   double c_over_g_guess = 0.0;       // before the moments: the scene's own estimate [time]
-  bool paced = true;                 // a live stream (a replay's pace is the player's)
 };
 FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressContext& context);
 // "T = 7.3 c/g of ~170 needed: ~8 h at this pace; real_time_factor 500 gives it in ~60 s. "

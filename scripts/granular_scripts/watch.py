@@ -29,10 +29,12 @@ def rqt_env(rqt):
     return env
 
 
-def rqt_plot(rqt, seconds, paths, png):
-    """Start the real rqt_plot widgets on `paths`; they save `png` after `seconds`."""
+def rqt_plot(rqt, seconds, paths, png, x_width):
+    """Start the real rqt_plot widgets on `paths`, the x range set to `x_width` time units as the
+    manual says; they save `png` after `seconds`."""
     check = os.path.join(REPO, "test", "ros", "rqt_plot_check.py")
-    return subprocess.Popen(["/usr/bin/python3", check, "--seconds", str(seconds), "--png", png] + paths,
+    return subprocess.Popen(["/usr/bin/python3", check, "--seconds", str(seconds), "--x-width", str(x_width),
+                             "--png", png] + paths,
                             env=rqt_env(rqt), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
 
 
@@ -68,11 +70,13 @@ def main(out, rqt):
     try:
         rospy.init_node("watch_screenshots", anonymous=True)
         # rqt_plot resolves its topics when it starts: once the analyzer has the scene.
-        from granular_langevin.msg import FitProgress
+        from granular_langevin.msg import FitProgress, SimStatus
         rospy.wait_for_message("/analyzer/progress", FitProgress, timeout=60)
+        rtf = rospy.wait_for_message("/status", SimStatus, timeout=30).real_time_factor
+        # The x range a user sets as the manual says: a minute of the stream; /status/Z 20 s.
         fits = rqt_plot(rqt, 70, ["/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat", "/analyzer/plate_fit/sigma_hat"],
-                        os.path.join(out, "rqt_plot_fits.png"))
-        com = rqt_plot(rqt, 30, ["/status/Z"], os.path.join(out, "rqt_plot_status_z.png"))
+                        os.path.join(out, "rqt_plot_fits.png"), 60.0 * rtf)
+        com = rqt_plot(rqt, 30, ["/status/Z"], os.path.join(out, "rqt_plot_status_z.png"), 20.0 * rtf)
         print(com.communicate()[0].strip().splitlines()[-1])
         print(fits.communicate()[0].strip().splitlines()[-1])
         save_image("/analyzer/spectrogram", os.path.join(out, "spectrogram.png"))

@@ -2,9 +2,10 @@
 """rqt_plot_check [--seconds S] [--x-width W] [--png OUT] FIELD_PATH...: the real rqt_plot's
 widgets (rqt_plot.plot_widget.PlotWidget over a DataPlot, set up as its Plot plugin sets them up)
 on live topics for S wall seconds, then one JSON line: per curve its points, finite or not, and
-whether its newest value is inside the view's y range; the view's limits. --x-width W sets the
-x range to W time units once data come (what a user does in the toolbar's axis dialog; the stock
-window is 1 unit wide). Needs the rqt source trees on PYTHONPATH (shared tools' env.sh) and a
+whether its newest value is inside the view, and its points in the x window; the view's limits.
+--x-width W sets the x range to W time units once data come (what the manual has a user do in
+the toolbar's axis dialog: the stock window is a few time units wide, and autoscroll keeps the
+width set). Needs the rqt source trees on PYTHONPATH (shared tools' env.sh) and a
 master; run by test_rqt_plot.py."""
 import argparse
 import json
@@ -29,7 +30,10 @@ def main():
     rospy.init_node("rqt_plot_check", anonymous=True, disable_signals=True)
     widget = PlotWidget(initial_topics=a.paths)
     plot = DataPlot(widget)
-    plot.set_autoscale(y=DataPlot.SCALE_EXTEND | DataPlot.SCALE_VISIBLE)  # as rqt_plot.plot.Plot
+    # Exactly as rqt_plot.plot.Plot sets it up: no x autoscale, autoscroll over a fixed width.
+    plot.set_autoscale(x=False)
+    plot.set_autoscale(y=DataPlot.SCALE_EXTEND | DataPlot.SCALE_VISIBLE)
+    plot.set_xlim([0, 10.0])
     widget.switch_data_plot_widget(plot)
     widget.resize(1200, 700)
     widget.show()
@@ -51,8 +55,10 @@ def main():
         for cid, c in plot._curves.items():
             ys = [float(y) for y in c["y"]]
             last = ys[-1] if ys else float("nan")
+            xs = [float(x) for x in c["x"]]
             curves[cid] = {"points": len(ys), "finite": all(math.isfinite(y) for y in ys),
                            "last": last if math.isfinite(last) else None,
+                           "in_window": sum(1 for x in xs if xlim[0] <= x <= xlim[1]),
                            "inside": bool(ys) and math.isfinite(last) and ylim[0] <= last <= ylim[1]}
         if a.png:
             widget.grab().save(a.png)

@@ -1,8 +1,8 @@
 #!/usr/bin/python3
 """A person's first minute and the knobs' edges: the default launch (no arguments) paces the
 Fig. 3 scene at the physics' speed, its first fitted mu-hat comes within 60 wall s of roslaunch,
-the real rqt_plot (the shared tools' source trees) shows the mu-hat, Omega-hat and sigma-hat
-curves inside its view, every knob value out of range is refused by name while the stream goes
+the real rqt_plot (the shared tools' source trees, set up as its Plot plugin, the x range set
+as the manual says) shows the mu-hat, Omega-hat and sigma-hat curves inside its view, every knob value out of range is refused by name while the stream goes
 on, a collapsing change ends its segment only, and the clock never goes back."""
 import json
 import math
@@ -45,10 +45,11 @@ class Seen:
             return list(self.items)
 
 
-def rqt_plot_check(seconds, paths, png):
-    """The shared rqt trees' rqt_plot widgets on `paths` for `seconds`: their JSON verdict."""
+def rqt_plot_check(seconds, paths, png, x_width):
+    """The shared rqt trees' rqt_plot widgets on `paths` for `seconds`, the x range set to
+    `x_width` time units as the manual says: their JSON verdict."""
     r = subprocess.run(["/usr/bin/python3", os.path.join(HERE, "rqt_plot_check.py"), "--seconds", str(seconds),
-                        "--png", png] + paths, env=watch.rqt_env(RQT), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                        "--x-width", str(x_width), "--png", png] + paths, env=watch.rqt_env(RQT), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                        text=True, timeout=seconds + 120)
     lines = [l for l in r.stdout.splitlines() if l.startswith("{")]
     assert lines, "rqt_plot_check printed nothing: " + r.stderr[-2000:]
@@ -72,8 +73,14 @@ class Watch(unittest.TestCase):
             # is up, which the analyzer's first progress shows (~plate_fit exists from then on).
             while not progress.all() and time.time() - t0 < 60:
                 time.sleep(0.1)
+            # The manual: the x axis is simulated time; set its range to a minute of the stream,
+            # 60 x the real_time_factor the simulator reports.
+            while not status.all() and time.time() - t0 < 60:
+                time.sleep(0.1)
+            time.sleep(2.0)
+            rtf = status.all()[-1][1].real_time_factor
             png = os.path.join(tempfile.mkdtemp(prefix="gl_watch_"), "rqt_plot.png")
-            view = rqt_plot_check(75.0 - (time.time() - t0), paths, png)
+            view = rqt_plot_check(75.0 - (time.time() - t0), paths, png, 60.0 * rtf)
         finally:
             for s in (fits, progress, status, clock):
                 s.sub.unregister()
@@ -103,6 +110,7 @@ class Watch(unittest.TestCase):
         self.assertEqual(sorted(view["curves"]), sorted(paths), view)  # rqt_plot took every path
         for path, c in view["curves"].items():
             self.assertGreater(c["points"], 0, (path, view))
+            self.assertGreaterEqual(c["in_window"], 2, (path, view))  # a line, not a point off screen
             self.assertTrue(c["finite"] and c["inside"], (path, view))
         top = max(abs(c["last"]) for c in view["curves"].values())
         lo, hi = view["ylim"]

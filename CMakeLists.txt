@@ -68,6 +68,7 @@ add_library(granular_langevin_analysis
   src/analysis/periodogram.cpp
   src/analysis/whittle.cpp
   src/analysis/record_analysis.cpp
+  src/analysis/stream_accumulator.cpp
 )
 target_include_directories(granular_langevin_analysis PUBLIC include)
 target_link_libraries(granular_langevin_analysis PUBLIC granular_langevin_core PkgConfig::FFTW3 Eigen3::Eigen)

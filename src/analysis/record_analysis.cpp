@@ -22,40 +22,6 @@ namespace {
 constexpr double kRoundOffNoise = 1e-12;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-// Value over [0, n) and its batch-means standard error over `blocks` equal blocks (lag-1
-// corrected: core/batch_means.hpp); the block values into `means` if given (none when too few).
-core::Estimate batch_estimate(std::size_t n, int blocks,
-                              const std::function<double(std::size_t, std::size_t)>& value,
-                              std::vector<double>* block_values = nullptr) {
-  core::Estimate e{value(0, n), kNaN};
-  if (blocks < 2 || n < 2 * std::size_t(blocks)) return e;
-  std::vector<double> means(blocks);
-  for (int b = 0; b < blocks; ++b) means[b] = value(n * b / blocks, n * (b + 1) / blocks);
-  e.error = core::batch_means_error(means).error;
-  if (block_values) *block_values = std::move(means);
-  return e;
-}
-
-double mean_of(const double* x, std::size_t lo, std::size_t hi) {
-  double s = 0.0;
-  for (std::size_t j = lo; j < hi; ++j) s += x[j];
-  return s / double(hi - lo);
-}
-
-double var_of(const double* x, std::size_t lo, std::size_t hi) {
-  const double m = mean_of(x, lo, hi);
-  double s = 0.0;
-  for (std::size_t j = lo; j < hi; ++j) s += (x[j] - m) * (x[j] - m);
-  return s / double(hi - lo);
-}
-
-double mean_square(const double* x, std::size_t lo, std::size_t hi) {
-  double s = 0.0;
-  for (std::size_t j = lo; j < hi; ++j) s += x[j] * x[j];
-  return s / double(hi - lo);
-}
-
-
 // Display spectrum and Whittle fits per band from a.spectrum, a.excluded and the moments
 // (shared by one record and by merged replicas).
 void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions& opt) {
@@ -174,21 +140,81 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
 
 // ---- SampleRecord -------------------------------------------------------------------------
 
-bool SampleRecord::has_plate() const { return scene_.boundary.type == core::BoundaryType::VibratingPlate; }
-
-void SampleRecord::clear() {
-  Z.clear(), V_z.clear(), E_K.clear(), E_K_x.clear(), phase.clear(), work.clear();
+StreamOptions AnalysisOptions::stream() const {
+  StreamOptions o;
+  o.blocks = blocks, o.hann = hann, o.segment_length = segment_length;
+  o.lowest_band = 0.0;
+  for (const auto& [lo, hi] : bands)
+    if (lo > 0.0 && (o.lowest_band == 0.0 || lo < o.lowest_band)) o.lowest_band = lo;
+  return o;
 }
 
-void SampleRecord::reserve(std::size_t samples) {
-  std::vector<std::vector<double>*> channels = {&Z, &V_z, &E_K};
-  if (has_plate()) channels.push_back(&phase), channels.push_back(&work);
-  if (has_horizontal()) channels.push_back(&E_K_x);
-  for (auto* v : channels) {
-    const bool fresh = v->capacity() < samples;  // a new, untouched buffer
-    v->reserve(samples);
-    if (fresh) core::advise_huge_pages(*v);
+bool SampleRecord::has_plate() const { return scene_.boundary.type == core::BoundaryType::VibratingPlate; }
+
+void SampleRecord::configure(const AnalysisOptions& options, std::shared_ptr<SegmentPlan> plan, bool leads) {
+  options_ = options;
+  if (plan) plan_ = std::move(plan);
+  leads_ = leads;
+}
+
+void SampleRecord::clear() {
+  for (auto* v : {&Z_, &V_, &E_K_, &E_K_x_, &phase_, &work_, &ring_Z_, &ring_V_, &ring_E_K_, &ring_E_K_x_,
+                  &ring_phase_, &ring_work_})
+    v->clear();
+  ring_head_ = 0;
+  consumed_ = 0;
+  acc_.reset();
+}
+
+void SampleRecord::consume() {
+  std::size_t n = Z_.size();
+  if (has_plate()) n = std::min(n, phase_.size());
+  if (has_horizontal()) n = std::min(n, E_K_x_.size());
+  if (n == 0) return;
+  if (!acc_) acc_.emplace(scene_, dt_, options_.stream(), plan_, leads_);
+  const bool plate = has_plate(), horizontal = has_horizontal();
+  acc_->add(Z_.data(), V_.data(), E_K_.data(), horizontal ? E_K_x_.data() : nullptr, plate ? phase_.data() : nullptr,
+            plate ? work_.data() : nullptr, n);
+  if (options_.last > 0) {
+    std::vector<double>* src[6] = {&Z_, &V_, &E_K_, &E_K_x_, &phase_, &work_};
+    std::vector<double>* ring[6] = {&ring_Z_, &ring_V_, &ring_E_K_, &ring_E_K_x_, &ring_phase_, &ring_work_};
+    const bool used[6] = {true, true, true, horizontal, plate, plate};
+    const std::size_t W = options_.last;
+    for (std::size_t j = 0; j < n; ++j) {
+      const bool full = ring_Z_.size() == W;
+      for (int c = 0; c < 6; ++c) {
+        if (!used[c]) continue;
+        if (full) (*ring[c])[ring_head_] = (*src[c])[j];
+        else ring[c]->push_back((*src[c])[j]);
+      }
+      if (full) ring_head_ = (ring_head_ + 1) % W;
+    }
   }
+  for (auto* v : {&Z_, &V_, &E_K_, &E_K_x_, &phase_, &work_})
+    v->erase(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(std::min(n, v->size())));
+  consumed_ += n;
+}
+
+std::optional<StreamAccumulator> SampleRecord::window_accumulator() const {
+  if (ring_Z_.empty()) return std::nullopt;
+  // Its own stream, on the record's segment length once that is decided.
+  AnalysisOptions o = options_;
+  if (plan_->length > 0) o.segment_length = plan_->length;
+  StreamAccumulator w(scene_, dt_, o.stream(), std::make_shared<SegmentPlan>(), true);
+  const std::size_t W = ring_Z_.size();
+  const auto unrolled = [&](const std::vector<double>& r) {
+    std::vector<double> out;
+    if (r.empty()) return out;
+    out.reserve(W);
+    out.insert(out.end(), r.begin() + static_cast<std::ptrdiff_t>(ring_head_), r.end());
+    out.insert(out.end(), r.begin(), r.begin() + static_cast<std::ptrdiff_t>(ring_head_));
+    return out;
+  };
+  const std::vector<double> Z = unrolled(ring_Z_), V = unrolled(ring_V_), EK = unrolled(ring_E_K_),
+                            EKx = unrolled(ring_E_K_x_), ph = unrolled(ring_phase_), work = unrolled(ring_work_);
+  w.add(Z.data(), V.data(), EK.data(), EKx.empty() ? nullptr : EKx.data(), ph.empty() ? nullptr : ph.data(),
+        work.empty() ? nullptr : work.data(), W);
+  return w;
 }
 
 void SampleRecord::note_lost(std::uint64_t a, std::uint64_t b) {
@@ -239,30 +265,45 @@ bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt,
                               const std::vector<double>& z, const std::vector<double>& v,
                               const std::vector<double>& ek) {
   track(0, first, z.size());
-  const bool fresh = Z.empty() && phase.empty() && E_K_x.empty();
+  const bool fresh = consumed_ == 0 && Z_.empty() && phase_.empty() && E_K_x_.empty();
   bool ok = true;
   if (fresh) {
     first_ = first;
-  } else if (first != first_ + Z.size()) {
+  } else if (first != pending_first() + Z_.size()) {
     // A jump (lost messages) or a restart of the stream (reset): start a new record here.
     ok = false;
     clear();
     first_ = first;
   }
-  if (Z.empty()) t_first_ = t_first, dt_ = dt;
-  Z.insert(Z.end(), z.begin(), z.end());
-  V_z.insert(V_z.end(), v.begin(), v.end());
-  E_K.insert(E_K.end(), ek.begin(), ek.end());
+  if (consumed_ == 0 && Z_.empty()) t_first_ = t_first, dt_ = dt;
+  Z_.insert(Z_.end(), z.begin(), z.end());
+  V_.insert(V_.end(), v.begin(), v.end());
+  E_K_.insert(E_K_.end(), ek.begin(), ek.end());
+  consume();
   return ok;
 }
 
-bool SampleRecord::append_side(std::uint64_t first, std::vector<double>* const* dst,
+void SampleRecord::restart_at(std::uint64_t first) {
+  const std::size_t drop = static_cast<std::size_t>(first - pending_first());
+  std::vector<double> keep[6];
+  std::vector<double>* ch[6] = {&Z_, &V_, &E_K_, &E_K_x_, &phase_, &work_};
+  for (int c = 0; c < 6; ++c)
+    if (ch[c]->size() > drop) keep[c].assign(ch[c]->begin() + static_cast<std::ptrdiff_t>(drop), ch[c]->end());
+  const double t = t_first_ + double(consumed_ + drop) * dt_;
+  clear();
+  for (int c = 0; c < 6; ++c) *ch[c] = std::move(keep[c]);
+  first_ = first;
+  t_first_ = t;
+}
+
+bool SampleRecord::append_side(int channel, std::uint64_t first, std::vector<double>* const* dst,
                                const std::vector<double>* const* src, int channels) {
   // Side channels (plate, horizontal) come in their own messages, possibly before or after the
   // com batch of the same indices. Overlap with what is there is skipped; a side channel that
   // starts later than the record (a late subscriber) trims the record's start to it.
-  track(dst[0] == &phase ? 1 : 2, first, src[0]->size());
-  const std::uint64_t expected = first_ + dst[0]->size();
+  const bool fresh_channel = !seen_[channel].any;
+  track(channel, first, src[0]->size());
+  const std::uint64_t expected = pending_first() + dst[0]->size();
   std::size_t skip = 0;
   bool ok = true;
   if (first < expected) {
@@ -271,82 +312,63 @@ bool SampleRecord::append_side(std::uint64_t first, std::vector<double>* const* 
   } else if (first > expected) {
     // A gap in this channel (counted in track), or a late start: the record restarts at it,
     // keeping what the other channels hold from there on.
-    ok = dst[0]->empty() && first <= first_ + Z.size();
-    if (first > first_ + Z.size()) {
+    ok = fresh_channel && consumed_ == 0 && first <= pending_first() + Z_.size();
+    if (first > pending_first() + Z_.size()) {
       clear();
       first_ = first;
       t_first_ = 0.0;  // set by the com batch that starts here
     } else {
-      drop_front(static_cast<std::size_t>(first - first_));
+      restart_at(first);
     }
   }
   for (int c = 0; c < channels; ++c) dst[c]->insert(dst[c]->end(), src[c]->begin() + skip, src[c]->end());
+  consume();
   return ok;
 }
 
 bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph,
                                 const std::vector<double>& w) {
-  std::vector<double>* dst[2] = {&phase, &work};
+  std::vector<double>* dst[2] = {&phase_, &work_};
   const std::vector<double>* src[2] = {&ph, &w};
-  return append_side(first, dst, src, 2);
+  return append_side(1, first, dst, src, 2);
 }
 
 bool SampleRecord::append_horizontal(std::uint64_t first, const std::vector<double>& ekx) {
-  std::vector<double>* dst[1] = {&E_K_x};
+  std::vector<double>* dst[1] = {&E_K_x_};
   const std::vector<double>* src[1] = {&ekx};
-  return append_side(first, dst, src, 1);
-}
-
-void SampleRecord::drop_front(std::size_t samples) {
-  // A channel with fewer (a side channel still behind) is emptied: its next batch overlaps
-  // what went and is skipped up to first_ (append_side).
-  for (auto* v : {&Z, &V_z, &E_K, &E_K_x, &phase, &work})
-    v->erase(v->begin(), v->begin() + static_cast<std::ptrdiff_t>(std::min(samples, v->size())));
-  first_ += samples;
-  t_first_ += double(samples) * dt_;
-}
-
-std::size_t SampleRecord::keep_at_most(std::size_t max_samples) {
-  const std::size_t n = size();
-  if (n <= max_samples) return 0;
-  // Down to half at once: each sample is moved about once however long the stream runs.
-  const std::size_t drop = n - max_samples / 2;
-  drop_front(drop);
-  return drop;
-}
-
-std::size_t SampleRecord::size() const {
-  std::size_t n = Z.size();
-  if (has_plate()) n = std::min(n, phase.size());
-  if (has_horizontal()) n = std::min(n, E_K_x.size());
-  return n;
+  return append_side(2, first, dst, src, 1);
 }
 
 // ---- analysis -----------------------------------------------------------------------------
 
 namespace {
 
-// The stretch of a record an analysis covers: its first sample, its length (whole plate periods
-// where the period is a whole number of samples) and views of its channels (no copies: a
-// 1e7-sample record is 80 MB per channel).
-struct Stretch {
-  std::size_t offset = 0, n = 0, per_period = 1;
-  double dt = 0.0;
-  const double *Z = nullptr, *V = nullptr, *EK = nullptr, *EKx = nullptr, *phase = nullptr, *work = nullptr;
-  std::vector<double> EKz;  // 2D: E_K - E_K_x, built once
-};
+// Value over the whole stream and its batch-means standard error over the complete blocks
+// (lag-1 corrected: core/batch_means.hpp); the block values into `values` if given.
+template <class F>
+core::Estimate block_estimate(const StreamAccumulator& acc, const MomentSums& total, F&& value,
+                              std::vector<double>* values = nullptr) {
+  core::Estimate e{value(total), kNaN};
+  const std::vector<MomentSums>& blocks = acc.blocks();
+  if (blocks.size() < 2) return e;
+  std::vector<double> means(blocks.size());
+  for (std::size_t b = 0; b < blocks.size(); ++b) means[b] = value(blocks[b]);
+  e.error = core::batch_means_error(means).error;
+  if (values) *values = std::move(means);
+  return e;
+}
 
-// The stretch `opt` asks for, or nullopt with a.message saying why the record is too short.
-std::optional<Stretch> analysed_stretch(const SampleRecord& rec, const AnalysisOptions& opt, RecordAnalysis& a) {
-  const core::Scene& s = rec.scene();
-  Stretch st;
-  const std::size_t n_all = rec.size();
-  st.offset = (opt.last > 0 && opt.last < n_all) ? n_all - opt.last : 0;
-  std::size_t n = n_all - st.offset;
-  const double dt = st.dt = rec.dt();
+// What one stream measured, before any fit: moments, the spectrum and its excluded ordinates,
+// and the plate's lock-in and power or the thermal wall's ratios. `length` caps a spectrum of
+// held samples (replicas cut to one length before their first segments). False, with
+// a.message saying why, if the stream is too short.
+bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first, const AnalysisOptions& opt,
+             std::size_t length, RecordAnalysis& a) {
+  const double dt = a.dt;
+  const std::uint64_t n = acc.samples();
   // What a too-short record has, and the duration `need` samples take at its spacing (the
   // stream samples t = 0 too).
-  const auto too_few = [&](const char* what, std::size_t have, std::size_t need) {
+  const auto too_few = [&](const char* what, std::uint64_t have, std::size_t need) {
     std::ostringstream os;
     os << "fewer than 64 samples" << what << ": " << have;
     if (dt > 0.0)
@@ -356,83 +378,53 @@ std::optional<Stretch> analysed_stretch(const SampleRecord& rec, const AnalysisO
   };
   if (n < 64 || !(dt > 0.0)) {
     a.message = too_few("", n, 64);
-    return std::nullopt;
+    return false;
   }
-  if (opt.length > 0 && opt.length < n) n = opt.length;
-  // Samples per plate period when that is an integer: the record and the periodogram's segments
-  // are then whole periods, so that the drive and its harmonics sit on bins.
-  if (rec.has_plate()) {
-    const double m = s.boundary.period() / dt;
-    if (std::abs(m - std::round(m)) < 1e-9 * m) st.per_period = static_cast<std::size_t>(std::llround(m));
+  double lockin[2];
+  a.spectrum = acc.spectrum(length, lockin);
+  const std::size_t pp = acc.per_period();
+  if (a.spectrum.n < 64) {
+    const std::size_t need = (64 + pp - 1) / pp * pp;
+    a.message = too_few(pp > 1 ? " in whole plate periods" : "", a.spectrum.n, need);
+    return false;
   }
-  n = n / st.per_period * st.per_period;
-  if (n < 64) {
-    const std::size_t need = (64 + st.per_period - 1) / st.per_period * st.per_period;
-    a.message = too_few(" in whole plate periods", n, need);
-    return std::nullopt;
-  }
-  st.n = n;
-  const auto view = [&](const std::vector<double>& x) { return x.data() + st.offset; };
-  st.Z = view(rec.Z), st.V = view(rec.V_z), st.EK = view(rec.E_K);
-  if (s.dimension == 2) {
-    st.EKx = view(rec.E_K_x);
-    st.EKz.resize(n);
-    for (std::size_t j = 0; j < n; ++j) st.EKz[j] = st.EK[j] - st.EKx[j];
-  }
-  if (rec.has_plate()) st.phase = view(rec.phase), st.work = view(rec.work);
-  return st;
-}
-
-// Moments with batch-means errors, the steady-state test on their block means, and the scales
-// (c, kT) every later stage uses.
-void moments(const Stretch& st, const SampleRecord& rec, const AnalysisOptions& opt, RecordAnalysis& a) {
-  const core::Scene& s = rec.scene();
-  const std::size_t n = st.n;
-  const double M = double(s.N) * s.mass;
+  a.samples = n;
+  a.sim_time = double(n) * dt;
+  // Moments with batch-means errors, the steady-state test on their block means, and the
+  // scales (c, kT) every later stage uses.
+  const MomentSums t = acc.total();
+  const double M = double(s.N) * s.mass, shift = acc.z_shift();
+  const auto mean_EK = [](const MomentSums& b) { return b.E_K / b.n; };
+  const auto mean_Z = [shift](const MomentSums& b) { return shift + b.Z / b.n; };
+  const auto var_Z = [](const MomentSums& b) { return std::max(0.0, b.Z2 / b.n - (b.Z / b.n) * (b.Z / b.n)); };
+  const auto K_CM = [M](const MomentSums& b) { return 0.5 * M * b.V2 / b.n; };
   core::SteadyInput in;  // the block means of E_K and Z are also the steady-state test's
-  a.E_K = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(st.EK, lo, hi); }, &in.E_K);
-  a.Z_mean = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(st.Z, lo, hi); }, &in.Z);
-  a.Z_var = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return var_of(st.Z, lo, hi); });
-  a.K_CM = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return 0.5 * M * mean_square(st.V, lo, hi); });
+  a.E_K = block_estimate(acc, t, mean_EK, &in.E_K);
+  a.Z_mean = block_estimate(acc, t, mean_Z, &in.Z);
+  a.Z_var = block_estimate(acc, t, var_Z);
+  a.K_CM = block_estimate(acc, t, K_CM);
   if (s.dimension == 2) {
-    a.E_K_x = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(st.EKx, lo, hi); });
-    a.E_K_z = batch_estimate(n, opt.blocks, [&](auto lo, auto hi) { return mean_of(st.EKz.data(), lo, hi); });
+    a.E_K_x = block_estimate(acc, t, [](const MomentSums& b) { return b.E_K_x / b.n; });
+    a.E_K_z = block_estimate(acc, t, [](const MomentSums& b) { return (b.E_K - b.E_K_x) / b.n; });
   }
-  in.block_time = double(n) * st.dt / opt.blocks;
-  in.warmup = rec.t_first() + double(st.offset) * st.dt;  // all the stream ran before the record
+  in.block_time = double(acc.block_length()) * dt;
+  in.warmup = t_first;  // all the stream ran before the record
   in.gas_time = std::sqrt(2.0 * a.E_K.value / s.mass) / s.gravity;  // c/g
   a.steady = core::steady_state(in);
   a.c = std::sqrt(2.0 * a.E_K.value / s.mass);
   a.kT = s.dimension == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // docs/physics.md §0
   a.sim_time_c_over_g = a.sim_time / (a.c / s.gravity);
   a.psd_scale = std::pow(a.c, 5) / (double(s.N) * s.gravity * s.gravity * s.gravity);
-  a.V_var = var_of(st.V, 0, n);
-}
+  a.V_var = std::max(0.0, t.V2 / t.n - (t.V / t.n) * (t.V / t.n));
+  a.segment_length = acc.segment_length();
 
-// The periodogram, and the ordinates left out of fits: k = 0 and the drive, its harmonics and
-// their aliases. Its segments are whole plate periods too, and of a length FFTW transforms fast
-// (the moments use all n samples; the spectrum the first segments x seg_len of them, a fraction
-// of a percent fewer). One sample past the last segment is its end state (the exact
-// likelihood's end correction). Returns the ordinate spacing [1/time].
-double spectrum(const Stretch& st, const core::Scene& s, const AnalysisOptions& opt, RecordAnalysis& a) {
-  const std::size_t n = st.n;
-  int segments = std::max(1, opt.segments);
-  std::size_t seg_len = fft_length((n - 1) / std::size_t(segments), st.per_period);
-  if (seg_len < 64) {
-    if (opt.require_segments) {
-      std::ostringstream os;
-      os << "segments = " << opt.segments << ": each would hold fewer than 64 of the record's " << n
-         << " samples; allowed range here [1, " << std::max<std::size_t>(1, n / 64) << "]";
-      throw std::invalid_argument(os.str());
-    }
-    segments = 1, seg_len = fft_length(n - 1, st.per_period);  // live: a short record starts unsegmented
-  }
-  a.spectrum = averaged_periodogram(st.Z, seg_len * std::size_t(segments), st.dt, segments, opt.hann, st.V);
+  // The ordinates left out of fits: k = 0 and the drive, its harmonics and their aliases.
   const std::size_t K = a.spectrum.w.size();
   a.excluded.assign(K, false);
   a.excluded[0] = true;
-  const double dw = 2.0 * M_PI / (double(seg_len) * st.dt), ws = 2.0 * M_PI / st.dt;
-  if (st.phase) {
+  const double dw = 2.0 * M_PI / (double(a.spectrum.n) * dt), ws = 2.0 * M_PI / dt;
+  const bool plate = s.boundary.type == core::BoundaryType::VibratingPlate;
+  if (plate) {
     const double wd = s.boundary.omega;
     for (int j = 1; j <= 64; ++j) {
       double f = std::fmod(j * wd, ws);
@@ -442,123 +434,129 @@ double spectrum(const Stretch& st, const core::Scene& s, const AnalysisOptions& 
         if (k >= 0 && k < long(K)) a.excluded[k] = true;
     }
   }
-  return dw;
-}
-
-// K_CM over an energy, per block: the ratio's own batch means (its parts fluctuate together).
-core::Estimate kcm_over(const Stretch& st, double M, int blocks, const double* energy) {
-  return batch_estimate(st.n, blocks, [&](std::size_t lo, std::size_t hi) {
-    return 0.5 * M * mean_square(st.V, lo, hi) / mean_of(energy, lo, hi);
-  });
-}
-
-PlateAnalysis plate_analysis(const Stretch& st, const core::Scene& s, const AnalysisOptions& opt, double dw,
-                             const RecordAnalysis& a) {
-  PlateAnalysis p;
-  const double wd = s.boundary.omega, dt = st.dt;
-  const double *Z = st.Z, *ph = st.phase, *work = st.work;
-  // Lock-in (docs/physics.md §3.2), bias-corrected with the noise PSD at the drive, estimated from
-  // the ordinates around the drive bin. Over the periodogram's own samples: at high drive
-  // frequencies that noise is mostly leakage set by the stretch's end points, so the lock-in
-  // and the ordinates must share them.
-  const std::size_t n_lock = a.spectrum.n * std::size_t(a.spectrum.segments);
-  const double zbar = mean_of(Z, 0, n_lock);
-  double X = 0.0, Y = 0.0;
-  for (std::size_t j = 0; j < n_lock; ++j) X += (Z[j] - zbar) * std::sin(ph[j]), Y += (Z[j] - zbar) * std::cos(ph[j]);
-  p.lockin_X = X * (2.0 / double(n_lock)), p.lockin_Y = Y * (2.0 / double(n_lock));
-  const long K = long(a.spectrum.w.size()), kd = std::lround(wd / dw);
-  double S_d = 0.0;
-  int used = 0;
-  for (long q = 2; q <= 21; ++q)
-    for (const long k : {kd - q, kd + q})
-      if (k > 0 && k < K && !a.excluded[k]) S_d += a.spectrum.P[k], ++used;
-  p.S_drive = used ? S_d / used : 0.0;
-  // Plate power from the cumulative work, with batch-means errors.
-  const auto power = [&](std::size_t lo, std::size_t hi) { return (work[hi - 1] - work[lo]) / (double(hi - 1 - lo) * dt); };
-  p.P_b = batch_estimate(st.n, opt.blocks, power);
-  p.K_CM_over_E_K = kcm_over(st, double(s.N) * s.mass, opt.blocks, st.EK);
-  plate_derived(p, a, s);
-  return p;
-}
-
-ThermalAnalysis thermal_analysis(const Stretch& st, const core::Scene& s, const AnalysisOptions& opt,
-                                 const RecordAnalysis& a) {
-  ThermalAnalysis t;
-  const double M = double(s.N) * s.mass;
-  t.kcm_rescale = s.mass * a.c * a.c / (4.0 * a.K_CM.value);
-  // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
-  const double f = s.dimension == 1 ? 1.0 : 2.0;
-  const core::Estimate r1 = kcm_over(st, M, opt.blocks, st.EK);
-  t.K_CM_over_kT_half = {f * r1.value, f * r1.error};
-  if (s.dimension == 2) {
-    const core::Estimate r2 = kcm_over(st, M, opt.blocks, st.EKz.data());
-    t.K_CM_over_Kz = r2;
-    t.lambda = core::bromberg_meerson_lambda(s);
-  } else {
-    t.K_CM_over_Kz = r1;
+  // K_CM over an energy, per block: the ratio's own batch means (its parts fluctuate together).
+  const auto kcm_over = [&](auto energy) {
+    return block_estimate(acc, t, [&](const MomentSums& b) { return K_CM(b) / energy(b); });
+  };
+  if (plate) {
+    PlateAnalysis p;
+    // Lock-in (docs/physics.md §3.2) over the periodogram's own samples, bias-corrected with the
+    // noise PSD at the drive from the ordinates around its bin: at high drive frequencies that
+    // noise is mostly leakage set by the segments' end points, which the lock-in shares.
+    p.lockin_X = lockin[0], p.lockin_Y = lockin[1];
+    const long kd = std::lround(s.boundary.omega / dw);
+    double S_d = 0.0;
+    int used = 0;
+    for (long q = 2; q <= 21; ++q)
+      for (const long k : {kd - q, kd + q})
+        if (k > 0 && k < long(K) && !a.excluded[k]) S_d += a.spectrum.P[k], ++used;
+    p.S_drive = used ? S_d / used : 0.0;
+    // Plate power from the cumulative work, with batch-means errors.
+    p.P_b = block_estimate(acc, t, [dt](const MomentSums& b) {
+      return (b.work_last - b.work_first) / ((b.n - 1.0) * dt);
+    });
+    p.K_CM_over_E_K = kcm_over(mean_EK);
+    a.plate = p;
+  } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
+    ThermalAnalysis th;
+    // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
+    const double f = s.dimension == 1 ? 1.0 : 2.0;
+    const core::Estimate r1 = kcm_over(mean_EK);
+    th.K_CM_over_kT_half = {f * r1.value, f * r1.error};
+    if (s.dimension == 2) {
+      th.K_CM_over_Kz = kcm_over([](const MomentSums& b) { return (b.E_K - b.E_K_x) / b.n; });
+      th.lambda = core::bromberg_meerson_lambda(s);
+    } else {
+      th.K_CM_over_Kz = r1;
+    }
+    a.thermal = th;
   }
-  return t;
+  return true;
+}
+
+// The fits and verdicts on what was measured (one stream, or replicas pooled).
+void finish(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions& opt) {
+  fit_spectrum(a, s, opt);
+  if (a.plate) plate_derived(*a.plate, a, s);
+  if (a.thermal) a.thermal->kcm_rescale = s.mass * a.c * a.c / (4.0 * a.K_CM.value);
+  first_band_verdict(a);
+  not_steady_is_not_ok(a);
+}
+
+// The record's header fields; true unless its stream collapsed and is refused.
+bool describe(const SampleRecord& rec, const AnalysisOptions& opt, RecordAnalysis& a) {
+  a.dimension = rec.scene().dimension;
+  a.end = rec.end;
+  a.dt = rec.dt();
+  if (rec.end && rec.end->collapsed && !opt.before_collapse) {
+    a.refused = true;
+    a.message = core::collapse_refusal(*rec.end, "--before-collapse (before_collapse:=true)");
+    return false;
+  }
+  a.gaps = rec.gaps();
+  a.lost_samples = rec.lost_samples();
+  a.unverified_samples = rec.unverified_samples;
+  return true;
+}
+
+// One record measured: its whole stream, or with opt.last its window; `length` as in measure.
+bool measure_record(const SampleRecord& rec, const AnalysisOptions& opt, std::size_t length, RecordAnalysis& a) {
+  if (!describe(rec, opt, a)) return false;
+  if (opt.last > 0) {
+    const std::optional<StreamAccumulator> w = rec.window_accumulator();
+    if (!w) return measure(StreamAccumulator(), rec.scene(), 0.0, opt, 0, a);
+    const double t0 = rec.t_first() + double(rec.size() - w->samples()) * rec.dt();
+    return measure(*w, rec.scene(), t0, opt, length, a);
+  }
+  if (!rec.accumulator()) return measure(StreamAccumulator(), rec.scene(), 0.0, opt, 0, a);
+  return measure(*rec.accumulator(), rec.scene(), rec.t_first(), opt, length, a);
 }
 
 }  // namespace
 
 RecordAnalysis analyze_record(const SampleRecord& rec, const AnalysisOptions& opt) {
   RecordAnalysis a;
-  const core::Scene& s = rec.scene();
-  a.dimension = s.dimension;
-  a.end = rec.end;
-  if (rec.end && rec.end->collapsed && !opt.before_collapse) {
-    a.refused = true;
-    a.message = core::collapse_refusal(*rec.end, "--before-collapse (before_collapse:=true)");
-    return a;
-  }
-  a.gaps = rec.gaps();
-  a.lost_samples = rec.lost_samples();
-  a.unverified_samples = rec.unverified_samples;
-  const std::optional<Stretch> st = analysed_stretch(rec, opt, a);
-  if (!st) return a;
-  a.samples = st->n;
-  a.dt = st->dt;
-  a.sim_time = double(st->n) * st->dt;
-  moments(*st, rec, opt, a);
-  const double dw = spectrum(*st, s, opt, a);
-  fit_spectrum(a, s, opt);
-  if (st->phase) a.plate = plate_analysis(*st, s, opt, dw, a);
-  else if (s.boundary.type == core::BoundaryType::ThermalWall) a.thermal = thermal_analysis(*st, s, opt, a);
-  first_band_verdict(a);
-  not_steady_is_not_ok(a);
+  if (measure_record(rec, opt, 0, a)) finish(a, rec.scene(), opt);
   return a;
 }
 
-namespace {
-// A scene as replicas share it: everything but the seed and the run length.
 std::string replica_identity(core::Scene s) {
   s.seed = 0, s.duration = 1.0, s.max_events = 0, s.max_wall_seconds = 0.0;
   return core::scene_to_yaml(s);
 }
 
-// The replicas' analyses (each cut to one length) pooled as one record.
-RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const core::Scene& s,
-                              const AnalysisOptions& opt) {
-  if (parts.empty()) throw std::invalid_argument("no replicas");
-  if (parts.size() == 1) return parts.front();
+namespace {
+
+// The replicas' measurements pooled as one record: moments with weights by samples, spectra and
+// lock-in sums with weights by segments (those with a spectrum on the common grid).
+RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const core::Scene& s) {
+  const double N = [&] {
+    double n = 0.0;
+    for (const RecordAnalysis& p : parts) n += double(p.samples);
+    return n;
+  }();
+  std::vector<double> w(parts.size()), ws(parts.size(), 0.0);  // moments', spectra's weights
+  std::size_t lead = 0;  // the part whose grid the others' spectra share: the longest spectrum
   for (std::size_t r = 0; r < parts.size(); ++r)
-    if (parts[r].refused) {
-      RecordAnalysis refused = parts[r];
-      refused.message = "replica " + std::to_string(r) + ": " + refused.message;  // as its topics: replica<k>/
-      return refused;
-    }
-  for (const RecordAnalysis& p : parts)
-    if (p.spectrum.P.size() != parts.front().spectrum.P.size())
-      throw std::invalid_argument("the replicas were not cut to one length");
-  const double R = double(parts.size()), w = 1.0 / R;  // equal lengths: equal weights
+    if (parts[r].spectrum.n * std::size_t(parts[r].spectrum.segments) >
+        parts[lead].spectrum.n * std::size_t(parts[lead].spectrum.segments))
+      lead = r;
+  double S = 0.0;
+  for (std::size_t r = 0; r < parts.size(); ++r) {
+    w[r] = double(parts[r].samples) / N;
+    if (parts[r].spectrum.n == parts[lead].spectrum.n) ws[r] = parts[r].spectrum.segments, S += ws[r];
+  }
+  for (double& x : ws) x /= S;
   const auto pool = [&](auto get) {
     core::Estimate e{0.0, 0.0};
-    for (const RecordAnalysis& p : parts) e.value += w * get(p).value, e.error += w * w * get(p).error * get(p).error;
+    for (std::size_t r = 0; r < parts.size(); ++r) {
+      const core::Estimate x = get(parts[r]);
+      e.value += w[r] * x.value, e.error += w[r] * w[r] * x.error * x.error;
+    }
     e.error = std::sqrt(e.error);
     return e;
   };
-  RecordAnalysis a = parts.front();
+  RecordAnalysis a = parts[lead];
   a.replicas = static_cast<int>(parts.size());
   a.samples = 0, a.sim_time = 0.0, a.gaps = 0, a.lost_samples = 0;
   a.unverified_samples = 0;
@@ -572,39 +570,32 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   a.K_CM = pool([](const RecordAnalysis& p) { return p.K_CM; });
   a.Z_var = pool([](const RecordAnalysis& p) { return p.Z_var; });
   a.V_var = 0.0;
-  for (const RecordAnalysis& p : parts) {
-    const double dz = p.Z_mean.value - a.Z_mean.value;
-    a.Z_var.value += w * dz * dz;  // the pooled variance includes the spread of the means
-    a.V_var += w * p.V_var;
+  for (std::size_t r = 0; r < parts.size(); ++r) {
+    const double dz = parts[r].Z_mean.value - a.Z_mean.value;
+    a.Z_var.value += w[r] * dz * dz;  // the pooled variance includes the spread of the means
+    a.V_var += w[r] * parts[r].V_var;
   }
   a.c = std::sqrt(2.0 * a.E_K.value / s.mass);
   a.kT = s.dimension == 1 ? 2.0 * a.E_K.value : a.E_K.value;
   a.sim_time_c_over_g = a.sim_time / (a.c / s.gravity);
   a.psd_scale = std::pow(a.c, 5) / (double(s.N) * std::pow(s.gravity, 3));
-  accumulate(a.spectrum, a.spectrum, w - 1.0);  // the first part at its weight
-  for (std::size_t r = 1; r < parts.size(); ++r) accumulate(a.spectrum, parts[r].spectrum, w);
-  a.spectrum.segments = 0;
-  for (const RecordAnalysis& p : parts) a.spectrum.segments += p.spectrum.segments;
-  fit_spectrum(a, s, opt);
+  accumulate(a.spectrum, a.spectrum, ws[lead] - 1.0);  // the lead part at its weight
+  for (std::size_t r = 0; r < parts.size(); ++r)
+    if (r != lead && ws[r] > 0.0) accumulate(a.spectrum, parts[r].spectrum, ws[r]);
+  a.spectrum.segments = static_cast<int>(S);
   if (a.plate) {
     PlateAnalysis& pl = *a.plate;
     pl.lockin_X = pl.lockin_Y = pl.S_drive = 0.0;
-    for (const RecordAnalysis& p : parts)
-      pl.lockin_X += w * p.plate->lockin_X, pl.lockin_Y += w * p.plate->lockin_Y, pl.S_drive += w * p.plate->S_drive;
+    for (std::size_t r = 0; r < parts.size(); ++r) {
+      const PlateAnalysis& q = *parts[r].plate;
+      pl.lockin_X += ws[r] * q.lockin_X, pl.lockin_Y += ws[r] * q.lockin_Y, pl.S_drive += ws[r] * q.S_drive;
+    }
     pl.P_b = pool([](const RecordAnalysis& p) { return p.plate->P_b; });
     pl.K_CM_over_E_K = pool([](const RecordAnalysis& p) { return p.plate->K_CM_over_E_K; });
-    plate_derived(pl, a, s);
   }
   if (a.thermal) {
-    ThermalAnalysis& t = *a.thermal;
-    const core::Estimate r1 = pool([](const RecordAnalysis& p) {
-      return p.thermal->K_CM_over_kT_half;
-    });
-    const core::Estimate r2 = pool([](const RecordAnalysis& p) {
-      return p.thermal->K_CM_over_Kz;
-    });
-    t.K_CM_over_kT_half = r1, t.K_CM_over_Kz = r2;
-    t.kcm_rescale = s.mass * a.c * a.c / (4.0 * a.K_CM.value);
+    a.thermal->K_CM_over_kT_half = pool([](const RecordAnalysis& p) { return p.thermal->K_CM_over_kT_half; });
+    a.thermal->K_CM_over_Kz = pool([](const RecordAnalysis& p) { return p.thermal->K_CM_over_Kz; });
   }
   // Steady only if every replica is; the first that is not says why.
   a.steady = core::SteadyState{};
@@ -619,56 +610,51 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
     }
   }
   if (all_steady && all_known) a.steady.steady = true;
-  first_band_verdict(a);
-  not_steady_is_not_ok(a);
   return a;
 }
 }  // namespace
 
 RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& opt) {
   if (records.empty()) throw std::invalid_argument("no records");
-  return analyze_replicas(
-      [&](const std::function<void(const SampleRecord&)>& use) {
-        for (const SampleRecord& r : records) use(r);
-      },
-      opt);
-}
-
-RecordAnalysis analyze_replicas(const RecordVisitor& visit, const AnalysisOptions& opt) {
-  // Pass 1: replicas are the same scene apart from seed and length, sampled at the same
-  // interval; the shortest sets the common length.
-  std::optional<core::Scene> scene;
-  double dt = 0.0;
-  std::size_t n_min = 0, count = 0;
+  if (records.size() == 1) return analyze_record(records.front(), opt);
+  // Replicas are the same scene apart from seed and length, sampled at the same interval.
   std::map<std::uint64_t, std::size_t> seeds;  // seed -> first record with it
-  visit([&](const SampleRecord& r) {
-    if (!scene) {
-      scene = r.scene(), dt = r.dt(), n_min = r.size();
-    } else {
-      if (replica_identity(r.scene()) != replica_identity(*scene))
-        throw std::invalid_argument("the records are not replicas of one scene");
-      if (r.dt() != dt) throw std::invalid_argument("the records have different sample intervals");
-    }
+  for (std::size_t k = 0; k < records.size(); ++k) {
+    const SampleRecord& r = records[k];
+    if (replica_identity(r.scene()) != replica_identity(records.front().scene()))
+      throw std::invalid_argument("the records are not replicas of one scene");
+    if (r.dt() != records.front().dt() && r.size() > 0 && records.front().size() > 0)
+      throw std::invalid_argument("the records have different sample intervals");
     // One seed is one trajectory: a bag given twice (or two runs of one seed) would pool a
     // record with itself and shrink every error bar by sqrt(2) without any new data.
-    const auto [first, fresh] = seeds.emplace(r.scene().seed, count);
+    const auto [first, fresh] = seeds.emplace(r.scene().seed, k);
     if (!fresh)
-      throw std::invalid_argument("records " + std::to_string(first->second + 1) + " and " +
-                                  std::to_string(count + 1) + " have the same seed " +
-                                  std::to_string(r.scene().seed) +
+      throw std::invalid_argument("records " + std::to_string(first->second + 1) + " and " + std::to_string(k + 1) +
+                                  " have the same seed " + std::to_string(r.scene().seed) +
                                   ": one trajectory twice, not independent replicas");
-    n_min = std::min(n_min, r.size());
-    ++count;
-  });
-  if (!scene) throw std::invalid_argument("no records");
-  // Pass 2: each replica cut to the common length (one record alone: as it is), then merged.
-  AnalysisOptions part_opt = opt;
-  if (count > 1) part_opt.length = n_min;
-  std::vector<RecordAnalysis> parts;
-  visit([&](const SampleRecord& r) { parts.push_back(analyze_record(r, part_opt)); });
-  return merge_replicas(parts, *scene, opt);
+  }
+  // Before any replica's first segment, each is one held stretch: all cut to the shortest.
+  std::size_t length = 0;
+  bool segmented = false;
+  for (const SampleRecord& r : records) {
+    const StreamAccumulator* acc = r.accumulator();
+    segmented = segmented || (acc && acc->segments() > 0 && opt.last == 0);
+    const std::size_t held = opt.last > 0 ? r.window_samples() : acc ? acc->held() : 0;
+    length = length == 0 ? held : std::min(length, held);
+  }
+  length = segmented || length < 2 ? 0 : length - 1;
+  std::vector<RecordAnalysis> parts(records.size());
+  for (std::size_t r = 0; r < records.size(); ++r) {
+    RecordAnalysis& p = parts[r];
+    if (!measure_record(records[r], opt, length, p)) {
+      if (p.refused) p.message = "replica " + std::to_string(r) + ": " + p.message;  // as its topics: replica<k>/
+      return p;
+    }
+  }
+  RecordAnalysis a = merge_replicas(parts, records.front().scene());
+  finish(a, records.front().scene(), opt);
+  return a;
 }
-
 
 std::pair<double, double> parse_band(const std::string& text) {
   const auto colon = text.find(':');
@@ -725,6 +711,8 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   j["replicas"] = a.replicas;
   j["samples"] = a.samples;
   j["spectrum_samples"] = a.spectrum.n * std::size_t(std::max(1, a.spectrum.segments));
+  j["spectrum_segments"] = a.spectrum.segments;
+  j["segment_length"] = a.segment_length;
   j["sample_interval"] = a.dt;
   j["sim_time"] = a.sim_time;
   j["sim_time_c_over_g"] = a.sim_time_c_over_g;

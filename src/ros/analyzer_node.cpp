@@ -6,7 +6,6 @@
 #include <stdexcept>
 
 #include <ros/callback_queue.h>
-#include <unistd.h>
 
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/analysis_messages.hpp"
@@ -18,17 +17,9 @@ namespace granular_langevin::ros_wrappers {
 
 namespace {
 // Deep enough for ~1e7 samples in flight while an analysis runs: nothing is dropped.
+// The queue bounds what a node that falls behind holds: past it roscpp drops the oldest batches,
+// which the record counts as a gap.
 constexpr uint32_t kTelemetryQueue = 20000;
-constexpr double kMaxReservedSamples = double(1 << 25);  // 268 MB of capacity per channel
-// Peak memory per record sample, analyses included: analyze_bag held 406 MB for the 5.09e6
-// samples of a Fig. 3 bag (1D plate: five channels). The default max_samples keeps the record
-// to a quarter of the machine's memory: a 1e9-sample stream no longer runs the node out of it.
-constexpr double kBytesPerSample = 80.0;
-constexpr double kMinSamplesCap = 1024.0;  // a smaller record holds too few periods to fit
-double default_max_samples() {
-  const double memory = double(sysconf(_SC_PHYS_PAGES)) * double(sysconf(_SC_PAGESIZE));  // [bytes]
-  return std::max(1e6, std::floor(0.25 * memory / kBytesPerSample));
-}
 // Longest wait for a message before the loop looks at its clocks (the duty budget's end, the
 // idle timeout) [wall s]: bounds how late an analysis that is due without new data runs.
 constexpr double kWaitSeconds = 0.02;
@@ -72,14 +63,13 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   // two-core machine slowed the simulator on the other (docs/performance.md).
   max_duty_ = number_param(pnh_, "max_duty", 0.25, 0.01, 1.0);
   max_ordinates_ = static_cast<std::size_t>(integer_param(pnh_, "max_ordinates", 65536, 16, 100000000));
-  const double cap = number_param(pnh_, "max_samples", 0.0, 0.0, 1e12);  // 0: from the memory
-  if (cap > 0.0 && cap < kMinSamplesCap)
-    throw core::ConfigError(pnh_.getNamespace() + "/max_samples = " + std::to_string(cap) +
-                           ": must be 0 (a quarter of the memory) or at least " + std::to_string(int(kMinSamplesCap)));
-  max_samples_ = static_cast<std::size_t>(cap > 0.0 ? cap : default_max_samples());
   summary_file_ = output_file_param(pnh_, "summary_file");
   options_.hann = bool_param(pnh_, "hann", false);  // Hann taper before the periodogram
-  options_.segments = static_cast<int>(integer_param(pnh_, "segments", 1, 1, 100000));  // Bartlett
+  // Samples per periodogram segment (0: from the lowest band edge, once the gas's c/g is known).
+  options_.segment_length = static_cast<std::size_t>(integer_param(pnh_, "segment_length", 0, 0, 1 << 24));
+  if (options_.segment_length > 0 && options_.segment_length < 64)
+    throw core::ConfigError(pnh_.getNamespace() + "/segment_length = " + std::to_string(options_.segment_length) +
+                           ": 0 (automatic) or at least 64 samples");
   // A stream that ended in collapse is refused unless asked: then the samples before it.
   options_.before_collapse = bool_param(pnh_, "before_collapse", false);
   const auto replicas = static_cast<std::size_t>(integer_param(pnh_, "replicas", 1, 1, 256));
@@ -174,13 +164,6 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
   try {
     feed(record, msg);
     last_stamp_ = std::max(last_stamp_, msg.header.stamp);
-    if (const std::size_t dropped = record.keep_at_most(max_samples_)) {
-      if (dropped_samples_ == 0)
-        ROS_WARN("analyzer: the record reached max_samples = %zu (memory): from now on the whole-record "
-                 "fit covers the newest %zu or more samples; analyze_bag --window gives the same offline",
-                 max_samples_, max_samples_ / 2);
-      dropped_samples_ += dropped;
-    }
     last_data_ = std::chrono::steady_clock::now();
     if (!have_data_) first_data_ = last_data_, have_data_ = true;
   } catch (const std::exception& e) {  // any of them: a node never dies of its input
@@ -250,19 +233,12 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
       record = analysis::SampleRecord();
       pace_points_.clear();
       analysed_ = analysed_end_ = 0;
-      dropped_samples_ = 0;
       spectrogram_ = Spectrogram(kGridLowDecade, kGridBinsPerDecade);
     }
+    if (!source.have_scene || msg.yaml != source.scene_yaml) configure_record(k, scene);
     source.scene_yaml = msg.yaml;
     record.set_scene(scene);
     if (!source.have_scene) {
-      // Room for the whole stream at once: a record grown by doubling copies every channel into
-      // fresh pages at each step, and the page faults of that copying can cost the analyzer more
-      // than its analyses (docs/performance.md). Capped (the capacity is virtual
-      // until written; a longer stream grows on from there).
-      const double expected = double(core::SampleStream::samples_of(scene));
-      record.reserve(static_cast<std::size_t>(
-          std::clamp(expected, 0.0, std::min(kMaxReservedSamples, double(max_samples_)))));
       // Only the channels the scene has: no plate fit in a thermal-wall scene, no x in 1D.
       if (scene.boundary.type == core::BoundaryType::VibratingPlate) {
         if (!plate_fit_pub_) plate_fit_pub_ = pnh_.advertise<PlateFit>("plate_fit", 10);
@@ -306,10 +282,24 @@ double AnalyzerNode::pace_time_per_s() const {
 
 double AnalyzerNode::c_over_g_guess() const {
   const analysis::SampleRecord& r = records_.front();
-  if (r.E_K.empty() || !have_scene()) return 0.0;
-  double E_K = 0.0;
-  for (const double e : r.E_K) E_K += e / double(r.E_K.size());
-  return std::sqrt(2.0 * E_K / r.scene().mass) / r.scene().gravity;
+  if (!r.accumulator() || !have_scene()) return 0.0;
+  return std::sqrt(2.0 * r.accumulator()->mean_E_K() / r.scene().mass) / r.scene().gravity;
+}
+
+void AnalyzerNode::configure_record(std::size_t k, const core::Scene& scene) {
+  // One plan for the replicas of one physics, decided by replica 0: their segments share one
+  // grid. New physics (whichever replica hears of it first) has its own c/g, so a new plan.
+  const std::string identity = analysis::replica_identity(scene);
+  if (!plan_ || identity != plan_scene_) plan_ = std::make_shared<analysis::SegmentPlan>(), plan_scene_ = identity;
+  analysis::AnalysisOptions o = options_;
+  o.last = window_;  // the records keep that many samples for the window's fit
+  records_[k].configure(o, plan_, k == 0);
+}
+
+std::uint64_t AnalyzerNode::samples_behind() const {
+  std::uint64_t end = 0;
+  for (const auto& r : records_) end += r.com_end();
+  return produced_ > end ? produced_ - end : 0;
 }
 
 void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
@@ -328,6 +318,7 @@ void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   status.add("gaps", gaps());
   status.add("lost_samples", lost_samples());
   status.add("record_samples", record_size());
+  status.add("samples_behind", samples_behind());  // made by the simulator, not yet received
   status.add("analyses", analyses_);
 }
 
@@ -433,8 +424,6 @@ void AnalyzerNode::analyze() {
     j["bad_messages"] = bad_messages_;
     j["rejected_messages"] = bad_messages_;       // the same count, under the name diagnostics use
     j["failed_analyses"] = failed_analyses_;
-    j["max_samples"] = max_samples_;
-    j["dropped_samples"] = dropped_samples_;      // oldest samples gone past max_samples
     // Every sample the simulator made, counted once: received, lost in a gap, or not (yet)
     // arrived after the newest one received (the stream's end, cut off by a stall).
     // Replicas: summed over them (the simulator's status counts all replicas' samples).
@@ -445,6 +434,7 @@ void AnalyzerNode::analyze() {
     j["com_received_samples"] = received;
     j["com_lost_samples"] = lost;
     j["unreceived_samples"] = produced_ > com_end ? produced_ - com_end : 0;
+    j["segment_length"] = whole.segment_length;
     j["record_samples"] = record_size();          // analyze_bag --window this many: the same fit
     j["analyzer_usage"] = used;
     write_output_file(summary_file_, j.dump() + "\n");  // replaced whole: never read half-written
@@ -494,8 +484,7 @@ int AnalyzerNode::run() {
         updater_.force_update();
       }
     }
-    // Stream indices, not sizes: under the memory cap a record that took a batch and dropped
-    // its older half can be as long as it was at the last analysis.
+    // Stream indices, not sizes: a record that restarted can be as long as at the last analysis.
     const std::size_t n = record_size();
     const std::uint64_t end = record_end();
     const bool fresh = end != analysed_end_ || end_news_;  // new data or news of the end, or a restart
@@ -507,10 +496,9 @@ int AnalyzerNode::run() {
       ROS_INFO("analyzer: a new segment (reset): the record starts again");
     }
     const double idle = std::chrono::duration<double>(std::chrono::steady_clock::now() - last_data_).count();
-    // Re-analyse every update_every samples, but at most every quarter of the record (the cost
-    // of one analysis grows with it) and within the duty budget, and whatever is there once the
-    // data stop.
-    const std::size_t step = std::max(update_every_, analysed_ / 4);
+    // Re-analyse every update_every samples (an analysis costs the same however long the
+    // record) within the duty budget, and whatever is there once the data stop.
+    const std::size_t step = update_every_;
     const auto now = std::chrono::steady_clock::now();
     const bool cadence = std::chrono::duration<double>(now - last_analysis_).count() >= update_seconds_;
     const bool due = ((end >= analysed_end_ + step || cadence) && now >= next_analysis_) || restarted ||

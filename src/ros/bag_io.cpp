@@ -419,7 +419,8 @@ std::string suite_root(rosbag::Bag& bag, const std::string& path) {
 }
 }  // namespace
 
-analysis::SampleRecord read_bag(const std::string& path) {
+analysis::SampleRecord read_bag(const std::string& path, const analysis::AnalysisOptions& options,
+                                std::shared_ptr<analysis::SegmentPlan> plan, bool leads) {
   // Opening a FIFO would wait for a writer, and a device is no recording: neither is opened.
   if (core::exists_not_regular(path))
     throw std::runtime_error(path + ": is not a regular file (a directory, FIFO, device or socket), so not a bag");
@@ -438,16 +439,8 @@ analysis::SampleRecord read_bag(const std::string& path) {
   const std::map<std::uint64_t, BatchChecksum> sums = read_checksums(bag, root + kChecksumTopic, path);
   rosbag::View view(bag, rosbag::TopicQuery(topics));
   analysis::SampleRecord record;
+  record.configure(options, std::move(plan), leads);
   {
-    // Reserve from the telemetry message count and the first batch's length: no regrowth
-    // copies. Bounded by what the file can hold (8 bytes a sample), whatever a damaged count says.
-    rosbag::View com_view(bag, rosbag::TopicQuery(topics[1]));
-    std::size_t per_message = 0;
-    for (const rosbag::MessageInstance& m : com_view) {
-      if (m.getDataType() == ros::message_traits::datatype<ComTelemetry>())
-        per_message = checked_message<ComTelemetry>(m, path).Z.size();
-      break;
-    }
     // The scene decides which side channels exist; read it first.
     rosbag::View scene_view(bag, rosbag::TopicQuery(topics[0]));
     for (const rosbag::MessageInstance& m : scene_view) {
@@ -458,10 +451,6 @@ analysis::SampleRecord read_bag(const std::string& path) {
       }
       break;
     }
-    std::error_code error;
-    const double file_bytes = double(std::filesystem::file_size(path, error));
-    const double samples = std::min(double(com_view.size()) * double(per_message), error ? 0.0 : file_bytes / 8.0);
-    record.reserve(static_cast<std::size_t>(samples));
   }
   bool scene = false;
   std::size_t com = 0;
@@ -531,12 +520,17 @@ analysis::SampleRecord read_bag(const std::string& path) {
 analysis::RecordAnalysis analyze_bags(const std::vector<std::string>& paths,
                                       const analysis::AnalysisOptions& options) {
   if (paths.empty()) throw std::invalid_argument("no bags");
-  if (paths.size() == 1) return analysis::analyze_record(read_bag(paths.front()), options);  // read once
-  return analysis::analyze_replicas(
-      [&](const std::function<void(const analysis::SampleRecord&)>& use) {
-        for (const std::string& p : paths) use(read_bag(p));  // one record in memory at a time
-      },
-      options);
+  // Read one after another, each into its stream's accumulators: the first bag decides the
+  // segment length they share.
+  const auto plan = std::make_shared<analysis::SegmentPlan>();
+  std::vector<analysis::SampleRecord> records;
+  for (std::size_t k = 0; k < paths.size(); ++k) {
+    records.push_back(read_bag(paths[k], options, plan, k == 0));
+    if (k > 0 && analysis::replica_identity(records[k].scene()) != analysis::replica_identity(records[0].scene()))
+      throw std::invalid_argument(paths[k] + ": not a replica of " + paths[0] +
+                                  "'s scene (replicas differ in their seed and length only)");
+  }
+  return analysis::analyze_replicas(records, options);
 }
 
 }  // namespace granular_langevin::ros_wrappers

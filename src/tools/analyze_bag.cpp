@@ -1,5 +1,6 @@
 // analyze_bag IN.bag [MORE.bag ...] [--json] [--band LO:HI]... [--window N]: the analyzer's
-// estimators, offline; several bags of one scene (different seeds) are merged as replicas.
+// estimators, offline, one message at a time; several bags of one scene (different seeds) are
+// merged as replicas.
 #include <CLI/CLI.hpp>
 
 #include <iostream>
@@ -14,14 +15,16 @@ int main(int argc, char** argv) {
   std::vector<std::string> bands;
   bool json = false, spectrum = false, hann = false;
   long long window = 0;
-  int segments = 1;
+  long long segment_length = 0;
   app.add_option("bags", paths, "bag(s) recorded by the launch files or by simulate --bag; several "
                  "bags of one scene with different seeds are merged as replicas")->required();
   app.add_option("--band", bands, "fit band LO:HI in omega-hat (repeatable; default 0.2:8 and 0.5:20)");
   app.add_option("--window", window, "analyse only the last N samples")
       ->check(granular_langevin::tools::whole_number(64, 1LL << 53));
-  app.add_option("--segments", segments, "Bartlett: average the periodograms of K segments")
-      ->check(granular_langevin::tools::whole_number(1, 100000));
+  app.add_option("--segment-length", segment_length,
+                 "samples per periodogram segment (Bartlett mean over the stream's segments); 0: from the "
+                 "lowest band edge")
+      ->check(granular_langevin::tools::whole_number(0, 1LL << 24));
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("--hann", hann, "Hann taper before the periodogram (less leakage at high frequency)");
   app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
@@ -29,6 +32,10 @@ int main(int argc, char** argv) {
   app.add_flag("--before-collapse", before_collapse,
                "analyse a stream that ended in inelastic collapse (the samples before it; refused by default)");
   if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
+  if (segment_length > 0 && segment_length < 64) {
+    std::cerr << "analyze_bag: --segment-length " << segment_length << ": 0 (automatic) or at least 64 samples\n";
+    return 2;
+  }
   granular_langevin::tools::quiet_rosbag();
   try {
     an::AnalysisOptions options;
@@ -36,8 +43,7 @@ int main(int argc, char** argv) {
     for (const auto& b : bands) options.bands.push_back(an::parse_band(b));
     options.last = static_cast<std::size_t>(window);
     options.hann = hann;
-    options.segments = segments;
-    options.require_segments = true;  // asked for: a count the record cannot hold is an error
+    options.segment_length = static_cast<std::size_t>(segment_length);
     options.before_collapse = before_collapse;
     const an::RecordAnalysis a = granular_langevin::ros_wrappers::analyze_bags(paths, options);
     if (a.refused) {

@@ -76,7 +76,6 @@ int main(int argc, char** argv) {
         core::SampleStream stream(s);
         an::SampleRecord rec;
         rec.set_scene(s);
-        rec.reserve(stream.last_index() + 1);
         std::vector<core::Sample> batch;
         while (!stream.done()) {
           batch.clear();

@@ -157,19 +157,20 @@ TEST(RecordAnalysis, PrimeLengthRecordsUseEverySampleAndAFastSpectrum) {
   const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 901);
   core::Scene s = core::load_scene_yaml(
       "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: thermal_wall, temperature: 0.5}\n");
-  an::SampleRecord rec;
-  rec.set_scene(s);
-  ASSERT_TRUE(rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5)));
-  for (int segments : {1, 3}) {
+  for (std::size_t length : {std::size_t(0), std::size_t(20011)}) {  // automatic, and a prime given
     an::AnalysisOptions o;
-    o.segments = segments;
+    o.segment_length = length;
+    an::SampleRecord rec;
+    rec.set_scene(s);
+    rec.configure(o);
+    ASSERT_TRUE(rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5)));
     const an::RecordAnalysis a = an::analyze_record(rec, o);
     ASSERT_TRUE(a.ok) << a.message;
     EXPECT_EQ(a.samples, n);
-    EXPECT_EQ(a.spectrum.segments, segments);
     EXPECT_TRUE(seven_smooth(a.spectrum.n)) << a.spectrum.n;
-    EXPECT_LE(a.spectrum.n * segments, n);
-    EXPECT_GT(double(a.spectrum.n * segments), 0.98 * double(n));
+    const std::size_t segments = (n - 1) / a.spectrum.n;
+    EXPECT_EQ(std::size_t(a.spectrum.segments), segments);
+    if (length > 0) EXPECT_GT(double(a.spectrum.n), 0.98 * double(length));
     double mean = 0.0;
     for (double z : r.Z) mean += z / double(n);
     EXPECT_NEAR(a.Z_mean.value, mean, 1e-12);  // all n samples
@@ -190,7 +191,7 @@ TEST(RecordAnalysis, PrimeLengthRecordsUseEverySampleAndAFastSpectrum) {
   ASSERT_TRUE(pr.append_com(0, 0.0, dt_p, r.Z, r.V, std::vector<double>(n, 0.5)));
   ASSERT_TRUE(pr.append_plate(0, ph, work));
   const an::RecordAnalysis a = an::analyze_record(pr, an::AnalysisOptions{});
-  EXPECT_EQ(a.samples, n / 13 * 13);
+  EXPECT_EQ(a.samples, n);
   EXPECT_EQ(a.spectrum.n % 13, 0u);
   EXPECT_TRUE(seven_smooth(a.spectrum.n / 13)) << a.spectrum.n;
 }
@@ -406,43 +407,190 @@ TEST(SampleRecord, SideChannelsAlignWhicheverArrivesFirst) {
   EXPECT_EQ(late.size(), 5u);
 }
 
-// An endless stream under the memory cap: the record never holds more than the cap, keeps the
-// newest samples contiguous and in step across channels (whichever batch came first), and knows
-// where it starts in the stream and in time.
-TEST(SampleRecord, MemoryCapKeepsTheNewestSamplesAligned) {
+// Channels in step whichever batch comes first, and the window's ring holds the newest samples
+// of every channel, aligned: Z = index, phase = 2 index, work = index.
+TEST(SampleRecord, ChannelsStayAlignedAndTheWindowHoldsTheNewest) {
   an::SampleRecord r;
   r.set_scene(core::load_scene_yaml(
       "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: vibrating_plate, Gamma: 2, omega: 1}\n"));
-  const std::size_t batch = 37, cap = 1000;
+  an::AnalysisOptions o;
+  o.last = 1000;
+  r.configure(o);
+  const std::size_t batch = 37;
   const double dt = 0.25;
-  std::size_t dropped = 0, largest = 0;
   for (std::uint64_t first = 0; first < 20000; first += batch) {
     std::vector<double> index(batch), twice(batch);
     for (std::size_t k = 0; k < batch; ++k) index[k] = double(first + k), twice[k] = 2.0 * double(first + k);
     const bool plate_first = (first / batch) % 3 == 0;  // the side channel sometimes leads
-    if (plate_first) {
-      EXPECT_TRUE(r.append_plate(first, twice, index));
-    }
+    if (plate_first) EXPECT_TRUE(r.append_plate(first, twice, index));
     EXPECT_TRUE(r.append_com(first, double(first) * dt, dt, index, index, index));
-    dropped += r.keep_at_most(cap);
-    if (!plate_first) {
-      EXPECT_TRUE(r.append_plate(first, twice, index));
-    }
-    dropped += r.keep_at_most(cap);
-    largest = std::max(largest, r.size());
+    if (!plate_first) EXPECT_TRUE(r.append_plate(first, twice, index));
+    ASSERT_LE(r.accumulator()->held(), std::size_t(2) * an::kMaxSegmentSamples);
   }
-  EXPECT_LE(largest, cap);
-  EXPECT_GT(dropped, 0u);
   EXPECT_EQ(r.gaps(), 0u);
   const std::uint64_t end = 20000 / batch * batch + (20000 % batch ? batch : 0);
-  EXPECT_EQ(r.first_index() + r.size(), end);
-  EXPECT_EQ(r.first_index(), dropped);
-  EXPECT_GE(r.size(), cap / 2);
-  EXPECT_DOUBLE_EQ(r.t_first(), double(r.first_index()) * dt);
-  for (std::size_t k = 0; k < r.size(); ++k) {  // sample k is stream index first_index() + k
-    ASSERT_EQ(r.Z[k], double(r.first_index() + k)) << k;
-    ASSERT_EQ(r.phase[k], 2.0 * r.Z[k]) << k;
-    ASSERT_EQ(r.work[k], r.Z[k]) << k;
+  EXPECT_EQ(r.first_index(), 0u);
+  EXPECT_EQ(r.size(), end);
+  EXPECT_EQ(r.accumulator()->samples(), end);
+  const std::optional<an::StreamAccumulator> w = r.window_accumulator();
+  ASSERT_TRUE(w);
+  ASSERT_EQ(w->samples(), 1000u);
+  EXPECT_EQ(w->z_shift(), double(end - 1000));  // its first Z is the window's first index
+  EXPECT_EQ(w->total().work_first, double(end - 1000));
+  EXPECT_EQ(w->total().work_last, double(end - 1));
+  EXPECT_DOUBLE_EQ(w->total().Z, 999.0 * 1000.0 / 2.0);  // sum of Z - first Z over the window
+}
+
+namespace {
+core::Scene unit_thermal_scene() {  // E_K = 0.5 per sample below: c = g = 1
+  return core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: thermal_wall, temperature: 0.5}\n");
+}
+
+an::SampleRecord fed(const core::Scene& s, const an::AnalysisOptions& o, const an::SyntheticRecord& r, double dt,
+                     std::size_t n, std::size_t batch, const std::vector<double>* phase = nullptr) {
+  an::SampleRecord rec;
+  rec.set_scene(s);
+  rec.configure(o);
+  std::vector<double> E_K(n, 0.5);
+  for (std::size_t j = 0; j < n; j += batch) {
+    const std::size_t m = std::min(batch, n - j);
+    const auto part = [&](const std::vector<double>& x) { return std::vector<double>(x.begin() + j, x.begin() + j + m); };
+    const std::vector<double> work = part(r.Z);  // any cumulative series: its ends give P_b
+    if (phase && (j / batch) % 2 == 1) rec.append_plate(j, part(*phase), work);
+    rec.append_com(j, double(j) * dt, dt, part(r.Z), part(r.V), part(E_K));
+    if (phase && (j / batch) % 2 == 0) rec.append_plate(j, part(*phase), work);
+  }
+  return rec;
+}
+}  // namespace
+
+// The streamed analysis is the in-memory one with the same segmentation: the Bartlett mean of the
+// segments' periodograms (and end states), the moments of all samples, the lock-in over the
+// segments' samples, to round-off.
+TEST(StreamAccumulator, EqualsTheInMemoryBartlettAnalysisToRoundOff) {
+  const double dt = 2.0 * M_PI / 3.0 / 16.0;  // 16 samples per period of the drive below
+  const std::size_t n = 40001, L = 4096;
+  const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 4242);
+  core::Scene plate = core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 0.99\nduration: 1\n"
+      "boundary: {type: vibrating_plate, amplitude: 0.05, omega: 3.0}\n");
+  std::vector<double> phase(n);
+  for (std::size_t j = 0; j < n; ++j) phase[j] = std::fmod(3.0 * double(j) * dt, 2.0 * M_PI);
+  an::AnalysisOptions o;
+  o.segment_length = L;
+  const an::SampleRecord rec = fed(plate, o, r, dt, n, 1000, &phase);
+  const an::RecordAnalysis a = an::analyze_record(rec, o);
+  const std::size_t S = (n - 1) / L;
+  ASSERT_EQ(a.spectrum.segments, int(S));
+  ASSERT_EQ(a.spectrum.n, L);
+  EXPECT_EQ(a.segment_length, L);
+  const an::Periodogram ref = an::averaged_periodogram(r.Z.data(), S * L, dt, int(S), false, r.V.data());
+  ASSERT_EQ(ref.P.size(), a.spectrum.P.size());
+  for (std::size_t k = 1; k < ref.P.size(); ++k) {
+    ASSERT_NEAR(a.spectrum.P[k], ref.P[k], 1e-12 * ref.P[k]) << k;
+    ASSERT_NEAR(std::abs(a.spectrum.X_dZ[k] - ref.X_dZ[k]), 0.0, 1e-12 * std::abs(ref.X_dZ[k]) + 1e-300) << k;
+  }
+  EXPECT_NEAR(a.spectrum.dZdZ, ref.dZdZ, 1e-12 * ref.dZdZ);
+  EXPECT_NEAR(a.spectrum.dVdV, ref.dVdV, 1e-12 * ref.dVdV);
+  // Moments: every sample.
+  double mean = 0.0, v2 = 0.0;
+  for (std::size_t j = 0; j < n; ++j) mean += r.Z[j] / double(n), v2 += r.V[j] * r.V[j] / double(n);
+  double var = 0.0;
+  for (std::size_t j = 0; j < n; ++j) var += (r.Z[j] - mean) * (r.Z[j] - mean) / double(n);
+  EXPECT_EQ(a.samples, n);
+  EXPECT_NEAR(a.Z_mean.value, mean, 1e-12);
+  EXPECT_NEAR(a.Z_var.value, var, 1e-10 * var);
+  EXPECT_NEAR(a.K_CM.value, 0.5 * v2, 1e-12 * v2);
+  // Lock-in over the segments' samples, about their mean.
+  double zbar = 0.0, X = 0.0, Y = 0.0;
+  for (std::size_t j = 0; j < S * L; ++j) zbar += r.Z[j] / double(S * L);
+  for (std::size_t j = 0; j < S * L; ++j)
+    X += (r.Z[j] - zbar) * std::sin(phase[j]) * 2.0 / double(S * L), Y += (r.Z[j] - zbar) * std::cos(phase[j]) * 2.0 / double(S * L);
+  ASSERT_TRUE(a.plate);
+  EXPECT_NEAR(a.plate->lockin_X, X, 1e-12);
+  EXPECT_NEAR(a.plate->lockin_Y, Y, 1e-12);
+  // P_b from the work's ends over the whole stream.
+  EXPECT_NEAR(a.plate->P_b.value, (r.Z[n - 1] - r.Z[0]) / (double(n - 1) * dt), 1e-12);
+}
+
+// Any batching of one stream (and either channel first) gives the same numbers, bit for bit:
+// the samples go into the sums in stream order, and segments and the segment length's decision
+// fall at sample positions, not at batch ends.
+TEST(StreamAccumulator, AnyBatchingGivesTheSameNumbersBitForBit) {
+  const double dt = 2.0 * M_PI / 3.0 / 13.0;
+  const std::size_t n = 120000;
+  const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 77);
+  core::Scene plate = core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 0.99\nduration: 1\n"
+      "boundary: {type: vibrating_plate, amplitude: 0.05, omega: 3.0}\n");
+  std::vector<double> phase(n);
+  for (std::size_t j = 0; j < n; ++j) phase[j] = std::fmod(3.0 * double(j) * dt, 2.0 * M_PI);
+  an::AnalysisOptions o;
+  o.last = 5000;
+  const std::string one = an::to_json(an::analyze_record(fed(plate, o, r, dt, n, n, &phase), o)).dump();
+  for (const std::size_t batch : {1ul, 37ul, 4096ul, 65537ul}) {
+    const an::SampleRecord rec = fed(plate, o, r, dt, n, batch, &phase);
+    EXPECT_EQ(an::to_json(an::analyze_record(rec, o)).dump(), one) << "batches of " << batch;
+    EXPECT_GT(rec.accumulator()->segments(), 2);
+  }
+}
+
+// Memory does not grow with the stream: past its first segment the record holds at most one
+// segment of samples, [blocks, 2 blocks) batch-means blocks and one periodogram.
+TEST(StreamAccumulator, HoldsOneSegmentAndAFixedNumberOfBlocks) {
+  const double dt = 0.1;
+  const std::size_t n = 1 << 21;
+  const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 5);
+  an::SampleRecord rec;
+  rec.set_scene(unit_thermal_scene());
+  const std::vector<double> E_K(4096, 0.5);
+  for (std::size_t j = 0; j < n; j += 4096) {
+    rec.append_com(j, double(j) * dt, dt, std::vector<double>(r.Z.begin() + j, r.Z.begin() + j + 4096),
+                   std::vector<double>(r.V.begin() + j, r.V.begin() + j + 4096), E_K);
+    const an::StreamAccumulator& acc = *rec.accumulator();
+    if (acc.segments() > 0) ASSERT_LE(acc.held(), acc.segment_length()) << j;
+    if (acc.samples() >= 64) {
+      ASSERT_GE(acc.blocks().size(), 32u) << j;
+      ASSERT_LT(acc.blocks().size(), 64u) << j;
+    }
+  }
+  const an::StreamAccumulator& acc = *rec.accumulator();
+  // The automatic length: 8 ordinates below the band's 0.2 (c = g = 1): 8 * 2 pi / 0.2 / dt.
+  EXPECT_EQ(acc.segment_length(), an::fft_length(std::size_t(std::ceil(8.0 * 2.0 * M_PI / 0.2 / dt))));
+  EXPECT_EQ(acc.segments(), int((n - 1) / acc.segment_length()));
+  const an::RecordAnalysis a = an::analyze_record(rec, an::AnalysisOptions{});
+  ASSERT_TRUE(a.ok) << a.message;
+  EXPECT_EQ(a.samples, n);
+  EXPECT_LT(std::abs(a.fits[0].mu_hat.value - 2.0), 4 * a.fits[0].mu_hat.error);
+  EXPECT_LT(std::abs(a.fits[0].omega_hat.value - 1.5), 4 * a.fits[0].omega_hat.error);
+}
+
+// What the segments cost: over replicas of the calibration regimes, the streamed fit's reported
+// errors against the whole-record periodogram's (one segment of all samples), and both honest.
+TEST(StreamAccumulator, SegmentedErrorsAreThoseOfTheWholeRecordFit) {
+  const double dt = 0.1;
+  const std::size_t n = 1 << 16;  // T-hat = 6554: 26 automatic segments
+  for (const an::LangevinParams truth : {an::LangevinParams{2.0, 1.5, 4.0}, an::LangevinParams{0.5, 1.5, 1.0}}) {
+    double err_seg = 0.0, err_whole = 0.0, s = 0.0, s2 = 0.0;
+    const int replicas = 16;
+    for (int k = 0; k < replicas; ++k) {
+      const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, 300 + k);
+      an::AnalysisOptions seg, whole;
+      whole.segment_length = n - 1;
+      const an::RecordAnalysis a = an::analyze_record(fed(unit_thermal_scene(), seg, r, dt, n, 8192), seg);
+      const an::RecordAnalysis b = an::analyze_record(fed(unit_thermal_scene(), whole, r, dt, n, 8192), whole);
+      ASSERT_TRUE(a.ok && b.ok) << a.message << b.message;
+      ASSERT_GT(a.spectrum.segments, 20);
+      ASSERT_EQ(b.spectrum.segments, 1);
+      err_seg += a.fits[0].mu_hat.error / replicas, err_whole += b.fits[0].mu_hat.error / replicas;
+      s += a.fits[0].mu_hat.value, s2 += a.fits[0].mu_hat.value * a.fits[0].mu_hat.value;
+    }
+    const double mean = s / replicas, sd = std::sqrt((s2 / replicas - mean * mean) * replicas / (replicas - 1));
+    std::printf("mu = %g: reported mu-hat error, segmented %.4g, whole record %.4g (ratio %.3f); scatter %.4g\n",
+                truth.mu, err_seg, err_whole, err_seg / err_whole, sd);
+    EXPECT_NEAR(err_seg / err_whole, 1.0, 0.05) << "mu = " << truth.mu;
+    EXPECT_NEAR(sd / err_seg, 1.0, 0.4) << "mu = " << truth.mu;  // 16 replicas: the scatter's own error ~18 %
   }
 }
 
@@ -656,7 +804,7 @@ TEST(RecordAnalysis, ReplicasMergeIntoOneSpectrum) {
   ASSERT_TRUE(all.ok) << all.message;
   EXPECT_EQ(all.replicas, 4);
   EXPECT_EQ(all.samples, 4 * n);
-  EXPECT_EQ(all.spectrum.segments, 4);
+  EXPECT_EQ(all.spectrum.segments, 4 * one.spectrum.segments);
   const an::BandFit& f = all.fits.front();
   EXPECT_LT(std::abs(f.mu_hat.value - 2.0), 4 * f.mu_hat.error);
   EXPECT_LT(std::abs(f.omega_hat.value - 1.5), 4 * f.omega_hat.error);
@@ -699,7 +847,7 @@ TEST(SampleRecord, LossesOnSeveralChannelsAreCountedOnceAndTheRecordGoesOn) {
   // The record is the stretch after the last gap, whole in both channels.
   EXPECT_EQ(r.first_index(), 130u);
   EXPECT_EQ(r.size(), 70u);
-  EXPECT_EQ(r.phase.size(), 70u);
+  EXPECT_EQ(r.accumulator()->samples(), 70u);  // all of it in every channel, handed on
 }
 
 // The live display grid: bin k is the same w-hat for every record length, holds the mean of

@@ -1,5 +1,5 @@
-// Every estimate the analyzer reports, from one contiguous record of the sample stream
-// (docs/physics.md sections 0, 2, 3, 6): moments with batch-means errors, the COM periodogram and its
+// Every estimate the analyzer reports, from one contiguous record of the sample stream,
+// accumulated as it comes (stream_accumulator.hpp; docs/physics.md sections 0, 2, 3, 6): moments with batch-means errors, the COM periodogram and its
 // log-binned display, Whittle fits of the Langevin model in several bands (free and
 // FDT-constrained), and, per scene, the plate response (zeta, theta, P_b, sigma_hat) or the
 // thermal-wall ratios (K_CM over kT/2 and over m<v_z^2>/2, lambda against lambda_c).
@@ -11,11 +11,13 @@
 
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include "granular_langevin/analysis/periodogram.hpp"
+#include "granular_langevin/analysis/stream_accumulator.hpp"
 #include "granular_langevin/analysis/whittle.hpp"
 #include "granular_langevin/core/run.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
@@ -24,28 +26,42 @@
 
 namespace granular_langevin::analysis {
 
-// Consecutive samples of one stream. Channels arrive in separate messages (the plate and
-// horizontal ones only where the scene has them) and are aligned by sample index; a jump in
-// the indices is a gap: it is counted and the record restarts there (a spectrum needs
-// contiguous data).
+struct AnalysisOptions {
+  std::vector<std::pair<double, double>> bands = {{0.2, 8.0}, {0.5, 20.0}};  // in omega-hat
+  int blocks = 32;              // batch means: [blocks, 2 blocks) complete blocks
+  int bins_per_decade = 10;     // display spectrum
+  bool hann = false;
+  // Samples per periodogram segment (Bartlett mean over the stream's complete segments); 0:
+  // from the lowest band edge (StreamAccumulator). Fixed once the stream has decided it.
+  std::size_t segment_length = 0;
+  std::size_t last = 0;         // the sliding window: a fit of the last `last` samples too; 0 = none
+  // A stream that ended in collapse is refused (RecordAnalysis::refused) unless this is set:
+  // then the samples before the collapse are analysed.
+  bool before_collapse = false;
+  StreamOptions stream() const;  // what the samples' accumulation needs of these
+};
+
+// One stream's samples, analysed as they come in memory that does not grow with the stream.
+// Channels arrive in separate messages (the plate and horizontal ones only where the scene has
+// them) and are aligned by sample index; each sample is handed to the accumulator once every
+// channel has it. A jump in the indices is a gap: it is counted and the record restarts there
+// (a spectrum needs contiguous data).
 class SampleRecord {
  public:
   void set_scene(const core::Scene& scene) { scene_ = scene; }
   const core::Scene& scene() const { return scene_; }
+  // Before the first sample: how the stream accumulates (blocks, taper, segment length, the
+  // window's length), and the segment plan it shares with its replicas; `leads`: it decides it.
+  void configure(const AnalysisOptions& options, std::shared_ptr<SegmentPlan> plan = nullptr, bool leads = true);
 
   // Append a batch of a channel; false if its first index was not the expected one.
   bool append_com(std::uint64_t first, double t_first, double dt, const std::vector<double>& Z,
                   const std::vector<double>& V_z, const std::vector<double>& E_K);
   bool append_plate(std::uint64_t first, const std::vector<double>& phase, const std::vector<double>& work);
   bool append_horizontal(std::uint64_t first, const std::vector<double>& E_K_x);
-  void clear();
-  void reserve(std::size_t samples);  // capacity for every channel the scene has
-  // Memory cap for endless streams: past `max_samples` (every channel), the older half goes and
-  // the record holds the newest max_samples / 2 on (contiguous; first_index() moves on).
-  // Returns the samples dropped now.
-  std::size_t keep_at_most(std::size_t max_samples);
+  void clear();  // the record restarts (the counts of gaps and losses go on)
 
-  std::size_t size() const;  // samples present in every channel the scene has
+  std::size_t size() const { return consumed_; }  // samples every channel the scene has has given
   double dt() const { return dt_; }
   double t_first() const { return t_first_; }
   std::uint64_t first_index() const { return first_; }
@@ -61,8 +77,12 @@ class SampleRecord {
   std::uint64_t com_end() const { return seen_[0].end; }  // index just past the newest com sample
   bool has_plate() const;
   bool has_horizontal() const { return scene_.dimension == 2; }
+  const StreamAccumulator* accumulator() const { return acc_ ? &*acc_ : nullptr; }
+  // The newest min(window, size()) samples as a stream of their own (the window's analysis).
+  std::optional<StreamAccumulator> window_accumulator() const;
+  std::size_t window_samples() const { return ring_Z_.size(); }
+  const std::shared_ptr<SegmentPlan>& plan() const { return plan_; }
 
-  std::vector<double> Z, V_z, E_K, E_K_x, phase, work;
   // How the stream ended, once its producer said so (a bag's /stream_end, the live topic).
   std::optional<core::StreamEnd> end;
   // Samples a bag held past its last verified batch (a recording cut short and reindexed: the
@@ -70,17 +90,29 @@ class SampleRecord {
   std::uint64_t unverified_samples = 0;
 
  private:
-  void drop_front(std::size_t samples);  // from every channel that has them
+  void consume();  // the samples every channel has, into the accumulator (and the window)
+  void restart_at(std::uint64_t first);  // the record restarts at that index, keeping what is pending from it
   // Counts what channel (0 com, 1 plate, 2 horizontal) lost before this batch.
   void track(int channel, std::uint64_t first, std::size_t n);
   void note_lost(std::uint64_t a, std::uint64_t b);  // indices [a, b) lost
   std::uint64_t lost_in_runs() const;
   // Append a side channel's batch at its place in the record (see append_plate).
-  bool append_side(std::uint64_t first, std::vector<double>* const* dst,
+  bool append_side(int channel, std::uint64_t first, std::vector<double>* const* dst,
                    const std::vector<double>* const* src, int channels);
+  std::uint64_t pending_first() const { return first_ + consumed_; }
   core::Scene scene_;
+  AnalysisOptions options_;
+  std::shared_ptr<SegmentPlan> plan_ = std::make_shared<SegmentPlan>();
+  bool leads_ = true;
+  std::optional<StreamAccumulator> acc_;
   double t_first_ = 0.0, dt_ = 0.0;
   std::uint64_t first_ = 0;
+  std::size_t consumed_ = 0;
+  // Samples some channel has and another not yet, from pending_first() on.
+  std::vector<double> Z_, V_, E_K_, E_K_x_, phase_, work_;
+  // The window: the newest options_.last samples of every channel, oldest first from ring_head_.
+  std::vector<double> ring_Z_, ring_V_, ring_E_K_, ring_E_K_x_, ring_phase_, ring_work_;
+  std::size_t ring_head_ = 0;
   struct Seen {
     bool any = false;
     std::uint64_t end = 0, lost = 0, received = 0;
@@ -88,22 +120,6 @@ class SampleRecord {
   Seen seen_[3];
   std::vector<std::pair<std::uint64_t, std::uint64_t>> lost_runs_;  // [a, b), sorted, disjoint
   std::uint64_t gaps_before_ = 0, lost_before_ = 0;  // of the streams before a restart
-};
-
-struct AnalysisOptions {
-  std::vector<std::pair<double, double>> bands = {{0.2, 8.0}, {0.5, 20.0}};  // in omega-hat
-  int blocks = 32;              // batch means
-  int bins_per_decade = 10;     // display spectrum
-  bool hann = false;
-  int segments = 1;             // Bartlett-averaged periodogram (1 = the plain periodogram)
-  // Segments of fewer than 64 samples: true throws std::invalid_argument (a user's explicit
-  // request), false falls back to one segment (a live record that is still short).
-  bool require_segments = false;
-  std::size_t last = 0;         // analyse only the last `last` samples (sliding window); 0 = all
-  std::size_t length = 0;       // analyse at most this many (replicas cut to a common length)
-  // A stream that ended in collapse is refused (RecordAnalysis::refused) unless this is set:
-  // then the samples before the collapse are analysed.
-  bool before_collapse = false;
 };
 
 struct BandFit {
@@ -159,7 +175,8 @@ struct RecordAnalysis {
   double V_var = 0.0;                   // Var V_z (the fits' starting point) [length^2/time^2]
   int replicas = 1;
   double c = 0.0, kT = 0.0;
-  Periodogram spectrum;                 // physical units, record of an integer number of periods
+  Periodogram spectrum;                 // physical units: the Bartlett mean over the stream's segments
+  std::size_t segment_length = 0;       // samples per segment (0: the stream has not decided it yet)
   std::vector<bool> excluded;           // ordinates left out of fits (k = 0, drive and aliases)
   BinnedSpectrum display;               // scaled: w-hat, P / (c^5 / (N g^3))
   double psd_scale = 1.0;               // c^5 / (N g^3)
@@ -173,17 +190,15 @@ struct RecordAnalysis {
 
 RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions& options);
 
-// Replicas of one scene (seeds differ) analysed as one record: moments pooled with their
-// weights, the periodograms (all cut to the shortest record) averaged ordinate by ordinate, so
-// each is Gamma(R) in the fits, lock-in sums and P_b pooled; the fits run on the mean spectrum.
+// Replicas of one scene (seeds differ) analysed as one record: moments pooled with weights by
+// their samples, the periodograms' segments (one length, SegmentPlan) averaged ordinate by
+// ordinate over all replicas, lock-in sums and P_b pooled; the fits run on the mean spectrum.
 // The same spectrum can so be built from runs on several cores or machines. Throws
 // std::invalid_argument if the records are not replicas of one scene at one sample interval.
 RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& options);
-// The same with the records visited rather than held: visit(use) calls use(record) for each
-// record in turn, and is called twice (common length, then the analyses), so that only one
-// record need be in memory at a time (records read from bags).
-using RecordVisitor = std::function<void(const std::function<void(const SampleRecord&)>& use)>;
-RecordAnalysis analyze_replicas(const RecordVisitor& visit, const AnalysisOptions& options);
+
+// A scene as replicas share it (YAML): everything but the seed and the run length.
+std::string replica_identity(core::Scene scene);
 
 // "LO:HI" in omega-hat, 0 <= LO < HI; throws std::invalid_argument naming the text.
 std::pair<double, double> parse_band(const std::string& text);

@@ -71,7 +71,7 @@ class AnalyzerNode {
   boost::recursive_mutex knobs_mutex_;
   std::unique_ptr<dynamic_reconfigure::Server<AnalyzerKnobsConfig>> knobs_;
   analysis::AnalysisOptions options_;
-  std::size_t update_every_;      // samples between analyses (grows to a quarter of the record)
+  std::size_t update_every_;      // samples between analyses
   double update_seconds_;         // wall time between analyses while samples come [wall s]
   std::chrono::steady_clock::time_point last_analysis_;
   std::string last_line_;         // the console line of the newest analysis
@@ -79,7 +79,6 @@ class AnalyzerNode {
   double idle_seconds_;           // analyse what is there after this long without data [wall s]
   double max_duty_;               // largest share of wall time spent in rolling analyses
   std::size_t max_ordinates_;     // raw spectrum arrays are block-averaged beyond this
-  std::size_t max_samples_;       // memory cap of the record [samples]
   std::string summary_file_;
 
   ros::Subscriber status_sub_;
@@ -91,6 +90,11 @@ class AnalyzerNode {
   std::deque<std::pair<std::chrono::steady_clock::time_point, double>> pace_points_;
   double pace_time_per_s() const;  // [time per wall s], 0 until two points
   double c_over_g_guess() const;   // c/g from the samples so far [time], 0 without any
+  // Record k's options before its samples, and the segment plan of its scene's physics.
+  void configure_record(std::size_t k, const core::Scene& scene);
+  std::shared_ptr<analysis::SegmentPlan> plan_;
+  std::string plan_scene_;         // analysis::replica_identity of the physics plan_ is for
+  std::uint64_t samples_behind() const;  // made by the simulator and not yet received
   std::uint32_t segments_ = 0;     // records started
   bool paused_ = false;            // the simulator's status says paused
   std::string missing_replicas_;   // scene topics of replicas that never streamed (said once)
@@ -107,7 +111,6 @@ class AnalyzerNode {
   bool last_refused_ = false;  // the last analysis refused a collapsed stream
   bool end_news_ = false;      // a /stream_end came since the last analysis
   int last_steady_ = -1;       // the last analysis's steady-state verdict (LangevinFit.steady)
-  std::uint64_t dropped_samples_ = 0;  // the record's oldest, gone past max_samples_
   std::chrono::steady_clock::time_point first_data_, last_data_;
   bool have_data_ = false;
   // Where the node's CPU goes (summary file): the main thread's in analyses and

@@ -100,10 +100,12 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
 
 // Throws std::runtime_error with a clear message: unreadable bag, no scene, no telemetry, a
 // wrong message type on a telemetry topic, or a non-finite sample.
-analysis::SampleRecord read_bag(const std::string& path);
-// Several bags of one scene merged as replicas (analysis::analyze_replicas over a visitor), one
-// record in memory at a time (plus one periodogram per bag): each bag is read twice, once for
-// the common length and once for its analysis; a single bag is analysed as it is.
+// Read one message at a time into the record's accumulators (`options`' blocks, taper, segment
+// length and window), sharing `plan` with the replicas read with it; `leads`: this bag decides it.
+analysis::SampleRecord read_bag(const std::string& path, const analysis::AnalysisOptions& options = {},
+                                std::shared_ptr<analysis::SegmentPlan> plan = nullptr, bool leads = true);
+// Several bags of one scene merged as replicas (analysis::analyze_replicas), read one after
+// another; a bag of another scene is refused by its name. Memory does not grow with the bags.
 analysis::RecordAnalysis analyze_bags(const std::vector<std::string>& paths,
                                       const analysis::AnalysisOptions& options);
 

@@ -7,7 +7,6 @@
   <arg name="samples_per_second" default="2e6" doc="with rate auto: samples replayed per wall second"/>
   <arg name="exit_when_done" default="true" doc="the end of the bag ends the launch"/>
   <arg name="analysis_file" default="none" doc="the analyzer's latest result as JSON; none = no file"/>
-  <arg name="max_samples" default="0" doc="record cap [samples]; 0 = a quarter of the memory"/>
   <arg name="bands" default="0.2:8,0.5:20" doc="analyzer fit bands in omega-hat, LO:HI,LO:HI"/>
   <arg name="update_every" default="65536" doc="samples between analyses [64, 1e9]"/>
   <arg name="update_seconds" default="2" doc="wall s between analyses while samples come [0.1, 3600]"/>
@@ -16,7 +15,7 @@
   <arg name="max_duty" default="0.25" doc="largest share of wall time in rolling analyses [0.01, 1]"/>
   <arg name="max_ordinates" default="65536" doc="raw spectrum arrays are block-averaged beyond this [16, 1e8]"/>
   <arg name="hann" default="false" doc="Hann taper before the periodogram (true/false)"/>
-  <arg name="segments" default="1" doc="Bartlett segments [1, 1e5]"/>
+  <arg name="segment_length" default="0" doc="samples per periodogram segment; 0 = from the lowest band edge (0 or [64, 16777216])"/>
   <arg name="before_collapse" default="false" doc="analyse a collapsed stream's samples (true/false)"/>
   <param name="/use_sim_time" value="true"/>
   <!-- replay_bag runs rosbag play with the rate; delay: the analyzer subscribes first. -->
@@ -24,7 +23,6 @@
         args="$(arg bag) --rate $(arg rate) --samples-per-second $(arg samples_per_second) --delay 2"/>
   <include file="$(find granular_langevin)/launch/analyzer.launch">
     <arg name="analysis_file" value="$(arg analysis_file)"/>
-    <arg name="max_samples" value="$(arg max_samples)"/>
     <arg name="bands" value="$(arg bands)"/>
     <arg name="update_every" value="$(arg update_every)"/>
     <arg name="update_seconds" value="$(arg update_seconds)"/>
@@ -33,7 +31,7 @@
     <arg name="max_duty" value="$(arg max_duty)"/>
     <arg name="max_ordinates" value="$(arg max_ordinates)"/>
     <arg name="hann" value="$(arg hann)"/>
-    <arg name="segments" value="$(arg segments)"/>
+    <arg name="segment_length" value="$(arg segment_length)"/>
     <arg name="before_collapse" value="$(arg before_collapse)"/>
   </include>
 </launch>

@@ -21,7 +21,6 @@
   <arg name="analysis_file" default="none" doc="the analyzer's latest result as JSON; none = no file"/>
   <arg name="linger" default="2.0" doc="wall s the simulator stays after its last sample [0, 3600]"/>
   <arg name="end_launch" default="true" doc="the stream's end ends the launch (no REQUIRED-process banner)"/>
-  <arg name="max_samples" default="0" doc="the analyzer's record cap [samples]; 0 = a quarter of the memory"/>
   <arg name="bands" default="0.2:8,0.5:20" doc="analyzer fit bands in omega-hat, LO:HI,LO:HI"/>
   <arg name="update_every" default="65536" doc="samples between analyses [64, 1e9]"/>
   <arg name="update_seconds" default="2" doc="wall s between analyses while samples come [0.1, 3600]"/>
@@ -30,7 +29,7 @@
   <arg name="max_duty" default="0.25" doc="largest share of wall time in rolling analyses [0.01, 1]"/>
   <arg name="max_ordinates" default="65536" doc="raw spectrum arrays are block-averaged beyond this [16, 1e8]"/>
   <arg name="hann" default="false" doc="Hann taper before the periodogram (true/false)"/>
-  <arg name="segments" default="1" doc="Bartlett segments [1, 1e5]"/>
+  <arg name="segment_length" default="0" doc="samples per periodogram segment; 0 = from the lowest band edge (0 or [64, 16777216])"/>
   <arg name="before_collapse" default="false" doc="analyse a collapsed stream's samples (true/false)"/>
   <arg name="ns" default="/" doc="every node, topic and service under this namespace (its own clock there); / = the root"/>
   <include file="$(find granular_langevin)/launch/simulation.launch" pass_all_args="true"/>

@@ -381,7 +381,8 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
     return false;
   }
   double lockin[2];
-  a.spectrum = acc.spectrum(length, lockin);
+  StreamAccumulator::DriveOrdinates drive;
+  a.spectrum = acc.spectrum(length, lockin, &drive);
   const std::size_t pp = acc.per_period();
   if (a.spectrum.n < 64) {
     const std::size_t need = (64 + pp - 1) / pp * pp;
@@ -441,15 +442,18 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
   if (plate) {
     PlateAnalysis p;
     // Lock-in (docs/physics.md §3.2) over the periodogram's own samples, bias-corrected with the
-    // noise PSD at the drive from the ordinates around its bin: at high drive frequencies that
-    // noise is mostly leakage set by the segments' end points, which the lock-in shares.
+    // noise PSD at the drive: from the ordinates around its bin of those samples' periodogram
+    // as one stretch (at high drive frequencies that noise is mostly end leakage, which the
+    // lock-in shares with that stretch, not with each segment).
     p.lockin_X = lockin[0], p.lockin_Y = lockin[1];
     const long kd = std::lround(s.boundary.omega / dw);
     double S_d = 0.0;
     int used = 0;
-    for (long q = 2; q <= 21; ++q)
-      for (const long k : {kd - q, kd + q})
-        if (k > 0 && k < long(K) && !a.excluded[k]) S_d += a.spectrum.P[k], ++used;
+    for (long q = 2; q <= StreamAccumulator::kDriveNeighbours; ++q)
+      for (const long k : {kd - q, kd + q}) {
+        const long i = k - long(drive.lo);
+        if (k > 0 && k < long(K) && !a.excluded[k] && i >= 0 && i < long(drive.P.size())) S_d += drive.P[i], ++used;
+      }
     p.S_drive = used ? S_d / used : 0.0;
     // Plate power from the cumulative work, with batch-means errors.
     p.P_b = block_estimate(acc, t, [dt](const MomentSums& b) {

@@ -133,9 +133,23 @@ void StreamAccumulator::decide_segment_length() {
   if (L >= 64 && Z_.size() >= L + 1) plan_->length = L;
 }
 
+DftRange StreamAccumulator::drive_range(std::size_t n) const {
+  DftRange r;
+  if (scene_.boundary.type != core::BoundaryType::VibratingPlate || n < 2) return r;
+  const long kd = std::lround(scene_.boundary.omega * double(n) * dt_ / (2.0 * M_PI));
+  r.lo = static_cast<std::size_t>(std::max(1L, kd - kDriveNeighbours));
+  r.hi = static_cast<std::size_t>(std::max(1L, kd + kDriveNeighbours));
+  return r;
+}
+
 void StreamAccumulator::close_segment() {
   const std::size_t L = plan_->length;
-  const Periodogram p = periodogram(Z_.data(), L, dt_, options_.hann, V_.data());
+  if (segments_ == 0) drive_range_ = drive_range(L);
+  DftRange keep = drive_range_;
+  const Periodogram p = periodogram(Z_.data(), L, dt_, options_.hann, V_.data(), &keep);
+  if (drive_X_.empty()) drive_X_.assign(keep.X.size(), 0.0);
+  for (std::size_t k = 0; k < keep.X.size(); ++k) drive_X_[k] += keep.X[k];
+  drive_range_.q = keep.q;
   if (segments_ == 0) sum_ = p;
   else accumulate(sum_, p, 1.0);
   if (!phase_.empty()) {
@@ -147,8 +161,9 @@ void StreamAccumulator::close_segment() {
   erase_front(Z_, L), erase_front(V_, L), erase_front(phase_, L);
 }
 
-Periodogram StreamAccumulator::spectrum(std::size_t length, double lockin[2]) const {
+Periodogram StreamAccumulator::spectrum(std::size_t length, double lockin[2], DriveOrdinates* drive) const {
   lockin[0] = lockin[1] = 0.0;
+  if (drive) *drive = DriveOrdinates{};
   if (segments_ > 0) {
     Periodogram out = sum_;
     const double S = double(segments_);
@@ -159,6 +174,10 @@ Periodogram StreamAccumulator::spectrum(std::size_t length, double lockin[2]) co
     const double mean = lock_m_ / S, scale = 2.0 / (S * double(plan_->length));
     lockin[0] = scale * (lock_zs_ + lock_ms_ - mean * lock_s_);
     lockin[1] = scale * (lock_zc_ + lock_mc_ - mean * lock_c_);
+    if (drive && !drive_X_.empty()) {
+      drive->lo = drive_range_.lo;
+      for (const std::complex<double>& X : drive_X_) drive->P.push_back(drive_range_.q / S * std::norm(X));
+    }
     return out;
   }
   if (Z_.size() < 2) return Periodogram{};
@@ -166,7 +185,12 @@ Periodogram StreamAccumulator::spectrum(std::size_t length, double lockin[2]) co
   if (length > 0) n = std::min(n, length);
   n = fft_length(n, per_period_);
   if (n < 2) return Periodogram{};
-  Periodogram out = periodogram(Z_.data(), n, dt_, options_.hann, V_.data());
+  DftRange keep = drive_range(n);
+  Periodogram out = periodogram(Z_.data(), n, dt_, options_.hann, V_.data(), &keep);
+  if (drive && !keep.X.empty()) {
+    drive->lo = keep.lo;
+    for (const std::complex<double>& X : keep.X) drive->P.push_back(keep.q * std::norm(X));
+  }
   if (!phase_.empty()) {
     const LockinSums l = lockin_sums(Z_, phase_, n);
     lockin[0] = l.zs * 2.0 / double(n), lockin[1] = l.zc * 2.0 / double(n);

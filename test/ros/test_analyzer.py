@@ -51,14 +51,18 @@ class Analyzer(unittest.TestCase):
             self.assertIn(k, self.offline)
         for k in ("K_CM_over_E_K", "K_CM_over_E_K_model"):  # every estimate with its error bar
             self.assertGreater(self.offline[k + "_err"], 0.0, k)
-        # the periodogram's stretch: FFT-friendly (whole periods times 2^a 3^b 5^c 7^d), within 1 %
-        n = self.offline["spectrum_samples"]
-        self.assertLessEqual(n, self.offline["samples"])
-        self.assertGreater(n, 0.99 * self.offline["samples"])
+        # the periodogram's segments: FFT-friendly (whole periods times 2^a 3^b 5^c 7^d), every
+        # complete one of the stream in the spectrum
+        L, S = self.offline["segment_length"], self.offline["spectrum_segments"]
+        self.assertEqual(self.offline["spectrum_samples"], L * S)
+        self.assertGreater(S, 1)
+        self.assertLess(self.offline["samples"] - L * S, L + 1)
+        n = L // 8
+        self.assertEqual(n * 8, L)
         for p in (2, 3, 5, 7):
             while n % p == 0:
                 n //= p
-        self.assertEqual(n, 1, self.offline["spectrum_samples"])
+        self.assertEqual(n, 1, L)
         self.assertEqual(self.offline["gaps"], 0)
         self.assertGreaterEqual(len(self.offline["fits"]), 2)
         for f in self.offline["fits"]:
@@ -96,7 +100,7 @@ class Analyzer(unittest.TestCase):
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         streamed, analysed = json.load(open(sim)), json.load(open(out))
         self.assertEqual(analysed["gaps"], 0)
-        self.assertEqual(analysed["samples"], streamed["samples"] // 8 * 8)  # whole plate periods
+        self.assertEqual(analysed["samples"], streamed["samples"])  # every sample that came
 
     def test_interrupted_simulator_publishes_every_sample_it_made(self):
         # Ctrl-C to the simulator alone, mid-stream: the samples it had made but not yet sent
@@ -135,25 +139,7 @@ class Analyzer(unittest.TestCase):
         self.assertLess(streamed["samples"], 9000000)  # it was cut: the whole run is ~1.02e7
         self.assertTrue(streamed["interrupted"])
         self.assertEqual(analysed["gaps"], 0)
-        self.assertEqual(analysed["samples"], streamed["samples"] // 8 * 8)  # whole plate periods
-
-    def test_memory_cap_keeps_the_newest_samples_and_analyze_bag_window_agrees(self):
-        # A record capped at 1e5 samples (a stream of 2.5e5): the live fit covers the newest
-        # record_samples, and analyze_bag --window on the recorded bag gives the same numbers.
-        out, sim, bag = (os.path.join(self.tmp, "cap" + x) for x in (".json", "_sim.json", ".bag"))
-        r = run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=2e5", "record:=true",
-                 "bag:=" + bag, "max_samples:=100000", "analysis_file:=" + out, "summary_file:=" + sim])
-        self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
-        live, streamed = json.load(open(out)), json.load(open(sim))
-        self.assertEqual(live["gaps"], 0)
-        self.assertEqual(live["max_samples"], 100000)
-        self.assertGreater(live["dropped_samples"], 0)
-        self.assertGreaterEqual(live["record_samples"], 50000)
-        self.assertLessEqual(live["record_samples"], 100000)
-        self.assertEqual(live["dropped_samples"] + live["record_samples"], streamed["samples"])
-        r = run(["rosrun", "granular_langevin", "analyze_bag", bag, "--window", str(live["record_samples"]), "--json"])
-        self.assertEqual(r.returncode, 0, r.stderr)
-        self.assert_same(live, json.loads(r.stdout))
+        self.assertEqual(analysed["samples"], streamed["samples"])  # every sample that came
 
     def test_default_replay_of_a_whole_default_length_bag_equals_analyze_bag_in_every_key(self):
         # The Fig. 3 scene at its own length (2e6 time units, 2.5e6 samples): replay.launch with

@@ -196,14 +196,14 @@ class Cli(unittest.TestCase):
 
     def test_a_launch_does_not_inherit_the_last_launchs_parameters(self):
         # roslaunch leaves node parameters on the master; the nodes clear their own first
-        # (clear_params), so a seed or a record cap set once does not hold for the next launch.
-        for extra in (["seed:=7", "max_samples:=100000"], []):
+        # (clear_params), so a seed or a window set once does not hold for the next launch.
+        for extra in (["seed:=7", "window:=100000"], []):
             r = subprocess.run(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=5",
                                 "linger:=0"] + extra,
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=120, text=True)
             self.assertEqual(r.returncode, 0, r.stdout[-2000:])
         self.assertFalse(rospy.has_param("/simulator/seed"))
-        self.assertEqual(rospy.get_param("/analyzer/max_samples"), 0)
+        self.assertEqual(rospy.get_param("/analyzer/window"), 262144)
         self.assertEqual(rospy.get_param("/simulator/duration"), 5.0)
 
     def test_a_scene_without_warmup_records_from_t_0(self):
@@ -231,8 +231,7 @@ class Cli(unittest.TestCase):
         self.assertIn("not a steady state", r.stderr)
         self.assertIn("(this run's is 0)", r.stderr)
         self.assertIn(r.returncode, (0, 3), r.stderr)  # 3: a band's fit failed on the transient
-        analysed = analysis["samples"]  # whole plate periods of 8 samples
-        self.assertTrue(summary["samples"] - 8 < analysed <= summary["samples"], analysed)
+        self.assertEqual(analysis["samples"], summary["samples"])  # every sample, in the moments
 
     def test_bag_of_a_run_stopped_before_its_first_sample_says_so(self):
         # Gamma = 1e6 launches rods beyond the resolved height at t = 0 (resolution_lost).
@@ -500,9 +499,9 @@ class Cli(unittest.TestCase):
         self.assertIn("GB of telemetry", r.stderr)
         self.assertFalse(os.path.exists(huge))
         for k, (arg, key) in enumerate([("_bands:=8:2", "bands"), ("_window:=-5", "window"),
-                                        ("_segments:=0", "segments"), ("_max_duty:=0", "max_duty"),
+                                        ("_segment_length:=10", "segment_length"), ("_max_duty:=0", "max_duty"),
                                         ("_summary_file:=/nonexistent/a.json", "summary_file"),
-                                        ("_max_samples:=100", "max_samples"), ("_hann:=abc", "hann"),
+                                        ("_segment_length:=-1", "segment_length"), ("_hann:=abc", "hann"),
                                         ("_window:=1000.5", "window")]):
             r = subprocess.run(["rosrun", "granular_langevin", "analyzer", "__name:=bad_analyzer%d" % k, arg],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)

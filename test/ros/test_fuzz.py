@@ -171,7 +171,7 @@ class Fuzz(unittest.TestCase):
         rng = random.Random(self.rng.random())
         scene = os.path.join(SCENES, "vibrated_1d_fig3.yaml")
         opts = {"simulate": ["--duration", "--seed", "--samples-per-message", "--profile", "--bag"],
-                "analyze_bag": ["--band", "--window", "--segments"]}
+                "analyze_bag": ["--band", "--window", "--segment-length"]}
         values = ["-1", "0", "1.5", "0x10", "inf", "nan", "1e400", "9223372036854775807",
                   "18446744073709551615", "", "0.2:8x", "0.2:8:9", "8:2", "1e3", "200", "64", "abc", "/dev/full",
                   "/nonexistent/x", scene]

@@ -1,5 +1,5 @@
 // The analysis of a sample stream in memory that does not grow with it (docs/analysis.md
-// section 7). Moments go into batch-means blocks that merge pairwise as the stream doubles;
+// section 11). Moments go into batch-means blocks that merge pairwise as the stream doubles;
 // the COM periodogram is the Bartlett mean over segments of one length, each transformed as it
 // completes (its ordinates, end-state moments and lock-in sums added in and the samples let
 // go). Until the first segment completes, the samples are held and analysed as one segment,
@@ -8,6 +8,7 @@
 #pragma once
 
 #include <cstddef>
+#include <complex>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -72,13 +73,23 @@ class StreamAccumulator {
 
   // The Bartlett mean over the complete segments (segments() > 0), or, before the first, the
   // held samples as one segment of at most `length` samples (fft_length, whole periods; 0: all
-  // held). `lockin` gets (2/T) sum (Z - Zbar) {sin, cos} phase over the same samples.
-  Periodogram spectrum(std::size_t length, double lockin[2]) const;
+  // held). `lockin` gets (2/T) sum (Z - Zbar) {sin, cos} phase over the same samples, and
+  // `drive` (on a plate) the ordinates around the drive of the periodogram of all those samples
+  // as one stretch: on the segments' grid the whole stretch's transform is the sum of theirs
+  // (whole periods), and the lock-in's noise is that stretch's, whose end leakage is one
+  // segment's over the number of segments.
+  struct DriveOrdinates {
+    std::size_t lo = 0;    // ordinate index of P[0] on the spectrum's grid
+    std::vector<double> P;  // [x^2 time]
+  };
+  Periodogram spectrum(std::size_t length, double lockin[2], DriveOrdinates* drive = nullptr) const;
+  static constexpr long kDriveNeighbours = 21;  // ordinates each side of the drive kept
 
  private:
   void close_block();
   void decide_segment_length();
   void close_segment();  // the first segment_length() held samples, and the one after as its end
+  DftRange drive_range(std::size_t n) const;  // around the drive for a stretch of n samples
   core::Scene scene_;
   double dt_ = 0.0;
   StreamOptions options_;
@@ -98,6 +109,8 @@ class StreamAccumulator {
   // Lock-in over the complete segments: sum (Z - Zbar_s) {sin, cos} phase, sum {sin, cos} phase,
   // and sum Zbar_s {sin, cos} phase and sum Zbar_s, per segment s, so that the record's own mean
   // comes in at the end.
+  DftRange drive_range_;  // the drive's neighbourhood on the segments' grid
+  std::vector<std::complex<double>> drive_X_;  // sum over segments of their transforms there
   double lock_zs_ = 0.0, lock_zc_ = 0.0, lock_s_ = 0.0, lock_c_ = 0.0, lock_ms_ = 0.0, lock_mc_ = 0.0, lock_m_ = 0.0;
 };
 

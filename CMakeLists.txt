@@ -108,6 +108,8 @@ if(benchmark_FOUND)
 endif()
 add_executable(bench_fit_convergence bench/bench_fit_convergence.cpp)
 target_link_libraries(bench_fit_convergence granular_langevin_analysis)
+add_executable(bench_bag_pass bench/bench_bag_pass.cpp)
+target_link_libraries(bench_bag_pass granular_langevin_ros)
 
 install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros simulator analyzer simulate analyze_bag error_vs_runtime
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
@@ -118,7 +120,7 @@ install(DIRECTORY include/granular_langevin/ DESTINATION ${CATKIN_GLOBAL_INCLUDE
 install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 # The Python tools, with the package they import beside them (it finds the binaries and the
 # scenes through the ROS environment when installed).
-catkin_install_python(PROGRAMS scripts/reproduce scripts/plot_spectrum scripts/bench_replicas scripts/replay_bag
+catkin_install_python(PROGRAMS scripts/reproduce scripts/plot_spectrum scripts/bench_replicas scripts/bench_analysis scripts/replay_bag
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY scripts/granular_scripts DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
         PATTERN "__pycache__" EXCLUDE)

@@ -15,9 +15,14 @@ for path in glob.glob(sys.argv[1] + "/**/*.xml", recursive=True):
     # the cases themselves are in rosunit-*.xml. Count a wrapper only when it failed.
     wrapper = path.rsplit("/", 1)[-1].startswith("rostest-")
     for case in root.iter("testcase"):
-        if case.find("failure") is not None or case.find("error") is not None:
+        bad = case.find("failure") if case.find("failure") is not None else case.find("error")
+        if bad is not None:
             failed += 1
             print(f"FAILED: {case.get('classname')}.{case.get('name')}  ({path})")
+            # What it said: CI logs keep only this summary.
+            said = (bad.get("message") or "") + "\n" + (bad.text or "")
+            for line in [l for l in said.strip().splitlines() if l.strip()][-12:]:
+                print("    " + line[:300])
         elif case.find("skipped") is not None or case.get("status") == "notrun":
             skipped += 1
         elif not wrapper:

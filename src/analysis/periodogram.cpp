@@ -15,6 +15,38 @@ namespace granular_langevin::analysis {
 
 namespace {
 std::mutex fftw_planner;  // FFTW's planner is not thread-safe; execution is
+
+// One plan and its buffers per thread, kept for the next transform of the same length: a
+// streamed analysis transforms one length segment after segment, and planning (its twiddle
+// factors) and the fresh pages of new buffers cost more than the transform itself.
+struct FftWorkspace {
+  std::size_t n = 0;
+  fftw_plan plan = nullptr;
+  double* in = nullptr;
+  fftw_complex* out = nullptr;
+  void prepare(std::size_t m) {
+    if (m == n && plan) return;
+    release();
+    in = fftw_alloc_real(m);
+    out = fftw_alloc_complex(m / 2 + 1);
+    core::advise_huge_pages(in, m * sizeof(double));
+    core::advise_huge_pages(out, (m / 2 + 1) * sizeof(fftw_complex));
+    std::lock_guard<std::mutex> lock(fftw_planner);
+    plan = fftw_plan_dft_r2c_1d(static_cast<int>(m), in, out, FFTW_ESTIMATE);
+    n = m;
+  }
+  void release() {
+    if (plan) {
+      std::lock_guard<std::mutex> lock(fftw_planner);
+      fftw_destroy_plan(plan);
+    }
+    if (in) fftw_free(in);
+    if (out) fftw_free(out);
+    plan = nullptr, in = nullptr, out = nullptr, n = 0;
+  }
+  ~FftWorkspace() { release(); }
+};
+thread_local FftWorkspace workspace;
 }
 
 std::size_t fft_length(std::size_t n, std::size_t multiple_of) {
@@ -47,10 +79,9 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
   double mean = 0.0;
   for (std::size_t j = 0; j < n; ++j) mean += x[j];
   mean /= double(n);
-  double* in = fftw_alloc_real(n);
-  fftw_complex* spec = fftw_alloc_complex(n / 2 + 1);
-  core::advise_huge_pages(in, n * sizeof(double));
-  core::advise_huge_pages(spec, (n / 2 + 1) * sizeof(fftw_complex));
+  workspace.prepare(n);
+  double* in = workspace.in;
+  fftw_complex* spec = workspace.out;
   double window_power = 1.0;
   if (hann) {
     double s2 = 0.0;
@@ -63,12 +94,7 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
   } else {
     for (std::size_t j = 0; j < n; ++j) in[j] = x[j] - mean;
   }
-  fftw_plan plan;
-  {
-    std::lock_guard<std::mutex> lock(fftw_planner);
-    plan = fftw_plan_dft_r2c_1d(static_cast<int>(n), in, spec, FFTW_ESTIMATE);
-  }
-  fftw_execute(plan);
+  fftw_execute(workspace.plan);
   for (auto* v : {&out.w, &out.P}) {
     v->reserve(n / 2 + 1);
     core::advise_huge_pages(*v);
@@ -96,12 +122,6 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
     }
     out.dZdZ = scale * dZ * dZ, out.dZdV = scale * dZ * dV, out.dVdV = scale * dV * dV;
   }
-  {
-    std::lock_guard<std::mutex> lock(fftw_planner);
-    fftw_destroy_plan(plan);
-  }
-  fftw_free(in);
-  fftw_free(spec);
   return out;
 }
 

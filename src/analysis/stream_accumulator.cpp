@@ -153,7 +153,19 @@ void StreamAccumulator::close_segment() {
   if (segments_ == 0) sum_ = p;
   else accumulate(sum_, p, 1.0);
   if (!phase_.empty()) {
-    const LockinSums l = lockin_sums(Z_, phase_, L);
+    // On whole periods the drive is ordinate kd, and the lock-in is the transform there turned by
+    // the segment's first phase: sum (Z - mean) e^{i phase_j} = e^{i phase_0} conj(X_kd), and
+    // sum sin, sum cos vanish. A sin and cos per sample were an eighth of analyze_bag's time.
+    const std::size_t kd = per_period_ > 1 ? L / per_period_ : 0;
+    LockinSums l;
+    if (kd > 0 && !options_.hann && kd >= keep.lo && kd - keep.lo < keep.X.size()) {
+      for (std::size_t j = 0; j < L; ++j) l.mean += Z_[j];
+      l.mean /= double(L);
+      const std::complex<double> turned = std::polar(1.0, phase_[0]) * std::conj(keep.X[kd - keep.lo]);
+      l.zs = turned.imag(), l.zc = turned.real();
+    } else {
+      l = lockin_sums(Z_, phase_, L);
+    }
     lock_zs_ += l.zs, lock_zc_ += l.zc, lock_s_ += l.s, lock_c_ += l.c, lock_ms_ += l.mean * l.s;
     lock_mc_ += l.mean * l.c, lock_m_ += l.mean;
   }

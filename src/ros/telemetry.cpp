@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <complex>
 #include <sstream>
 #include <stdexcept>
 
@@ -151,11 +152,15 @@ void feed(analysis::SampleRecord& record, const ComTelemetry& m) {
       reject("telemetry/com.t_first", 0, "is not the time of its first_sample in this scene", m.t_first);
     const bool plate = s.boundary.type == core::BoundaryType::VibratingPlate;
     const double tolerance = 1e-6 * (s.diameter + s.boundary.amplitude);  // round-off of heights
-    for (std::size_t k = 0; k < n; ++k) {
+    // The plate's sin(omega t) by rotation from the batch's first sample (a sin a sample was a
+    // twelfth of analyze_bag's time); the rotations' round-off over a batch is far below the
+    // tolerance.
+    std::complex<double> drive = std::polar(1.0, s.boundary.omega * m.t_first);
+    const std::complex<double> turn = std::polar(1.0, s.boundary.omega * m.sample_interval);
+    for (std::size_t k = 0; k < n; ++k, drive *= turn) {
       // Every particle centre is d/2 above the bottom (the plate's z0(t) = A0 sin(omega t)).
       if (m.Z[k] < s.boundary.amplitude + 0.5 * s.diameter) {  // else above the plate's top
-        const double t = m.t_first + double(k) * m.sample_interval;
-        const double bottom = plate ? s.boundary.amplitude * std::sin(s.boundary.omega * t) : 0.0;
+        const double bottom = plate ? s.boundary.amplitude * drive.imag() : 0.0;
         if (m.Z[k] < bottom + 0.5 * s.diameter - tolerance)
           reject("telemetry/com.Z", k, "lies below the bottom + d/2", m.Z[k]);
       }
@@ -177,11 +182,17 @@ void feed(analysis::SampleRecord& record, const PlateTelemetry& m) {
   check_indices(record, m.first_sample, n, "telemetry/plate");
   if (scene_known(record) && record.scene().boundary.type == core::BoundaryType::VibratingPlate) {
     const core::Scene& s = record.scene();
-    for (std::size_t k = 0; k < n; ++k) {
-      // The phase is omega t mod 2 pi at the sample's time, up to the round-off of omega t.
-      const double expected = std::fmod(s.boundary.omega * sample_time(s, m.first_sample + k), 2.0 * M_PI);
-      const double off = std::remainder(m.phase[k] - expected, 2.0 * M_PI);
-      if (!(m.phase[k] >= 0.0 && m.phase[k] <= 2.0 * M_PI) || std::abs(off) > 1e-6)
+    // The phase is omega t mod 2 pi at the sample's time, up to the round-off of omega t. The
+    // expected phase steps by omega dt from the batch's first (one fmod a batch, not one a
+    // sample: the per-sample fmod and remainder were a fifth of analyze_bag's time); the steps'
+    // round-off over a batch is far below the tolerance.
+    const double two_pi = 2.0 * M_PI, step = std::fmod(s.boundary.omega * core::SampleStream::interval_of(s), two_pi);
+    double expected = std::fmod(s.boundary.omega * sample_time(s, m.first_sample), two_pi);
+    for (std::size_t k = 0; k < n; ++k, expected += step) {
+      if (expected >= two_pi) expected -= two_pi;
+      double off = m.phase[k] - expected;
+      off -= off > M_PI ? two_pi : off < -M_PI ? -two_pi : 0.0;
+      if (!(m.phase[k] >= 0.0 && m.phase[k] <= two_pi) || std::abs(off) > 1e-6)
         reject("telemetry/plate.phase", k, "is not omega t mod 2 pi at its sample's time", m.phase[k]);
     }
   }

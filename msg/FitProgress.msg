@@ -2,7 +2,7 @@
 # that takes at the pace the record grows. Every field is a number from the first message on
 # (rqt_plot autoscales over what it plots); ~fit itself is published only when there is a fit.
 Header header              # stamp: the newest telemetry's (simulated time, never going back)
-string state               # waiting_for_scene, collecting, fitted, not_steady, refused
+string state               # waiting_for_scene, collecting, fitted, not_steady (no fit: the record drifts), refused
 string reason              # why there is no fit yet, with the forecast ("" when fitted)
 bool fitted                # the first band has a fit: ~fit carries it
 uint64 samples             # samples in the record (several replicas: each has this many)

@@ -59,6 +59,20 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
       constrained.more_starts.push_back(b.free.params);
       b.fdt = whittle_fit(a.spectrum, a.excluded, constrained, start);
     }
+    b.hi_fitted = w.w_hi * c_over_g;
+    // A resonance or damping rate above the Nyquist frequency is nothing the sampling resolves:
+    // the fit found a shape in the band's tail, not the COM's oscillator.
+    for (WhittleFit* f : {&b.free, &b.fdt}) {
+      const double top = std::max(f->params.Omega, f->params.mu);
+      if (f->ok && !(top < nyquist)) {
+        char what[200];
+        std::snprintf(what, sizeof what,
+                      "the fitted %s (%.3g in omega-hat) lies above the Nyquist frequency (%.3g): the "
+                      "sampling cannot resolve it, so the band does not identify the model",
+                      f->params.Omega >= f->params.mu ? "Omega" : "mu", top * c_over_g, nyquist * c_over_g);
+        f->ok = false, f->message = what;
+      }
+    }
     b.mu_hat.value = b.free.params.mu * c_over_g, b.mu_hat.error = b.free.mu_err * c_over_g;
     b.omega_hat.value = b.free.params.Omega * c_over_g, b.omega_hat.error = b.free.Omega_err * c_over_g;
     b.amplitude.value = b.free.params.A * N / (a.c * g), b.amplitude.error = b.free.A_err * N / (a.c * g);
@@ -103,10 +117,15 @@ void first_band_verdict(RecordAnalysis& a) {
 
 // A record that is not a steady state is not what the model describes, whatever its fits say:
 // not ok, and the steady-state note leads the message.
+// Nor is any band's fit: each is not ok with that reason, and keeps its numbers (what the
+// record holds, not a measurement of the model's parameters).
 void not_steady_is_not_ok(RecordAnalysis& a) {
   if (!a.steady.steady || *a.steady.steady) return;
   a.message = a.message.empty() ? a.steady.note : a.steady.note + "; and " + a.message;
   a.ok = false;
+  for (BandFit& b : a.fits)
+    for (WhittleFit* f : {&b.free, &b.fdt})
+      f->message = f->ok ? a.steady.note : a.steady.note + "; and " + f->message, f->ok = false;
 }
 
 // zeta, theta, scaled P_b, sigma-hats and K_CM ratios from the lock-in sums, the noise PSD at
@@ -738,6 +757,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   for (const BandFit& b : a.fits) {
     json f;
     f["band"] = {b.lo, b.hi};
+    f["band_fitted"] = {b.lo, b.hi_fitted};  // the upper edge cut to the Nyquist frequency
     f["ok"] = b.free.ok;
     f["message"] = b.free.ok ? std::string() : b.free.message;  // why this band has no fit
     for_each_estimate(b, [&f](const char* key, const core::Estimate& e) { core::put_estimate(f, key, e); });

@@ -84,10 +84,13 @@ FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressCo
   m.fitted = !a.fits.empty() && a.fits.front().free.ok && a.samples > 0;
   m.sim_time_c_over_g = a.sim_time_c_over_g;
   m.pace_c_over_g_per_s = context.pace_c_over_g_per_s;
-  m.state = a.refused ? "refused" : m.fitted ? (m.steady == 0 ? "not_steady" : "fitted") : "collecting";
+  // A record that is not a steady state has no fit (the model describes one), and no forecast:
+  // more of it does not make it steady.
+  const bool not_steady = m.steady == 0;
+  m.state = a.refused ? "refused" : not_steady ? "not_steady" : m.fitted ? "fitted" : "collecting";
   // Before the moments there is no c/g: the samples' mean E_K gives it.
   const double cg = c_over_g(a) > 0.0 ? c_over_g(a) : context.c_over_g_guess;  // [time]
-  if (!m.fitted && !a.refused && cg > 0.0) {
+  if (!m.fitted && !a.refused && !not_steady && cg > 0.0) {
     // This record's forecast where the failed check gives one; else what a first fit takes.
     m.forecast = std::isfinite(a.needed_sim_time) && a.needed_sim_time > 0.0;
     const double needed = m.forecast ? a.needed_sim_time : kTypicalFitCg * cg;  // [time]
@@ -95,7 +98,7 @@ FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressCo
     const double have = context.record_samples > 0 ? context.record_time : 0.0;  // one stream's [time]
     if (context.pace_time_per_s > 0.0) m.seconds_to_fit = std::max(0.0, needed - have) / context.pace_time_per_s;
   }
-  if (!m.fitted && !a.refused) m.reason = forecast_text(m, context) + a.message;
+  if (!m.fitted && !a.refused && !not_steady) m.reason = forecast_text(m, context) + a.message;
   else if (a.refused || !a.ok) m.reason = a.message;
   return m;
 }

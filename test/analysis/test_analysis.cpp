@@ -594,6 +594,59 @@ TEST(StreamAccumulator, SegmentedErrorsAreThoseOfTheWholeRecordFit) {
   }
 }
 
+// A band far above the resonance sees only its tail: a fit there once "found" an Omega-hat above
+// the Nyquist frequency and called it ok (3 of 60 records). None may be: nothing the sampling
+// cannot resolve is reported as fitted. And the band as fitted is in the JSON.
+TEST(RecordAnalysis, NoFittedRateAboveTheNyquistFrequency) {
+  const double dt = 0.05, nyquist = M_PI / dt;  // c = g = 1: omega-hat = omega
+  const std::size_t n = 80000;
+  an::AnalysisOptions o;
+  o.bands = {{30.0, 1000.0}};
+  int ok = 0, nyquist_refused = 0;
+  for (int k = 0; k < 30; ++k) {
+    const an::SyntheticRecord r = an::simulate_langevin({0.6, 1.2, 0.72}, dt, n, 600 + k);
+    an::SampleRecord rec;
+    rec.set_scene(unit_thermal_scene());
+    rec.configure(o);
+    rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5));
+    const an::RecordAnalysis a = an::analyze_record(rec, o);
+    ASSERT_EQ(a.fits.size(), 1u);
+    const an::BandFit& b = a.fits[0];
+    EXPECT_NEAR(b.hi_fitted, 0.999 * nyquist, 1e-6 * nyquist);
+    EXPECT_EQ(an::to_json(a)["fits"][0]["band_fitted"][1], b.hi_fitted);
+    nyquist_refused += b.free.message.find("above the Nyquist") != std::string::npos;
+    if (!b.free.ok) continue;
+    ++ok;
+    EXPECT_LT(b.omega_hat.value, nyquist) << "seed " << 600 + k;
+    EXPECT_LT(b.mu_hat.value, nyquist) << "seed " << 600 + k;
+  }
+  std::printf("band 30:Nyquist, 30 records: %d fits ok, %d refused above Nyquist\n", ok, nyquist_refused);
+}
+
+// A record that drifts is no steady state: no band's fit is ok, each says why and keeps its
+// numbers; the verdict leads the record's message.
+TEST(RecordAnalysis, ANonSteadyRecordHasNoFitInAnyBand) {
+  const double dt = 0.1;
+  const std::size_t n = 1 << 16;
+  an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 31);
+  for (std::size_t j = 0; j < n; ++j) r.Z[j] += 10.0 + 0.5 * double(j) / double(n);  // a 5 % drift of Z
+  an::SampleRecord rec;
+  rec.set_scene(unit_thermal_scene());
+  rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5));
+  const an::RecordAnalysis a = an::analyze_record(rec, an::AnalysisOptions{});
+  ASSERT_TRUE(a.steady.steady.has_value());
+  EXPECT_FALSE(*a.steady.steady);
+  EXPECT_FALSE(a.ok);
+  ASSERT_EQ(a.fits.size(), 2u);
+  for (const an::BandFit& b : a.fits) {
+    EXPECT_FALSE(b.free.ok);
+    EXPECT_FALSE(b.fdt.ok);
+    EXPECT_EQ(b.free.message.rfind(a.steady.note, 0), 0u) << b.free.message;
+    EXPECT_TRUE(std::isfinite(b.mu_hat.value));
+  }
+  EXPECT_EQ(an::to_json(a)["fits"][1]["ok"], false);
+}
+
 TEST(AnalysisOptions, BandsParseOrNameTheBadText) {
   EXPECT_EQ(an::parse_band("0.2:8"), (std::pair<double, double>{0.2, 8.0}));
   for (const char* bad : {"8:0.2", "x:1", "1", "-1:2", "1:inf"}) {

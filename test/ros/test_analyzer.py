@@ -25,6 +25,13 @@ KEYS = ["samples", "mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplit
         "gof_chi2_per_dof", "K_CM", "c", "sim_time_c_over_g", "zeta", "theta", "P_b", "sigma_hat", "gaps"]
 
 
+def rosrun_path(tool):
+    """The package's executable, for a wrapper (/usr/bin/time) that rosrun cannot be."""
+    r = subprocess.run(["catkin_find", "--first-only", "--libexec", "granular_langevin", tool], stdout=subprocess.PIPE,
+                       text=True, check=True)
+    return r.stdout.strip()
+
+
 def run(args, timeout=240):
     return subprocess.run(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=timeout)
 
@@ -150,6 +157,16 @@ class Analyzer(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         r = run(["rosrun", "granular_langevin", "analyze_bag", bag, "--json"])
         offline = json.loads(r.stdout)
+        # The analysis streams: ten times the class bag's samples take no more memory (the record
+        # once held 86 bytes a sample: 200 MB more here).
+        rss = {}
+        for name, path in (("small", self.bag), ("full", bag)):
+            r = run(["/usr/bin/time", "-f", "peak %M", rosrun_path("analyze_bag"), path, "--json"])
+            self.assertEqual(r.returncode, 0, r.stderr)
+            rss[name] = int(r.stderr.strip().splitlines()[-1].split()[1]) / 1024.0  # [MB]
+        print("analyze_bag peak RSS: %.1f MB (2.5e5 samples), %.1f MB (%d samples)" % (rss["small"], rss["full"],
+                                                                                   offline["samples"]))
+        self.assertLess(rss["full"] - rss["small"], 16.0, rss)
         t0 = time.time()
         r = run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + bag, "analysis_file:=" + out])
         wall = time.time() - t0
@@ -287,6 +304,17 @@ class Analyzer(unittest.TestCase):
             r = run(["rosrun", "granular_langevin", "analyze_bag", path, "--json"])
             self.assertEqual(r.returncode, 2, path + ": " + r.stderr)
             self.assertIn(words, r.stderr, path)
+        # A replica bag of another scene is refused by its name, whatever came before it.
+        other_scene, other = os.path.join(self.tmp, "n50.yaml"), os.path.join(self.tmp, "n50.bag")
+        with open(os.path.join(SCENES, "vibrated_1d_fig3.yaml")) as f:
+            text = f.read().replace("N: 100", "N: 50").replace("seed: 1", "seed: 2")
+        with open(other_scene, "w") as f:
+            f.write(text)
+        r = run(["rosrun", "granular_langevin", "simulate", other_scene, "--duration", "2e4", "--bag", other, "--json"])
+        self.assertEqual(r.returncode, 0, r.stderr)
+        r = run(["rosrun", "granular_langevin", "analyze_bag", self.bag, other, "--json"])
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn(other + ": not a replica of " + self.bag, r.stderr)
         r = run(["rosrun", "granular_langevin", "analyze_bag", self.bag, "--band", "5000:6000"])
         self.assertNotEqual(r.returncode, 0)
         self.assertIn("band 5000:6000", r.stderr)

@@ -123,7 +123,8 @@ class SampleRecord {
 };
 
 struct BandFit {
-  double lo = 0.0, hi = 0.0;    // band in omega-hat
+  double lo = 0.0, hi = 0.0;    // band in omega-hat, as asked
+  double hi_fitted = 0.0;       // its upper edge as fitted: at most 0.999 of the Nyquist frequency
   WhittleFit free, fdt;         // physical units
   core::Estimate mu_hat, omega_hat;       // in units of g / c
   core::Estimate amplitude;               // A-hat = A N / (c g)

@@ -8,7 +8,7 @@ if(NOT CMAKE_BUILD_TYPE)
 endif()
 
 set(ROS_COMPONENTS roscpp std_msgs rosbag rosgraph_msgs std_srvs visualization_msgs
-    diagnostic_msgs diagnostic_updater sensor_msgs tf2_msgs dynamic_reconfigure)
+    diagnostic_msgs diagnostic_updater sensor_msgs tf2_msgs geometry_msgs dynamic_reconfigure)
 find_package(catkin REQUIRED COMPONENTS ${ROS_COMPONENTS} message_generation)
 find_package(Eigen3 REQUIRED)
 find_package(yaml-cpp REQUIRED)
@@ -36,7 +36,7 @@ catkin_package(
   CATKIN_DEPENDS ${ROS_COMPONENTS} message_runtime
 )
 
-# ---- ROS-free core: engine, boundaries, scenes, integrals (Eigen, yaml-cpp, pcg, json only) ----
+# ---- ROS-free core: engine, boundaries, scenes, integrals (yaml-cpp, pcg, json only) ----
 add_library(granular_langevin_core
   src/core/scene.cpp
   src/core/plate.cpp
@@ -59,8 +59,7 @@ add_library(granular_langevin_core
   src/core/physics.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
-target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Eigen3::Eigen
-  Threads::Threads)
+target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
 
 # ---- ROS-free analysis: spectra, Langevin model, Whittle fits, estimators (FFTW, Eigen) ----
 add_library(granular_langevin_analysis

@@ -28,6 +28,7 @@
   <depend>dynamic_reconfigure</depend>
   <depend>diagnostic_msgs</depend>
   <depend>diagnostic_updater</depend>
+  <depend>geometry_msgs</depend>  <!-- the simulator's /tf frame for RViz -->
   <build_depend>message_generation</build_depend>
   <exec_depend>message_runtime</exec_depend>
   <exec_depend>python3-yaml</exec_depend>  <!-- scripts/reproduce writes its scenes with PyYAML -->
@@ -38,4 +39,9 @@
 
   <test_depend>rostest</test_depend>
   <test_depend>gtest</test_depend>
+  <test_depend>rospy</test_depend>
+  <test_depend>python3-rosbag</test_depend>
+  <exec_depend>python3-numpy</exec_depend>       <!-- scripts' plots -->
+  <exec_depend>python3-matplotlib</exec_depend>
+  <exec_depend>python3-rospkg</exec_depend>
 </package>

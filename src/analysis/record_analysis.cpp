@@ -283,6 +283,17 @@ std::uint64_t SampleRecord::lost_in_runs() const {
 bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt,
                               const std::vector<double>& z, const std::vector<double>& v,
                               const std::vector<double>& ek) {
+  const std::uint64_t seen_end = seen_[0].end;
+  if (seen_[0].any && first > 0 && first < seen_end) {
+    // Indices the stream has passed (a restart starts at 0): a batch sent twice, or one come
+    // late after its successors (its samples stay counted as lost). Kept once, by index: the
+    // record goes on, and only what lies past the newest index is new.
+    const std::size_t old = static_cast<std::size_t>(std::min<std::uint64_t>(seen_end - first, z.size()));
+    repeated_samples_ += old;
+    if (old == z.size()) return true;
+    const auto tail = [old](const std::vector<double>& x) { return std::vector<double>(x.begin() + std::ptrdiff_t(old), x.end()); };
+    return append_com(seen_end, t_first + double(old) * dt, dt, tail(z), tail(v), tail(ek));
+  }
   track(0, first, z.size());
   const bool fresh = consumed_ == 0 && Z_.empty() && phase_.empty() && E_K_x_.empty();
   bool ok = true;
@@ -519,6 +530,7 @@ bool describe(const SampleRecord& rec, const AnalysisOptions& opt, RecordAnalysi
   a.gaps = rec.gaps();
   a.lost_samples = rec.lost_samples();
   a.unverified_samples = rec.unverified_samples;
+  a.repeated_samples = rec.repeated_samples();
   return true;
 }
 
@@ -582,10 +594,10 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   RecordAnalysis a = parts[lead];
   a.replicas = static_cast<int>(parts.size());
   a.samples = 0, a.sim_time = 0.0, a.gaps = 0, a.lost_samples = 0;
-  a.unverified_samples = 0;
+  a.unverified_samples = 0, a.repeated_samples = 0;
   for (const RecordAnalysis& p : parts)
     a.samples += p.samples, a.sim_time += p.sim_time, a.gaps += p.gaps, a.lost_samples += p.lost_samples,
-    a.unverified_samples += p.unverified_samples;
+    a.unverified_samples += p.unverified_samples, a.repeated_samples += p.repeated_samples;
   a.E_K = pool([](const RecordAnalysis& p) { return p.E_K; });
   a.E_K_x = pool([](const RecordAnalysis& p) { return p.E_K_x; });
   a.E_K_z = pool([](const RecordAnalysis& p) { return p.E_K_z; });
@@ -742,6 +754,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   j["gaps"] = a.gaps;
   j["lost_samples"] = a.lost_samples;
   j["unverified_samples"] = a.unverified_samples;
+  j["repeated_samples"] = a.repeated_samples;
   put("E_K", a.E_K);
   put("Z_mean", a.Z_mean);
   put("Z_var", a.Z_var);

@@ -932,6 +932,35 @@ TEST(Periodogram, GridBinsAreFixedWhateverTheRecord) {
 
 // A reset (indices from 0 again) is one gap; the com channel's account starts again with the
 // new stream, as the simulator's own sample count does.
+// A batch sent twice, or one that comes after its successor, is no restart: the record keeps
+// every index once and goes on (it used to start again at each, dropping up to 97 % of a bag).
+TEST(SampleRecord, RepeatedAndLateBatchesAreKeptOnceNotRestarts) {
+  an::SampleRecord r;
+  r.set_scene(core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n"));
+  std::vector<double> x(10);
+  const auto batch = [&](std::uint64_t first) {
+    for (std::size_t k = 0; k < 10; ++k) x[k] = double(first + k);
+    return x;
+  };
+  for (std::uint64_t first : {0, 10, 10, 20, 40, 30, 50, 15}) {  // 10 twice, 30 after 40, 15..24 overlapping
+    const std::vector<double> b = batch(first);
+    r.append_com(first, 0.1 * double(first), 0.1, b, b, b);
+  }
+  EXPECT_EQ(r.repeated_samples(), 10u + 10u + 10u);  // the second 10, the late 30, all of 15..24
+  EXPECT_EQ(r.gaps(), 1u);                           // 30..39, lost (its batch came too late)
+  EXPECT_EQ(r.lost_samples(), 10u);
+  EXPECT_EQ(r.first_index(), 40u);                    // the record after the gap
+  EXPECT_EQ(r.size(), 20u);
+  EXPECT_EQ(r.accumulator()->z_shift(), 40.0);        // and in index order
+  EXPECT_EQ(r.accumulator()->total().Z, 190.0);       // sum of Z - 40 over 40..59
+  // Overlapping the newest batch: only the new part counts.
+  const std::vector<double> b = batch(55);
+  r.append_com(55, 5.5, 0.1, b, b, b);
+  EXPECT_EQ(r.size(), 25u);
+  EXPECT_EQ(r.repeated_samples(), 35u);
+  EXPECT_EQ(r.com_received() + r.com_lost(), r.com_end());
+}
+
 TEST(SampleRecord, ARestartStartsTheComAccountAgain) {
   an::SampleRecord r;
   r.set_scene(core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n"));

@@ -75,6 +75,9 @@ class SampleRecord {
   std::uint64_t com_received() const { return seen_[0].received; }
   std::uint64_t com_lost() const { return seen_[0].lost; }
   std::uint64_t com_end() const { return seen_[0].end; }  // index just past the newest com sample
+  // Com samples whose indices the stream had passed: sent twice, or late after their gap; not
+  // used again (a restart, from index 0, starts a new record instead).
+  std::uint64_t repeated_samples() const { return repeated_samples_; }
   bool has_plate() const;
   bool has_horizontal() const { return scene_.dimension == 2; }
   const StreamAccumulator* accumulator() const { return acc_ ? &*acc_ : nullptr; }
@@ -120,6 +123,7 @@ class SampleRecord {
   Seen seen_[3];
   std::vector<std::pair<std::uint64_t, std::uint64_t>> lost_runs_;  // [a, b), sorted, disjoint
   std::uint64_t gaps_before_ = 0, lost_before_ = 0;  // of the streams before a restart
+  std::uint64_t repeated_samples_ = 0;
 };
 
 struct BandFit {
@@ -171,6 +175,7 @@ struct RecordAnalysis {
   double dt = 0.0, sim_time = 0.0, sim_time_c_over_g = 0.0;
   std::uint64_t gaps = 0, lost_samples = 0;
   std::uint64_t unverified_samples = 0;  // the record's (summed over replicas)
+  std::uint64_t repeated_samples = 0;    // indices that came again or late (SampleRecord::repeated_samples)
   core::Estimate E_K, E_K_x, E_K_z, Z_mean, Z_var, K_CM;
   core::SteadyState steady;             // drift of E_K and Z over the record's blocks
   double V_var = 0.0;                   // Var V_z (the fits' starting point) [length^2/time^2]

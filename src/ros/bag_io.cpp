@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <functional>
 #include <map>
+#include <optional>
 #include <set>
 #include <sstream>
 #include <stdexcept>
@@ -49,6 +50,14 @@ std::uint32_t checksum_of(const PlateTelemetry& m) {
 std::uint32_t checksum_of(const HorizontalTelemetry& m) {
   return static_cast<std::uint32_t>(crc_of(crc_of(0L, &m.first_sample, 8), m.E_K_x));
 }
+// The scene's: its YAML text and sample interval, what every estimate is scaled by.
+std::uint32_t checksum_of(const SceneInfo& m) {
+  return static_cast<std::uint32_t>(crc_of(crc_of(0L, m.yaml.data(), m.yaml.size()), &m.sample_interval, 8));
+}
+// The checksum message of the scene rides the batches' topic under this first_sample, which no
+// batch has (streams hold at most 2^53 samples): older readers see one more checksum, older
+// bags simply have none.
+constexpr std::uint64_t kSceneChecksumIndex = ~std::uint64_t(0);
 
 // A bag the disk cannot hold fails mid-run (the recording stops there): refuse it up front.
 // Z, V_z, E_K, and E_K_x in 2D, plate phase and work with a plate, 8 bytes each a sample.
@@ -221,6 +230,11 @@ void TelemetryBag::write(const SceneInfo& scene) {
     rosbag::Bag& bag = open_bag();
     bag.setChunkThreshold(0);  // its own chunk, closed at once: the scene is on disk from the start
     bag.write(topics_.scene, bag_time(scene.header.stamp), scene);
+    BatchChecksum sum;
+    sum.header = scene.header;
+    sum.first_sample = kSceneChecksumIndex;
+    sum.com = checksum_of(scene);
+    bag.write(topics_.checksum, bag_time(scene.header.stamp), sum);
     bag.setChunkThreshold(kChunkBytes);
   });
 }
@@ -436,7 +450,9 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
   const std::string root = suite_root(bag, path);
   const std::vector<std::string> topics = {root + kSceneTopic, root + kComTopic, root + kPlateTopic,
                                            root + kHorizontalTopic};
-  const std::map<std::uint64_t, BatchChecksum> sums = read_checksums(bag, root + kChecksumTopic, path);
+  std::map<std::uint64_t, BatchChecksum> sums = read_checksums(bag, root + kChecksumTopic, path);
+  std::optional<std::uint32_t> scene_sum;  // none in bags written before scenes had one
+  if (const auto it = sums.find(kSceneChecksumIndex); it != sums.end()) scene_sum = it->second.com, sums.erase(it);
   rosbag::View view(bag, rosbag::TopicQuery(topics));
   analysis::SampleRecord record;
   record.configure(options, std::move(plan), leads);
@@ -469,7 +485,11 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
     try {
       if (topic == topics[0]) {
         expect(ros::message_traits::datatype<SceneInfo>());
-        record.set_scene(scene_from_message(checked_message<SceneInfo>(m, path)));
+        const SceneInfo info = checked_message<SceneInfo>(m, path);
+        // An edited scene rescales every estimate (mass, N, g) without a sample changing.
+        if (scene_sum && checksum_of(info) != *scene_sum)
+          throw std::runtime_error(damaged(path, m, "the scene does not match its checksum (edited or damaged)"));
+        record.set_scene(scene_from_message(info));
         scene = true;
       } else if (topic == topics[1]) {
         expect(ros::message_traits::datatype<ComTelemetry>());

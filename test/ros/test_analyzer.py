@@ -304,6 +304,18 @@ class Analyzer(unittest.TestCase):
             r = run(["rosrun", "granular_langevin", "analyze_bag", path, "--json"])
             self.assertEqual(r.returncode, 2, path + ": " + r.stderr)
             self.assertIn(words, r.stderr, path)
+        # An edited scene (mass 1 -> 2 rescales mu-hat by 0.7 without a sample changing) fails
+        # the scene's checksum: refused, not analysed.
+        edited = os.path.join(self.tmp, "edited_scene.bag")
+        with rosbag.Bag(self.bag) as src, rosbag.Bag(edited, "w") as dst:
+            for topic, msg, t in src.read_messages():
+                if topic == "/scene":
+                    self.assertIn("mass: 1\n", msg.yaml)
+                    msg.yaml = msg.yaml.replace("mass: 1\n", "mass: 2\n")
+                dst.write(topic, msg, t)
+        r = run(["rosrun", "granular_langevin", "analyze_bag", edited, "--json"])
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("the scene does not match its checksum", r.stderr)
         # A replica bag of another scene is refused by its name, whatever came before it.
         other_scene, other = os.path.join(self.tmp, "n50.yaml"), os.path.join(self.tmp, "n50.bag")
         with open(os.path.join(SCENES, "vibrated_1d_fig3.yaml")) as f:

@@ -296,6 +296,14 @@ void AnalyzerNode::configure_record(std::size_t k, const core::Scene& scene) {
   records_[k].configure(o, plan_, k == 0);
 }
 
+std::string AnalyzerNode::shared_producers() const {
+  std::string said;
+  for (const Source& s : sources_)
+    if (s.com && s.com.getNumPublishers() > 1)
+      said += (said.empty() ? "" : "; ") + std::to_string(s.com.getNumPublishers()) + " publishers on " + s.com.getTopic();
+  return said;
+}
+
 std::uint64_t AnalyzerNode::samples_behind() const {
   std::uint64_t end = 0;
   for (const auto& r : records_) end += r.com_end();
@@ -305,6 +313,7 @@ std::uint64_t AnalyzerNode::samples_behind() const {
 void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   if (!missing_replicas_.empty())
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "replicas missing:" + missing_replicas_);
+  else if (!producers_said_.empty()) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, producers_said_);
   else if (last_refused_) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "the stream collapsed: not analysed");
   else if (failed_analyses_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
   else if (last_steady_ == 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
@@ -341,7 +350,18 @@ void AnalyzerNode::analyze() {
   analysed_ = record_size();
   analysed_end_ = record_end();
   const ros::Time stamp = last_stamp_;  // the clock's, which goes forward across segments
-  const analysis::RecordAnalysis whole = analyze_records(options_);
+  // Two producers on one topic set interleave two streams' indices: no analysis of that mix.
+  const std::string producers = shared_producers();
+  if (!producers.empty() && producers != producers_said_)
+    ROS_ERROR("analyzer: %s: their samples would mix, so nothing is analysed until one remains", producers.c_str());
+  producers_said_ = producers;
+  analysis::RecordAnalysis whole;
+  if (producers.empty()) {
+    whole = analyze_records(options_);
+  } else {
+    whole.refused = true;
+    whole.message = producers + ": two streams would mix; not analysed";
+  }
   // The pace over the last kPaceSeconds of wall time: a knob or a pause changes it.
   const analysis::SampleRecord& lead = records_.front();
   const auto now = std::chrono::steady_clock::now();

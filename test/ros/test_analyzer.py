@@ -185,6 +185,39 @@ class Analyzer(unittest.TestCase):
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         self.assert_same(json.load(open(out)))
 
+    def test_two_producers_on_one_topic_set_are_refused_loudly(self):
+        # Two simulators (or a replay beside a live run) on one topic set interleave two streams'
+        # indices; that mix was analysed as one record (ok, mu-hat from 3 % of the samples).
+        out = os.path.join(self.tmp, "two.json")
+        env = dict(os.environ, ROS_NAMESPACE="two")
+        node = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "_summary_file:=" + out],
+                                env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+        other = subprocess.Popen(["rostopic", "pub", "-l", "/two/telemetry/com", "granular_langevin/ComTelemetry",
+                                  "{first_sample: 0}"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        try:
+            scene_pub = rospy.Publisher("/two/scene", SceneInfo, queue_size=10, latch=True)
+            com_pub = rospy.Publisher("/two/telemetry/com", ComTelemetry, queue_size=100)
+            plate_pub = rospy.Publisher("/two/telemetry/plate", PlateTelemetry, queue_size=100)
+            deadline = time.time() + 30
+            while time.time() < deadline and (com_pub.get_num_connections() == 0 or plate_pub.get_num_connections() == 0):
+                time.sleep(0.1)
+            time.sleep(2.0)  # the other publisher's connection too
+            with rosbag.Bag(self.bag) as b:
+                for topic, m, _ in b.read_messages(topics=["/scene", "/telemetry/com", "/telemetry/plate"]):
+                    {"/scene": scene_pub, "/telemetry/com": com_pub, "/telemetry/plate": plate_pub}[topic].publish(m)
+                    time.sleep(0.02)
+            time.sleep(3.0)
+        finally:
+            node.send_signal(signal.SIGINT)
+            log = node.communicate(timeout=60)[0]
+            other.send_signal(signal.SIGINT)
+            other.wait(timeout=30)
+        result = json.load(open(out))
+        self.assertTrue(result["refused"], log[-2000:])
+        self.assertFalse(result["ok"])
+        self.assertIn("2 publishers on /two/telemetry/com", result["message"])
+        self.assertIn("their samples would mix", log)
+
     def test_bad_messages_from_any_node_are_counted_not_fatal(self):
         # One bad message used to abort the live analyzer (SIGABRT): a scene whose YAML has a
         # sequence as a key, a NaN sample_interval (vector::reserve), a t_first of NaN or 1e20

@@ -95,6 +95,8 @@ class AnalyzerNode {
   std::shared_ptr<analysis::SegmentPlan> plan_;
   std::string plan_scene_;         // analysis::replica_identity of the physics plan_ is for
   std::uint64_t samples_behind() const;  // made by the simulator and not yet received
+  std::string shared_producers() const;  // "N publishers on TOPIC" for a com topic with several; "" if none
+  std::string producers_said_;           // the last analysis's shared_producers()
   std::uint32_t segments_ = 0;     // records started
   bool paused_ = false;            // the simulator's status says paused
   std::string missing_replicas_;   // scene topics of replicas that never streamed (said once)

@@ -91,6 +91,15 @@ class Cli(unittest.TestCase):
         self.assertAlmostEqual(one["E_K"], sum(values) / 3, delta=1e-9 * one["E_K"])
         self.assertAlmostEqual(one["E_K_err"], sum(e * e for e in errors) ** 0.5 / 3, delta=1e-9 * one["E_K_err"])
         self.assertEqual(one["events"], sum(p["events"] for p in one["replica_summaries"]))
+        # Values without an error are merged too, not replica 0's: c (and the drive's omega-hat,
+        # scaled by it) the mean, the audit's worst, the closest approach the smallest.
+        parts = one["replica_summaries"]
+        self.assertNotEqual(parts[0]["c"], parts[1]["c"])
+        self.assertAlmostEqual(one["c"], sum(p["c"] for p in parts) / 3, delta=1e-12 * one["c"])
+        self.assertAlmostEqual(one["omega_hat"], sum(p["omega_hat"] for p in parts) / 3, delta=1e-12 * one["c"])
+        self.assertEqual(one["min_separation"], min(p["min_separation"] for p in parts))
+        self.assertEqual(abs(one["energy_residual"]), max(abs(p["energy_residual"]) for p in parts))
+        self.assertEqual(one["N"], 100)
 
     def test_replica_bags_analyse_as_analyze_bag_does(self):
         bag = os.path.join(self.tmp, "rep.bag")

@@ -43,8 +43,7 @@ void BM_Vibrated1D(benchmark::State& state) {
       break;
     }
   }
-  state.counters["events_per_s"] =
-      benchmark::Counter(double(engine.events() - events0), benchmark::Counter::kIsRate);
+  state.counters["events_per_s"] = benchmark::Counter(double(engine.events() - events0), benchmark::Counter::kIsRate);
   state.counters["collapsed"] = engine.collapsed();
 }
 
@@ -65,8 +64,7 @@ void BM_SampleStream1D(benchmark::State& state) {
     samples += stream.produce(4096, batch);
     benchmark::DoNotOptimize(batch.data());
   }
-  state.counters["events_per_s"] =
-      benchmark::Counter(double(stream.events() - events0), benchmark::Counter::kIsRate);
+  state.counters["events_per_s"] = benchmark::Counter(double(stream.events() - events0), benchmark::Counter::kIsRate);
   state.counters["events_per_sample"] = double(stream.events() - events0) / double(samples);
 }
 
@@ -128,7 +126,8 @@ void BM_Thermal2DWide(benchmark::State& state) {
 
 BENCHMARK(BM_Thermal2D)
     ->ArgNames({"N", "r_x1e4"})
-    ->Args({1000, 9900})->Args({200, 9990})
+    ->Args({1000, 9900})
+    ->Args({200, 9990})
     ->Iterations(5000000)
     ->Unit(benchmark::kMillisecond);
 
@@ -140,8 +139,12 @@ BENCHMARK(BM_Thermal2DWide)
 
 BENCHMARK(BM_Vibrated1D)
     ->ArgNames({"N", "r9999"})
-    ->Args({10, 0})->Args({100, 0})->Args({1000, 0})
-    ->Args({10, 1})->Args({100, 1})->Args({1000, 1})
+    ->Args({10, 0})
+    ->Args({100, 0})
+    ->Args({1000, 0})
+    ->Args({10, 1})
+    ->Args({100, 1})
+    ->Args({1000, 1})
     ->Iterations(20000000)
     ->Unit(benchmark::kMillisecond);
 

@@ -14,11 +14,11 @@
 // analyze_record itself on such a record (medians of 3).
 #include <algorithm>
 #include <chrono>
-#include <functional>
-#include <cstdlib>
-#include <cstring>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <functional>
 #include <vector>
 
 #include "granular_langevin/analysis/langevin.hpp"
@@ -76,22 +76,28 @@ int regimes() {
                        {"overdamped (8.0, 1.5)", 8.0, 1.5, 8.0},
                        {"strongly overdamped (40, 1.5), band <= 8", 40.0, 1.5, 8.0},
                        {"strongly overdamped (40, 1.5), band <= 31 (Nyquist)", 40.0, 1.5, 31.0}};
-  std::printf("Exact synthetic records, A = 2 mu (FDT, kT = m c^2 = 1), dt-hat = 0.1, T-hat = 8000, end states,\n"
-              "band w-hat <= 8 unless stated, all three free, 20 replicas: mean +- scatter (mean reported\n"
-              "error) over the fits not flagged as failed (not identifiable in the band); their mean\n"
-              "goodness of fit (chi^2 per dof, ~1 when the model describes the band).\n\n");
-  std::printf("| regime | mu-hat | Omega-hat | A-hat | failed fits | goodness of fit |\n"
-              "|---|---|---|---|---|---|\n");
+  std::printf(
+      "Exact synthetic records, A = 2 mu (FDT, kT = m c^2 = 1), dt-hat = 0.1, T-hat = 8000, end states,\n"
+      "band w-hat <= 8 unless stated, all three free, 20 replicas: mean +- scatter (mean reported\n"
+      "error) over the fits not flagged as failed (not identifiable in the band); their mean\n"
+      "goodness of fit (chi^2 per dof, ~1 when the model describes the band).\n\n");
+  std::printf(
+      "| regime | mu-hat | Omega-hat | A-hat | failed fits | goodness of fit |\n"
+      "|---|---|---|---|---|---|\n");
   for (const Case& g : list) {
     const Replicas r = fit_replicas({g.mu, g.Omega, 2.0 * g.mu}, 0.1, 80000, 20, g.w_hi);
     std::printf("| %s |", g.name);
     const bool any = r.failed < 19;  // a scatter needs two fits
     for (int a = 0; a < 3; ++a) {
-      if (any) std::printf(" %.4f +- %.4f (%.4f) |", r.mean[a], r.sd[a], r.reported[a]);
-      else std::printf(" — |");
+      if (any)
+        std::printf(" %.4f +- %.4f (%.4f) |", r.mean[a], r.sd[a], r.reported[a]);
+      else
+        std::printf(" — |");
     }
-    if (any) std::printf(" %d | %.2f |\n", r.failed, r.gof);
-    else std::printf(" %d | — |\n", r.failed);
+    if (any)
+      std::printf(" %d | %.2f |\n", r.failed, r.gof);
+    else
+      std::printf(" %d | — |\n", r.failed);
   }
   return 0;
 }
@@ -112,17 +118,23 @@ int calibration(int reps) {
   };
   // dt-hat = 0.05 (Nyquist 62.8); A = 2 mu. High Q needs T >> 1 / mu.
   const double dt = 0.05;
-  const Case cases[] = {{"underdamped (2, 1.5)", 2.0, 1.5, 2000},  {"Fig. 11 (0.6, 1.5)", 0.6, 1.5, 2000},
-                        {"critical (3, 1.5)", 3.0, 1.5, 2000},      {"overdamped (8, 1.5)", 8.0, 1.5, 2000},
+  const Case cases[] = {{"underdamped (2, 1.5)", 2.0, 1.5, 2000},
+                        {"Fig. 11 (0.6, 1.5)", 0.6, 1.5, 2000},
+                        {"critical (3, 1.5)", 3.0, 1.5, 2000},
+                        {"overdamped (8, 1.5)", 8.0, 1.5, 2000},
                         {"strongly overdamped (40, 1.5)", 40.0, 1.5, 2000},
-                        {"high Q (0.01, 1.5)", 0.01, 1.5, 50000},    {"stiff (2, 40)", 2.0, 40.0, 2000}};
+                        {"high Q (0.01, 1.5)", 0.01, 1.5, 50000},
+                        {"stiff (2, 40)", 2.0, 40.0, 2000}};
   const std::pair<double, double> bands[] = {{0.2, 8.0}, {0.5, 20.0}, {0.05, 30.0}, {0.02, 62.0}};
-  std::printf("Exact synthetic records (A = 2 mu, dt-hat = %.2f), %d replicas per row, fitted free from the\n"
-              "moment start as analyze_record fits them. Per parameter: scatter over mean reported error,\n"
-              "and bias over scatter; 'failed' fits said they cannot tell; '> 4 sigma' counts fits\n"
-              "reported ok with any parameter more than 4 reported errors from the truth.\n\n", dt, reps);
-  std::printf("| regime | T-hat | band | taper | mu | Omega | A | failed | > 4 sigma | goodness of fit |\n"
-              "|---|---|---|---|---|---|---|---|---|---|\n");
+  std::printf(
+      "Exact synthetic records (A = 2 mu, dt-hat = %.2f), %d replicas per row, fitted free from the\n"
+      "moment start as analyze_record fits them. Per parameter: scatter over mean reported error,\n"
+      "and bias over scatter; 'failed' fits said they cannot tell; '> 4 sigma' counts fits\n"
+      "reported ok with any parameter more than 4 reported errors from the truth.\n\n",
+      dt, reps);
+  std::printf(
+      "| regime | T-hat | band | taper | mu | Omega | A | failed | > 4 sigma | goodness of fit |\n"
+      "|---|---|---|---|---|---|---|---|---|---|\n");
   int total = 0, beyond = 0;
   std::uint64_t seed = 5000;  // every record its own seed: rows do not share their luck
   for (const Case& c : cases) {
@@ -188,8 +200,9 @@ double median_seconds(const std::function<void()>& run) {
 
 int lengths() {
   const double dt = 0.1;
-  std::printf("| n | largest prime factor | periodogram at n [s] | fft_length(n) | periodogram there [s] | "
-              "analyze_record at n [s] |\n|---|---|---|---|---|---|\n");
+  std::printf(
+      "| n | largest prime factor | periodogram at n [s] | fft_length(n) | periodogram there [s] | "
+      "analyze_record at n [s] |\n|---|---|---|---|---|---|\n");
   for (const std::size_t n : {1000003ul, 4000037ul, 8000024ul, 10000019ul}) {
     const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 7);
     std::size_t rest = n, largest = 1;

@@ -89,8 +89,7 @@ double AliasedPsd::at(const Phase& e) const {
   return dt_ * s;
 }
 
-SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_t n,
-                                  std::uint64_t seed) {
+SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_t n, std::uint64_t seed) {
   const Eigen::Matrix2d Phi = propagator(p, dt), C = stationary_covariance(p);
   const Eigen::Matrix2d Sigma = C - Phi * C * Phi.transpose();
   const Eigen::LLT<Eigen::Matrix2d> llt(Sigma);
@@ -99,8 +98,7 @@ SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_
   SyntheticRecord r;
   r.Z.resize(n);
   r.V.resize(n);
-  Eigen::Vector2d x(std::sqrt(C(0, 0)) * core::standard_normal(rng),
-                    std::sqrt(C(1, 1)) * core::standard_normal(rng));
+  Eigen::Vector2d x(std::sqrt(C(0, 0)) * core::standard_normal(rng), std::sqrt(C(1, 1)) * core::standard_normal(rng));
   for (std::size_t j = 0; j < n; ++j) {
     r.Z[j] = x(0);
     r.V[j] = x(1);

@@ -4,8 +4,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <limits>
 #include <complex>
+#include <limits>
 #include <memory>
 #include <mutex>
 
@@ -47,7 +47,7 @@ struct FftWorkspace {
   ~FftWorkspace() { release(); }
 };
 thread_local FftWorkspace workspace;
-}
+}  // namespace
 
 std::size_t fft_length(std::size_t n, std::size_t multiple_of) {
   if (multiple_of == 0 || n < multiple_of) return 0;
@@ -125,8 +125,7 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
   return out;
 }
 
-Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann,
-                                 const double* v) {
+Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann, const double* v) {
   if (segments <= 1) return periodogram(x, n, dt, hann, v);
   const std::size_t m = n / std::size_t(segments);
   const double w = 1.0 / segments;
@@ -179,8 +178,8 @@ BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded, 
   return b;
 }
 
-BinnedSpectrum grid_bin(const Periodogram& p, const std::vector<bool>& excluded, double w_scale,
-                        double P_scale, int lo_decade, int hi_decade, int bins_per_decade) {
+BinnedSpectrum grid_bin(const Periodogram& p, const std::vector<bool>& excluded, double w_scale, double P_scale,
+                        int lo_decade, int hi_decade, int bins_per_decade) {
   const int bins = (hi_decade - lo_decade) * bins_per_decade;
   BinnedSpectrum b;
   b.w.resize(bins), b.P.assign(bins, 0.0), b.P_err.resize(bins), b.count.assign(bins, 0);

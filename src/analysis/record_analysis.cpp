@@ -2,8 +2,8 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <cstddef>
+#include <cstdio>
 #include <functional>
 #include <limits>
 #include <map>
@@ -31,7 +31,8 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
   // Display: scaled, log-binned (the ordinates only: the end states are twice their size).
   Periodogram scaled;
   scaled.w.resize(K), scaled.P.resize(K);
-  for (std::size_t k = 0; k < K; ++k) scaled.w[k] = a.spectrum.w[k] * c_over_g, scaled.P[k] = a.spectrum.P[k] / a.psd_scale;
+  for (std::size_t k = 0; k < K; ++k)
+    scaled.w[k] = a.spectrum.w[k] * c_over_g, scaled.P[k] = a.spectrum.P[k] / a.psd_scale;
   a.display = log_bin(scaled, a.excluded, opt.bins_per_decade);
 
   // Whittle fits per band, from a moment start: Var V / Var Z = Omega^2 under the model.
@@ -111,8 +112,9 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
 void first_band_verdict(RecordAnalysis& a) {
   a.ok = !a.fits.empty() && a.fits.front().free.ok;
   a.message = a.ok ? "" : (a.fits.empty() ? "no band" : a.fits.front().free.message);
-  a.needed_sim_time = a.ok ? 0.0 : a.fits.empty() ? std::numeric_limits<double>::quiet_NaN()
-                                   : a.fits.front().free.record_factor * a.sim_time / double(a.replicas);
+  a.needed_sim_time = a.ok             ? 0.0
+                      : a.fits.empty() ? std::numeric_limits<double>::quiet_NaN()
+                                       : a.fits.front().free.record_factor * a.sim_time / double(a.replicas);
 }
 
 // A record that is not a steady state is not what the model describes, whatever its fits say:
@@ -151,8 +153,8 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
   // excess = k zeta^2 / E_K: d excess / d zeta = 2 k zeta / E_K (no division by zeta, which
   // is 0 when the response is below its noise).
   const double k = N * m * A0 * A0 * wd * wd / 4.0, zeta = p.zeta.value, excess = k * zeta * zeta / a.E_K.value;
-  p.K_CM_over_E_K_model = {1.0 + excess, std::hypot(2.0 * k * zeta * p.zeta.error / a.E_K.value,
-                                                    excess * a.E_K.error / a.E_K.value)};
+  p.K_CM_over_E_K_model = {1.0 + excess,
+                           std::hypot(2.0 * k * zeta * p.zeta.error / a.E_K.value, excess * a.E_K.error / a.E_K.value)};
 }
 
 }  // namespace
@@ -177,8 +179,8 @@ void SampleRecord::configure(const AnalysisOptions& options, std::shared_ptr<Seg
 }
 
 void SampleRecord::clear() {
-  for (auto* v : {&Z_, &V_, &E_K_, &E_K_x_, &phase_, &work_, &ring_Z_, &ring_V_, &ring_E_K_, &ring_E_K_x_,
-                  &ring_phase_, &ring_work_})
+  for (auto* v : {&Z_, &V_, &E_K_, &E_K_x_, &phase_, &work_, &ring_Z_, &ring_V_, &ring_E_K_, &ring_E_K_x_, &ring_phase_,
+                  &ring_work_})
     v->clear();
   ring_head_ = 0;
   consumed_ = 0;
@@ -203,8 +205,10 @@ void SampleRecord::consume() {
       const bool full = ring_Z_.size() == W;
       for (int c = 0; c < 6; ++c) {
         if (!used[c]) continue;
-        if (full) (*ring[c])[ring_head_] = (*src[c])[j];
-        else ring[c]->push_back((*src[c])[j]);
+        if (full)
+          (*ring[c])[ring_head_] = (*src[c])[j];
+        else
+          ring[c]->push_back((*src[c])[j]);
       }
       if (full) ring_head_ = (ring_head_ + 1) % W;
     }
@@ -280,9 +284,8 @@ std::uint64_t SampleRecord::lost_in_runs() const {
   return n;
 }
 
-bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt,
-                              const std::vector<double>& z, const std::vector<double>& v,
-                              const std::vector<double>& ek) {
+bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt, const std::vector<double>& z,
+                              const std::vector<double>& v, const std::vector<double>& ek) {
   const std::uint64_t seen_end = seen_[0].end;
   if (seen_[0].any && first > 0 && first < seen_end) {
     // Indices the stream has passed (a restart starts at 0): a batch sent twice, or one come
@@ -291,7 +294,9 @@ bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt,
     const std::size_t old = static_cast<std::size_t>(std::min<std::uint64_t>(seen_end - first, z.size()));
     repeated_samples_ += old;
     if (old == z.size()) return true;
-    const auto tail = [old](const std::vector<double>& x) { return std::vector<double>(x.begin() + std::ptrdiff_t(old), x.end()); };
+    const auto tail = [old](const std::vector<double>& x) {
+      return std::vector<double>(x.begin() + std::ptrdiff_t(old), x.end());
+    };
     return append_com(seen_end, t_first + double(old) * dt, dt, tail(z), tail(v), tail(ek));
   }
   track(0, first, z.size());
@@ -356,8 +361,7 @@ bool SampleRecord::append_side(int channel, std::uint64_t first, std::vector<dou
   return ok;
 }
 
-bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph,
-                                const std::vector<double>& w) {
+bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph, const std::vector<double>& w) {
   std::vector<double>* dst[2] = {&phase_, &work_};
   const std::vector<double>* src[2] = {&ph, &w};
   return append_side(1, first, dst, src, 2);
@@ -402,8 +406,8 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
     std::ostringstream os;
     os << "fewer than 64 samples" << what << ": " << have;
     if (dt > 0.0)
-      os << ", one every " << dt << " time units (" << need << " need a duration of at least "
-         << double(need - 1) * dt << ")";
+      os << ", one every " << dt << " time units (" << need << " need a duration of at least " << double(need - 1) * dt
+         << ")";
     return os.str();
   };
   if (n < 64 || !(dt > 0.0)) {
@@ -439,7 +443,7 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
     a.E_K_z = block_estimate(acc, t, [](const MomentSums& b) { return (b.E_K - b.E_K_x) / b.n; });
   }
   in.block_time = double(acc.block_length()) * dt;
-  in.warmup = t_first;  // all the stream ran before the record
+  in.warmup = t_first;                                              // all the stream ran before the record
   in.gas_time = std::sqrt(2.0 * a.E_K.value / s.mass) / s.gravity;  // c/g
   a.steady = core::steady_state(in);
   a.c = std::sqrt(2.0 * a.E_K.value / s.mass);
@@ -486,9 +490,8 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
       }
     p.S_drive = used ? S_d / used : 0.0;
     // Plate power from the cumulative work, with batch-means errors.
-    p.P_b = block_estimate(acc, t, [dt](const MomentSums& b) {
-      return (b.work_last - b.work_first) / ((b.n - 1.0) * dt);
-    });
+    p.P_b =
+        block_estimate(acc, t, [dt](const MomentSums& b) { return (b.work_last - b.work_first) / ((b.n - 1.0) * dt); });
     p.K_CM_over_E_K = kcm_over(mean_EK);
     a.plate = p;
   } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
@@ -597,7 +600,7 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   a.unverified_samples = 0, a.repeated_samples = 0;
   for (const RecordAnalysis& p : parts)
     a.samples += p.samples, a.sim_time += p.sim_time, a.gaps += p.gaps, a.lost_samples += p.lost_samples,
-    a.unverified_samples += p.unverified_samples, a.repeated_samples += p.repeated_samples;
+        a.unverified_samples += p.unverified_samples, a.repeated_samples += p.repeated_samples;
   a.E_K = pool([](const RecordAnalysis& p) { return p.E_K; });
   a.E_K_x = pool([](const RecordAnalysis& p) { return p.E_K_x; });
   a.E_K_z = pool([](const RecordAnalysis& p) { return p.E_K_z; });
@@ -780,8 +783,8 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   }
   j["fits"] = fits;
   if (!a.fits.empty()) {  // the first band's fit at the top level
-    for (const char* k : {"mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude",
-                          "amplitude_err", "fdr_ratio", "fdr_ratio_err", "gof_chi2_per_dof"})
+    for (const char* k : {"mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "amplitude_err",
+                          "fdr_ratio", "fdr_ratio_err", "gof_chi2_per_dof"})
       j[k] = fits[0][k];
   }
   if (a.plate) {

@@ -43,7 +43,10 @@ void MomentSums::add(const MomentSums& o) {
 
 StreamAccumulator::StreamAccumulator(const core::Scene& scene, double dt, const StreamOptions& options,
                                      std::shared_ptr<SegmentPlan> plan, bool leads)
-    : scene_(scene), dt_(dt), options_(options), plan_(plan ? std::move(plan) : std::make_shared<SegmentPlan>()),
+    : scene_(scene),
+      dt_(dt),
+      options_(options),
+      plan_(plan ? std::move(plan) : std::make_shared<SegmentPlan>()),
       leads_(leads) {
   if (options_.blocks < 2) throw std::invalid_argument("blocks = " + std::to_string(options_.blocks) + ": at least 2");
   if (scene.boundary.type == core::BoundaryType::VibratingPlate) {
@@ -150,8 +153,10 @@ void StreamAccumulator::close_segment() {
   if (drive_X_.empty()) drive_X_.assign(keep.X.size(), 0.0);
   for (std::size_t k = 0; k < keep.X.size(); ++k) drive_X_[k] += keep.X[k];
   drive_range_.q = keep.q;
-  if (segments_ == 0) sum_ = p;
-  else accumulate(sum_, p, 1.0);
+  if (segments_ == 0)
+    sum_ = p;
+  else
+    accumulate(sum_, p, 1.0);
   if (!phase_.empty()) {
     // On whole periods the drive is ordinate kd, and the lock-in is the transform there turned by
     // the segment's first phase: sum (Z - mean) e^{i phase_j} = e^{i phase_0} conj(X_kd), and

@@ -1,8 +1,8 @@
 #include "granular_langevin/analysis/whittle.hpp"
 
 #include <algorithm>
-#include <complex>
 #include <cmath>
+#include <complex>
 #include <cstdio>
 #include <limits>
 #include <sstream>
@@ -12,11 +12,11 @@ namespace granular_langevin::analysis {
 
 namespace {
 
-constexpr int kMaxIterations = 200;  // Fisher scoring needs < 20 from a moment start
-constexpr int kMaxPasses = 12;       // end-state corrections: 2-4 until the optimum stands still
+constexpr int kMaxIterations = 200;      // Fisher scoring needs < 20 from a moment start
+constexpr int kMaxPasses = 12;           // end-state corrections: 2-4 until the optimum stands still
 constexpr double kPassTolerance = 0.01;  // change of every parameter between passes [its error]
-constexpr double kStep = 1e-5;       // finite-difference step in the log-parameters
-constexpr int kGofGroups = 10;       // log-spaced groups of the goodness-of-fit statistic
+constexpr double kStep = 1e-5;           // finite-difference step in the log-parameters
+constexpr int kGofGroups = 10;           // log-spaced groups of the goodness-of-fit statistic
 // Hann: the DFT of the tapered record is X_k / 2 - (X_{k-1} + X_{k+1}) / 4, whose power is
 // 3/8 of the untapered one (the scale periodogram.cpp divides by).
 constexpr double kHannPower = 3.0 / 8.0;
@@ -37,16 +37,16 @@ constexpr double kEdgeFactor = 3.0;  // steps of a profile's refit (see the limi
 using cd = std::complex<double>;
 
 struct Data {
-  std::vector<double> w, P, n;  // block frequency, mean ordinate, ordinate count (x segments)
-  std::vector<AliasedPsd::Phase> phase;  // of each w: computed once, not at every evaluation
+  std::vector<double> w, P, n;                        // block frequency, mean ordinate, ordinate count (x segments)
+  std::vector<AliasedPsd::Phase> phase;               // of each w: computed once, not at every evaluation
   std::vector<AliasedPsd::Phase> phase_lo, phase_hi;  // of w -+ one ordinate (Hann)
-  std::vector<std::size_t> first;  // each block's first ordinate, as a position in the band's
-  std::vector<std::size_t> block;  // the block of each of the band's ordinates (by position)
+  std::vector<std::size_t> first;                     // each block's first ordinate, as a position in the band's
+  std::vector<std::size_t> block;                     // the block of each of the band's ordinates (by position)
   std::size_t end(std::size_t j) const { return j + 1 < first.size() ? first[j + 1] : block.size(); }
   double dt = 0.0;
-  std::size_t record_length = 0;   // samples per segment (0: infinite-record model)
+  std::size_t record_length = 0;  // samples per segment (0: infinite-record model)
   bool hann = false;
-  int segments = 1;                // periodograms averaged per ordinate
+  int segments = 1;  // periodograms averaged per ordinate
   // The model's expectation of block j's mean ordinate: the PSD, or its taper-weighted mean.
   double model(const AliasedPsd& S, std::size_t j) const {
     if (!hann) return S.at(phase[j]);
@@ -56,7 +56,7 @@ struct Data {
 
 // One of (ln mu, ln Omega) held at a value: a profile of the likelihood.
 struct Held {
-  int index;     // 0: ln mu, 1: ln Omega
+  int index;  // 0: ln mu, 1: ln Omega
   double value;
 };
 
@@ -168,7 +168,6 @@ Optimum scoring(const Objective& f, Eigen::VectorXd th, int max_iterations = kMa
   o.value = value;
   return o;
 }
-
 
 // Covariances of the band's raw ordinates under the model at the optimum, in units where each
 // has mean 1 in its block's model: c[L][i] = Cov(P_i, P_{i+L}) / (S_j(i) S_j(i+L)) for lags
@@ -285,14 +284,14 @@ std::vector<double> end_corrected(const Periodogram& p, const std::vector<std::s
       b0 = 0.5 * b0 - 0.25 * (l0 + h0);
       b1 = 0.5 * b1 - 0.25 * (l1 + h1);
     }
-    out[i] = p.P[k] - 2.0 * (p.X_dZ[k] * std::conj(b0) + p.X_dV[k] * std::conj(b1)).real() +
-             std::norm(b0) * p.dZdZ + 2.0 * (b0 * std::conj(b1)).real() * p.dZdV + std::norm(b1) * p.dVdV;
+    out[i] = p.P[k] - 2.0 * (p.X_dZ[k] * std::conj(b0) + p.X_dV[k] * std::conj(b1)).real() + std::norm(b0) * p.dZdZ +
+             2.0 * (b0 * std::conj(b1)).real() * p.dZdV + std::norm(b1) * p.dVdV;
   }
   return out;
 }
 
-WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
-                       const WhittleOptions& options, const LangevinParams& start) {
+WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded, const WhittleOptions& options,
+                       const LangevinParams& start) {
   WhittleFit fit;
   Data d;
   d.dt = p.dt;
@@ -404,7 +403,8 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     Eigen::VectorXd g;
     f.gradient_fisher(pass.th, g, H);
     const Eigen::VectorXd sigma = H.inverse().diagonal().cwiseMax(0.0).cwiseSqrt();
-    const bool still = fit.passes > 1 && ((pass.th - best.th).cwiseAbs().array() <= kPassTolerance * sigma.array()).all();
+    const bool still =
+        fit.passes > 1 && ((pass.th - best.th).cwiseAbs().array() <= kPassTolerance * sigma.array()).all();
     best = pass;
     if (still || fit.passes == kMaxPasses) break;
     reference = f.params(best.th);
@@ -459,9 +459,10 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
   const auto outside = [&](double x) { return x < band_lo / kRunawayFactor || x > band_hi * kRunawayFactor; };
   if (outside(fit.params.mu) || outside(fit.params.Omega)) {
     fit.ok = false;
-    fit.message = format("runaway: from every start the fit walked to mu = %.3g, Omega = %.3g [1/time], "
-                         "far outside the band's %.3g-%.3g, where its ordinates cannot pin them",
-                         fit.params.mu, fit.params.Omega, band_lo, band_hi);
+    fit.message = format(
+        "runaway: from every start the fit walked to mu = %.3g, Omega = %.3g [1/time], "
+        "far outside the band's %.3g-%.3g, where its ordinates cannot pin them",
+        fit.params.mu, fit.params.Omega, band_lo, band_hi);
     return fit;
   }
   // The error bars are the likelihood's curvature: they mean what they say only where -ln L is
@@ -477,11 +478,13 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
         if (rise >= kQuadraticRise[0] && rise <= kQuadraticRise[1]) continue;
         const Eigen::VectorXd dir = axes.eigenvectors().col(i);
         fit.ok = false;
-        fit.message = format("not a quadratic optimum: two standard errors along (%.2f ln mu, %.2f ln Omega", dir(0), dir(1)) +
-                      (m == 3 ? format(", %.2f ln A", dir(2)) : std::string()) +
-                      format(") raise -ln L by %.3g, not 2, so the error bars would not mean what they say "
-                             "(fitted mu = %.3g, Omega = %.3g [1/time])",
-                             rise, fit.params.mu, fit.params.Omega);
+        fit.message =
+            format("not a quadratic optimum: two standard errors along (%.2f ln mu, %.2f ln Omega", dir(0), dir(1)) +
+            (m == 3 ? format(", %.2f ln A", dir(2)) : std::string()) +
+            format(
+                ") raise -ln L by %.3g, not 2, so the error bars would not mean what they say "
+                "(fitted mu = %.3g, Omega = %.3g [1/time])",
+                rise, fit.params.mu, fit.params.Omega);
         break;
       }
     }
@@ -504,7 +507,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     // The limits, and the band's own edges: a feature claimed just inside the band (a resonance
     // at its upper edge) must also be told from one beyond it.
     struct Limit {
-      double value;        // where the parameter is held [1/time]
+      double value;  // where the parameter is held [1/time]
       const char* what;
     };
     for (int a = 0; a < 2; ++a) {
@@ -522,8 +525,8 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
         const double needed = infinite ? kResolvedRise : std::min(kResolvedRise, 0.25 * z * z);
         // A profile that stays above the bar for kProfileIterations steps is taken as above it:
         // those that fall below (a band that cannot tell) get there within a few.
-        const Optimum o = scoring(profile, profile.theta(fit.params), kProfileIterations,
-                                  best.value + needed * inflation);
+        const Optimum o =
+            scoring(profile, profile.theta(fit.params), kProfileIterations, best.value + needed * inflation);
         const double rise = (o.value - best.value) / inflation;
         if (rise > needed) continue;
         fit.ok = false;
@@ -532,10 +535,9 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
         fit.record_factor = std::max(1.25, needed / std::max(rise, 1e-3 * needed));
         std::ostringstream os;
         os.precision(3);
-        os << names[a] << " not resolved: this band cannot tell " << names[a] << " = " << x << " from "
-           << limit.what << " (held at " << limit.value << ", -ln L rises by only " << rise
-           << ", where a resolved value needs > " << needed
-           << "): the band does not reach across the features that fix it (the corner Omega^2 / mu = "
+        os << names[a] << " not resolved: this band cannot tell " << names[a] << " = " << x << " from " << limit.what
+           << " (held at " << limit.value << ", -ln L rises by only " << rise << ", where a resolved value needs > "
+           << needed << "): the band does not reach across the features that fix it (the corner Omega^2 / mu = "
            << fit.params.Omega * fit.params.Omega / fit.params.mu << " and mu of an overdamped spectrum, or "
            << "the resonance at Omega), or the record is too short to: a band that does, or a longer "
               "record, resolves it";
@@ -552,13 +554,15 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
     const Eigen::VectorXd dir = eig.eigenvectors().col(m - 1);
     fit.message = format("weakly identified: along (%.2f ln mu, %.2f ln Omega", dir(0), dir(1)) +
                   (m == 3 ? format(", %.2f ln A", dir(2)) : std::string()) +
-                  format(") the likelihood is so flat that the error is %.2g in the log (a measurement needs "
-                         "< %.2g): a longer record narrows it",
-                         worst, kMaxLogError);
+                  format(
+                      ") the likelihood is so flat that the error is %.2g in the log (a measurement needs "
+                      "< %.2g): a longer record narrows it",
+                      worst, kMaxLogError);
     if (band_hi < fit.params.mu)
-      fit.message += format("; the band ends below mu = %.3g, where an overdamped spectrum shows only its "
-                            "corner Omega^2 / mu, so a band reaching past mu also separates them",
-                            fit.params.mu);
+      fit.message += format(
+          "; the band ends below mu = %.3g, where an overdamped spectrum shows only its "
+          "corner Omega^2 / mu, so a band reaching past mu also separates them",
+          fit.params.mu);
   }
   return fit;
 }

@@ -40,12 +40,10 @@ void exp_moments(double w, double D, std::complex<double> J[3]) {
   J[2] = (D * D * e - 2.0 * J[1]) / iw;
 }
 
-ComIntegrals::ComIntegrals(long N, double mass, double gravity, double omega,
-                           double plate_amplitude)
+ComIntegrals::ComIntegrals(long N, double mass, double gravity, double omega, double plate_amplitude)
     : N_(N), m_(mass), g_(gravity), omega_(omega), A0_(plate_amplitude), M_(N * mass) {}
 
-void ComIntegrals::reset_state(double t, double sum_z, double P_free, double K_free,
-                               int n_locked, double K_x) {
+void ComIntegrals::reset_state(double t, double sum_z, double P_free, double K_free, int n_locked, double K_x) {
   t_ref_ = t;
   sum_z_ = sum_z;
   P_ = P_free;
@@ -58,13 +56,9 @@ void ComIntegrals::reset_state(double t, double sum_z, double P_free, double K_f
 
 void ComIntegrals::set_shift(double z_shift) { shift_ = z_shift; }
 
-double ComIntegrals::locked_Z(double t) const {
-  return n_locked_ * A0_ * std::sin(omega_ * t) / double(N_);
-}
+double ComIntegrals::locked_Z(double t) const { return n_locked_ * A0_ * std::sin(omega_ * t) / double(N_); }
 
-double ComIntegrals::locked_V(double t) const {
-  return n_locked_ * A0_ * omega_ * std::cos(omega_ * t) / double(N_);
-}
+double ComIntegrals::locked_V(double t) const { return n_locked_ * A0_ * omega_ * std::cos(omega_ * t) / double(N_); }
 
 double ComIntegrals::locked_K(double t) const {
   const double v0 = A0_ * omega_ * std::cos(omega_ * t);
@@ -86,12 +80,10 @@ void ComIntegrals::advance_to(double t) {
     ComMoments& I = moments_;
     I.time += D;
     I.Z += c0 * D + c1 * D2 / 2.0 + c2 * D3 / 3.0;
-    I.Z2 += c0 * c0 * D + c0 * c1 * D2 + (c1 * c1 + 2.0 * c0 * c2) * D3 / 3.0 +
-            c1 * c2 * D4 / 2.0 + c2 * c2 * D5 / 5.0;
+    I.Z2 += c0 * c0 * D + c0 * c1 * D2 + (c1 * c1 + 2.0 * c0 * c2) * D3 / 3.0 + c1 * c2 * D4 / 2.0 + c2 * c2 * D5 / 5.0;
     I.V2 += c1 * c1 * D + 2.0 * c1 * c2 * D2 + 4.0 * c2 * c2 * D3 / 3.0;
     // K(s) = K - g P s + n_free m g^2 s^2 / 2, minus each loss from its own time on.
-    I.K += K_ * D - g_ * P_ * D2 / 2.0 + n_free * m_ * g_ * g_ * D3 / 6.0 -
-           (loss_sum_ * D - loss_moment_);
+    I.K += K_ * D - g_ * P_ * D2 / 2.0 + n_free * m_ * g_ * g_ * D3 / 6.0 - (loss_sum_ * D - loss_moment_);
     I.Kx += Kx_ * D + (kx_sum_ * D - kx_moment_);
 
     if (omega_ > 0.0) {
@@ -104,9 +96,9 @@ void ComIntegrals::advance_to(double t) {
       if (n_locked_) {
         const double a = n_locked_ * A0_ / double(N_);
         exp_moments(2.0 * omega_, D, J2);
-        const std::complex<double> E2 = E * E * J2[0];     // int e^{2 i theta}
-        const double sin2 = 0.5 * D - 0.5 * E2.real();      // int sin^2 theta
-        const double cos2 = 0.5 * D + 0.5 * E2.real();      // int cos^2 theta
+        const std::complex<double> E2 = E * E * J2[0];  // int e^{2 i theta}
+        const double sin2 = 0.5 * D - 0.5 * E2.real();  // int sin^2 theta
+        const double cos2 = 0.5 * D + 0.5 * E2.real();  // int cos^2 theta
         const std::complex<double> dpoly = E * (c1 * J[0] + 2.0 * c2 * J[1]);
         I.Z += a * (E * J[0]).imag();
         I.Z2 += 2.0 * a * poly.imag() + a * a * sin2;

@@ -14,8 +14,7 @@ long floor_div(long j, long n) { return j >= 0 ? j / n : -((-j + n - 1) / n); }
 DensityCells::DensityCells(long N, double L, double d) : N_(N), L_(L), d_(d), cell_(N, -1), pos_(N, -1) {}
 
 int DensityCells::cell_of(double x, double z) const {
-  const int k = static_cast<int>(std::upper_bound(row_lo_.begin() + 1, row_lo_.end(), z) -
-                                 row_lo_.begin()) - 1;
+  const int k = static_cast<int>(std::upper_bound(row_lo_.begin() + 1, row_lo_.end(), z) - row_lo_.begin()) - 1;
   const int col = std::clamp(static_cast<int>(std::floor(x / row_width_[k])), 0, row_cols_[k] - 1);
   return row_first_[k] + col;
 }
@@ -27,8 +26,7 @@ bool DensityCells::recut(const std::vector<double>& x_free, const std::vector<do
   std::sort(h.begin(), h.end());
 
   const double side_min = d_ * (1.0 + kCellMargin);
-  const int nx_max = static_cast<int>(std::clamp<double>(std::floor(L_ / side_min), 1.0,
-                                                         double(std::max(1L, N_))));
+  const int nx_max = static_cast<int>(std::clamp<double>(std::floor(L_ / side_min), 1.0, double(std::max(1L, N_))));
   const long m_full = std::max(1L, static_cast<long>(std::ceil(kTargetPerCell * nx_max)));
   row_lo_.assign(1, -kInf);
   row_cols_.clear();
@@ -102,7 +100,7 @@ bool DensityCells::recut(const std::vector<double>& x_free, const std::vector<do
       // as runs of adjacent cells with one shift.
       const double lo_x = c * row_width_[k] - reach, hi_x = (c + 1) * row_width_[k] + reach;
       for (int q = std::max(0, k - 1); q <= std::min(n_rows - 1, k + 1); ++q) {
-        if (row_cols_[k] == 1 || row_cols_[q] == 1) {  // x runs free on one side: sweep images
+        if (row_cols_[k] == 1 || row_cols_[q] == 1) {                    // x runs free on one side: sweep images
           for (int first = row_first_[q]; first < row_first_[q + 1];) {  // of every store of row q
             const int end = store_end_cell_[cell_store_[first]];
             spans_.push_back(Span{cell_store_[first], first, end - 1, 0.0, true});

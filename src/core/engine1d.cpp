@@ -13,19 +13,22 @@ constexpr double kNever = EventTree::kNever;
 
 const char* to_string(StopReason reason) {
   switch (reason) {
-    case StopReason::None: return "none";
-    case StopReason::Collapsed: return "collapsed";
-    case StopReason::MaxEvents: return "max_events";
-    case StopReason::MaxWallTime: return "max_wall_seconds";
-    case StopReason::ResolutionLost: return "resolution_lost";
+    case StopReason::None:
+      return "none";
+    case StopReason::Collapsed:
+      return "collapsed";
+    case StopReason::MaxEvents:
+      return "max_events";
+    case StopReason::MaxWallTime:
+      return "max_wall_seconds";
+    case StopReason::ResolutionLost:
+      return "resolution_lost";
   }
   return "?";
 }
 
 Engine1D::Engine1D(const Scene& scene)
-    : EventLoop(scene),
-      can_ride_(scene.boundary.type != BoundaryType::ThermalWall),
-      tree_(static_cast<int>(scene.N)) {
+    : EventLoop(scene), can_ride_(scene.boundary.type != BoundaryType::ThermalWall), tree_(static_cast<int>(scene.N)) {
   const double floor_height = -bottom_.lowest();  // the rods' bottoms start above +A0 or 0
 
   // Initial state: an ideal isothermal column at the initial temperature (the exact 1D
@@ -88,8 +91,7 @@ double Engine1D::pair_time(int i) const {
   } else if (i + 1 == riding_) {
     // The first free rod against the riding stack: the bottom raised by the stack's height.
     const double h0 = z(i + 1) - (double(riding_) + 0.5) * d_;
-    t = now_ + (plate_ ? plate_->time_of_impact(h0, v(i + 1), phase_at(now_))
-                       : fall_time(h0, v(i + 1), g_));
+    t = now_ + (plate_ ? plate_->time_of_impact(h0, v(i + 1), phase_at(now_)) : fall_time(h0, v(i + 1), g_));
   } else {
     const double w = u_[i] - u_[i + 1];  // approach speed, frame-independent
     if (!(w > 0.0)) {
@@ -120,8 +122,7 @@ void Engine1D::predict_boundary() {
 
 void Engine1D::schedule_plate_search() {
   boundary_event_ = BoundaryEvent::PlateHit;
-  tree_.set(boundary_slot(),
-            now_ + plate_->time_of_impact(z(0) - 0.5 * d_, v(0), phase_at(now_)));
+  tree_.set(boundary_slot(), now_ + plate_->time_of_impact(z(0) - 0.5 * d_, v(0), phase_at(now_)));
 }
 
 void Engine1D::predict_all() {
@@ -142,8 +143,10 @@ EventKind Engine1D::process_next_event(double /*until*/) {
   ++events_;
   const int slot = tree_.min_slot();
   EventKind kind = EventKind::Pair;
-  if (slot == boundary_slot()) kind = boundary_collision();
-  else pair_collision(slot);
+  if (slot == boundary_slot())
+    kind = boundary_collision();
+  else
+    pair_collision(slot);
 
   const bool rebasing = events_ - events_at_rebase_ >= rebase_every_ || now_ >= rebase_after_;
   if (rebasing) rebase();
@@ -191,8 +194,10 @@ void Engine1D::predict_range_around(int i) {
   // leaves so that their shared ancestors in the event tree are repaired once.
   double times[3];
   int first = i, count = 0;
-  if (i > 0) first = i - 1, times[count++] = pair_time(i - 1);
-  else predict_boundary();
+  if (i > 0)
+    first = i - 1, times[count++] = pair_time(i - 1);
+  else
+    predict_boundary();
   times[count++] = pair_time(i);
   if (i + 2 < N_) times[count++] = pair_time(i + 1);
   tree_.set_range(first, times, count);
@@ -213,7 +218,9 @@ EventKind Engine1D::boundary_collision() {
       wall_impact(plate_->height(phase), plate_->velocity(phase));
       return EventKind::Wall;
     }
-    case BoundaryEvent::WallHit: wall_impact(0.0, 0.0); return EventKind::Wall;
+    case BoundaryEvent::WallHit:
+      wall_impact(0.0, 0.0);
+      return EventKind::Wall;
   }
   return EventKind::Wall;
 }
@@ -272,8 +279,7 @@ bool Engine1D::support_can_carry() const {
   // not this very instant; a floor always carries.
   if (!plate_) return true;
   const double phase = phase_at(now_);
-  return std::sin(phase) <= 1.0 / plate_->Gamma() &&
-         plate_->time_to_detach(phase) > 1e-9 * plate_->period();
+  return std::sin(phase) <= 1.0 / plate_->Gamma() && plate_->time_to_detach(phase) > 1e-9 * plate_->period();
 }
 
 void Engine1D::start_riding() {
@@ -322,8 +328,7 @@ void Engine1D::credit_locked_interval() {
     const double phase = phase_at(now_), phase_lock = phase_at(lock_time_);
     const double w = plate_->omega(), A0 = plate_->amplitude();
     const double int_sin = (std::cos(phase_lock) - std::cos(phase)) / w;
-    const double int_sin2 =
-        0.5 * duration - (std::sin(2 * phase) - std::sin(2 * phase_lock)) / (4 * w);
+    const double int_sin2 = 0.5 * duration - (std::sin(2 * phase) - std::sin(2 * phase_lock)) / (4 * w);
     v_lock = plate_->velocity(phase_lock);
     plate_virial = g_ * A0 * int_sin - A0 * A0 * w * w * int_sin2 - 0.5 * d_ * A0 * w * w * int_sin;
   }

@@ -16,8 +16,7 @@ Engine2D::Engine2D(const Scene& scene)
       L_(scene.width),
       tree_(static_cast<int>(scene.N)),
       cells_(scene.N, scene.width, scene.diameter) {
-  if (scene.dimension != 2 || !(L_ >= d_))
-    throw SceneError("Engine2D needs a 2D scene with width >= diameter");
+  if (scene.dimension != 2 || !(L_ >= d_)) throw SceneError("Engine2D needs a 2D scene with width >= diameter");
   body_.resize(N_);
   plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0, true, Due::Wall, false, -1, 0, kNever, 0.0});
   count_.assign(N_, 0);
@@ -187,7 +186,7 @@ void Engine2D::predict_pairs(int i) {
     const double rr = dx * dx + dz * dz - d2;
     if (!(rr < -2.0 * bb * second)) continue;  // its lower bound cannot beat the top two
     const double disc = contact_discriminant(dx, dz, dvx, dvz, d2);
-    if (disc < 0.0) continue;                  // passes by
+    if (disc < 0.0) continue;  // passes by
     const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(disc) - bb);
     if (s < best) {
       second = best, partner2 = partner, second_shift = best_shift;
@@ -230,8 +229,7 @@ bool Engine2D::promote_runner_up(int i) {
   p.partner_count = p.partner2_count;
   p.shift = p.shift2;
   // The runner-up time was computed at the last scan; refine it from now (same trajectories).
-  p.t_pair = p.partner < 0 ? kNever
-                           : now_ + refine_contact(i, p.partner, p.shift, std::max(0.0, p.t_pair2 - now_));
+  p.t_pair = p.partner < 0 ? kNever : now_ + refine_contact(i, p.partner, p.shift, std::max(0.0, p.t_pair2 - now_));
   return true;
 }
 
@@ -292,8 +290,7 @@ EventKind Engine2D::process_next_event(double until) {
   // The renewals can move the next event past `until`: then nothing more is done now (an
   // event processed beyond advance_to's target left a dilute gas's samples read at the next
   // event's time instead of their own).
-  for (int i = tree_.min_slot();
-       plan_[i].due == Due::Pair && count_[plan_[i].partner] != plan_[i].partner_count;
+  for (int i = tree_.min_slot(); plan_[i].due == Due::Pair && count_[plan_[i].partner] != plan_[i].partner_count;
        i = tree_.min_slot()) {
     now_ = tree_.min_time();
     ++work_.stale;
@@ -312,9 +309,17 @@ EventKind Engine2D::process_next_event(double until) {
   EventKind kind = EventKind::Pair;
   Plan& p = plan_[i];
   switch (p.due) {
-    case Due::Pair: pair_collision(i, p.partner, p.shift); break;
-    case Due::Cell: cell_crossing(i); kind = EventKind::Cell; break;
-    case Due::Wall: wall_collision(i); kind = EventKind::Wall; break;
+    case Due::Pair:
+      pair_collision(i, p.partner, p.shift);
+      break;
+    case Due::Cell:
+      cell_crossing(i);
+      kind = EventKind::Cell;
+      break;
+    case Due::Wall:
+      wall_collision(i);
+      kind = EventKind::Wall;
+      break;
     case Due::WallCheck:
       // The lower bound is reached: the exact search from here (never the cheap bound again,
       // which round-off could re-trigger at the same instant).
@@ -347,7 +352,7 @@ void Engine2D::pair_collision(int i, int j, double shift) {
   if (vn < 0.0) {
     detector_.impact(vn);
     const double r = restitution_(i, j, t);
-    const double delta = 0.5 * (1.0 + r) * vn;  // < 0
+    const double delta = 0.5 * (1.0 + r) * vn;      // < 0
     const double jx = delta * nx, jz = delta * nz;  // velocity change of j (i gets minus)
     const double kx_before = a.vx * a.vx + b.vx * b.vx;
     a.vx -= jx, a.u -= jz, b.vx += jx, b.u += jz;
@@ -404,8 +409,10 @@ void Engine2D::cell_crossing(int i) {
   const std::int8_t exit = plan_[i].cell_exit;
   const int dir = exit == 2 ? 1 : -1;
   if ((exit == 2 && col + 1 < cols) || (exit == 3 && col > 0)) {
-    if (cells_.store_of(c + dir) == cells_.store_of(c)) recut_requested_ |= cells_.step_column(i, dir);
-    else cells_.remove(i), insert(i, c + dir);  // into the row's next store
+    if (cells_.store_of(c + dir) == cells_.store_of(c))
+      recut_requested_ |= cells_.step_column(i, dir);
+    else
+      cells_.remove(i), insert(i, c + dir);  // into the row's next store
   } else {
     int row = k, to = col;
     if (exit == 0 || exit == 1) {
@@ -505,8 +512,7 @@ void Engine2D::rebase() {
 
   const double c = std::sqrt(2.0 * kinetic_energy() / (N_ * m_));  // thermal speed [length/time]
   // The interval since the last rebase: a cluster grinding to a halt (collapse_detector.hpp).
-  const double events_per_free_time =
-      double(interval_events) * d_ / (double(N_) * interval_time * interval_speed_);
+  const double events_per_free_time = double(interval_events) * d_ / (double(N_) * interval_time * interval_speed_);
   if (detector_.end_interval(interval_events > 0 ? events_per_free_time : 0.0, interval_time, c))
     stop_ = StopReason::Collapsed;
   interval_speed_ = c;

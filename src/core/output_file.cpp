@@ -59,7 +59,8 @@ void write_file_atomically(const std::string& path, const std::string& text) {
   if (is_bag_file(path)) throw std::runtime_error(path + ": is a ROS bag; a summary never replaces one");
   // A rename over a device or a FIFO would replace it (/dev/full became a JSON file).
   if (exists_not_regular(path))
-    throw std::runtime_error(path + ": exists and is not a regular file (a device, FIFO, socket or directory); "
+    throw std::runtime_error(path +
+                             ": exists and is not a regular file (a device, FIFO, socket or directory); "
                              "a summary is written only to a regular file or a new one");
   std::string tmp = path + ".tmpXXXXXX";
   const int fd = ::mkstemp(tmp.data());
@@ -94,7 +95,8 @@ bool check_new_file(const std::string& path, bool overwrite, const std::string& 
   }
   if (S_ISLNK(st.st_mode)) throw std::invalid_argument(path + ": is a symbolic link; name the file itself");
   if (!S_ISREG(st.st_mode)) throw std::invalid_argument(path + ": exists and is not a regular file");
-  if (!overwrite) throw std::invalid_argument(path + ": exists; not overwritten (" + overwrite_option + " replaces it)");
+  if (!overwrite)
+    throw std::invalid_argument(path + ": exists; not overwritten (" + overwrite_option + " replaces it)");
   return true;
 }
 

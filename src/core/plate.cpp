@@ -52,8 +52,10 @@ double bracketed_newton(const FDF& f_df, double lo, double hi, double tol) {
   for (int it = 0; it < kMaxIterations && hi - lo > tol; ++it) {
     double fx, d;
     f_df(x, fx, d);
-    if (fx > 0.0) lo = x;
-    else hi = x;
+    if (fx > 0.0)
+      lo = x;
+    else
+      hi = x;
     if (fx == 0.0) return x;
     double next = (d != 0.0) ? x - fx / d : 0.5 * (lo + hi);
     if (!(next > lo && next < hi)) next = 0.5 * (lo + hi);
@@ -111,9 +113,7 @@ double Plate::time_of_impact(double h0, double v, double phase0) const {
   // Zero of h' on a piece where h' is monotone and changes sign.
   const auto extremum = [&](double p, double q, double dp) {
     // bracketed_newton wants f(lo) > 0: orient by the sign of h' at p.
-    if (dp > 0.0)
-      return bracketed_newton([&](double s, double& f, double& df) { gap.dh_d2h(s, f, df); },
-                              p, q, tol);
+    if (dp > 0.0) return bracketed_newton([&](double s, double& f, double& df) { gap.dh_d2h(s, f, df); }, p, q, tol);
     return bracketed_newton(
         [&](double s, double& f, double& df) {
           gap.dh_d2h(s, f, df);

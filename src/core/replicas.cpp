@@ -5,8 +5,8 @@
 #include <cmath>
 #include <exception>
 #include <map>
-#include <string>
 #include <mutex>
+#include <string>
 #include <thread>
 
 #include <sched.h>
@@ -77,14 +77,16 @@ nlohmann::json merge_summaries(const std::vector<nlohmann::json>& parts) {
   // figures, the fleet's for wall time, and the mean for the rest (c, the drive's omega-hat
   // and the like), so that no merged key is replica 0's alone. Constants stay as they are.
   enum class Pool { Min, Max, MaxAbs, Mean };
-  const std::map<std::string, Pool> pooled = {
-      {"min_separation", Pool::Min}, {"min_wall_clearance", Pool::Min}, {"min_plate_clearance", Pool::Min},
-      {"max_height", Pool::Max},     {"position_resolution", Pool::Max}, {"wall_seconds", Pool::Max},
-      {"energy_residual", Pool::MaxAbs}, {"snap_energy", Pool::MaxAbs}};
+  const std::map<std::string, Pool> pooled = {{"min_separation", Pool::Min},      {"min_wall_clearance", Pool::Min},
+                                              {"min_plate_clearance", Pool::Min}, {"max_height", Pool::Max},
+                                              {"position_resolution", Pool::Max}, {"wall_seconds", Pool::Max},
+                                              {"energy_residual", Pool::MaxAbs},  {"snap_energy", Pool::MaxAbs}};
   for (const auto& [key, value] : parts.front().items()) {
-    if (!value.is_number_float() || parts.front().contains(key + "_err") || key.size() > 4 && key.substr(key.size() - 4) == "_err")
+    if (!value.is_number_float() || parts.front().contains(key + "_err") ||
+        key.size() > 4 && key.substr(key.size() - 4) == "_err")
       continue;
-    const bool constant = std::all_of(parts.begin(), parts.end(), [&](const json& p) { return p.value(key, json()) == value; });
+    const bool constant =
+        std::all_of(parts.begin(), parts.end(), [&](const json& p) { return p.value(key, json()) == value; });
     if (constant) continue;
     const auto it = pooled.find(key);
     const Pool how = it == pooled.end() ? Pool::Mean : it->second;
@@ -92,10 +94,14 @@ nlohmann::json merge_summaries(const std::vector<nlohmann::json>& parts) {
     for (const json& p : parts) {
       if (!p.contains(key) || !p[key].is_number()) continue;
       const double x = p[key].get<double>();
-      if (how == Pool::Min) acc = std::min(acc, x);
-      else if (how == Pool::Max) acc = std::max(acc, x);
-      else if (how == Pool::MaxAbs) acc = std::abs(x) > std::abs(acc) ? x : acc;
-      else acc += x / K;
+      if (how == Pool::Min)
+        acc = std::min(acc, x);
+      else if (how == Pool::Max)
+        acc = std::max(acc, x);
+      else if (how == Pool::MaxAbs)
+        acc = std::abs(x) > std::abs(acc) ? x : acc;
+      else
+        acc += x / K;
     }
     j[key] = acc;
   }
@@ -103,8 +109,10 @@ nlohmann::json merge_summaries(const std::vector<nlohmann::json>& parts) {
   json seeds = json::array();
   for (const json& p : parts) {
     collapsed |= p.value("collapsed", false);
-    if (!p.contains("steady") || p["steady"].is_null()) known = false;
-    else steady &= p["steady"].get<bool>();
+    if (!p.contains("steady") || p["steady"].is_null())
+      known = false;
+    else
+      steady &= p["steady"].get<bool>();
     seeds.push_back(p["seed"]);
   }
   j["collapsed"] = collapsed;

@@ -21,8 +21,26 @@ namespace {
 
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
-enum Obs { kEK, kEKx, kEKz, kZmean, kZvar, kKCM, kForce, kFlux, kInput, kDiss, kVirial,
-           kZeta, kTheta, kPb, kPbScaled, kLockX, kLockY, kCount };
+enum Obs {
+  kEK,
+  kEKx,
+  kEKz,
+  kZmean,
+  kZvar,
+  kKCM,
+  kForce,
+  kFlux,
+  kInput,
+  kDiss,
+  kVirial,
+  kZeta,
+  kTheta,
+  kPb,
+  kPbScaled,
+  kLockX,
+  kLockY,
+  kCount
+};
 using Values = std::array<double, kCount>;
 
 // Every averaged quantity from one stretch of integrals and tallies (a block, or the whole run).
@@ -44,8 +62,7 @@ Values observe(const ComMoments& I, const Tallies& T, double shift, const Scene&
   x[kInput] = T.wall_input / t;
   x[kDiss] = T.pair_loss / t;
   // Virial (z): 2 <K_z> - M g <Z> + (wall + pair virials) / T = 0 in steady state (1D: K_z = K).
-  x[kVirial] = (2.0 * (I.K - I.Kx) / t - M * g * x[kZmean] + (T.wall_virial + T.pair_virial) / t) /
-               (M * g * x[kZmean]);
+  x[kVirial] = (2.0 * (I.K - I.Kx) / t - M * g * x[kZmean] + (T.wall_virial + T.pair_virial) / t) / (M * g * x[kZmean]);
   if (s.boundary.type == BoundaryType::VibratingPlate) {
     const double A0 = s.boundary.amplitude, w = s.boundary.omega;
     const double X = 2.0 / t * (I.Z_phasor.imag() - dz * I.phasor.imag());
@@ -68,8 +85,8 @@ Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
 
 // Warm-up, blocks, summary: the same for both engines (they share this interface).
 template <class Engine>
-RunSummary run_engine(const Scene& scene, const RunOptions& options,
-                      std::chrono::steady_clock::time_point wall0, const ThreadUsage& usage0) {
+RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono::steady_clock::time_point wall0,
+                      const ThreadUsage& usage0) {
   Engine engine(scene);
   RunSummary out;
   out.scene = scene;
@@ -203,9 +220,12 @@ std::string early_stop_note(const RunSummary& s) {
   std::ostringstream what;
   what << n << " of " << s.scene.blocks << " averaging blocks of " << s.scene.duration / s.scene.blocks
        << " complete, so ";
-  if (n == 0) what << "no average was taken (a block cut short is not averaged; a shorter duration gives whole blocks)";
-  else if (n == 1) what << "the averages rest on one block and have no error bars";
-  else what << "the averages and their errors are over those " << n << " blocks";
+  if (n == 0)
+    what << "no average was taken (a block cut short is not averaged; a shorter duration gives whole blocks)";
+  else if (n == 1)
+    what << "the averages rest on one block and have no error bars";
+  else
+    what << "the averages and their errors are over those " << n << " blocks";
   return early_stop_note(s.stop_reason, s.end_time, s.scene, what.str());
 }
 
@@ -223,11 +243,10 @@ std::string steady_state_note(const RunSummary& s) {
   if (balanced) return note;
   const double Mg = double(s.scene.N) * s.scene.mass * s.scene.gravity;
   std::ostringstream os;
-  os << std::setprecision(3) << (note.empty() ? "not a steady state: the" : "; and the")
-     << " mean wall force is " << s.wall_force.value / Mg << " +- " << s.wall_force.error / Mg
+  os << std::setprecision(3) << (note.empty() ? "not a steady state: the" : "; and the") << " mean wall force is "
+     << s.wall_force.value / Mg << " +- " << s.wall_force.error / Mg
      << " M g over the averaged time (M g in a steady state; the difference is M dV_z / T)";
-  if (note.empty())
-    os << ": the averages are of a transient, which a longer warmup or duration lets settle";
+  if (note.empty()) os << ": the averages are of a transient, which a longer warmup or duration lets settle";
   return note + os.str();
 }
 
@@ -276,8 +295,10 @@ nlohmann::json to_json(const RunSummary& s) {
   put("Z_var", s.Z_var);
   put("K_CM", s.K_CM);
   put("wall_force", s.wall_force);
-  if (const std::optional<bool> balanced = wall_force_balanced(s)) j["wall_force_balanced"] = *balanced;
-  else j["wall_force_balanced"] = nullptr;
+  if (const std::optional<bool> balanced = wall_force_balanced(s))
+    j["wall_force_balanced"] = *balanced;
+  else
+    j["wall_force_balanced"] = nullptr;
   put_steady_state(j, s.steady);
   put("pair_flux", s.pair_flux);
   put("energy_input_rate", s.energy_input_rate);

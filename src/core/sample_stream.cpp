@@ -42,8 +42,7 @@ class EngineOf final : public SampleStream::Engine {
   explicit EngineOf(const Scene& s) : e_(s), N_(double(s.N)) { e_.keep_moments(false); }
   bool advance_to(double t) override { return e_.advance_to(t); }
   void start_averaging() override { e_.start_averaging(); }
-  std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count,
-                      std::vector<Sample>& out) override {
+  std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count, std::vector<Sample>& out) override {
     std::size_t n = 0;
     for (; n < count; ++n) {
       // t_k from the index, not by accumulation: no drift over 1e9 samples.
@@ -114,8 +113,8 @@ std::uint64_t SampleStream::samples_of(const Scene& s) {
   if (!(samples <= kMaxSamples)) {
     // A double past 2^64 cast to an integer is undefined (it came out as one sample).
     std::ostringstream os;
-    os << "scene: 'duration' = " << s.duration << " at a sample interval of " << interval_of(s)
-       << " streams " << samples << " samples; a stream holds at most " << kMaxSamples
+    os << "scene: 'duration' = " << s.duration << " at a sample interval of " << interval_of(s) << " streams "
+       << samples << " samples; a stream holds at most " << kMaxSamples
        << " (a shorter duration or a longer 'sample_interval')";
     throw SceneError(os.str());
   }
@@ -123,15 +122,19 @@ std::uint64_t SampleStream::samples_of(const Scene& s) {
 }
 
 void SampleStream::require_memory(const Scene& s) {
-  if (s.dimension == 2) core::require_memory(s.N, Engine2D::kBytesPerParticle, Engine2D::kParticles);
-  else core::require_memory(s.N, Engine1D::kBytesPerParticle, Engine1D::kParticles);
+  if (s.dimension == 2)
+    core::require_memory(s.N, Engine2D::kBytesPerParticle, Engine2D::kParticles);
+  else
+    core::require_memory(s.N, Engine1D::kBytesPerParticle, Engine1D::kParticles);
 }
 
 SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop) : scene_(scene) {
   interval_ = interval_of(scene);
   last_ = samples_of(scene) - 1;  // a stream too long to count is refused before the engine
-  if (scene.dimension == 2) engine_ = std::make_unique<EngineOf<Engine2D>>(scene);
-  else engine_ = std::make_unique<EngineOf<Engine1D>>(scene);
+  if (scene.dimension == 2)
+    engine_ = std::make_unique<EngineOf<Engine2D>>(scene);
+  else
+    engine_ = std::make_unique<EngineOf<Engine1D>>(scene);
   channels_.horizontal = scene.dimension == 2;
   channels_.plate = scene.boundary.type == BoundaryType::VibratingPlate;
   // The warm-up in slices, so that a stop request is seen within one: advance_to only moves the
@@ -159,9 +162,7 @@ SampleStream::~SampleStream() = default;
 SampleStream::SampleStream(SampleStream&&) noexcept = default;
 SampleStream& SampleStream::operator=(SampleStream&&) noexcept = default;
 
-bool SampleStream::done() const {
-  return interrupted_ || next_ > last_ || engine_->stop_reason() != StopReason::None;
-}
+bool SampleStream::done() const { return interrupted_ || next_ > last_ || engine_->stop_reason() != StopReason::None; }
 
 std::size_t SampleStream::produce(std::size_t max_samples, std::vector<Sample>& out) {
   if (done()) return 0;
@@ -207,21 +208,22 @@ namespace {
 constexpr const char* kTCModel = "the TC model (scene key tc, e.g. 1e-4)";
 }  // namespace
 
-std::string early_stop_note(StopReason stop_reason, double t, const Scene& scene,
-                            const std::string& what) {
+std::string early_stop_note(StopReason stop_reason, double t, const Scene& scene, const std::string& what) {
   if (stop_reason == StopReason::None) return {};
   std::ostringstream note;
   note << "stopped early (" << to_string(stop_reason) << ") at t = " << t << " of " << scene.warmup + scene.duration
        << " (warmup " << scene.warmup << " + duration " << scene.duration << "): " << what;
   if (stop_reason == StopReason::ResolutionLost)
-    note << "; a particle was headed above " << kResolvedHeight
-         << " d, where " << kBeyondResolvedHeight << " (see max_height)";
+    note << "; a particle was headed above " << kResolvedHeight << " d, where " << kBeyondResolvedHeight
+         << " (see max_height)";
   if (stop_reason == StopReason::Collapsed) {
     note << "; inelastic collapse (docs/physics.md, section 7): events piled up at one instant, or a "
             "cluster ground to a halt with impacts drained of relative speed (below "
          << CollapseDetector::kDrainedSpeed << " c), and the paper excluded such runs";
-    if (scene.tc > 0.0) note << "; the TC model at tc = " << scene.tc << " did not prevent it (a larger tc may)";
-    else note << "; " << kTCModel << " keeps them going";
+    if (scene.tc > 0.0)
+      note << "; the TC model at tc = " << scene.tc << " did not prevent it (a larger tc may)";
+    else
+      note << "; " << kTCModel << " keeps them going";
   }
   return note.str();
 }
@@ -238,8 +240,10 @@ std::string jammed_note(double rate, const Scene& scene, bool collapsed) {
   os << std::setprecision(3) << "nearly jammed: lately " << rate
      << " events per disk per free-flight time d / c (a hard-disk fluid makes 1-100): the engine "
         "times every rattle of disks resting on one another, so the run crawls; ";
-  if (scene.tc > 0.0) os << "a larger tc than " << scene.tc << " lets more such contacts go elastic";
-  else os << kTCModel << " lets such contacts go elastic";
+  if (scene.tc > 0.0)
+    os << "a larger tc than " << scene.tc << " lets more such contacts go elastic";
+  else
+    os << kTCModel << " lets such contacts go elastic";
   return os.str();
 }
 
@@ -285,7 +289,9 @@ std::string collapse_refusal(const StreamEnd& end, const std::string& option) {
   std::ostringstream os;
   os << "the stream ended in inelastic collapse at t = " << end.time << " after " << end.samples
      << " samples: its last stretch is a cluster collapsing, not the gas the fit models, so it is not "
-        "analysed; " << option << " analyses the samples before the collapse (the steady-state test "
+        "analysed; "
+     << option
+     << " analyses the samples before the collapse (the steady-state test "
         "then says whether they are a steady state)";
   return os.str();
 }

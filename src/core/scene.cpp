@@ -17,16 +17,17 @@ namespace granular_langevin::core {
 
 const char* to_string(BoundaryType type) {
   switch (type) {
-    case BoundaryType::VibratingPlate: return "vibrating_plate";
-    case BoundaryType::ThermalWall: return "thermal_wall";
-    case BoundaryType::Floor: return "floor";
+    case BoundaryType::VibratingPlate:
+      return "vibrating_plate";
+    case BoundaryType::ThermalWall:
+      return "thermal_wall";
+    case BoundaryType::Floor:
+      return "floor";
   }
   return "?";
 }
 
-double BoundarySpec::period() const {
-  return type == BoundaryType::VibratingPlate ? 2.0 * M_PI / omega : 0.0;
-}
+double BoundarySpec::period() const { return type == BoundaryType::VibratingPlate ? 2.0 * M_PI / omega : 0.0; }
 
 namespace {
 
@@ -59,8 +60,8 @@ class MapReader {
   }
 
   // A real number in [lo, hi] (or (lo, hi] etc.: open ends are given by the flags).
-  double real(const std::string& key, double fallback, double lo, double hi, bool lo_open = false,
-              bool hi_open = false, bool required = false) {
+  double real(const std::string& key, double fallback, double lo, double hi, bool lo_open = false, bool hi_open = false,
+              bool required = false) {
     seen_.insert(key);
     const YAML::Node value = node_[key];
     if (!value) {
@@ -81,8 +82,7 @@ class MapReader {
     return x;
   }
 
-  long long integer(const std::string& key, long long fallback, long long lo, long long hi,
-                    bool required = false) {
+  long long integer(const std::string& key, long long fallback, long long lo, long long hi, bool required = false) {
     seen_.insert(key);
     const YAML::Node value = node_[key];
     const std::string allowed = "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
@@ -97,8 +97,7 @@ class MapReader {
     } catch (const YAML::Exception&) {
       fail(key, "must be " + allowed);
     }
-    if (std::isnan(x) || x != std::floor(x) || x < static_cast<double>(lo) ||
-        x > static_cast<double>(hi)) {
+    if (std::isnan(x) || x != std::floor(x) || x < static_cast<double>(lo) || x > static_cast<double>(hi)) {
       std::ostringstream os;
       os << "= " << value.Scalar() << " is not " << allowed;
       fail(key, os.str());
@@ -150,8 +149,8 @@ class MapReader {
 // What a boundary length scale above kResolvedHeight d is told (the key names itself).
 std::string unresolved(const std::string& scale, double scale_over_d) {
   std::ostringstream os;
-  os << "gives " << scale << " = " << scale_over_d << " d; allowed up to " << kResolvedHeight
-     << " d (beyond that, " << kBeyondResolvedHeight << ")";
+  os << "gives " << scale << " = " << scale_over_d << " d; allowed up to " << kResolvedHeight << " d (beyond that, "
+     << kBeyondResolvedHeight << ")";
   return os.str();
 }
 
@@ -168,12 +167,15 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
     spec.Gamma = b.real("Gamma", 0.0, 0.0, kInf, true, true);
     spec.amplitude = b.real("amplitude", 0.0, 0.0, kInf, true, true);
     spec.omega = b.real("omega", 0.0, 0.0, kInf, true, true);
-    if (spec.Gamma == 0.0) spec.Gamma = spec.amplitude * spec.omega * spec.omega / g;
-    else if (spec.amplitude == 0.0) spec.amplitude = spec.Gamma * g / (spec.omega * spec.omega);
-    else spec.omega = std::sqrt(spec.Gamma * g / spec.amplitude);
+    if (spec.Gamma == 0.0)
+      spec.Gamma = spec.amplitude * spec.omega * spec.omega / g;
+    else if (spec.amplitude == 0.0)
+      spec.amplitude = spec.Gamma * g / (spec.omega * spec.omega);
+    else
+      spec.omega = std::sqrt(spec.Gamma * g / spec.amplitude);
     // The derived one can overflow or underflow (omega = 1e300 gave A0 = 0 and a run with no events).
-    for (const auto& [key, value] : {std::pair<const char*, double>{"Gamma", spec.Gamma},
-                                     {"amplitude", spec.amplitude}, {"omega", spec.omega}}) {
+    for (const auto& [key, value] :
+         {std::pair<const char*, double>{"Gamma", spec.Gamma}, {"amplitude", spec.amplitude}, {"omega", spec.omega}}) {
       if (!(std::isfinite(value) && value > 0.0)) {
         std::ostringstream os;
         os << "/ amplitude / omega: the two given make " << key << " = " << value
@@ -194,8 +196,7 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
     const double lambda = b.real("Lambda", 0.0, 0.0, kInf, true, true);
     if (lambda > 0.0) spec.temperature = lambda * scene.mass * g * scene.diameter;
     const double height = spec.temperature / (scene.mass * g * scene.diameter);  // Lambda, in d
-    if (height > kResolvedHeight)
-      b.fail(lambda > 0.0 ? "Lambda" : "temperature", unresolved("k T0 / (m g)", height));
+    if (height > kResolvedHeight) b.fail(lambda > 0.0 ? "Lambda" : "temperature", unresolved("k T0 / (m g)", height));
     if (!(height >= kLeastLambda)) {
       // Colder than this the gas lies flat on the wall within round-off of its positions and
       // the run makes events without advancing time.
@@ -252,8 +253,7 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   }
   s.boundary = read_boundary(top, s);
   top.reject_unknown();  // so width / L_hat in a 1D scene are named as unknown there
-  if (s.dimension == 2 && s.boundary.type == BoundaryType::VibratingPlate &&
-      s.boundary.restitution != 1.0) {
+  if (s.dimension == 2 && s.boundary.type == BoundaryType::VibratingPlate && s.boundary.restitution != 1.0) {
     // A disk pressed onto the plate with e_w < 1 chatters; riding the plate is modelled in 1D only.
     throw SceneError(source + ": 'boundary.restitution' = " + std::to_string(s.boundary.restitution) +
                      " is not allowed in 2D plate scenes; allowed range [1, 1]");
@@ -263,13 +263,17 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
     // Start near the steady state so that warm-up is short: the wall temperature, or for a
     // plate the kinetic energy scale m (A0 w)^2 of its stroke times N, or m g d for a floor.
     switch (s.boundary.type) {
-      case BoundaryType::ThermalWall: s.initial_temperature = s.boundary.temperature; break;
+      case BoundaryType::ThermalWall:
+        s.initial_temperature = s.boundary.temperature;
+        break;
       case BoundaryType::VibratingPlate: {
         const double v = s.boundary.amplitude * s.boundary.omega;
         s.initial_temperature = s.mass * v * v * 4.0;
         break;
       }
-      case BoundaryType::Floor: s.initial_temperature = s.mass * s.gravity * s.diameter; break;
+      case BoundaryType::Floor:
+        s.initial_temperature = s.mass * s.gravity * s.diameter;
+        break;
     }
   }
   return s;
@@ -317,7 +321,8 @@ std::string scene_to_yaml(const Scene& s) {
 std::string read_scene_text(const std::string& path) {
   // A regular file of bounded size: a directory, a FIFO or /dev/zero is named, not read forever.
   struct stat st {};
-  if (::stat(path.c_str(), &st) != 0) throw SceneError(path + ": cannot open scene file (" + std::strerror(errno) + ")");
+  if (::stat(path.c_str(), &st) != 0)
+    throw SceneError(path + ": cannot open scene file (" + std::strerror(errno) + ")");
   if (!S_ISREG(st.st_mode)) throw SceneError(path + ": is not a regular file; a scene is a YAML file");
   if (st.st_size > kMaxSceneBytes)
     throw SceneError(path + ": " + std::to_string(st.st_size) + " bytes; a scene file holds at most " +

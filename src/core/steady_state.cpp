@@ -87,8 +87,8 @@ SteadyState steady_state(const SteadyInput& in) {
     // where known, still tells a transient).
     std::ostringstream os;
     os.precision(3);
-    os << "too short to tell: the averaged time spans " << pieces << " c/g; a verdict on drifts needs "
-       << kMinPieces << " (" << kMinPieces * in.gas_time << " time units)";
+    os << "too short to tell: the averaged time spans " << pieces << " c/g; a verdict on drifts needs " << kMinPieces
+       << " (" << kMinPieces * in.gas_time << " time units)";
     s.note = os.str();
     return s;
   }
@@ -100,15 +100,16 @@ SteadyState steady_state(const SteadyInput& in) {
   os << "not a steady state:";
   const char* sep = " ";
   const auto say = [&](const char* name, const Estimate& d) {
-    os << sep << name << (d.value > 0 ? " rose" : " fell") << " by " << 100.0 * std::abs(d.value)
-       << " % (" << std::abs(d.value) / d.error << " sigma) between the halves of the averaged time";
+    os << sep << name << (d.value > 0 ? " rose" : " fell") << " by " << 100.0 * std::abs(d.value) << " % ("
+       << std::abs(d.value) / d.error << " sigma) between the halves of the averaged time";
     sep = "; ";
   };
   if (ek) say("E_K", s.E_K_drift);
   if (z) say("Z", s.Z_drift);
   if (energy) {
     const double r = s.imbalance->value;  // (in - out) / max(in, out)
-    os << sep << "the energy input is " << (r > 0 ? 1.0 / (1.0 - r) : 1.0 + r) << " times the dissipation (" << std::abs(r) / s.imbalance->error << " sigma)";
+    os << sep << "the energy input is " << (r > 0 ? 1.0 / (1.0 - r) : 1.0 + r) << " times the dissipation ("
+       << std::abs(r) / s.imbalance->error << " sigma)";
     sep = "; ";
   }
   // The time in which the transient changes what it drifts in by its own size: a drifting mean
@@ -129,8 +130,10 @@ SteadyState steady_state(const SteadyInput& in) {
 }
 
 void put_steady_state(nlohmann::json& j, const SteadyState& s) {
-  if (s.steady) j["steady"] = *s.steady;
-  else j["steady"] = nullptr;
+  if (s.steady)
+    j["steady"] = *s.steady;
+  else
+    j["steady"] = nullptr;
   j["steady_note"] = s.note;
   if (!s.steady) return;
   put_estimate(j, "E_K_drift", s.E_K_drift);

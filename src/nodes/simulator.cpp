@@ -4,5 +4,5 @@
 
 int main(int argc, char** argv) {
   return granular_langevin::ros_wrappers::node_main<granular_langevin::ros_wrappers::SimulatorNode>(argc, argv,
-                                                                                                   "simulator");
+                                                                                                    "simulator");
 }

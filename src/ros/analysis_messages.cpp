@@ -2,10 +2,10 @@
 
 #include <cmath>
 #include <cstring>
-#include <stdexcept>
-#include <string>
 #include <limits>
 #include <optional>
+#include <stdexcept>
+#include <string>
 
 namespace granular_langevin::ros_wrappers {
 
@@ -19,13 +19,12 @@ struct FitFields {
   double LangevinFit::*value;
   double LangevinFit::*error;
 };
-constexpr FitFields kFitFields[] = {
-    {"mu_hat", &LangevinFit::mu_hat, &LangevinFit::mu_hat_err},
-    {"omega_hat", &LangevinFit::omega_hat, &LangevinFit::omega_hat_err},
-    {"amplitude", &LangevinFit::amplitude, &LangevinFit::amplitude_err},
-    {"fdr_ratio", &LangevinFit::fdr_ratio, &LangevinFit::fdr_ratio_err},
-    {"mu_hat_fdt", &LangevinFit::mu_hat_fdt, &LangevinFit::mu_hat_fdt_err},
-    {"omega_hat_fdt", &LangevinFit::omega_hat_fdt, &LangevinFit::omega_hat_fdt_err}};
+constexpr FitFields kFitFields[] = {{"mu_hat", &LangevinFit::mu_hat, &LangevinFit::mu_hat_err},
+                                    {"omega_hat", &LangevinFit::omega_hat, &LangevinFit::omega_hat_err},
+                                    {"amplitude", &LangevinFit::amplitude, &LangevinFit::amplitude_err},
+                                    {"fdr_ratio", &LangevinFit::fdr_ratio, &LangevinFit::fdr_ratio_err},
+                                    {"mu_hat_fdt", &LangevinFit::mu_hat_fdt, &LangevinFit::mu_hat_fdt_err},
+                                    {"omega_hat_fdt", &LangevinFit::omega_hat_fdt, &LangevinFit::omega_hat_fdt_err}};
 
 void put_band(LangevinFit& m, const analysis::BandFit& b) {
   analysis::for_each_estimate(b, [&](const char* name, const core::Estimate& e) {
@@ -98,19 +97,23 @@ FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressCo
     const double have = context.record_samples > 0 ? context.record_time : 0.0;  // one stream's [time]
     if (context.pace_time_per_s > 0.0) m.seconds_to_fit = std::max(0.0, needed - have) / context.pace_time_per_s;
   }
-  if (!m.fitted && !a.refused && !not_steady) m.reason = forecast_text(m, context) + a.message;
-  else if (a.refused || !a.ok) m.reason = a.message;
+  if (!m.fitted && !a.refused && !not_steady)
+    m.reason = forecast_text(m, context) + a.message;
+  else if (a.refused || !a.ok)
+    m.reason = a.message;
   return m;
 }
 
 std::string forecast_text(const FitProgress& m, const ProgressContext& context) {
   if (!(m.needed_c_over_g > 0.0)) return "";
   char text[320];
-  int n = m.forecast ? std::snprintf(text, sizeof text, "T = %.3g c/g of ~%.3g needed", m.sim_time_c_over_g, m.needed_c_over_g)
-                     : std::snprintf(text, sizeof text, "T = %.3g c/g; a first fit typically needs ~%.3g", m.sim_time_c_over_g,
-                                     m.needed_c_over_g);
+  int n = m.forecast
+              ? std::snprintf(text, sizeof text, "T = %.3g c/g of ~%.3g needed", m.sim_time_c_over_g, m.needed_c_over_g)
+              : std::snprintf(text, sizeof text, "T = %.3g c/g; a first fit typically needs ~%.3g", m.sim_time_c_over_g,
+                              m.needed_c_over_g);
   if (m.seconds_to_fit > 0.0) {
-    n += std::snprintf(text + n, sizeof text - std::size_t(n), ": ~%s at this pace", duration_text(m.seconds_to_fit).c_str());
+    n += std::snprintf(text + n, sizeof text - std::size_t(n), ": ~%s at this pace",
+                       duration_text(m.seconds_to_fit).c_str());
     // A wait longer than a person watches: the pace that gives the fit in a minute.
     if (m.seconds_to_fit > 90.0)
       n += std::snprintf(text + n, sizeof text - std::size_t(n), "; real_time_factor %.2g gives it in ~60 s",
@@ -122,10 +125,14 @@ std::string forecast_text(const FitProgress& m, const ProgressContext& context) 
 
 std::string duration_text(double seconds) {
   char text[32];
-  if (seconds < 120.0) std::snprintf(text, sizeof text, "%.0f s", seconds);
-  else if (seconds < 7200.0) std::snprintf(text, sizeof text, "%.0f min", seconds / 60.0);
-  else if (seconds < 172800.0) std::snprintf(text, sizeof text, "%.0f h", seconds / 3600.0);
-  else std::snprintf(text, sizeof text, "%.0f days", seconds / 86400.0);
+  if (seconds < 120.0)
+    std::snprintf(text, sizeof text, "%.0f s", seconds);
+  else if (seconds < 7200.0)
+    std::snprintf(text, sizeof text, "%.0f min", seconds / 60.0);
+  else if (seconds < 172800.0)
+    std::snprintf(text, sizeof text, "%.0f h", seconds / 3600.0);
+  else
+    std::snprintf(text, sizeof text, "%.0f days", seconds / 86400.0);
   return text;
 }
 

@@ -30,7 +30,7 @@ constexpr double kDrainSeconds = 2.0;
 constexpr double kMissingReplicaSeconds = 10.0;
 // The record's pace is measured over this much wall time [wall s].
 constexpr double kPaceSeconds = 20.0;
-}
+}  // namespace
 
 std::vector<std::pair<double, double>> AnalyzerNode::parse_bands(const std::string& text) const {
   std::vector<std::pair<double, double>> bands;
@@ -69,7 +69,7 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   options_.segment_length = static_cast<std::size_t>(integer_param(pnh_, "segment_length", 0, 0, 1 << 24));
   if (options_.segment_length > 0 && options_.segment_length < 64)
     throw core::ConfigError(pnh_.getNamespace() + "/segment_length = " + std::to_string(options_.segment_length) +
-                           ": 0 (automatic) or at least 64 samples");
+                            ": 0 (automatic) or at least 64 samples");
   // A stream that ended in collapse is refused unless asked: then the samples before it.
   options_.before_collapse = bool_param(pnh_, "before_collapse", false);
   const auto replicas = static_cast<std::size_t>(integer_param(pnh_, "replicas", 1, 1, 256));
@@ -86,8 +86,8 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   spectrogram_pub_ = pnh_.advertise<sensor_msgs::Image>("spectrogram", 2);
   window_spectrum_pub_ = pnh_.advertise<Spectrum>("window_spectrum", 2);
   // Under ~knobs, as the simulator's: what the server writes is not read back as parameters.
-  knobs_ = std::make_unique<dynamic_reconfigure::Server<AnalyzerKnobsConfig>>(knobs_mutex_,
-                                                                             ros::NodeHandle(pnh_, "knobs"));
+  knobs_ =
+      std::make_unique<dynamic_reconfigure::Server<AnalyzerKnobsConfig>>(knobs_mutex_, ros::NodeHandle(pnh_, "knobs"));
   {
     AnalyzerKnobsConfig c = AnalyzerKnobsConfig::__getDefault__();
     c.bands = bands_text();
@@ -118,7 +118,8 @@ void AnalyzerNode::subscribe(std::size_t k) {
   // right after the scene); on_scene lets go of the other.
   s.plate = nh.subscribe<PlateTelemetry>(kPlateTopic, kTelemetryQueue, on(PlateTelemetry()));
   s.horizontal = nh.subscribe<HorizontalTelemetry>(kHorizontalTopic, kTelemetryQueue, on(HorizontalTelemetry()));
-  s.stream_end = nh.subscribe<StreamEnd>(kStreamEndTopic, 4, [this, k](const StreamEnd::ConstPtr& m) { on_stream_end(k, *m); });
+  s.stream_end =
+      nh.subscribe<StreamEnd>(kStreamEndTopic, 4, [this, k](const StreamEnd::ConstPtr& m) { on_stream_end(k, *m); });
 }
 
 bool AnalyzerNode::have_scene() const {
@@ -174,7 +175,8 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
 
 void AnalyzerNode::on_status(const SimStatus& msg) {
   produced_ = msg.samples;
-  if (msg.paused != paused_) ROS_INFO("analyzer: the stream %s", msg.paused ? "is paused: the record waits" : "goes on");
+  if (msg.paused != paused_)
+    ROS_INFO("analyzer: the stream %s", msg.paused ? "is paused: the record waits" : "goes on");
   paused_ = msg.paused;
 }
 
@@ -222,7 +224,7 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
     const double dt = core::SampleStream::interval_of(scene);
     if (!(std::abs(msg.sample_interval - dt) <= 1e-12 * dt))
       throw core::ConfigError("sample_interval = " + std::to_string(msg.sample_interval) +
-                             " is not the interval its scene streams at (" + std::to_string(dt) + ")");
+                              " is not the interval its scene streams at (" + std::to_string(dt) + ")");
     require_ros_time(scene);
     if (source.have_scene && msg.yaml != source.scene_yaml) {
       // New physics (the simulator's knobs): its samples are another stream, fitted apart.
@@ -268,8 +270,9 @@ std::string console_line(const analysis::RecordAnalysis& a, const FitProgress& p
     std::snprintf(line + n, sizeof line - std::size_t(n), "no fit yet: %s(%s)", forecast.c_str(), why.c_str());
   } else {
     const analysis::BandFit& b = a.fits[0];
-    std::snprintf(line + n, sizeof line - std::size_t(n), "T = %.4g c/g: mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)",
-                  a.sim_time_c_over_g, b.mu_hat.value, b.mu_hat.error, b.omega_hat.value, b.omega_hat.error, b.lo, b.hi);
+    std::snprintf(line + n, sizeof line - std::size_t(n),
+                  "T = %.4g c/g: mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)", a.sim_time_c_over_g,
+                  b.mu_hat.value, b.mu_hat.error, b.omega_hat.value, b.omega_hat.error, b.lo, b.hi);
   }
   return line;
 }
@@ -300,7 +303,8 @@ std::string AnalyzerNode::shared_producers() const {
   std::string said;
   for (const Source& s : sources_)
     if (s.com && s.com.getNumPublishers() > 1)
-      said += (said.empty() ? "" : "; ") + std::to_string(s.com.getNumPublishers()) + " publishers on " + s.com.getTopic();
+      said +=
+          (said.empty() ? "" : "; ") + std::to_string(s.com.getNumPublishers()) + " publishers on " + s.com.getTopic();
   return said;
 }
 
@@ -313,13 +317,20 @@ std::uint64_t AnalyzerNode::samples_behind() const {
 void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
   if (!missing_replicas_.empty())
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "replicas missing:" + missing_replicas_);
-  else if (!producers_said_.empty()) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, producers_said_);
-  else if (last_refused_) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "the stream collapsed: not analysed");
-  else if (failed_analyses_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
-  else if (last_steady_ == 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
-  else if (bad_messages_ > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "bad messages rejected");
-  else if (gaps() > 0) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "samples lost in gaps");
-  else status.summary(diagnostic_msgs::DiagnosticStatus::OK, have_scene() ? "analysing" : "waiting for /scene");
+  else if (!producers_said_.empty())
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, producers_said_);
+  else if (last_refused_)
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "the stream collapsed: not analysed");
+  else if (failed_analyses_ > 0)
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
+  else if (last_steady_ == 0)
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
+  else if (bad_messages_ > 0)
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "bad messages rejected");
+  else if (gaps() > 0)
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "samples lost in gaps");
+  else
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, have_scene() ? "analysing" : "waiting for /scene");
   status.add("steady", last_steady_ == 1 ? "true" : last_steady_ == 0 ? "false" : "unknown");
   status.add("rejected_messages", bad_messages_);
   status.add("failed_analyses", failed_analyses_);
@@ -338,8 +349,8 @@ nlohmann::json AnalyzerNode::usage() const {
   j["data_wall_seconds"] = have_data_ ? std::chrono::duration<double>(last_data_ - first_data_).count() : 0.0;
   j["process_cpu_seconds"] = process;
   j["analysis_cpu_seconds"] = analysis_cpu_;
-  j["ingest_cpu_seconds"] = main - analysis_cpu_;      // callbacks: deserialise, check, store
-  j["receive_cpu_seconds"] = process - main;           // roscpp's threads: the socket reads
+  j["ingest_cpu_seconds"] = main - analysis_cpu_;  // callbacks: deserialise, check, store
+  j["receive_cpu_seconds"] = process - main;       // roscpp's threads: the socket reads
   j["analyses"] = analyses_;
   return j;
 }
@@ -366,8 +377,7 @@ void AnalyzerNode::analyze() {
   const analysis::SampleRecord& lead = records_.front();
   const auto now = std::chrono::steady_clock::now();
   pace_points_.emplace_back(now, lead.t_first() + double(record_size()) * lead.dt());
-  while (pace_points_.size() > 2 &&
-         std::chrono::duration<double>(now - pace_points_[1].first).count() > kPaceSeconds)
+  while (pace_points_.size() > 2 && std::chrono::duration<double>(now - pace_points_[1].first).count() > kPaceSeconds)
     pace_points_.pop_front();
   ProgressContext context;
   context.record_samples = record_size();
@@ -392,7 +402,8 @@ void AnalyzerNode::analyze() {
       continue;
     }
     while (band_fit_pubs_.size() < k)
-      band_fit_pubs_.push_back(pnh_.advertise<LangevinFit>("band" + std::to_string(band_fit_pubs_.size() + 2) + "_fit", 10));
+      band_fit_pubs_.push_back(
+          pnh_.advertise<LangevinFit>("band" + std::to_string(band_fit_pubs_.size() + 2) + "_fit", 10));
     band_fit_pubs_[k - 1].publish(*fit);
   }
   const int steady = progress.steady;
@@ -442,7 +453,7 @@ void AnalyzerNode::analyze() {
   if (!summary_file_.empty()) {
     nlohmann::json j = analysis::to_json(whole);
     j["bad_messages"] = bad_messages_;
-    j["rejected_messages"] = bad_messages_;       // the same count, under the name diagnostics use
+    j["rejected_messages"] = bad_messages_;  // the same count, under the name diagnostics use
     j["failed_analyses"] = failed_analyses_;
     // Every sample the simulator made, counted once: received, lost in a gap, or not (yet)
     // arrived after the newest one received (the stream's end, cut off by a stall).
@@ -455,7 +466,7 @@ void AnalyzerNode::analyze() {
     j["com_lost_samples"] = lost;
     j["unreceived_samples"] = produced_ > com_end ? produced_ - com_end : 0;
     j["segment_length"] = whole.segment_length;
-    j["record_samples"] = record_size();          // analyze_bag --window this many: the same fit
+    j["record_samples"] = record_size();  // analyze_bag --window this many: the same fit
     j["analyzer_usage"] = used;
     write_output_file(summary_file_, j.dump() + "\n");  // replaced whole: never read half-written
   }
@@ -498,9 +509,10 @@ int AnalyzerNode::run() {
       if (any) {
         missing_said = true;
         missing_replicas_ = missing;
-        ROS_ERROR("analyzer: replicas = %zu, but no scene on%s after %.0f s: does the simulator run %zu replicas? "
-                  "Nothing is analysed until every replica streams",
-                  sources_.size(), missing.c_str(), kMissingReplicaSeconds, sources_.size());
+        ROS_ERROR(
+            "analyzer: replicas = %zu, but no scene on%s after %.0f s: does the simulator run %zu replicas? "
+            "Nothing is analysed until every replica streams",
+            sources_.size(), missing.c_str(), kMissingReplicaSeconds, sources_.size());
         updater_.force_update();
       }
     }
@@ -508,8 +520,8 @@ int AnalyzerNode::run() {
     const std::size_t n = record_size();
     const std::uint64_t end = record_end();
     const bool fresh = end != analysed_end_ || end_news_;  // new data or news of the end, or a restart
-    const bool restarted = end < analysed_end_;  // a reset stream starts over at index 0
-    if (restarted) {  // said once: the record's end is where the new stream is now
+    const bool restarted = end < analysed_end_;            // a reset stream starts over at index 0
+    if (restarted) {                                       // said once: the record's end is where the new stream is now
       ++segments_;
       pace_points_.clear();
       analysed_end_ = end, analysed_ = n;
@@ -521,8 +533,8 @@ int AnalyzerNode::run() {
     const std::size_t step = update_every_;
     const auto now = std::chrono::steady_clock::now();
     const bool cadence = std::chrono::duration<double>(now - last_analysis_).count() >= update_seconds_;
-    const bool due = ((end >= analysed_end_ + step || cadence) && now >= next_analysis_) || restarted ||
-                     idle > idle_seconds_;
+    const bool due =
+        ((end >= analysed_end_ + step || cadence) && now >= next_analysis_) || restarted || idle > idle_seconds_;
     if (have_scene() && fresh && due && (n >= 64 || cadence)) {
       last_analysis_ = now;
       end_news_ = false;

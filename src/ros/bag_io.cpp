@@ -25,9 +25,8 @@ namespace granular_langevin::ros_wrappers {
 
 TelemetryBag::Topics TelemetryBag::at_root() {
   const std::string root = "/";
-  return Topics{root + kSceneTopic, root + kComTopic, root + kHorizontalTopic,
-                root + kPlateTopic, root + kStatusTopic, root + kPlateStatusTopic,
-                root + kChecksumTopic, root + kStreamEndTopic};
+  return Topics{root + kSceneTopic,  root + kComTopic,         root + kHorizontalTopic, root + kPlateTopic,
+                root + kStatusTopic, root + kPlateStatusTopic, root + kChecksumTopic,   root + kStreamEndTopic};
 }
 
 namespace {
@@ -62,8 +61,8 @@ constexpr std::uint64_t kSceneChecksumIndex = ~std::uint64_t(0);
 // A bag the disk cannot hold fails mid-run (the recording stops there): refuse it up front.
 // Z, V_z, E_K, and E_K_x in 2D, plate phase and work with a plate, 8 bytes each a sample.
 void check_room(const std::string& path, const core::Scene& scene) {
-  const double channels = 3 + (scene.dimension == 2 ? 1 : 0) +
-                          (scene.boundary.type == core::BoundaryType::VibratingPlate ? 2 : 0);
+  const double channels =
+      3 + (scene.dimension == 2 ? 1 : 0) + (scene.boundary.type == core::BoundaryType::VibratingPlate ? 2 : 0);
   const double samples = double(core::SampleStream::samples_of(scene));
   const double bytes = 8.0 * channels * samples;  // [byte]
   std::error_code error;
@@ -71,9 +70,8 @@ void check_room(const std::string& path, const core::Scene& scene) {
   const std::filesystem::space_info room = std::filesystem::space(parent, error);
   if (error || bytes <= double(room.available)) return;  // unknown: let the write tell
   std::ostringstream os;
-  os << path << ": the run streams " << samples << " samples, " << bytes / 1e9
-     << " GB of telemetry, and that disk has " << double(room.available) / 1e9
-     << " GB free (a shorter duration or a longer sample_interval streams less)";
+  os << path << ": the run streams " << samples << " samples, " << bytes / 1e9 << " GB of telemetry, and that disk has "
+     << double(room.available) / 1e9 << " GB free (a shorter duration or a longer sample_interval streams less)";
   throw std::invalid_argument(os.str());
 }
 
@@ -90,8 +88,10 @@ class LayoutCheck {
  public:
   LayoutCheck(const std::uint8_t* p, std::size_t n) : p_(p), left_(n) {}
   void skip(std::uint64_t n) {
-    if (n > left_) ok_ = false, left_ = 0;
-    else p_ += n, left_ -= n;
+    if (n > left_)
+      ok_ = false, left_ = 0;
+    else
+      p_ += n, left_ -= n;
   }
   std::uint32_t u32() {
     std::uint32_t v = 0;
@@ -99,8 +99,8 @@ class LayoutCheck {
     skip(4);
     return v;
   }
-  void header() { skip(4 + 8), skip(u32()); }            // seq, stamp, frame_id
-  void doubles() { skip(8ull * u32()); }                  // float64[]
+  void header() { skip(4 + 8), skip(u32()); }  // seq, stamp, frame_id
+  void doubles() { skip(8ull * u32()); }       // float64[]
   bool whole() const { return ok_ && left_ == 0; }
 
  private:
@@ -132,8 +132,8 @@ bool laid_out(const std::string& type, const std::vector<std::uint8_t>& raw) {
 
 // The message, deserialized from its checked bytes (one read of the record, as instantiate).
 std::string damaged(const std::string& path, const rosbag::MessageInstance& m, const std::string& what) {
-  return path + ": damaged message on " + m.getTopic() + " at bag time " + std::to_string(m.getTime().toSec()) +
-         ": " + what;
+  return path + ": damaged message on " + m.getTopic() + " at bag time " + std::to_string(m.getTime().toSec()) + ": " +
+         what;
 }
 
 // The message, deserialized from its checked bytes (one read of the record, as instantiate).
@@ -173,8 +173,8 @@ void verify(const std::map<std::uint64_t, BatchChecksum>& sums, std::uint64_t fi
   if (it == sums.end())
     throw std::runtime_error(damaged(path, m, "no checksum for a batch at first_sample " + std::to_string(first)));
   if (it->second.*field != crc)
-    throw std::runtime_error(damaged(path, m, "the batch at first_sample " + std::to_string(first) +
-                                                  " does not match its checksum"));
+    throw std::runtime_error(
+        damaged(path, m, "the batch at first_sample " + std::to_string(first) + " does not match its checksum"));
 }
 
 }  // namespace
@@ -217,7 +217,6 @@ void TelemetryBag::guard_locked(const Write& write) {
     throw;
   }
 }
-
 
 rosbag::Bag& TelemetryBag::open_bag() {
   if (!bag_) throw rosbag::BagException("the bag is closed");
@@ -341,9 +340,8 @@ constexpr double kBatchSeconds = 1.0;  // the oldest a batch of simulate --bag g
 bool failed_write(const TelemetryBag& bag) { return !bag.error().empty(); }
 }  // namespace
 
-nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
-                         std::size_t samples_per_message, const std::atomic<bool>& stop,
-                         std::string* early_stop, std::string* jammed, bool overwrite) {
+nlohmann::json write_bag(const core::Scene& scene, const std::string& path, std::size_t samples_per_message,
+                         const std::atomic<bool>& stop, std::string* early_stop, std::string* jammed, bool overwrite) {
   const auto wall0 = std::chrono::steady_clock::now();
   const core::ThreadUsage usage0 = core::this_thread_usage();
   // Opened before the warm-up: a bad path (or a disk too small) fails at once.
@@ -444,8 +442,7 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
   } catch (const rosbag::BagException& e) {
     // A bag cut short (its writer killed) has no index: rosbag reindex rebuilds it from the chunks.
     throw std::runtime_error(path + ": cannot read the bag (" + e.what() +
-                             "); if its writer was cut short, `rosbag reindex " + path +
-                             "` recovers what was written");
+                             "); if its writer was cut short, `rosbag reindex " + path + "` recovers what was written");
   }
   const std::string root = suite_root(bag, path);
   const std::vector<std::string> topics = {root + kSceneTopic, root + kComTopic, root + kPlateTopic,
@@ -463,7 +460,8 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
       if (m.getDataType() == ros::message_traits::datatype<SceneInfo>()) {
         try {
           record.set_scene(scene_from_message(checked_message<SceneInfo>(m, path)));
-        } catch (const core::SceneError&) {}  // reported below, in order
+        } catch (const core::SceneError&) {
+        }  // reported below, in order
       }
       break;
     }
@@ -479,8 +477,7 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
     const std::string& topic = m.getTopic();
     const auto expect = [&](const std::string& type) {
       if (m.getDataType() != type)
-        throw std::runtime_error(path + ": " + topic + " carries " + m.getDataType() +
-                                 ", expected " + type);
+        throw std::runtime_error(path + ": " + topic + " carries " + m.getDataType() + ", expected " + type);
     };
     try {
       if (topic == topics[0]) {
@@ -515,8 +512,8 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
         feed(record, h);
       }
     } catch (const std::invalid_argument& e) {
-      throw std::runtime_error(path + ": bad sample at bag time " + std::to_string(m.getTime().toSec()) +
-                               ": " + e.what());
+      throw std::runtime_error(path + ": bad sample at bag time " + std::to_string(m.getTime().toSec()) + ": " +
+                               e.what());
     } catch (const core::SceneError& e) {
       throw std::runtime_error(path + ": the scene in the bag does not validate: " + e.what());
     }
@@ -537,8 +534,7 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
   return record;
 }
 
-analysis::RecordAnalysis analyze_bags(const std::vector<std::string>& paths,
-                                      const analysis::AnalysisOptions& options) {
+analysis::RecordAnalysis analyze_bags(const std::vector<std::string>& paths, const analysis::AnalysisOptions& options) {
   if (paths.empty()) throw std::invalid_argument("no bags");
   // Read one after another, each into its stream's accumulators: the first bag decides the
   // segment length they share.

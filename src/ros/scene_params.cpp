@@ -16,9 +16,12 @@ namespace {
 
 YAML::Node to_yaml(XmlRpc::XmlRpcValue& v) {
   switch (v.getType()) {
-    case XmlRpc::XmlRpcValue::TypeBoolean: return YAML::Node(static_cast<bool>(v));
-    case XmlRpc::XmlRpcValue::TypeInt: return YAML::Node(static_cast<int>(v));
-    case XmlRpc::XmlRpcValue::TypeDouble: return YAML::Node(static_cast<double>(v));
+    case XmlRpc::XmlRpcValue::TypeBoolean:
+      return YAML::Node(static_cast<bool>(v));
+    case XmlRpc::XmlRpcValue::TypeInt:
+      return YAML::Node(static_cast<int>(v));
+    case XmlRpc::XmlRpcValue::TypeDouble:
+      return YAML::Node(static_cast<double>(v));
     case XmlRpc::XmlRpcValue::TypeString: {  // text, as a quoted scalar: never read as a number
       YAML::Node text(static_cast<std::string>(v));
       text.SetTag("!");
@@ -34,7 +37,8 @@ YAML::Node to_yaml(XmlRpc::XmlRpcValue& v) {
       for (auto& kv : v) map[kv.first] = to_yaml(kv.second);
       return map;
     }
-    default: return YAML::Node();
+    default:
+      return YAML::Node();
   }
 }
 
@@ -42,27 +46,38 @@ YAML::Node to_yaml(XmlRpc::XmlRpcValue& v) {
 void overlay(YAML::Node base, const YAML::Node& top) {
   for (const auto& kv : top) {
     const std::string key = kv.first.as<std::string>();
-    if (kv.second.IsMap() && base[key] && base[key].IsMap()) overlay(base[key], kv.second);
-    else base[key] = kv.second;
+    if (kv.second.IsMap() && base[key] && base[key].IsMap())
+      overlay(base[key], kv.second);
+    else
+      base[key] = kv.second;
   }
 }
 
 std::string describe(XmlRpc::XmlRpcValue& v) {
   std::ostringstream os;
   switch (v.getType()) {
-    case XmlRpc::XmlRpcValue::TypeDouble: os << static_cast<double>(v); break;
-    case XmlRpc::XmlRpcValue::TypeInt: os << static_cast<int>(v); break;
-    case XmlRpc::XmlRpcValue::TypeString: os << "'" << static_cast<std::string>(v) << "'"; break;
-    case XmlRpc::XmlRpcValue::TypeBoolean: os << (static_cast<bool>(v) ? "true" : "false"); break;
-    default: os << "(not a number)"; break;
+    case XmlRpc::XmlRpcValue::TypeDouble:
+      os << static_cast<double>(v);
+      break;
+    case XmlRpc::XmlRpcValue::TypeInt:
+      os << static_cast<int>(v);
+      break;
+    case XmlRpc::XmlRpcValue::TypeString:
+      os << "'" << static_cast<std::string>(v) << "'";
+      break;
+    case XmlRpc::XmlRpcValue::TypeBoolean:
+      os << (static_cast<bool>(v) ? "true" : "false");
+      break;
+    default:
+      os << "(not a number)";
+      break;
   }
   return os.str();
 }
 
 }  // namespace
 
-core::Scene load_scene_from_params(const ros::NodeHandle& private_nh,
-                                   const std::set<std::string>& node_keys) {
+core::Scene load_scene_from_params(const ros::NodeHandle& private_nh, const std::set<std::string>& node_keys) {
   XmlRpc::XmlRpcValue all;
   YAML::Node keys(YAML::NodeType::Map);
   if (private_nh.getParam("", all) && all.getType() == XmlRpc::XmlRpcValue::TypeStruct) {
@@ -94,30 +109,31 @@ core::Scene load_scene_from_params(const ros::NodeHandle& private_nh,
   return core::load_scene_yaml(out.c_str(), source);
 }
 
-double number_param(const ros::NodeHandle& private_nh, const std::string& key, double fallback,
-                    double lo, double hi) {
+double number_param(const ros::NodeHandle& private_nh, const std::string& key, double fallback, double lo, double hi) {
   XmlRpc::XmlRpcValue v;
   if (!private_nh.getParam(key, v)) return fallback;
   double x = std::nan("");
-  if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble) x = static_cast<double>(v);
-  else if (v.getType() == XmlRpc::XmlRpcValue::TypeInt) x = static_cast<int>(v);
+  if (v.getType() == XmlRpc::XmlRpcValue::TypeDouble)
+    x = static_cast<double>(v);
+  else if (v.getType() == XmlRpc::XmlRpcValue::TypeInt)
+    x = static_cast<int>(v);
   if (!(x >= lo && x <= hi)) {
     std::ostringstream os;
-    os << private_nh.getNamespace() << "/" << key << " = " << describe(v)
-       << " is outside the allowed range [" << lo << ", " << hi << "]";
+    os << private_nh.getNamespace() << "/" << key << " = " << describe(v) << " is outside the allowed range [" << lo
+       << ", " << hi << "]";
     throw core::ConfigError(os.str());
   }
   return x;
 }
 
-long long integer_param(const ros::NodeHandle& private_nh, const std::string& key, long long fallback,
-                        long long lo, long long hi) {
+long long integer_param(const ros::NodeHandle& private_nh, const std::string& key, long long fallback, long long lo,
+                        long long hi) {
   const double x = number_param(private_nh, key, double(fallback), double(lo), double(hi));
   if (x != std::floor(x)) {  // 1.5 is not rounded down to 1
     XmlRpc::XmlRpcValue v;
     private_nh.getParam(key, v);
-    throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + describe(v) +
-                           " is not an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + describe(v) + " is not an integer in [" +
+                            std::to_string(lo) + ", " + std::to_string(hi) + "]");
   }
   return static_cast<long long>(x);
 }
@@ -127,7 +143,7 @@ bool bool_param(const ros::NodeHandle& private_nh, const std::string& key, bool 
   if (!private_nh.getParam(key, v)) return fallback;
   if (v.getType() != XmlRpc::XmlRpcValue::TypeBoolean)  // "abc" is not taken for the default
     throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + describe(v) +
-                           " is not a boolean (true or false)");
+                            " is not a boolean (true or false)");
   return static_cast<bool>(v);
 }
 
@@ -136,11 +152,11 @@ std::string output_file_param(const ros::NodeHandle& private_nh, const std::stri
   private_nh.param<std::string>(key, path, "");
   if (!path.empty() && !core::can_create_file(path))
     throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + path +
-                           ": no file can be written there (its directory must exist and be writable, and "
-                           "anything already there must be a regular file, not a device, FIFO or directory)");
+                            ": no file can be written there (its directory must exist and be writable, and "
+                            "anything already there must be a regular file, not a device, FIFO or directory)");
   if (summary && !path.empty() && core::is_bag_file(path))  // e.g. a launch that gave a bag's path twice
     throw core::ConfigError(private_nh.getNamespace() + "/" + key + " = " + path +
-                           ": holds a ROS bag; name another file");
+                            ": holds a ROS bag; name another file");
   return path;
 }
 

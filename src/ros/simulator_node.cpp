@@ -1,9 +1,9 @@
 #include "granular_langevin/ros/simulator_node.hpp"
 
-#include <nlohmann/json.hpp>
 #include <rosgraph_msgs/Clock.h>
 #include <tf2_msgs/TFMessage.h>
 #include <visualization_msgs/MarkerArray.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <ctime>
@@ -31,30 +31,42 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 // /clock at most every wall millisecond when paced, every 10 ms at full speed: each tick is a
 // send() to every node on sim time (rosout, rosbag record, the analyzer, ...) made on the
 // engine's thread, and at full speed they were most of its context switches.
-constexpr double kClockPeriodPaced = 1e-3;     // [wall s]
-constexpr double kClockPeriodFullSpeed = 1e-2; // [wall s]
-constexpr double kTelemetryLatency = 0.05; // a partial batch goes out after 50 wall ms
+constexpr double kClockPeriodPaced = 1e-3;         // [wall s]
+constexpr double kClockPeriodFullSpeed = 1e-2;     // [wall s]
+constexpr double kTelemetryLatency = 0.05;         // a partial batch goes out after 50 wall ms
 constexpr std::size_t kSamplesInFlight = 4000000;  // publisher queue depth in samples
 // Samples produced between two looks at the services, /clock and the status: about kLoopSlice
 // of wall time at the rate the stream last ran, at most kProduceChunk, so that a loop stays
 // short however large the batches and however slow the scene (thermal_2d_fig7 streams ~170
 // samples a wall second: 4096 took 24 s, with no service, /clock or status in between).
 constexpr std::size_t kProduceChunk = 4096;
-constexpr double kLoopSlice = 0.01;        // wall time of sample production per loop [wall s]
+constexpr double kLoopSlice = 0.01;  // wall time of sample production per loop [wall s]
 // A replica's thread copies its counts for the node's thread this often, at the fastest status
 // rate: the energy audit in them is a sum over the particles, not for every loop.
-constexpr double kSnapshotPeriod = 1e-2;  // [wall s]
-constexpr double kConsoleSeconds = 5.0;    // between the simulator's progress lines [wall s]
+constexpr double kSnapshotPeriod = 1e-2;             // [wall s]
+constexpr double kConsoleSeconds = 5.0;              // between the simulator's progress lines [wall s]
 constexpr const char* kViewFrame = "granular_view";  // the markers' frame (scaled, see marker_array)
-constexpr double kMarkerSize = 0.03;       // the least marker size [units of the scale height H]
-const std::set<std::string> kNodeKeys = {"real_time_factor", "seconds_per_c_over_g", "samples_per_message", "status_rate",
-                                         "states_rate", "wait_for_subscribers", "wait_timeout",
-                                         "summary_file", "diagnostic_period", "linger", "bag",
-                                         "record", "overwrite", "knobs", "replicas", "end_launch"};
+constexpr double kMarkerSize = 0.03;                 // the least marker size [units of the scale height H]
+const std::set<std::string> kNodeKeys = {"real_time_factor",
+                                         "seconds_per_c_over_g",
+                                         "samples_per_message",
+                                         "status_rate",
+                                         "states_rate",
+                                         "wait_for_subscribers",
+                                         "wait_timeout",
+                                         "summary_file",
+                                         "diagnostic_period",
+                                         "linger",
+                                         "bag",
+                                         "record",
+                                         "overwrite",
+                                         "knobs",
+                                         "replicas",
+                                         "end_launch"};
 constexpr long long kMaxReplicas = 256;
 constexpr double kMaxRealTimeFactor = 1e12;  // [time per wall s]
 constexpr double kMaxSecondsPerCg = 3600.0;  // [wall s per c/g]
-constexpr double kEndLaunchWait = 15.0;  // [wall s] for roslaunch's stop after end_parent_launch
+constexpr double kEndLaunchWait = 15.0;      // [wall s] for roslaunch's stop after end_parent_launch
 constexpr const char* kOverwriteOption = "~overwrite = true; launch arg overwrite:=true";
 // A recording with no path named: a new file in the working directory ($ROS_HOME under
 // roslaunch), named by the wall time, so that no earlier recording is in the way.
@@ -67,8 +79,7 @@ std::string default_bag_path() {
 }  // namespace
 
 SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
-    : nh_(nh), pnh_(private_nh), scene_(load_scene_from_params(private_nh, kNodeKeys)),
-      updater_(nh, private_nh) {
+    : nh_(nh), pnh_(private_nh), scene_(load_scene_from_params(private_nh, kNodeKeys)), updater_(nh, private_nh) {
   // A stop request ends the stream: run() then publishes what was made, writes the summary and
   // lingers before roscpp shuts down. First, before any topic has a connection.
   stop_gracefully();
@@ -101,8 +112,10 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   for (auto& r : replicas_) advertise(*r);
   status_pub_ = nh_.advertise<SimStatus>(kStatusTopic, 10);
   if (lead().channels().plate) plate_status_pub_ = nh_.advertise<PlateStatus>(kPlateStatusTopic, 10);
-  if (scene_.dimension == 2) particles_pub_ = nh_.advertise<ParticleStates2D>(kParticlesTopic, 2);
-  else particles_pub_ = nh_.advertise<ParticleStates1D>(kParticlesTopic, 2);
+  if (scene_.dimension == 2)
+    particles_pub_ = nh_.advertise<ParticleStates2D>(kParticlesTopic, 2);
+  else
+    particles_pub_ = nh_.advertise<ParticleStates1D>(kParticlesTopic, 2);
   markers_pub_ = nh_.advertise<visualization_msgs::MarkerArray>(kMarkersTopic, 2);
   // The markers' frame, fixed in the world: RViz's fixed frame then exists without other TF.
   tf_static_pub_ = nh_.advertise<tf2_msgs::TFMessage>("/tf_static", 1, /*latch=*/true);
@@ -213,10 +226,11 @@ void SimulatorNode::record(Replica& r, const Write& write) {
   } catch (const rosbag::BagException& e) {
     // Disk full or the like: the run goes on, streaming; the bag keeps what was written.
     if (!r.bag_failed.exchange(true))
-      ROS_ERROR("simulator: bag %s: %s; recording stopped, the run goes on. The bag holds %llu whole "
-                "batches (%llu samples): `rosbag reindex %s` makes them readable",
-                r.bag_path.c_str(), e.what(), static_cast<unsigned long long>(r.bag->telemetry_messages()),
-                static_cast<unsigned long long>(r.bag->written_samples()), r.bag_path.c_str());
+      ROS_ERROR(
+          "simulator: bag %s: %s; recording stopped, the run goes on. The bag holds %llu whole "
+          "batches (%llu samples): `rosbag reindex %s` makes them readable",
+          r.bag_path.c_str(), e.what(), static_cast<unsigned long long>(r.bag->telemetry_messages()),
+          static_cast<unsigned long long>(r.bag->written_samples()), r.bag_path.c_str());
   }
 }
 
@@ -224,9 +238,14 @@ TelemetryBag::Topics SimulatorNode::bag_topics() const {
   const Replica& r = *replicas_.front();
   const auto topic = [](const ros::Publisher& p) { return p ? p.getTopic() : std::string(); };
   const std::string com = topic(r.com);  // .../telemetry/com: the checksums beside it
-  return TelemetryBag::Topics{topic(r.scene_info), com, topic(r.horizontal),
-                              topic(r.plate), topic(status_pub_), topic(plate_status_pub_),
-                              com.substr(0, com.rfind('/') + 1) + "checksum", topic(r.stream_end)};
+  return TelemetryBag::Topics{topic(r.scene_info),
+                              com,
+                              topic(r.horizontal),
+                              topic(r.plate),
+                              topic(status_pub_),
+                              topic(plate_status_pub_),
+                              com.substr(0, com.rfind('/') + 1) + "checksum",
+                              topic(r.stream_end)};
 }
 
 void SimulatorNode::open_bag(Replica& r) {
@@ -234,7 +253,7 @@ void SimulatorNode::open_bag(Replica& r) {
   r.bag_path = replica_count_ == 1 ? bag_param_ : core::replica_path(bag_param_, r.index);
   if (core::same_file_path(r.bag_path, summary_file_))
     throw core::ConfigError(pnh_.getNamespace() + "/bag and " + pnh_.getNamespace() + "/summary_file both name " +
-                           r.bag_path + ": give each output its own file");
+                            r.bag_path + ": give each output its own file");
   try {
     r.bag = std::make_unique<TelemetryBag>(r.bag_path, bag_topics(), r.scene, overwrite_, kOverwriteOption);
   } catch (const std::invalid_argument& e) {
@@ -252,8 +271,8 @@ void SimulatorNode::roll_bag(Replica& r) {
   record(r, [&] { r.bag->close(); });
   if (r.bag_failed) return;
   const std::string first = r.bags_closed.empty() ? r.bag_path : r.bags_closed.front();
-  const std::string stem = first.size() > 4 && first.compare(first.size() - 4, 4, ".bag") == 0
-                               ? first.substr(0, first.size() - 4) : first;
+  const std::string stem =
+      first.size() > 4 && first.compare(first.size() - 4, 4, ".bag") == 0 ? first.substr(0, first.size() - 4) : first;
   r.bags_closed.push_back(r.bag_path);
   r.bag_path = stem + "_reset" + std::to_string(r.bags_closed.size()) + ".bag";
   try {
@@ -266,8 +285,8 @@ void SimulatorNode::roll_bag(Replica& r) {
   SceneInfo info = scene_message(r.scene, r.stream->interval());
   info.header.stamp = ros::Time(r.stream->time() + clock_offset_);
   record(r, [&] { r.bag->write(info); });
-  ROS_INFO("simulator: reset: the stream so far is in %s, the new one goes to %s",
-           r.bags_closed.back().c_str(), r.bag_path.c_str());
+  ROS_INFO("simulator: reset: the stream so far is in %s, the new one goes to %s", r.bags_closed.back().c_str(),
+           r.bag_path.c_str());
 }
 
 double SimulatorNode::wall_since(Clock::time_point t0) const {
@@ -291,35 +310,34 @@ void SimulatorNode::wait_for_subscribers() {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
   if (!ready() && !core::stop_requested())
-    ROS_WARN("simulator: starting without %d telemetry subscriber(s) after %.0f s", wait_subscribers_,
-             wait_timeout_);
+    ROS_WARN("simulator: starting without %d telemetry subscriber(s) after %.0f s", wait_subscribers_, wait_timeout_);
 }
 
 void SimulatorNode::start_pipe(Replica& r) {
   // Messages are built and published on the pipe's thread: the engine does not wait for them.
   const double interval = r.stream->interval();
   const core::SampleChannels channels = r.stream->channels();
-  r.pipe = std::make_unique<core::BatchPipe>([this, &r, interval, channels](const std::vector<core::Sample>& samples,
-                                                                            std::uint64_t first) {
-    // No work for topics nobody subscribes to: unless a bag records them, the samples are
-    // counted, no message is built.
-    const bool listened = r.com.getNumSubscribers() > 0 || (r.plate && r.plate.getNumSubscribers() > 0) ||
-                          (r.horizontal && r.horizontal.getNumSubscribers() > 0);
-    if (!listened && !r.recording()) return;
-    TelemetryBatch b = to_messages(samples, first, interval, channels);
-    // Stamps on the clock, which goes on across segments (t_first keeps the segment's time).
-    const ros::Duration offset(clock_offset_.load());
-    b.com.header.stamp += offset;
-    if (b.horizontal) b.horizontal->header.stamp += offset;
-    if (b.plate) b.plate->header.stamp += offset;
-    if (listened) {
-      r.com.publish(b.com);
-      if (b.horizontal) r.horizontal.publish(*b.horizontal);
-      if (b.plate) r.plate.publish(*b.plate);
-      ++r.messages;
-    }
-    record(r, [&] { r.bag->write(b); });
-  });
+  r.pipe = std::make_unique<core::BatchPipe>(
+      [this, &r, interval, channels](const std::vector<core::Sample>& samples, std::uint64_t first) {
+        // No work for topics nobody subscribes to: unless a bag records them, the samples are
+        // counted, no message is built.
+        const bool listened = r.com.getNumSubscribers() > 0 || (r.plate && r.plate.getNumSubscribers() > 0) ||
+                              (r.horizontal && r.horizontal.getNumSubscribers() > 0);
+        if (!listened && !r.recording()) return;
+        TelemetryBatch b = to_messages(samples, first, interval, channels);
+        // Stamps on the clock, which goes on across segments (t_first keeps the segment's time).
+        const ros::Duration offset(clock_offset_.load());
+        b.com.header.stamp += offset;
+        if (b.horizontal) b.horizontal->header.stamp += offset;
+        if (b.plate) b.plate->header.stamp += offset;
+        if (listened) {
+          r.com.publish(b.com);
+          if (b.horizontal) r.horizontal.publish(*b.horizontal);
+          if (b.plate) r.plate.publish(*b.plate);
+          ++r.messages;
+        }
+        record(r, [&] { r.bag->write(b); });
+      });
 }
 
 bool SimulatorNode::step(Replica& r, double due, bool paced) {
@@ -405,7 +423,8 @@ int SimulatorNode::run() {
     if (pending_ && !warming_) begin_segment();
     if (warming_) {
       // The new segment's warm-up runs on its own thread: services, knobs, /status go on.
-      if (warming_->ready) finish_segment();
+      if (warming_->ready)
+        finish_segment();
       else {
         publish_status(false);
         std::this_thread::sleep_for(std::chrono::milliseconds(10));
@@ -488,10 +507,11 @@ void SimulatorNode::close_segment() {
     publish_stream_end(*r, "");
   }
   segment_closed_ = true;
-  ROS_WARN("simulator: segment %u ended after %llu samples (%s): the node stays up; set another value "
-           "(rosrun dynamic_reconfigure dynparam set %s/knobs ...) or call %s/reset, or Ctrl-C to end",
-           segment_, static_cast<unsigned long long>(lead().next_index()), core::to_string(lead().stop_reason()),
-           pnh_.getNamespace().c_str(), pnh_.getNamespace().c_str());
+  ROS_WARN(
+      "simulator: segment %u ended after %llu samples (%s): the node stays up; set another value "
+      "(rosrun dynamic_reconfigure dynparam set %s/knobs ...) or call %s/reset, or Ctrl-C to end",
+      segment_, static_cast<unsigned long long>(lead().next_index()), core::to_string(lead().stop_reason()),
+      pnh_.getNamespace().c_str(), pnh_.getNamespace().c_str());
 }
 
 std::string SimulatorNode::replica_label(const Replica& r) const {
@@ -518,7 +538,8 @@ void SimulatorNode::publish_stream_end(Replica& r, const std::string& cut_off) {
   record(r, [&] { r.bag->write(msg); });
   const std::string who = replica_label(r);
   if (end.collapsed)
-    ROS_ERROR("simulator: %s%s", who.c_str(), core::collapse_refusal(end, "the analyzer's before_collapse:=true").c_str());
+    ROS_ERROR("simulator: %s%s", who.c_str(),
+              core::collapse_refusal(end, "the analyzer's before_collapse:=true").c_str());
   if (end.steady.steady && !*end.steady.steady) ROS_WARN("simulator: %s%s", who.c_str(), end.steady.note.c_str());
 }
 
@@ -570,8 +591,10 @@ void SimulatorNode::publish_status(bool force) {
   status_pub_.publish(s);
   if (wall_since(last_console_) >= kConsoleSeconds) {  // a pulse for whoever watches the console
     last_console_ = Clock::now();
-    const char* state = warming_ ? " (warming up a new segment)" : segment_closed_ ? " (segment ended: waiting for a change)"
-                        : paused_ ? " (paused)" : "";
+    const char* state = warming_          ? " (warming up a new segment)"
+                        : segment_closed_ ? " (segment ended: waiting for a change)"
+                        : paused_         ? " (paused)"
+                                          : "";
     ROS_INFO("simulator: t = %.8g, %llu samples%s, real_time_factor %.4g, %.4g events/s%s", s.sim_time,
              static_cast<unsigned long long>(s.samples),
              replica_count_ > 1 ? (" of " + std::to_string(replica_count_) + " replicas").c_str() : "",
@@ -622,7 +645,8 @@ void SimulatorNode::publish_states() {
   }
 }
 
-visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::ParticleStates& p, const ros::Time& stamp) const {
+visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::ParticleStates& p,
+                                                            const ros::Time& stamp) const {
   // A gas spans a few of its scale heights, ~1e5 d in the Fig. 3 scene, where a sphere of one d
   // is not a pixel: heights are drawn in units of H = k T / (m g), x across the box in units
   // of L (stretched), and each particle at least kMarkerSize of H (the text marker says so), so
@@ -663,8 +687,9 @@ visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::Particle
   t.scale.z = 0.08;
   t.color.r = t.color.g = t.color.b = 0.1;
   char text[160];
-  std::snprintf(text, sizeof text, "%s, t = %.6g: z in units of kT/(mg) = %.4g d, %s", core::to_string(scene_.boundary.type),
-                p.t, H / scene_.diameter, scene_.dimension == 2 ? "x across the box (stretched)" : "1D column");
+  std::snprintf(text, sizeof text, "%s, t = %.6g: z in units of kT/(mg) = %.4g d, %s",
+                core::to_string(scene_.boundary.type), p.t, H / scene_.diameter,
+                scene_.dimension == 2 ? "x across the box (stretched)" : "1D column");
   t.text = text;
   a.markers.push_back(t);
   return a;
@@ -678,13 +703,18 @@ void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   const core::SteadyState steady = lead().steady();  // over the averaging blocks filled so far
   bool collapsed = false;
   for (const auto& r : replicas_) collapsed = collapsed || (r->index == 0 ? lead().collapsed() : r->collapsed.load());
-  if (collapsed) status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "inelastic collapse: stopped");
-  else if (std::abs(residual) > 1e-9) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "energy audit off");
-  else if (jammed) status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "nearly jammed: crawling (see tc)");
+  if (collapsed)
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "inelastic collapse: stopped");
+  else if (std::abs(residual) > 1e-9)
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "energy audit off");
+  else if (jammed)
+    status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "nearly jammed: crawling (see tc)");
   else if (steady.steady && !*steady.steady)
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
-  else if (paused_) status.summary(diagnostic_msgs::DiagnosticStatus::OK, "paused");
-  else status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
+  else if (paused_)
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "paused");
+  else
+    status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
   status.add("replicas", replica_count_);
   status.add("real_time_factor", (lead().time() - sim_start_) / wall);
   status.add("events_per_second", double(total_events() - events_start_) / wall);
@@ -738,7 +768,8 @@ std::string SimulatorNode::summary_json() const {
 bool SimulatorNode::pause(std_srvs::Trigger::Request&, std_srvs::Trigger::Response& res) {
   res.success = !paused_;
   res.message = paused_ ? "already paused" : "paused";
-  if (!paused_) ROS_INFO("simulator: paused at t = %.8g (%s/resume goes on)", clock_time(), pnh_.getNamespace().c_str());
+  if (!paused_)
+    ROS_INFO("simulator: paused at t = %.8g (%s/resume goes on)", clock_time(), pnh_.getNamespace().c_str());
   paused_ = true;
   return true;
 }
@@ -828,9 +859,10 @@ void SimulatorNode::finish_segment() {
   wall_start_ = Clock::now();
   paused_wall_ = 0.0;
   pace_from_here();
-  ROS_INFO("simulator: segment %u (%s) streams after a warm-up of %.3g wall s; the clock goes on from t = %.8g%s", segment_,
-           new_scene ? "new physics" : "reset", std::chrono::duration<double>(wall_start_ - seg->started).count(),
-           last_clock_, lead().done() ? ": it ended in its warm-up" : "");
+  ROS_INFO("simulator: segment %u (%s) streams after a warm-up of %.3g wall s; the clock goes on from t = %.8g%s",
+           segment_, new_scene ? "new physics" : "reset",
+           std::chrono::duration<double>(wall_start_ - seg->started).count(), last_clock_,
+           lead().done() ? ": it ended in its warm-up" : "");
   start_workers();
 }
 
@@ -846,9 +878,15 @@ void SimulatorNode::serve_knobs() {
     server->setCallback([this](Config& c, uint32_t level) { on_knobs(c, level); });
   };
   switch (scene_.boundary.type) {
-    case core::BoundaryType::VibratingPlate: serve(plate_knobs_, PlateKnobsConfig::__getDefault__()); break;
-    case core::BoundaryType::ThermalWall: serve(wall_knobs_, WallKnobsConfig::__getDefault__()); break;
-    case core::BoundaryType::Floor: serve(floor_knobs_, FloorKnobsConfig::__getDefault__()); break;
+    case core::BoundaryType::VibratingPlate:
+      serve(plate_knobs_, PlateKnobsConfig::__getDefault__());
+      break;
+    case core::BoundaryType::ThermalWall:
+      serve(wall_knobs_, WallKnobsConfig::__getDefault__());
+      break;
+    case core::BoundaryType::Floor:
+      serve(floor_knobs_, FloorKnobsConfig::__getDefault__());
+      break;
   }
 }
 
@@ -858,7 +896,8 @@ void SimulatorNode::fill_knobs(Config& c) const {
   c.seconds_per_c_over_g = seconds_per_cg_;
   c.status_rate = 1.0 / status_period_;
   c.restitution = scene_.restitution;
-  if constexpr (std::is_same_v<Config, PlateKnobsConfig>) c.Gamma = scene_.boundary.Gamma, c.omega = scene_.boundary.omega;
+  if constexpr (std::is_same_v<Config, PlateKnobsConfig>)
+    c.Gamma = scene_.boundary.Gamma, c.omega = scene_.boundary.omega;
   if constexpr (std::is_same_v<Config, WallKnobsConfig>)
     c.Lambda = scene_.boundary.temperature / (scene_.mass * scene_.gravity * scene_.diameter);
 }
@@ -922,7 +961,8 @@ void SimulatorNode::on_knobs(Config& c, uint32_t /*level*/) {
   } else if (c.real_time_factor != real_time_factor_ || (c.seconds_per_c_over_g == 0.0 && seconds_per_cg_ > 0.0)) {
     real_time_factor_ = c.real_time_factor;  // a pace of its own: the physics pace lets go
     seconds_per_cg_ = 0.0;
-    ROS_INFO("simulator: real_time_factor %g%s", real_time_factor_, real_time_factor_ > 0.0 ? "" : " (as fast as possible)");
+    ROS_INFO("simulator: real_time_factor %g%s", real_time_factor_,
+             real_time_factor_ > 0.0 ? "" : " (as fast as possible)");
     pace_from_here();
   }
   clock_period_ = real_time_factor_ > 0.0 ? kClockPeriodPaced : kClockPeriodFullSpeed;

@@ -24,8 +24,8 @@ constexpr Glyph kFont[] = {
     {'e', {0, 7, 7, 4, 7}}, {'l', {2, 2, 2, 2, 3}}, {'o', {0, 7, 5, 5, 7}}, {'g', {7, 5, 7, 1, 6}},
     {'P', {6, 5, 6, 4, 4}}, {'w', {0, 5, 5, 7, 5}}, {'c', {0, 7, 4, 4, 7}}, {'/', {1, 1, 2, 4, 4}},
     {'W', {5, 5, 5, 7, 5}}, {' ', {0, 0, 0, 0, 0}}};
-constexpr int kScale = 2;                       // font pixels per glyph pixel
-constexpr int kAdvance = 4 * kScale;            // glyph width and gap [pixels]
+constexpr int kScale = 2;             // font pixels per glyph pixel
+constexpr int kAdvance = 4 * kScale;  // glyph width and gap [pixels]
 constexpr int kLeft = 40, kTop = 24, kBottom = 8, kBarGap = 8, kBarWidth = 12, kRight = 44;  // [pixels]
 
 struct Canvas {
@@ -84,7 +84,7 @@ sensor_msgs::Image Spectrogram::image() const {
     for (const double P : c.power)
       if (P > 0.0 && std::isfinite(P)) lo = std::min(lo, std::log10(P)), hi = std::max(hi, std::log10(P));
   const int offset = int(kColumns - columns_.size());  // the newest column at the right
-  const auto row_of = [&](double w_hat) {  // the grid bin of w-hat, or -1 off the grid
+  const auto row_of = [&](double w_hat) {              // the grid bin of w-hat, or -1 off the grid
     const double k = (std::log10(w_hat) - low_) * per_decade_;
     return std::isfinite(k) && k >= 0.0 && k < rows ? int(k) : -1;
   };
@@ -100,7 +100,8 @@ sensor_msgs::Image Spectrogram::image() const {
           canvas.put(kLeft + (offset + x) * kCell + dx, kTop + (rows - 1 - y) * kCell + dy, rgb);
     }
     if (const int y = c.omega_hat > 0.0 ? row_of(c.omega_hat) : -1; y >= 0)  // the fitted resonance
-      for (int dx = 0; dx < kCell; ++dx) canvas.put(kLeft + (offset + x) * kCell + dx, kTop + (rows - 1 - y) * kCell + kCell / 2, white);
+      for (int dx = 0; dx < kCell; ++dx)
+        canvas.put(kLeft + (offset + x) * kCell + dx, kTop + (rows - 1 - y) * kCell + kCell / 2, white);
   }
   // The w-hat axis: a tick and a label at each decade.
   for (int d = low_; d <= low_ + rows / std::max(1, per_decade_); ++d) {

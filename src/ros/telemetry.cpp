@@ -8,8 +8,8 @@
 
 namespace granular_langevin::ros_wrappers {
 
-TelemetryBatch to_messages(const std::vector<core::Sample>& samples, std::uint64_t first,
-                           double interval, core::SampleChannels channels) {
+TelemetryBatch to_messages(const std::vector<core::Sample>& samples, std::uint64_t first, double interval,
+                           core::SampleChannels channels) {
   TelemetryBatch b;
   const std::size_t n = samples.size();
   const ros::Time stamp(n ? samples.back().t : 0.0);
@@ -55,9 +55,7 @@ SceneInfo scene_message(const core::Scene& scene, double sample_interval) {
   return m;
 }
 
-core::Scene scene_from_message(const SceneInfo& msg) {
-  return core::load_scene_yaml(msg.yaml, "scene message");
-}
+core::Scene scene_from_message(const SceneInfo& msg) { return core::load_scene_yaml(msg.yaml, "scene message"); }
 
 StreamEnd stream_end_message(const core::StreamEnd& e) {
   StreamEnd m;
@@ -88,8 +86,8 @@ core::StreamEnd stream_end_from_message(const StreamEnd& m) {
 namespace {
 void check_finite(const std::vector<double>& x, const char* field, std::size_t n) {
   if (x.size() != n)
-    throw std::invalid_argument(std::string(field) + ": " + std::to_string(x.size()) +
-                                " values where the batch has " + std::to_string(n));
+    throw std::invalid_argument(std::string(field) + ": " + std::to_string(x.size()) + " values where the batch has " +
+                                std::to_string(n));
   for (std::size_t k = 0; k < x.size(); ++k)
     if (!std::isfinite(x[k]))
       throw std::invalid_argument(std::string(field) + "[" + std::to_string(k) + "] is not finite");

@@ -5,8 +5,8 @@
 
 #include <iostream>
 
-#include "granular_langevin/ros/bag_io.hpp"
 #include "cli_support.hpp"
+#include "granular_langevin/ros/bag_io.hpp"
 
 int main(int argc, char** argv) {
   namespace an = granular_langevin::analysis;
@@ -16,8 +16,10 @@ int main(int argc, char** argv) {
   bool json = false, spectrum = false, hann = false;
   long long window = 0;
   long long segment_length = 0;
-  app.add_option("bags", paths, "bag(s) recorded by the launch files or by simulate --bag; several "
-                 "bags of one scene with different seeds are merged as replicas")->required();
+  app.add_option("bags", paths,
+                 "bag(s) recorded by the launch files or by simulate --bag; several "
+                 "bags of one scene with different seeds are merged as replicas")
+      ->required();
   app.add_option("--band", bands, "fit band LO:HI in omega-hat (repeatable; default 0.2:8 and 0.5:20)");
   app.add_option("--window", window, "analyse only the last N samples")
       ->check(granular_langevin::tools::whole_number(64, 1LL << 53));
@@ -56,8 +58,10 @@ int main(int argc, char** argv) {
                 << "cut short, reindexed) are left out: the analysis is of the verified batches before them\n";
     nlohmann::json j = an::to_json(a);
     if (spectrum) j["spectrum"] = an::spectrum_json(a);
-    if (json) std::cout << j.dump() << "\n";
-    else for (const auto& [key, value] : j.items()) std::cout << key << ": " << value << "\n";
+    if (json)
+      std::cout << j.dump() << "\n";
+    else
+      for (const auto& [key, value] : j.items()) std::cout << key << ": " << value << "\n";
     if (!a.ok && a.fits.empty()) {
       std::cerr << "analyze_bag: " << a.message << "\n";
       return 3;

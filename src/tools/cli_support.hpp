@@ -2,8 +2,8 @@
 // after one message naming the option (or scene key) and its allowed range.
 #pragma once
 
-#include <CLI/CLI.hpp>
 #include <console_bridge/console.h>
+#include <CLI/CLI.hpp>
 
 #include <cmath>
 #include <iostream>
@@ -35,7 +35,8 @@ inline CLI::Validator number_above(double lo, bool inclusive = false) {
         } catch (const std::exception&) {
           used = 0;
         }
-        if (used != text.size() || used == 0 || !is_decimal(text, false)) return "'" + text + "' is not a decimal number";
+        if (used != text.size() || used == 0 || !is_decimal(text, false))
+          return "'" + text + "' is not a decimal number";
         const bool ok = std::isfinite(v) && (inclusive ? v >= lo : v > lo);
         return ok ? std::string() : "must be a finite number " + range + ", got " + text;
       },

@@ -13,9 +13,9 @@
 #include <mutex>
 #include <thread>
 
+#include "cli_support.hpp"
 #include "granular_langevin/analysis/record_analysis.hpp"
 #include "granular_langevin/core/sample_stream.hpp"
-#include "cli_support.hpp"
 
 namespace an = granular_langevin::analysis;
 namespace core = granular_langevin::core;
@@ -24,8 +24,7 @@ namespace {
 
 // The estimates followed, with their one-run errors, from one analysis.
 std::vector<std::pair<std::string, core::Estimate>> estimates(const an::RecordAnalysis& a) {
-  std::vector<std::pair<std::string, core::Estimate>> e = {
-      {"E_K", a.E_K}, {"Z_mean", a.Z_mean}, {"K_CM", a.K_CM}};
+  std::vector<std::pair<std::string, core::Estimate>> e = {{"E_K", a.E_K}, {"Z_mean", a.Z_mean}, {"K_CM", a.K_CM}};
   if (!a.fits.empty()) {
     e.push_back({"mu_hat", a.fits[0].mu_hat});
     e.push_back({"omega_hat", a.fits[0].omega_hat});

@@ -7,13 +7,13 @@
 #include <iostream>
 #include <stdexcept>
 
+#include "cli_support.hpp"
 #include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/replicas.hpp"
 #include "granular_langevin/core/run.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
 #include "granular_langevin/ros/bag_io.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
-#include "cli_support.hpp"
 #include "simulate_replicas.hpp"
 
 int main(int argc, char** argv) {
@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
   bool json = false;
   std::string bag;
   std::size_t samples_per_message = granular_langevin::ros_wrappers::kDefaultSamplesPerMessage;
-  double profile_bin = 0.0;                 // [d]
+  double profile_bin = 0.0;  // [d]
   app.add_option("scene", scene_path, "scene YAML file")->required();
   app.add_option("--duration", duration, "averaged simulated time, overrides the scene's")
       ->check(granular_langevin::tools::number_above(0.0));
@@ -75,21 +75,22 @@ int main(int argc, char** argv) {
   }
   try {
     nlohmann::json j;
-    std::string early_stop;  // a run or stream that ended before its duration says so on stderr
-    std::string jammed;      // and one that ended nearly jammed
+    std::string early_stop;     // a run or stream that ended before its duration says so on stderr
+    std::string jammed;         // and one that ended nearly jammed
     bool write_failed = false;  // the bag's disk filled up (or the like) mid-stream
     if (!bag.empty()) {
       // Ctrl-C stops the stream; the bag is closed and stays readable.
       core::install_stop_signals();
       try {
-        j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message,
-                                                       core::stop_requested(), &early_stop, &jammed, overwrite);
+        j = granular_langevin::ros_wrappers::write_bag(scene, bag, samples_per_message, core::stop_requested(),
+                                                       &early_stop, &jammed, overwrite);
       } catch (const std::invalid_argument& e) {  // the bag cannot be written there
         std::cerr << "simulate: --bag " << e.what() << "\n";
         return 2;
       }
       if (!j.value("bag_complete", true)) write_failed = true;
-      if (j.value("steady", nlohmann::json()) == false) std::cerr << "simulate: " << j.value("steady_note", std::string()) << "\n";
+      if (j.value("steady", nlohmann::json()) == false)
+        std::cerr << "simulate: " << j.value("steady_note", std::string()) << "\n";
     } else {
       core::RunOptions options;
       options.profile_bin = profile_bin * scene.diameter;

@@ -11,9 +11,9 @@
 #include <string>
 #include <vector>
 
+#include <filesystem>
 #include "granular_langevin/core/replicas.hpp"
 #include "granular_langevin/core/run.hpp"
-#include <filesystem>
 
 #include "granular_langevin/core/output_file.hpp"
 #include "granular_langevin/core/stop_signal.hpp"
@@ -21,8 +21,8 @@
 
 namespace granular_langevin::tools {
 
-inline int run_replicas(const core::Scene& scene, int replicas, int threads, const std::string& bag,
-                        bool overwrite, std::size_t samples_per_message, bool json) {
+inline int run_replicas(const core::Scene& scene, int replicas, int threads, const std::string& bag, bool overwrite,
+                        std::size_t samples_per_message, bool json) {
   std::vector<nlohmann::json> parts(static_cast<std::size_t>(replicas));
   std::vector<std::string> paths;
   for (int k = 0; !bag.empty() && k < replicas; ++k) paths.push_back(core::replica_path(bag, k));

@@ -24,8 +24,7 @@ struct Regime {
   double mu, Omega;
 };
 // Units c = g = 1, so these are mu-hat and Omega-hat; A = 2 mu (1D FDT with kT = m c^2 = 1).
-const Regime kRegimes[] = {{"paper", 2.0, 1.5}, {"fig11", 0.6, 1.5}, {"critical", 3.0, 1.5},
-                           {"overdamped", 8.0, 1.5}};
+const Regime kRegimes[] = {{"paper", 2.0, 1.5}, {"fig11", 0.6, 1.5}, {"critical", 3.0, 1.5}, {"overdamped", 8.0, 1.5}};
 
 an::LangevinParams params(const Regime& r) { return {r.mu, r.Omega, 2.0 * r.mu}; }
 
@@ -310,7 +309,8 @@ TEST(RecordAnalysis, RecoversDriveResponseAndLangevinParameters) {
     // E_K is exact here, so the error is all zeta's: relative 2 sigma_zeta / zeta of the excess.
     EXPECT_NEAR(model.error / (model.value - 1.0), 2.0 * a.plate->zeta.error / a.plate->zeta.value, 1e-9);
     const an::BandFit& f = a.fits.front();
-    fit_ok += std::abs(f.mu_hat.value - 2.0) < 4.0 * f.mu_hat.error && std::abs(f.omega_hat.value - 1.5) < 4.0 * f.omega_hat.error &&
+    fit_ok += std::abs(f.mu_hat.value - 2.0) < 4.0 * f.mu_hat.error &&
+              std::abs(f.omega_hat.value - 1.5) < 4.0 * f.omega_hat.error &&
               std::abs(f.fdr_ratio.value - 1.0) < 4.0 * f.fdr_ratio.error;
     EXPECT_EQ(a.fits.size(), 2u);
   }
@@ -341,7 +341,8 @@ TEST(RecordAnalysis, ATooShortRecordSaysHowLongARunItNeeds) {
   ASSERT_TRUE(plate.append_plate(0, x, x));
   const an::RecordAnalysis b = an::analyze_record(plate, an::AnalysisOptions{});
   EXPECT_FALSE(b.ok);
-  EXPECT_NE(b.message.find("fewer than 64 samples in whole plate periods: 60, one every 0.628"), std::string::npos) << b.message;
+  EXPECT_NE(b.message.find("fewer than 64 samples in whole plate periods: 60, one every 0.628"), std::string::npos)
+      << b.message;
   EXPECT_NE(b.message.find("(70 need a duration of at least 43.3"), std::string::npos) << b.message;
 }
 
@@ -392,10 +393,10 @@ TEST(SampleRecord, SideChannelsAlignWhicheverArrivesFirst) {
   r.set_scene(core::load_scene_yaml(
       "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: vibrating_plate, Gamma: 2, omega: 1}\n"));
   const std::vector<double> x(10, 1.0);
-  EXPECT_TRUE(r.append_plate(0, x, x));           // before its com batch
+  EXPECT_TRUE(r.append_plate(0, x, x));  // before its com batch
   EXPECT_TRUE(r.append_com(0, 0.0, 0.1, x, x, x));
   EXPECT_TRUE(r.append_com(10, 1.0, 0.1, x, x, x));
-  EXPECT_EQ(r.size(), 10u);                         // plate has 10, com 20
+  EXPECT_EQ(r.size(), 10u);  // plate has 10, com 20
   EXPECT_TRUE(r.append_plate(10, x, x));
   EXPECT_EQ(r.size(), 20u);
   // A late subscriber: com from index 100, plate from 105: the record starts at 105.
@@ -455,7 +456,9 @@ an::SampleRecord fed(const core::Scene& s, const an::AnalysisOptions& o, const a
   std::vector<double> E_K(n, 0.5);
   for (std::size_t j = 0; j < n; j += batch) {
     const std::size_t m = std::min(batch, n - j);
-    const auto part = [&](const std::vector<double>& x) { return std::vector<double>(x.begin() + j, x.begin() + j + m); };
+    const auto part = [&](const std::vector<double>& x) {
+      return std::vector<double>(x.begin() + j, x.begin() + j + m);
+    };
     const std::vector<double> work = part(r.Z);  // any cumulative series: its ends give P_b
     if (phase && (j / batch) % 2 == 1) rec.append_plate(j, part(*phase), work);
     rec.append_com(j, double(j) * dt, dt, part(r.Z), part(r.V), part(E_K));
@@ -506,7 +509,8 @@ TEST(StreamAccumulator, EqualsTheInMemoryBartlettAnalysisToRoundOff) {
   double zbar = 0.0, X = 0.0, Y = 0.0;
   for (std::size_t j = 0; j < S * L; ++j) zbar += r.Z[j] / double(S * L);
   for (std::size_t j = 0; j < S * L; ++j)
-    X += (r.Z[j] - zbar) * std::sin(phase[j]) * 2.0 / double(S * L), Y += (r.Z[j] - zbar) * std::cos(phase[j]) * 2.0 / double(S * L);
+    X += (r.Z[j] - zbar) * std::sin(phase[j]) * 2.0 / double(S * L),
+        Y += (r.Z[j] - zbar) * std::cos(phase[j]) * 2.0 / double(S * L);
   ASSERT_TRUE(a.plate);
   EXPECT_NEAR(a.plate->lockin_X, X, 1e-12);
   EXPECT_NEAR(a.plate->lockin_Y, Y, 1e-12);
@@ -700,7 +704,8 @@ TEST(EndCorrection, CorrectedOrdinatesAreTheFilteredInnovations) {
         const std::size_t k = ks[i];
         const cd Y = hann ? 0.5 * filtered(k) - 0.25 * (filtered(k - 1) + filtered(k + 1)) : filtered(k);
         const double expected = q * std::norm(Y);
-        ASSERT_NEAR(corrected[i], expected, 1e-8 * per.P[k] + 1e-12 * expected) << r.name << " hann " << hann << " k " << k;
+        ASSERT_NEAR(corrected[i], expected, 1e-8 * per.P[k] + 1e-12 * expected)
+            << r.name << " hann " << hann << " k " << k;
         leakage = std::max(leakage, per.P[k] / expected);
       }
       if (!hann) {
@@ -868,8 +873,7 @@ TEST(RecordAnalysis, ReplicasMergeIntoOneSpectrum) {
     an::analyze_replicas(twice, an::AnalysisOptions{});
     ADD_FAILURE() << "a record pooled with itself";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("records 1 and 3 have the same seed 1"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("records 1 and 3 have the same seed 1"), std::string::npos) << e.what();
   }
   core::Scene other = s;
   other.N = 2;
@@ -922,8 +926,10 @@ TEST(Periodogram, GridBinsAreFixedWhateverTheRecord) {
     int counted = 0;
     for (std::size_t i = 0; i < g.w.size(); ++i) {
       counted += g.count[i];
-      if (g.count[i] == 0) EXPECT_TRUE(std::isnan(g.P[i])) << i;
-      else EXPECT_DOUBLE_EQ(g.P[i], 2.0) << i;  // 3 / 1.5
+      if (g.count[i] == 0)
+        EXPECT_TRUE(std::isnan(g.P[i])) << i;
+      else
+        EXPECT_DOUBLE_EQ(g.P[i], 2.0) << i;  // 3 / 1.5
     }
     // Every ordinate with k >= 1 lies in [1e-3, 1e3) once scaled by 2 (w up to 2 pi 5 * 2 = 62.8).
     EXPECT_EQ(counted, int(n / 2));
@@ -949,10 +955,10 @@ TEST(SampleRecord, RepeatedAndLateBatchesAreKeptOnceNotRestarts) {
   EXPECT_EQ(r.repeated_samples(), 10u + 10u + 10u);  // the second 10, the late 30, all of 15..24
   EXPECT_EQ(r.gaps(), 1u);                           // 30..39, lost (its batch came too late)
   EXPECT_EQ(r.lost_samples(), 10u);
-  EXPECT_EQ(r.first_index(), 40u);                    // the record after the gap
+  EXPECT_EQ(r.first_index(), 40u);  // the record after the gap
   EXPECT_EQ(r.size(), 20u);
-  EXPECT_EQ(r.accumulator()->z_shift(), 40.0);        // and in index order
-  EXPECT_EQ(r.accumulator()->total().Z, 190.0);       // sum of Z - 40 over 40..59
+  EXPECT_EQ(r.accumulator()->z_shift(), 40.0);   // and in index order
+  EXPECT_EQ(r.accumulator()->total().Z, 190.0);  // sum of Z - 40 over 40..59
   // Overlapping the newest batch: only the new part counts.
   const std::vector<double> b = batch(55);
   r.append_com(55, 5.5, 0.1, b, b, b);
@@ -969,8 +975,8 @@ TEST(SampleRecord, ARestartStartsTheComAccountAgain) {
   r.append_com(20, 2.0, 0.1, x, x, x);  // 10 lost
   r.append_com(0, 0.0, 0.1, x, x, x);   // the restart
   r.append_com(10, 1.0, 0.1, x, x, x);
-  EXPECT_EQ(r.gaps(), 2u);              // the loss and the restart
-  EXPECT_EQ(r.lost_samples(), 10u);     // kept across the restart
+  EXPECT_EQ(r.gaps(), 2u);           // the loss and the restart
+  EXPECT_EQ(r.lost_samples(), 10u);  // kept across the restart
   EXPECT_EQ(r.com_received(), 20u);
   EXPECT_EQ(r.com_lost(), 0u);
   EXPECT_EQ(r.com_received() + r.com_lost(), r.com_end());

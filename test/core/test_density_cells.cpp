@@ -26,7 +26,8 @@ Gas gas(long N, double L, double d, unsigned seed) {
   std::exponential_distribution<double> ez(1.0 / (20.0 * d));
   Gas g;
   for (long i = 0; i < N; ++i) {
-    const double x = ux(rng), z = i % 3 == 0 ? 0.5 * d + 3.0 * d * std::generate_canonical<double, 53>(rng) : 0.5 * d + ez(rng);
+    const double x = ux(rng),
+                 z = i % 3 == 0 ? 0.5 * d + 3.0 * d * std::generate_canonical<double, 53>(rng) : 0.5 * d + ez(rng);
     g.x.push_back(x), g.z.push_back(z);
     g.paths.push_back(DiskPath{x, z, 0.0, 0.0});
   }
@@ -140,7 +141,8 @@ TEST(DensityCells, HeightsBeyondResolutionAreReported) {
   const long N = 200;
   std::vector<double> x(N), z(N);
   std::vector<DiskPath> paths(N);
-  for (long i = 0; i < N; ++i) x[i] = 0.01 * double(i), z[i] = 1e300 * (1.0 + 1e-17 * double(i)), paths[i] = {x[i], z[i], 0, 0};
+  for (long i = 0; i < N; ++i)
+    x[i] = 0.01 * double(i), z[i] = 1e300 * (1.0 + 1e-17 * double(i)), paths[i] = {x[i], z[i], 0, 0};
   DensityCells cells(N, 5.0, 1.0);
   EXPECT_FALSE(cells.recut(x, z, paths));
   expect_consistent(cells, N);

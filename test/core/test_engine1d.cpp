@@ -118,9 +118,9 @@ TEST(Vibrated1D, SteadyStateIdentities) {
       return M * V * A0 * w * std::cos(phase) + M * (Z - Zbar) * A0 * w * w * std::sin(phase) +
              M * A0 * std::sin(phase);
     };
-    const double Pb_lockin = -0.5 * M * w * w * w * A0 * r.plate->lockin_Y +
-                             (boundary(r.Z_end, r.V_end, r.phase_end) -
-                              boundary(r.Z_start, r.V_start, r.phase_start)) / T;
+    const double Pb_lockin =
+        -0.5 * M * w * w * w * A0 * r.plate->lockin_Y +
+        (boundary(r.Z_end, r.V_end, r.phase_end) - boundary(r.Z_start, r.V_start, r.phase_start)) / T;
     EXPECT_NEAR(Pb_lockin, r.plate->P_b.value, 1e-9 * r.plate->P_b.value) << what;
   }
 }
@@ -372,16 +372,11 @@ TEST_P(Extreme1D, CompletesCleanlyOrIsFlagged) {
 
 INSTANTIATE_TEST_SUITE_P(
     Stiff, Extreme1D,
-    ::testing::Values(ExtremeCase{"r0_9999", 100, 0.9999, 160, 0},
-                      ExtremeCase{"r0_8", 100, 0.8, 160, 0},
-                      ExtremeCase{"Gamma10", 100, 0.99, 10, 0},
-                      ExtremeCase{"Gamma2560", 100, 0.99, 2560, 0},
-                      ExtremeCase{"Gamma1e5", 100, 0.99, 1e5, 0},
-                      ExtremeCase{"N1", 1, 0.99, 160, 0},
-                      ExtremeCase{"N10", 10, 0.99, 160, 0},
-                      ExtremeCase{"N1000", 1000, 0.99, 160, 0},
-                      ExtremeCase{"N10000", 10000, 0.99, 160, 0},
-                      ExtremeCase{"A0_1em6", 100, 0.99, 160, 1e-6},
+    ::testing::Values(ExtremeCase{"r0_9999", 100, 0.9999, 160, 0}, ExtremeCase{"r0_8", 100, 0.8, 160, 0},
+                      ExtremeCase{"Gamma10", 100, 0.99, 10, 0}, ExtremeCase{"Gamma2560", 100, 0.99, 2560, 0},
+                      ExtremeCase{"Gamma1e5", 100, 0.99, 1e5, 0}, ExtremeCase{"N1", 1, 0.99, 160, 0},
+                      ExtremeCase{"N10", 10, 0.99, 160, 0}, ExtremeCase{"N1000", 1000, 0.99, 160, 0},
+                      ExtremeCase{"N10000", 10000, 0.99, 160, 0}, ExtremeCase{"A0_1em6", 100, 0.99, 160, 1e-6},
                       ExtremeCase{"A0_1", 100, 0.99, 160, 1.0}),
     [](const auto& info) { return std::string(info.param.name); });
 

@@ -50,12 +50,12 @@ TEST(ThermalWall2D, ElasticDisksMatchTheExactEquilibrium) {
   const double L = 10.0, T0 = 50.0;
   const core::RunSummary r = core::run_scene(thermal_2d(N, L, T0, 1.0, 4e4));
   ASSERT_FALSE(r.collapsed);
-  const double ell = T0;  // k T0 / (m g) in units of d
-  EXPECT_WITHIN_SIGMAS(r.E_K_z, 0.5 * T0);                         // <v_z^2> = T0
-  EXPECT_WITHIN_SIGMAS(r.E_K_x, 0.5 * (1.0 - 1.0 / N) * T0);       // <v_x^2> = (1 - 1/N) T0
+  const double ell = T0;                                      // k T0 / (m g) in units of d
+  EXPECT_WITHIN_SIGMAS(r.E_K_z, 0.5 * T0);                    // <v_z^2> = T0
+  EXPECT_WITHIN_SIGMAS(r.E_K_x, 0.5 * (1.0 - 1.0 / N) * T0);  // <v_x^2> = (1 - 1/N) T0
   EXPECT_WITHIN_SIGMAS(r.K_CM, 0.5 * T0);
-  EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));                   // M g
-  EXPECT_WITHIN_SIGMAS(r.Z_var, ell * ell / N);                    // dilute limit
+  EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));                           // M g
+  EXPECT_WITHIN_SIGMAS(r.Z_var, ell * ell / N);                            // dilute limit
   EXPECT_WITHIN_SIGMAS(r.Z_mean, 0.5 + ell + (N - 1) * M_PI / (4.0 * L));  // first order
   EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
   EXPECT_NEAR(r.energy_input_rate.value, 0.0, 5.0 * r.energy_input_rate.error);
@@ -189,8 +189,7 @@ TEST(PeriodicImages, FastDiskHitsTheRightImageInANarrowBox) {
   struct Case {
     double dz, vz;  // B's height above A [d] and vertical velocity relative to A
   };
-  for (const Case c : {Case{0.75, 0.0}, Case{0.9, 0.0}, Case{0.999, 0.0}, Case{5.0, -1.0},
-                       Case{3.0, -0.37}}) {
+  for (const Case c : {Case{0.75, 0.0}, Case{0.9, 0.0}, Case{0.999, 0.0}, Case{5.0, -1.0}, Case{3.0, -0.37}}) {
     core::Engine2D engine(floor_2d(2, 1.5));
     const double L = 1.5, vx = 100.0, xa = 0.2, xb = 1.0;
     engine.set_particle(0, xa, 500.0, 0.0, 0.0);
@@ -261,16 +260,12 @@ TEST_P(Extreme2D, CompletesCleanlyOrIsFlagged) {
 
 INSTANTIATE_TEST_SUITE_P(
     Stiff, Extreme2D,
-    ::testing::Values(Extreme2DCase{"Lambda10", 200, 10, 10, 0.99},
-                      Extreme2DCase{"Lambda1e5", 200, 10, 1e5, 0.99},
-                      Extreme2DCase{"N2", 2, 10, 1000, 0.99},
-                      Extreme2DCase{"N1000", 1000, 10, 1000, 0.99},
-                      Extreme2DCase{"N10000", 10000, 100, 1000, 0.99},
-                      Extreme2DCase{"r0_9999", 500, 10, 1000, 0.9999},
+    ::testing::Values(Extreme2DCase{"Lambda10", 200, 10, 10, 0.99}, Extreme2DCase{"Lambda1e5", 200, 10, 1e5, 0.99},
+                      Extreme2DCase{"N2", 2, 10, 1000, 0.99}, Extreme2DCase{"N1000", 1000, 10, 1000, 0.99},
+                      Extreme2DCase{"N10000", 10000, 100, 1000, 0.99}, Extreme2DCase{"r0_9999", 500, 10, 1000, 0.9999},
                       Extreme2DCase{"r0_9", 500, 10, 1000, 0.9},
                       Extreme2DCase{"lambda14_inversion", 500, 10, 1000, 0.95},
-                      Extreme2DCase{"Lhat1_5", 100, 1.5, 1000, 0.99},
-                      Extreme2DCase{"Lhat100", 1000, 100, 1000, 0.99}),
+                      Extreme2DCase{"Lhat1_5", 100, 1.5, 1000, 0.99}, Extreme2DCase{"Lhat100", 1000, 100, 1000, 0.99}),
     [](const auto& info) { return std::string(info.param.name); });
 
 // ---- A cluster grinding to a halt inside a larger gas (collapse_detector.hpp) ---------------
@@ -381,10 +376,10 @@ TEST(GrindingCollapse, TheDetectorNeedsDrainedImpactsInEnoughGrindingIntervalsIn
 TEST(GrindingCollapse, TheRecentRateIsWeightedByTimeSoABriefBurstDoesNotDominateIt) {
   core::CollapseDetector det;
   EXPECT_EQ(det.recent_events_per_free_time(), 0.0);
-  for (int k = 0; k < 15; ++k) det.end_interval(10.0, 1.0, 1.0);  // a fluid
-  det.end_interval(1e6, 1e-6, 1.0);                               // a micro-collapse
+  for (int k = 0; k < 15; ++k) det.end_interval(10.0, 1.0, 1.0);       // a fluid
+  det.end_interval(1e6, 1e-6, 1.0);                                    // a micro-collapse
   EXPECT_NEAR(det.recent_events_per_free_time(), 151.0 / 15.0, 1e-5);  // (150 + 1) / 15
-  for (int k = 0; k < 16; ++k) det.end_interval(5e4, 1e-2, 1.0);  // jammed since
+  for (int k = 0; k < 16; ++k) det.end_interval(5e4, 1e-2, 1.0);       // jammed since
   EXPECT_DOUBLE_EQ(det.recent_events_per_free_time(), 5e4);
 }
 
@@ -403,8 +398,7 @@ TEST(Extreme2DPlate, HugeGammaKeepsContactsWithinThePositionResolution) {
   for (const double Gamma : {2560.0, 1e4, 3e4, 1e5}) {
     core::Scene s = plate_2d(100, Gamma);
     s.max_events = 3000000;
-    const core::RunSummary r =
-        core::testing::expect_completes_or_flagged(s, "Gamma " + std::to_string(Gamma));
+    const core::RunSummary r = core::testing::expect_completes_or_flagged(s, "Gamma " + std::to_string(Gamma));
     EXPECT_FALSE(r.collapsed) << Gamma;
   }
 }

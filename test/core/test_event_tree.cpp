@@ -26,7 +26,10 @@ TEST(EventTree, MatchesBruteForceMinimumUnderRandomUpdates) {
     std::mt19937_64 rng(slots);
     // Few distinct times, so that ties are common; kNever among them.
     std::uniform_int_distribution<int> level(0, 12), pick(0, slots - 1), width(1, 3), kind(0, 9);
-    const auto draw = [&] { const int v = level(rng); return v == 12 ? core::EventTree::kNever : double(v); };
+    const auto draw = [&] {
+      const int v = level(rng);
+      return v == 12 ? core::EventTree::kNever : double(v);
+    };
     for (long step = 0; step < 20000; ++step) {
       if (kind(rng) == 0) {  // a range update, as the 1D engine makes
         const int first = pick(rng), count = std::min(width(rng), slots - first);

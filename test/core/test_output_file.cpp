@@ -110,7 +110,8 @@ TEST(OutputFile, NewFilesNeverReplaceOrFollowWhatIsThere) {
     FAIL() << "an existing file was replaced";
   } catch (const std::invalid_argument& e) {
     EXPECT_NE(std::string(e.what()).find(bag + ": exists; not overwritten (--overwrite replaces it)"),
-              std::string::npos) << e.what();
+              std::string::npos)
+        << e.what();
   }
   EXPECT_EQ(read_all(bag), "an earlier recording");
   core::create_new_file(bag, true, "--overwrite");  // asked for: replaced by an empty file

@@ -69,8 +69,7 @@ std::vector<double> impact_phases(core::Engine1D& engine, int events, int count,
   for (int k = 0; k < events; ++k) {
     if (engine.step() != core::EventKind::Wall) continue;
     phases.push_back(engine.plate_phase());
-    if (takeoff_relative)
-      takeoff_relative->push_back(engine.v(0) - engine.plate()->velocity(engine.plate_phase()));
+    if (takeoff_relative) takeoff_relative->push_back(engine.v(0) - engine.plate()->velocity(engine.plate_phase()));
   }
   return std::vector<double>(phases.end() - std::min<int>(count, phases.size()), phases.end());
 }
@@ -111,8 +110,8 @@ TEST(PlateTimeOfImpact, MatchesBruteForceOnRandomStates) {
       ++checked;
       if (err > 1e-8) {
         ++mismatches;
-        ADD_FAILURE() << "Gamma=" << Gamma << " case " << k % 3 << " h0=" << h0 << " v=" << v
-                      << " phase0=" << phase0 << ": algorithm " << s << " brute force " << s_ref;
+        ADD_FAILURE() << "Gamma=" << Gamma << " case " << k % 3 << " h0=" << h0 << " v=" << v << " phase0=" << phase0
+                      << ": algorithm " << s << " brute force " << s_ref;
       }
       // At the reported time the gap is closed to round-off, and the particle is not receding.
       EXPECT_LE(std::abs(gap(h0, v, phase0, s, plate)), 1e-9 * A0);

@@ -34,8 +34,7 @@ TEST(SampleStream, IndicesAreContiguousAndTimesExact) {
   while (!stream.done()) ASSERT_GT(stream.produce(37, all), 0u);
   ASSERT_EQ(all.size(), stream.last_index() + 1);
   EXPECT_EQ(stream.last_index(), static_cast<std::uint64_t>(300.0 / stream.interval()));
-  for (std::size_t k = 0; k < all.size(); ++k)
-    ASSERT_EQ(all[k].t, scene.warmup + double(k) * stream.interval()) << k;
+  for (std::size_t k = 0; k < all.size(); ++k) ASSERT_EQ(all[k].t, scene.warmup + double(k) * stream.interval()) << k;
   EXPECT_EQ(stream.produce(10, all), 0u);  // nothing after the end
 }
 
@@ -90,9 +89,9 @@ TEST(ComIntegrals, KineticEnergyFromTheStateEqualsTheParticleSum) {
     EXPECT_NEAR(e2.K_x(), kx, 1e-10 * e2.kinetic_energy()) << k;
   }
   // A rod riding the plate (Gamma = 1.1, e_w = 0.5 locks within a few bounces).
-  core::Engine1D rider(core::load_scene_yaml(
-      "dimension: 1\nN: 1\nrestitution: 1\nduration: 100\ninitial_temperature: 0.01\n"
-      "boundary: {type: vibrating_plate, Gamma: 1.1, omega: 1, restitution: 0.5}\n"));
+  core::Engine1D rider(
+      core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 100\ninitial_temperature: 0.01\n"
+                            "boundary: {type: vibrating_plate, Gamma: 1.1, omega: 1, restitution: 0.5}\n"));
   int locked = 0;
   for (int k = 1; k <= 400; ++k) {
     ASSERT_TRUE(rider.advance_to(0.05 * k));

@@ -1,7 +1,7 @@
 #include <gtest/gtest.h>
 
-#include <tuple>
 #include <sys/resource.h>
+#include <tuple>
 
 #include <fstream>
 #include <string>
@@ -49,29 +49,24 @@ TEST(Scene, EveryBadValueNamesItsKeyAndRange) {
   const std::string r = error_of(replace(kGood, "restitution: 0.9", "restitution: 1.2"));
   EXPECT_NE(r.find("'restitution'"), std::string::npos);
   EXPECT_NE(r.find("(0, 1]"), std::string::npos);
-  EXPECT_NE(error_of(replace(kGood, "restitution: 0.9", "restitution: .nan")).find("restitution"),
-            std::string::npos);
-  EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: -1")).find("'boundary.Gamma'"),
-            std::string::npos);
-  EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: 0")).find("'boundary.Gamma'"),
-            std::string::npos);
-  EXPECT_NE(error_of(std::string(kGood) + "colour: red\n").find("'colour' is not a known key"),
-            std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "restitution: 0.9", "restitution: .nan")).find("restitution"), std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: -1")).find("'boundary.Gamma'"), std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "Gamma: 10", "Gamma: 0")).find("'boundary.Gamma'"), std::string::npos);
+  EXPECT_NE(error_of(std::string(kGood) + "colour: red\n").find("'colour' is not a known key"), std::string::npos);
   EXPECT_NE(error_of(replace(kGood, "omega: 2", "omega: 2, temperature: 2"))
                 .find("'boundary.temperature' is not a known key"),
             std::string::npos);  // a plate scene takes no thermal-wall keys
-  EXPECT_NE(error_of(replace(kGood, "omega: 2", "amplitude: 1, omega: 2")).find("exactly two"),
-            std::string::npos);
-  EXPECT_NE(error_of(replace(kGood, "duration: 100", "")).find("'duration' is required"),
-            std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "omega: 2", "amplitude: 1, omega: 2")).find("exactly two"), std::string::npos);
+  EXPECT_NE(error_of(replace(kGood, "duration: 100", "")).find("'duration' is required"), std::string::npos);
   EXPECT_NE(error_of("[1, 2]").find("map"), std::string::npos);
 }
 
 TEST(Scene, LengthScalesBeyondWhatADoubleResolvesAreRefused) {
   // Lambda d, A0 and L above kResolvedHeight d (7.0e11): positions there resolve d worse than
   // 1e-2. Lambda = 1e20 used to hang in the 2D cell cut (lo + d == lo at those heights).
-  const std::string thermal = "dimension: 2\nN: 50\nL_hat: 10\nrestitution: 0.9\nduration: 10\n"
-                              "boundary: {type: thermal_wall, Lambda: 1e20}\n";
+  const std::string thermal =
+      "dimension: 2\nN: 50\nL_hat: 10\nrestitution: 0.9\nduration: 10\n"
+      "boundary: {type: thermal_wall, Lambda: 1e20}\n";
   const std::string lam = error_of(thermal);
   EXPECT_NE(lam.find("'boundary.Lambda'"), std::string::npos) << lam;
   EXPECT_NE(lam.find("allowed up to 7.03687e+11 d"), std::string::npos) << lam;
@@ -177,11 +172,13 @@ TEST(Scene, DerivedAndUnitValuesThatOverflowAreRefused) {
   EXPECT_NE(m.find("'mass' = 1e300 is outside the allowed range [1e-30, 1e+30]"), std::string::npos) << m;
   EXPECT_EQ(error_of(std::string(kGood) + "mass: 1e-20\ndiameter: 1e20\n"), "");
   // A wall at 1e-300: 93 M events reaching t = 1.7e-144, unflagged.
-  const std::string cold = "dimension: 2\nN: 5\nL_hat: 10\nrestitution: 0.9\nduration: 10\n"
-                           "boundary: {type: thermal_wall, temperature: 1e-300}\n";
+  const std::string cold =
+      "dimension: 2\nN: 5\nL_hat: 10\nrestitution: 0.9\nduration: 10\n"
+      "boundary: {type: thermal_wall, temperature: 1e-300}\n";
   const std::string t = error_of(cold);
   EXPECT_NE(t.find("'boundary.temperature' gives Lambda = k T0 / (m g d) = 1e-300; allowed from 1e-06"),
-            std::string::npos) << t;
+            std::string::npos)
+      << t;
   EXPECT_EQ(error_of(replace(cold, "temperature: 1e-300", "Lambda: 1e-6")), "");
 }
 

@@ -112,9 +112,9 @@ TEST(SteadyState, AHeatingTransientIsFlaggedAndTheShippedSceneIsNot) {
   ASSERT_TRUE(settled.steady.steady.has_value());
   EXPECT_TRUE(*settled.steady.steady) << settled.steady.note;
   EXPECT_EQ(core::to_json(settled)["steady"], true);
-  const core::RunSummary heating = core::run_scene(core::load_scene_yaml(
-      "dimension: 1\nN: 100\nrestitution: 0.9999\nduration: 2.0e6\nwarmup: 2.0e4\nseed: 1\n"
-      "boundary: {type: vibrating_plate, Gamma: 2560, omega: 1.0, restitution: 1.0}\n"));
+  const core::RunSummary heating = core::run_scene(
+      core::load_scene_yaml("dimension: 1\nN: 100\nrestitution: 0.9999\nduration: 2.0e6\nwarmup: 2.0e4\nseed: 1\n"
+                            "boundary: {type: vibrating_plate, Gamma: 2560, omega: 1.0, restitution: 1.0}\n"));
   ASSERT_TRUE(heating.steady.steady.has_value());
   EXPECT_FALSE(*heating.steady.steady);
   EXPECT_NE(core::steady_state_note(heating).find("not a steady state"), std::string::npos);

@@ -14,13 +14,12 @@ namespace granular_langevin::core::testing {
 constexpr double kSigmas = 5.0;
 
 // |estimate - exact| < 5 standard errors, with a real (positive) error bar.
-#define EXPECT_WITHIN_SIGMAS(estimate, exact)                                              \
-  do {                                                                                     \
-    const ::granular_langevin::core::Estimate e_ = (estimate);                             \
-    EXPECT_LT(std::abs(e_.value - (exact)),                                                \
-              ::granular_langevin::core::testing::kSigmas * e_.error)                      \
-        << #estimate << " = " << e_.value << " +- " << e_.error << ", exact " << (exact);  \
-    EXPECT_GT(e_.error, 0.0);                                                              \
+#define EXPECT_WITHIN_SIGMAS(estimate, exact)                                                      \
+  do {                                                                                             \
+    const ::granular_langevin::core::Estimate e_ = (estimate);                                     \
+    EXPECT_LT(std::abs(e_.value - (exact)), ::granular_langevin::core::testing::kSigmas* e_.error) \
+        << #estimate << " = " << e_.value << " +- " << e_.error << ", exact " << (exact);          \
+    EXPECT_GT(e_.error, 0.0);                                                                      \
   } while (0)
 
 // A vibrating-plate scene in units g = omega = 1 (so A0 = Gamma), started as load_scene_yaml
@@ -45,8 +44,7 @@ inline void expect_clean(const RunSummary& r, const std::string& what) {
   if (r.collapsed) return;
   const double resolution = r.position_resolution();
   EXPECT_GE(r.min_separation, 1.0 - 1e-9 - resolution)
-      << what << ": 1 - min_separation = " << 1.0 - r.min_separation << ", max height "
-      << r.max_height;
+      << what << ": 1 - min_separation = " << 1.0 - r.min_separation << ", max height " << r.max_height;
   EXPECT_GE(r.min_wall_clearance, -1e-9 - resolution) << what << ", max height " << r.max_height;
   EXPECT_LT(std::abs(r.energy_residual), 1e-9) << what;
 }

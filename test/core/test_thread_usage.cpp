@@ -37,8 +37,8 @@ TEST(ThreadUsage, CpuTimeFollowsTheWorkOfThisThreadOnly) {
   std::thread other([] { spin_until_cpu(0.1); });
   other.join();
   const core::ThreadUsage idle = core::this_thread_usage() - b;
-  EXPECT_LT(idle.cpu_seconds, 0.05);          // the other thread's 0.1 s is not ours
-  EXPECT_GE(idle.voluntary_switches, 20);     // each sleep (and the join) blocked
+  EXPECT_LT(idle.cpu_seconds, 0.05);       // the other thread's 0.1 s is not ours
+  EXPECT_GE(idle.voluntary_switches, 20);  // each sleep (and the join) blocked
   // ... but it is the process's (the analyzer tells its receive threads apart this way).
   EXPECT_GE((core::process_usage() - process_b).cpu_seconds, 0.1);
 }

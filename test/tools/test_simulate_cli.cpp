@@ -9,13 +9,13 @@
 #include <iomanip>
 #include <iterator>
 #include <memory>
-#include <sstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 
+#include <sys/wait.h>
 #include <cmath>
 #include <cstdint>
 #include <string>
-#include <sys/wait.h>
 
 namespace {
 
@@ -50,10 +50,9 @@ TEST(SimulateCli, PlateSceneJsonHasTheContractKeys) {
   const Result r = run("config/scenes/vibrated_1d_fig3.yaml --duration 2000 --seed 3 --json");
   ASSERT_EQ(r.status, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* key : {"dimension", "N", "sim_time", "wall_seconds", "events",
-                          "events_per_wall_second", "E_K", "Z_mean", "Z_var", "K_CM", "collapsed",
-                          "energy_residual", "zeta", "theta", "P_b", "engine_cpu_share",
-                          "engine_preemptions_per_second", "engine_waits_per_second"})
+  for (const char* key : {"dimension", "N", "sim_time", "wall_seconds", "events", "events_per_wall_second", "E_K",
+                          "Z_mean", "Z_var", "K_CM", "collapsed", "energy_residual", "zeta", "theta", "P_b",
+                          "engine_cpu_share", "engine_preemptions_per_second", "engine_waits_per_second"})
     EXPECT_TRUE(j.contains(key)) << key;
   EXPECT_EQ(j["N"], 100);
   EXPECT_EQ(j["seed"], 3);
@@ -83,14 +82,13 @@ TEST(SimulateCli, ThermalWall2DSceneReportsComponentsAndLambdaButNoPlate) {
   const Result r = run("config/scenes/thermal_2d_fig6.yaml --duration 200 --json");
   ASSERT_EQ(r.status, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* key : {"E_K", "E_K_x", "E_K_z", "lambda", "min_separation", "L_hat", "Lambda",
-                          "events_per_free_time"})
+  for (const char* key :
+       {"E_K", "E_K_x", "E_K_z", "lambda", "min_separation", "L_hat", "Lambda", "events_per_free_time"})
     EXPECT_TRUE(j.contains(key)) << key;
   // A dilute fluid: far below the jammed 1e3 (docs/cli.md).
   EXPECT_GT(j["events_per_free_time"].get<double>(), 0.0);
   EXPECT_LT(j["events_per_free_time"].get<double>(), 1.0);
-  for (const char* key : {"zeta", "theta", "P_b", "Gamma", "omega_hat"})
-    EXPECT_FALSE(j.contains(key)) << key;
+  for (const char* key : {"zeta", "theta", "P_b", "Gamma", "omega_hat"}) EXPECT_FALSE(j.contains(key)) << key;
   EXPECT_EQ(j["dimension"], 2);
   // lambda = (sqrt(pi)/2) (N/L_hat) sqrt(1 - r^2) with N = 200, L_hat = 10, r = 0.999.
   EXPECT_NEAR(j["lambda"].get<double>(), 0.5 * std::sqrt(M_PI) * 20.0 * std::sqrt(1 - 0.999 * 0.999), 1e-12);
@@ -110,8 +108,9 @@ TEST(SimulateCli, ARunStoppedEarlySaysWhereAndWhatItHas) {
   // The Fig. 3 column makes ~312000 events in its 2e4 of warm-up and ~16 per time unit after;
   // max_events stops it about half-way through 32 blocks of 62.5, or inside the first of 32
   // blocks of 3.1e7. stdout stays one JSON object; the note goes to stderr.
-  const std::string fig3 = "dimension: 1\nN: 100\nrestitution: 0.99\nwarmup: 2.0e4\nseed: 1\n"
-                           "boundary: {type: vibrating_plate, Gamma: 160, omega: 1.0}\nmax_events: ";
+  const std::string fig3 =
+      "dimension: 1\nN: 100\nrestitution: 0.99\nwarmup: 2.0e4\nseed: 1\n"
+      "boundary: {type: vibrating_plate, Gamma: 160, omega: 1.0}\nmax_events: ";
   const std::string midway = write_scene("midway.yaml", fig3 + "328000\nduration: 2000\n");
   const auto j = nlohmann::json::parse(run(midway + " --json", Stream::Out).out);
   EXPECT_EQ(j["stop_reason"], "max_events");
@@ -122,8 +121,8 @@ TEST(SimulateCli, ARunStoppedEarlySaysWhereAndWhatItHas) {
   const Result note = run(midway + " --json", Stream::Err);
   EXPECT_EQ(note.status, 0) << note.out;
   EXPECT_NE(note.out.find("stopped early (max_events)"), std::string::npos) << note.out;
-  EXPECT_NE(note.out.find(std::to_string(blocks) + " of 32 averaging blocks of 62.5 complete"),
-            std::string::npos) << note.out;
+  EXPECT_NE(note.out.find(std::to_string(blocks) + " of 32 averaging blocks of 62.5 complete"), std::string::npos)
+      << note.out;
   EXPECT_NE(note.out.find("over those " + std::to_string(blocks) + " blocks"), std::string::npos) << note.out;
 
   const std::string early = write_scene("early.yaml", fig3 + "400000\nduration: 1.0e9\n");
@@ -143,9 +142,9 @@ TEST(SimulateCli, ARunStoppedEarlySaysWhereAndWhatItHas) {
   EXPECT_GT(samples, 0u);
   EXPECT_LT(samples, 2547u);
   // A collapse says what it is and what keeps such runs going.
-  const std::string collapsing = write_scene(
-      "collapsing.yaml", "dimension: 1\nN: 100\nrestitution: 0.8\nduration: 1.0e4\n"
-                         "boundary: {type: vibrating_plate, Gamma: 160, omega: 1.0}\n");
+  const std::string collapsing = write_scene("collapsing.yaml",
+                                             "dimension: 1\nN: 100\nrestitution: 0.8\nduration: 1.0e4\n"
+                                             "boundary: {type: vibrating_plate, Gamma: 160, omega: 1.0}\n");
   const Result collapse = run(collapsing + " --json", Stream::Err);
   EXPECT_NE(collapse.out.find("stopped early (collapsed)"), std::string::npos) << collapse.out;
   EXPECT_NE(collapse.out.find("inelastic collapse"), std::string::npos) << collapse.out;
@@ -158,20 +157,25 @@ TEST(SimulateCli, ARunStoppedEarlySaysWhereAndWhatItHas) {
 
   // A run that reaches its end says nothing.
   EXPECT_EQ(run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --json", Stream::Err).out, "");
-  EXPECT_EQ(run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --bag " + bag + " --overwrite --json", Stream::Err).out, "");
+  EXPECT_EQ(
+      run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --bag " + bag + " --overwrite --json", Stream::Err).out,
+      "");
 }
 
 TEST(SimulateCli, BadValuesExitTwoNamingTheKey) {
   const std::string base = "dimension: 1\nduration: 10\nboundary: {type: floor}\n";
-  for (auto [text, key] : {std::pair{base + "N: 0\nrestitution: 1\n", "'N'"},
-                           {base + "N: 5\nrestitution: 1.5\n", "'restitution'"},
-                           {base + "N: 5\nrestitution: .nan\n", "'restitution'"},
-                           {base + "N: 5\nrestitution: 1\nspeed: 3\n", "'speed'"},
-                           {base + "N: 5\nrestitution: 1\nL_hat: 10\n", "'L_hat'"},
-                           {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'width'"},
-                           {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 0.5\nboundary: {type: floor}\n", "'L_hat'"},
-                           {"dimension: 3\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'dimension'"},
-                           {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 10\nboundary: {type: vibrating_plate, Gamma: 10, omega: 1, restitution: 0.5}\n", "'boundary.restitution'"}}) {
+  for (auto [text, key] :
+       {std::pair{base + "N: 0\nrestitution: 1\n", "'N'"},
+        {base + "N: 5\nrestitution: 1.5\n", "'restitution'"},
+        {base + "N: 5\nrestitution: .nan\n", "'restitution'"},
+        {base + "N: 5\nrestitution: 1\nspeed: 3\n", "'speed'"},
+        {base + "N: 5\nrestitution: 1\nL_hat: 10\n", "'L_hat'"},
+        {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'width'"},
+        {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 0.5\nboundary: {type: floor}\n", "'L_hat'"},
+        {"dimension: 3\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'dimension'"},
+        {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 10\nboundary: {type: vibrating_plate, Gamma: 10, "
+         "omega: 1, restitution: 0.5}\n",
+         "'boundary.restitution'"}}) {
     const Result r = run(write_scene("bad.yaml", text) + " --json");
     EXPECT_EQ(r.status, 2) << r.out;
     EXPECT_NE(r.out.find(key), std::string::npos) << r.out;
@@ -196,7 +200,8 @@ TEST(SimulateCli, BadArgumentsExitTwoNamingTheOptionAndItsRange) {
            {"--bag config/scenes/vibrated_1d_fig3.yaml", "is the scene file itself"},
            {"--duration 1e10 --bag /tmp/never.bag", "'warmup' + 'duration' = 1e+10 is past what ROS time stamps hold"},
            {"--profile 1 --bag /tmp/x.bag", "excludes"},
-           {"--bag /nonexistent/x.bag", "--bag /nonexistent/x.bag: its directory /nonexistent is missing or not writable"},
+           {"--bag /nonexistent/x.bag",
+            "--bag /nonexistent/x.bag: its directory /nonexistent is missing or not writable"},
            {"--bag /dev/full", "--bag /dev/full: exists and is not a regular file"}}) {
     const Result r = run(scene + args);
     EXPECT_EQ(r.status, 2) << args << ": " << r.out;
@@ -217,11 +222,13 @@ TEST(SimulateCli, AnExistingFileIsNeverClobberedByARunThatDoesNotStart) {
   ASSERT_GT(before.size(), 4096u);
   const Result again = run("config/scenes/vibrated_1d_fig3.yaml --duration 200 --bag " + bag);
   EXPECT_EQ(again.status, 2) << again.out;
-  EXPECT_NE(again.out.find(bag + ": exists; not overwritten (--overwrite replaces it)"), std::string::npos) << again.out;
+  EXPECT_NE(again.out.find(bag + ": exists; not overwritten (--overwrite replaces it)"), std::string::npos)
+      << again.out;
   // A run refused for memory, with --overwrite, used to truncate the bag to a 4 KB stub first:
   // every check that can refuse it comes before the file is touched.
-  const std::string huge = write_scene("huge.yaml", "dimension: 2\nN: 100000000\nL_hat: 1000\nrestitution: 0.9\n"
-                                                    "duration: 10\nboundary: {type: thermal_wall, Lambda: 10}\n");
+  const std::string huge = write_scene("huge.yaml",
+                                       "dimension: 2\nN: 100000000\nL_hat: 1000\nrestitution: 0.9\n"
+                                       "duration: 10\nboundary: {type: thermal_wall, Lambda: 10}\n");
   const Result refused = run(huge + " --bag " + bag + " --overwrite", Stream::Both, "ulimit -v 2000000; ");
   EXPECT_EQ(refused.status, 2) << refused.out;
   EXPECT_NE(refused.out.find("'N' = 100000000"), std::string::npos) << refused.out;
@@ -232,9 +239,10 @@ TEST(SimulateCli, AveragesOfATransientAreFlaggedAsNotSteady) {
   // 1000 disks start on a lattice spread over twice the scale height: after 2 time units of
   // warm-up the gas is still falling onto the wall, and over the next 10 the mean wall force is
   // 0.49 +- 0.05 M g.
-  const std::string falling = write_scene(
-      "falling.yaml", "dimension: 2\nN: 1000\nL_hat: 10\nrestitution: 0.99\nduration: 10\nwarmup: 2\n"
-                      "boundary: {type: thermal_wall, Lambda: 1000}\n");
+  const std::string falling =
+      write_scene("falling.yaml",
+                  "dimension: 2\nN: 1000\nL_hat: 10\nrestitution: 0.99\nduration: 10\nwarmup: 2\n"
+                  "boundary: {type: thermal_wall, Lambda: 1000}\n");
   const auto j = nlohmann::json::parse(run(falling + " --json", Stream::Out).out);
   EXPECT_EQ(j["wall_force_balanced"], false);
   EXPECT_LT(j["wall_force"].get<double>(), 0.9 * 1000.0);
@@ -272,9 +280,11 @@ TEST(SimulateCli, ASceneInOtherUnitsGivesTheSameDimensionlessSummary) {
       "dimension: 2\nN: 20\nL_hat: 10\nrestitution: 0.95\nduration: 5\nblocks: 4\n"
       "boundary: {type: thermal_wall, Lambda: 50}\n",
       "dimension: 2\nN: 20\nwidth: 0.1\ndiameter: 0.01\nmass: 5.0e-6\ngravity: 9.81\nrestitution: 0.95\n"
-      "duration: " + dur + "\nblocks: 4\nboundary: {type: thermal_wall, temperature: " + T + "}\n");
+      "duration: " +
+          dur + "\nblocks: 4\nboundary: {type: thermal_wall, temperature: " + T + "}\n");
   ASSERT_EQ(a["events"], b["events"]);
-  EXPECT_TRUE(close(a["Z_mean"].get<double>(), b["Z_mean"].get<double>() / d, 1e-9)) << a["Z_mean"] << " " << b["Z_mean"];
+  EXPECT_TRUE(close(a["Z_mean"].get<double>(), b["Z_mean"].get<double>() / d, 1e-9))
+      << a["Z_mean"] << " " << b["Z_mean"];
   EXPECT_TRUE(close(a["E_K"].get<double>(), b["E_K"].get<double>() / mgd, 1e-9)) << a["E_K"] << " " << b["E_K"];
   EXPECT_TRUE(close(a["wall_force"].get<double>(), b["wall_force"].get<double>() / (m * g), 1e-9));
   for (const char* key : {"min_separation", "max_height", "position_resolution", "Lambda", "lambda", "L_hat"})
@@ -288,7 +298,8 @@ TEST(SimulateCli, ASceneInOtherUnitsGivesTheSameDimensionlessSummary) {
       "dimension: 1\nN: 10\ndiameter: 0.01\nmass: 5.0e-6\ngravity: 9.81\nrestitution: 0.9\nduration: " +
           exact(40.0 * tau) + "\nblocks: 4\nboundary: {type: vibrating_plate, Gamma: 40, omega: " + omega + "}\n");
   ASSERT_EQ(p["events"], q["events"]);
-  EXPECT_TRUE(close(p["Z_mean"].get<double>(), q["Z_mean"].get<double>() / d, 1e-9)) << p["Z_mean"] << " " << q["Z_mean"];
+  EXPECT_TRUE(close(p["Z_mean"].get<double>(), q["Z_mean"].get<double>() / d, 1e-9))
+      << p["Z_mean"] << " " << q["Z_mean"];
   for (const char* key : {"min_separation", "max_height", "position_resolution", "zeta", "theta", "P_b_scaled",
                           "omega_hat", "A0_omega_over_c"})
     EXPECT_TRUE(close(p[key].get<double>(), q[key].get<double>(), 1e-9)) << key << ": " << p[key] << " vs " << q[key];

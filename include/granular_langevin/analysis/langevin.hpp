@@ -60,7 +60,6 @@ class AliasedPsd {
 struct SyntheticRecord {
   std::vector<double> Z, V;
 };
-SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_t n,
-                                  std::uint64_t seed);
+SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_t n, std::uint64_t seed);
 
 }  // namespace granular_langevin::analysis

@@ -10,12 +10,12 @@
 namespace granular_langevin::analysis {
 
 struct Periodogram {
-  double dt = 0.0;          // sample spacing [time]
-  std::size_t n = 0;        // samples per segment
-  int segments = 1;         // periodograms averaged per ordinate (Bartlett): each is Gamma(segments)
-  std::vector<double> w;    // w_k, k = 0 .. n/2 [rad/time]
-  std::vector<double> P;    // P_k [x^2 time]
-  bool hann = false;        // P of the Hann-tapered record
+  double dt = 0.0;        // sample spacing [time]
+  std::size_t n = 0;      // samples per segment
+  int segments = 1;       // periodograms averaged per ordinate (Bartlett): each is Gamma(segments)
+  std::vector<double> w;  // w_k, k = 0 .. n/2 [rad/time]
+  std::vector<double> P;  // P_k [x^2 time]
+  bool hann = false;      // P of the Hann-tapered record
 
   // End states, for the exact finite-record likelihood (docs/analysis.md section 3): each
   // segment's jump Delta = (Z, V)(first sample) - (Z, V)(sample after its last), as moments
@@ -42,12 +42,12 @@ struct DftRange {
   std::vector<std::complex<double>> X;  // X[k - lo]; P_k = q |X_k|^2 with q = dt / (n * taper power)
   double q = 0.0;
 };
-Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false,
-                        const double* v = nullptr, DftRange* keep = nullptr);
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false, const double* v = nullptr,
+                        DftRange* keep = nullptr);
 // Bartlett: the mean of the periodograms of `segments` consecutive non-overlapping segments of
 // n / segments samples each (less variance per ordinate, coarser frequency grid).
-Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments,
-                                 bool hann = false, const double* v = nullptr);
+Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann = false,
+                                 const double* v = nullptr);
 // Adds `other` (same length and taper) into `sum` with weight w: P and the end-state moments,
 // so that means over segments and replicas are one operation.
 void accumulate(Periodogram& sum, const Periodogram& other, double w);
@@ -57,14 +57,13 @@ struct BinnedSpectrum {
   std::vector<double> w, P, P_err;  // bin centre (geometric mean of its ordinates), mean, mean / sqrt(count)
   std::vector<int> count;
 };
-BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded,
-                       int bins_per_decade = 10);
+BinnedSpectrum log_bin(const Periodogram& p, const std::vector<bool>& excluded, int bins_per_decade = 10);
 
 // The same on a fixed grid, for a display that follows bin k over time: bin k holds the
 // ordinates with w * w_scale in [10^(lo + k/b), 10^(lo + (k+1)/b)), b = bins_per_decade, for
 // the decades lo..hi; w is the bin's geometric centre, P the mean of P / P_scale there (NaN
 // where no ordinate falls), count the ordinates.
-BinnedSpectrum grid_bin(const Periodogram& p, const std::vector<bool>& excluded, double w_scale,
-                        double P_scale, int lo_decade, int hi_decade, int bins_per_decade = 10);
+BinnedSpectrum grid_bin(const Periodogram& p, const std::vector<bool>& excluded, double w_scale, double P_scale,
+                        int lo_decade, int hi_decade, int bins_per_decade = 10);
 
 }  // namespace granular_langevin::analysis

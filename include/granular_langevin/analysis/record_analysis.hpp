@@ -1,6 +1,6 @@
 // Every estimate the analyzer reports, from one contiguous record of the sample stream,
-// accumulated as it comes (stream_accumulator.hpp; docs/physics.md sections 0, 2, 3, 6): moments with batch-means errors, the COM periodogram and its
-// log-binned display, Whittle fits of the Langevin model in several bands (free and
+// accumulated as it comes (stream_accumulator.hpp; docs/physics.md sections 0, 2, 3, 6): moments with batch-means
+// errors, the COM periodogram and its log-binned display, Whittle fits of the Langevin model in several bands (free and
 // FDT-constrained), and, per scene, the plate response (zeta, theta, P_b, sigma_hat) or the
 // thermal-wall ratios (K_CM over kT/2 and over m<v_z^2>/2, lambda against lambda_c).
 // The live analyzer node and analyze_bag both call analyze_record on the same data: replay gives
@@ -28,13 +28,13 @@ namespace granular_langevin::analysis {
 
 struct AnalysisOptions {
   std::vector<std::pair<double, double>> bands = {{0.2, 8.0}, {0.5, 20.0}};  // in omega-hat
-  int blocks = 32;              // batch means: [blocks, 2 blocks) complete blocks
-  int bins_per_decade = 10;     // display spectrum
+  int blocks = 32;           // batch means: [blocks, 2 blocks) complete blocks
+  int bins_per_decade = 10;  // display spectrum
   bool hann = false;
   // Samples per periodogram segment (Bartlett mean over the stream's complete segments); 0:
   // from the lowest band edge (StreamAccumulator). Fixed once the stream has decided it.
   std::size_t segment_length = 0;
-  std::size_t last = 0;         // the sliding window: a fit of the last `last` samples too; 0 = none
+  std::size_t last = 0;  // the sliding window: a fit of the last `last` samples too; 0 = none
   // A stream that ended in collapse is refused (RecordAnalysis::refused) unless this is set:
   // then the samples before the collapse are analysed.
   bool before_collapse = false;
@@ -93,7 +93,7 @@ class SampleRecord {
   std::uint64_t unverified_samples = 0;
 
  private:
-  void consume();  // the samples every channel has, into the accumulator (and the window)
+  void consume();                        // the samples every channel has, into the accumulator (and the window)
   void restart_at(std::uint64_t first);  // the record restarts at that index, keeping what is pending from it
   // Counts what channel (0 com, 1 plate, 2 horizontal) lost before this batch.
   void track(int channel, std::uint64_t first, std::size_t n);
@@ -122,18 +122,18 @@ class SampleRecord {
   };
   Seen seen_[3];
   std::vector<std::pair<std::uint64_t, std::uint64_t>> lost_runs_;  // [a, b), sorted, disjoint
-  std::uint64_t gaps_before_ = 0, lost_before_ = 0;  // of the streams before a restart
+  std::uint64_t gaps_before_ = 0, lost_before_ = 0;                 // of the streams before a restart
   std::uint64_t repeated_samples_ = 0;
 };
 
 struct BandFit {
-  double lo = 0.0, hi = 0.0;    // band in omega-hat, as asked
-  double hi_fitted = 0.0;       // its upper edge as fitted: at most 0.999 of the Nyquist frequency
-  WhittleFit free, fdt;         // physical units
-  core::Estimate mu_hat, omega_hat;       // in units of g / c
-  core::Estimate amplitude;               // A-hat = A N / (c g)
+  double lo = 0.0, hi = 0.0;                 // band in omega-hat, as asked
+  double hi_fitted = 0.0;                    // its upper edge as fitted: at most 0.999 of the Nyquist frequency
+  WhittleFit free, fdt;                      // physical units
+  core::Estimate mu_hat, omega_hat;          // in units of g / c
+  core::Estimate amplitude;                  // A-hat = A N / (c g)
   core::Estimate mu_hat_fdt, omega_hat_fdt;  // the FDT-constrained fit's
-  core::Estimate fdr_ratio;               // I / (2 M mu kT): 1 when the FDT holds
+  core::Estimate fdr_ratio;                  // I / (2 M mu kT): 1 when the FDT holds
 };
 
 // A band fit's estimates by the names they have in JSON (X and X_err) and in LangevinFit: the
@@ -149,17 +149,17 @@ struct PlateAnalysis {
   double S_drive = 0.0;                   // noise PSD at the drive, from the nearby ordinates
   double drive_omega_hat = 0.0, A0_omega_over_c = 0.0;
   core::Estimate zeta, theta, P_b, P_b_scaled;
-  double zeta_bias = 0.0;       // 4 S(omega)/T subtracted from (A0 zeta)^2, relative
-  core::Estimate sigma_hat_zeta;  // zeta omega-hat (leading order)
-  core::Estimate sigma_hat_P_b;   // 2 P_b c / (M g A0^2 omega^2)
+  double zeta_bias = 0.0;              // 4 S(omega)/T subtracted from (A0 zeta)^2, relative
+  core::Estimate sigma_hat_zeta;       // zeta omega-hat (leading order)
+  core::Estimate sigma_hat_P_b;        // 2 P_b c / (M g A0^2 omega^2)
   core::Estimate K_CM_over_E_K;        // measured: batch means of the ratio itself (K_CM and E_K move together)
   core::Estimate K_CM_over_E_K_model;  // 1 + N m (A0 zeta w)^2 / (4 E_K), its error from zeta's and E_K's
 };
 
 struct ThermalAnalysis {
-  core::Estimate K_CM_over_kT_half;  // K_CM / (kT / 2)
-  core::Estimate K_CM_over_Kz;       // K_CM / (m <v_z^2> / 2)
-  double lambda = 0.0, lambda_c = core::kLambdaCritical;   // Bromberg-Livne-Meerson
+  core::Estimate K_CM_over_kT_half;                       // K_CM / (kT / 2)
+  core::Estimate K_CM_over_Kz;                            // K_CM / (m <v_z^2> / 2)
+  double lambda = 0.0, lambda_c = core::kLambdaCritical;  // Bromberg-Livne-Meerson
   // Eq. (pscmhsc-2d_2): I_CM / [4 (c/g)^3 K_CM / M] = (scaled PSD) * m c^2 / (4 K_CM); the
   // display spectrum times this factor is to be compared with mu-hat / D-hat.
   double kcm_rescale = 1.0;
@@ -168,8 +168,8 @@ struct ThermalAnalysis {
 struct RecordAnalysis {
   bool ok = false;
   std::string message;
-  bool refused = false;                 // a collapsed stream, not analysed (message says why)
-  std::optional<core::StreamEnd> end;   // the record's, when known
+  bool refused = false;                // a collapsed stream, not analysed (message says why)
+  std::optional<core::StreamEnd> end;  // the record's, when known
   int dimension = 1;
   std::size_t samples = 0;
   double dt = 0.0, sim_time = 0.0, sim_time_c_over_g = 0.0;
@@ -177,15 +177,15 @@ struct RecordAnalysis {
   std::uint64_t unverified_samples = 0;  // the record's (summed over replicas)
   std::uint64_t repeated_samples = 0;    // indices that came again or late (SampleRecord::repeated_samples)
   core::Estimate E_K, E_K_x, E_K_z, Z_mean, Z_var, K_CM;
-  core::SteadyState steady;             // drift of E_K and Z over the record's blocks
-  double V_var = 0.0;                   // Var V_z (the fits' starting point) [length^2/time^2]
+  core::SteadyState steady;  // drift of E_K and Z over the record's blocks
+  double V_var = 0.0;        // Var V_z (the fits' starting point) [length^2/time^2]
   int replicas = 1;
   double c = 0.0, kT = 0.0;
-  Periodogram spectrum;                 // physical units: the Bartlett mean over the stream's segments
-  std::size_t segment_length = 0;       // samples per segment (0: the stream has not decided it yet)
-  std::vector<bool> excluded;           // ordinates left out of fits (k = 0, drive and aliases)
-  BinnedSpectrum display;               // scaled: w-hat, P / (c^5 / (N g^3))
-  double psd_scale = 1.0;               // c^5 / (N g^3)
+  Periodogram spectrum;            // physical units: the Bartlett mean over the stream's segments
+  std::size_t segment_length = 0;  // samples per segment (0: the stream has not decided it yet)
+  std::vector<bool> excluded;      // ordinates left out of fits (k = 0, drive and aliases)
+  BinnedSpectrum display;          // scaled: w-hat, P / (c^5 / (N g^3))
+  double psd_scale = 1.0;          // c^5 / (N g^3)
   std::vector<BandFit> fits;
   std::optional<PlateAnalysis> plate;
   std::optional<ThermalAnalysis> thermal;

@@ -7,8 +7,8 @@
 // segment sums are the product's own estimators (end-corrected likelihood, lock-in).
 #pragma once
 
-#include <cstddef>
 #include <complex>
+#include <cstddef>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -44,7 +44,7 @@ constexpr std::size_t kMaxSegmentSamples = std::size_t(1) << 21;
 struct MomentSums {
   double n = 0.0;
   double E_K = 0.0, E_K_x = 0.0, Z = 0.0, Z2 = 0.0, V = 0.0, V2 = 0.0;  // Z about the stream's first Z
-  double work_first = 0.0, work_last = 0.0;  // cumulative plate work at the stretch's ends
+  double work_first = 0.0, work_last = 0.0;                             // cumulative plate work at the stretch's ends
   void add(const MomentSums& o);
 };
 
@@ -62,8 +62,8 @@ class StreamAccumulator {
   double mean_E_K() const;
   std::size_t per_period() const { return per_period_; }  // samples per plate period (1: not whole)
   std::size_t segment_length() const { return plan_ ? plan_->length : 0; }
-  int segments() const { return segments_; }              // complete segments transformed
-  std::size_t held() const { return Z_.size(); }           // samples held for the open segment
+  int segments() const { return segments_; }      // complete segments transformed
+  std::size_t held() const { return Z_.size(); }  // samples held for the open segment
 
   // Complete blocks, the open one, and the whole stream's sums.
   const std::vector<MomentSums>& blocks() const { return blocks_; }
@@ -79,7 +79,7 @@ class StreamAccumulator {
   // (whole periods), and the lock-in's noise is that stretch's, whose end leakage is one
   // segment's over the number of segments.
   struct DriveOrdinates {
-    std::size_t lo = 0;    // ordinate index of P[0] on the spectrum's grid
+    std::size_t lo = 0;     // ordinate index of P[0] on the spectrum's grid
     std::vector<double> P;  // [x^2 time]
   };
   Periodogram spectrum(std::size_t length, double lockin[2], DriveOrdinates* drive = nullptr) const;
@@ -88,7 +88,7 @@ class StreamAccumulator {
  private:
   void close_block();
   void decide_segment_length();
-  void close_segment();  // the first segment_length() held samples, and the one after as its end
+  void close_segment();                       // the first segment_length() held samples, and the one after as its end
   DftRange drive_range(std::size_t n) const;  // around the drive for a stretch of n samples
   core::Scene scene_;
   double dt_ = 0.0;
@@ -109,7 +109,7 @@ class StreamAccumulator {
   // Lock-in over the complete segments: sum (Z - Zbar_s) {sin, cos} phase, sum {sin, cos} phase,
   // and sum Zbar_s {sin, cos} phase and sum Zbar_s, per segment s, so that the record's own mean
   // comes in at the end.
-  DftRange drive_range_;  // the drive's neighbourhood on the segments' grid
+  DftRange drive_range_;                       // the drive's neighbourhood on the segments' grid
   std::vector<std::complex<double>> drive_X_;  // sum over segments of their transforms there
   double lock_zs_ = 0.0, lock_zc_ = 0.0, lock_s_ = 0.0, lock_c_ = 0.0, lock_ms_ = 0.0, lock_mc_ = 0.0, lock_m_ = 0.0;
 };

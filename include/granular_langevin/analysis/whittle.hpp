@@ -27,9 +27,9 @@
 namespace granular_langevin::analysis {
 
 struct WhittleOptions {
-  double w_lo = 0.0, w_hi = 0.0;         // band [rad/time]
-  std::optional<double> fdt_kappa;       // A = kappa mu (FDT-constrained fit) [length^2/time^2]
-  std::size_t max_raw_ordinates = 20000; // beyond this, average consecutive ordinates in blocks
+  double w_lo = 0.0, w_hi = 0.0;          // band [rad/time]
+  std::optional<double> fdt_kappa;        // A = kappa mu (FDT-constrained fit) [length^2/time^2]
+  std::size_t max_raw_ordinates = 20000;  // beyond this, average consecutive ordinates in blocks
   // Further starting points (e.g. the other fit's optimum): the fit keeps the best optimum.
   std::vector<LangevinParams> more_starts;
   // A periodogram without end states (no velocity record) is modelled by its expected value
@@ -46,10 +46,10 @@ struct WhittleFit {
   std::string message;
   LangevinParams params;
   double mu_err = 0.0, Omega_err = 0.0, A_err = 0.0;  // standard errors (physical units)
-  Eigen::MatrixXd cov_log;   // covariance of the fitted log-parameters
+  Eigen::MatrixXd cov_log;                            // covariance of the fitted log-parameters
   std::size_t ordinates = 0, blocks = 0;
-  int iterations = 0;        // Fisher-scoring steps of the kept optimum, all passes
-  int passes = 0;            // end-state corrections until the optimum stood still
+  int iterations = 0;          // Fisher-scoring steps of the kept optimum, all passes
+  int passes = 0;              // end-state corrections until the optimum stood still
   bool end_corrected = false;  // the exact finite-record likelihood (end states known)
   double neg_log_likelihood = 0.0;
   // Goodness of fit: chi^2 per degree of freedom of the band's ordinates over the fitted model,
@@ -68,7 +68,7 @@ struct WhittleFit {
 std::vector<double> end_corrected(const Periodogram& p, const std::vector<std::size_t>& ks,
                                   const LangevinParams& params);
 
-WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded,
-                       const WhittleOptions& options, const LangevinParams& start);
+WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded, const WhittleOptions& options,
+                       const LangevinParams& start);
 
 }  // namespace granular_langevin::analysis

@@ -20,10 +20,10 @@ namespace granular_langevin::core {
 
 class CollapseDetector {
  public:
-  static constexpr double kTinyFraction = 1e-12;        // of min(plate period, c/g)
+  static constexpr double kTinyFraction = 1e-12;  // of min(plate period, c/g)
   static constexpr long long kConsecutiveLimit = 100000;
-  static constexpr double kDrainedSpeed = 1e-10;        // of c
-  static constexpr double kGrindingRate = 1e4;          // events per particle per d / c
+  static constexpr double kDrainedSpeed = 1e-10;  // of c
+  static constexpr double kGrindingRate = 1e4;    // events per particle per d / c
   static constexpr int kGrindingIntervals = 32;
 
   void set_time_scale(double time_scale) { tiny_step_ = kTinyFraction * time_scale; }

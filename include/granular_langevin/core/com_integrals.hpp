@@ -38,24 +38,23 @@ class ComIntegrals {
   // mean height of locked ones (their sinusoid is added separately), total momentum and kinetic
   // energy of the free particles, how many ride the plate, and the horizontal kinetic energy
   // (2D; it changes only in pair collisions, since no wall touches v_x).
-  void reset_state(double t, double sum_z, double P_free, double K_free, int n_locked,
-                   double K_x = 0.0);
+  void reset_state(double t, double sum_z, double P_free, double K_free, int n_locked, double K_x = 0.0);
 
-  void advance_to(double t);                       // integrate [t_ref, t]
-  void add_loss(double loss, double t) {           // a pair collision at t >= t_ref
+  void advance_to(double t);              // integrate [t_ref, t]
+  void add_loss(double loss, double t) {  // a pair collision at t >= t_ref
     loss_sum_ += loss;
     loss_moment_ += loss * (t - t_ref_);
   }
-  void add_kx_change(double dKx, double t) {       // a 2D pair collision moved K_x by dKx
+  void add_kx_change(double dKx, double t) {  // a 2D pair collision moved K_x by dKx
     kx_sum_ += dKx;
     kx_moment_ += dKx * (t - t_ref_);
   }
-  void add_jump(double dP, double dK) {            // boundary impulse at t_ref
+  void add_jump(double dP, double dK) {  // boundary impulse at t_ref
     P_ += dP;
     K_ += dK;
   }
-  void shift_time(double dt) { t_ref_ -= dt; }     // the engine rebased its clock by dt
-  void set_shift(double z_shift);                  // new reference height for the moments
+  void shift_time(double dt) { t_ref_ -= dt; }  // the engine rebased its clock by dt
+  void set_shift(double z_shift);               // new reference height for the moments
   void clear() { moments_ = ComMoments{}; }
   // false: advance_to() moves the state only and moments() stays zero (for a sample stream).
   void keep_moments(bool on) { keep_moments_ = on; }

@@ -63,7 +63,9 @@ class DensityCells {
   void remove(int i);
   // Disk i to the next (+1) or previous (-1) cell of its store; true if that one is overfull.
   bool step_column(int i, int dir);
-  void set(int i, const DiskPath& path) { static_cast<DiskPath&>(stores_[cell_store_[cell_[i]]].disks[pos_[i]]) = path; }
+  void set(int i, const DiskPath& path) {
+    static_cast<DiskPath&>(stores_[cell_store_[cell_[i]]].disks[pos_[i]]) = path;
+  }
 
   int rows() const { return static_cast<int>(row_cols_.size()); }
   int cells() const { return static_cast<int>(cell_begin_.size()); }
@@ -73,7 +75,7 @@ class DensityCells {
   double row_lo(int k) const { return row_lo_[k]; }  // row k spans [row_lo(k), row_lo(k + 1)) [length]
   int row_cols(int k) const { return row_cols_[k]; }
   double row_width(int k) const { return row_width_[k]; }  // of its columns [length]
-  int row_first(int k) const { return row_first_[k]; }  // its first cell
+  int row_first(int k) const { return row_first_[k]; }     // its first cell
   int store_of(int c) const { return cell_store_[c]; }
   const Store& store(int s) const { return stores_[s]; }
   int cell_begin(int c) const { return cell_begin_[c]; }
@@ -92,9 +94,9 @@ class DensityCells {
   std::vector<int> cell_store_;      // each cell's store
   std::vector<int> store_end_cell_;  // one past each store's last cell
   std::vector<int> cell_begin_, cell_end_;
-  std::vector<int> nbr_begin_;       // each cell's spans: spans_[nbr_begin_[c] ..]
+  std::vector<int> nbr_begin_;  // each cell's spans: spans_[nbr_begin_[c] ..]
   std::vector<Span> spans_;
-  std::vector<int> cell_, pos_;      // each disk's cell and index in its store
+  std::vector<int> cell_, pos_;  // each disk's cell and index in its store
 };
 
 // Inline: a cell crossing calls these, and crossings are most events in a dilute gas.
@@ -130,8 +132,10 @@ inline bool DensityCells::step_column(int i, int dir) {
   std::swap(disks[at], disks[edge]);
   pos_[other] = at;
   pos_[i] = edge;
-  if (dir > 0) --cell_end_[cell], --cell_begin_[cell + 1];
-  else ++cell_begin_[cell], ++cell_end_[cell - 1];
+  if (dir > 0)
+    --cell_end_[cell], --cell_begin_[cell + 1];
+  else
+    ++cell_begin_[cell], ++cell_end_[cell - 1];
   const int target = cell + dir;
   cell_[i] = target;
   return static_cast<std::size_t>(cell_end_[target] - cell_begin_[target]) > kOverfull;

@@ -29,13 +29,12 @@ class Engine1D : public EventLoop<Engine1D> {
   static constexpr int kDimension = 1;  // drivers read both engines alike and branch on this
   explicit Engine1D(const Scene& scene);
 
-
   // Place rod i at height z [length] with velocity v [length/time] now (tests, scripted starts);
   // the caller keeps the column ordered and above the bottom.
   void set_particle(long i, double z, double v);
 
-  Tallies tallies();              // since start_averaging(), a ride in progress credited
-  double wall_work() {            // tallies().wall_work without the copy (read per sample)
+  Tallies tallies();    // since start_averaging(), a ride in progress credited
+  double wall_work() {  // tallies().wall_work without the copy (read per sample)
     if (riding_) credit_locked_interval();
     return tallies_.wall_work;
   }
@@ -43,8 +42,8 @@ class Engine1D : public EventLoop<Engine1D> {
   bool locked() const { return riding_ > 0; }
   long riding() const { return riding_; }  // rods riding the bottom as one stack (0: none)
 
-  double z(long i) const;        // rod centre height at the current time [length]
-  double v(long i) const;        // rod velocity at the current time [length/time]
+  double z(long i) const;                   // rod centre height at the current time [length]
+  double v(long i) const;                   // rod velocity at the current time [length/time]
   double vz(long i) const { return v(i); }  // the 2D engine's name for it
   // Resting rods ride the plate or the stack below: no jam to report (the 2D engine's rate).
   double recent_events_per_free_time() const { return 0.0; }
@@ -55,20 +54,20 @@ class Engine1D : public EventLoop<Engine1D> {
   friend class EventLoop<Engine1D>;
   double next_event_time() const { return tree_.min_time(); }
   enum class BoundaryEvent { WallHit, PlateHit, ImpactCheck, Detach };
-  EventKind process_next_event(double until);  // the next event in the tree (due: no bookkeeping)
+  EventKind process_next_event(double until);                   // the next event in the tree (due: no bookkeeping)
   void credit_work_in_progress() { credit_locked_interval(); }  // a ride in progress
   int boundary_slot() const { return N_ - 1; }
 
-  double pair_time(int i) const; // predicted collision time of rods i and i + 1 (local)
-  void predict_pair(int i);      // slot i: rods i and i + 1
-  void predict_boundary();       // slot N-1: rod 0 against the bottom
-  void schedule_plate_search();  // boundary slot: the exact plate time of impact from now
+  double pair_time(int i) const;  // predicted collision time of rods i and i + 1 (local)
+  void predict_pair(int i);       // slot i: rods i and i + 1
+  void predict_boundary();        // slot N-1: rod 0 against the bottom
+  void schedule_plate_search();   // boundary slot: the exact plate time of impact from now
   void predict_all();
   void pair_collision(int i);
   void predict_range_around(int i);  // pairs i - 1 .. i + 1 (the boundary for i = 0)
   EventKind boundary_collision();
   void wall_impact(double z_wall, double wall_velocity);
-  void set_lock_speed();          // at each rebase, from the heights' round-off
+  void set_lock_speed();  // at each rebase, from the heights' round-off
   // The support rods ride (rest on): the plate, or a static floor (height 0, never lets go).
   double support_height() const { return plate_ ? plate_->height(phase_at(now_)) : 0.0; }
   double support_velocity() const { return plate_ ? plate_->velocity(phase_at(now_)) : 0.0; }
@@ -76,23 +75,22 @@ class Engine1D : public EventLoop<Engine1D> {
   void start_riding();             // rod 0 rides the support
   void join_riding_stack();        // the first free rod comes to rest on the riding stack
   void release_stack();            // the riding rods fly free, in contact, at one velocity
-  void credit_locked_interval();  // tally the support's work on the riding stack up to now
+  void credit_locked_interval();   // tally the support's work on the riding stack up to now
   void set_rod(int i, double z, double v);
   void rebase();
   void resync_integrals();
   void start_clock();
 
-  bool can_ride_;                 // rods can come to rest on the bottom (not a thermal wall)
+  bool can_ride_;  // rods can come to rest on the bottom (not a thermal wall)
 
-  std::vector<double> b_, u_;     // free-fall-frame intercept [length] and velocity [length/time]
+  std::vector<double> b_, u_;                  // free-fall-frame intercept [length] and velocity [length/time]
   std::vector<double> scratch_z_, scratch_v_;  // rebase workspace
   EventTree tree_;
   BoundaryEvent boundary_event_ = BoundaryEvent::WallHit;
 
-  long riding_ = 0;               // rods 0 .. riding_ - 1 ride the bottom as one stack
+  long riding_ = 0;  // rods 0 .. riding_ - 1 ride the bottom as one stack
   double lock_time_ = 0.0, lock_energy_ = 0.0;
-  double lock_speed_ = 0.0;       // relative speed below which a rod rides [length/time]
-
+  double lock_speed_ = 0.0;  // relative speed below which a rod rides [length/time]
 };
 
 }  // namespace granular_langevin::core

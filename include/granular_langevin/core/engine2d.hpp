@@ -49,7 +49,6 @@ class Engine2D : public EventLoop<Engine2D> {
   static constexpr int kDimension = 2;
   explicit Engine2D(const Scene& scene);
 
-
   // Place disk i at (x, z) [length] with velocity (vx, vz) [length/time] now (tests, scripted
   // starts); the caller keeps the disks apart and above the bottom. Re-cuts the cells.
   void set_particle(long i, double x, double z, double vx, double vz);
@@ -59,11 +58,11 @@ class Engine2D : public EventLoop<Engine2D> {
 
   double width() const { return L_; }  // L [length]
 
-  double x(long i) const;   // in [0, L) [length]
+  double x(long i) const;  // in [0, L) [length]
   // x unwrapped: where x runs free (one-column rows) it leaves [0, L) until the disk enters a
   // row with columns or the next rebase; the engine's bookkeeping uses this one [length].
   double x_free(long i) const;
-  double z(long i) const;   // [length]
+  double z(long i) const;  // [length]
   double vx(long i) const { return body_[i].vx; }
   double vz(long i) const { return body_[i].u - g_ * now_; }
   double kinetic_energy() const;  // from the disks [energy]
@@ -104,7 +103,7 @@ class Engine2D : public EventLoop<Engine2D> {
     // changed ones hold the pair in their own plans, so the runner-up (or "none within the
     // horizon") is the new best without a rescan. second_known is false after a promotion.
     bool second_known;
-    int partner2;                   // -1: no other candidate within the horizon
+    int partner2;  // -1: no other candidate within the horizon
     std::uint32_t partner2_count;
     double t_pair2, shift2;
   };
@@ -112,12 +111,12 @@ class Engine2D : public EventLoop<Engine2D> {
   EventKind process_next_event(double until);
   void credit_work_in_progress() {}  // every event's work is tallied as it happens
 
-  void predict_pairs(int i);  // best pair of disk i from its neighbour cells
+  void predict_pairs(int i);      // best pair of disk i from its neighbour cells
   bool promote_runner_up(int i);  // a stale best replaced by the runner-up; false: rescan
   double refine_contact(int i, int j, double shift, double s) const;
   void predict_cell(int i);
   void predict_wall(int i);
-  void schedule(int i);       // push the earliest of the three into the tree
+  void schedule(int i);  // push the earliest of the three into the tree
   void sweep_span(int i, const Span& span, int lo, int hi, double horizon, int& kept);
   void predict_all(int i) { predict_wall(i), predict_cell(i), predict_pairs(i), schedule(i); }
 
@@ -127,16 +126,16 @@ class Engine2D : public EventLoop<Engine2D> {
 
   void insert(int i, int cell) { recut_requested_ |= cells_.insert(i, cell, body_[i]); }
   void mirror(int i) { cells_.set(i, body_[i]); }  // body_[i] changed
-  void recut_cells();           // density-following rows and columns from the current heights
+  void recut_cells();                              // density-following rows and columns from the current heights
   void rebase();
   void resync_integrals();
-  void check_invariants();      // overlap and clearance over neighbour pairs (at rebases)
+  void check_invariants();  // overlap and clearance over neighbour pairs (at rebases)
 
   double L_;  // periodic width [length]
 
   std::vector<Body> body_;
   std::vector<Plan> plan_;
-  std::vector<std::uint32_t> count_;       // collision counters (and wraps)
+  std::vector<std::uint32_t> count_;  // collision counters (and wraps)
   EventTree tree_;
 
   DensityCells cells_;  // rows and columns that follow the density, their stores and spans
@@ -144,7 +143,7 @@ class Engine2D : public EventLoop<Engine2D> {
     const Mirror* disk;  // into the cells' stores: valid for one prediction (nothing moves meanwhile)
     double shift;        // of the partner's image [length]
   };
-  std::vector<Candidate> candidates_;      // predict_pairs' workspace (grows, never overflows)
+  std::vector<Candidate> candidates_;  // predict_pairs' workspace (grows, never overflows)
   bool recut_requested_ = false;
 
   double interval_start_ = 0.0;  // local time of the last rebase [time]

@@ -73,15 +73,18 @@ class LocalClock {
 // 1D engine's own business). Its random stream is the scene seed's stream 2.
 class Bottom {
  public:
-  Bottom(const Scene& scene)
-      : rng_(make_rng(scene.seed, 2)) {
+  Bottom(const Scene& scene) : rng_(make_rng(scene.seed, 2)) {
     const BoundarySpec& b = scene.boundary;
     switch (b.type) {
       case BoundaryType::VibratingPlate:
         plate_ = std::make_unique<Plate>(b.amplitude, b.omega, scene.gravity, b.restitution);
         break;
-      case BoundaryType::ThermalWall: kT_over_m_ = b.temperature / scene.mass; break;
-      case BoundaryType::Floor: floor_e_ = b.restitution; break;
+      case BoundaryType::ThermalWall:
+        kT_over_m_ = b.temperature / scene.mass;
+        break;
+      case BoundaryType::Floor:
+        floor_e_ = b.restitution;
+        break;
     }
   }
 
@@ -196,7 +199,7 @@ class EventLoop {
   double V() const { return integ_.V(now_); }
   double K() const { return integ_.K(now_); }      // total kinetic energy, O(1) [energy]
   double K_x() const { return integ_.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
-  double min_gap() const { return min_gap_; }  // smallest pair gap (centre distance minus d) seen [length]
+  double min_gap() const { return min_gap_; }      // smallest pair gap (centre distance minus d) seen [length]
   double min_plate_clearance() const { return min_clear_; }  // particle bottom minus wall [length]
   // Highest centre seen [length]: positions carry a round-off of a few ulps of this, which
   // bounds how well gaps and clearances can be resolved.
@@ -206,13 +209,22 @@ class EventLoop {
  protected:
   // Runs before Derived allocates its per-particle arrays: an N that cannot fit is refused.
   EventLoop(const Scene& scene)
-      : clock_(scene.boundary.period()), N_(checked(scene).N), m_(scene.mass),
-        d_(scene.diameter), g_(scene.gravity), r_(scene.restitution), bottom_(scene), plate_(bottom_.plate()),
+      : clock_(scene.boundary.period()),
+        N_(checked(scene).N),
+        m_(scene.mass),
+        d_(scene.diameter),
+        g_(scene.gravity),
+        r_(scene.restitution),
+        bottom_(scene),
+        plate_(bottom_.plate()),
         restitution_(scene),
         integ_(scene.N, scene.mass, scene.gravity,
                scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
                scene.boundary.amplitude),
-        scene_(scene), max_events_(scene.max_events), max_wall_seconds_(scene.max_wall_seconds), wall_start_(steady_seconds()) {}
+        scene_(scene),
+        max_events_(scene.max_events),
+        max_wall_seconds_(scene.max_wall_seconds),
+        wall_start_(steady_seconds()) {}
 
   double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
 
@@ -238,7 +250,7 @@ class EventLoop {
   long long rebase_every_ = 0;  // events between rebases
   double rebase_after_ = 0.0;   // local time that forces a rebase [time]
   ComIntegrals integ_;
-  double energy_0_ = 0.0;       // total energy at the start, the audit's reference [energy]
+  double energy_0_ = 0.0;  // total energy at the start, the audit's reference [energy]
   double min_gap_ = std::numeric_limits<double>::infinity(), min_clear_ = std::numeric_limits<double>::infinity();
   double max_height_ = 0.0;
   CollapseDetector detector_;
@@ -246,8 +258,7 @@ class EventLoop {
 
   // Called with each new record height (an apex at launch, the top at a rebase) [length].
   void check_resolution(double height, double diameter) {
-    if (!(height <= kResolvedHeight * diameter) && stop_ == StopReason::None)
-      stop_ = StopReason::ResolutionLost;
+    if (!(height <= kResolvedHeight * diameter) && stop_ == StopReason::None) stop_ = StopReason::ResolutionLost;
   }
 
  private:
@@ -275,8 +286,8 @@ inline double resolvable_rebound_speed(double g, double Gamma, double reach) {
 // centre of the particle touching the wall at z_contact and the wall moving at wall_velocity.
 // The particle was snapped onto contact from `clearance` above it (a few ulps), which moved
 // m g clearance. In 1D the push may reach it through a riding stack.
-inline void tally_wall_push(Tallies& t, double m, double g, double vin, double vout,
-                            double z_contact, double wall_velocity, double clearance) {
+inline void tally_wall_push(Tallies& t, double m, double g, double vin, double vout, double z_contact,
+                            double wall_velocity, double clearance) {
   const double J = m * (vout - vin);
   t.wall_input += 0.5 * m * (vout * vout - vin * vin);
   t.wall_impulse += J;
@@ -286,8 +297,8 @@ inline void tally_wall_push(Tallies& t, double m, double g, double vin, double v
 }
 
 // The same for one impact on the wall, which it counts.
-inline void tally_wall_impact(Tallies& t, double m, double g, double vin, double vout,
-                              double z_contact, double wall_velocity, double clearance) {
+inline void tally_wall_impact(Tallies& t, double m, double g, double vin, double vout, double z_contact,
+                              double wall_velocity, double clearance) {
   tally_wall_push(t, m, g, vin, vout, z_contact, wall_velocity, clearance);
   ++t.wall_collisions;
 }

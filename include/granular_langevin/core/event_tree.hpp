@@ -45,8 +45,7 @@ class EventTree {
   int min_slot() const {
     const double m = min_time();
     int idx = 0;
-    for (int k = int(levels_.size()) - 2; k >= 0; --k)
-      idx = idx * kFan + group_argmin(&levels_[k][idx * kFan], m);
+    for (int k = int(levels_.size()) - 2; k >= 0; --k) idx = idx * kFan + group_argmin(&levels_[k][idx * kFan], m);
     return idx;
   }
 
@@ -91,8 +90,7 @@ class EventTree {
     // 16-byte loads kept here: no store precedes this search, and scalar loads were slower.
     const __m128d mm = _mm_set1_pd(m);
     unsigned mask = 0;
-    for (int k = 0; k < kFan; k += 2)
-      mask |= unsigned(_mm_movemask_pd(_mm_cmpeq_pd(_mm_loadu_pd(p + k), mm))) << k;
+    for (int k = 0; k < kFan; k += 2) mask |= unsigned(_mm_movemask_pd(_mm_cmpeq_pd(_mm_loadu_pd(p + k), mm))) << k;
     return __builtin_ctz(mask | (1u << kFan));
 #else
     for (int k = 0; k < kFan; ++k)

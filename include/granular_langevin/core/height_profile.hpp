@@ -23,14 +23,14 @@ class HeightProfile {
   // blocks would otherwise grow past the memory.
   static std::size_t max_bins_for(int blocks, double memory_bytes);
 
-  void start_block();  // later frames go into a new batch-means block
+  void start_block();                            // later frames go into a new batch-means block
   void add_frame(const std::vector<double>& z);  // all centre heights at one instant [length]
 
   double bin() const { return bin_; }
   long long frames() const;
   long long above() const { return above_; }
   long long below() const { return below_; }  // z < 0: a plate scene's trough is below 0
-  std::vector<long long> counts() const;       // over all blocks
+  std::vector<long long> counts() const;      // over all blocks
 
   // 2D: packing fraction n(z) pi d^2 / 4 (n per area, L = scene.width); 1D: line fraction
   // n(z) d. Per bin, averaged over all frames; the error from batch means over the blocks

@@ -14,8 +14,8 @@ namespace granular_langevin::core {
 void write_file_atomically(const std::string& path, const std::string& text);
 
 // Whether a file can be created at `path`: nothing or a regular file is there (not a directory,
-// device, FIFO or socket, which a rename would replace), and its directory exists and is writable. Checked when a node starts, so that a bad path is a parameter error, not a result
-// lost at the end.
+// device, FIFO or socket, which a rename would replace), and its directory exists and is writable. Checked when a node
+// starts, so that a bad path is a parameter error, not a result lost at the end.
 bool can_create_file(const std::string& path);
 
 // Creates `path` as a new, empty regular file (O_EXCL | O_NOFOLLOW). An existing file is

@@ -22,11 +22,11 @@ class Plate {
  public:
   Plate(double amplitude, double omega, double gravity, double restitution);
 
-  double amplitude() const { return A0_; }            // A0 [length]
-  double omega() const { return omega_; }             // [rad / time]
-  double Gamma() const { return Gamma_; }             // A0 omega^2 / g
-  double restitution() const { return e_w_; }         // e_w
-  double period() const { return period_; }           // 2 pi / omega [time]
+  double amplitude() const { return A0_; }               // A0 [length]
+  double omega() const { return omega_; }                // [rad / time]
+  double Gamma() const { return Gamma_; }                // A0 omega^2 / g
+  double restitution() const { return e_w_; }            // e_w
+  double period() const { return period_; }              // 2 pi / omega [time]
   double detach_phase() const { return detach_phase_; }  // asin(1/Gamma) [rad]
   // w_lock = 1e-8 A0 omega [length/time], the least lock speed (Engine1D raises it above the
   // round-off of the gaps it times)
@@ -47,9 +47,7 @@ class Plate {
 
   // Lower bound on the impact time from the actual gap [length] >= 0: the plate moves at most at
   // A0 omega, so the gap closes no earlier than the parabola gap + (v - A0 omega) s - g s^2 / 2.
-  double impact_lower_bound(double gap, double v) const {
-    return fall_time(gap, v - A0_ * omega_, g_);
-  }
+  double impact_lower_bound(double gap, double v) const { return fall_time(gap, v - A0_ * omega_, g_); }
 
   // The next boundary event of a free particle (bottom h0 above the plate's mean position,
   // velocity v, plate phase phase0): a cheap lower bound on the impact time while one is
@@ -60,16 +58,13 @@ class Plate {
     bool exact;
   };
   ImpactPlan plan_impact(double h0, double v, double phase0) const {
-    const double bound = std::max(band_entry_time(h0, v),
-                                  impact_lower_bound(h0 - height(phase0), v));
+    const double bound = std::max(band_entry_time(h0, v), impact_lower_bound(h0 - height(phase0), v));
     if (bound > 0.0) return {bound, false};
     return {time_of_impact(h0, v, phase0), true};
   }
 
   // Post-impact velocity v' = (1 + e_w) v0 - e_w v.
-  double bounce(double v, double plate_velocity) const {
-    return (1.0 + e_w_) * plate_velocity - e_w_ * v;
-  }
+  double bounce(double v, double plate_velocity) const { return (1.0 + e_w_) * plate_velocity - e_w_ * v; }
 
   // Smallest s > 0 with omega (t + s) = detach_phase mod 2 pi, given phase0 = omega t mod 2 pi:
   // the upward crossing of sin = 1/Gamma where a particle resting on the plate lifts off.

@@ -14,9 +14,7 @@ using Rng = pcg64;
 inline Rng make_rng(std::uint64_t seed, std::uint64_t stream) { return Rng(seed, stream); }
 
 // Uniform on (0, 1]: ((bits >> 11) + 1) * 2^-53, so that log() never sees 0.
-inline double uniform_open_closed(Rng& rng) {
-  return (double((rng() >> 11) + 1)) * 0x1.0p-53;
-}
+inline double uniform_open_closed(Rng& rng) { return (double((rng() >> 11) + 1)) * 0x1.0p-53; }
 
 // Standard normal by Box-Muller on (0, 1] uniforms (deterministic across standard libraries,
 // unlike std::normal_distribution).

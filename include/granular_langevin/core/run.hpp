@@ -21,42 +21,42 @@
 namespace granular_langevin::core {
 
 struct PlateSummary {
-  Estimate zeta;        // COM response amplitude over A0 (lock-in, noise bias subtracted)
-  double zeta_bias = 0.0;  // the subtracted Var X + Var Y, relative to X^2 + Y^2
-  Estimate theta;       // COM response phase [rad]
-  Estimate P_b;         // plate power sum J v0 / T [energy/time]
-  Estimate P_b_scaled;  // P_b / (M g A0 omega)
-  double omega_hat = 0.0;          // omega c / g
-  double A0_omega_over_c = 0.0;    // A0 omega / c
+  Estimate zeta;                          // COM response amplitude over A0 (lock-in, noise bias subtracted)
+  double zeta_bias = 0.0;                 // the subtracted Var X + Var Y, relative to X^2 + Y^2
+  Estimate theta;                         // COM response phase [rad]
+  Estimate P_b;                           // plate power sum J v0 / T [energy/time]
+  Estimate P_b_scaled;                    // P_b / (M g A0 omega)
+  double omega_hat = 0.0;                 // omega c / g
+  double A0_omega_over_c = 0.0;           // A0 omega / c
   double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) int (Z - Zbar) {sin, cos} omega t dt [length]
 };
 
 struct RunSummary {
   Scene scene;
-  double sim_time = 0.0;       // averaged simulated time [time]
-  double end_time = 0.0;       // simulated time the run reached, warm-up included [time]
+  double sim_time = 0.0;  // averaged simulated time [time]
+  double end_time = 0.0;  // simulated time the run reached, warm-up included [time]
   double wall_seconds = 0.0;
-  ThreadUsage engine_usage;    // of the calling thread over wall_seconds
+  ThreadUsage engine_usage;  // of the calling thread over wall_seconds
   long long events = 0, collisions = 0;
   bool collapsed = false;
   StopReason stop_reason = StopReason::None;  // a name (to_string) only in output
   int blocks_completed = 0;
 
-  Estimate E_K;                // time-averaged kinetic energy per particle [energy]
-  Estimate E_K_x, E_K_z;       // its horizontal and vertical parts (2D only) [energy]
-  Estimate Z_mean;             // <Z> [length]
-  Estimate Z_var;              // Var Z [length^2]
-  Estimate K_CM;               // (M/2) <V_z^2> [energy]
-  Estimate wall_force;         // mean force of the bottom on the particles [force]
-  Estimate pair_flux;          // pair impulse per time [force]
-  Estimate energy_input_rate;  // wall input per time [energy/time]
-  Estimate dissipation_rate;   // pair loss per time [energy/time]
-  Estimate virial_residual;    // (2<K_z> - M g <Z> + wall and pair virials) / (M g <Z>)
-  SteadyState steady;          // drift of E_K and Z between the halves, energy balance
-  double c = 0.0;              // thermal velocity sqrt(2 E_K / m) [length/time]
+  Estimate E_K;                              // time-averaged kinetic energy per particle [energy]
+  Estimate E_K_x, E_K_z;                     // its horizontal and vertical parts (2D only) [energy]
+  Estimate Z_mean;                           // <Z> [length]
+  Estimate Z_var;                            // Var Z [length^2]
+  Estimate K_CM;                             // (M/2) <V_z^2> [energy]
+  Estimate wall_force;                       // mean force of the bottom on the particles [force]
+  Estimate pair_flux;                        // pair impulse per time [force]
+  Estimate energy_input_rate;                // wall input per time [energy/time]
+  Estimate dissipation_rate;                 // pair loss per time [energy/time]
+  Estimate virial_residual;                  // (2<K_z> - M g <Z> + wall and pair virials) / (M g <Z>)
+  SteadyState steady;                        // drift of E_K and Z between the halves, energy balance
+  double c = 0.0;                            // thermal velocity sqrt(2 E_K / m) [length/time]
   double recent_events_per_free_time = 0.0;  // at the end (2D; 0 in 1D): see jammed_note
   double energy_residual = 0.0;
-  double min_separation = 0.0;  // smallest centre distance seen, in units of d
+  double min_separation = 0.0;      // smallest centre distance seen, in units of d
   double min_wall_clearance = 0.0;  // smallest bottom-to-wall gap seen, in units of d
   double max_height = 0.0;          // highest particle centre seen, in units of d
   // Resolution of positions: 64 ulps of the largest height or plate amplitude, in units of d.

@@ -62,10 +62,10 @@ class SampleStream {
 
   const Scene& scene() const { return scene_; }
   SampleChannels channels() const { return channels_; }
-  double interval() const { return interval_; }            // [time]
-  std::uint64_t next_index() const { return next_; }       // index of the next sample
-  std::uint64_t last_index() const { return last_; }       // index of the sample at warmup + duration
-  bool done() const;  // every sample emitted, or the engine stopped (collapse, limits)
+  double interval() const { return interval_; }       // [time]
+  std::uint64_t next_index() const { return next_; }  // index of the next sample
+  std::uint64_t last_index() const { return last_; }  // index of the sample at warmup + duration
+  bool done() const;                                  // every sample emitted, or the engine stopped (collapse, limits)
   bool interrupted_in_warmup() const { return interrupted_; }
 
   // Append up to max_samples consecutive samples to `out`; returns how many (fewer at the end or
@@ -79,7 +79,7 @@ class SampleStream {
   Sample current() const;
   std::uint64_t samples_due_by(double t) const;  // samples at times <= t not yet produced
 
-  double time() const;            // simulated time the engine has reached [time]
+  double time() const;  // simulated time the engine has reached [time]
   long long events() const;
   long long collisions() const;
   bool collapsed() const;
@@ -101,7 +101,7 @@ class SampleStream {
   bool interrupted_ = false;
   // Per averaging block (scene.blocks of the planned samples): sums of E_K and Z.
   std::vector<double> block_E_K_, block_Z_;
-  std::uint64_t block_first(int b) const;  // the first sample index of block b
+  std::uint64_t block_first(int b) const;       // the first sample index of block b
   static constexpr double kWarmupSlice = 64.0;  // warm-up steps between looks at `stop` [sample intervals]
 };
 
@@ -129,8 +129,7 @@ std::string collapse_refusal(const StreamEnd& end, const std::string& option);
 // One line for a run that stopped before the end of its duration (stop_reason collapsed,
 // max_events or max_wall_seconds): where it stopped, then `what` it has (its averages or its
 // samples); empty when stop_reason is None.
-std::string early_stop_note(StopReason stop_reason, double t, const Scene& scene,
-                            const std::string& what);
+std::string early_stop_note(StopReason stop_reason, double t, const Scene& scene, const std::string& what);
 // The stream's: how many of its samples were produced (all of them are in its bag or published).
 std::string early_stop_note(const SampleStream& stream);
 

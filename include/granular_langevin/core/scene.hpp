@@ -45,9 +45,9 @@ const char* to_string(BoundaryType type);
 struct BoundarySpec {
   BoundaryType type = BoundaryType::Floor;
   // vibrating_plate: z0(t) = amplitude * sin(omega * t); Gamma = amplitude * omega^2 / g.
-  double Gamma = 0.0;        // dimensionless peak plate acceleration over g
-  double amplitude = 0.0;    // A0 [length]
-  double omega = 0.0;        // angular frequency [rad / time]
+  double Gamma = 0.0;      // dimensionless peak plate acceleration over g
+  double amplitude = 0.0;  // A0 [length]
+  double omega = 0.0;      // angular frequency [rad / time]
   // vibrating_plate and floor: normal restitution of particle-wall impacts (e_w).
   double restitution = 1.0;  // dimensionless, (0, 1]
   // thermal_wall: k_B T0 of the wall [energy]; Lambda = k_B T0 / (m g d) is the same thing.
@@ -57,22 +57,22 @@ struct BoundarySpec {
 };
 
 struct Scene {
-  int dimension = 1;             // 1: rods in a column; 2: disks, periodic in x
+  int dimension = 1;  // 1: rods in a column; 2: disks, periodic in x
   long N = 0;
-  double restitution = 1.0;      // pair normal restitution r, (0, 1]
-  double duration = 0.0;         // simulated time that is averaged over, after warm-up [time]
-  double warmup = 0.0;           // simulated time discarded before averaging [time]
+  double restitution = 1.0;  // pair normal restitution r, (0, 1]
+  double duration = 0.0;     // simulated time that is averaged over, after warm-up [time]
+  double warmup = 0.0;       // simulated time discarded before averaging [time]
   std::uint64_t seed = 1;
-  double mass = 1.0;             // m [mass]
-  double diameter = 1.0;         // d [length]
-  double gravity = 1.0;          // g [length / time^2]
-  double width = 0.0;            // 2D: periodic width L [length] (scene key width, or L_hat = L/d)
+  double mass = 1.0;      // m [mass]
+  double diameter = 1.0;  // d [length]
+  double gravity = 1.0;   // g [length / time^2]
+  double width = 0.0;     // 2D: periodic width L [length] (scene key width, or L_hat = L/d)
   BoundarySpec boundary;
   double initial_temperature = 0.0;  // k_B T of the initial Maxwellian [energy]; 0 = derived
-  double tc = 0.0;               // TC-model duration t_c [time]; 0 = off (plain inelastic)
-  long long max_events = 0;      // hard stop after this many events; 0 = none
-  double max_wall_seconds = 0.0; // hard stop after this wall time [s]; 0 = none
-  int blocks = 32;               // batch-means blocks for standard errors
+  double tc = 0.0;                   // TC-model duration t_c [time]; 0 = off (plain inelastic)
+  long long max_events = 0;          // hard stop after this many events; 0 = none
+  double max_wall_seconds = 0.0;     // hard stop after this wall time [s]; 0 = none
+  int blocks = 32;                   // batch-means blocks for standard errors
   // Spacing of the streamed COM samples [time]; 0 = default (8 per plate period, or c/g/20
   // with c from the initial temperature). Used by the sample stream, not by batch averages.
   double sample_interval = 0.0;

@@ -25,7 +25,7 @@ struct SteadyState {
   // The blocks' linear trend as the change between the halves' centres, over |whole mean|.
   Estimate E_K_drift, Z_drift;
   std::optional<Estimate> imbalance;  // (input - dissipation) / max(input, dissipation)
-  std::string note;  // why not steady, and the warm-up it would take ("" otherwise)
+  std::string note;                   // why not steady, and the warm-up it would take ("" otherwise)
 };
 
 struct SteadyInput {

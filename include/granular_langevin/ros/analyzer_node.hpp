@@ -53,7 +53,7 @@ class AnalyzerNode {
   void guarded(std::size_t k, const Msg& msg);
   // The records analysed as one (a single record: analysis::analyze_record's result).
   analysis::RecordAnalysis analyze_records(const analysis::AnalysisOptions& options) const;
-  bool have_scene() const;  // of every replica
+  bool have_scene() const;          // of every replica
   std::size_t record_size() const;  // samples every record has
   std::uint64_t gaps() const;
   std::uint64_t lost_samples() const;
@@ -63,7 +63,7 @@ class AnalyzerNode {
   // "LO:HI,LO:HI" in omega-hat; throws core::ConfigError naming the parameter.
   std::vector<std::pair<double, double>> parse_bands(const std::string& text) const;
   std::string bands_text() const;  // the bands in force, as the parameter reads
-  nlohmann::json usage() const;  // the node's CPU so far, split by what it did
+  nlohmann::json usage() const;    // the node's CPU so far, split by what it did
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
 
   ros::NodeHandle nh_, pnh_;
@@ -71,19 +71,19 @@ class AnalyzerNode {
   boost::recursive_mutex knobs_mutex_;
   std::unique_ptr<dynamic_reconfigure::Server<AnalyzerKnobsConfig>> knobs_;
   analysis::AnalysisOptions options_;
-  std::size_t update_every_;      // samples between analyses
-  double update_seconds_;         // wall time between analyses while samples come [wall s]
+  std::size_t update_every_;  // samples between analyses
+  double update_seconds_;     // wall time between analyses while samples come [wall s]
   std::chrono::steady_clock::time_point last_analysis_;
-  std::string last_line_;         // the console line of the newest analysis
-  std::size_t window_;            // sliding-window length [samples]
-  double idle_seconds_;           // analyse what is there after this long without data [wall s]
-  double max_duty_;               // largest share of wall time spent in rolling analyses
-  std::size_t max_ordinates_;     // raw spectrum arrays are block-averaged beyond this
+  std::string last_line_;      // the console line of the newest analysis
+  std::size_t window_;         // sliding-window length [samples]
+  double idle_seconds_;        // analyse what is there after this long without data [wall s]
+  double max_duty_;            // largest share of wall time spent in rolling analyses
+  std::size_t max_ordinates_;  // raw spectrum arrays are block-averaged beyond this
   std::string summary_file_;
 
   ros::Subscriber status_sub_;
   std::vector<Source> sources_;  // one per replica
-  std::uint64_t produced_ = 0;  // samples the simulator says it made (its newest status: all replicas')
+  std::uint64_t produced_ = 0;   // samples the simulator says it made (its newest status: all replicas')
   ros::Publisher fit_pub_, window_fit_pub_, plate_fit_pub_, thermal_fit_pub_, progress_pub_;
   std::vector<ros::Publisher> band_fit_pubs_;  // band k >= 2 on ~band<k>_fit, advertised as bands come
   // The record's pace: (wall time, one stream's simulated time) at recent analyses.
@@ -93,22 +93,22 @@ class AnalyzerNode {
   // Record k's options before its samples, and the segment plan of its scene's physics.
   void configure_record(std::size_t k, const core::Scene& scene);
   std::shared_ptr<analysis::SegmentPlan> plan_;
-  std::string plan_scene_;         // analysis::replica_identity of the physics plan_ is for
+  std::string plan_scene_;               // analysis::replica_identity of the physics plan_ is for
   std::uint64_t samples_behind() const;  // made by the simulator and not yet received
   std::string shared_producers() const;  // "N publishers on TOPIC" for a com topic with several; "" if none
   std::string producers_said_;           // the last analysis's shared_producers()
-  std::uint32_t segments_ = 0;     // records started
-  bool paused_ = false;            // the simulator's status says paused
-  std::string missing_replicas_;   // scene topics of replicas that never streamed (said once)
-  ros::Time last_stamp_;           // the newest telemetry's stamp: the analyses' stamps
+  std::uint32_t segments_ = 0;           // records started
+  bool paused_ = false;                  // the simulator's status says paused
+  std::string missing_replicas_;         // scene topics of replicas that never streamed (said once)
+  ros::Time last_stamp_;                 // the newest telemetry's stamp: the analyses' stamps
   ros::Publisher spectrum_pub_, window_spectrum_pub_, spectrogram_pub_;
   Spectrogram spectrogram_{kGridLowDecade, kGridBinsPerDecade};
 
   std::vector<analysis::SampleRecord> records_;  // one per replica
-  std::size_t analysed_ = 0;      // record size at the last analysis
-  std::uint64_t analysed_end_ = 0;  // stream index just past the record then
-  std::uint64_t record_end() const;  // stream index every record has reached
-  std::uint64_t bad_messages_ = 0;     // rejected: logged and skipped
+  std::size_t analysed_ = 0;                     // record size at the last analysis
+  std::uint64_t analysed_end_ = 0;               // stream index just past the record then
+  std::uint64_t record_end() const;              // stream index every record has reached
+  std::uint64_t bad_messages_ = 0;               // rejected: logged and skipped
   std::uint64_t failed_analyses_ = 0;
   bool last_refused_ = false;  // the last analysis refused a collapsed stream
   bool end_news_ = false;      // a /stream_end came since the last analysis

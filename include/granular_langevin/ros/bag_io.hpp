@@ -57,7 +57,7 @@ class TelemetryBag {
   void close();  // idempotent; the destructor closes too, and swallows a failure there
   ~TelemetryBag();
   std::uint64_t telemetry_messages() const { return telemetry_messages_; }  // batches written
-  std::uint64_t written_samples() const { return written_samples_; }  // in those batches
+  std::uint64_t written_samples() const { return written_samples_; }        // in those batches
   const std::string& path() const { return path_; }
   std::string error() const;  // empty until a write failed
 
@@ -68,7 +68,7 @@ class TelemetryBag {
   void guard_locked(const Write& write);  // write(); a BagException marks the bag failed
   void close_locked();
   void flush_status_locked();  // the queued status into the bag
-  rosbag::Bag& open_bag();  // throws rosbag::BagException once closed (or let go)
+  rosbag::Bag& open_bag();     // throws rosbag::BagException once closed (or let go)
   mutable std::mutex mutex_;
   // A pointer, so that a bag whose close failed can be let go: rosbag::Bag's destructor would
   // retry the close and throw out of it (std::terminate; seen with a bag on /dev/full).
@@ -93,10 +93,9 @@ class TelemetryBag {
 // Throws std::invalid_argument naming the path if no bag can be written there.
 // A write failure (disk full) ends the stream early: the summary then has bag_complete false
 // and bag_error, and messages / bag_samples count what is whole in the file.
-nlohmann::json write_bag(const core::Scene& scene, const std::string& path,
-                         std::size_t samples_per_message, const std::atomic<bool>& stop,
-                         std::string* early_stop = nullptr, std::string* jammed = nullptr,
-                         bool overwrite = false);
+nlohmann::json write_bag(const core::Scene& scene, const std::string& path, std::size_t samples_per_message,
+                         const std::atomic<bool>& stop, std::string* early_stop = nullptr,
+                         std::string* jammed = nullptr, bool overwrite = false);
 
 // Throws std::runtime_error with a clear message: unreadable bag, no scene, no telemetry, a
 // wrong message type on a telemetry topic, or a non-finite sample.
@@ -106,7 +105,6 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
                                 std::shared_ptr<analysis::SegmentPlan> plan = nullptr, bool leads = true);
 // Several bags of one scene merged as replicas (analysis::analyze_replicas), read one after
 // another; a bag of another scene is refused by its name. Memory does not grow with the bags.
-analysis::RecordAnalysis analyze_bags(const std::vector<std::string>& paths,
-                                      const analysis::AnalysisOptions& options);
+analysis::RecordAnalysis analyze_bags(const std::vector<std::string>& paths, const analysis::AnalysisOptions& options);
 
 }  // namespace granular_langevin::ros_wrappers

@@ -14,17 +14,15 @@ namespace granular_langevin::ros_wrappers {
 
 // Throws core::SceneError naming the key and the allowed range. `node_keys` are the node's own
 // private parameters, which are not scene keys.
-core::Scene load_scene_from_params(const ros::NodeHandle& private_nh,
-                                   const std::set<std::string>& node_keys);
+core::Scene load_scene_from_params(const ros::NodeHandle& private_nh, const std::set<std::string>& node_keys);
 
 // A node parameter that must be a finite number in [lo, hi]; throws core::ConfigError naming it.
-double number_param(const ros::NodeHandle& private_nh, const std::string& key, double fallback,
-                    double lo, double hi);
+double number_param(const ros::NodeHandle& private_nh, const std::string& key, double fallback, double lo, double hi);
 
 // The same for a whole number (1.5 is refused, not rounded) and for a boolean (only true or
 // false: a string such as "abc" is refused, not read as the fallback).
-long long integer_param(const ros::NodeHandle& private_nh, const std::string& key, long long fallback,
-                        long long lo, long long hi);
+long long integer_param(const ros::NodeHandle& private_nh, const std::string& key, long long fallback, long long lo,
+                        long long hi);
 bool bool_param(const ros::NodeHandle& private_nh, const std::string& key, bool fallback);
 
 // A node parameter naming a file the node will write ("" if unset: none); throws

@@ -9,9 +9,9 @@
 
 #include <diagnostic_updater/diagnostic_updater.h>
 #include <dynamic_reconfigure/server.h>
-#include <visualization_msgs/MarkerArray.h>
 #include <ros/ros.h>
 #include <std_srvs/Trigger.h>
+#include <visualization_msgs/MarkerArray.h>
 
 #include <atomic>
 #include <chrono>
@@ -82,7 +82,7 @@ class SimulatorNode {
     std::atomic<bool> cancel{false};  // superseded or stopped: its warm-up ends early
     std::atomic<bool> ready{false};
     Streams streams;
-    std::string error;                // why it could not be built (memory, ...)
+    std::string error;  // why it could not be built (memory, ...)
     Clock::time_point started;
     std::thread thread;
   };
@@ -94,9 +94,9 @@ class SimulatorNode {
   // real_time_factor_ from the physics pace: wall seconds per c/g of the gas now.
   void pace_by_physics();
   double clock_time() const { return lead().time() + clock_offset_; }  // the stamps' time [time]
-  void advertise(Replica& r);  // replica 0 on the plain names, replica k under replica<k>/
+  void advertise(Replica& r);      // replica 0 on the plain names, replica k under replica<k>/
   void publish_scene(Replica& r);  // its SceneInfo, latched
-  void open_bag(Replica& r);  // the `bag` parameter (replica k: OUT_r<k>.bag); throws core::ConfigError
+  void open_bag(Replica& r);       // the `bag` parameter (replica k: OUT_r<k>.bag); throws core::ConfigError
   // After a reset: closes the bag (whole and readable) and opens the next, OUT_reset<k>.bag,
   // for the new stream. A failure stops recording, not the run.
   void roll_bag(Replica& r);
@@ -108,13 +108,13 @@ class SimulatorNode {
   // One loop's worth of samples of r (paced: those due by `due`), the batch out when full or
   // late; true when a paced stream has caught up with `due`.
   bool step(Replica& r, double due, bool paced);
-  void drive(Replica& r);  // replica k >= 1's thread: step until done, stopped or asked to stop
+  void drive(Replica& r);     // replica k >= 1's thread: step until done, stopped or asked to stop
   void snapshot(Replica& r);  // its counts into its atomics, from the thread that drives it
   void start_workers();
-  void stop_workers();     // asks, then joins
+  void stop_workers();  // asks, then joins
   bool all_done() const;
-  long long total_events() const;       // every replica's engine events so far
-  std::uint64_t total_samples() const;  // every replica's samples made so far
+  long long total_events() const;                     // every replica's engine events so far
+  std::uint64_t total_samples() const;                // every replica's samples made so far
   std::string replica_label(const Replica& r) const;  // "replica k: " when there are several
   void wait_for_subscribers();
   void publish_batch(Replica& r);
@@ -147,7 +147,7 @@ class SimulatorNode {
   core::Scene scene_;  // replica 0's; replica k runs it with core::replica_seed(seed, k)
 
   // Node parameters (validated in the constructor).
-  double real_time_factor_;   // simulated time per wall second; 0 = as fast as possible
+  double real_time_factor_;      // simulated time per wall second; 0 = as fast as possible
   double seconds_per_cg_ = 0.0;  // the physics pace [wall s per c/g]; 0: real_time_factor_ as given
   std::size_t samples_per_message_;
   double status_period_;      // wall seconds between status messages
@@ -171,8 +171,8 @@ class SimulatorNode {
   std::unique_ptr<dynamic_reconfigure::Server<WallKnobsConfig>> wall_knobs_;
   std::unique_ptr<dynamic_reconfigure::Server<FloorKnobsConfig>> floor_knobs_;
   boost::recursive_mutex knobs_mutex_;  // the servers' own
-  double pace_sim_ = 0.0;           // pacing's origin: simulated time [time] ...
-  Clock::time_point pace_wall_;     // ... at this wall time
+  double pace_sim_ = 0.0;               // pacing's origin: simulated time [time] ...
+  Clock::time_point pace_wall_;         // ... at this wall time
 
   std::atomic<bool> paused_{false};
   // Pacing for the replicas' threads: the simulated time due now, and whether there is one.
@@ -180,10 +180,10 @@ class SimulatorNode {
   std::atomic<bool> paced_{false};
   std::atomic<bool> workers_stop_{false};
   Clock::time_point wall_start_, last_clock_wall_, last_status_, last_states_, last_console_;
-  double sim_start_ = 0.0;       // simulated time when streaming (re)started [time]
-  long long events_start_ = 0;   // engine events before streaming (the warm-up's)
+  double sim_start_ = 0.0;         // simulated time when streaming (re)started [time]
+  long long events_start_ = 0;     // engine events before streaming (the warm-up's)
   core::ThreadUsage usage_start_;  // the engine thread's CPU and switches when streaming began
-  double paused_wall_ = 0.0;     // wall seconds spent paused (excluded from pacing)
+  double paused_wall_ = 0.0;       // wall seconds spent paused (excluded from pacing)
   // Segments: the clock goes on across them (stamps = the stream's time + the offset).
   std::atomic<double> clock_offset_{0.0};  // [time]; read by the pipes' threads
   double last_clock_ = 0.0;                // the newest /clock published [time]
@@ -191,8 +191,8 @@ class SimulatorNode {
   bool segment_closed_ = false;            // the current segment's end is published
   bool changed_ = false;                   // a reset or new physics asked for: an early end holds the node
   std::optional<std::pair<core::Scene, bool>> pending_;  // a segment asked for: (scene, new physics)
-  std::unique_ptr<Segment> warming_;       // the segment warming up, if any
-  std::vector<std::unique_ptr<Replica>> replicas_;  // last member: their threads stop first
+  std::unique_ptr<Segment> warming_;                     // the segment warming up, if any
+  std::vector<std::unique_ptr<Replica>> replicas_;       // last member: their threads stop first
 };
 
 }  // namespace granular_langevin::ros_wrappers

@@ -18,14 +18,14 @@
 namespace granular_langevin::ros_wrappers {
 
 // Relative names: they resolve in the simulator's namespace ("/telemetry/com" at the root).
-inline constexpr const char* kSceneTopic = "scene";                      // latched
+inline constexpr const char* kSceneTopic = "scene";  // latched
 inline constexpr const char* kComTopic = "telemetry/com";
 inline constexpr const char* kHorizontalTopic = "telemetry/horizontal";  // 2D scenes only
 inline constexpr const char* kPlateTopic = "telemetry/plate";            // plate scenes only
 inline constexpr const char* kStatusTopic = "status";
-inline constexpr const char* kPlateStatusTopic = "plate_status";         // plate scenes only
-inline constexpr const char* kChecksumTopic = "telemetry/checksum";     // in bags only
-inline constexpr const char* kStreamEndTopic = "stream_end";             // latched
+inline constexpr const char* kPlateStatusTopic = "plate_status";     // plate scenes only
+inline constexpr const char* kChecksumTopic = "telemetry/checksum";  // in bags only
+inline constexpr const char* kStreamEndTopic = "stream_end";         // latched
 inline constexpr const char* kParticlesTopic = "particles";
 inline constexpr const char* kMarkersTopic = "markers";
 // Replica k >= 1 of a run with several: its scene, telemetry and stream end under replica<k>/
@@ -45,8 +45,8 @@ struct TelemetryBatch {
   std::optional<HorizontalTelemetry> horizontal;
   std::optional<PlateTelemetry> plate;
 };
-TelemetryBatch to_messages(const std::vector<core::Sample>& samples, std::uint64_t first,
-                           double interval, core::SampleChannels channels);
+TelemetryBatch to_messages(const std::vector<core::Sample>& samples, std::uint64_t first, double interval,
+                           core::SampleChannels channels);
 
 // ROS time stamps hold up to 2^32 s: a stream (bag or topics) of a scene that runs past it is
 // refused (core::SceneError naming warmup + duration) before any engine is built.

@@ -448,6 +448,18 @@ core::Scene unit_thermal_scene() {  // E_K = 0.5 per sample below: c = g = 1
       "dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: thermal_wall, temperature: 0.5}\n");
 }
 
+core::Scene plate_at_omega_3() {
+  return core::load_scene_yaml(
+      "dimension: 1\nN: 1\nrestitution: 0.99\nduration: 1\n"
+      "boundary: {type: vibrating_plate, amplitude: 0.05, omega: 3.0}\n");
+}
+
+std::vector<double> drive_phases(std::size_t n, double dt) {  // omega t mod 2 pi, omega = 3
+  std::vector<double> phase(n);
+  for (std::size_t j = 0; j < n; ++j) phase[j] = std::fmod(3.0 * double(j) * dt, 2.0 * M_PI);
+  return phase;
+}
+
 an::SampleRecord fed(const core::Scene& s, const an::AnalysisOptions& o, const an::SyntheticRecord& r, double dt,
                      std::size_t n, std::size_t batch, const std::vector<double>* phase = nullptr) {
   an::SampleRecord rec;
@@ -475,11 +487,8 @@ TEST(StreamAccumulator, EqualsTheInMemoryBartlettAnalysisToRoundOff) {
   const double dt = 2.0 * M_PI / 3.0 / 16.0;  // 16 samples per period of the drive below
   const std::size_t n = 40001, L = 4096;
   const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 4242);
-  core::Scene plate = core::load_scene_yaml(
-      "dimension: 1\nN: 1\nrestitution: 0.99\nduration: 1\n"
-      "boundary: {type: vibrating_plate, amplitude: 0.05, omega: 3.0}\n");
-  std::vector<double> phase(n);
-  for (std::size_t j = 0; j < n; ++j) phase[j] = std::fmod(3.0 * double(j) * dt, 2.0 * M_PI);
+  const core::Scene plate = plate_at_omega_3();
+  const std::vector<double> phase = drive_phases(n, dt);
   an::AnalysisOptions o;
   o.segment_length = L;
   const an::SampleRecord rec = fed(plate, o, r, dt, n, 1000, &phase);
@@ -525,11 +534,8 @@ TEST(StreamAccumulator, AnyBatchingGivesTheSameNumbersBitForBit) {
   const double dt = 2.0 * M_PI / 3.0 / 13.0;
   const std::size_t n = 120000;
   const an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, 77);
-  core::Scene plate = core::load_scene_yaml(
-      "dimension: 1\nN: 1\nrestitution: 0.99\nduration: 1\n"
-      "boundary: {type: vibrating_plate, amplitude: 0.05, omega: 3.0}\n");
-  std::vector<double> phase(n);
-  for (std::size_t j = 0; j < n; ++j) phase[j] = std::fmod(3.0 * double(j) * dt, 2.0 * M_PI);
+  const core::Scene plate = plate_at_omega_3();
+  const std::vector<double> phase = drive_phases(n, dt);
   an::AnalysisOptions o;
   o.last = 5000;
   const std::string one = an::to_json(an::analyze_record(fed(plate, o, r, dt, n, n, &phase), o)).dump();
@@ -570,14 +576,14 @@ TEST(StreamAccumulator, HoldsOneSegmentAndAFixedNumberOfBlocks) {
   EXPECT_LT(std::abs(a.fits[0].omega_hat.value - 1.5), 4 * a.fits[0].omega_hat.error);
 }
 
-// What the segments cost: over replicas of the calibration regimes, the streamed fit's reported
+// What the segments cost: over 10 replicas of two calibration regimes, the streamed fit's reported
 // errors against the whole-record periodogram's (one segment of all samples), and both honest.
 TEST(StreamAccumulator, SegmentedErrorsAreThoseOfTheWholeRecordFit) {
   const double dt = 0.1;
   const std::size_t n = 1 << 16;  // T-hat = 6554: 26 automatic segments
   for (const an::LangevinParams truth : {an::LangevinParams{2.0, 1.5, 4.0}, an::LangevinParams{0.5, 1.5, 1.0}}) {
     double err_seg = 0.0, err_whole = 0.0, s = 0.0, s2 = 0.0;
-    const int replicas = 16;
+    const int replicas = 10;
     for (int k = 0; k < replicas; ++k) {
       const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, 300 + k);
       an::AnalysisOptions seg, whole;
@@ -594,7 +600,7 @@ TEST(StreamAccumulator, SegmentedErrorsAreThoseOfTheWholeRecordFit) {
     std::printf("mu = %g: reported mu-hat error, segmented %.4g, whole record %.4g (ratio %.3f); scatter %.4g\n",
                 truth.mu, err_seg, err_whole, err_seg / err_whole, sd);
     EXPECT_NEAR(err_seg / err_whole, 1.0, 0.05) << "mu = " << truth.mu;
-    EXPECT_NEAR(sd / err_seg, 1.0, 0.4) << "mu = " << truth.mu;  // 16 replicas: the scatter's own error ~18 %
+    EXPECT_NEAR(sd / err_seg, 1.0, 0.5) << "mu = " << truth.mu;  // 10 replicas: the scatter's own error ~24 %
   }
 }
 

@@ -174,6 +174,18 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
 }
 
 void AnalyzerNode::on_status(const SimStatus& msg) {
+  // A count no stream of this scene can reach (its replicas' whole streams) is no count: a
+  // damaged or forged status would make every unreceived sample a number from nowhere.
+  if (have_scene()) {
+    const double most = double(records_.size()) * double(core::SampleStream::samples_of(records_.front().scene()));
+    if (!(double(msg.samples) <= most)) {
+      ++bad_messages_;
+      ROS_ERROR_THROTTLE(
+          5.0, "analyzer: rejected a /status: samples = %llu, more than %zu replicas of this scene make (%.0f)",
+          static_cast<unsigned long long>(msg.samples), records_.size(), most);
+      return;
+    }
+  }
   produced_ = msg.samples;
   if (msg.paused != paused_)
     ROS_INFO("analyzer: the stream %s", msg.paused ? "is paused: the record waits" : "goes on");

@@ -231,6 +231,7 @@ class Analyzer(unittest.TestCase):
                 if "rejected_messages" in values and "robust" in st.name:
                     rejected.append((st.level, int(values["rejected_messages"])))
         diagnostics = rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics)
+        status_pub = rospy.Publisher("/robust/status", SimStatus, queue_size=10)
         env = dict(os.environ, ROS_NAMESPACE="robust")
         node = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "_summary_file:=" + out],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -259,7 +260,14 @@ class Analyzer(unittest.TestCase):
                 time.sleep(0.3)
             pubs["/scene"].publish(scene)
             time.sleep(0.5)
-            for topic, m in bad[2:]:
+            # A status that claims more samples than the scene's whole stream: rejected too.
+            deadline = time.time() + 10
+            while time.time() < deadline and status_pub.get_num_connections() == 0:
+                time.sleep(0.1)
+            status_pub.publish(SimStatus(samples=10 ** 15))
+            bad.append(("/status", None))
+            time.sleep(0.3)
+            for topic, m in bad[2:-1]:
                 pubs[topic].publish(m)
                 time.sleep(0.1)
             for topic, m in messages:
@@ -276,6 +284,7 @@ class Analyzer(unittest.TestCase):
         diagnostics.unregister()
         result = json.load(open(out))
         self.assertEqual(result["rejected_messages"], len(bad), log[-3000:])
+        self.assertLess(result["produced_samples"], 10 ** 15)
         self.assert_same(result)
         self.assertIn((DiagnosticStatus.WARN, len(bad)), rejected)
 

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
@@ -17,6 +18,7 @@ namespace granular_langevin::ros_wrappers {
 
 namespace {
 // Deep enough for ~1e7 samples in flight while an analysis runs: nothing is dropped.
+constexpr double kNoBound = std::numeric_limits<double>::infinity();
 // The queue bounds what a node that falls behind holds: past it roscpp drops the oldest batches,
 // which the record counts as a gap.
 constexpr uint32_t kTelemetryQueue = 20000;
@@ -197,6 +199,19 @@ void AnalyzerNode::on_stream_end(std::size_t k, const StreamEnd& msg) {
   // of the record, which restarts with the new stream.
   if (msg.stop_reason == "reset" || msg.stop_reason == "new_scene") return;
   analysis::SampleRecord& record = records_[k];
+  // An end that claims fewer samples than have come, or more than the scene's whole stream,
+  // is not this stream's: it would refuse or cut a good record. (It may come before the last
+  // batches, which travel on other connections, so more than have come is fine.)
+  const double most = sources_[k].have_scene ? double(core::SampleStream::samples_of(record.scene())) : kNoBound;
+  if (msg.samples < record.com_end() || double(msg.samples) > most) {
+    ++bad_messages_;
+    ROS_ERROR_THROTTLE(5.0,
+                       "analyzer: rejected a /stream_end: samples = %llu, where %llu have come and the scene "
+                       "makes at most %.0f",
+                       static_cast<unsigned long long>(msg.samples), static_cast<unsigned long long>(record.com_end()),
+                       most);
+    return;
+  }
   record.end = stream_end_from_message(msg);
   end_news_ = true;  // analysed again, with what the end says, even if no sample follows
   if (record.end->collapsed && !options_.before_collapse)

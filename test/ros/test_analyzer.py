@@ -18,7 +18,7 @@ import rostest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_msgs.msg import String
 
-from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo, SimStatus
+from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo, SimStatus, StreamEnd
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 KEYS = ["samples", "mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "E_K",
@@ -232,6 +232,7 @@ class Analyzer(unittest.TestCase):
                     rejected.append((st.level, int(values["rejected_messages"])))
         diagnostics = rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics)
         status_pub = rospy.Publisher("/robust/status", SimStatus, queue_size=10)
+        end_pub = rospy.Publisher("/robust/stream_end", StreamEnd, queue_size=10)
         env = dict(os.environ, ROS_NAMESPACE="robust")
         node = subprocess.Popen(["rosrun", "granular_langevin", "analyzer", "_summary_file:=" + out],
                                 env=env, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -274,6 +275,9 @@ class Analyzer(unittest.TestCase):
                 if topic != "/scene":
                     pubs[topic].publish(m)
                     time.sleep(0.05)
+            # An end that says "collapsed after 1 sample" of a stream that has given thousands.
+            end_pub.publish(StreamEnd(stop_reason="collapse", collapsed=True, samples=1))
+            bad.append(("/stream_end", None))
             time.sleep(3.0)
             alive = node.poll() is None
         finally:
@@ -285,6 +289,7 @@ class Analyzer(unittest.TestCase):
         result = json.load(open(out))
         self.assertEqual(result["rejected_messages"], len(bad), log[-3000:])
         self.assertLess(result["produced_samples"], 10 ** 15)
+        self.assertFalse(result["refused"])
         self.assert_same(result)
         self.assertIn((DiagnosticStatus.WARN, len(bad)), rejected)
 

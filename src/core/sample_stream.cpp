@@ -121,11 +121,16 @@ std::uint64_t SampleStream::samples_of(const Scene& s) {
   return static_cast<std::uint64_t>(samples);
 }
 
-void SampleStream::require_memory(const Scene& s) {
-  if (s.dimension == 2)
-    core::require_memory(s.N, Engine2D::kBytesPerParticle, Engine2D::kParticles);
-  else
-    core::require_memory(s.N, Engine1D::kBytesPerParticle, Engine1D::kParticles);
+void SampleStream::require_memory(const Scene& s, int copies) {
+  const double each = s.dimension == 2 ? Engine2D::kBytesPerParticle : Engine1D::kBytesPerParticle;
+  const char* what = s.dimension == 2 ? Engine2D::kParticles : Engine1D::kParticles;
+  if (copies <= 1) return core::require_memory(s.N, each, what);
+  try {
+    core::require_memory(s.N, each, what, core::memory_limit_bytes() / double(copies));
+  } catch (const SceneError& e) {  // the range is then each replica's share
+    throw SceneError(std::string(e.what()) + ", for each of the " + std::to_string(copies) +
+                     " replicas that run at once (fewer threads or replicas make room)");
+  }
 }
 
 SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop) : scene_(scene) {

@@ -102,6 +102,7 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   replica_count_ = static_cast<int>(integer_param(pnh_, "replicas", 1, 1, kMaxReplicas));
 
   require_ros_time(scene_);
+  core::SampleStream::require_memory(scene_, replica_count_);  // all replicas' engines live at once
   for (int k = 0; k < replica_count_; ++k) {
     replicas_.push_back(std::make_unique<Replica>());
     replicas_.back()->index = k;

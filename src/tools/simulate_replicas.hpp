@@ -37,6 +37,13 @@ inline int run_replicas(const core::Scene& scene, int replicas, int threads, con
     std::cerr << "simulate: --bag " << e.what() << "; no bag written\n";
     return 2;
   }
+  try {  // the replicas that run at once must fit together, not each alone
+    core::SampleStream::require_memory(
+        scene, std::min(replicas, threads > 0 ? threads : core::default_replica_threads(replicas)));
+  } catch (const core::SceneError& e) {
+    std::cerr << "simulate: " << e.what() << "\n";
+    return 2;
+  }
   const auto t0 = std::chrono::steady_clock::now();
   if (!bag.empty()) core::install_stop_signals();  // Ctrl-C: every bag closed and readable
   try {

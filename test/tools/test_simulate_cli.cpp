@@ -337,3 +337,23 @@ TEST(SimulateCli, AFileSizeLimitIsAFullDiskNotAKill) {
   EXPECT_EQ(j["bag_complete"], false);
   EXPECT_NE(j["bag_error"].get<std::string>().find("Error writing"), std::string::npos) << r.out;
 }
+
+// Replicas that run at once share the memory: an N that one engine may have is refused for two
+// at once, naming them, before any engine allocates (it used to end in std::bad_alloc).
+TEST(SimulateCli, ReplicasRunningAtOnceMustFitTogether) {
+  const auto scene_with = [](long N) {
+    return write_scene("replicas_memory.yaml", "dimension: 2\nN: " + std::to_string(N) +
+                                                   "\nL_hat: 1000\nrestitution: 0.9\nduration: 1\n"
+                                                   "boundary: {type: thermal_wall, Lambda: 10}\n");
+  };
+  const std::string limit = "ulimit -v 2000000; ";
+  const Result one = run(scene_with(100000000), Stream::Both, limit);
+  ASSERT_EQ(one.status, 2) << one.out;
+  const std::size_t at = one.out.find("allowed range here [1, ");
+  ASSERT_NE(at, std::string::npos) << one.out;
+  const long most = std::stol(one.out.substr(at + 23));  // what one engine may have here
+  ASSERT_GT(most, 1000);
+  const Result two = run(scene_with(most * 3 / 4) + " --replicas 2 --threads 2", Stream::Both, limit);
+  EXPECT_EQ(two.status, 2) << two.out;
+  EXPECT_NE(two.out.find("for each of the 2 replicas that run at once"), std::string::npos) << two.out;
+}

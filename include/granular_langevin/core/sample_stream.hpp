@@ -52,7 +52,8 @@ class SampleStream {
 
   // Throws SceneError naming N when the scene's engine would not fit in memory (what the
   // engine checks on construction), so that a caller can refuse before it writes anything.
-  static void require_memory(const Scene& scene);
+  // `copies` engines of the scene at once (replicas on their threads): each gets its share.
+  static void require_memory(const Scene& scene, int copies = 1);
   static double default_interval(const Scene& scene);  // [time]
   static double interval_of(const Scene& scene);       // the scene's, or the default [time]
   // Samples a whole run streams; throws SceneError naming the duration past kMaxSamples.

@@ -524,6 +524,11 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
       if (m.getDataType() != ros::message_traits::datatype<StreamEnd>())
         throw std::runtime_error(path + ": " + m.getTopic() + " carries " + m.getDataType());
       record.end = stream_end_from_message(checked_message<StreamEnd>(m, path));
+      // Its count is the producer's; fewer than the bag holds is not this stream's end.
+      if (record.end->samples < record.com_end())
+        throw std::runtime_error(damaged(path, m,
+                                         "the stream's end counts " + std::to_string(record.end->samples) +
+                                             " samples, fewer than the bag's " + std::to_string(record.com_end())));
     }
   }
   if (com == 0 && scene)  // e.g. a run stopped (collapse, resolution) before its first sample

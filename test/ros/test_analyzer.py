@@ -363,6 +363,16 @@ class Analyzer(unittest.TestCase):
         r = run(["rosrun", "granular_langevin", "analyze_bag", edited, "--json"])
         self.assertEqual(r.returncode, 2, r.stderr)
         self.assertIn("the scene does not match its checksum", r.stderr)
+        # An end that counts fewer samples than the bag holds (and says collapsed) is not its end.
+        lying_end = os.path.join(self.tmp, "lying_end.bag")
+        with rosbag.Bag(self.bag) as src, rosbag.Bag(lying_end, "w") as dst:
+            for topic, msg, t in src.read_messages():
+                if topic == "/stream_end":
+                    msg.samples, msg.collapsed = 5, True
+                dst.write(topic, msg, t)
+        r = run(["rosrun", "granular_langevin", "analyze_bag", lying_end, "--json"])
+        self.assertEqual(r.returncode, 2, r.stderr)
+        self.assertIn("the stream's end counts 5 samples, fewer than the bag's", r.stderr)
         # A replica bag of another scene is refused by its name, whatever came before it.
         other_scene, other = os.path.join(self.tmp, "n50.yaml"), os.path.join(self.tmp, "n50.bag")
         with open(os.path.join(SCENES, "vibrated_1d_fig3.yaml")) as f:

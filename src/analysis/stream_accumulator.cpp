@@ -149,7 +149,8 @@ void StreamAccumulator::close_segment() {
   const std::size_t L = plan_->length;
   if (segments_ == 0) drive_range_ = drive_range(L);
   DftRange keep = drive_range_;
-  const Periodogram p = periodogram(Z_.data(), L, dt_, options_.hann, V_.data(), &keep);
+  const bool plate = scene_.boundary.type == core::BoundaryType::VibratingPlate;  // a drive to keep
+  const Periodogram p = periodogram(Z_.data(), L, dt_, options_.hann, V_.data(), plate ? &keep : nullptr);
   if (drive_X_.empty()) drive_X_.assign(keep.X.size(), 0.0);
   for (std::size_t k = 0; k < keep.X.size(); ++k) drive_X_[k] += keep.X[k];
   drive_range_.q = keep.q;
@@ -203,7 +204,8 @@ Periodogram StreamAccumulator::spectrum(std::size_t length, double lockin[2], Dr
   n = fft_length(n, per_period_);
   if (n < 2) return Periodogram{};
   DftRange keep = drive_range(n);
-  Periodogram out = periodogram(Z_.data(), n, dt_, options_.hann, V_.data(), &keep);
+  const bool plate = scene_.boundary.type == core::BoundaryType::VibratingPlate;
+  Periodogram out = periodogram(Z_.data(), n, dt_, options_.hann, V_.data(), plate ? &keep : nullptr);
   if (drive && !keep.X.empty()) {
     drive->lo = keep.lo;
     for (const std::complex<double>& X : keep.X) drive->P.push_back(keep.q * std::norm(X));

@@ -155,7 +155,7 @@ void feed(analysis::SampleRecord& record, const ComTelemetry& m) {
     // tolerance.
     std::complex<double> drive = std::polar(1.0, s.boundary.omega * m.t_first);
     const std::complex<double> turn = std::polar(1.0, s.boundary.omega * m.sample_interval);
-    for (std::size_t k = 0; k < n; ++k, drive *= turn) {
+    for (std::size_t k = 0; k < n; ++k) {
       // Every particle centre is d/2 above the bottom (the plate's z0(t) = A0 sin(omega t)).
       if (m.Z[k] < s.boundary.amplitude + 0.5 * s.diameter) {  // else above the plate's top
         const double bottom = plate ? s.boundary.amplitude * drive.imag() : 0.0;
@@ -165,6 +165,7 @@ void feed(analysis::SampleRecord& record, const ComTelemetry& m) {
       // The COM's kinetic energy, m V_z^2 / 2 per particle, is part of E_K.
       if (m.E_K[k] < 0.5 * s.mass * m.V_z[k] * m.V_z[k] * (1.0 - 1e-9))
         reject("telemetry/com.E_K", k, "is below m V_z^2 / 2 (the COM's own share)", m.E_K[k]);
+      if (plate) drive *= turn;  // to the next sample's phase
     }
   } else {
     for (std::size_t k = 0; k < n; ++k)

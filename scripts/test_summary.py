@@ -20,8 +20,11 @@ for path in glob.glob(sys.argv[1] + "/**/*.xml", recursive=True):
             failed += 1
             print(f"FAILED: {case.get('classname')}.{case.get('name')}  ({path})")
             # What it said: CI logs keep only this summary.
-            said = (bad.get("message") or "") + "\n" + (bad.text or "")
-            for line in [l for l in said.strip().splitlines() if l.strip()][-12:]:
+            # The message's head (the assertion) and the text's tail (where it failed).
+            # (rosunit writes both into the text, the assertion first.)
+            text = [l for l in (bad.text or "").splitlines() if l.strip()]
+            head = [l for l in (bad.get("message") or "").splitlines() if l.strip()][:3] or text[:3]
+            for line in head + text[max(3, len(text) - 9):]:
                 print("    " + line[:300])
         elif case.find("skipped") is not None or case.get("status") == "notrun":
             skipped += 1

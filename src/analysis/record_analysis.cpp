@@ -265,6 +265,7 @@ void SampleRecord::track(int channel, std::uint64_t first, std::size_t n) {
     lost_runs_.clear();
     seen_[0] = Seen{true};  // the com account is per stream, as the simulator's /status count
     seen_[1] = seen_[2] = Seen{};
+    end.reset();  // the old stream's end says nothing of the new one
   }
   if (first < c.end && channel != 0) {  // an overlap of a side channel: nothing new is lost
     c.end = std::max(c.end, first + n);

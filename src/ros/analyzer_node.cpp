@@ -166,6 +166,14 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
   analysis::SampleRecord& record = records_[k];
   try {
     feed(record, msg);
+    if (record.end && record.com_end() > record.end->samples) {
+      // The end came first and counted fewer samples than the stream has since given: not this stream's.
+      ++bad_messages_;
+      ROS_ERROR("analyzer: rejected a /stream_end of %llu samples: the stream has given %llu",
+                static_cast<unsigned long long>(record.end->samples),
+                static_cast<unsigned long long>(record.com_end()));
+      record.end.reset();
+    }
     last_stamp_ = std::max(last_stamp_, msg.header.stamp);
     last_data_ = std::chrono::steady_clock::now();
     if (!have_data_) first_data_ = last_data_, have_data_ = true;
@@ -175,19 +183,22 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
   }
 }
 
+// A count no stream of this scene can reach (its replicas' whole streams) is no count: a
+// damaged or forged status would make every unreceived sample a number from nowhere. A status
+// that comes before the scene is held and judged when the scene comes.
+bool AnalyzerNode::status_believable(std::uint64_t samples) {
+  if (!have_scene()) return true;
+  const double most = double(records_.size()) * double(core::SampleStream::samples_of(records_.front().scene()));
+  if (double(samples) <= most) return true;
+  ++bad_messages_;
+  ROS_ERROR_THROTTLE(5.0,
+                     "analyzer: rejected a /status: samples = %llu, more than %zu replicas of this scene make (%.0f)",
+                     static_cast<unsigned long long>(samples), records_.size(), most);
+  return false;
+}
+
 void AnalyzerNode::on_status(const SimStatus& msg) {
-  // A count no stream of this scene can reach (its replicas' whole streams) is no count: a
-  // damaged or forged status would make every unreceived sample a number from nowhere.
-  if (have_scene()) {
-    const double most = double(records_.size()) * double(core::SampleStream::samples_of(records_.front().scene()));
-    if (!(double(msg.samples) <= most)) {
-      ++bad_messages_;
-      ROS_ERROR_THROTTLE(
-          5.0, "analyzer: rejected a /status: samples = %llu, more than %zu replicas of this scene make (%.0f)",
-          static_cast<unsigned long long>(msg.samples), records_.size(), most);
-      return;
-    }
-  }
+  if (!status_believable(msg.samples)) return;
   produced_ = msg.samples;
   if (msg.paused != paused_)
     ROS_INFO("analyzer: the stream %s", msg.paused ? "is paused: the record waits" : "goes on");
@@ -246,6 +257,7 @@ std::string AnalyzerNode::bands_text() const {
 void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
   Source& source = sources_[k];
   analysis::SampleRecord& record = records_[k];
+  const bool first_scene = !have_scene();  // a status held till now is judged after it
   try {
     const core::Scene scene = scene_from_message(msg);
     const double dt = core::SampleStream::interval_of(scene);
@@ -280,6 +292,7 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
     }
     if (!source.have_scene && k == 0) segments_ = std::max<std::uint32_t>(segments_, 1);
     source.have_scene = true;
+    if (first_scene && !status_believable(produced_)) produced_ = 0;
   } catch (const std::exception& e) {  // SceneError, or whatever a malformed message raises
     ++bad_messages_;
     ROS_ERROR("analyzer: the scene message does not validate: %s", e.what());

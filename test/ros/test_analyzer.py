@@ -256,28 +256,32 @@ class Analyzer(unittest.TestCase):
                                  V_z=good_com.V_z[:100], E_K=good_com.E_K[:100])
                 setattr(m, field, value)
                 bad.append(("/telemetry/com", m))
+            deadline = time.time() + 10
+            while time.time() < deadline and (status_pub.get_num_connections() == 0 or
+                                               end_pub.get_num_connections() == 0):
+                time.sleep(0.1)
             for topic, m in bad[:2]:
                 pubs[topic].publish(m)
                 time.sleep(0.3)
+            # A status that claims more samples than the scene's whole stream, before or after
+            # the scene (the order of two topics is not kept): rejected either way.
+            status_pub.publish(SimStatus(samples=10 ** 15))
             pubs["/scene"].publish(scene)
             time.sleep(0.5)
-            # A status that claims more samples than the scene's whole stream: rejected too.
-            deadline = time.time() + 10
-            while time.time() < deadline and status_pub.get_num_connections() == 0:
-                time.sleep(0.1)
-            status_pub.publish(SimStatus(samples=10 ** 15))
-            bad.append(("/status", None))
-            time.sleep(0.3)
-            for topic, m in bad[2:-1]:
+            for topic, m in bad[2:]:
                 pubs[topic].publish(m)
                 time.sleep(0.1)
+            bad.append(("/status", None))
+            # An end that says "collapsed after 1 sample", before the samples and after them:
+            # rejected when the stream outgrows it, and at once.
+            end_pub.publish(StreamEnd(stop_reason="collapse", collapsed=True, samples=1))
+            time.sleep(0.3)
             for topic, m in messages:
                 if topic != "/scene":
                     pubs[topic].publish(m)
                     time.sleep(0.05)
-            # An end that says "collapsed after 1 sample" of a stream that has given thousands.
             end_pub.publish(StreamEnd(stop_reason="collapse", collapsed=True, samples=1))
-            bad.append(("/stream_end", None))
+            bad += [("/stream_end", None)] * 2
             time.sleep(3.0)
             alive = node.poll() is None
         finally:

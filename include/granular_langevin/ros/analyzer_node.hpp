@@ -48,6 +48,7 @@ class AnalyzerNode {
   void subscribe(std::size_t k);
   void on_scene(std::size_t k, const SceneInfo& msg);
   void on_status(const SimStatus& msg);
+  bool status_believable(std::uint64_t samples);  // false: counted as rejected
   void on_stream_end(std::size_t k, const StreamEnd& msg);
   template <class Msg>
   void guarded(std::size_t k, const Msg& msg);

@@ -32,30 +32,30 @@ add_compile_options(-Wall -Wextra -Wpedantic)
 
 catkin_package(
   INCLUDE_DIRS include
-  LIBRARIES granular_langevin_core granular_langevin_analysis granular_langevin_ros
+  LIBRARIES granular_langevin_core granular_langevin_analysis granular_langevin_ros granular_langevin_nodes
   CATKIN_DEPENDS ${ROS_COMPONENTS} message_runtime
 )
 
 # ---- ROS-free core: engine, boundaries, scenes, integrals (yaml-cpp, pcg, json only) ----
 add_library(granular_langevin_core
   src/core/scene.cpp
-  src/core/plate.cpp
-  src/core/com_integrals.cpp
-  src/core/engine1d.cpp
-  src/core/engine2d.cpp
-  src/core/density_cells.cpp
-  src/core/run.cpp
-  src/core/batch_means.cpp
-  src/core/sample_stream.cpp
-  src/core/height_profile.cpp
-  src/core/batch_pipe.cpp
-  src/core/huge_pages.cpp
-  src/core/thread_usage.cpp
-  src/core/stop_signal.cpp
-  src/core/output_file.cpp
-  src/core/memory_limit.cpp
-  src/core/steady_state.cpp
-  src/core/replicas.cpp
+  src/core/engine/plate.cpp
+  src/core/measure/com_integrals.cpp
+  src/core/engine/engine1d.cpp
+  src/core/engine/engine2d.cpp
+  src/core/engine/density_cells.cpp
+  src/core/measure/run.cpp
+  src/core/measure/batch_means.cpp
+  src/core/measure/sample_stream.cpp
+  src/core/measure/height_profile.cpp
+  src/core/platform/batch_pipe.cpp
+  src/core/platform/huge_pages.cpp
+  src/core/platform/thread_usage.cpp
+  src/core/platform/stop_signal.cpp
+  src/core/platform/output_file.cpp
+  src/core/platform/memory_limit.cpp
+  src/core/measure/steady_state.cpp
+  src/core/measure/replicas.cpp
   src/core/physics.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
@@ -72,27 +72,33 @@ add_library(granular_langevin_analysis
 target_include_directories(granular_langevin_analysis PUBLIC include)
 target_link_libraries(granular_langevin_analysis PUBLIC granular_langevin_core PkgConfig::FFTW3 Eigen3::Eigen)
 
-# ---- thin ROS wrappers: parameters, messages, publishers, bags ----
+# ---- ROS conversions: parameters, messages, bags (no node: the CLIs link this, not the nodes) ----
 add_library(granular_langevin_ros
   src/ros/scene_params.cpp
   src/ros/telemetry.cpp
   src/ros/bag_io.cpp
   src/ros/analysis_messages.cpp
   src/ros/spectrogram.cpp
-  src/ros/analyzer_node.cpp
-  src/ros/simulator_node.cpp
-  src/ros/graceful_stop.cpp
 )
 target_include_directories(granular_langevin_ros PUBLIC include ${catkin_INCLUDE_DIRS})
-target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core granular_langevin_analysis ${catkin_LIBRARIES}
-  PRIVATE ZLIB::ZLIB)
-add_dependencies(granular_langevin_ros ${PROJECT_NAME}_generate_messages_cpp ${PROJECT_NAME}_gencfg)
+target_link_libraries(granular_langevin_ros PUBLIC granular_langevin_core granular_langevin_analysis
+  ${roscpp_LIBRARIES} ${rosbag_LIBRARIES} PRIVATE ZLIB::ZLIB)
+add_dependencies(granular_langevin_ros ${PROJECT_NAME}_generate_messages_cpp)
 
-# ---- nodes and tools: mains of a few lines ----
+# ---- the nodes: thin classes over the core, the analysis and the conversions ----
+add_library(granular_langevin_nodes
+  src/nodes/analyzer_node.cpp
+  src/nodes/simulator_node.cpp
+  src/nodes/graceful_stop.cpp
+)
+target_link_libraries(granular_langevin_nodes PUBLIC granular_langevin_ros ${catkin_LIBRARIES})
+add_dependencies(granular_langevin_nodes ${PROJECT_NAME}_gencfg)
+
+# ---- executables: mains of a few lines ----
 add_executable(simulator src/nodes/simulator.cpp)
-target_link_libraries(simulator granular_langevin_ros)
+target_link_libraries(simulator granular_langevin_nodes)
 add_executable(analyzer src/nodes/analyzer.cpp)
-target_link_libraries(analyzer granular_langevin_ros)
+target_link_libraries(analyzer granular_langevin_nodes)
 add_executable(analyze_bag src/tools/analyze_bag.cpp)
 target_link_libraries(analyze_bag granular_langevin_ros CLI11::CLI11)
 add_executable(error_vs_runtime src/tools/error_vs_runtime.cpp)
@@ -110,7 +116,7 @@ target_link_libraries(bench_fit_convergence granular_langevin_analysis)
 add_executable(bench_bag_pass bench/bench_bag_pass.cpp)
 target_link_libraries(bench_bag_pass granular_langevin_ros)
 
-install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros simulator analyzer simulate analyze_bag error_vs_runtime
+install(TARGETS granular_langevin_core granular_langevin_analysis granular_langevin_ros granular_langevin_nodes simulator analyzer simulate analyze_bag error_vs_runtime
   ARCHIVE DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   LIBRARY DESTINATION ${CATKIN_PACKAGE_LIB_DESTINATION}
   RUNTIME DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})

@@ -6,9 +6,9 @@
 
 #include <string>
 
-#include "granular_langevin/core/engine1d.hpp"
-#include "granular_langevin/core/engine2d.hpp"
-#include "granular_langevin/core/sample_stream.hpp"
+#include "granular_langevin/core/engine/engine1d.hpp"
+#include "granular_langevin/core/engine/engine2d.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
 
 namespace core = granular_langevin::core;
 

@@ -29,7 +29,7 @@ lines = ["# Error against run time", "",
          " over the replicas is the error of one run of that length. Wall seconds are per run, on"
          " one core of this machine (%s cores, shared), warm-up and analysis included. 'reported'"
          " is the mean one-run error (batch means over 32 blocks with the lag-1 correction of"
-         " core/batch_means.hpp, or the Whittle fit's, band 0.2-8, from the exact end-corrected"
+         " core/measure/batch_means.hpp, or the Whittle fit's, band 0.2-8, from the exact end-corrected"
          " likelihood of docs/analysis.md; a fit that cannot tell reports no value, and is not"
          " counted). Slope and constant: relative error = C (T c/g)^slope by least"
          " squares over the durations; the wall time for 1 %% and 10 %% follows from the same fit"

@@ -3,7 +3,7 @@
 #include <cmath>
 #include <complex>
 
-#include "granular_langevin/core/random.hpp"
+#include "granular_langevin/core/engine/random.hpp"
 
 namespace granular_langevin::analysis {
 

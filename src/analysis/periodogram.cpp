@@ -9,7 +9,7 @@
 #include <memory>
 #include <mutex>
 
-#include "granular_langevin/core/huge_pages.hpp"
+#include "granular_langevin/core/platform/huge_pages.hpp"
 
 namespace granular_langevin::analysis {
 

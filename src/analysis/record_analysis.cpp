@@ -11,8 +11,8 @@
 #include <utility>
 #include <vector>
 
-#include "granular_langevin/core/batch_means.hpp"
-#include "granular_langevin/core/huge_pages.hpp"
+#include "granular_langevin/core/measure/batch_means.hpp"
+#include "granular_langevin/core/platform/huge_pages.hpp"
 
 namespace granular_langevin::analysis {
 
@@ -379,7 +379,7 @@ bool SampleRecord::append_horizontal(std::uint64_t first, const std::vector<doub
 namespace {
 
 // Value over the whole stream and its batch-means standard error over the complete blocks
-// (lag-1 corrected: core/batch_means.hpp); the block values into `values` if given.
+// (lag-1 corrected: core/measure/batch_means.hpp); the block values into `values` if given.
 template <class F>
 core::Estimate block_estimate(const StreamAccumulator& acc, const MomentSums& total, F&& value,
                               std::vector<double>* values = nullptr) {
@@ -397,8 +397,8 @@ core::Estimate block_estimate(const StreamAccumulator& acc, const MomentSums& to
 // and the plate's lock-in and power or the thermal wall's ratios. `length` caps a spectrum of
 // held samples (replicas cut to one length before their first segments). False, with
 // a.message saying why, if the stream is too short.
-bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first, const AnalysisOptions& opt,
-             std::size_t length, RecordAnalysis& a) {
+bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first, std::size_t length,
+             RecordAnalysis& a) {
   const double dt = a.dt;
   const std::uint64_t n = acc.samples();
   // What a too-short record has, and the duration `need` samples take at its spacing (the
@@ -543,12 +543,12 @@ bool measure_record(const SampleRecord& rec, const AnalysisOptions& opt, std::si
   if (!describe(rec, opt, a)) return false;
   if (opt.last > 0) {
     const std::optional<StreamAccumulator> w = rec.window_accumulator();
-    if (!w) return measure(StreamAccumulator(), rec.scene(), 0.0, opt, 0, a);
+    if (!w) return measure(StreamAccumulator(), rec.scene(), 0.0, 0, a);
     const double t0 = rec.t_first() + double(rec.size() - w->samples()) * rec.dt();
-    return measure(*w, rec.scene(), t0, opt, length, a);
+    return measure(*w, rec.scene(), t0, length, a);
   }
-  if (!rec.accumulator()) return measure(StreamAccumulator(), rec.scene(), 0.0, opt, 0, a);
-  return measure(*rec.accumulator(), rec.scene(), rec.t_first(), opt, length, a);
+  if (!rec.accumulator()) return measure(StreamAccumulator(), rec.scene(), 0.0, 0, a);
+  return measure(*rec.accumulator(), rec.scene(), rec.t_first(), length, a);
 }
 
 }  // namespace

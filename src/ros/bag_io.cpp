@@ -15,10 +15,10 @@
 
 #include <chrono>
 
-#include "granular_langevin/core/batch_pipe.hpp"
-#include "granular_langevin/core/output_file.hpp"
-#include "granular_langevin/core/sample_stream.hpp"
-#include "granular_langevin/core/thread_usage.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
+#include "granular_langevin/core/platform/batch_pipe.hpp"
+#include "granular_langevin/core/platform/output_file.hpp"
+#include "granular_langevin/core/platform/thread_usage.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 
 namespace granular_langevin::ros_wrappers {

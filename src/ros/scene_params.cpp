@@ -8,7 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
-#include "granular_langevin/core/output_file.hpp"
+#include "granular_langevin/core/platform/output_file.hpp"
 
 namespace granular_langevin::ros_wrappers {
 

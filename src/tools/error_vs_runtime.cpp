@@ -15,7 +15,7 @@
 
 #include "cli_support.hpp"
 #include "granular_langevin/analysis/record_analysis.hpp"
-#include "granular_langevin/core/sample_stream.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
 
 namespace an = granular_langevin::analysis;
 namespace core = granular_langevin::core;

@@ -8,10 +8,10 @@
 #include <stdexcept>
 
 #include "cli_support.hpp"
-#include "granular_langevin/core/output_file.hpp"
-#include "granular_langevin/core/replicas.hpp"
-#include "granular_langevin/core/run.hpp"
-#include "granular_langevin/core/stop_signal.hpp"
+#include "granular_langevin/core/measure/replicas.hpp"
+#include "granular_langevin/core/measure/run.hpp"
+#include "granular_langevin/core/platform/output_file.hpp"
+#include "granular_langevin/core/platform/stop_signal.hpp"
 #include "granular_langevin/ros/bag_io.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 #include "simulate_replicas.hpp"

@@ -169,7 +169,9 @@ TEST(RecordAnalysis, PrimeLengthRecordsUseEverySampleAndAFastSpectrum) {
     EXPECT_TRUE(seven_smooth(a.spectrum.n)) << a.spectrum.n;
     const std::size_t segments = (n - 1) / a.spectrum.n;
     EXPECT_EQ(std::size_t(a.spectrum.segments), segments);
-    if (length > 0) EXPECT_GT(double(a.spectrum.n), 0.98 * double(length));
+    if (length > 0) {
+      EXPECT_GT(double(a.spectrum.n), 0.98 * double(length));
+    }
     double mean = 0.0;
     for (double z : r.Z) mean += z / double(n);
     EXPECT_NEAR(a.Z_mean.value, mean, 1e-12);  // all n samples
@@ -423,9 +425,13 @@ TEST(SampleRecord, ChannelsStayAlignedAndTheWindowHoldsTheNewest) {
     std::vector<double> index(batch), twice(batch);
     for (std::size_t k = 0; k < batch; ++k) index[k] = double(first + k), twice[k] = 2.0 * double(first + k);
     const bool plate_first = (first / batch) % 3 == 0;  // the side channel sometimes leads
-    if (plate_first) EXPECT_TRUE(r.append_plate(first, twice, index));
+    if (plate_first) {
+      EXPECT_TRUE(r.append_plate(first, twice, index));
+    }
     EXPECT_TRUE(r.append_com(first, double(first) * dt, dt, index, index, index));
-    if (!plate_first) EXPECT_TRUE(r.append_plate(first, twice, index));
+    if (!plate_first) {
+      EXPECT_TRUE(r.append_plate(first, twice, index));
+    }
     ASSERT_LE(r.accumulator()->held(), std::size_t(2) * an::kMaxSegmentSamples);
   }
   EXPECT_EQ(r.gaps(), 0u);
@@ -559,7 +565,9 @@ TEST(StreamAccumulator, HoldsOneSegmentAndAFixedNumberOfBlocks) {
     rec.append_com(j, double(j) * dt, dt, std::vector<double>(r.Z.begin() + j, r.Z.begin() + j + 4096),
                    std::vector<double>(r.V.begin() + j, r.V.begin() + j + 4096), E_K);
     const an::StreamAccumulator& acc = *rec.accumulator();
-    if (acc.segments() > 0) ASSERT_LE(acc.held(), acc.segment_length()) << j;
+    if (acc.segments() > 0) {
+      ASSERT_LE(acc.held(), acc.segment_length()) << j;
+    }
     if (acc.samples() >= 64) {
       ASSERT_GE(acc.blocks().size(), 32u) << j;
       ASSERT_LT(acc.blocks().size(), 64u) << j;

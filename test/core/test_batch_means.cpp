@@ -6,8 +6,8 @@
 #include <cmath>
 #include <vector>
 
-#include "granular_langevin/core/batch_means.hpp"
-#include "granular_langevin/core/random.hpp"
+#include "granular_langevin/core/engine/random.hpp"
+#include "granular_langevin/core/measure/batch_means.hpp"
 
 namespace core = granular_langevin::core;
 

@@ -6,7 +6,7 @@
 #include <stdexcept>
 #include <thread>
 
-#include "granular_langevin/core/batch_pipe.hpp"
+#include "granular_langevin/core/platform/batch_pipe.hpp"
 
 namespace core = granular_langevin::core;
 

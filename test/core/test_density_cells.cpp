@@ -8,7 +8,7 @@
 #include <random>
 #include <vector>
 
-#include "granular_langevin/core/density_cells.hpp"
+#include "granular_langevin/core/engine/density_cells.hpp"
 
 namespace granular_langevin::core {
 namespace {

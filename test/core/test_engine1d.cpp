@@ -6,10 +6,10 @@
 #include <cmath>
 #include <complex>
 
-#include "granular_langevin/core/com_integrals.hpp"
-#include "granular_langevin/core/engine1d.hpp"
-#include "granular_langevin/core/random.hpp"
-#include "granular_langevin/core/run.hpp"
+#include "granular_langevin/core/engine/engine1d.hpp"
+#include "granular_langevin/core/engine/random.hpp"
+#include "granular_langevin/core/measure/com_integrals.hpp"
+#include "granular_langevin/core/measure/run.hpp"
 #include "test_support.hpp"
 
 namespace core = granular_langevin::core;

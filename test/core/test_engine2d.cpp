@@ -6,9 +6,9 @@
 #include <cmath>
 #include <limits>
 
-#include "granular_langevin/core/engine2d.hpp"
-#include "granular_langevin/core/run.hpp"
-#include "granular_langevin/core/sample_stream.hpp"
+#include "granular_langevin/core/engine/engine2d.hpp"
+#include "granular_langevin/core/measure/run.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
 #include "test_support.hpp"
 
 namespace core = granular_langevin::core;

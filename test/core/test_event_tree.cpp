@@ -7,7 +7,7 @@
 #include <random>
 #include <vector>
 
-#include "granular_langevin/core/event_tree.hpp"
+#include "granular_langevin/core/engine/event_tree.hpp"
 
 namespace core = granular_langevin::core;
 

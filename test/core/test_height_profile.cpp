@@ -5,7 +5,7 @@
 #include <cmath>
 #include <numeric>
 
-#include "granular_langevin/core/run.hpp"
+#include "granular_langevin/core/measure/run.hpp"
 
 namespace core = granular_langevin::core;
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "granular_langevin/core/huge_pages.hpp"
+#include "granular_langevin/core/platform/huge_pages.hpp"
 
 namespace core = granular_langevin::core;
 

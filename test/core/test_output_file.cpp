@@ -14,7 +14,7 @@
 #include <thread>
 #include <vector>
 
-#include "granular_langevin/core/output_file.hpp"
+#include "granular_langevin/core/platform/output_file.hpp"
 
 namespace core = granular_langevin::core;
 

@@ -5,8 +5,8 @@
 #include <random>
 #include <vector>
 
-#include "granular_langevin/core/engine1d.hpp"
-#include "granular_langevin/core/plate.hpp"
+#include "granular_langevin/core/engine/engine1d.hpp"
+#include "granular_langevin/core/engine/plate.hpp"
 
 namespace core = granular_langevin::core;
 

@@ -6,8 +6,8 @@
 #include <fstream>
 #include <string>
 
-#include "granular_langevin/core/engine2d.hpp"
-#include "granular_langevin/core/memory_limit.hpp"
+#include "granular_langevin/core/engine/engine2d.hpp"
+#include "granular_langevin/core/platform/memory_limit.hpp"
 #include "granular_langevin/core/scene.hpp"
 
 namespace core = granular_langevin::core;

@@ -5,9 +5,9 @@
 #include <cmath>
 #include <vector>
 
-#include "granular_langevin/core/random.hpp"
-#include "granular_langevin/core/run.hpp"
-#include "granular_langevin/core/steady_state.hpp"
+#include "granular_langevin/core/engine/random.hpp"
+#include "granular_langevin/core/measure/run.hpp"
+#include "granular_langevin/core/measure/steady_state.hpp"
 
 namespace core = granular_langevin::core;
 

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <string>
 
-#include "granular_langevin/core/run.hpp"
+#include "granular_langevin/core/measure/run.hpp"
 
 namespace granular_langevin::core::testing {
 

@@ -6,7 +6,7 @@
 #include <chrono>
 #include <thread>
 
-#include "granular_langevin/core/thread_usage.hpp"
+#include "granular_langevin/core/platform/thread_usage.hpp"
 
 namespace core = granular_langevin::core;
 

@@ -19,10 +19,10 @@
 #include "granular_langevin/analysis/periodogram.hpp"
 #include "granular_langevin/analysis/stream_accumulator.hpp"
 #include "granular_langevin/analysis/whittle.hpp"
-#include "granular_langevin/core/run.hpp"
-#include "granular_langevin/core/sample_stream.hpp"
+#include "granular_langevin/core/measure/run.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
+#include "granular_langevin/core/measure/steady_state.hpp"
 #include "granular_langevin/core/scene.hpp"
-#include "granular_langevin/core/steady_state.hpp"
 
 namespace granular_langevin::analysis {
 

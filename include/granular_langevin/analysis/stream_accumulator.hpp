@@ -14,8 +14,8 @@
 #include <vector>
 
 #include "granular_langevin/analysis/periodogram.hpp"
+#include "granular_langevin/core/measure/steady_state.hpp"
 #include "granular_langevin/core/scene.hpp"
-#include "granular_langevin/core/steady_state.hpp"
 
 namespace granular_langevin::analysis {
 

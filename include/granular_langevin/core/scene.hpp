@@ -10,7 +10,7 @@
 #include <stdexcept>
 #include <string>
 
-#include "granular_langevin/core/config_error.hpp"
+#include "granular_langevin/core/platform/config_error.hpp"
 
 namespace granular_langevin::core {
 

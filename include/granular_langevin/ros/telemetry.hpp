@@ -13,7 +13,7 @@
 #include "granular_langevin/SceneInfo.h"
 #include "granular_langevin/StreamEnd.h"
 #include "granular_langevin/analysis/record_analysis.hpp"
-#include "granular_langevin/core/sample_stream.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
 
 namespace granular_langevin::ros_wrappers {
 

@@ -1,0 +1,306 @@
+// Pieces both engines share: why a run stopped, what an event was, the engine-local clock, the
+// wall-clock stop and the bookkeeping of one bottom-wall impact.
+#pragma once
+
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "granular_langevin/core/engine/collapse_detector.hpp"
+#include "granular_langevin/core/engine/plate.hpp"
+#include "granular_langevin/core/engine/random.hpp"
+#include "granular_langevin/core/engine/tallies.hpp"
+#include "granular_langevin/core/measure/com_integrals.hpp"
+#include "granular_langevin/core/platform/memory_limit.hpp"
+#include "granular_langevin/core/scene.hpp"
+
+namespace granular_langevin::core {
+
+// ResolutionLost: a particle was launched (or found) above kResolvedHeight d (scene.hpp).
+enum class StopReason { None, Collapsed, MaxEvents, MaxWallTime, ResolutionLost };
+const char* to_string(StopReason reason);
+
+// What one processed event was (for tests and tools that follow a run event by event).
+// Cell: a 2D particle crossed into another neighbour cell (no physics happens).
+// NotDue: nothing was processed, because bookkeeping at the head of the queue (2D stale pair
+// renewals) moved the next event past the time asked for; advance_to looks again.
+enum class EventKind { Pair, Wall, ImpactCheck, Detach, Cell, Stopped, NotDue };
+
+inline double steady_seconds() {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+// The engines keep trajectories in a local time that is folded back to ~0 now and then, so that
+// g t^2 / 2 stays near the heights it is added to. With a plate the clock folds by whole plate
+// periods, so the plate phase omega t_local is the lab phase and never needs sin(omega t_large).
+class LocalClock {
+ public:
+  explicit LocalClock(double plate_period = 0.0) : period_(plate_period) {}
+
+  double base() const { return period_ > 0.0 ? double(periods_) * period_ : offset_; }  // [time]
+
+  // Fold at local time `now`; returns the offset to subtract from every local time.
+  double fold(double now) {
+    if (period_ > 0.0) {
+      const long long k = static_cast<long long>(std::floor(now / period_));
+      periods_ += k;
+      return double(k) * period_;
+    }
+    offset_ += now;
+    return now;
+  }
+
+  // Plate phase omega t_local mod 2 pi [rad] (0 without a plate).
+  double phase(double t_local, double omega) const {
+    if (!(period_ > 0.0)) return 0.0;
+    // The local time stays within a few periods, so x - 2 pi floor(x / 2 pi) loses no more than
+    // fmod's exact result would (an ulp of x ~ 1e-15 rad), at a fraction of its cost (fmod was
+    // 3 % of a streamed run, called once per sample and per plate search).
+    const double x = omega * t_local;
+    const double p = x - 2.0 * M_PI * std::floor(x * (0.5 / M_PI));
+    return p < 0.0 ? 0.0 : (p >= 2.0 * M_PI ? 0.0 : p);
+  }
+
+ private:
+  double period_;
+  long long periods_ = 0;  // whole plate periods folded into the base time
+  double offset_ = 0.0;    // folded time without a plate [time]
+};
+
+// The scene's bottom wall and its impact law for the normal velocity (riding the plate is the
+// 1D engine's own business). Its random stream is the scene seed's stream 2.
+class Bottom {
+ public:
+  Bottom(const Scene& scene) : rng_(make_rng(scene.seed, 2)) {
+    const BoundarySpec& b = scene.boundary;
+    switch (b.type) {
+      case BoundaryType::VibratingPlate:
+        plate_ = std::make_unique<Plate>(b.amplitude, b.omega, scene.gravity, b.restitution);
+        break;
+      case BoundaryType::ThermalWall:
+        kT_over_m_ = b.temperature / scene.mass;
+        break;
+      case BoundaryType::Floor:
+        floor_e_ = b.restitution;
+        break;
+    }
+  }
+
+  const Plate* plate() const { return plate_.get(); }
+  // Lowest height the wall surface reaches: -A0 for a plate, else 0 [length].
+  double lowest() const { return plate_ ? -plate_->amplitude() : 0.0; }
+
+  // Normal velocity after an impact at vin on a wall moving at wall_velocity: the plate's
+  // bounce, a draw from the thermal wall's flux law, or the floor's -e vin.
+  double rebound(double vin, double wall_velocity) {
+    if (plate_) return plate_->bounce(vin, wall_velocity);
+    if (kT_over_m_ > 0.0) return thermal_wall_speed(rng_, kT_over_m_);
+    return -floor_e_ * vin;
+  }
+
+ private:
+  std::unique_ptr<Plate> plate_;
+  double kT_over_m_ = 0.0;  // thermal wall k T0 / m [length^2/time^2]; 0 = no thermal wall
+  double floor_e_ = 1.0;    // static floor restitution
+  Rng rng_;
+};
+
+// The restitution of a pair collision, with the TC model (docs/physics.md): a collision within
+// t_c of either particle's previous one is elastic, so that a cluster cannot collapse in finite
+// time. One rule for both engines.
+class PairRestitution {
+ public:
+  explicit PairRestitution(const Scene& s) : r_(s.restitution), tc_(s.tc) {
+    if (s.tc > 0.0) last_.assign(s.N, -std::numeric_limits<double>::infinity());
+  }
+  // For particles i and j colliding at local time t, which becomes the last collision of both.
+  double operator()(long i, long j, double t) {
+    if (last_.empty()) return r_;
+    const double r = t - last_[i] < tc_ || t - last_[j] < tc_ ? 1.0 : r_;
+    last_[i] = last_[j] = t;
+    return r;
+  }
+  void fold(double offset) {  // the local clock moved back by `offset`
+    for (double& t : last_) t -= offset;
+  }
+
+ private:
+  double r_, tc_;
+  std::vector<double> last_;  // local time of each particle's last pair collision (TC model only)
+};
+
+// What both engines share around their events (CRTP: Derived supplies kBytesPerParticle,
+// kParticles, next_event_time(), process_next_event(until), which processes the next event
+// if it is due by local time `until`, else returns NotDue, and calls finish_event() after it,
+// total_energy(), and credit_work_in_progress(), which tallies work done but not yet counted):
+// the local clock, the advance loop, the run limits, the event and collision counts, and the
+// scene's constants, bottom, COM integrals, energy audit and round-off watch.
+template <class Derived>
+class EventLoop {
+ public:
+  static constexpr double kNoLimit = std::numeric_limits<double>::infinity();
+
+  // Process every event up to absolute time t_end (then the clock reads t_end). Returns false if
+  // the run stopped early: collapse, max_events or max_wall_seconds (see stop_reason()).
+  bool advance_to(double t_end) {
+    if (stop_ != StopReason::None) return false;
+    for (;;) {
+      const double target = t_end - clock_.base();  // local; changes when a rebase folds time
+      if (!(self().next_event_time() <= target)) {
+        if (target > now_) now_ = target;
+        return true;
+      }
+      if (self().process_next_event(target) == EventKind::Stopped || stop_ != StopReason::None) return false;
+    }
+  }
+  // Process exactly the next event, whenever it is; Stopped if the run cannot go on.
+  EventKind step() { return stop_ != StopReason::None ? EventKind::Stopped : self().process_next_event(kNoLimit); }
+
+  double time() const { return clock_.base() + now_; }  // absolute simulated time
+  StopReason stop_reason() const { return stop_; }
+  long long events() const { return events_; }
+  long long collisions() const {  // pair + wall collisions
+    return tallies_before_averaging_.pair_collisions + tallies_.pair_collisions +
+           tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
+  }
+
+  // Averaging: zero the moments and tallies and take Z(now) as the reference height.
+  void start_averaging() {
+    self().credit_work_in_progress();
+    integ_.advance_to(now_);
+    integ_.clear();
+    integ_.set_shift(Z());
+    tallies_before_averaging_ += tallies_;
+    tallies_ = Tallies{};
+  }
+  ComMoments moments() {  // integrals since start_averaging(), up to now
+    integ_.advance_to(now_);
+    return integ_.moments();
+  }
+  // false: no moments (a sample stream reads the state at its samples); moments() stays zero.
+  void keep_moments(bool on) { integ_.keep_moments(on); }
+  // Energy audit over the whole run: (E_now - E_0) - (wall input - pair loss + snap), relative
+  // to the largest of |E_0|, |E_now|, the input and the loss. Round-off level when all is well.
+  double energy_residual() {
+    self().credit_work_in_progress();
+    Tallies life = tallies_before_averaging_;
+    life += tallies_;
+    return audit_residual(energy_0_, self().total_energy(), life);
+  }
+
+  long N() const { return N_; }
+  const Scene& scene() const { return scene_; }
+  const Plate* plate() const { return plate_; }
+  double plate_phase() const { return phase_at(now_); }  // omega t mod 2 pi [rad], 0 without a plate
+  double Z() const { return integ_.Z(now_); }
+  double z_shift() const { return integ_.shift(); }  // reference height of the moments [length]
+  double V() const { return integ_.V(now_); }
+  double K() const { return integ_.K(now_); }      // total kinetic energy, O(1) [energy]
+  double K_x() const { return integ_.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
+  double min_gap() const { return min_gap_; }      // smallest pair gap (centre distance minus d) seen [length]
+  double min_plate_clearance() const { return min_clear_; }  // particle bottom minus wall [length]
+  // Highest centre seen [length]: positions carry a round-off of a few ulps of this, which
+  // bounds how well gaps and clearances can be resolved.
+  double max_height() const { return max_height_; }
+  bool collapsed() const { return detector_.collapsed(); }
+
+ protected:
+  // Runs before Derived allocates its per-particle arrays: an N that cannot fit is refused.
+  EventLoop(const Scene& scene)
+      : clock_(scene.boundary.period()),
+        N_(checked(scene).N),
+        m_(scene.mass),
+        d_(scene.diameter),
+        g_(scene.gravity),
+        r_(scene.restitution),
+        bottom_(scene),
+        plate_(bottom_.plate()),
+        restitution_(scene),
+        integ_(scene.N, scene.mass, scene.gravity,
+               scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
+               scene.boundary.amplitude),
+        scene_(scene),
+        max_events_(scene.max_events),
+        max_wall_seconds_(scene.max_wall_seconds),
+        wall_start_(steady_seconds()) {}
+
+  double phase_at(double t_local) const { return clock_.phase(t_local, scene_.boundary.omega); }
+
+  // After each event: the event-count limit; the wall clock only after a rebase (a system call).
+  void finish_event(bool rebased) {
+    if (stop_ != StopReason::None) return;  // the event's own stop (resolution) is the reason
+    if (rebased && max_wall_seconds_ > 0.0 && steady_seconds() - wall_start_ > max_wall_seconds_)
+      stop_ = StopReason::MaxWallTime;
+    if (max_events_ > 0 && events_ >= max_events_) stop_ = StopReason::MaxEvents;
+  }
+
+  double now_ = 0.0;  // local time [time]
+  LocalClock clock_;
+  long long events_ = 0, events_at_rebase_ = 0;
+  Tallies tallies_, tallies_before_averaging_;
+  StopReason stop_ = StopReason::None;
+
+  long N_;
+  double m_, d_, g_, r_;  // mass [mass], diameter [length], gravity [length/time^2], restitution
+  Bottom bottom_;
+  const Plate* plate_;  // the bottom's plate, or null
+  PairRestitution restitution_;
+  long long rebase_every_ = 0;  // events between rebases
+  double rebase_after_ = 0.0;   // local time that forces a rebase [time]
+  ComIntegrals integ_;
+  double energy_0_ = 0.0;  // total energy at the start, the audit's reference [energy]
+  double min_gap_ = std::numeric_limits<double>::infinity(), min_clear_ = std::numeric_limits<double>::infinity();
+  double max_height_ = 0.0;
+  CollapseDetector detector_;
+  Scene scene_;  // last: the event loop's hot members above share cache lines
+
+  // Called with each new record height (an apex at launch, the top at a rebase) [length].
+  void check_resolution(double height, double diameter) {
+    if (!(height <= kResolvedHeight * diameter) && stop_ == StopReason::None) stop_ = StopReason::ResolutionLost;
+  }
+
+ private:
+  Derived& self() { return static_cast<Derived&>(*this); }
+  static const Scene& checked(const Scene& scene) {  // before any per-particle array
+    require_memory(scene.N, Derived::kBytesPerParticle, Derived::kParticles);
+    return scene;
+  }
+  long long max_events_;
+  double max_wall_seconds_;
+  double wall_start_;  // steady-clock seconds at construction
+};
+
+// Slowest rebound off the bottom whose next contact can still be timed [length/time]: its flight,
+// of height w^2 / 2 (g + a) with g + a <= g (1 + Gamma) on a plate (Gamma = 0 on a floor), must
+// clear 64 ulps of `reach` [length], the magnitude of the heights and free-fall intercepts the
+// gap is computed from. Slower rebounds find their contact again at once, forever (seen: rods
+// at rest on a plate, rattling at the gaps' round-off with time standing still).
+inline double resolvable_rebound_speed(double g, double Gamma, double reach) {
+  constexpr double kGapUlps = 64.0;
+  return std::sqrt(2.0 * g * (1.0 + Gamma) * kGapUlps * std::numeric_limits<double>::epsilon() * reach);
+}
+
+// Tally the bottom wall changing a particle's (normal) velocity from vin to vout, with the
+// centre of the particle touching the wall at z_contact and the wall moving at wall_velocity.
+// The particle was snapped onto contact from `clearance` above it (a few ulps), which moved
+// m g clearance. In 1D the push may reach it through a riding stack.
+inline void tally_wall_push(Tallies& t, double m, double g, double vin, double vout, double z_contact,
+                            double wall_velocity, double clearance) {
+  const double J = m * (vout - vin);
+  t.wall_input += 0.5 * m * (vout * vout - vin * vin);
+  t.wall_impulse += J;
+  t.wall_work += J * wall_velocity;
+  t.wall_virial += z_contact * J;
+  t.snap_energy -= m * g * clearance;
+}
+
+// The same for one impact on the wall, which it counts.
+inline void tally_wall_impact(Tallies& t, double m, double g, double vin, double vout, double z_contact,
+                              double wall_velocity, double clearance) {
+  tally_wall_push(t, m, g, vin, vout, z_contact, wall_velocity, clearance);
+  ++t.wall_collisions;
+}
+
+}  // namespace granular_langevin::core

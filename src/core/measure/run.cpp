@@ -1,0 +1,332 @@
+#include "granular_langevin/core/measure/run.hpp"
+
+#include "granular_langevin/core/platform/memory_limit.hpp"
+
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <iomanip>
+#include <limits>
+#include <sstream>
+#include <vector>
+
+#include "granular_langevin/core/engine/engine1d.hpp"
+#include "granular_langevin/core/engine/engine2d.hpp"
+#include "granular_langevin/core/measure/batch_means.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
+
+namespace granular_langevin::core {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+enum Obs {
+  kEK,
+  kEKx,
+  kEKz,
+  kZmean,
+  kZvar,
+  kKCM,
+  kForce,
+  kFlux,
+  kInput,
+  kDiss,
+  kVirial,
+  kZeta,
+  kTheta,
+  kPb,
+  kPbScaled,
+  kLockX,
+  kLockY,
+  kCount
+};
+using Values = std::array<double, kCount>;
+
+// Every averaged quantity from one stretch of integrals and tallies (a block, or the whole run).
+Values observe(const ComMoments& I, const Tallies& T, double shift, const Scene& s) {
+  Values x;
+  x.fill(kNaN);
+  const double t = I.time;
+  if (!(t > 0.0)) return x;
+  const double M = s.N * s.mass, g = s.gravity;
+  const double dz = I.Z / t;  // <Z> - shift
+  x[kEK] = I.K / (t * s.N);
+  x[kEKx] = I.Kx / (t * s.N);
+  x[kEKz] = (I.K - I.Kx) / (t * s.N);
+  x[kZmean] = shift + dz;
+  x[kZvar] = I.Z2 / t - dz * dz;
+  x[kKCM] = 0.5 * M * I.V2 / t;
+  x[kForce] = T.wall_impulse / t;
+  x[kFlux] = T.pair_impulse / t;
+  x[kInput] = T.wall_input / t;
+  x[kDiss] = T.pair_loss / t;
+  // Virial (z): 2 <K_z> - M g <Z> + (wall + pair virials) / T = 0 in steady state (1D: K_z = K).
+  x[kVirial] = (2.0 * (I.K - I.Kx) / t - M * g * x[kZmean] + (T.wall_virial + T.pair_virial) / t) / (M * g * x[kZmean]);
+  if (s.boundary.type == BoundaryType::VibratingPlate) {
+    const double A0 = s.boundary.amplitude, w = s.boundary.omega;
+    const double X = 2.0 / t * (I.Z_phasor.imag() - dz * I.phasor.imag());
+    const double Y = 2.0 / t * (I.Z_phasor.real() - dz * I.phasor.real());
+    x[kLockX] = X;
+    x[kLockY] = Y;
+    x[kZeta] = std::hypot(X, Y) / A0;
+    x[kTheta] = std::atan2(Y, X);
+    x[kPb] = T.wall_work / t;
+    x[kPbScaled] = x[kPb] / (M * g * A0 * w);
+  }
+  return x;
+}
+
+Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
+  std::vector<double> means(blocks.size());
+  for (std::size_t b = 0; b < blocks.size(); ++b) means[b] = blocks[b][k];
+  return {total, batch_means_error(means).error};
+}
+
+// Warm-up, blocks, summary: the same for both engines (they share this interface).
+template <class Engine>
+RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono::steady_clock::time_point wall0,
+                      const ThreadUsage& usage0) {
+  Engine engine(scene);
+  RunSummary out;
+  out.scene = scene;
+  if (options.profile_bin > 0.0)
+    out.profile.emplace(options.profile_bin, HeightProfile::max_bins_for(scene.blocks, memory_limit_bytes()));
+  const double frame_interval =
+      scene.sample_interval > 0.0 ? scene.sample_interval : SampleStream::default_interval(scene);
+  long long frame = 0;
+  std::vector<double> heights(out.profile ? static_cast<std::size_t>(engine.N()) : 0);
+  // Averaging-time advance, stopping at each profile frame on the way.
+  const auto advance = [&](double t_end) {
+    while (out.profile) {
+      const double t_frame = scene.warmup + double(frame + 1) * frame_interval;
+      if (t_frame > t_end) break;
+      if (!engine.advance_to(t_frame)) return false;
+      for (long i = 0; i < engine.N(); ++i) heights[std::size_t(i)] = engine.z(i);
+      out.profile->add_frame(heights);
+      ++frame;
+    }
+    return engine.advance_to(t_end);
+  };
+
+  bool running = engine.advance_to(scene.warmup);
+  engine.start_averaging();
+  out.Z_start = engine.Z();
+  out.V_start = engine.V();
+  out.phase_start = engine.plate_phase();
+
+  std::vector<Values> block_values;
+  ComMoments previous_moments;
+  Tallies previous_tallies;
+  const double block = scene.duration / scene.blocks;
+  for (int k = 1; running && k <= scene.blocks; ++k) {
+    if (out.profile) out.profile->start_block();
+    running = advance(scene.warmup + k * block);
+    if (!running) break;  // a block cut short (collapse, limits) is not averaged
+    const ComMoments m = engine.moments();
+    const Tallies t = engine.tallies();
+    block_values.push_back(observe(m - previous_moments, t - previous_tallies, engine.z_shift(), scene));
+    previous_moments = m;
+    previous_tallies = t;
+  }
+  out.blocks_completed = static_cast<int>(block_values.size());
+  out.moments = previous_moments;
+  out.tallies = previous_tallies;
+  out.Z_end = engine.Z();
+  out.V_end = engine.V();
+  out.phase_end = engine.plate_phase();
+  if (out.profile) {
+    for (long i = 0; i < engine.N(); ++i) {
+      out.final_z.push_back(engine.z(i));
+      if constexpr (Engine::kDimension == 2) out.final_x.push_back(engine.x(i));
+    }
+  }
+
+  out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  out.engine_usage = this_thread_usage() - usage0;
+  out.sim_time = out.moments.time;
+  out.end_time = engine.time();
+  out.events = engine.events();
+  out.collisions = engine.collisions();
+  out.collapsed = engine.collapsed();
+  out.stop_reason = engine.stop_reason();
+  out.energy_residual = engine.energy_residual();
+  out.min_separation = (scene.diameter + engine.min_gap()) / scene.diameter;
+  out.min_wall_clearance = engine.min_plate_clearance() / scene.diameter;
+  out.max_height = engine.max_height() / scene.diameter;
+
+  const Values total = observe(out.moments, out.tallies, engine.z_shift(), scene);
+  const auto est = [&](int k) { return with_error(total[k], block_values, k); };
+  out.E_K = est(kEK);
+  if (scene.dimension == 2) {
+    out.E_K_x = est(kEKx);
+    out.E_K_z = est(kEKz);
+  }
+  out.Z_mean = est(kZmean);
+  out.Z_var = est(kZvar);
+  out.K_CM = est(kKCM);
+  out.wall_force = est(kForce);
+  out.pair_flux = est(kFlux);
+  out.energy_input_rate = est(kInput);
+  out.dissipation_rate = est(kDiss);
+  out.virial_residual = est(kVirial);
+  SteadyInput steady;
+  steady.block_time = block;
+  steady.warmup = scene.warmup;
+  for (const Values& v : block_values) {
+    steady.E_K.push_back(v[kEK]), steady.Z.push_back(v[kZmean]);
+    steady.input.push_back(v[kInput]), steady.dissipation.push_back(v[kDiss]);
+  }
+  steady.gas_time = std::sqrt(2.0 * total[kEK] / scene.mass) / scene.gravity;  // c/g
+  steady.stored_energy = scene.N * total[kEK] + scene.N * scene.mass * scene.gravity * total[kZmean];
+  out.steady = steady_state(steady);
+  out.c = std::sqrt(2.0 * total[kEK] / scene.mass);
+  out.recent_events_per_free_time = engine.recent_events_per_free_time();
+  if (scene.boundary.type == BoundaryType::VibratingPlate) {
+    PlateSummary p;
+    p.zeta = est(kZeta);
+    // Noise bias: E[X^2 + Y^2] = (A0 zeta)^2 + Var X + Var Y (docs/physics.md §3.2: 4 S(omega) / T),
+    // with the variances of the whole-record X and Y from their batch-means errors.
+    const Estimate X = est(kLockX), Y = est(kLockY);
+    if (!std::isnan(X.error) && !std::isnan(Y.error)) {  // fewer than 2 blocks: no errors, no bias
+      const double R2 = X.value * X.value + Y.value * Y.value;
+      p.zeta_bias = X.error * X.error + Y.error * Y.error;
+      p.zeta.value = std::sqrt(std::max(0.0, R2 - p.zeta_bias)) / scene.boundary.amplitude;
+      p.zeta_bias = R2 > 0.0 ? p.zeta_bias / R2 : 0.0;
+    }
+    p.theta = est(kTheta);
+    p.P_b = est(kPb);
+    p.P_b_scaled = est(kPbScaled);
+    p.lockin_X = total[kLockX];
+    p.lockin_Y = total[kLockY];
+    p.omega_hat = scene.boundary.omega * out.c / scene.gravity;
+    p.A0_omega_over_c = scene.boundary.amplitude * scene.boundary.omega / out.c;
+    out.plate = p;
+  }
+  return out;
+}
+
+}  // namespace
+
+RunSummary run_scene(const Scene& scene, const RunOptions& options) {
+  const auto wall0 = std::chrono::steady_clock::now();
+  const ThreadUsage usage0 = this_thread_usage();
+  if (scene.dimension == 2) return run_engine<Engine2D>(scene, options, wall0, usage0);
+  return run_engine<Engine1D>(scene, options, wall0, usage0);
+}
+
+std::string early_stop_note(const RunSummary& s) {
+  const int n = s.blocks_completed;
+  std::ostringstream what;
+  what << n << " of " << s.scene.blocks << " averaging blocks of " << s.scene.duration / s.scene.blocks
+       << " complete, so ";
+  if (n == 0)
+    what << "no average was taken (a block cut short is not averaged; a shorter duration gives whole blocks)";
+  else if (n == 1)
+    what << "the averages rest on one block and have no error bars";
+  else
+    what << "the averages and their errors are over those " << n << " blocks";
+  return early_stop_note(s.stop_reason, s.end_time, s.scene, what.str());
+}
+
+std::optional<bool> wall_force_balanced(const RunSummary& s) {
+  if (s.blocks_completed < 2) return std::nullopt;
+  const double Mg = double(s.scene.N) * s.scene.mass * s.scene.gravity;
+  const double off = std::abs(s.wall_force.value - Mg);
+  return !(off > 3.0 * s.wall_force.error && off > 0.01 * Mg);
+}
+
+std::string steady_state_note(const RunSummary& s) {
+  const bool balanced = wall_force_balanced(s).value_or(true);
+  // Only a transient is news: "too short to tell" stays in the JSON's steady_note.
+  const std::string note = s.steady.steady && !*s.steady.steady ? s.steady.note : std::string();
+  if (balanced) return note;
+  const double Mg = double(s.scene.N) * s.scene.mass * s.scene.gravity;
+  std::ostringstream os;
+  os << std::setprecision(3) << (note.empty() ? "not a steady state: the" : "; and the") << " mean wall force is "
+     << s.wall_force.value / Mg << " +- " << s.wall_force.error / Mg
+     << " M g over the averaged time (M g in a steady state; the difference is M dV_z / T)";
+  if (note.empty()) os << ": the averages are of a transient, which a longer warmup or duration lets settle";
+  return note + os.str();
+}
+
+std::string jammed_note(const RunSummary& s) {
+  return jammed_note(s.recent_events_per_free_time, s.scene, s.collapsed);
+}
+
+double RunSummary::position_resolution() const {  // max_height is in d already
+  return 64.0 * std::numeric_limits<double>::epsilon() *
+         std::max(max_height, scene.boundary.amplitude / scene.diameter);
+}
+
+nlohmann::json to_json(const RunSummary& s) {
+  using nlohmann::json;
+  json j;
+  const auto put = [&j](const std::string& key, const Estimate& e) { put_estimate(j, key, e); };
+  j["dimension"] = s.scene.dimension;
+  j["N"] = s.scene.N;
+  j["restitution"] = s.scene.restitution;
+  j["boundary"] = to_string(s.scene.boundary.type);
+  j["seed"] = s.scene.seed;
+  j["sim_time"] = s.sim_time;
+  j["warmup"] = s.scene.warmup;
+  j["end_time"] = s.end_time;
+  j["wall_seconds"] = s.wall_seconds;
+  j["events"] = s.events;
+  j["collisions"] = s.collisions;
+  j["events_per_wall_second"] = s.wall_seconds > 0.0 ? double(s.events) / s.wall_seconds : 0.0;
+  put_engine_usage(j, s.engine_usage, s.wall_seconds);
+  j["collapsed"] = s.collapsed;
+  j["stop_reason"] = to_string(s.stop_reason);
+  j["blocks"] = s.blocks_completed;
+  put("E_K", s.E_K);
+  if (s.scene.dimension == 2) {
+    j["L_hat"] = s.scene.width / s.scene.diameter;
+    put("E_K_x", s.E_K_x);
+    put("E_K_z", s.E_K_z);
+    j["events_per_free_time"] = s.recent_events_per_free_time;  // jammed above kJammedRate
+    if (s.scene.boundary.type == BoundaryType::ThermalWall) {
+      j["Lambda"] = s.scene.boundary.temperature / (s.scene.mass * s.scene.gravity * s.scene.diameter);
+      j["lambda"] = bromberg_meerson_lambda(s.scene);
+      j["lambda_c"] = kLambdaCritical;
+    }
+  }
+  put("Z_mean", s.Z_mean);
+  put("Z_var", s.Z_var);
+  put("K_CM", s.K_CM);
+  put("wall_force", s.wall_force);
+  if (const std::optional<bool> balanced = wall_force_balanced(s))
+    j["wall_force_balanced"] = *balanced;
+  else
+    j["wall_force_balanced"] = nullptr;
+  put_steady_state(j, s.steady);
+  put("pair_flux", s.pair_flux);
+  put("energy_input_rate", s.energy_input_rate);
+  put("dissipation_rate", s.dissipation_rate);
+  put("virial_residual", s.virial_residual);
+  j["c"] = s.c;
+  j["energy_residual"] = s.energy_residual;
+  j["snap_energy"] = s.tallies.snap_energy;
+  j["min_separation"] = s.min_separation;
+  j["min_wall_clearance"] = s.min_wall_clearance;
+  j["max_height"] = s.max_height;
+  j["position_resolution"] = s.position_resolution();
+  if (s.plate) {
+    const PlateSummary& p = *s.plate;
+    j["Gamma"] = s.scene.boundary.Gamma;
+    put("zeta", p.zeta);
+    j["zeta_bias_correction"] = p.zeta_bias;
+    put("theta", p.theta);
+    put("P_b", p.P_b);
+    put("P_b_scaled", p.P_b_scaled);
+    j["omega_hat"] = p.omega_hat;
+    j["A0_omega_over_c"] = p.A0_omega_over_c;
+  }
+  if (s.profile) {
+    j["profile"] = s.profile->to_json(s.scene);
+    j["snapshot"] = snapshot_json(s.final_x, s.final_z, s.scene);
+  }
+  return j;
+}
+
+}  // namespace granular_langevin::core

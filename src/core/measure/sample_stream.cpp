@@ -1,0 +1,326 @@
+#include "granular_langevin/core/measure/sample_stream.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+#include "granular_langevin/core/engine/engine1d.hpp"
+#include "granular_langevin/core/engine/engine2d.hpp"
+#include "granular_langevin/core/platform/memory_limit.hpp"
+
+namespace granular_langevin::core {
+
+// Type erasure over the two engines: the stream is read once per sample, so a virtual call
+// costs nothing next to the events between samples.
+class SampleStream::Engine {
+ public:
+  virtual ~Engine() = default;
+  virtual bool advance_to(double t) = 0;
+  virtual void start_averaging() = 0;
+  // Samples at t0 + k dt for k = first .. first + count - 1 (fewer if the engine stops); one
+  // virtual call per batch, so the per-sample work inlines into the engine's own loop.
+  virtual std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count,
+                              std::vector<Sample>& out) = 0;
+  virtual Sample current() = 0;  // the state at the engine's time (sample() between samples)
+  virtual double time() const = 0;
+  virtual long long events() const = 0;
+  virtual long long collisions() const = 0;
+  virtual bool collapsed() const = 0;
+  virtual double recent_events_per_free_time() const = 0;
+  virtual StopReason stop_reason() const = 0;
+  virtual double energy_residual() = 0;
+  virtual ParticleStates particles() const = 0;
+};
+
+namespace {
+
+template <class E>
+class EngineOf final : public SampleStream::Engine {
+ public:
+  // The samples are the stream's whole output, so the engine's exact time integrals are off.
+  explicit EngineOf(const Scene& s) : e_(s), N_(double(s.N)) { e_.keep_moments(false); }
+  bool advance_to(double t) override { return e_.advance_to(t); }
+  void start_averaging() override { e_.start_averaging(); }
+  std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count, std::vector<Sample>& out) override {
+    std::size_t n = 0;
+    for (; n < count; ++n) {
+      // t_k from the index, not by accumulation: no drift over 1e9 samples.
+      const double t = t0 + double(first + n) * dt;
+      if (!e_.advance_to(t)) break;
+      out.push_back(sample());
+      out.back().t = t;
+    }
+    return n;
+  }
+  Sample current() override { return sample(); }
+  Sample sample() {
+    Sample s;
+    s.t = e_.time();
+    s.Z = e_.Z();
+    s.V_z = e_.V();
+    s.E_K = e_.K() / N_;
+    if constexpr (E::kDimension == 2) s.E_K_x = e_.K_x() / N_;  // no x in 1D
+    if (e_.plate()) {
+      s.plate_phase = e_.plate_phase();
+      s.plate_work = e_.wall_work();
+    }
+    return s;
+  }
+  double time() const override { return e_.time(); }
+  long long events() const override { return e_.events(); }
+  long long collisions() const override { return e_.collisions(); }
+  bool collapsed() const override { return e_.collapsed(); }
+  double recent_events_per_free_time() const override { return e_.recent_events_per_free_time(); }
+  StopReason stop_reason() const override { return e_.stop_reason(); }
+  double energy_residual() override { return e_.energy_residual(); }
+  ParticleStates particles() const override {
+    ParticleStates p;
+    p.t = e_.time();
+    const long n = e_.N();
+    p.z.resize(n);
+    p.v_z.resize(n);
+    for (long i = 0; i < n; ++i) p.z[i] = e_.z(i), p.v_z[i] = e_.vz(i);
+    if constexpr (E::kDimension == 2) {  // no x in 1D
+      p.x.resize(n);
+      p.v_x.resize(n);
+      for (long i = 0; i < n; ++i) p.x[i] = e_.x(i), p.v_x[i] = e_.vx(i);
+    }
+    return p;
+  }
+
+ private:
+  mutable E e_;  // reading tallies credits a ride in progress (1D), which is not a change of state
+  double N_;
+};
+
+}  // namespace
+
+double SampleStream::default_interval(const Scene& s) {
+  // 8 phase-locked samples per plate period (docs/physics.md §3.2's minimum): more moved no
+  // estimate beyond its error, and cost the engine twice the streaming (docs/performance.md).
+  if (s.boundary.type == BoundaryType::VibratingPlate) return s.boundary.period() / 8.0;
+  const double c = std::sqrt(s.dimension * s.initial_temperature / s.mass);
+  return c / s.gravity / 20.0;
+}
+
+double SampleStream::interval_of(const Scene& s) {
+  return s.sample_interval > 0.0 ? s.sample_interval : default_interval(s);
+}
+
+std::uint64_t SampleStream::samples_of(const Scene& s) {
+  const double samples = std::floor(s.duration / interval_of(s) * (1.0 + 1e-15)) + 1.0;
+  if (!(samples <= kMaxSamples)) {
+    // A double past 2^64 cast to an integer is undefined (it came out as one sample).
+    std::ostringstream os;
+    os << "scene: 'duration' = " << s.duration << " at a sample interval of " << interval_of(s) << " streams "
+       << samples << " samples; a stream holds at most " << kMaxSamples
+       << " (a shorter duration or a longer 'sample_interval')";
+    throw SceneError(os.str());
+  }
+  return static_cast<std::uint64_t>(samples);
+}
+
+void SampleStream::require_memory(const Scene& s, int copies) {
+  const double each = s.dimension == 2 ? Engine2D::kBytesPerParticle : Engine1D::kBytesPerParticle;
+  const char* what = s.dimension == 2 ? Engine2D::kParticles : Engine1D::kParticles;
+  if (copies <= 1) return core::require_memory(s.N, each, what);
+  try {
+    core::require_memory(s.N, each, what, core::memory_limit_bytes() / double(copies));
+  } catch (const SceneError& e) {  // the range is then each replica's share
+    throw SceneError(std::string(e.what()) + ", for each of the " + std::to_string(copies) +
+                     " replicas that run at once (fewer threads or replicas make room)");
+  }
+}
+
+SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop) : scene_(scene) {
+  interval_ = interval_of(scene);
+  last_ = samples_of(scene) - 1;  // a stream too long to count is refused before the engine
+  if (scene.dimension == 2)
+    engine_ = std::make_unique<EngineOf<Engine2D>>(scene);
+  else
+    engine_ = std::make_unique<EngineOf<Engine1D>>(scene);
+  channels_.horizontal = scene.dimension == 2;
+  channels_.plate = scene.boundary.type == BoundaryType::VibratingPlate;
+  // The warm-up in slices, so that a stop request is seen within one: advance_to only moves the
+  // clock between events, so the trajectory is the same as in one call.
+  const double slice = kWarmupSlice * interval_;
+  for (double t = 0.0; t < scene.warmup;) {
+    if (stop && stop->load()) {
+      interrupted_ = true;
+      return;
+    }
+    t = scene.warmup - t > slice ? t + slice : scene.warmup;
+    if (!engine_->advance_to(t)) break;
+  }
+  engine_->start_averaging();
+  block_E_K_.assign(std::size_t(std::max(1, scene.blocks)), 0.0);
+  block_Z_ = block_E_K_;
+}
+
+std::uint64_t SampleStream::block_first(int b) const {
+  const double total = double(last_) + 1.0, B = double(block_E_K_.size());
+  return static_cast<std::uint64_t>(std::ceil(double(b) * total / B));
+}
+
+SampleStream::~SampleStream() = default;
+SampleStream::SampleStream(SampleStream&&) noexcept = default;
+SampleStream& SampleStream::operator=(SampleStream&&) noexcept = default;
+
+bool SampleStream::done() const { return interrupted_ || next_ > last_ || engine_->stop_reason() != StopReason::None; }
+
+std::size_t SampleStream::produce(std::size_t max_samples, std::vector<Sample>& out) {
+  if (done()) return 0;
+  const std::size_t count = static_cast<std::size_t>(std::min<std::uint64_t>(max_samples, last_ + 1 - next_));
+  out.reserve(out.size() + count);
+  const std::size_t n = engine_->produce(scene_.warmup, interval_, next_, count, out);
+  // Into the averaging blocks, for the steady-state test; indices map to blocks as the run's.
+  const double per_sample = double(block_E_K_.size()) / (double(last_) + 1.0);
+  for (std::size_t i = out.size() - n; i < out.size(); ++i, ++next_) {
+    const auto b = std::min(block_E_K_.size() - 1, static_cast<std::size_t>(double(next_) * per_sample));
+    block_E_K_[b] += out[i].E_K, block_Z_[b] += out[i].Z;
+  }
+  return n;
+}
+
+bool SampleStream::advance_to(double t) {
+  if (done()) return false;
+  // Never past the next sample's time: the engine's clock does not go back for it.
+  const double next = scene_.warmup + double(next_) * interval_;
+  return engine_->advance_to(std::min(t, next));
+}
+
+Sample SampleStream::current() const { return engine_->current(); }
+
+std::uint64_t SampleStream::samples_due_by(double t) const {
+  if (!(t >= scene_.warmup)) return 0;
+  const double k = std::floor((t - scene_.warmup) / interval_) + 1.0;  // samples with t_k <= t
+  const double due = std::min(k, double(last_) + 1.0) - double(next_);
+  return due > 0.0 ? static_cast<std::uint64_t>(due) : 0;
+}
+
+double SampleStream::time() const { return engine_->time(); }
+long long SampleStream::events() const { return engine_->events(); }
+long long SampleStream::collisions() const { return engine_->collisions(); }
+bool SampleStream::collapsed() const { return engine_->collapsed(); }
+double SampleStream::recent_events_per_free_time() const { return engine_->recent_events_per_free_time(); }
+StopReason SampleStream::stop_reason() const { return engine_->stop_reason(); }
+double SampleStream::energy_residual() const { return engine_->energy_residual(); }
+ParticleStates SampleStream::particles() const { return engine_->particles(); }
+
+namespace {
+// The remedy both notes point to (docs/physics.md §7), off by default because it changes the physics.
+constexpr const char* kTCModel = "the TC model (scene key tc, e.g. 1e-4)";
+}  // namespace
+
+std::string early_stop_note(StopReason stop_reason, double t, const Scene& scene, const std::string& what) {
+  if (stop_reason == StopReason::None) return {};
+  std::ostringstream note;
+  note << "stopped early (" << to_string(stop_reason) << ") at t = " << t << " of " << scene.warmup + scene.duration
+       << " (warmup " << scene.warmup << " + duration " << scene.duration << "): " << what;
+  if (stop_reason == StopReason::ResolutionLost)
+    note << "; a particle was headed above " << kResolvedHeight << " d, where " << kBeyondResolvedHeight
+         << " (see max_height)";
+  if (stop_reason == StopReason::Collapsed) {
+    note << "; inelastic collapse (docs/physics.md, section 7): events piled up at one instant, or a "
+            "cluster ground to a halt with impacts drained of relative speed (below "
+         << CollapseDetector::kDrainedSpeed << " c), and the paper excluded such runs";
+    if (scene.tc > 0.0)
+      note << "; the TC model at tc = " << scene.tc << " did not prevent it (a larger tc may)";
+    else
+      note << "; " << kTCModel << " keeps them going";
+  }
+  return note.str();
+}
+
+std::string early_stop_note(const SampleStream& stream) {
+  return early_stop_note(stream.stop_reason(), stream.time(), stream.scene(),
+                         std::to_string(stream.next_index()) + " of " + std::to_string(stream.last_index() + 1) +
+                             " samples were produced, every one of them streamed");
+}
+
+std::string jammed_note(double rate, const Scene& scene, bool collapsed) {
+  if (!(rate > kJammedRate) || collapsed) return "";
+  std::ostringstream os;
+  os << std::setprecision(3) << "nearly jammed: lately " << rate
+     << " events per disk per free-flight time d / c (a hard-disk fluid makes 1-100): the engine "
+        "times every rattle of disks resting on one another, so the run crawls; ";
+  if (scene.tc > 0.0)
+    os << "a larger tc than " << scene.tc << " lets more such contacts go elastic";
+  else
+    os << kTCModel << " lets such contacts go elastic";
+  return os.str();
+}
+
+std::string jammed_note(const SampleStream& stream) {
+  return jammed_note(stream.recent_events_per_free_time(), stream.scene(), stream.collapsed());
+}
+
+SteadyState SampleStream::steady() const {
+  SteadyInput in;
+  const int B = static_cast<int>(block_E_K_.size());
+  in.block_time = (double(last_) + 1.0) * interval_ / B;
+  in.warmup = scene_.warmup;
+  for (int b = 0; b < B && block_first(b + 1) <= next_; ++b) {  // the blocks filled
+    const double n = double(block_first(b + 1) - block_first(b));
+    if (n == 0.0) continue;
+    in.E_K.push_back(block_E_K_[std::size_t(b)] / n), in.Z.push_back(block_Z_[std::size_t(b)] / n);
+  }
+  if (!in.E_K.empty()) {
+    double E_K = 0.0;
+    for (const double e : in.E_K) E_K += e / double(in.E_K.size());
+    in.gas_time = std::sqrt(2.0 * E_K / scene_.mass) / scene_.gravity;  // c/g
+  }
+  return steady_state(in);
+}
+
+StreamEnd stream_end(const SampleStream& s, const std::string& cut_off) {
+  StreamEnd e;
+  e.stop_reason = s.stop_reason() != StopReason::None || cut_off.empty() ? to_string(s.stop_reason()) : cut_off;
+  e.collapsed = s.collapsed();
+  e.samples = s.next_index();
+  e.complete = e.samples == s.last_index() + 1;
+  e.time = s.time();
+  e.note = early_stop_note(s);
+  if (e.note.empty() && !e.complete)
+    e.note = "cut off (" + e.stop_reason + ") after " + std::to_string(e.samples) + " of " +
+             std::to_string(s.last_index() + 1) + " samples";
+  e.steady = s.steady();
+  return e;
+}
+
+std::string collapse_refusal(const StreamEnd& end, const std::string& option) {
+  if (!end.collapsed) return "";
+  std::ostringstream os;
+  os << "the stream ended in inelastic collapse at t = " << end.time << " after " << end.samples
+     << " samples: its last stretch is a cluster collapsing, not the gas the fit models, so it is not "
+        "analysed; "
+     << option
+     << " analyses the samples before the collapse (the steady-state test "
+        "then says whether they are a steady state)";
+  return os.str();
+}
+
+nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds) {
+  const Scene& s = stream.scene();
+  nlohmann::json j;
+  j["dimension"] = s.dimension;
+  j["N"] = s.N;
+  j["boundary"] = to_string(s.boundary.type);
+  j["seed"] = s.seed;
+  j["samples"] = stream.next_index();
+  j["sample_interval"] = stream.interval();
+  j["sim_time"] = stream.time();
+  j["events"] = stream.events();
+  j["collisions"] = stream.collisions();
+  j["wall_seconds"] = wall_seconds;
+  j["events_per_wall_second"] = wall_seconds > 0.0 ? double(stream.events()) / wall_seconds : 0.0;
+  j["collapsed"] = stream.collapsed();
+  if (s.dimension == 2) j["events_per_free_time"] = stream.recent_events_per_free_time();
+  j["stop_reason"] = to_string(stream.stop_reason());
+  j["energy_residual"] = stream.energy_residual();
+  put_steady_state(j, stream.steady());
+  return j;
+}
+
+}  // namespace granular_langevin::core

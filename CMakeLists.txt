@@ -57,6 +57,9 @@ add_library(granular_langevin_core
   src/core/measure/steady_state.cpp
   src/core/measure/replicas.cpp
   src/core/physics.cpp
+  src/core/live/pacer.cpp
+  src/core/live/replica_set.cpp
+  src/core/live/knobs.cpp
 )
 target_include_directories(granular_langevin_core PUBLIC include)
 target_link_libraries(granular_langevin_core PUBLIC yaml-cpp nlohmann_json::nlohmann_json Threads::Threads)
@@ -144,6 +147,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_huge_pages.cpp
     test/core/test_thread_usage.cpp
     test/core/test_output_file.cpp
+    test/core/test_live.cpp
     test/core/test_batch_means.cpp
     test/core/test_steady_state.cpp
     test/core/test_density_cells.cpp

@@ -167,10 +167,10 @@ class Cli(unittest.TestCase):
         def bullets(section):
             text = readme.split("### " + section, 1)[1].split("\n### ", 1)[0].split("\n## ", 1)[0]
             return set(re.findall(r"^- `(\w+)` \(", text, re.M))
-        sim_src = open(os.path.join(root, "src", "ros", "simulator_node.cpp")).read()
+        sim_src = open(os.path.join(root, "src", "nodes", "simulator_node.cpp")).read()
         keys = set(re.findall(r'"(\w+)"', sim_src.split("kNodeKeys = {", 1)[1].split("};", 1)[0]))
         self.assertEqual(bullets("simulator"), (keys | {"scene"}) - {"knobs", "diagnostic_period"})
-        ana_src = open(os.path.join(root, "src", "ros", "analyzer_node.cpp")).read()
+        ana_src = open(os.path.join(root, "src", "nodes", "analyzer_node.cpp")).read()
         ana = set(re.findall(r'_param\(pnh_, "(\w+)"', ana_src)) | set(re.findall(r'getParam\("(\w+)"', ana_src))
         self.assertEqual(bullets("analyzer"), ana)
         def args(name):

@@ -1,6 +1,7 @@
 """Print the headline numbers of a granular_langevin JSON result (simulate --json, the
 simulator's summary, or an analysis from the analyzer / analyze_bag), read from the files given
-or from standard input, each value with its standard error where there is one."""
+or from standard input, each value with its standard error where there is one.
+`print_summary.py --same LIVE.json OFFLINE.json` says whether two analyses agree (exit 1 if not)."""
 import json
 import sys
 
@@ -31,7 +32,14 @@ def show(r, title):
               f"gof {f.get('gof_chi2_per_dof')}")
 
 
-if len(sys.argv) > 1:
+SAME = ("samples", "mu_hat", "omega_hat", "zeta", "P_b", "E_K")
+
+if len(sys.argv) == 4 and sys.argv[1] == "--same":
+    live, offline = (json.load(open(p)) for p in sys.argv[2:4])
+    same = all(live.get(k) == offline.get(k) for k in SAME)
+    print("== analyze_bag on the recorded bag equals the live analyzer: %s" % ("yes" if same else "NO"))
+    sys.exit(0 if same else 1)
+elif len(sys.argv) > 1:
     for path in sys.argv[1:]:
         with open(path) as f:
             show(json.load(f), path)

@@ -171,7 +171,7 @@ class Cli(unittest.TestCase):
         keys = set(re.findall(r'"(\w+)"', sim_src.split("kNodeKeys = {", 1)[1].split("};", 1)[0]))
         self.assertEqual(bullets("simulator"), (keys | {"scene"}) - {"knobs", "diagnostic_period"})
         ana_src = open(os.path.join(root, "src", "nodes", "analyzer_node.cpp")).read()
-        ana = set(re.findall(r'_param\(pnh_, "(\w+)"', ana_src)) | set(re.findall(r'getParam\("(\w+)"', ana_src))
+        ana = set(re.findall(r'_param\(pnh_?, "(\w+)"', ana_src)) | set(re.findall(r'getParam\("(\w+)"', ana_src))
         self.assertEqual(bullets("analyzer"), ana)
         def args(name):
             tree = ET.parse(os.path.join(root, "launch", name))

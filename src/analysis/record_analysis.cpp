@@ -437,8 +437,8 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
   core::SteadyInput in;  // the block means of E_K and Z are also the steady-state test's
   a.E_K = block_estimate(acc, t, mean_EK, &in.E_K);
   a.Z_mean = block_estimate(acc, t, mean_Z, &in.Z);
-  a.Z_var = block_estimate(acc, t, var_Z);
-  a.K_CM = block_estimate(acc, t, K_CM);
+  a.Z_var = block_estimate(acc, t, var_Z, &in.Z_var);
+  a.K_CM = block_estimate(acc, t, K_CM, &in.V2);  // M V^2 / 2: its trend is V_z^2's
   if (s.dimension == 2) {
     a.E_K_x = block_estimate(acc, t, [](const MomentSums& b) { return b.E_K_x / b.n; });
     a.E_K_z = block_estimate(acc, t, [](const MomentSums& b) { return (b.E_K - b.E_K_x) / b.n; });

@@ -995,3 +995,40 @@ TEST(SampleRecord, ARestartStartsTheComAccountAgain) {
   EXPECT_EQ(r.com_lost(), 0u);
   EXPECT_EQ(r.com_received() + r.com_lost(), r.com_end());
 }
+
+// A noise that doubles halfway leaves every mean alone (E_K, Z) but not the COM's fluctuations:
+// the steady-state test sees it in the blocks' variance of Z and mean V_z^2, and no band is
+// fitted. Stationary records of the same process and length stay steady: 20 seeds each.
+TEST(RecordAnalysis, ANoiseThatChangesIsNotASteadyState) {
+  const double dt = 0.1;
+  const std::size_t n = 1 << 16;
+  const auto analysed = [&](std::uint64_t seed, bool doubled) {
+    an::SyntheticRecord r = an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, seed);
+    if (doubled) {
+      const an::SyntheticRecord loud = an::simulate_langevin({2.0, 1.5, 8.0}, dt, n / 2, seed + 1000);
+      std::copy(loud.Z.begin(), loud.Z.end(), r.Z.begin() + n / 2);
+      std::copy(loud.V.begin(), loud.V.end(), r.V.begin() + n / 2);
+    }
+    for (double& z : r.Z) z += 10.0;
+    an::SampleRecord rec;
+    rec.set_scene(unit_thermal_scene());
+    rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5));
+    return an::analyze_record(rec, an::AnalysisOptions{});
+  };
+  int flagged = 0, steady = 0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const an::RecordAnalysis loud = analysed(seed, true);
+    ASSERT_TRUE(loud.steady.steady.has_value());
+    if (!*loud.steady.steady) {
+      ++flagged;
+      EXPECT_NE(loud.steady.note.find("variance of Z"), std::string::npos) << loud.steady.note;
+      for (const an::BandFit& b : loud.fits) EXPECT_FALSE(b.free.ok);
+    }
+    const an::RecordAnalysis calm = analysed(seed, false);
+    ASSERT_TRUE(calm.steady.steady.has_value());
+    steady += *calm.steady.steady;
+    EXPECT_TRUE(*calm.steady.steady) << seed << ": " << calm.steady.note;
+  }
+  EXPECT_EQ(flagged, 20);
+  EXPECT_EQ(steady, 20);
+}

@@ -47,6 +47,20 @@ Estimate drift(const std::vector<double>& x) {
   return {slope * half_gap / whole, std::sqrt(var / stt) * half_gap / whole};
 }
 
+// The change between the halves' means, relative to |whole mean|, its error from each half's
+// scatter (batch means, lag-1 corrected). For the fluctuations, which change in steps (a noise
+// that changes) as often as in trends: the residuals of a step about a line correlate from block
+// to block, and the line's error grew to hide a doubling in 6 of 20 records.
+Estimate halves(const std::vector<double>& x) {
+  const std::size_t B = x.size(), h = B / 2;
+  const double whole = std::abs(mean(x, 0, B));
+  if (!(whole > 0.0) || h < 2) return {0.0, kNaN};
+  const std::vector<double> first(x.begin(), x.begin() + std::ptrdiff_t(h)),
+      second(x.end() - std::ptrdiff_t(h), x.end());
+  const double e1 = batch_means_error(first).error, e2 = batch_means_error(second).error;
+  return {(mean(second, 0, h) - mean(first, 0, h)) / whole, std::sqrt(e1 * e1 + e2 * e2) / whole};
+}
+
 // The fewest c/g an averaged time must span for a verdict on its drifts.
 constexpr double kMinPieces = 4.0;
 
@@ -66,9 +80,13 @@ SteadyState steady_state(const SteadyInput& in) {
   // (a few dozen blocks cannot show a correlation that spans them all): the drifts' errors
   // count the record's c/g as its independent pieces instead, at least one.
   const double pieces = in.gas_time > 0.0 ? double(B) * in.block_time / in.gas_time : double(B);
+  if (in.Z_var.size() == B) s.Z_var_drift = halves(in.Z_var);
+  if (in.V2.size() == B) s.V2_drift = halves(in.V2);
   if (in.gas_time > in.block_time) {
     const double inflation = std::sqrt(double(B) / std::max(1.0, pieces));
     s.E_K_drift.error *= inflation, s.Z_drift.error *= inflation;
+    for (auto* d : {&s.Z_var_drift, &s.V2_drift})
+      if (*d) (*d)->error *= inflation;
   }
   if (in.input.size() == B && in.dissipation.size() == B) {
     const double scale = std::max(mean(in.input, 0, B), mean(in.dissipation, 0, B));
@@ -81,6 +99,8 @@ SteadyState steady_state(const SteadyInput& in) {
     }
   }
   const bool ek = significant(s.E_K_drift, kDriftFloor), z = significant(s.Z_drift, kDriftFloor);
+  const bool zvar = s.Z_var_drift && significant(*s.Z_var_drift, kFluctuationFloor);
+  const bool v2 = s.V2_drift && significant(*s.V2_drift, kFluctuationFloor);
   const bool energy = s.imbalance && significant(*s.imbalance, kImbalanceFloor);
   if (!energy && pieces < kMinPieces) {
     // Too few of the gas's own times to tell a drift from a fluctuation (the energy balance,
@@ -92,7 +112,7 @@ SteadyState steady_state(const SteadyInput& in) {
     s.note = os.str();
     return s;
   }
-  s.steady = !(ek || z || energy);
+  s.steady = !(ek || z || zvar || v2 || energy);
   if (*s.steady) return s;
 
   std::ostringstream os;
@@ -106,6 +126,8 @@ SteadyState steady_state(const SteadyInput& in) {
   };
   if (ek) say("E_K", s.E_K_drift);
   if (z) say("Z", s.Z_drift);
+  if (zvar) say("the variance of Z", *s.Z_var_drift);
+  if (v2) say("the mean V_z^2", *s.V2_drift);
   if (energy) {
     const double r = s.imbalance->value;  // (in - out) / max(in, out)
     os << sep << "the energy input is " << (r > 0 ? 1.0 / (1.0 - r) : 1.0 + r) << " times the dissipation ("
@@ -116,7 +138,9 @@ SteadyState steady_state(const SteadyInput& in) {
   // at its rate between the halves, the stored energy at the net power.
   const double half_gap = 0.5 * double(B) * in.block_time;
   double tau = std::numeric_limits<double>::infinity();
-  for (const auto& [flagged, d] : {std::pair(ek, s.E_K_drift), std::pair(z, s.Z_drift)})
+  for (const auto& [flagged, d] :
+       {std::pair(ek, s.E_K_drift), std::pair(z, s.Z_drift), std::pair(zvar, s.Z_var_drift.value_or(Estimate{})),
+        std::pair(v2, s.V2_drift.value_or(Estimate{}))})
     if (flagged) tau = std::min(tau, half_gap / std::abs(d.value));
   if (energy && in.stored_energy > 0.0) {
     const double net = std::abs(s.imbalance->value) * std::max(mean(in.input, 0, B), mean(in.dissipation, 0, B));
@@ -138,6 +162,8 @@ void put_steady_state(nlohmann::json& j, const SteadyState& s) {
   if (!s.steady) return;
   put_estimate(j, "E_K_drift", s.E_K_drift);
   put_estimate(j, "Z_drift", s.Z_drift);
+  if (s.Z_var_drift) put_estimate(j, "Z_var_drift", *s.Z_var_drift);
+  if (s.V2_drift) put_estimate(j, "V2_drift", *s.V2_drift);
   if (s.imbalance) put_estimate(j, "energy_imbalance", *s.imbalance);
 }
 

@@ -11,6 +11,7 @@ set(ROS_COMPONENTS roscpp std_msgs rosbag rosgraph_msgs std_srvs visualization_m
     diagnostic_msgs diagnostic_updater sensor_msgs tf2_msgs geometry_msgs dynamic_reconfigure)
 find_package(catkin REQUIRED COMPONENTS ${ROS_COMPONENTS} message_generation)
 find_package(Eigen3 REQUIRED)
+find_package(Boost REQUIRED)  # header-only Boost.Math: the chi^2 p-value of the fits' goodness of fit
 find_package(yaml-cpp REQUIRED)
 find_package(nlohmann_json REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -74,7 +75,8 @@ add_library(granular_langevin_analysis
   src/analysis/live_session.cpp
 )
 target_include_directories(granular_langevin_analysis PUBLIC include)
-target_link_libraries(granular_langevin_analysis PUBLIC granular_langevin_core PkgConfig::FFTW3 Eigen3::Eigen)
+target_link_libraries(granular_langevin_analysis PUBLIC granular_langevin_core PkgConfig::FFTW3 Eigen3::Eigen
+  PRIVATE Boost::headers)
 
 # ---- ROS conversions: parameters, messages, bags (no node: the CLIs link this, not the nodes) ----
 add_library(granular_langevin_ros

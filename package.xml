@@ -17,6 +17,7 @@
   <depend>std_msgs</depend>
   <depend>rosbag</depend>
   <depend>eigen</depend>
+  <depend>boost</depend>
   <depend>fftw3</depend>
   <depend>yaml-cpp</depend>
   <depend>zlib</depend>

@@ -32,6 +32,9 @@ float64 amplitude_err
 float64 fdr_ratio         # I / (2 M mu kT): 1 when the FDT holds
 float64 fdr_ratio_err
 float64 gof_chi2_per_dof  # goodness of fit in the band: ~1 when the model describes it, >> 1 not
+float64 gof_p_value       # P(chi^2 >= it) under the model
+int8 model_ok             # 1: the Langevin model describes the band; 0: rejected (p < 1e-3; model_note); -1: cannot tell
+string model_note         # why not, and what the numbers then are
 float64 mu_hat_fdt        # FDT-constrained fit (amplitude fixed by kT)
 float64 mu_hat_fdt_err
 float64 omega_hat_fdt

@@ -9,7 +9,7 @@ export PATH="/usr/bin:$PATH"
 DEBIAN_PACKAGES=(
   build-essential cmake pkg-config
   catkin ros-core-dev ros-base-dev python3-rostest python3-roslaunch python3-rosbag rosbash
-  libeigen3-dev libfftw3-dev libyaml-cpp-dev zlib1g-dev nlohmann-json3-dev libcli11-dev libpcg-cpp-dev
+  libeigen3-dev libboost-dev libfftw3-dev libyaml-cpp-dev zlib1g-dev nlohmann-json3-dev libcli11-dev libpcg-cpp-dev
   googletest libgtest-dev libbenchmark-dev python3-matplotlib python3-yaml python3-pyqt5 clang-format
   libdiagnostic-updater-dev python3-diagnostic-msgs python3-visualization-msgs python3-std-srvs
   libsensor-msgs-dev python3-sensor-msgs libtf2-msgs-dev python3-tf2-msgs

@@ -99,7 +99,7 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
     constexpr double kNone = std::numeric_limits<double>::quiet_NaN();
     if (!b.free.ok) {
       for (core::Estimate* e : {&b.mu_hat, &b.omega_hat, &b.amplitude, &b.fdr_ratio}) *e = {kNone, kNone};
-      b.free.gof_chi2_per_dof = kNone;
+      b.free.gof_chi2_per_dof = b.free.gof_p_value = kNone;
     }
     if (!b.fdt.ok)
       for (core::Estimate* e : {&b.mu_hat_fdt, &b.omega_hat_fdt}) *e = {kNone, kNone};
@@ -730,6 +730,17 @@ nlohmann::json spectrum_json(const RecordAnalysis& a) {
   return j;
 }
 
+std::string model_message(const BandFit& b) {
+  const std::optional<bool> model = b.free.ok ? b.free.model_ok() : std::nullopt;
+  if (!model || *model) return "";
+  char text[400];
+  std::snprintf(text, sizeof text,
+                "the Markovian Langevin model is rejected in this band (chi^2/dof = %.3g over %d dof, p = %.2g < %g): "
+                "its estimates are those of the model spectrum nearest the band's, and their errors the model's",
+                b.free.gof_chi2_per_dof, b.free.gof_dof, b.free.gof_p_value, kModelP);
+  return text;
+}
+
 nlohmann::json to_json(const RecordAnalysis& a) {
   using nlohmann::json;
   json j;
@@ -780,12 +791,18 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     for_each_estimate(b, [&f](const char* key, const core::Estimate& e) { core::put_estimate(f, key, e); });
     f["ordinates"] = b.free.ordinates;
     f["gof_chi2_per_dof"] = b.free.gof_chi2_per_dof;
+    f["gof_p_value"] = b.free.gof_p_value;
+    // Whether the Langevin model describes the band (null: no fit, or too few groups to tell),
+    // and if not, what its numbers are.
+    const std::optional<bool> model = b.free.ok ? b.free.model_ok() : std::nullopt;
+    f["model_ok"] = model ? json(*model) : json(nullptr);
+    f["model_message"] = model_message(b);
     fits.push_back(f);
   }
   j["fits"] = fits;
   if (!a.fits.empty()) {  // the first band's fit at the top level
     for (const char* k : {"mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "amplitude_err",
-                          "fdr_ratio", "fdr_ratio_err", "gof_chi2_per_dof"})
+                          "fdr_ratio", "fdr_ratio_err", "gof_chi2_per_dof", "gof_p_value", "model_ok", "model_message"})
       j[k] = fits[0][k];
   }
   if (a.plate) {

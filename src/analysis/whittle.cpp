@@ -1,5 +1,7 @@
 #include "granular_langevin/analysis/whittle.hpp"
 
+#include <boost/math/special_functions/gamma.hpp>
+
 #include <algorithm>
 #include <cmath>
 #include <complex>
@@ -212,7 +214,9 @@ OrdinateCovariance ordinate_covariance(const Data& d, const std::vector<std::siz
 // sum_g (R_g - 1)^2 / Var_g is chi^2 with (groups - parameters) degrees of freedom. Log-spaced
 // groups, so that a misfit in the few low-frequency ordinates (a low-frequency excess) weighs
 // like one near the peak or in the tail.
-double gof_chi2_per_dof(const Data& d, const std::vector<double>& S_j, const OrdinateCovariance* cov, int parameters) {
+// `dof` receives the degrees of freedom (0 with too few groups).
+double gof_chi2_per_dof(const Data& d, const std::vector<double>& S_j, const OrdinateCovariance* cov, int parameters,
+                        int& dof) {
   const double lo = std::log(d.w.front()), span = std::log(d.w.back()) - lo;
   const auto group = [&](std::size_t j) {
     return span > 0.0 ? std::min(kGofGroups - 1, static_cast<int>((std::log(d.w[j]) - lo) / span * kGofGroups)) : 0;
@@ -242,7 +246,7 @@ double gof_chi2_per_dof(const Data& d, const std::vector<double>& S_j, const Ord
     chi2 += (R - 1.0) * (R - 1.0) / v;
     ++groups;
   }
-  const int dof = groups - parameters;
+  dof = std::max(0, groups - parameters);
   return dof > 0 ? chi2 / dof : std::numeric_limits<double>::quiet_NaN();
 }
 
@@ -451,7 +455,9 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded, 
   fit.mu_err = fit.params.mu * std::sqrt(fit.cov_log(0, 0));
   fit.Omega_err = fit.params.Omega * std::sqrt(fit.cov_log(1, 1));
   fit.A_err = m == 3 ? fit.params.A * std::sqrt(fit.cov_log(2, 2)) : fit.mu_err * *options.fdt_kappa;
-  fit.gof_chi2_per_dof = gof_chi2_per_dof(d, S_j, cov ? &*cov : nullptr, m);
+  fit.gof_chi2_per_dof = gof_chi2_per_dof(d, S_j, cov ? &*cov : nullptr, m, fit.gof_dof);
+  if (fit.gof_dof > 0 && std::isfinite(fit.gof_chi2_per_dof))
+    fit.gof_p_value = boost::math::gamma_q(0.5 * fit.gof_dof, 0.5 * fit.gof_chi2_per_dof * fit.gof_dof);
   if (!fit.ok) return fit;
 
   // A fit is a measurement only where its error bars mean what they say.

@@ -275,8 +275,9 @@ std::string console_line(const analysis::RecordAnalysis& a, const FitProgress& p
   } else {
     const analysis::BandFit& b = a.fits[0];
     std::snprintf(line + n, sizeof line - std::size_t(n),
-                  "T = %.4g c/g: mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)", a.sim_time_c_over_g,
-                  b.mu_hat.value, b.mu_hat.error, b.omega_hat.value, b.omega_hat.error, b.lo, b.hi);
+                  "T = %.4g c/g: mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)%s", a.sim_time_c_over_g,
+                  b.mu_hat.value, b.mu_hat.error, b.omega_hat.value, b.omega_hat.error, b.lo, b.hi,
+                  b.free.model_ok().value_or(true) ? "" : "; the Langevin model is rejected here (see model_note)");
   }
   return line;
 }

@@ -67,6 +67,10 @@ std::optional<LangevinFit> fit_message(const analysis::RecordAnalysis& a, std::s
   m.band_lo = b.lo, m.band_hi = b.hi;
   put_band(m, b);
   m.gof_chi2_per_dof = b.free.gof_chi2_per_dof;
+  m.gof_p_value = b.free.gof_p_value;
+  const std::optional<bool> model = b.free.model_ok();
+  m.model_ok = static_cast<int8_t>(model ? (*model ? 1 : 0) : -1);
+  m.model_note = analysis::model_message(b);
   return m;
 }
 

@@ -1032,3 +1032,51 @@ TEST(RecordAnalysis, ANoiseThatChangesIsNotASteadyState) {
   EXPECT_EQ(flagged, 20);
   EXPECT_EQ(steady, 20);
 }
+
+// model_ok: the goodness of fit's p-value against 1e-3. Exact records of the Langevin model pass
+// (and their p-values are not piled at 0); a COM that is the sum of two such processes, whose
+// spectrum no single Lorentzian is, is rejected with its numbers kept and said what they are.
+TEST(RecordAnalysis, TheModelCheckPassesTheModelAndRejectsTwoResonances) {
+  const double dt = 0.1;
+  const std::size_t n = 1 << 16;
+  const auto analysed = [&](const an::SyntheticRecord& r) {
+    an::SampleRecord rec;
+    rec.set_scene(unit_thermal_scene());
+    std::vector<double> Z = r.Z;
+    for (double& z : Z) z += 10.0;
+    rec.append_com(0, 0.0, dt, Z, r.V, std::vector<double>(n, 0.5));
+    return an::analyze_record(rec, an::AnalysisOptions{});
+  };
+  int passed = 0, below_01 = 0, fitted = 0;
+  for (std::uint64_t seed = 1; seed <= 30; ++seed) {
+    const an::RecordAnalysis a = analysed(an::simulate_langevin({2.0, 1.5, 4.0}, dt, n, seed));
+    for (const an::BandFit& b : a.fits) {
+      if (!b.free.ok) continue;
+      ++fitted;
+      ASSERT_TRUE(b.free.model_ok().has_value());
+      passed += *b.free.model_ok();
+      below_01 += b.free.gof_p_value < 0.1;
+      EXPECT_EQ(an::model_message(b), "");
+    }
+  }
+  RecordProperty("model_ok", std::to_string(passed) + " of " + std::to_string(fitted));
+  RecordProperty("p_below_0.1", std::to_string(below_01));
+  ASSERT_GE(fitted, 50);
+  EXPECT_GE(passed, fitted - 1);                    // one in a thousand is rejected by chance
+  EXPECT_LE(below_01, int(0.25 * double(fitted)));  // ~10 % for a calibrated statistic
+  EXPECT_GE(below_01, 1);
+  an::SyntheticRecord two = an::simulate_langevin({0.3, 0.7, 1.0}, dt, n, 77);
+  const an::SyntheticRecord fast = an::simulate_langevin({0.5, 3.0, 9.0}, dt, n, 78);
+  for (std::size_t j = 0; j < n; ++j) two.Z[j] += fast.Z[j], two.V[j] += fast.V[j];
+  const an::RecordAnalysis a = analysed(two);
+  ASSERT_FALSE(a.fits.empty());
+  const an::BandFit& b = a.fits.front();
+  ASSERT_TRUE(b.free.ok) << b.free.message;
+  ASSERT_TRUE(b.free.model_ok().has_value());
+  EXPECT_FALSE(*b.free.model_ok()) << b.free.gof_chi2_per_dof;
+  EXPECT_TRUE(std::isfinite(b.mu_hat.value));  // the projection's numbers are kept
+  EXPECT_NE(an::model_message(b).find("rejected"), std::string::npos);
+  const nlohmann::json j = an::to_json(a);
+  EXPECT_EQ(j["fits"][0]["model_ok"], false);
+  EXPECT_EQ(j["model_ok"], false);
+}

@@ -16,6 +16,7 @@
 
 #include <Eigen/Dense>
 
+#include <cmath>
 #include <limits>
 #include <optional>
 #include <string>
@@ -40,6 +41,9 @@ struct WhittleOptions {
 // A fit's reported standard error in a log-parameter above this is no measurement: the
 // likelihood is then too far from Gaussian for an error bar to mean what it says.
 constexpr double kMaxLogError = 1.0 / 3.0;
+// The goodness of fit's p-value below which the model is rejected in a band: one band in a
+// thousand of a process the model describes.
+constexpr double kModelP = 1e-3;
 
 struct WhittleFit {
   bool ok = false;
@@ -57,6 +61,16 @@ struct WhittleFit {
   // correlations. ~1 when the model describes the band; >> 1 when it does not, which `ok` (the
   // parameters are identified) cannot see. NaN with too few groups.
   double gof_chi2_per_dof = std::numeric_limits<double>::quiet_NaN();
+  int gof_dof = 0;  // its degrees of freedom: groups less parameters
+  // P(chi^2 >= the statistic) under the model; below kModelP the model is rejected (model_ok()).
+  double gof_p_value = std::numeric_limits<double>::quiet_NaN();
+  // The Markovian Langevin model describes the band (nullopt: too few groups to tell). Where it
+  // does not, the parameters are those of the model spectrum nearest the band's (the Whittle
+  // projection) and their errors are what the model would give, not errors of a true value.
+  std::optional<bool> model_ok() const {
+    if (!std::isfinite(gof_p_value)) return std::nullopt;
+    return gof_p_value >= kModelP;
+  }
   // A failed fit's rough forecast: how many times this record's length the check that failed
   // needs, from how its measure grows with the record (ordinates and -ln L rises grow as T,
   // log errors fall as T^-1/2); NaN where the failure says nothing of the length.

@@ -83,6 +83,7 @@ add_library(granular_langevin_ros
   src/ros/scene_params.cpp
   src/ros/telemetry.cpp
   src/ros/bag_io.cpp
+  src/ros/bag_structure.cpp
   src/ros/analysis_messages.cpp
   src/ros/spectrogram.cpp
 )

@@ -7,7 +7,11 @@ def plate_scene(N, r, Gamma, duration, warmup):
     # proportion (a quick Gamma = 2560 run of fixed length was still heating up: K_CM/E_K 2.9
     # against 0.92 at steady state).
     stretch = max(1.0, Gamma / 160.0)
-    duration, warmup = duration * stretch, warmup * stretch
+    # A nearly elastic gas settles as slowly as it loses energy, ~1 / (1 - r): the warm-up of
+    # r = 0.999 is ten times r = 0.99's (at 0.99's, a quick Gamma = 640 run was still heating,
+    # E_K +7 % and the COM's V_z^2 +53 % between its halves). At most ten times: the grid's cost.
+    settle = min(10.0, max(1.0, 0.01 / (1.0 - r))) if r < 1.0 else 10.0
+    duration, warmup = duration * stretch, warmup * stretch * settle
     return {"dimension": 1, "N": N, "restitution": r, "duration": duration, "warmup": warmup,
             "boundary": {"type": "vibrating_plate", "Gamma": Gamma, "omega": 1.0}}
 

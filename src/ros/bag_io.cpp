@@ -19,6 +19,7 @@
 #include "granular_langevin/core/platform/batch_pipe.hpp"
 #include "granular_langevin/core/platform/output_file.hpp"
 #include "granular_langevin/core/platform/thread_usage.hpp"
+#include "granular_langevin/ros/bag_structure.hpp"
 #include "granular_langevin/ros/telemetry.hpp"
 
 namespace granular_langevin::ros_wrappers {
@@ -436,6 +437,7 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
   // Opening a FIFO would wait for a writer, and a device is no recording: neither is opened.
   if (core::exists_not_regular(path))
     throw std::runtime_error(path + ": is not a regular file (a directory, FIFO, device or socket), so not a bag");
+  check_bag_structure(path);  // rosbag trusts what it finds, and aborts on a damaged length
   rosbag::Bag bag;
   try {
     bag.open(path, rosbag::bagmode::Read);

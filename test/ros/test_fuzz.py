@@ -24,7 +24,7 @@ from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 SEED = int(os.environ.get("FUZZ_SEED", "20261223"))
-CASES = {"scenes": 240, "cli": 120, "bags": 90, "messages": 80}
+CASES = {"scenes": 240, "cli": 300, "bags": 700, "messages": 260}  # 1500 cases
 HANG_SECONDS = 30.0  # a case still running then is a hang
 # Values a careless or hostile file may hold: every one must be refused or run correctly.
 NASTY = [-1, 0, 1e-320, 1e-300, 1e308, -1e308, 2 ** 63, 2 ** 64, 1.5, 1.0000001, "abc", "",
@@ -34,6 +34,21 @@ KEYS = ["dimension", "N", "restitution", "duration", "warmup", "seed", "mass", "
         "boundary.type", "boundary.Gamma", "boundary.omega", "boundary.amplitude", "boundary.restitution",
         "boundary.Lambda", "boundary.temperature"]
 TABLE = {}
+
+
+def top_level_chunks(data):
+    """(start, end) of each chunk record of a bag (format 2.0), from its record headers."""
+    pos, chunks = len(b"#ROSBAG V2.0\n"), []
+    while pos + 4 <= len(data):
+        header_length = struct.unpack_from("<I", data, pos)[0]
+        header = data[pos + 4:pos + 4 + header_length]
+        if pos + 8 + header_length > len(data):
+            break
+        end = pos + 8 + header_length + struct.unpack_from("<I", data, pos + 4 + header_length)[0]
+        if b"op=\x05" in header:
+            chunks.append((pos, end))
+        pos = end
+    return chunks
 
 
 def tally(category, outcome):
@@ -198,8 +213,20 @@ class Fuzz(unittest.TestCase):
         for k in range(CASES["bags"]):
             source = rng.choice(self.bags)
             data = bytearray(open(source, "rb").read())
-            kind = rng.randrange(4)
-            if kind == 0:  # a 4-byte field (a length, a count, an offset) set to a random value
+            kind = rng.randrange(6)
+            chunks = top_level_chunks(bytes(data))
+            if kind >= 4 and len(chunks) < 3:
+                kind = 3
+            if kind == 4:  # a chunk duplicated in place: every later offset moves
+                a, b = chunks[rng.randrange(len(chunks))]
+                data = data[:b] + data[a:b] + data[b:]
+            elif kind == 5:  # two neighbouring chunks of unequal sizes swapped: the index points into them
+                unequal = [i for i in range(len(chunks) - 1)
+                           if chunks[i][1] - chunks[i][0] != chunks[i + 1][1] - chunks[i + 1][0]]
+                i = rng.choice(unequal)
+                (a, b), (c, d) = chunks[i], chunks[i + 1]
+                data = data[:a] + data[c:d] + data[b:c] + data[a:b] + data[d:]
+            elif kind == 0:  # a 4-byte field (a length, a count, an offset) set to a random value
                 at = rng.randrange(len(data) - 4)
                 data[at:at + 4] = struct.pack("<I", rng.choice([0, 1, 0x7fffffff, 0xffffffff, rng.randrange(2 ** 32)]))
             elif kind == 1:  # 4 KB zeroed

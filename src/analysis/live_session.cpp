@@ -90,8 +90,8 @@ bool LiveSession::due(Clock::time_point now, double idle) const {
   // Every update_every samples (an analysis costs the same however long the record) or
   // update_seconds within the duty budget, and whatever is there once the data stop.
   // The first analysis as soon as samples come: the first numbers early.
-  const bool cadence = !any_analysis_ ||
-                       std::chrono::duration<double>(now - last_analysis_).count() >= schedule_.update_seconds;
+  const bool cadence =
+      !any_analysis_ || std::chrono::duration<double>(now - last_analysis_).count() >= schedule_.update_seconds;
   const bool due = ((e >= analysed_end_ + schedule_.update_every || cadence) && now >= next_analysis_) ||
                    idle > schedule_.idle_seconds;
   return due && (size() >= 64 || cadence);

@@ -32,8 +32,8 @@ struct SteadyState {
   // Of the fluctuations, where the input has them: the change between the halves' means, over
   // |whole mean|.
   std::optional<Estimate> Z_var_drift, V2_drift;
-  std::optional<Estimate> imbalance;              // (input - dissipation) / max(input, dissipation)
-  std::string note;                               // why not steady, and the warm-up it would take ("" otherwise)
+  std::optional<Estimate> imbalance;  // (input - dissipation) / max(input, dissipation)
+  std::string note;                   // why not steady, and the warm-up it would take ("" otherwise)
 };
 
 struct SteadyInput {

@@ -101,6 +101,8 @@ void check_bag_structure(const std::string& path) {
   if (index_pos == 0) return;  // not indexed: rosbag says so, and reindex rebuilds it
   // The records before the index: chunks, each followed by its index data.
   std::set<std::uint64_t> chunks;
+  std::set<std::uint32_t> connections;             // ids the connection records declare
+  std::map<std::uint64_t, std::uint32_t> indexed;  // an index record's offset -> the connection it names
   std::uint64_t at = header.data_offset + header.data_length;
   while (at < index_pos) {
     const Record r = file.record(at);
@@ -115,10 +117,15 @@ void check_bag_structure(const std::string& path) {
                              std::to_string(r.data_length) + " bytes of " + compression->second + " data");
       chunks.insert(at);
     } else if (r.op() == kOpIndexData) {
-      std::uint32_t count = 0;
-      if (!r.field("count", count) || std::uint64_t(count) * 12 != r.data_length)
-        file.damaged(at, "an index record whose count does not fit its data");
-    } else if (r.op() != kOpConnection) {  // format 2.0 also writes connections among the chunks
+      std::uint32_t count = 0, connection = 0;
+      if (!r.field("count", count) || std::uint64_t(count) * 12 != r.data_length || !r.field("conn", connection))
+        file.damaged(at, "an index record whose count does not fit its data, or without its connection");
+      indexed[at] = connection;
+    } else if (r.op() == kOpConnection) {  // format 2.0 also writes connections among the chunks
+      std::uint32_t id = 0;
+      if (!r.field("conn", id)) file.damaged(at, "a connection record without its id");
+      connections.insert(id);
+    } else {
       file.damaged(at, "a record of op " + std::to_string(int(r.op())) + " among the chunks");
     }
     at = r.data_offset + r.data_length;
@@ -130,14 +137,34 @@ void check_bag_structure(const std::string& path) {
     const Record r = file.record(at);
     if (r.op() == kOpChunkInfo) {
       std::uint64_t chunk_pos = 0;
+      std::uint32_t count = 0;
       if (!r.field("chunk_pos", chunk_pos) || !chunks.count(chunk_pos))
         file.damaged(at, "a chunk info pointing at byte " + std::to_string(chunk_pos) + ", where no chunk starts");
+      if (!r.field("count", count) || std::uint64_t(count) * 8 != r.data_length)
+        file.damaged(at, "a chunk info whose connection count does not fit its data");
+      std::vector<std::uint32_t> pairs(2 * std::size_t(count));  // (connection, messages) per connection
+      if (!pairs.empty() && !file.read(r.data_offset, pairs.data(), r.data_length))
+        file.damaged(at, "a chunk info's data past the end of the file");
+      for (std::size_t i = 0; i < pairs.size(); i += 2) indexed[at + i] = pairs[i];
       ++infos;
-    } else if (r.op() != kOpConnection) {
+    } else if (r.op() == kOpConnection) {
+      std::uint32_t id = 0;
+      if (!r.field("conn", id)) file.damaged(at, "a connection record without its id");
+      connections.insert(id);
+    } else {
       file.damaged(at, "a record of op " + std::to_string(int(r.op())) + " in the index");
     }
     at = r.data_offset + r.data_length;
   }
+  // An index naming a connection no record declares would hide its messages from rosbag (it
+  // files them under a connection nobody reads), and with them, say, every checksum.
+  for (const auto& [offset, connection] : indexed)
+    if (!connections.count(connection))
+      file.damaged(offset,
+                   "an index record of connection " + std::to_string(connection) + ", which the bag does not have");
+  if (connections.size() != connection_count)
+    file.damaged(kMagicLength, "the bag header counts " + std::to_string(connection_count) + " connections, the file " +
+                                   std::to_string(connections.size()));
   if (infos != chunk_count || chunks.size() != chunk_count)
     file.damaged(index_pos, "the bag header counts " + std::to_string(chunk_count) + " chunks, the index " +
                                 std::to_string(infos) + " and the file " + std::to_string(chunks.size()));

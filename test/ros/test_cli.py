@@ -129,7 +129,7 @@ class Cli(unittest.TestCase):
     def test_ctrl_c_leaves_readable_bags(self):
         direct = os.path.join(self.tmp, "interrupted.bag")
         p = subprocess.Popen(["rosrun", "granular_langevin", "simulate", scene("vibrated_1d_fig3.yaml"),
-                              "--duration", "1e9", "--bag", direct, "--json"],
+                              "--duration", "1e7", "--bag", direct, "--json"],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         time.sleep(3.0)
         p.send_signal(signal.SIGINT)
@@ -143,7 +143,7 @@ class Cli(unittest.TestCase):
         # last batches. At full speed, so that batches are in flight when the signal comes.
         live = os.path.join(self.tmp, "live_interrupted.bag")
         summary = os.path.join(self.tmp, "interrupted_summary.json")
-        p = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=1e9",
+        p = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=3e7",
                               "record:=true", "bag:=" + live, "summary_file:=" + summary],
                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         time.sleep(8.0)
@@ -362,7 +362,7 @@ class Cli(unittest.TestCase):
         for k in range(3):
             killed = os.path.join(self.tmp, "killed%d.bag" % k)
             p = subprocess.Popen(["rosrun", "granular_langevin", "simulate", scene("vibrated_1d_fig3.yaml"),
-                                  "--duration", "1e8", "--samples-per-message", "4096", "--bag", killed],
+                                  "--duration", "1e7", "--samples-per-message", "4096", "--bag", killed],
                                  stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
             time.sleep(1.5 + 3.0 * rng.random())
             subprocess.run(["pkill", "-9", "-f", "simulate .*killed%d.bag" % k])

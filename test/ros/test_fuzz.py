@@ -10,21 +10,26 @@ import os
 import random
 import shutil
 import signal
+import stat
 import struct
 import subprocess
 import tempfile
+import threading
 import time
 import unittest
 
+import dynamic_reconfigure.client
 import rosbag
 import rospy
 import rostest
 
-from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo
+from std_msgs.msg import String
+
+from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo, SimStatus
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 SEED = int(os.environ.get("FUZZ_SEED", "20261223"))
-CASES = {"scenes": 240, "cli": 300, "bags": 700, "messages": 260}  # 1500 cases
+CASES = {"scenes": 240, "cli": 300, "bags": 656, "messages": 260, "knobs": 40, "kills": 4}  # 1500 cases
 HANG_SECONDS = 30.0  # a case still running then is a hang
 # Values a careless or hostile file may hold: every one must be refused or run correctly.
 NASTY = [-1, 0, 1e-320, 1e-300, 1e308, -1e308, 2 ** 63, 2 ** 64, 1.5, 1.0000001, "abc", "",
@@ -101,6 +106,24 @@ class Fuzz(unittest.TestCase):
                      "--samples-per-message", "2048", "--bag", path, "--json"], timeout=120)
             assert r and r[0] == 0, r
             cls.bags.append(path)
+        # Special files, made privately in the scratch directory (never a system path): every path
+        # an option or argument takes meets them. The device has /dev/null's numbers.
+        cls.special = [os.path.join(cls.tmp, n) for n in ("fifo", "a_directory", "link.bag")]
+        os.mkfifo(cls.special[0])
+        os.mkdir(cls.special[1])
+        os.symlink(cls.bags[0], cls.special[2])  # an output through it would clobber a bag
+        try:
+            device = os.path.join(cls.tmp, "null_device")
+            os.mknod(device, stat.S_IFCHR | 0o600, os.makedev(1, 3))
+            cls.special.append(device)
+        except PermissionError:  # not root: no device
+            pass
+        # A bag of another package: no scene, no telemetry.
+        cls.other_bag = os.path.join(cls.tmp, "chatter.bag")
+        with rosbag.Bag(cls.other_bag, "w") as b:
+            for i in range(10):
+                b.write("/chatter", String(data="hello %d" % i), rospy.Time(1 + i))
+        cls.bag_bytes = {p: open(p, "rb").read() for p in cls.bags}
         # What each undamaged bag analyses to: a damaged one must say so or give exactly this.
         cls.reference = {}
         for path in cls.bags:
@@ -189,21 +212,28 @@ class Fuzz(unittest.TestCase):
                 "analyze_bag": ["--band", "--window", "--segment-length"]}
         values = ["-1", "0", "1.5", "0x10", "inf", "nan", "1e400", "9223372036854775807",
                   "18446744073709551615", "", "0.2:8x", "0.2:8:9", "8:2", "1e3", "200", "64", "abc", "/dev/full",
-                  "/nonexistent/x", scene]
+                  "/nonexistent/x", scene] + self.special
+        keep = ("", "/dev/full", "/nonexistent/x", scene) + tuple(self.special)
         for k in range(CASES["cli"]):
             tool = rng.choice(["simulate", "analyze_bag"])
-            args = [scene, "--duration", "100"] if tool == "simulate" else [rng.choice(self.bags)]
+            inputs = self.bags if rng.random() < 0.8 else self.special + [self.other_bag]
+            args = [scene, "--duration", "100"] if tool == "simulate" else [rng.choice(inputs)]
             for _ in range(rng.randrange(1, 3)):
                 args += [rng.choice(opts[tool]), rng.choice(values)]
             if "--bag" in args:  # keep outputs inside the scratch directory (never the scene)
                 i = args.index("--bag") + 1
-                if i < len(args) and args[i] not in ("", "/dev/full", "/nonexistent/x", scene):
+                if i < len(args) and args[i] not in keep:
                     args[i] = os.path.join(self.tmp, "cli%d.bag" % k)
             before = open(scene, "rb").read()
             r = run([self.simulate() if tool == "simulate" else self.analyze_bag()] + args)
             outcome, detail = judge("%s %s" % (tool, " ".join(args)), r, tool, clean_codes=(0, 3))
             if open(scene, "rb").read() != before:
                 outcome, detail = "data lost", "the scene file changed: " + " ".join(args)
+            for path, data in self.bag_bytes.items():  # an output followed the symlink onto it
+                if open(path, "rb").read() != data:
+                    outcome, detail = "data lost", "%s changed: %s" % (path, " ".join(args))
+                    with open(path, "wb") as f:
+                        f.write(data)
             self.record("command lines", outcome, detail)
         self.assertFalse([f for f in self.failures if f[0] == "command lines"], self.failures)
 
@@ -213,11 +243,21 @@ class Fuzz(unittest.TestCase):
         for k in range(CASES["bags"]):
             source = rng.choice(self.bags)
             data = bytearray(open(source, "rb").read())
-            kind = rng.randrange(6)
+            kind = rng.randrange(9)
             chunks = top_level_chunks(bytes(data))
-            if kind >= 4 and len(chunks) < 3:
+            edits = [(a, b) for a, b in ((b"mass: 1\n", b"mass: 2\n"), (b"N: 100\n", b"N: 900\n"),
+                                         (b"restitution: 0.99\n", b"restitution: 0.98\n")) if a in data]
+            if (kind in (4, 5, 6) and len(chunks) < 3) or (kind == 7 and not edits):
                 kind = 3
-            if kind == 4:  # a chunk duplicated in place: every later offset moves
+            if kind == 6:  # cut at a chunk's end, as a writer killed there leaves it
+                data = data[:rng.choice(chunks[:-1])[1]]
+            elif kind == 7:  # the scene's text edited: another physics under the same samples
+                a, b = rng.choice(edits)
+                at = data.find(a)
+                data[at:at + len(a)] = b
+            elif kind == 8:  # a bag of another package
+                data = bytearray(open(self.other_bag, "rb").read())
+            elif kind == 4:  # a chunk duplicated in place: every later offset moves
                 a, b = chunks[rng.randrange(len(chunks))]
                 data = data[:b] + data[a:b] + data[b:]
             elif kind == 5:  # two neighbouring chunks of unequal sizes swapped: the index points into them
@@ -331,6 +371,99 @@ class Fuzz(unittest.TestCase):
         self.assertEqual(result.get("produced_samples", result.get("com_received_samples")), samples, log[-2000:])
         self.assertEqual(result.get("com_received_samples"), samples, log[-2000:])
         self.assertFalse([f for f in self.failures if f[0] == "live messages"], self.failures)
+
+    # ---- knobs of a running simulator ----------------------------------------------------------
+    def test_knobs(self):
+        # Every float knob at NaN, the infinities, its range's edges and just beyond them, and wild
+        # values: the call must return, the node stay up and keep its /status, and the value in
+        # force be the new one where it is allowed and the old one where not (never a NaN).
+        rng = random.Random(self.rng.random())
+        values = [float("nan"), float("inf"), -float("inf"), 0.0, -1.0, 1e-300, 1e-6, 0.5, 1.0, 1.0000001, 9.99,
+                  10.0, 100.0, 100.1, 3600.0, 3601.0, 1e12, 1.1e12, 1e308, -1e308]
+        allowed = {"real_time_factor": lambda v: 0 <= v <= 1e12, "seconds_per_c_over_g": lambda v: 0 <= v <= 3600,
+                   "status_rate": lambda v: 10 <= v <= 100}
+        for scene, ns, knobs in (("vibrated_1d_fig3.yaml", "fuzz_plate",
+                                  ["real_time_factor", "seconds_per_c_over_g", "status_rate", "restitution", "Gamma",
+                                   "omega"]),
+                                 ("thermal_2d_fig6.yaml", "fuzz_wall",
+                                  ["real_time_factor", "seconds_per_c_over_g", "status_rate", "restitution",
+                                   "Lambda"])):
+            env = dict(os.environ, ROS_NAMESPACE=ns)
+            node = subprocess.Popen([os.path.join(self.bin, "simulator"), "_scene:=" + os.path.join(SCENES, scene),
+                                     "_duration:=1e9", "_real_time_factor:=1000"], env=env,
+                                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            statuses = []
+            sub = rospy.Subscriber("/%s/status" % ns, SimStatus, lambda m: statuses.append(time.time()))
+            try:
+                client = dynamic_reconfigure.client.Client("/%s/simulator/knobs" % ns, timeout=60)
+                for k in range(CASES["knobs"] // 2):
+                    key, value = rng.choice(knobs), rng.choice(values)
+                    before = client.get_configuration(timeout=HANG_SECONDS)[key]
+                    answer = []
+                    t = threading.Thread(target=lambda: answer.append(client.update_configuration({key: value})))
+                    t.daemon = True
+                    t.start()
+                    t.join(HANG_SECONDS)
+                    case = "%s %s = %r" % (ns, key, value)
+                    if not answer:
+                        self.record("knobs", "hangs" if node.poll() is None else "crashes", case)
+                        break
+                    time.sleep(0.3)
+                    now = answer[0][key]
+                    fresh = [s for s in statuses if s > time.time() - 0.25]
+                    if node.poll() is not None:
+                        self.record("knobs", "crashes", case + ": the node died")
+                        break
+                    if not fresh:
+                        self.record("knobs", "hangs", case + ": /status stopped")
+                    elif math.isnan(now) or (key in allowed and not allowed[key](now)):
+                        self.record("knobs", "data lost", "%s: %r in force" % (case, now))
+                    elif abs(now - value) <= 1e-12 * abs(value):  # Gamma goes through the amplitude and back
+                        self.record("knobs", "ran", None)
+                    elif now == before:
+                        self.record("knobs", "clear errors", None)
+                    else:
+                        self.record("knobs", "data lost", "%s: neither the new nor the old value (%r)" % (case, now))
+            finally:
+                sub.unregister()
+                node.send_signal(signal.SIGINT)
+                try:
+                    node.wait(timeout=30)
+                except subprocess.TimeoutExpired:
+                    node.kill()
+                    self.record("knobs", "hangs", ns + ": SIGINT did not end the node within 30 s")
+        self.assertFalse([f for f in self.failures if f[0] == "knobs"], self.failures)
+
+    # ---- kill -9 of a recording, rosbag reindex, analyse -----------------------------------
+    def test_killed_recordings(self):
+        rng = random.Random(self.rng.random())
+        for k in range(CASES["kills"]):
+            bag = os.path.join(self.tmp, "killed%d.bag" % k)
+            p = subprocess.Popen([self.simulate(), os.path.join(SCENES, rng.choice(["vibrated_1d_fig3.yaml",
+                                                                                    "thermal_2d_fig6.yaml"])),
+                                  "--duration", "1e7", "--samples-per-message", rng.choice(["512", "4096"]),
+                                  "--bag", bag], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+            time.sleep(0.5 + 2.5 * rng.random())
+            p.send_signal(signal.SIGKILL)
+            p.wait(timeout=30)
+            if not os.path.exists(bag):  # killed before its bag was opened: nothing to lose
+                self.record("killed recordings", "ran", None)
+                continue
+            r = run(["rosbag", "reindex", bag], timeout=120)
+            if r is None or r[0] != 0:
+                self.record("killed recordings", "crashes" if r else "hangs", "reindex of %s: %r" % (bag, r))
+                continue
+            r = run([self.analyze_bag(), bag, "--json"], shell_prefix="ulimit -v 3000000; ")
+            outcome, detail = judge("killed recording %d" % k, r, "analyze_bag", clean_codes=(0, 3))
+            if outcome == "ran":
+                result = json.loads(r[1])
+                if result["gaps"] != 0 or result["samples"] == 0:
+                    outcome, detail = "data lost", "killed recording %d: %r" % (k, {x: result[x] for x in
+                                                                                  ("gaps", "samples")})
+            elif outcome == "clear errors" and "no /telemetry/com" not in (r[2] if r else ""):
+                outcome, detail = "data lost", "killed recording %d refused: %s" % (k, r[2][-300:])
+            self.record("killed recordings", outcome, detail)
+        self.assertFalse([f for f in self.failures if f[0] == "killed recordings"], self.failures)
 
 
 if __name__ == "__main__":

@@ -357,3 +357,23 @@ TEST(SimulateCli, ReplicasRunningAtOnceMustFitTogether) {
   EXPECT_EQ(two.status, 2) << two.out;
   EXPECT_NE(two.out.find("for each of the 2 replicas that run at once"), std::string::npos) << two.out;
 }
+
+// The memory check's named maximum runs: under a 1 GB address limit, the N it allows (1D rods and
+// 2D disks) builds its engine and streams, where an estimate 25 % low died of std::bad_alloc.
+TEST(SimulateCli, TheNamedMaximumRunsUnderAnAddressLimit) {
+  for (const char* kind : {"dimension: 1\n", "dimension: 2\nL_hat: 1000\n"}) {
+    const auto scene_with = [kind](long N) {
+      return write_scene("named_maximum.yaml", std::string(kind) + "N: " + std::to_string(N) +
+                                                   "\nrestitution: 0.9\nduration: 1\nwarmup: 0\nmax_events: 1000\n"
+                                                   "boundary: {type: thermal_wall, Lambda: 10}\n");
+    };
+    const std::string limit = "ulimit -v 1000000; ";
+    const Result refused = run(scene_with(90000000), Stream::Both, limit);
+    ASSERT_EQ(refused.status, 2) << refused.out;
+    const std::size_t at = refused.out.find("allowed range here [1, ");
+    ASSERT_NE(at, std::string::npos) << refused.out;
+    const long most = std::stol(refused.out.substr(at + 23));
+    const Result ran = run(scene_with(most), Stream::Both, limit);
+    EXPECT_EQ(ran.status, 0) << kind << "N = " << most << ": " << ran.out.substr(0, 300);
+  }
+}

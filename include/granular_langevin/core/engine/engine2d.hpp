@@ -42,9 +42,11 @@ namespace granular_langevin::core {
 
 class Engine2D : public EventLoop<Engine2D> {
  public:
-  // Memory held per particle at its peak, the event tree and cells included [bytes] (measured
-  // in docs/reliability.md). A larger N than fits is refused (memory_limit.hpp).
-  static constexpr double kBytesPerParticle = 340.0;
+  // Memory held per particle at its peak, the event tree and cells included [bytes]: the largest
+  // N that runs under a 1 GB address limit holds 420-480 bytes a disk (gtest
+  // SimulateCli.TheNamedMaximumRunsUnderAnAddressLimit). A larger N than fits is refused
+  // (memory_limit.hpp).
+  static constexpr double kBytesPerParticle = 500.0;
   static constexpr const char* kParticles = "2D disks";
   static constexpr int kDimension = 2;
   explicit Engine2D(const Scene& scene);

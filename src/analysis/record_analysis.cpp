@@ -731,7 +731,7 @@ nlohmann::json spectrum_json(const RecordAnalysis& a) {
 }
 
 std::string model_message(const BandFit& b) {
-  const std::optional<bool> model = b.free.ok ? b.free.model_ok() : std::nullopt;
+  const std::optional<bool> model = b.free.model_ok();
   if (!model || *model) return "";
   char text[400];
   std::snprintf(text, sizeof text,
@@ -794,7 +794,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     f["gof_p_value"] = b.free.gof_p_value;
     // Whether the Langevin model describes the band (null: no fit, or too few groups to tell),
     // and if not, what its numbers are.
-    const std::optional<bool> model = b.free.ok ? b.free.model_ok() : std::nullopt;
+    const std::optional<bool> model = b.free.model_ok();
     f["model_ok"] = model ? json(*model) : json(nullptr);
     f["model_message"] = model_message(b);
     fits.push_back(f);

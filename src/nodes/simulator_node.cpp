@@ -147,7 +147,6 @@ SimulatorNode::~SimulatorNode() {
 }
 
 void SimulatorNode::adopt(core::ReplicaSet::Streams streams) {
-  for (std::size_t k = 0; k < outlets_.size(); ++k) outlets_[k]->scene = streams[k]->scene();
   core::ReplicaSet::Batching batching;
   batching.samples = params_.samples_per_message;
   batching.latency = kTelemetryLatency;
@@ -175,7 +174,7 @@ void SimulatorNode::follow_gas() {
            pacer_.real_time_factor());
 }
 
-double SimulatorNode::clock_time() const { return fleet_->snapshot(0).time + segments_.clock_offset; }
+double SimulatorNode::clock_time() const { return fleet_->time(0) + segments_.clock_offset; }
 
 void SimulatorNode::advertise(Outlet& r) {
   ros::NodeHandle nh = r.index == 0 ? nh_ : ros::NodeHandle(nh_, kReplicaPrefix + std::to_string(r.index));
@@ -191,11 +190,14 @@ void SimulatorNode::advertise(Outlet& r) {
   r.stream_end = nh.advertise<StreamEnd>(kStreamEndTopic, 1, /*latch=*/true);
 }
 
-void SimulatorNode::publish_scene(Outlet& r) {
-  SceneInfo info = scene_message(r.scene, fleet_->stream(r.index).interval());
-  info.header.stamp = ros::Time(fleet_->stream(r.index).time() + segments_.clock_offset);
-  r.scene_info.publish(info);
+SceneInfo SimulatorNode::scene_info(const Outlet& r) const {
+  const core::SampleStream& stream = fleet_->stream(r.index);
+  SceneInfo info = scene_message(stream.scene(), stream.interval());
+  info.header.stamp = ros::Time(stream.time() + segments_.clock_offset);
+  return info;
 }
+
+void SimulatorNode::publish_scene(Outlet& r) { r.scene_info.publish(scene_info(r)); }
 
 template <class Write>
 void SimulatorNode::record(Outlet& r, const Write& write) {
@@ -234,14 +236,13 @@ void SimulatorNode::open_bag(Outlet& r) {
     throw core::ConfigError(pnh_.getNamespace() + "/bag and " + pnh_.getNamespace() + "/summary_file both name " +
                             r.bag_path + ": give each output its own file");
   try {
-    r.bag = std::make_unique<TelemetryBag>(r.bag_path, bag_topics(), r.scene, params_.overwrite, kOverwriteOption);
+    r.bag = std::make_unique<TelemetryBag>(r.bag_path, bag_topics(), fleet_->stream(r.index).scene(), params_.overwrite,
+                                           kOverwriteOption);
   } catch (const std::invalid_argument& e) {
     throw core::ConfigError(pnh_.getNamespace() + "/bag = " + e.what());
   }
   ROS_INFO("simulator: recording to %s", std::filesystem::absolute(r.bag_path).c_str());
-  SceneInfo info = scene_message(r.scene, fleet_->stream(r.index).interval());
-  info.header.stamp = ros::Time(fleet_->stream(r.index).time() + segments_.clock_offset);
-  record(r, [&] { r.bag->write(info); });
+  record(r, [&] { r.bag->write(scene_info(r)); });
 }
 
 void SimulatorNode::roll_bag(Outlet& r) {
@@ -255,15 +256,14 @@ void SimulatorNode::roll_bag(Outlet& r) {
   r.bags_closed.push_back(r.bag_path);
   r.bag_path = stem + "_reset" + std::to_string(r.bags_closed.size()) + ".bag";
   try {
-    r.bag = std::make_unique<TelemetryBag>(r.bag_path, bag_topics(), r.scene, params_.overwrite, kOverwriteOption);
+    r.bag = std::make_unique<TelemetryBag>(r.bag_path, bag_topics(), fleet_->stream(r.index).scene(), params_.overwrite,
+                                           kOverwriteOption);
   } catch (const std::exception& e) {
     r.bag_failed = true;
     ROS_ERROR("simulator: after the reset: %s; recording stopped, the run goes on", e.what());
     return;
   }
-  SceneInfo info = scene_message(r.scene, fleet_->stream(r.index).interval());
-  info.header.stamp = ros::Time(fleet_->stream(r.index).time() + segments_.clock_offset);
-  record(r, [&] { r.bag->write(info); });
+  record(r, [&] { r.bag->write(scene_info(r)); });
   ROS_INFO("simulator: reset: the stream so far is in %s, the new one goes to %s", r.bags_closed.back().c_str(),
            r.bag_path.c_str());
 }
@@ -364,7 +364,6 @@ int SimulatorNode::run() {
         continue;
       }
     }
-    say_errors();
     if (fleet_->all_done() || segments_.closed) {
       // A stream's end is the run's, but one that stopped early after a change (new physics
       // that collapsed, a segment that could not start) ends that segment only: the node waits
@@ -468,6 +467,7 @@ void SimulatorNode::publish_clock(bool force) {
 void SimulatorNode::publish_status(bool force) {
   if (!force && wall_since(last_.status) < params_.status_period) return;
   const auto now = last_.status = Clock::now();
+  say_errors();
   const double wall = pacer_.streamed_wall(now);
   // Merged over the replicas: samples and events summed, collapsed if any did, the energy
   // audit's worst; the time, rate and state are replica 0's (the clock).

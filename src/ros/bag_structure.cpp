@@ -6,6 +6,7 @@
 #include <map>
 #include <set>
 #include <stdexcept>
+#include <utility>
 #include <vector>
 
 namespace granular_langevin::ros_wrappers {
@@ -101,8 +102,13 @@ void check_bag_structure(const std::string& path) {
   if (index_pos == 0) return;  // not indexed: rosbag says so, and reindex rebuilds it
   // The records before the index: chunks, each followed by its index data.
   std::set<std::uint64_t> chunks;
-  std::set<std::uint32_t> connections;             // ids the connection records declare
-  std::map<std::uint64_t, std::uint32_t> indexed;  // an index record's offset -> the connection it names
+  std::set<std::uint32_t> connections;                           // ids the connection records declare
+  std::vector<std::pair<std::uint64_t, std::uint32_t>> indexed;  // (offset, connection) an index record names
+  const auto declare = [&](const Record& r) {
+    std::uint32_t id = 0;
+    if (!r.field("conn", id)) file.damaged(r.offset, "a connection record without its id");
+    connections.insert(id);
+  };
   std::uint64_t at = header.data_offset + header.data_length;
   while (at < index_pos) {
     const Record r = file.record(at);
@@ -120,11 +126,9 @@ void check_bag_structure(const std::string& path) {
       std::uint32_t count = 0, connection = 0;
       if (!r.field("count", count) || std::uint64_t(count) * 12 != r.data_length || !r.field("conn", connection))
         file.damaged(at, "an index record whose count does not fit its data, or without its connection");
-      indexed[at] = connection;
+      indexed.emplace_back(at, connection);
     } else if (r.op() == kOpConnection) {  // format 2.0 also writes connections among the chunks
-      std::uint32_t id = 0;
-      if (!r.field("conn", id)) file.damaged(at, "a connection record without its id");
-      connections.insert(id);
+      declare(r);
     } else {
       file.damaged(at, "a record of op " + std::to_string(int(r.op())) + " among the chunks");
     }
@@ -145,12 +149,10 @@ void check_bag_structure(const std::string& path) {
       std::vector<std::uint32_t> pairs(2 * std::size_t(count));  // (connection, messages) per connection
       if (!pairs.empty() && !file.read(r.data_offset, pairs.data(), r.data_length))
         file.damaged(at, "a chunk info's data past the end of the file");
-      for (std::size_t i = 0; i < pairs.size(); i += 2) indexed[at + i] = pairs[i];
+      for (std::size_t i = 0; i < pairs.size(); i += 2) indexed.emplace_back(at, pairs[i]);
       ++infos;
     } else if (r.op() == kOpConnection) {
-      std::uint32_t id = 0;
-      if (!r.field("conn", id)) file.damaged(at, "a connection record without its id");
-      connections.insert(id);
+      declare(r);
     } else {
       file.damaged(at, "a record of op " + std::to_string(int(r.op())) + " in the index");
     }

@@ -437,6 +437,7 @@ class Fuzz(unittest.TestCase):
     # ---- kill -9 of a recording, rosbag reindex, analyse -----------------------------------
     def test_killed_recordings(self):
         rng = random.Random(self.rng.random())
+        analysed = 0  # recordings that had a bag to reindex: the cases are no cases without one
         for k in range(CASES["kills"]):
             bag = os.path.join(self.tmp, "killed%d.bag" % k)
             p = subprocess.Popen([self.simulate(), os.path.join(SCENES, rng.choice(["vibrated_1d_fig3.yaml",
@@ -449,6 +450,7 @@ class Fuzz(unittest.TestCase):
             if not os.path.exists(bag):  # killed before its bag was opened: nothing to lose
                 self.record("killed recordings", "ran", None)
                 continue
+            analysed += 1
             r = run(["rosbag", "reindex", bag], timeout=120)
             if r is None or r[0] != 0:
                 self.record("killed recordings", "crashes" if r else "hangs", "reindex of %s: %r" % (bag, r))
@@ -463,6 +465,7 @@ class Fuzz(unittest.TestCase):
             elif outcome == "clear errors" and "no /telemetry/com" not in (r[2] if r else ""):
                 outcome, detail = "data lost", "killed recording %d refused: %s" % (k, r[2][-300:])
             self.record("killed recordings", outcome, detail)
+        self.assertGreater(analysed, 0, "no killed recording left a bag")
         self.assertFalse([f for f in self.failures if f[0] == "killed recordings"], self.failures)
 
 

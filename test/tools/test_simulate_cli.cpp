@@ -340,6 +340,16 @@ TEST(SimulateCli, AFileSizeLimitIsAFullDiskNotAKill) {
 
 // Replicas that run at once share the memory: an N that one engine may have is refused for two
 // at once, naming them, before any engine allocates (it used to end in std::bad_alloc).
+namespace {
+// The largest N a refusal names ("allowed range here [1, N]"), or -1 (a failure said why).
+long named_maximum(const Result& refused) {
+  EXPECT_EQ(refused.status, 2) << refused.out;
+  const std::size_t at = refused.out.find("allowed range here [1, ");
+  EXPECT_NE(at, std::string::npos) << refused.out;
+  return at == std::string::npos ? -1 : std::stol(refused.out.substr(at + 23));
+}
+}  // namespace
+
 TEST(SimulateCli, ReplicasRunningAtOnceMustFitTogether) {
   const auto scene_with = [](long N) {
     return write_scene("replicas_memory.yaml", "dimension: 2\nN: " + std::to_string(N) +
@@ -347,11 +357,7 @@ TEST(SimulateCli, ReplicasRunningAtOnceMustFitTogether) {
                                                    "boundary: {type: thermal_wall, Lambda: 10}\n");
   };
   const std::string limit = "ulimit -v 2000000; ";
-  const Result one = run(scene_with(100000000), Stream::Both, limit);
-  ASSERT_EQ(one.status, 2) << one.out;
-  const std::size_t at = one.out.find("allowed range here [1, ");
-  ASSERT_NE(at, std::string::npos) << one.out;
-  const long most = std::stol(one.out.substr(at + 23));  // what one engine may have here
+  const long most = named_maximum(run(scene_with(100000000), Stream::Both, limit));  // one engine's here
   ASSERT_GT(most, 1000);
   const Result two = run(scene_with(most * 3 / 4) + " --replicas 2 --threads 2", Stream::Both, limit);
   EXPECT_EQ(two.status, 2) << two.out;
@@ -368,11 +374,8 @@ TEST(SimulateCli, TheNamedMaximumRunsUnderAnAddressLimit) {
                                                    "boundary: {type: thermal_wall, Lambda: 10}\n");
     };
     const std::string limit = "ulimit -v 1000000; ";
-    const Result refused = run(scene_with(90000000), Stream::Both, limit);
-    ASSERT_EQ(refused.status, 2) << refused.out;
-    const std::size_t at = refused.out.find("allowed range here [1, ");
-    ASSERT_NE(at, std::string::npos) << refused.out;
-    const long most = std::stol(refused.out.substr(at + 23));
+    const long most = named_maximum(run(scene_with(90000000), Stream::Both, limit));
+    ASSERT_GT(most, 1000);
     const Result ran = run(scene_with(most), Stream::Both, limit);
     EXPECT_EQ(ran.status, 0) << kind << "N = " << most << ": " << ran.out.substr(0, 300);
   }

@@ -67,8 +67,9 @@ struct WhittleFit {
   // The Markovian Langevin model describes the band (nullopt: too few groups to tell). Where it
   // does not, the parameters are those of the model spectrum nearest the band's (the Whittle
   // projection) and their errors are what the model would give, not errors of a true value.
+  // No verdict without a fit that stands (ok), and none on too few groups.
   std::optional<bool> model_ok() const {
-    if (!std::isfinite(gof_p_value)) return std::nullopt;
+    if (!ok || !std::isfinite(gof_p_value)) return std::nullopt;
     return gof_p_value >= kModelP;
   }
   // A failed fit's rough forecast: how many times this record's length the check that failed

@@ -23,6 +23,7 @@
 
 #include "granular_langevin/FloorKnobsConfig.h"
 #include "granular_langevin/PlateKnobsConfig.h"
+#include "granular_langevin/SceneInfo.h"
 #include "granular_langevin/WallKnobsConfig.h"
 #include "granular_langevin/core/live/pacer.hpp"
 #include "granular_langevin/core/live/replica_set.hpp"
@@ -61,7 +62,6 @@ class SimulatorNode {
   // (the ReplicaSet's threads hand their batches to the pipe; its thread builds the messages).
   struct Outlet {
     int index = 0;
-    core::Scene scene;  // the node's scene with this replica's seed
     ros::Publisher com, horizontal, plate, scene_info, stream_end;
     std::string bag_path;                  // the current bag (none: empty)
     std::vector<std::string> bags_closed;  // bags of streams before resets, whole and closed
@@ -115,9 +115,11 @@ class SimulatorNode {
   // A segment made by a knob or a reset that has ended (collapse): said once, and the node
   // stays up for the next change.
   void close_segment();
-  void follow_gas();              // the physics pace from the lead's E_K now, said on the console
-  double clock_time() const;      // the stamps' time [time]
-  void advertise(Outlet& r);      // replica 0 on the plain names, replica k under replica<k>/
+  void follow_gas();          // the physics pace from the lead's E_K now, said on the console
+  double clock_time() const;  // the stamps' time [time]
+  void advertise(Outlet& r);  // replica 0 on the plain names, replica k under replica<k>/
+  // Its stream's SceneInfo, stamped on the clock; while the replicas' threads are stopped.
+  SceneInfo scene_info(const Outlet& r) const;
   void publish_scene(Outlet& r);  // its SceneInfo, latched
   void open_bag(Outlet& r);       // the `bag` parameter (replica k: OUT_r<k>.bag); throws core::ConfigError
   // After a reset: closes the bag (whole and readable) and opens the next, OUT_reset<k>.bag,

@@ -177,17 +177,25 @@ ReplicaSet::Snapshot ReplicaSet::snapshot(int k) const {
   return r.snapshot;
 }
 
-std::uint64_t ReplicaSet::total_samples() const {
-  std::uint64_t n = 0;
-  for (int k = 0; k < size(); ++k) n += snapshot(k).samples;
+double ReplicaSet::time(int k) const {
+  const Replica& r = *replicas_.at(std::size_t(k));
+  std::lock_guard<std::mutex> lock(r.mutex);
+  return r.snapshot.time;
+}
+
+template <class T>
+T ReplicaSet::sum(T Snapshot::*field) const {
+  T n{};
+  for (const auto& r : replicas_) {
+    std::lock_guard<std::mutex> lock(r->mutex);
+    n += r->snapshot.*field;
+  }
   return n;
 }
 
-long long ReplicaSet::total_events() const {
-  long long n = 0;
-  for (int k = 0; k < size(); ++k) n += snapshot(k).events;
-  return n;
-}
+std::uint64_t ReplicaSet::total_samples() const { return sum(&Snapshot::samples); }
+
+long long ReplicaSet::total_events() const { return sum(&Snapshot::events); }
 
 bool ReplicaSet::all_done() const {
   for (const auto& r : replicas_)
@@ -196,8 +204,10 @@ bool ReplicaSet::all_done() const {
 }
 
 bool ReplicaSet::any_collapsed() const {
-  for (int k = 0; k < size(); ++k)
-    if (snapshot(k).collapsed) return true;
+  for (const auto& r : replicas_) {
+    std::lock_guard<std::mutex> lock(r->mutex);
+    if (r->snapshot.collapsed) return true;
+  }
   return false;
 }
 

@@ -69,6 +69,7 @@ class ReplicaSet {
 
   int size() const { return int(replicas_.size()); }
   Snapshot snapshot(int k) const;
+  double time(int k) const;  // the snapshot's time alone: the clock reads it every wall millisecond
   std::uint64_t total_samples() const;
   long long total_events() const;
   bool all_done() const;
@@ -105,6 +106,8 @@ class ReplicaSet {
   void flush(Replica& r);
   void answer_particles(Replica& r);
   bool stopping() const { return stop_ || (external_stop_ && external_stop_->load()); }
+  template <class T>
+  T sum(T Snapshot::*field) const;  // over the replicas, without copying their snapshots
 
   Batching batching_;
   Sink sink_;

@@ -22,7 +22,7 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 
 add_message_files(FILES
   ComTelemetry.msg HorizontalTelemetry.msg PlateTelemetry.msg
-  SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg SceneInfo.msg
+  SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg ParticleStates3D.msg SceneInfo.msg
   Spectrum.msg LangevinFit.msg FitProgress.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg StreamEnd.msg)
 generate_messages(DEPENDENCIES std_msgs)
 # Knobs turned while a node runs (rqt_reconfigure, dynparam): one set per kind of scene.
@@ -44,6 +44,7 @@ add_library(granular_langevin_core
   src/core/measure/com_integrals.cpp
   src/core/engine/engine1d.cpp
   src/core/engine/engine2d.cpp
+  src/core/engine/engine3d.cpp
   src/core/engine/density_cells.cpp
   src/core/measure/run.cpp
   src/core/measure/batch_means.cpp
@@ -144,6 +145,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_plate.cpp
     test/core/test_engine1d.cpp
     test/core/test_engine2d.cpp
+    test/core/test_engine3d.cpp
     test/core/test_sample_stream.cpp
     test/core/test_height_profile.cpp
     test/core/test_batch_pipe.cpp

@@ -1,13 +1,16 @@
 // Events per wall second of the 1D engine (docs/physics.md scenes: Gamma = 160, r = 0.99 and 0.9999)
-// and of the 2D engine (the thermal-wall scenes of the 2D speed targets), with where the 2D work goes.
+// and of the 2D engine (the thermal-wall scenes of the 2D speed targets), with where the 2D work goes,
+// and of the 3D engine on a thermal wall and a plate at two N.
 // Run: rosrun granular_langevin bench_engine --benchmark_repetitions=5
 //        --benchmark_report_aggregates_only=true   (quote the medians)
 #include <benchmark/benchmark.h>
 
+#include <cmath>
 #include <string>
 
 #include "granular_langevin/core/engine/engine1d.hpp"
 #include "granular_langevin/core/engine/engine2d.hpp"
+#include "granular_langevin/core/engine/engine3d.hpp"
 #include "granular_langevin/core/measure/sample_stream.hpp"
 
 namespace core = granular_langevin::core;
@@ -122,7 +125,66 @@ void BM_Thermal2DWide(benchmark::State& state) {
   run_thermal_2d(state, thermal_2d_scene(state.range(0), state.range(1) / 10000.0, state.range(2)), 50.0);
 }
 
+// 3D spheres, periodic in x and y: on a thermal wall (Lambda = 100) or a vibrating plate
+// (Gamma = 40, omega = 1), the base sized for about 10 spheres over each d^2 of it, as
+// config/scenes/thermal_3d.yaml and vibrated_3d.yaml are at N = 1000: how the cost of a
+// collision grows with N at one bed height.
+core::Scene scene_3d(long N, bool plate) {
+  core::Scene s;
+  s.dimension = 3;
+  s.N = N;
+  s.restitution = plate ? 0.95 : 0.99;
+  s.duration = 1e300;
+  s.width = s.depth = std::sqrt(double(N) / 10.0);
+  if (plate) {
+    s.boundary.type = core::BoundaryType::VibratingPlate;
+    s.boundary.Gamma = 40.0, s.boundary.omega = 1.0, s.boundary.amplitude = 40.0;
+    s.initial_temperature = 4.0 * 40.0 * 40.0;
+  } else {
+    s.boundary.type = core::BoundaryType::ThermalWall;
+    s.boundary.temperature = 100.0;
+    s.initial_temperature = 100.0;
+  }
+  return s;
+}
+
+void BM_Bed3D(benchmark::State& state) {
+  const bool plate = state.range(1) == 1;
+  core::Engine3D engine(scene_3d(state.range(0), plate));
+  engine.advance_to(plate ? 100.0 * 2.0 * M_PI : 200.0);  // warm-up
+  if (engine.collapsed()) {
+    state.SkipWithError("inelastic collapse during warm-up (flagged by the engine)");
+    return;
+  }
+  const long long events0 = engine.events(), collisions0 = engine.collisions();
+  const core::Engine3D::WorkCounts w0 = engine.work();
+  for (auto _ : state) {
+    if (engine.step() == core::EventKind::Stopped) {
+      state.SkipWithError(("stopped: " + std::string(core::to_string(engine.stop_reason()))).c_str());
+      break;
+    }
+  }
+  const double events = double(engine.events() - events0);
+  const double collisions = double(engine.collisions() - collisions0);
+  const core::Engine3D::WorkCounts& w = engine.work();
+  state.counters["events_per_s"] = benchmark::Counter(events, benchmark::Counter::kIsRate);
+  state.counters["collisions_per_s"] = benchmark::Counter(collisions, benchmark::Counter::kIsRate);
+  state.counters["crossings_per_collision"] = double(w.cell_crossings - w0.cell_crossings) / collisions;
+  state.counters["pair_tests_per_event"] = double(w.pair_tests - w0.pair_tests) / events;
+  state.counters["stale_per_event"] = double(w.stale - w0.stale) / events;
+  state.counters["layers"] = engine.layers();
+}
+
 }  // namespace
+
+BENCHMARK(BM_Bed3D)
+    ->ArgNames({"N", "plate"})
+    ->Args({1000, 0})
+    ->Args({10000, 0})
+    ->Args({1000, 1})
+    ->Args({10000, 1})
+    ->Iterations(3000000)
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK(BM_Thermal2D)
     ->ArgNames({"N", "r_x1e4"})

@@ -286,9 +286,81 @@ std::uint64_t SampleRecord::lost_in_runs() const {
 }
 
 bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt, const std::vector<double>& z,
-                              const std::vector<double>& v, const std::vector<double>& ek) {
+                              const std::vector<double>& v, const std::vector<double>& ek, double stamp) {
+  return take(Batch{0, first, t_first, dt, stamp, z, v, ek});
+}
+
+bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph, const std::vector<double>& w) {
+  return take(Batch{1, first, 0.0, 0.0, 0.0, ph, w, {}});
+}
+
+bool SampleRecord::append_horizontal(std::uint64_t first, const std::vector<double>& ekx) {
+  return take(Batch{2, first, 0.0, 0.0, 0.0, ekx, {}, {}});
+}
+
+bool SampleRecord::take(Batch&& batch) {
+  const bool restart = batch.channel == 0 && restarts(batch.first, batch.stamp);
+  if (restart) flush();  // what is held belongs to the old stream
+  if (batch.channel == 0 && (restart || !(batch.stamp <= newest_stamp_))) newest_stamp_ = batch.stamp;
+  if (ahead(batch)) {
+    held_.push_back(std::move(batch));
+    if (held_.size() <= kMaxHeld) return true;
+    // Too many held: the batch before the earliest one is lost, not late.
+    const auto earliest =
+        std::min_element(held_.begin(), held_.end(), [](const Batch& x, const Batch& y) { return x.first < y.first; });
+    const Batch oldest = std::move(*earliest);
+    held_.erase(earliest);
+    const bool ok = append_now(oldest);
+    return release_held() && ok;
+  }
+  const bool ok = append_now(batch, restart);
+  return release_held() && ok;
+}
+
+bool SampleRecord::release_held() {
+  bool ok = true;
+  for (bool moved = true; moved;) {
+    moved = false;
+    for (auto it = held_.begin(); it != held_.end(); ++it) {
+      if (ahead(*it)) continue;
+      const Batch batch = std::move(*it);
+      held_.erase(it);
+      ok &= append_now(batch);
+      moved = true;
+      break;
+    }
+  }
+  return ok;
+}
+
+void SampleRecord::flush() {
+  while (!held_.empty()) {
+    const auto earliest =
+        std::min_element(held_.begin(), held_.end(), [](const Batch& x, const Batch& y) { return x.first < y.first; });
+    const Batch batch = std::move(*earliest);
+    held_.erase(earliest);
+    append_now(batch);
+    release_held();
+  }
+}
+
+bool SampleRecord::append_now(const Batch& batch, bool restart) {
+  if (batch.channel == 0)
+    return append_com_now(batch.first, batch.t_first, batch.dt, batch.a, batch.b, batch.c, restart);
+  if (batch.channel == 1) {
+    std::vector<double>* dst[2] = {&phase_, &work_};
+    const std::vector<double>* src[2] = {&batch.a, &batch.b};
+    return append_side(1, batch.first, dst, src, 2);
+  }
+  std::vector<double>* dst[1] = {&E_K_x_};
+  const std::vector<double>* src[1] = {&batch.a};
+  return append_side(2, batch.first, dst, src, 1);
+}
+
+bool SampleRecord::append_com_now(std::uint64_t first, double t_first, double dt, const std::vector<double>& z,
+                                  const std::vector<double>& v, const std::vector<double>& ek, bool restart) {
   const std::uint64_t seen_end = seen_[0].end;
-  if (seen_[0].any && first > 0 && first < seen_end) {
+  if (seen_[0].any && first < seen_end && !restart) {
     // Indices the stream has passed (a restart starts at 0): a batch sent twice, or one come
     // late after its successors (its samples stay counted as lost). Kept once, by index: the
     // record goes on, and only what lies past the newest index is new.
@@ -298,7 +370,7 @@ bool SampleRecord::append_com(std::uint64_t first, double t_first, double dt, co
     const auto tail = [old](const std::vector<double>& x) {
       return std::vector<double>(x.begin() + std::ptrdiff_t(old), x.end());
     };
-    return append_com(seen_end, t_first + double(old) * dt, dt, tail(z), tail(v), tail(ek));
+    return append_com_now(seen_end, t_first + double(old) * dt, dt, tail(z), tail(v), tail(ek), false);
   }
   track(0, first, z.size());
   const bool fresh = consumed_ == 0 && Z_.empty() && phase_.empty() && E_K_x_.empty();
@@ -360,18 +432,6 @@ bool SampleRecord::append_side(int channel, std::uint64_t first, std::vector<dou
   for (int c = 0; c < channels; ++c) dst[c]->insert(dst[c]->end(), src[c]->begin() + skip, src[c]->end());
   consume();
   return ok;
-}
-
-bool SampleRecord::append_plate(std::uint64_t first, const std::vector<double>& ph, const std::vector<double>& w) {
-  std::vector<double>* dst[2] = {&phase_, &work_};
-  const std::vector<double>* src[2] = {&ph, &w};
-  return append_side(1, first, dst, src, 2);
-}
-
-bool SampleRecord::append_horizontal(std::uint64_t first, const std::vector<double>& ekx) {
-  std::vector<double>* dst[1] = {&E_K_x_};
-  const std::vector<double>* src[1] = {&ekx};
-  return append_side(2, first, dst, src, 1);
 }
 
 // ---- analysis -----------------------------------------------------------------------------
@@ -439,7 +499,7 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
   a.Z_mean = block_estimate(acc, t, mean_Z, &in.Z);
   a.Z_var = block_estimate(acc, t, var_Z, &in.Z_var);
   a.K_CM = block_estimate(acc, t, K_CM, &in.V2);  // M V^2 / 2: its trend is V_z^2's
-  if (s.dimension == 2) {
+  if (s.dimension >= 2) {                         // in 3D E_K_x is the horizontal part, x and y together
     a.E_K_x = block_estimate(acc, t, [](const MomentSums& b) { return b.E_K_x / b.n; });
     a.E_K_z = block_estimate(acc, t, [](const MomentSums& b) { return (b.E_K - b.E_K_x) / b.n; });
   }
@@ -448,7 +508,7 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
   in.gas_time = std::sqrt(2.0 * a.E_K.value / s.mass) / s.gravity;  // c/g
   a.steady = core::steady_state(in);
   a.c = std::sqrt(2.0 * a.E_K.value / s.mass);
-  a.kT = s.dimension == 1 ? 2.0 * a.E_K.value : a.E_K.value;  // docs/physics.md §0
+  a.kT = 2.0 * a.E_K.value / double(s.dimension);  // docs/physics.md §0
   a.sim_time_c_over_g = a.sim_time / (a.c / s.gravity);
   a.psd_scale = std::pow(a.c, 5) / (double(s.N) * s.gravity * s.gravity * s.gravity);
   a.V_var = std::max(0.0, t.V2 / t.n - (t.V / t.n) * (t.V / t.n));
@@ -497,13 +557,13 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
     a.plate = p;
   } else if (s.boundary.type == core::BoundaryType::ThermalWall) {
     ThermalAnalysis th;
-    // K_CM / (kT / 2): kT = 2 E_K (1D), E_K (2D).
-    const double f = s.dimension == 1 ? 1.0 : 2.0;
+    // K_CM / (kT / 2) with kT = 2 E_K / dimension.
+    const double f = double(s.dimension);
     const core::Estimate r1 = kcm_over(mean_EK);
     th.K_CM_over_kT_half = {f * r1.value, f * r1.error};
-    if (s.dimension == 2) {
+    if (s.dimension >= 2) {
       th.K_CM_over_Kz = kcm_over([](const MomentSums& b) { return (b.E_K - b.E_K_x) / b.n; });
-      th.lambda = core::bromberg_meerson_lambda(s);
+      if (s.dimension == 2) th.lambda = core::bromberg_meerson_lambda(s);  // a 2D result
     } else {
       th.K_CM_over_Kz = r1;
     }
@@ -615,7 +675,7 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
     a.V_var += w[r] * parts[r].V_var;
   }
   a.c = std::sqrt(2.0 * a.E_K.value / s.mass);
-  a.kT = s.dimension == 1 ? 2.0 * a.E_K.value : a.E_K.value;
+  a.kT = 2.0 * a.E_K.value / double(s.dimension);
   a.sim_time_c_over_g = a.sim_time / (a.c / s.gravity);
   a.psd_scale = std::pow(a.c, 5) / (double(s.N) * std::pow(s.gravity, 3));
   accumulate(a.spectrum, a.spectrum, ws[lead] - 1.0);  // the lead part at its weight
@@ -779,6 +839,9 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   core::put_steady_state(j, a.steady);
   if (a.dimension == 2) {  // no x in 1D
     put("E_K_x", a.E_K_x);
+    put("E_K_z", a.E_K_z);
+  } else if (a.dimension == 3) {
+    put("E_K_xy", a.E_K_x);  // x and y together
     put("E_K_z", a.E_K_z);
   }
   json fits = json::array();

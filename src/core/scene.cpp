@@ -228,7 +228,7 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   }
   MapReader top(root, "", source);
   Scene s;
-  s.dimension = static_cast<int>(top.integer("dimension", 1, 1, 2, true));
+  s.dimension = static_cast<int>(top.integer("dimension", 1, 1, 3, true));
   s.N = static_cast<long>(top.integer("N", 0, 1, 100000000, true));
   s.restitution = top.real("restitution", 1.0, 0.0, 1.0, true, false, true);
   s.duration = top.real("duration", 0.0, 0.0, kInf, true, true, true);
@@ -250,13 +250,23 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
       top.fail("width", "/ L_hat: a 2D scene needs exactly one (L, or L_hat = L/d, >= 1)");
     const double L_hat = top.real("L_hat", 0.0, 1.0, kResolvedHeight);
     s.width = top.real("width", L_hat * s.diameter, s.diameter, kResolvedHeight * s.diameter);
+  } else if (s.dimension == 3) {
+    // L_x, L_y >= 3 d: the cell grid's 27 neighbours are then distinct cells.
+    if (top.has("L_hat") == (top.has("width") || top.has("depth")))
+      top.fail("width", "/ depth / L_hat: a 3D scene needs L_hat (a square base, L/d >= 3) or width and depth");
+    const double L_hat = top.real("L_hat", 0.0, 3.0, kResolvedHeight);
+    const bool square = top.has("L_hat");
+    s.width =
+        top.real("width", L_hat * s.diameter, 3.0 * s.diameter, kResolvedHeight * s.diameter, false, false, !square);
+    s.depth =
+        top.real("depth", L_hat * s.diameter, 3.0 * s.diameter, kResolvedHeight * s.diameter, false, false, !square);
   }
   s.boundary = read_boundary(top, s);
   top.reject_unknown();  // so width / L_hat in a 1D scene are named as unknown there
-  if (s.dimension == 2 && s.boundary.type == BoundaryType::VibratingPlate && s.boundary.restitution != 1.0) {
-    // A disk pressed onto the plate with e_w < 1 chatters; riding the plate is modelled in 1D only.
+  if (s.dimension >= 2 && s.boundary.type == BoundaryType::VibratingPlate && s.boundary.restitution != 1.0) {
+    // A particle pressed onto the plate with e_w < 1 chatters; riding the plate is modelled in 1D only.
     throw SceneError(source + ": 'boundary.restitution' = " + std::to_string(s.boundary.restitution) +
-                     " is not allowed in 2D plate scenes; allowed range [1, 1]");
+                     " is not allowed in " + std::to_string(s.dimension) + "D plate scenes; allowed range [1, 1]");
   }
 
   if (s.initial_temperature == 0.0) {
@@ -292,7 +302,8 @@ std::string scene_to_yaml(const Scene& s) {
   out << YAML::Key << "mass" << YAML::Value << s.mass;
   out << YAML::Key << "diameter" << YAML::Value << s.diameter;
   out << YAML::Key << "gravity" << YAML::Value << s.gravity;
-  if (s.dimension == 2) out << YAML::Key << "width" << YAML::Value << s.width;
+  if (s.dimension >= 2) out << YAML::Key << "width" << YAML::Value << s.width;
+  if (s.dimension == 3) out << YAML::Key << "depth" << YAML::Value << s.depth;
   out << YAML::Key << "tc" << YAML::Value << s.tc;
   out << YAML::Key << "max_events" << YAML::Value << s.max_events;
   out << YAML::Key << "max_wall_seconds" << YAML::Value << s.max_wall_seconds;

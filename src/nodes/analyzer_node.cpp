@@ -7,6 +7,7 @@
 #include <stdexcept>
 
 #include <ros/callback_queue.h>
+#include <ros/master.h>
 
 #include "granular_langevin/core/platform/stop_signal.hpp"
 #include "granular_langevin/nodes/graceful_stop.hpp"
@@ -70,7 +71,7 @@ analysis::LiveSession session_from(ros::NodeHandle& pnh) {
                             ": 0 (automatic) or at least 64 samples");
   // A stream that ended in collapse is refused unless asked: then the samples before it.
   options.before_collapse = bool_param(pnh, "before_collapse", false);
-  const auto replicas = static_cast<std::size_t>(integer_param(pnh, "replicas", 1, 1, 256));
+  const auto replicas = static_cast<std::size_t>(integer_param(pnh, "replicas", 1, 1, kMaxReplicas));
   return analysis::LiveSession(replicas, options, schedule);
 }
 }  // namespace
@@ -198,6 +199,7 @@ void AnalyzerNode::on_stream_end(std::size_t k, const StreamEnd& msg) {
     return;
   }
   record.end = stream_end_from_message(msg);
+  record.flush();       // no batch follows the end: what waits for a lost one goes in now
   session_.end_news();  // analysed again, with what the end says, even if no sample follows
   if (record.end->collapsed && !session_.options().before_collapse)
     ROS_ERROR("analyzer: %s%s", session_.replicas() > 1 ? ("replica " + std::to_string(k) + ": ").c_str() : "",
@@ -254,7 +256,7 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
         if (scene.boundary.type == core::BoundaryType::ThermalWall && !out_.thermal_fit)
           out_.thermal_fit = pnh_.advertise<ThermalFit>("thermal_fit", 10);
       }
-      if (scene.dimension != 2) source.horizontal.shutdown();
+      if (scene.dimension < 2) source.horizontal.shutdown();
     }
     if (first_scene && !status_believable(health_.produced)) health_.produced = 0;
   } catch (const std::exception& e) {  // SceneError, or whatever a malformed message raises
@@ -282,13 +284,30 @@ std::string console_line(const analysis::RecordAnalysis& a, const FitProgress& p
   return line;
 }
 
-std::string AnalyzerNode::shared_producers() const {
+std::string AnalyzerNode::mixed_input() const {
   std::string said;
   for (const Source& s : sources_)
     if (s.com && s.com.getNumPublishers() > 1)
-      said +=
-          (said.empty() ? "" : "; ") + std::to_string(s.com.getNumPublishers()) + " publishers on " + s.com.getTopic();
-  return said;
+      said += (said.empty() ? "" : "; ") + std::to_string(s.com.getNumPublishers()) + " publishers on " +
+              s.com.getTopic() + ": two streams would mix";
+  if (!said.empty()) return said;
+  // Replicas streaming past the ones analysed: a simulator run with more replicas than this
+  // analyzer was told, whose merge would quietly leave some out.
+  ros::master::V_TopicInfo topics;
+  if (!ros::master::getTopics(topics)) return "";
+  const auto published = [&topics](const std::string& name) {
+    return std::any_of(topics.begin(), topics.end(),
+                       [&name](const ros::master::TopicInfo& t) { return t.name == name; });
+  };
+  const auto replica_scene = [this](std::size_t k) {
+    return ros::NodeHandle(nh_, kReplicaPrefix + std::to_string(k)).resolveName(kSceneTopic);
+  };
+  std::size_t streaming = sources_.size();
+  while (streaming < std::size_t(kMaxReplicas) && published(replica_scene(streaming))) ++streaming;
+  if (streaming == sources_.size()) return "";
+  return "the simulator runs " + std::to_string(streaming) + " replicas (" + replica_scene(sources_.size()) +
+         " is published), this analyzer replicas = " + std::to_string(sources_.size()) +
+         ": set replicas:=" + std::to_string(streaming);
 }
 
 std::uint64_t AnalyzerNode::samples_behind() const {
@@ -301,8 +320,8 @@ void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
   const Health& h = health_;
   if (!h.missing_replicas.empty())
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "replicas missing:" + h.missing_replicas);
-  else if (!h.producers.empty())
-    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, h.producers);
+  else if (!h.mixed_input.empty())
+    status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, h.mixed_input);
   else if (h.refused)
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "the stream collapsed: not analysed");
   else if (h.failed_analyses > 0)
@@ -344,17 +363,18 @@ void AnalyzerNode::analyze() {
   const nlohmann::json used = usage();  // before this analysis: the last one's is the stream's
   const double cpu0 = core::this_thread_usage().cpu_seconds;
   const ros::Time stamp = health_.last_stamp;  // the clock's, which goes forward across segments
-  // Two producers on one topic set interleave two streams' indices: no analysis of that mix.
-  const std::string producers = shared_producers();
-  if (!producers.empty() && producers != health_.producers)
-    ROS_ERROR("analyzer: %s: their samples would mix, so nothing is analysed until one remains", producers.c_str());
-  health_.producers = producers;
+  // Two producers on one topic set interleave two streams' indices, and replicas left out
+  // would go unsaid: no analysis of either.
+  const std::string mixed = mixed_input();
+  if (!mixed.empty() && mixed != health_.mixed_input)
+    ROS_ERROR("analyzer: %s; nothing is analysed until that is mended", mixed.c_str());
+  health_.mixed_input = mixed;
   analysis::RecordAnalysis whole;
-  if (producers.empty()) {
+  if (mixed.empty()) {
     whole = session_.analyze();
   } else {
     whole.refused = true;
-    whole.message = producers + ": two streams would mix; not analysed";
+    whole.message = mixed + "; not analysed";
   }
   // The pace over the last wall seconds: a knob or a pause changes it.
   session_.mark_pace(std::chrono::steady_clock::now());
@@ -517,6 +537,12 @@ int AnalyzerNode::run() {
   // the summary file then says why ("fewer than 64 samples") instead of not being there.
   if (session_.have_scenes() && (!session_.analysed_all() || usage_.analyses == 0)) analyze_guarded();
   if (session_.have_scenes()) ROS_INFO("analyzer: final: %s", last_line_.c_str());
+  if (!session_.have_scenes() && !health_.missing_replicas.empty() && !summary_file_.empty()) {
+    analysis::RecordAnalysis none;  // the summary says why there is no analysis
+    none.refused = true;
+    none.message = "replicas missing:" + health_.missing_replicas + ": not analysed";
+    write_summary(none, usage());
+  }
   ros::shutdown();
   return 0;
 }

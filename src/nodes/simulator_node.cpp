@@ -14,6 +14,7 @@
 
 #include "granular_langevin/ParticleStates1D.h"
 #include "granular_langevin/ParticleStates2D.h"
+#include "granular_langevin/ParticleStates3D.h"
 #include "granular_langevin/PlateStatus.h"
 #include "granular_langevin/SimStatus.h"
 #include "granular_langevin/core/live/knobs.hpp"
@@ -50,7 +51,6 @@ const std::set<std::string> kNodeKeys = {"real_time_factor",
                                          "knobs",
                                          "replicas",
                                          "end_launch"};
-constexpr long long kMaxReplicas = 256;
 constexpr double kMaxRealTimeFactor = core::Pacer::kMaxRealTimeFactor;
 constexpr double kMaxSecondsPerCg = core::Pacer::kMaxSecondsPerCg;
 constexpr double kEndLaunchWait = 15.0;  // [wall s] for roslaunch's stop after end_parent_launch
@@ -100,7 +100,9 @@ SimulatorNode::SimulatorNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   for (auto& r : outlets_) advertise(*r);
   io_.status = nh_.advertise<SimStatus>(kStatusTopic, 10);
   if (lead().channels().plate) io_.plate_status = nh_.advertise<PlateStatus>(kPlateStatusTopic, 10);
-  if (scene_.dimension == 2)
+  if (scene_.dimension == 3)
+    io_.particles = nh_.advertise<ParticleStates3D>(kParticlesTopic, 2);
+  else if (scene_.dimension == 2)
     io_.particles = nh_.advertise<ParticleStates2D>(kParticlesTopic, 2);
   else
     io_.particles = nh_.advertise<ParticleStates1D>(kParticlesTopic, 2);
@@ -531,7 +533,13 @@ void SimulatorNode::publish_states() {
   last_.states = Clock::now();
   const core::ParticleStates& p = *particles;
   const ros::Time stamp(p.t + segments_.clock_offset);
-  if (states && scene_.dimension == 2) {
+  if (states && scene_.dimension == 3) {
+    ParticleStates3D m;
+    m.header.stamp = stamp;
+    m.width = scene_.width, m.depth = scene_.depth;
+    m.x = p.x, m.y = p.y, m.z = p.z, m.v_x = p.v_x, m.v_y = p.v_y, m.v_z = p.v_z;
+    io_.particles.publish(m);
+  } else if (states && scene_.dimension == 2) {
     ParticleStates2D m;
     m.header.stamp = stamp;
     m.width = scene_.width;
@@ -559,7 +567,7 @@ visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::Particle
     view_height_ = std::max(kT / (scene_.mass * scene_.gravity), scene_.diameter);
   }
   const double H = view_height_;
-  const double x_unit = scene_.dimension == 2 ? scene_.width : H;
+  const double x_unit = scene_.dimension >= 2 ? scene_.width : H;
   visualization_msgs::MarkerArray a;
   visualization_msgs::Marker m;
   m.header.stamp = stamp;
@@ -573,6 +581,7 @@ visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::Particle
   m.points.resize(p.z.size());
   for (std::size_t i = 0; i < p.z.size(); ++i) {
     m.points[i].x = p.x.empty() ? 0.0 : p.x[i] / x_unit - 0.5;
+    m.points[i].y = p.y.empty() ? 0.0 : p.y[i] / scene_.depth - 0.5;  // 3D: across the box's depth
     m.points[i].z = p.z[i] / H;
   }
   a.markers.push_back(m);
@@ -584,7 +593,7 @@ visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::Particle
   const bool plate = scene_.boundary.type == core::BoundaryType::VibratingPlate;
   const double z0 = plate ? scene_.boundary.amplitude * std::sin(scene_.boundary.omega * p.t) : 0.0;
   b.pose.position.z = z0 / H - 0.5 * kMarkerSize;
-  b.scale.x = 1.2, b.scale.y = 0.2, b.scale.z = kMarkerSize;
+  b.scale.x = 1.2, b.scale.y = scene_.dimension == 3 ? 1.2 : 0.2, b.scale.z = kMarkerSize;
   b.color.r = b.color.g = b.color.b = plate ? 0.3 : 0.6;
   a.markers.push_back(b);
   visualization_msgs::Marker t = b;
@@ -596,7 +605,9 @@ visualization_msgs::MarkerArray SimulatorNode::marker_array(const core::Particle
   char text[160];
   std::snprintf(text, sizeof text, "%s, t = %.6g: z in units of kT/(mg) = %.4g d, %s",
                 core::to_string(scene_.boundary.type), p.t, H / scene_.diameter,
-                scene_.dimension == 2 ? "x across the box (stretched)" : "1D column");
+                scene_.dimension == 3   ? "x and y across the box (stretched)"
+                : scene_.dimension == 2 ? "x across the box (stretched)"
+                                        : "1D column");
   t.text = text;
   a.markers.push_back(t);
   return a;
@@ -626,7 +637,7 @@ void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   status.add("collapsed", collapsed);
   status.add("steady", lead.steady.steady ? (*lead.steady.steady ? "true" : "false") : "unknown");
   status.add("steady_note", lead.steady.note);
-  if (scene_.dimension == 2)  // 1D reports no jam (resting rods ride)
+  if (scene_.dimension >= 2)  // 1D reports no jam (resting rods ride)
     status.add("events_per_free_time", lead.events_per_free_time);
   status.add("sim_time", lead.time);
   status.add("samples", fleet_->total_samples());

@@ -60,10 +60,10 @@ std::uint32_t checksum_of(const SceneInfo& m) {
 constexpr std::uint64_t kSceneChecksumIndex = ~std::uint64_t(0);
 
 // A bag the disk cannot hold fails mid-run (the recording stops there): refuse it up front.
-// Z, V_z, E_K, and E_K_x in 2D, plate phase and work with a plate, 8 bytes each a sample.
+// Z, V_z, E_K, and E_K_x in 2D and 3D, plate phase and work with a plate, 8 bytes each a sample.
 void check_room(const std::string& path, const core::Scene& scene) {
   const double channels =
-      3 + (scene.dimension == 2 ? 1 : 0) + (scene.boundary.type == core::BoundaryType::VibratingPlate ? 2 : 0);
+      3 + (scene.dimension >= 2 ? 1 : 0) + (scene.boundary.type == core::BoundaryType::VibratingPlate ? 2 : 0);
   const double samples = double(core::SampleStream::samples_of(scene));
   const double bytes = 8.0 * channels * samples;  // [byte]
   std::error_code error;
@@ -348,7 +348,9 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path, std:
   // Opened before the warm-up: a bad path (or a disk too small) fails at once.
   require_ros_time(scene);
   TelemetryBag bag(path, TelemetryBag::at_root(), scene, overwrite);
+  std::atomic<bool> failed{false};          // a bag write failed (disk full): the stream stops
   core::SampleStream stream(scene, &stop);  // a stop during the warm-up ends it
+  stream.watch(&stop, &failed);             // and one while a sample is long in coming
   {
     SceneInfo info = scene_message(scene, stream.interval());
     info.header.stamp = ros::Time(stream.time());
@@ -360,7 +362,6 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path, std:
     const core::SampleChannels channels = stream.channels();
     // A write that fails (disk full) stops the stream; the summary is still printed, and counts
     // only the batches whole in the bag.
-    std::atomic<bool> failed{false};
     core::BatchPipe pipe([&](const std::vector<core::Sample>& samples, std::uint64_t first) {
       if (failed.load()) return;
       try {
@@ -520,6 +521,7 @@ analysis::SampleRecord read_bag(const std::string& path, const analysis::Analysi
       throw std::runtime_error(path + ": the scene in the bag does not validate: " + e.what());
     }
   }
+  record.flush();  // batches held for ones before them that never came: gaps now
   {
     rosbag::View ends(bag, rosbag::TopicQuery(root + kStreamEndTopic));
     for (const rosbag::MessageInstance& m : ends) {  // older bags have none

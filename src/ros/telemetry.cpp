@@ -171,7 +171,7 @@ void feed(analysis::SampleRecord& record, const ComTelemetry& m) {
     for (std::size_t k = 0; k < n; ++k)
       if (m.E_K[k] < 0.0) reject("telemetry/com.E_K", k, "is negative", m.E_K[k]);
   }
-  record.append_com(m.first_sample, m.t_first, m.sample_interval, m.Z, m.V_z, m.E_K);
+  record.append_com(m.first_sample, m.t_first, m.sample_interval, m.Z, m.V_z, m.E_K, m.header.stamp.toSec());
 }
 
 void feed(analysis::SampleRecord& record, const PlateTelemetry& m) {

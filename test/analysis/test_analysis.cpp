@@ -383,7 +383,10 @@ TEST(SampleRecord, GapsAreCountedAndRestartTheRecord) {
   EXPECT_TRUE(r.append_com(0, 0.0, 0.1, x, x, x));
   EXPECT_TRUE(r.append_com(10, 1.0, 0.1, x, x, x));
   EXPECT_EQ(r.size(), 20u);
-  EXPECT_FALSE(r.append_com(25, 2.5, 0.1, x, x, x));  // 5 lost
+  EXPECT_TRUE(r.append_com(25, 2.5, 0.1, x, x, x));  // 5 lost, or late: held
+  EXPECT_EQ(r.gaps(), 0u);
+  EXPECT_EQ(r.held_batches(), 1u);
+  r.flush();  // the stream ended without them: lost
   EXPECT_EQ(r.gaps(), 1u);
   EXPECT_EQ(r.lost_samples(), 5u);
   EXPECT_EQ(r.size(), 10u);
@@ -401,11 +404,15 @@ TEST(SampleRecord, SideChannelsAlignWhicheverArrivesFirst) {
   EXPECT_EQ(r.size(), 10u);  // plate has 10, com 20
   EXPECT_TRUE(r.append_plate(10, x, x));
   EXPECT_EQ(r.size(), 20u);
-  // A late subscriber: com from index 100, plate from 105: the record starts at 105.
+  // A late subscriber: com from index 100, plate from 105. Its first batches wait (for
+  // batches before them, as a reordered stream's would) until more come or the stream ends;
+  // then the record starts at 105.
   an::SampleRecord late;
   late.set_scene(r.scene());
   EXPECT_TRUE(late.append_com(100, 10.0, 0.1, x, x, x));
   EXPECT_TRUE(late.append_plate(105, x, x));
+  EXPECT_EQ(late.size(), 0u);
+  late.flush();
   EXPECT_EQ(late.first_index(), 105u);
   EXPECT_EQ(late.size(), 5u);
 }
@@ -909,6 +916,7 @@ TEST(SampleRecord, LossesOnSeveralChannelsAreCountedOnceAndTheRecordGoesOn) {
     if (!com_lost) r.append_com(first, 0.1 * double(first), 0.1, x, x, x);
     if (!plate_lost) r.append_plate(first, x, x);
   }
+  r.flush();  // the stream's end: what waits for the lost batches goes in
   // Lost: com 50-69, plate 60-79 and 120-129: indices 50-79 and 120-129, two gaps, 40 samples.
   EXPECT_EQ(r.gaps(), 2u);
   EXPECT_EQ(r.lost_samples(), 40u);
@@ -953,8 +961,9 @@ TEST(Periodogram, GridBinsAreFixedWhateverTheRecord) {
 // A reset (indices from 0 again) is one gap; the com channel's account starts again with the
 // new stream, as the simulator's own sample count does.
 // A batch sent twice, or one that comes after its successor, is no restart: the record keeps
-// every index once and goes on (it used to start again at each, dropping up to 97 % of a bag).
-TEST(SampleRecord, RepeatedAndLateBatchesAreKeptOnceNotRestarts) {
+// every index once, in index order, and goes on (it used to start again at each, dropping up to
+// 97 % of a bag, and then to count a late batch as lost).
+TEST(SampleRecord, RepeatedAndReorderedBatchesAreKeptOnceByIndex) {
   an::SampleRecord r;
   r.set_scene(core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n"));
   std::vector<double> x(10);
@@ -966,19 +975,75 @@ TEST(SampleRecord, RepeatedAndLateBatchesAreKeptOnceNotRestarts) {
     const std::vector<double> b = batch(first);
     r.append_com(first, 0.1 * double(first), 0.1, b, b, b);
   }
-  EXPECT_EQ(r.repeated_samples(), 10u + 10u + 10u);  // the second 10, the late 30, all of 15..24
-  EXPECT_EQ(r.gaps(), 1u);                           // 30..39, lost (its batch came too late)
-  EXPECT_EQ(r.lost_samples(), 10u);
-  EXPECT_EQ(r.first_index(), 40u);  // the record after the gap
-  EXPECT_EQ(r.size(), 20u);
-  EXPECT_EQ(r.accumulator()->z_shift(), 40.0);   // and in index order
-  EXPECT_EQ(r.accumulator()->total().Z, 190.0);  // sum of Z - 40 over 40..59
+  EXPECT_EQ(r.repeated_samples(), 10u + 10u);  // the second 10, all of 15..24
+  EXPECT_EQ(r.gaps(), 0u);
+  EXPECT_EQ(r.lost_samples(), 0u);
+  EXPECT_EQ(r.held_batches(), 0u);
+  EXPECT_EQ(r.first_index(), 0u);
+  EXPECT_EQ(r.size(), 60u);
+  EXPECT_EQ(r.accumulator()->z_shift(), 0.0);     // and in index order
+  EXPECT_EQ(r.accumulator()->total().Z, 1770.0);  // sum of Z over 0..59
   // Overlapping the newest batch: only the new part counts.
   const std::vector<double> b = batch(55);
   r.append_com(55, 5.5, 0.1, b, b, b);
-  EXPECT_EQ(r.size(), 25u);
-  EXPECT_EQ(r.repeated_samples(), 35u);
+  EXPECT_EQ(r.size(), 65u);
+  EXPECT_EQ(r.repeated_samples(), 25u);
   EXPECT_EQ(r.com_received() + r.com_lost(), r.com_end());
+}
+
+// A batch that never comes: the ones after it wait (at most kMaxHeld of them), then the record
+// counts the loss and restarts; at the stream's end flush() lets the waiting ones in.
+TEST(SampleRecord, ALostBatchIsAGapOnceTheHeldOnesOverflowOrTheStreamEnds) {
+  const auto stream = [](std::size_t after) {
+    an::SampleRecord r;
+    r.set_scene(core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n"));
+    const std::vector<double> x(10, 1.0);
+    r.append_com(0, 0.0, 0.1, x, x, x);
+    for (std::size_t k = 0; k < after; ++k) r.append_com(20 + 10 * k, 2.0 + double(k), 0.1, x, x, x);  // 10..19 lost
+    return r;
+  };
+  an::SampleRecord waiting = stream(an::SampleRecord::kMaxHeld);
+  EXPECT_EQ(waiting.held_batches(), an::SampleRecord::kMaxHeld);
+  EXPECT_EQ(waiting.gaps(), 0u);
+  EXPECT_EQ(waiting.size(), 10u);
+  waiting.flush();
+  EXPECT_EQ(waiting.held_batches(), 0u);
+  EXPECT_EQ(waiting.gaps(), 1u);
+  EXPECT_EQ(waiting.lost_samples(), 10u);
+  EXPECT_EQ(waiting.size(), 10u * an::SampleRecord::kMaxHeld);  // the record after the gap
+  EXPECT_EQ(waiting.first_index(), 20u);
+  an::SampleRecord overflowed = stream(an::SampleRecord::kMaxHeld + 1);
+  EXPECT_EQ(overflowed.held_batches(), 0u);
+  EXPECT_EQ(overflowed.gaps(), 1u);
+  EXPECT_EQ(overflowed.lost_samples(), 10u);
+  EXPECT_EQ(overflowed.size(), 10u * (an::SampleRecord::kMaxHeld + 1));
+  EXPECT_EQ(overflowed.com_received() + overflowed.com_lost(), overflowed.com_end());
+}
+
+// A stream's first batch may come after its second (a reordered bag): it is this stream's, not
+// a new one, when it was made earlier; a reset's first batch is made after everything before it.
+TEST(SampleRecord, AFirstBatchThatComesLateIsNoRestartButAResetIs) {
+  const core::Scene s =
+      core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n");
+  const std::vector<double> x(10, 1.0);
+  an::SampleRecord late;
+  late.set_scene(s);
+  late.append_com(10, 1.0, 0.1, x, x, x, 2.0);
+  late.append_com(0, 0.0, 0.1, x, x, x, 1.0);
+  late.append_com(20, 2.0, 0.1, x, x, x, 3.0);
+  EXPECT_EQ(late.size(), 30u);
+  EXPECT_EQ(late.first_index(), 0u);
+  EXPECT_EQ(late.gaps(), 0u);
+  an::SampleRecord reset;  // a late subscriber's first batches, then a reset before they went in
+  reset.set_scene(s);
+  reset.append_com(40, 4.0, 0.1, x, x, x, 5.0);
+  reset.append_com(50, 5.0, 0.1, x, x, x, 6.0);
+  reset.append_com(0, 0.0, 0.1, x, x, x, 9.0);
+  reset.append_com(10, 1.0, 0.1, x, x, x, 10.0);
+  EXPECT_EQ(reset.size(), 20u);
+  EXPECT_EQ(reset.first_index(), 0u);
+  EXPECT_EQ(reset.gaps(), 1u);  // the restart
+  EXPECT_EQ(reset.held_batches(), 0u);
 }
 
 TEST(SampleRecord, ARestartStartsTheComAccountAgain) {
@@ -986,9 +1051,11 @@ TEST(SampleRecord, ARestartStartsTheComAccountAgain) {
   r.set_scene(core::load_scene_yaml("dimension: 1\nN: 1\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n"));
   const std::vector<double> x(10, 1.0);
   r.append_com(0, 0.0, 0.1, x, x, x);
-  r.append_com(20, 2.0, 0.1, x, x, x);  // 10 lost
-  r.append_com(0, 0.0, 0.1, x, x, x);   // the restart
-  r.append_com(10, 1.0, 0.1, x, x, x);
+  r.append_com(20, 2.0, 0.1, x, x, x);      // 10 lost
+  r.append_com(0, 0.0, 0.1, x, x, x, 5.0);  // the restart: its producer's clock went on
+  r.append_com(10, 1.0, 0.1, x, x, x, 6.0);
+  r.append_com(0, 0.0, 0.1, x, x, x, 5.0);  // its first batch again: no restart
+  EXPECT_EQ(r.repeated_samples(), 10u);
   EXPECT_EQ(r.gaps(), 2u);           // the loss and the restart
   EXPECT_EQ(r.lost_samples(), 10u);  // kept across the restart
   EXPECT_EQ(r.com_received(), 20u);

@@ -2,9 +2,11 @@
 // images, and the stiff and extreme cases of the 2D engine issue.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <thread>
 
 #include "granular_langevin/core/engine/engine2d.hpp"
 #include "granular_langevin/core/measure/run.hpp"
@@ -431,4 +433,49 @@ TEST(ResolutionLimit, LaunchesBeyondTheResolvedHeightStopTheRun) {
   const core::RunSummary r = core::run_scene(t);
   EXPECT_EQ(r.stop_reason, core::StopReason::ResolutionLost);
   EXPECT_EQ(r.blocks_completed, 0);
+}
+
+// A stop request (watch) ends advance_to within a few thousand events, however little simulated
+// time they span, and leaves nothing changed: called again, the run reaches the same state as
+// one never interrupted, bit for bit.
+TEST(Engine2D, AnInterruptEndsAdvanceWithinAFewThousandEventsAndTheRunGoesOnExactly) {
+  const core::Scene s = thermal_2d(200, 10.0, 1000.0, 0.999, 1e3);
+  core::Engine2D calm(s), interrupted(s);
+  ASSERT_TRUE(calm.advance_to(50.0));
+  std::atomic<bool> stop{true};
+  interrupted.watch(&stop);
+  EXPECT_FALSE(interrupted.advance_to(50.0));
+  EXPECT_EQ(interrupted.stop_reason(), core::StopReason::None);
+  EXPECT_LE(interrupted.events(), 4096);
+  EXPECT_LT(interrupted.time(), 50.0);
+  int calls = 1;
+  for (; !interrupted.advance_to(50.0); ++calls) ASSERT_EQ(interrupted.stop_reason(), core::StopReason::None);
+  EXPECT_GE(calls, calm.events() / 4096);  // stopped every few thousand events on the way
+  EXPECT_EQ(interrupted.events(), calm.events());
+  for (long i = 0; i < s.N; ++i) {
+    EXPECT_EQ(interrupted.x(i), calm.x(i)) << i;
+    EXPECT_EQ(interrupted.z(i), calm.z(i)) << i;
+    EXPECT_EQ(interrupted.vz(i), calm.vz(i)) << i;
+  }
+  stop = false;
+  ASSERT_TRUE(interrupted.advance_to(60.0));
+}
+
+// The warm-up of a pile near rest (a thermal wall at 1e-6 of the gas's temperature: millions of
+// events per time unit) ends at a stop request at once, not after its time unit's events.
+TEST(SampleStream, AStopEndsTheWarmUpOfAPileNearRest) {
+  core::Scene s = thermal_2d(200, 10.0, 1e-6, 0.999, 1e3);
+  s.initial_temperature = 1.0;
+  s.warmup = 2e3;
+  std::atomic<bool> stop{false};
+  std::thread signal([&stop] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    stop = true;
+  });
+  const auto t0 = std::chrono::steady_clock::now();
+  core::SampleStream stream(s, &stop);
+  const double took = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  signal.join();
+  EXPECT_TRUE(stream.done());
+  EXPECT_LT(took, 2.0);  // the node's bound on a stop
 }

@@ -216,7 +216,7 @@ class Analyzer(unittest.TestCase):
         self.assertTrue(result["refused"], log[-2000:])
         self.assertFalse(result["ok"])
         self.assertIn("2 publishers on /two/telemetry/com", result["message"])
-        self.assertIn("their samples would mix", log)
+        self.assertIn("two streams would mix", log)
 
     def test_bad_messages_from_any_node_are_counted_not_fatal(self):
         # One bad message used to abort the live analyzer (SIGABRT): a scene whose YAML has a

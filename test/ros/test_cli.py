@@ -472,7 +472,7 @@ class Cli(unittest.TestCase):
             t0 = time.time()
             node.send_signal(sig)
             log = node.communicate(timeout=60)[0]
-            self.assertLess(time.time() - t0, 5.0, log[-2000:])
+            self.assertLess(time.time() - t0, 2.0, log[-2000:])
             self.assertEqual(node.returncode, 0, log[-2000:])
             summary = json.load(open(out))
             self.assertTrue(summary["interrupted"])

@@ -29,8 +29,9 @@ from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo, SimSt
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 SEED = int(os.environ.get("FUZZ_SEED", "20261223"))
-CASES = {"scenes": 240, "cli": 300, "bags": 656, "messages": 260, "knobs": 40, "kills": 4}  # 1500 cases
+CASES = {"scenes": 240, "cli": 300, "bags": 656, "messages": 260, "knobs": 40, "kills": 4, "mixed": 4}  # 1504
 HANG_SECONDS = 30.0  # a case still running then is a hang
+STOP_SECONDS = 2.0  # SIGINT or SIGTERM ends every process within this, whatever it is doing [wall s]
 # Values a careless or hostile file may hold: every one must be refused or run correctly.
 NASTY = [-1, 0, 1e-320, 1e-300, 1e308, -1e308, 2 ** 63, 2 ** 64, 1.5, 1.0000001, "abc", "",
          "0x10", ".nan", ".inf", "-.inf", "[1, 2]", "{a: 1}", "null", "true", "1e30", "~"]
@@ -243,7 +244,7 @@ class Fuzz(unittest.TestCase):
         for k in range(CASES["bags"]):
             source = rng.choice(self.bags)
             data = bytearray(open(source, "rb").read())
-            kind = rng.randrange(9)
+            kind = rng.randrange(11)
             chunks = top_level_chunks(bytes(data))
             edits = [(a, b) for a, b in ((b"mass: 1\n", b"mass: 2\n"), (b"N: 100\n", b"N: 900\n"),
                                          (b"restitution: 0.99\n", b"restitution: 0.98\n")) if a in data]
@@ -257,6 +258,8 @@ class Fuzz(unittest.TestCase):
                 data[at:at + len(a)] = b
             elif kind == 8:  # a bag of another package
                 data = bytearray(open(self.other_bag, "rb").read())
+            elif kind in (9, 10):  # batches written twice or out of order: kept once, by index
+                data = self.rewritten(source, rng, duplicate=kind == 9)
             elif kind == 4:  # a chunk duplicated in place: every later offset moves
                 a, b = chunks[rng.randrange(len(chunks))]
                 data = data[:b] + data[a:b] + data[b:]
@@ -285,11 +288,37 @@ class Fuzz(unittest.TestCase):
             outcome, detail = judge("bag %d (kind %d)" % (k, kind), r, "analyze_bag", clean_codes=(0, 3))
             if outcome == "ran":  # damage that changes nothing analysed (an unused index field)
                 result = json.loads(r[1])
-                keep = lambda j: {key: v for key, v in j.items() if key != "analysis_wall_seconds"}
+                # A batch written twice is counted as such (repeated_samples), and otherwise unseen.
+                skip = ("analysis_wall_seconds", "repeated_samples") if kind == 9 else ("analysis_wall_seconds",)
+                keep = lambda j: {key: v for key, v in j.items() if key not in skip}
                 if keep(result) != keep(self.reference[source]):
                     outcome, detail = "data lost", "bag %d (kind %d) analysed to other numbers, rc 0" % (k, kind)
             self.record("damaged bags", outcome, detail)
         self.assertFalse([f for f in self.failures if f[0] == "damaged bags"], self.failures)
+
+    def rewritten(self, source, rng, duplicate):
+        """The bag's messages written again as they were (raw, with their connection headers),
+        but for a few telemetry messages written twice or moved a few batches later. A reader
+        takes a bag's messages in time order, so a moved or repeated one takes the time of the
+        message it follows."""
+        with rosbag.Bag(source) as b:
+            msgs = [list(m) for m in b.read_messages(raw=True, return_connection_header=True)]
+        batches = [i for i, m in enumerate(msgs) if m[0].startswith("/telemetry/") and m[0] != "/telemetry/checksum"]
+        for _ in range(rng.randrange(1, 4)):
+            i = rng.choice(batches)
+            if duplicate:  # again, right after or at the end
+                at = rng.choice([i + 1, len(msgs)])
+                m = list(msgs[i])
+            else:  # behind up to 8 later messages (the record holds 16 batches ahead of a missing one)
+                m = msgs.pop(i)
+                at = min(len(msgs), i + rng.randrange(1, 9))
+            m[2] = msgs[at - 1][2]
+            msgs.insert(at, m)
+        path = os.path.join(self.tmp, "rewritten.bag")
+        with rosbag.Bag(path, "w") as out:
+            for topic, raw, stamp, header in msgs:
+                out.write(topic, raw, stamp, raw=True, connection_header=header)
+        return bytearray(open(path, "rb").read())
 
     # ---- messages to a live analyzer ---------------------------------------------------------
     def test_messages_to_a_live_analyzer(self):
@@ -382,12 +411,14 @@ class Fuzz(unittest.TestCase):
                   10.0, 100.0, 100.1, 3600.0, 3601.0, 1e12, 1.1e12, 1e308, -1e308]
         allowed = {"real_time_factor": lambda v: 0 <= v <= 1e12, "seconds_per_c_over_g": lambda v: 0 <= v <= 3600,
                    "status_rate": lambda v: 10 <= v <= 100}
-        for scene, ns, knobs in (("vibrated_1d_fig3.yaml", "fuzz_plate",
-                                  ["real_time_factor", "seconds_per_c_over_g", "status_rate", "restitution", "Gamma",
-                                   "omega"]),
-                                 ("thermal_2d_fig6.yaml", "fuzz_wall",
-                                  ["real_time_factor", "seconds_per_c_over_g", "status_rate", "restitution",
-                                   "Lambda"])):
+        # The last change of each run is its stiffest (a near-frozen pile: millions of events per
+        # time unit in its new warm-up), and the stop that follows must still take STOP_SECONDS.
+        for scene, ns, knobs, stiffest in (("vibrated_1d_fig3.yaml", "fuzz_plate",
+                                            ["real_time_factor", "seconds_per_c_over_g", "status_rate", "restitution",
+                                             "Gamma", "omega"], ("Gamma", 1e-6)),
+                                           ("thermal_2d_fig6.yaml", "fuzz_wall",
+                                            ["real_time_factor", "seconds_per_c_over_g", "status_rate", "restitution",
+                                             "Lambda"], ("Lambda", 1e-6))):
             env = dict(os.environ, ROS_NAMESPACE=ns)
             node = subprocess.Popen([os.path.join(self.bin, "simulator"), "_scene:=" + os.path.join(SCENES, scene),
                                      "_duration:=1e9", "_real_time_factor:=1000"], env=env,
@@ -424,14 +455,24 @@ class Fuzz(unittest.TestCase):
                         self.record("knobs", "clear errors", None)
                     else:
                         self.record("knobs", "data lost", "%s: neither the new nor the old value (%r)" % (case, now))
+                if node.poll() is None:
+                    t = threading.Thread(target=lambda: client.update_configuration({stiffest[0]: stiffest[1]}))
+                    t.daemon = True
+                    t.start()
+                    t.join(HANG_SECONDS)
+                    time.sleep(1.0)
             finally:
                 sub.unregister()
+                t0 = time.time()
                 node.send_signal(signal.SIGINT)
                 try:
-                    node.wait(timeout=30)
+                    node.wait(timeout=HANG_SECONDS)
+                    took = time.time() - t0
+                    if took > STOP_SECONDS:
+                        self.record("knobs", "hangs", "%s: SIGINT took %.1f s after %s = %g" % (ns, took, *stiffest))
                 except subprocess.TimeoutExpired:
                     node.kill()
-                    self.record("knobs", "hangs", ns + ": SIGINT did not end the node within 30 s")
+                    self.record("knobs", "hangs", "%s: SIGINT did not end the node after %s = %g" % (ns, *stiffest))
         self.assertFalse([f for f in self.failures if f[0] == "knobs"], self.failures)
 
     # ---- kill -9 of a recording, rosbag reindex, analyse -----------------------------------
@@ -467,6 +508,57 @@ class Fuzz(unittest.TestCase):
             self.record("killed recordings", outcome, detail)
         self.assertGreater(analysed, 0, "no killed recording left a bag")
         self.assertFalse([f for f in self.failures if f[0] == "killed recordings"], self.failures)
+
+
+    # ---- two producers on one topic set, replica counts that differ -------------------------
+    def test_mixed_producers(self):
+        # Each case is refused loudly (the summary says why) or it is data lost; the analyzer
+        # must end within STOP_SECONDS of SIGINT.
+        rng = random.Random(self.rng.random())
+        scene_file = os.path.join(SCENES, "vibrated_1d_fig3.yaml")
+        for k in range(CASES["mixed"]):
+            ns = "fuzz_mixed%d" % k
+            env = dict(os.environ, ROS_NAMESPACE=ns)
+            out = os.path.join(self.tmp, ns + ".json")
+            two = k % 2 == 0
+            produced, analysed = (1, 1) if two else rng.choice([(1, 2), (1, 3), (2, 1), (3, 1), (3, 2), (2, 3)])
+            sims = [subprocess.Popen([os.path.join(self.bin, "simulator"), "__name:=sim%d" % j, "_scene:=" + scene_file,
+                                      "_duration:=1e9", "_real_time_factor:=2000", "_replicas:=%d" % produced,
+                                      "_seed:=%d" % rng.randrange(1, 2 ** 31)], env=env,
+                                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL) for j in range(2 if two else 1)]
+            node = subprocess.Popen([os.path.join(self.bin, "analyzer"), "_replicas:=%d" % analysed,
+                                     "_summary_file:=" + out], env=env, stdout=subprocess.PIPE,
+                                    stderr=subprocess.STDOUT, text=True)
+            case = "%s: %s" % (ns, "two simulators" if two else "%d replicas streamed, %d analysed" % (produced,
+                                                                                                     analysed))
+            time.sleep(14.0)  # past the analyzer's 10-s wait for missing replicas
+            alive = node.poll() is None
+            t0 = time.time()
+            node.send_signal(signal.SIGINT)
+            try:
+                log = node.communicate(timeout=HANG_SECONDS)[0]
+                stopped = time.time() - t0
+            except subprocess.TimeoutExpired:
+                node.kill()
+                log, stopped = node.communicate()[0], None
+            for p in sims:
+                p.send_signal(signal.SIGINT)
+                try:
+                    p.wait(timeout=HANG_SECONDS)
+                except subprocess.TimeoutExpired:
+                    p.kill()
+            result = json.load(open(out)) if os.path.exists(out) else {}
+            said = result.get("message", "")
+            if stopped is None or stopped > STOP_SECONDS:
+                self.record("mixed producers", "hangs", "%s: SIGINT ended the analyzer after %s s" % (case, stopped))
+            elif not alive or node.returncode != 0:
+                self.record("mixed producers", "crashes", case + ": " + log[-1500:])
+            elif result.get("refused") and not result.get("ok") and (
+                    "publishers on" in said or "replicas missing" in said or "the simulator runs" in said):
+                self.record("mixed producers", "clear errors", None)
+            else:
+                self.record("mixed producers", "data lost", "%s: %r / %s" % (case, said, log[-800:]))
+        self.assertFalse([f for f in self.failures if f[0] == "mixed producers"], self.failures)
 
 
 if __name__ == "__main__":

@@ -9,8 +9,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include <cmath>
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <string>
@@ -44,8 +46,10 @@ struct AnalysisOptions {
 // One stream's samples, analysed as they come in memory that does not grow with the stream.
 // Channels arrive in separate messages (the plate and horizontal ones only where the scene has
 // them) and are aligned by sample index; each sample is handed to the accumulator once every
-// channel has it. A jump in the indices is a gap: it is counted and the record restarts there
-// (a spectrum needs contiguous data).
+// channel has it. A batch that comes ahead of its channel's next index is held (a few, per
+// record) until the batches before it come, so a reordered stream is kept whole, by index; a
+// jump the held batches cannot close is a gap: it is counted and the record restarts there (a
+// spectrum needs contiguous data).
 class SampleRecord {
  public:
   void set_scene(const core::Scene& scene) { scene_ = scene; }
@@ -54,12 +58,22 @@ class SampleRecord {
   // window's length), and the segment plan it shares with its replicas; `leads`: it decides it.
   void configure(const AnalysisOptions& options, std::shared_ptr<SegmentPlan> plan = nullptr, bool leads = true);
 
-  // Append a batch of a channel; false if its first index was not the expected one.
+  // Batches held ahead of their channel's next index, at most this many [batches].
+  static constexpr std::size_t kMaxHeld = 16;
+
+  // Append a batch of a channel; false if it made the record restart (a gap or a new stream).
+  // A batch ahead of its channel is held (true), and goes in once the batches before it have.
+  // `stamp`: the producer's clock at the batch (a message's header stamp), which tells a batch
+  // sent again from a new stream's first batch; NaN if there is none.
   bool append_com(std::uint64_t first, double t_first, double dt, const std::vector<double>& Z,
-                  const std::vector<double>& V_z, const std::vector<double>& E_K);
+                  const std::vector<double>& V_z, const std::vector<double>& E_K,
+                  double stamp = std::numeric_limits<double>::quiet_NaN());
   bool append_plate(std::uint64_t first, const std::vector<double>& phase, const std::vector<double>& work);
   bool append_horizontal(std::uint64_t first, const std::vector<double>& E_K_x);
   void clear();  // the record restarts (the counts of gaps and losses go on)
+  // The stream has ended: the held batches go in, in index order, gaps where batches are missing.
+  void flush();
+  std::size_t held_batches() const { return held_.size(); }
 
   std::size_t size() const { return consumed_; }  // samples every channel the scene has has given
   double dt() const { return dt_; }
@@ -79,7 +93,7 @@ class SampleRecord {
   // used again (a restart, from index 0, starts a new record instead).
   std::uint64_t repeated_samples() const { return repeated_samples_; }
   bool has_plate() const;
-  bool has_horizontal() const { return scene_.dimension == 2; }
+  bool has_horizontal() const { return scene_.dimension >= 2; }
   const StreamAccumulator* accumulator() const { return acc_ ? &*acc_ : nullptr; }
   // The newest min(window, size()) samples as a stream of their own (the window's analysis).
   std::optional<StreamAccumulator> window_accumulator() const;
@@ -93,6 +107,34 @@ class SampleRecord {
   std::uint64_t unverified_samples = 0;
 
  private:
+  // One channel's batch as it came (com: Z, V_z, E_K; plate: phase, work; horizontal: E_K_x).
+  struct Batch {
+    int channel = 0;  // 0 com, 1 plate, 2 horizontal
+    std::uint64_t first = 0;
+    double t_first = 0.0, dt = 0.0;  // com only [time]
+    double stamp = 0.0;              // com only: the producer's clock at the batch (NaN: none)
+    std::vector<double> a, b, c;
+  };
+  bool take(Batch&& batch);  // hold it if ahead of its channel, else append; then release
+  // At its place in the record, gaps as they fall; `restart`: a com batch that starts a new stream.
+  bool append_now(const Batch& batch, bool restart = false);
+  bool release_held();  // append held batches now in line; false if one restarted the record
+  // A com batch from index 0 starts a new stream (a reset) if it was made after every batch of
+  // this one: the producer's clock goes on across streams, so an index-0 batch stamped no later
+  // is this stream's first batch, sent again or late. Without stamps, index 0 after others is
+  // always a new stream.
+  bool restarts(std::uint64_t first, double stamp) const {
+    if (first != 0) return false;
+    if (std::isnan(stamp) || std::isnan(newest_stamp_)) return seen_[0].end > 0;
+    return stamp > newest_stamp_;
+  }
+  // Past its channel's next index (index 0 before anything came: a stream's first batches may
+  // come in any order, and a late subscriber's first ones just wait a few batches).
+  bool ahead(const Batch& batch) const {
+    return batch.first > (seen_[batch.channel].any ? seen_[batch.channel].end : 0);
+  }
+  bool append_com_now(std::uint64_t first, double t_first, double dt, const std::vector<double>& Z,
+                      const std::vector<double>& V_z, const std::vector<double>& E_K, bool restart);
   void consume();                        // the samples every channel has, into the accumulator (and the window)
   void restart_at(std::uint64_t first);  // the record restarts at that index, keeping what is pending from it
   // Counts what channel (0 com, 1 plate, 2 horizontal) lost before this batch.
@@ -124,6 +166,8 @@ class SampleRecord {
   std::vector<std::pair<std::uint64_t, std::uint64_t>> lost_runs_;  // [a, b), sorted, disjoint
   std::uint64_t gaps_before_ = 0, lost_before_ = 0;                 // of the streams before a restart
   std::uint64_t repeated_samples_ = 0;
+  std::vector<Batch> held_;                                         // ahead of their channels, in arrival order
+  double newest_stamp_ = std::numeric_limits<double>::quiet_NaN();  // of the stream's com batches, held ones too
 };
 
 struct BandFit {

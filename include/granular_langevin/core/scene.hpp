@@ -57,7 +57,7 @@ struct BoundarySpec {
 };
 
 struct Scene {
-  int dimension = 1;  // 1: rods in a column; 2: disks, periodic in x
+  int dimension = 1;  // 1: rods in a column; 2: disks, periodic in x; 3: spheres, periodic in x and y
   long N = 0;
   double restitution = 1.0;  // pair normal restitution r, (0, 1]
   double duration = 0.0;     // simulated time that is averaged over, after warm-up [time]
@@ -66,7 +66,8 @@ struct Scene {
   double mass = 1.0;      // m [mass]
   double diameter = 1.0;  // d [length]
   double gravity = 1.0;   // g [length / time^2]
-  double width = 0.0;     // 2D: periodic width L [length] (scene key width, or L_hat = L/d)
+  double width = 0.0;     // 2D, 3D: periodic width L (L_x) [length] (scene key width, or L_hat = L/d)
+  double depth = 0.0;     // 3D: periodic depth L_y [length] (scene key depth, or L_hat)
   BoundarySpec boundary;
   double initial_temperature = 0.0;  // k_B T of the initial Maxwellian [energy]; 0 = derived
   double tc = 0.0;                   // TC-model duration t_c [time]; 0 = off (plain inelastic)

@@ -57,7 +57,7 @@ class AnalyzerNode {
     std::uint64_t failed_analyses = 0;
     bool refused = false;          // the last analysis refused a collapsed stream
     int steady = -1;               // the last analysis's steady-state verdict (LangevinFit.steady)
-    std::string producers;         // the last analysis's shared_producers()
+    std::string mixed_input;       // the last analysis's mixed_input()
     std::string missing_replicas;  // scene topics of replicas that never streamed (said once)
     bool paused = false;           // the simulator's status says paused
     std::uint64_t produced = 0;    // samples the simulator says it made (its newest status: all replicas')
@@ -91,7 +91,9 @@ class AnalyzerNode {
   void diagnose(diagnostic_updater::DiagnosticStatusWrapper& status);
   void say_missing_replicas();           // some replicas' scenes came and others not, said once
   std::uint64_t samples_behind() const;  // made by the simulator and not yet received
-  std::string shared_producers() const;  // "N publishers on TOPIC" for a com topic with several; "" if none
+  // Input that is not one stream per replica: "N publishers on TOPIC" for a com topic with
+  // several, or more replicas streaming than analysed; "" if neither.
+  std::string mixed_input() const;
 
   ros::NodeHandle nh_, pnh_;
   diagnostic_updater::Updater updater_;  // rejected messages, gaps, failed analyses

@@ -31,6 +31,7 @@ inline constexpr const char* kMarkersTopic = "markers";
 // Replica k >= 1 of a run with several: its scene, telemetry and stream end under replica<k>/
 // (replica0 is the plain names; no topic is a prefix of another).
 inline constexpr const char* kReplicaPrefix = "replica";
+inline constexpr long long kMaxReplicas = 256;  // replicas one simulator or analyzer runs
 
 // Samples per telemetry message, for the node and `simulate --bag` alike: large, because each
 // message costs the engine a few wake-ups on its CPU (the pipe, roscpp's poll thread and the

@@ -52,14 +52,17 @@ void ReplicaSet::start() {
     if (r->done) continue;
     r->last_batch = Clock::now();
     r->alive = true;
+    r->stream->watch(&stop_, external_stop_);  // a stop ends even a sample that takes long to come
     r->thread = std::thread([this, &r] { drive(*r); });
   }
 }
 
 void ReplicaSet::stop() {
   stop_ = true;
-  for (auto& r : replicas_)
+  for (auto& r : replicas_) {
     if (r->thread.joinable()) r->thread.join();
+    r->stream->watch(nullptr);
+  }
   running_ = false;
 }
 

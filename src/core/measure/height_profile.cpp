@@ -60,7 +60,10 @@ std::vector<long long> HeightProfile::counts() const {
 }
 
 double HeightProfile::per_count(const Scene& s) const {
-  const double d = s.diameter;  // 2D: disks per area times the disk area; 1D: per length times d
+  // 3D: spheres per volume times the sphere volume; 2D: disks per area times the disk area; 1D:
+  // per length times d.
+  const double d = s.diameter;
+  if (s.dimension == 3) return M_PI * d * d * d / 6.0 / (s.width * s.depth * bin_);
   return s.dimension == 2 ? M_PI * d * d / 4.0 / (s.width * bin_) : d / bin_;
 }
 
@@ -96,7 +99,7 @@ nlohmann::json HeightProfile::to_json(const Scene& s) const {
   nlohmann::json j;
   std::vector<double> z_hat(bins());
   for (std::size_t i = 0; i < z_hat.size(); ++i) z_hat[i] = (double(i) + 0.5) * bin_ / s.diameter;
-  const std::string key = s.dimension == 2 ? "packing_fraction" : "line_fraction";
+  const std::string key = s.dimension >= 2 ? "packing_fraction" : "line_fraction";
   j["bin_hat"] = bin_ / s.diameter;
   j["frames"] = frames();
   j["blocks"] = blocks_.size();
@@ -108,13 +111,16 @@ nlohmann::json HeightProfile::to_json(const Scene& s) const {
   return j;
 }
 
-nlohmann::json snapshot_json(const std::vector<double>& x, const std::vector<double>& z, const Scene& s) {
+nlohmann::json snapshot_json(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& z,
+                             const Scene& s) {
   nlohmann::json j;
-  std::vector<double> zh(z), xh(x);
-  for (double& v : zh) v /= s.diameter;
-  for (double& v : xh) v /= s.diameter;
-  j["z"] = zh;
-  if (s.dimension == 2) j["x"] = xh;
+  const auto in_d = [&s](std::vector<double> v) {
+    for (double& e : v) e /= s.diameter;
+    return v;
+  };
+  j["z"] = in_d(z);
+  if (s.dimension >= 2) j["x"] = in_d(x);
+  if (s.dimension == 3) j["y"] = in_d(y);
   return j;
 }
 

@@ -12,6 +12,7 @@
 
 #include "granular_langevin/core/engine/engine1d.hpp"
 #include "granular_langevin/core/engine/engine2d.hpp"
+#include "granular_langevin/core/engine/engine3d.hpp"
 #include "granular_langevin/core/measure/batch_means.hpp"
 #include "granular_langevin/core/measure/sample_stream.hpp"
 
@@ -138,7 +139,8 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono
   if (out.profile) {
     for (long i = 0; i < engine.N(); ++i) {
       out.final_z.push_back(engine.z(i));
-      if constexpr (Engine::kDimension == 2) out.final_x.push_back(engine.x(i));
+      if constexpr (Engine::kDimension >= 2) out.final_x.push_back(engine.x(i));
+      if constexpr (Engine::kDimension == 3) out.final_y.push_back(engine.y(i));
     }
   }
 
@@ -158,7 +160,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono
   const Values total = observe(out.moments, out.tallies, engine.z_shift(), scene);
   const auto est = [&](int k) { return with_error(total[k], block_values, k); };
   out.E_K = est(kEK);
-  if (scene.dimension == 2) {
+  if (scene.dimension >= 2) {  // in 3D the horizontal part is x and y together
     out.E_K_x = est(kEKx);
     out.E_K_z = est(kEKz);
   }
@@ -211,6 +213,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono
 RunSummary run_scene(const Scene& scene, const RunOptions& options) {
   const auto wall0 = std::chrono::steady_clock::now();
   const ThreadUsage usage0 = this_thread_usage();
+  if (scene.dimension == 3) return run_engine<Engine3D>(scene, options, wall0, usage0);
   if (scene.dimension == 2) return run_engine<Engine2D>(scene, options, wall0, usage0);
   return run_engine<Engine1D>(scene, options, wall0, usage0);
 }
@@ -290,6 +293,14 @@ nlohmann::json to_json(const RunSummary& s) {
       j["lambda"] = bromberg_meerson_lambda(s.scene);
       j["lambda_c"] = kLambdaCritical;
     }
+  } else if (s.scene.dimension == 3) {
+    j["L_hat_x"] = s.scene.width / s.scene.diameter;
+    j["L_hat_y"] = s.scene.depth / s.scene.diameter;
+    put("E_K_xy", s.E_K_x);  // x and y together
+    put("E_K_z", s.E_K_z);
+    j["events_per_free_time"] = s.recent_events_per_free_time;
+    if (s.scene.boundary.type == BoundaryType::ThermalWall)
+      j["Lambda"] = s.scene.boundary.temperature / (s.scene.mass * s.scene.gravity * s.scene.diameter);
   }
   put("Z_mean", s.Z_mean);
   put("Z_var", s.Z_var);
@@ -324,7 +335,7 @@ nlohmann::json to_json(const RunSummary& s) {
   }
   if (s.profile) {
     j["profile"] = s.profile->to_json(s.scene);
-    j["snapshot"] = snapshot_json(s.final_x, s.final_z, s.scene);
+    j["snapshot"] = snapshot_json(s.final_x, s.final_y, s.final_z, s.scene);
   }
   return j;
 }

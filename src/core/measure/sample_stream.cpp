@@ -7,6 +7,7 @@
 
 #include "granular_langevin/core/engine/engine1d.hpp"
 #include "granular_langevin/core/engine/engine2d.hpp"
+#include "granular_langevin/core/engine/engine3d.hpp"
 #include "granular_langevin/core/platform/memory_limit.hpp"
 
 namespace granular_langevin::core {
@@ -17,6 +18,7 @@ class SampleStream::Engine {
  public:
   virtual ~Engine() = default;
   virtual bool advance_to(double t) = 0;
+  virtual void watch(const std::atomic<bool>* a, const std::atomic<bool>* b) = 0;
   virtual void start_averaging() = 0;
   // Samples at t0 + k dt for k = first .. first + count - 1 (fewer if the engine stops); one
   // virtual call per batch, so the per-sample work inlines into the engine's own loop.
@@ -41,6 +43,7 @@ class EngineOf final : public SampleStream::Engine {
   // The samples are the stream's whole output, so the engine's exact time integrals are off.
   explicit EngineOf(const Scene& s) : e_(s), N_(double(s.N)) { e_.keep_moments(false); }
   bool advance_to(double t) override { return e_.advance_to(t); }
+  void watch(const std::atomic<bool>* a, const std::atomic<bool>* b) override { e_.watch(a, b); }
   void start_averaging() override { e_.start_averaging(); }
   std::size_t produce(double t0, double dt, std::uint64_t first, std::size_t count, std::vector<Sample>& out) override {
     std::size_t n = 0;
@@ -60,7 +63,7 @@ class EngineOf final : public SampleStream::Engine {
     s.Z = e_.Z();
     s.V_z = e_.V();
     s.E_K = e_.K() / N_;
-    if constexpr (E::kDimension == 2) s.E_K_x = e_.K_x() / N_;  // no x in 1D
+    if constexpr (E::kDimension >= 2) s.E_K_x = e_.K_x() / N_;  // no x in 1D; x and y in 3D
     if (e_.plate()) {
       s.plate_phase = e_.plate_phase();
       s.plate_work = e_.wall_work();
@@ -81,10 +84,15 @@ class EngineOf final : public SampleStream::Engine {
     p.z.resize(n);
     p.v_z.resize(n);
     for (long i = 0; i < n; ++i) p.z[i] = e_.z(i), p.v_z[i] = e_.vz(i);
-    if constexpr (E::kDimension == 2) {  // no x in 1D
+    if constexpr (E::kDimension >= 2) {  // no x in 1D
       p.x.resize(n);
       p.v_x.resize(n);
       for (long i = 0; i < n; ++i) p.x[i] = e_.x(i), p.v_x[i] = e_.vx(i);
+    }
+    if constexpr (E::kDimension == 3) {
+      p.y.resize(n);
+      p.v_y.resize(n);
+      for (long i = 0; i < n; ++i) p.y[i] = e_.y(i), p.v_y[i] = e_.vy(i);
     }
     return p;
   }
@@ -122,8 +130,12 @@ std::uint64_t SampleStream::samples_of(const Scene& s) {
 }
 
 void SampleStream::require_memory(const Scene& s, int copies) {
-  const double each = s.dimension == 2 ? Engine2D::kBytesPerParticle : Engine1D::kBytesPerParticle;
-  const char* what = s.dimension == 2 ? Engine2D::kParticles : Engine1D::kParticles;
+  const double each = s.dimension == 3   ? Engine3D::kBytesPerParticle
+                      : s.dimension == 2 ? Engine2D::kBytesPerParticle
+                                         : Engine1D::kBytesPerParticle;
+  const char* what = s.dimension == 3   ? Engine3D::kParticles
+                     : s.dimension == 2 ? Engine2D::kParticles
+                                        : Engine1D::kParticles;
   if (copies <= 1) return core::require_memory(s.N, each, what);
   try {
     core::require_memory(s.N, each, what, core::memory_limit_bytes() / double(copies));
@@ -136,23 +148,21 @@ void SampleStream::require_memory(const Scene& s, int copies) {
 SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop) : scene_(scene) {
   interval_ = interval_of(scene);
   last_ = samples_of(scene) - 1;  // a stream too long to count is refused before the engine
-  if (scene.dimension == 2)
+  if (scene.dimension == 3)
+    engine_ = std::make_unique<EngineOf<Engine3D>>(scene);
+  else if (scene.dimension == 2)
     engine_ = std::make_unique<EngineOf<Engine2D>>(scene);
   else
     engine_ = std::make_unique<EngineOf<Engine1D>>(scene);
-  channels_.horizontal = scene.dimension == 2;
+  channels_.horizontal = scene.dimension >= 2;
   channels_.plate = scene.boundary.type == BoundaryType::VibratingPlate;
-  // The warm-up in slices, so that a stop request is seen within one: advance_to only moves the
-  // clock between events, so the trajectory is the same as in one call.
-  const double slice = kWarmupSlice * interval_;
-  for (double t = 0.0; t < scene.warmup;) {
-    if (stop && stop->load()) {
-      interrupted_ = true;
-      return;
-    }
-    t = scene.warmup - t > slice ? t + slice : scene.warmup;
-    if (!engine_->advance_to(t)) break;
+  // The engine sees a stop request within a few thousand events, however slowly time moves.
+  engine_->watch(stop, nullptr);
+  if (!engine_->advance_to(scene.warmup) && stop && stop->load()) {
+    interrupted_ = true;
+    return;
   }
+  engine_->watch(nullptr, nullptr);
   engine_->start_averaging();
   block_E_K_.assign(std::size_t(std::max(1, scene.blocks)), 0.0);
   block_Z_ = block_E_K_;
@@ -182,6 +192,8 @@ std::size_t SampleStream::produce(std::size_t max_samples, std::vector<Sample>& 
   }
   return n;
 }
+
+void SampleStream::watch(const std::atomic<bool>* a, const std::atomic<bool>* b) { engine_->watch(a, b); }
 
 bool SampleStream::advance_to(double t) {
   if (done()) return false;
@@ -316,7 +328,7 @@ nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds) {
   j["wall_seconds"] = wall_seconds;
   j["events_per_wall_second"] = wall_seconds > 0.0 ? double(stream.events()) / wall_seconds : 0.0;
   j["collapsed"] = stream.collapsed();
-  if (s.dimension == 2) j["events_per_free_time"] = stream.recent_events_per_free_time();
+  if (s.dimension >= 2) j["events_per_free_time"] = stream.recent_events_per_free_time();
   j["stop_reason"] = to_string(stream.stop_reason());
   j["energy_residual"] = stream.energy_residual();
   put_steady_state(j, stream.steady());

@@ -2,6 +2,8 @@
 // wall-clock stop and the bookkeeping of one bottom-wall impact.
 #pragma once
 
+#include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -143,7 +145,8 @@ class EventLoop {
   static constexpr double kNoLimit = std::numeric_limits<double>::infinity();
 
   // Process every event up to absolute time t_end (then the clock reads t_end). Returns false if
-  // the run stopped early: collapse, max_events or max_wall_seconds (see stop_reason()).
+  // the run stopped early: collapse, max_events or max_wall_seconds (see stop_reason()), or
+  // an interrupt (watch()), after which the run goes on from where it was by the next call.
   bool advance_to(double t_end) {
     if (stop_ != StopReason::None) return false;
     for (;;) {
@@ -153,7 +156,17 @@ class EventLoop {
         return true;
       }
       if (self().process_next_event(target) == EventKind::Stopped || stop_ != StopReason::None) return false;
+      if ((events_ & (kInterruptEvents - 1)) == 0 && interrupted()) return false;
     }
+  }
+  // Flags (null: none) that, once either is true, end advance_to early. Looked at every
+  // kInterruptEvents events, not per unit of simulated time: a pile near rest makes millions
+  // of events per time unit, and a stop must still be seen at once.
+  void watch(const std::atomic<bool>* a, const std::atomic<bool>* b = nullptr) { interrupt_ = {a, b}; }
+  bool interrupted() const {
+    for (const std::atomic<bool>* f : interrupt_)
+      if (f && f->load(std::memory_order_relaxed)) return true;
+    return false;
   }
   // Process exactly the next event, whenever it is; Stopped if the run cannot go on.
   EventKind step() { return stop_ != StopReason::None ? EventKind::Stopped : self().process_next_event(kNoLimit); }
@@ -267,9 +280,11 @@ class EventLoop {
     require_memory(scene.N, Derived::kBytesPerParticle, Derived::kParticles);
     return scene;
   }
+  static constexpr long long kInterruptEvents = 4096;  // a power of two
   long long max_events_;
   double max_wall_seconds_;
   double wall_start_;  // steady-clock seconds at construction
+  std::array<const std::atomic<bool>*, 2> interrupt_{nullptr, nullptr};
 };
 
 // Slowest rebound off the bottom whose next contact can still be timed [length/time]: its flight,

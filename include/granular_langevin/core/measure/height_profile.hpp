@@ -56,6 +56,7 @@ class HeightProfile {
 };
 
 // Positions at one instant, in units of d: {"z": [...]} and in 2D {"x": [...]} too.
-nlohmann::json snapshot_json(const std::vector<double>& x, const std::vector<double>& z, const Scene& scene);
+nlohmann::json snapshot_json(const std::vector<double>& x, const std::vector<double>& y, const std::vector<double>& z,
+                             const Scene& scene);
 
 }  // namespace granular_langevin::core

@@ -65,7 +65,7 @@ struct RunSummary {
   std::optional<PlateSummary> plate;
   // With RunOptions::profile_bin: the time-averaged height profile and the last configuration.
   std::optional<HeightProfile> profile;
-  std::vector<double> final_x, final_z;  // [length]; final_x empty in 1D
+  std::vector<double> final_x, final_y, final_z;  // [length]; final_x empty in 1D, final_y but in 3D
 
   // Totals over the averaging time, for identities checked by tests.
   ComMoments moments;

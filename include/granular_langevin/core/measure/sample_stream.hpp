@@ -38,6 +38,7 @@ struct SampleChannels {
 struct ParticleStates {
   double t = 0.0;
   std::vector<double> x, z, v_x, v_z;
+  std::vector<double> y, v_y;  // 3D only
 };
 
 class SampleStream {
@@ -77,6 +78,9 @@ class SampleStream {
   // next sample's time, and the state there read; the samples themselves are unchanged (the
   // engine's clock only moves between events). advance_to is false once the stream is done.
   bool advance_to(double t);
+  // Flags (null: none) that end produce() and advance_to() early, within a few thousand events,
+  // once either is true; the stream goes on from there at the next call (a thread's stop).
+  void watch(const std::atomic<bool>* a, const std::atomic<bool>* b = nullptr);
   Sample current() const;
   std::uint64_t samples_due_by(double t) const;  // samples at times <= t not yet produced
 
@@ -102,8 +106,7 @@ class SampleStream {
   bool interrupted_ = false;
   // Per averaging block (scene.blocks of the planned samples): sums of E_K and Z.
   std::vector<double> block_E_K_, block_Z_;
-  std::uint64_t block_first(int b) const;       // the first sample index of block b
-  static constexpr double kWarmupSlice = 64.0;  // warm-up steps between looks at `stop` [sample intervals]
+  std::uint64_t block_first(int b) const;  // the first sample index of block b
 };
 
 // What a streamed run did: scene identity, samples, events, stop, audit, steady state;

@@ -1,0 +1,224 @@
+// 3D engine against exact oracles (docs/physics.md sections 4.5 and 5), brute force, and
+// conservation laws.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <utility>
+#include <vector>
+
+#include "granular_langevin/core/engine/engine3d.hpp"
+#include "granular_langevin/core/measure/run.hpp"
+#include "test_support.hpp"
+
+namespace core = granular_langevin::core;
+using core::testing::expect_clean;
+
+namespace {
+
+core::Scene scene_3d(long N, double L_hat, core::BoundaryType bottom, double r, double duration) {
+  core::Scene s;
+  s.dimension = 3;
+  s.N = N;
+  s.width = s.depth = L_hat;
+  s.restitution = r;
+  s.duration = duration;
+  s.warmup = duration / 20;
+  s.boundary.type = bottom;
+  return s;
+}
+
+core::Scene thermal_3d(long N, double L_hat, double Lambda, double r, double duration) {
+  core::Scene s = scene_3d(N, L_hat, core::BoundaryType::ThermalWall, r, duration);
+  s.boundary.temperature = Lambda;  // m = g = d = 1
+  s.initial_temperature = Lambda;
+  return s;
+}
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// Earliest s >= 0 at which spheres i and j (any periodic image) touch, both in free flight from
+// the engine's state now: gravity cancels, so the relative motion is a straight line.
+double brute_contact(const core::Engine3D& e, long i, long j) {
+  const double dvx = e.vx(i) - e.vx(j), dvy = e.vy(i) - e.vy(j), dvz = e.vz(i) - e.vz(j);
+  double best = kInf;
+  for (int kx = -3; kx <= 3; ++kx)
+    for (int ky = -3; ky <= 3; ++ky) {
+      const double dx = e.x(i) - e.x(j) + kx * e.width(), dy = e.y(i) - e.y(j) + ky * e.depth(), dz = e.z(i) - e.z(j);
+      const double b = dx * dvx + dy * dvy + dz * dvz;
+      if (!(b < 0.0)) continue;
+      const double v2 = dvx * dvx + dvy * dvy + dvz * dvz, rr = dx * dx + dy * dy + dz * dz - 1.0;
+      const double disc = b * b - v2 * rr;
+      if (disc < 0.0) continue;
+      best = std::min(best, std::max(0.0, (-b - std::sqrt(disc)) / v2));
+    }
+  return best;
+}
+
+// Each sphere's velocity with gravity's share taken out (v_z + g t is constant in free flight):
+// what only the sphere's own events change.
+struct Velocities {
+  std::vector<double> vx, vy, u;
+  explicit Velocities(const core::Engine3D& e) {
+    for (long i = 0; i < e.N(); ++i) vx.push_back(e.vx(i)), vy.push_back(e.vy(i)), u.push_back(e.vz(i) + e.time());
+  }
+};
+
+}  // namespace
+
+// ---- Elastic spheres on a thermal wall: canonical at T0 on the shell P_x = P_y = 0 ---------
+
+TEST(ThermalWall3D, ElasticSpheresMatchTheExactEquilibrium) {
+  const long N = 20;
+  const double L = 10.0, T0 = 50.0;
+  const core::RunSummary r = core::run_scene(thermal_3d(N, L, T0, 1.0, 4e4));
+  ASSERT_FALSE(r.collapsed);
+  const double ell = T0;                                // k T0 / (m g) in units of d
+  EXPECT_WITHIN_SIGMAS(r.E_K_z, 0.5 * T0);              // <v_z^2> = T0
+  EXPECT_WITHIN_SIGMAS(r.E_K_x, (1.0 - 1.0 / N) * T0);  // x and y: <v_x^2> = <v_y^2> = (1 - 1/N) T0
+  EXPECT_WITHIN_SIGMAS(r.K_CM, 0.5 * T0);
+  EXPECT_WITHIN_SIGMAS(r.wall_force, double(N));                               // M g
+  EXPECT_WITHIN_SIGMAS(r.Z_var, ell * ell / N);                                // dilute limit
+  EXPECT_WITHIN_SIGMAS(r.Z_mean, 0.5 + ell + (N - 1) * M_PI / (3.0 * L * L));  // first order
+  EXPECT_WITHIN_SIGMAS(r.virial_residual, 0.0);
+  EXPECT_NEAR(r.energy_input_rate.value, 0.0, 5.0 * r.energy_input_rate.error);
+  expect_clean(r, "elastic thermal wall 3D");
+}
+
+TEST(ThermalWall3D, OneSphereIsBarometric) {
+  // Alone, a sphere's height above contact is exponential with mean l = k T0 / (m g), and v_z
+  // Maxwellian at T0 (the flux law's stationary state); v_x, v_y never change (0 here).
+  const double T0 = 3.0;
+  const core::RunSummary r = core::run_scene(thermal_3d(1, 5.0, T0, 1.0, 2e5));
+  EXPECT_WITHIN_SIGMAS(r.Z_mean, 0.5 + T0);
+  EXPECT_WITHIN_SIGMAS(r.Z_var, T0 * T0);
+  EXPECT_WITHIN_SIGMAS(r.E_K_z, 0.5 * T0);
+  EXPECT_WITHIN_SIGMAS(r.wall_force, 1.0);
+  expect_clean(r, "one sphere");
+}
+
+// ---- A dense elastic gas on a floor: energy and horizontal momentum exact over 1e7 events ----
+
+TEST(Floor3D, ElasticSpheresConserveEnergyAndMomentumOver1e7Events) {
+  core::Scene s = scene_3d(500, 8.0, core::BoundaryType::Floor, 1.0, 1e300);
+  s.initial_temperature = 20.0;
+  s.max_events = 10'000'000;
+  core::Engine3D e(s);
+  const double px = e.momentum_x(), py = e.momentum_y();
+  e.advance_to(1e300);
+  EXPECT_EQ(e.stop_reason(), core::StopReason::MaxEvents);
+  EXPECT_LT(std::abs(e.energy_residual()), 1e-11);
+  EXPECT_LT(std::abs(e.momentum_x() - px), 1e-9 * std::sqrt(20.0 * s.N));
+  EXPECT_LT(std::abs(e.momentum_y() - py), 1e-9 * std::sqrt(20.0 * s.N));
+  EXPECT_GT(e.min_gap(), -1e-9);
+  EXPECT_GT(e.min_plate_clearance(), -1e-9);
+  EXPECT_GT(e.tallies().pair_collisions, 2'500'000);
+}
+
+// ---- Against brute force: every pair collision when and only when free flight says --------
+
+TEST(Engine3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
+  // From checkpoints of a moderately dense inelastic gas on a plate: until a sphere's own event
+  // (a wall or pair collision) changes its path, each pair collision the engine processes is at
+  // the pair's brute-force contact time (every image, every pair), and no untouched pair's
+  // contact is passed over.
+  core::Scene s = scene_3d(60, 4.0, core::BoundaryType::VibratingPlate, 0.9, 1e300);
+  s.boundary.Gamma = 4.0, s.boundary.omega = 1.0, s.boundary.amplitude = 4.0;
+  s.initial_temperature = 64.0;
+  core::Engine3D e(s);
+  e.advance_to(50.0);
+  long long checked = 0;
+  for (int checkpoint = 0; checkpoint < 200; ++checkpoint) {
+    e.advance_to(e.time() + 0.37);
+    const double t0 = e.time();
+    const long N = e.N();
+    std::vector<std::vector<double>> T(N, std::vector<double>(N, kInf));
+    for (long i = 0; i < N; ++i)
+      for (long j = i + 1; j < N; ++j) T[i][j] = t0 + brute_contact(e, i, j);
+    std::vector<bool> touched(N, false);
+    for (int k = 0; k < 40; ++k) {
+      const Velocities before(e);
+      ASSERT_NE(e.step(), core::EventKind::Stopped);
+      const double t = e.time();
+      const Velocities after(e);
+      std::vector<long> changed;
+      for (long i = 0; i < N; ++i)
+        if (after.vx[i] != before.vx[i] || after.vy[i] != before.vy[i] || std::abs(after.u[i] - before.u[i]) > 1e-9)
+          changed.push_back(i);
+      // No pair of untouched spheres should have met before now.
+      for (long i = 0; i < N; ++i)
+        for (long j = i + 1; j < N; ++j)
+          if (!touched[i] && !touched[j] && !(changed.size() == 2 && changed[0] == i && changed[1] == j)) {
+            ASSERT_GT(T[i][j], t - 1e-9) << "missed " << i << "-" << j << " at checkpoint " << checkpoint;
+          }
+      if (changed.size() == 2 && !touched[changed[0]] && !touched[changed[1]]) {
+        EXPECT_NEAR(T[changed[0]][changed[1]], t, 1e-9 * std::max(1.0, t)) << checkpoint;
+        ++checked;
+      }
+      for (long i : changed) touched[i] = true;
+    }
+  }
+  EXPECT_GT(checked, 1000);
+  EXPECT_GT(e.min_gap(), -1e-9);
+}
+
+// ---- One sphere on the plate: the exact map, found by a scan ------------------------------
+
+TEST(Plate3D, OneSphereHitsThePlateWhenTheGapFirstCloses) {
+  // After each impact the sphere leaves the plate in free flight; its next impact is the first
+  // root of the gap z(s) - d/2 - A0 sin(omega (t + s)) (docs/physics.md section 5), found here
+  // by a scan and bisection independent of the engine's search. Compared impact by impact from
+  // the engine's own state (the bouncing ball is chaotic, so trajectories cannot be compared).
+  core::Scene s = scene_3d(1, 5.0, core::BoundaryType::VibratingPlate, 1.0, 1e300);
+  const double A = 0.5, w = 2.0;  // Gamma = A w^2 / g = 2
+  s.boundary.Gamma = A * w * w, s.boundary.omega = w, s.boundary.amplitude = A;
+  core::Engine3D e(s);
+  e.set_particle(0, 1.0, 2.0, 3.0, 0.3, -0.2, 1.5);
+  const auto next_wall = [&e] {
+    core::EventKind k;
+    do k = e.step();
+    while (k != core::EventKind::Wall && k != core::EventKind::Stopped);
+    return k;
+  };
+  ASSERT_EQ(next_wall(), core::EventKind::Wall);
+  for (int impact = 0; impact < 300; ++impact) {
+    const double t0 = e.time(), h0 = e.z(0) - 0.5, v0 = e.vz(0);
+    const auto gap = [&](double u) { return h0 + v0 * u - 0.5 * u * u - A * std::sin(w * (t0 + u)); };
+    const double ds = 2.0 * M_PI / w / 4000.0;
+    double lo = ds * 1e-3, hi = lo;
+    while (gap(hi) > 0.0) lo = hi, hi += ds;
+    for (int k = 0; k < 200; ++k) (gap(0.5 * (lo + hi)) > 0.0 ? lo : hi) = 0.5 * (lo + hi);
+    ASSERT_EQ(next_wall(), core::EventKind::Wall);
+    ASSERT_NEAR(e.time(), t0 + hi, 1e-9 * std::max(1.0, hi)) << impact;
+    const double vin = v0 - (e.time() - t0), v_plate = A * w * std::cos(w * e.time());
+    EXPECT_NEAR(e.vz(0), 2.0 * v_plate - vin, 1e-9 * std::max(1.0, std::abs(vin))) << impact;
+  }
+  EXPECT_EQ(e.vx(0), 0.3);
+  EXPECT_EQ(e.vy(0), -0.2);
+}
+
+// ---- Scenes --------------------------------------------------------------------------------
+
+TEST(Scene3D, KeysAndRangesAreChecked) {
+  const core::Scene a = core::load_scene_yaml(
+      "dimension: 3\nN: 10\nrestitution: 1\nL_hat: 5\nduration: 1\nboundary: {type: thermal_wall, Lambda: 2}\n");
+  EXPECT_EQ(a.width, 5.0);
+  EXPECT_EQ(a.depth, 5.0);
+  const core::Scene b = core::load_scene_yaml(
+      "dimension: 3\nN: 10\nrestitution: 1\nwidth: 4\ndepth: 7\nduration: 1\nboundary: {type: thermal_wall, Lambda: "
+      "2}\n");
+  EXPECT_EQ(b.width, 4.0);
+  EXPECT_EQ(b.depth, 7.0);
+  EXPECT_EQ(core::load_scene_yaml(core::scene_to_yaml(b)).depth, 7.0);
+  for (const char* bad : {"L_hat: 2\n", "width: 4\n", "L_hat: 5\ndepth: 5\n", ""}) {
+    try {
+      core::load_scene_yaml(std::string("dimension: 3\nN: 10\nrestitution: 1\nduration: 1\nboundary: {type: floor}\n") +
+                            bad);
+      ADD_FAILURE() << bad;
+    } catch (const core::SceneError& e) {
+      const std::string what = e.what();
+      EXPECT_TRUE(what.find("L_hat") != std::string::npos || what.find("depth") != std::string::npos) << what;
+    }
+  }
+}

@@ -172,7 +172,9 @@ TEST(SimulateCli, BadValuesExitTwoNamingTheKey) {
         {base + "N: 5\nrestitution: 1\nL_hat: 10\n", "'L_hat'"},
         {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'width'"},
         {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 0.5\nboundary: {type: floor}\n", "'L_hat'"},
-        {"dimension: 3\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'dimension'"},
+        {"dimension: 4\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'dimension'"},
+        {"dimension: 3\nN: 5\nrestitution: 1\nduration: 10\nboundary: {type: floor}\n", "'width'"},
+        {"dimension: 3\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 2\nboundary: {type: floor}\n", "'L_hat'"},
         {"dimension: 2\nN: 5\nrestitution: 1\nduration: 10\nL_hat: 10\nboundary: {type: vibrating_plate, Gamma: 10, "
          "omega: 1, restitution: 0.5}\n",
          "'boundary.restitution'"}}) {

@@ -206,27 +206,44 @@ inline double contact_discriminant(double dx, double dy, double dz, double dvx, 
 
 }  // namespace
 
-void Engine3D::predict_pairs(int i) {
+void Engine3D::predict_pairs(int i, int face) {
   // Relative motion is a straight line r(s) = dr + dv s; the earliest s >= 0 with |r| = d is
   // rr / (sqrt(disc) - b) with b = dr.dv < 0 and rr = |dr|^2 - d^2 (cancellation-free; 0 if they
-  // already touch), and at least rr / (-2 b): a candidate whose bound is past the horizon (the
-  // sphere's own wall and cell events) is skipped before the square root.
+  // already touch), and at least rr / (-2 b): a candidate whose bound cannot beat the best so
+  // far is skipped before the square root. No horizon: the best over every neighbour is kept,
+  // so that a crossing need only look at the cells it brought next to the sphere (`face`, the
+  // exit it came through), the old ones' best still standing.
   const Body& a = body_[i];
   Plan& p = plan_[i];
   const double t = now_, d2 = d_ * d_;
   const double xi = a.x0 + a.vx * t, yi = a.y0 + a.vy * t, zi = a.z0 + a.u * t;  // g t^2 / 2 cancels
-  double best = std::min(p.t_wall, p.t_cell) - t;
-  int partner = -1;
-  double best_sx = 0.0, best_sy = 0.0, best_s = kNever;
+  const bool keep = face >= 0 && p.partner >= 0 && count_[p.partner] == p.partner_count;
+  if (face >= 0 && !keep && p.partner >= 0) face = -1;  // the old best is gone: look everywhere
+  double best = keep ? std::max(0.0, p.t_pair - t) : kNever;
+  int partner = keep ? p.partner : -1;
+  double best_sx = keep ? p.shift_x : 0.0, best_sy = keep ? p.shift_y : 0.0, best_s = best;
+  // The new face of a crossing: one offset fixed at +-1 on its axis (z: 0 up, 1 down).
+  const int fz = face == 0   ? 1
+                 : face == 1 ? -1
+                             : 2,
+            fx = face == 2   ? 1
+                 : face == 3 ? -1
+                             : 2,
+            fy = face == 4   ? 1
+                 : face == 5 ? -1
+                             : 2;
   for (int dzl = -1; dzl <= 1; ++dzl) {
+    if (fz != 2 && dzl != fz) continue;
     const int cz = cz_[i] + dzl;
     if (cz < 0 || cz >= nz_) continue;
     for (int dyc = -1; dyc <= 1; ++dyc) {
+      if (fy != 2 && dyc != fy) continue;
       int cy = cy_[i] + dyc;
       double sy = 0.0;  // the neighbour column's image shift
       if (cy < 0) cy += ny_, sy = -Ly_;
       if (cy >= ny_) cy -= ny_, sy = Ly_;
       for (int dxc = -1; dxc <= 1; ++dxc) {
+        if (fx != 2 && dxc != fx) continue;
         int cx = cx_[i] + dxc;
         double sx = 0.0;
         if (cx < 0) cx += nx_, sx = -Lx_;
@@ -249,6 +266,7 @@ void Engine3D::predict_pairs(int i) {
       }
     }
   }
+  if (keep && partner == p.partner && best_s == std::max(0.0, p.t_pair - t)) return;  // the old best stands
   p.partner = partner;
   p.partner_count = partner < 0 ? 0 : count_[partner];
   p.shift_x = best_sx, p.shift_y = best_sy;
@@ -314,7 +332,6 @@ EventKind Engine3D::process_next_event(double until) {
     case Due::WallCheck:
       p.t_wall = now_ + plate_->time_of_impact(z(i) - 0.5 * d_, vz(i), phase_at(now_));
       p.wall_exact = true;
-      predict_pairs(i);  // searched only up to the old bound
       schedule(i);
       kind = EventKind::ImpactCheck;
       break;
@@ -398,25 +415,28 @@ void Engine3D::cell_crossing(int i) {
     case 1:
       --cz_[i];
       break;
+    // Through x = L (or 0, y likewise): wrapped, so the partner's image in the sphere's own plan
+    // moves with it, and partners that planned against the old image are invalidated.
     case 2:
-      if (++cx_[i] == nx_) cx_[i] = 0, b.x0 -= Lx_, ++count_[i];  // through x = L: wrapped
+      if (++cx_[i] == nx_) cx_[i] = 0, b.x0 -= Lx_, plan_[i].shift_x -= Lx_, ++count_[i];
       break;
     case 3:
-      if (--cx_[i] < 0) cx_[i] = nx_ - 1, b.x0 += Lx_, ++count_[i];
+      if (--cx_[i] < 0) cx_[i] = nx_ - 1, b.x0 += Lx_, plan_[i].shift_x += Lx_, ++count_[i];
       break;
     case 4:
-      if (++cy_[i] == ny_) cy_[i] = 0, b.y0 -= Ly_, ++count_[i];
+      if (++cy_[i] == ny_) cy_[i] = 0, b.y0 -= Ly_, plan_[i].shift_y -= Ly_, ++count_[i];
       break;
     case 5:
-      if (--cy_[i] < 0) cy_[i] = ny_ - 1, b.y0 += Ly_, ++count_[i];
+      if (--cy_[i] < 0) cy_[i] = ny_ - 1, b.y0 += Ly_, plan_[i].shift_y += Ly_, ++count_[i];
       break;
     default:
       break;
   }
   remove(i);
   insert(i, cell_of(cx_[i], cy_[i], cz_[i]));
+  const int came_through = plan_[i].cell_exit;
   predict_cell(i);
-  predict_pairs(i);
+  predict_pairs(i, came_through);  // the cells the move brought next to it
   schedule(i);
 }
 

@@ -94,7 +94,9 @@ class Engine3D : public EventLoop<Engine3D> {
   EventKind process_next_event(double until);
   void credit_work_in_progress() {}
 
-  void predict_pairs(int i);
+  // Best pair of sphere i over its 27 neighbour cells, or (face = a cell exit, 0-5) over the 9
+  // new ones a crossing through that face brought, the old best kept if still valid.
+  void predict_pairs(int i, int face = -1);
   double refine_contact(int i, int j, double sx, double sy, double s) const;
   void predict_cell(int i);
   void predict_wall(int i);

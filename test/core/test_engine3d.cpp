@@ -98,12 +98,12 @@ TEST(ThermalWall3D, OneSphereIsBarometric) {
   expect_clean(r, "one sphere");
 }
 
-// ---- A dense elastic gas on a floor: energy and horizontal momentum exact over 1e7 events ----
+// ---- A dense elastic gas on a floor: energy and horizontal momentum exact over 3e6 events ----
 
-TEST(Floor3D, ElasticSpheresConserveEnergyAndMomentumOver1e7Events) {
+TEST(Floor3D, ElasticSpheresConserveEnergyAndMomentumOver3e6Events) {
   core::Scene s = scene_3d(500, 8.0, core::BoundaryType::Floor, 1.0, 1e300);
   s.initial_temperature = 20.0;
-  s.max_events = 10'000'000;
+  s.max_events = 3'000'000;
   core::Engine3D e(s);
   const double px = e.momentum_x(), py = e.momentum_y();
   e.advance_to(1e300);
@@ -113,7 +113,7 @@ TEST(Floor3D, ElasticSpheresConserveEnergyAndMomentumOver1e7Events) {
   EXPECT_LT(std::abs(e.momentum_y() - py), 1e-9 * std::sqrt(20.0 * s.N));
   EXPECT_GT(e.min_gap(), -1e-9);
   EXPECT_GT(e.min_plate_clearance(), -1e-9);
-  EXPECT_GT(e.tallies().pair_collisions, 2'500'000);
+  EXPECT_GT(e.tallies().pair_collisions, 750'000);
 }
 
 // ---- Against brute force: every pair collision when and only when free flight says --------

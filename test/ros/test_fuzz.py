@@ -531,7 +531,9 @@ class Fuzz(unittest.TestCase):
                                     stderr=subprocess.STDOUT, text=True)
             case = "%s: %s" % (ns, "two simulators" if two else "%d replicas streamed, %d analysed" % (produced,
                                                                                                      analysed))
-            time.sleep(14.0)  # past the analyzer's 10-s wait for missing replicas
+            # Two producers or extra replicas are seen at the first analysis; missing replicas
+            # after the analyzer's 10-s wait.
+            time.sleep(13.0 if analysed > produced else 5.0)
             alive = node.poll() is None
             t0 = time.time()
             node.send_signal(signal.SIGINT)

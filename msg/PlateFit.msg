@@ -12,6 +12,7 @@ float64 sigma_hat         # zeta omega-hat (paper: 1.5)
 float64 sigma_hat_err
 float64 sigma_hat_P_b     # 2 P_b c / (M g A0^2 omega^2)
 float64 sigma_hat_P_b_err
+float64 zeta_bias_correction  # 4 S(omega) / T subtracted from (A0 zeta)^2, relative
 float64 drive_omega_hat   # omega c / g
 float64 A0_omega_over_c
 float64 K_CM_over_E_K

@@ -8,7 +8,7 @@ bool warming_up           # a new segment is warming up: nothing streams meanwhi
 float64 Z                 # COM height at sim_time [length]
 float64 V_z               # [length/time]
 float64 E_K               # kinetic energy per particle [energy]
-float64 real_time_factor  # simulated time per wall second, measured (0 while nothing streams)
+float64 achieved_real_time_factor  # simulated time per wall second, measured (0 while nothing streams)
 float64 events_per_second # events per wall second, measured
 float64 energy_residual   # relative energy audit of the whole run (round-off when all is well)
 bool collapsed            # inelastic collapse flagged: the run has stopped

@@ -10,17 +10,17 @@ float64 psd_scale         # c^5 / (N g^3)
 uint32 block
 float64[] omega           # [rad/time]
 float64[] power           # [length^2 time]
-float64[] omega_hat
+float64[] w_hat               # omega c / g
 float64[] power_scaled
-float64[] display_omega_hat
+float64[] display_w_hat
 float64[] display_power   # scaled
 float64[] display_error   # mean / sqrt(count)
 uint32[] display_count
-float64[] model_power     # first band's fitted model at display_omega_hat (scaled)
+float64[] model_power     # first band's fitted model at display_w_hat (scaled)
 float64[] display_power_kcm  # thermal-wall scenes: Eq. (pscmhsc-2d_2), I / (4 (c/g)^3 K_CM / M)
 # The same on a fixed log grid in w-hat, 10 bins a decade from 1e-3 to 1e3 whatever the
 # record: grid_power[k] is the same w-hat at every update (rqt_plot /analyzer/spectrum/grid_power[30]
 # is w-hat = 1.12); NaN where no ordinate falls yet.
-float64[] grid_omega_hat
+float64[] grid_w_hat
 float64[] grid_power      # scaled, mean per bin
 uint32[] grid_count

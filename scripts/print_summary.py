@@ -6,7 +6,7 @@ import json
 import sys
 
 KEYS = ("N", "restitution", "Gamma", "samples", "sim_time", "sim_time_c_over_g", "events",
-        "events_per_wall_second", "real_time_factor", "gaps", "E_K", "c", "Z_mean", "Z_var", "K_CM",
+        "events_per_wall_second", "achieved_real_time_factor", "gaps", "E_K", "c", "Z_mean", "Z_var", "K_CM",
         "zeta", "theta", "P_b", "P_b_scaled", "sigma_hat", "sigma_hat_P_b", "drive_omega_hat",
         "A0_omega_over_c", "mu_hat", "omega_hat", "amplitude", "fdr_ratio", "gof_chi2_per_dof",
         "mu_hat_fdt", "K_CM_over_E_K", "K_CM_over_E_K_model", "K_CM_over_kT_half", "K_CM_over_Kz",

@@ -36,9 +36,9 @@ def save_log_log(fig, ax, out, xlabel, ylabel, title):
 def fig1(res, out):
     fig, ax = plt.subplots(figsize=(6, 4.5))
     for N, rs in by_N(res):
-        ax.errorbar([r["omega_hat"] for r in rs], [r["zeta"] for r in rs], yerr=[r["zeta_err"] for r in rs],
+        ax.errorbar([r["drive_omega_hat"] for r in rs], [r["zeta"] for r in rs], yerr=[r["zeta_err"] for r in rs],
                     fmt="o", ms=3, label="N = %d" % N)
-    w = sorted(r["omega_hat"] for r in res)
+    w = sorted(r["drive_omega_hat"] for r in res)
     ax.plot(w, [SIGMA_HAT / x for x in w], "k--", label="paper: $\\hat\\sigma/\\hat\\omega$, $\\hat\\sigma$ = 1.5")
     save_log_log(fig, ax, out, "$\\hat\\omega = \\omega c/g$", "$\\zeta$", "Fig. 1: COM response amplitude (lock-in)")
 
@@ -136,7 +136,7 @@ def fig_spectra(res, out, figure):
     w_all = []
     for r in sorted(res, key=lambda r: (r["scene"]["N"], -r["scene"]["restitution"])):
         sp = r["spectrum"]
-        w, P = sp["omega_hat"], sp[key]
+        w, P = sp["w_hat"], sp[key]
         scale = [p / q if q else 0.0 for p, q in zip(P, sp["power"])]  # the rescaling of each bin
         e = [x * f for x, f in zip(sp["error"], scale)]
         w_all += w

@@ -72,7 +72,7 @@ def main(out, rqt):
         # rqt_plot resolves its topics when it starts: once the analyzer has the scene.
         from granular_langevin.msg import FitProgress, SimStatus
         rospy.wait_for_message("/analyzer/progress", FitProgress, timeout=60)
-        rtf = rospy.wait_for_message("/status", SimStatus, timeout=30).real_time_factor
+        rtf = rospy.wait_for_message("/status", SimStatus, timeout=30).achieved_real_time_factor
         # The x range a user sets as the manual says: a minute of the stream; /status/Z 20 s.
         fits = rqt_plot(rqt, 70, ["/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat", "/analyzer/plate_fit/sigma_hat"],
                         os.path.join(out, "rqt_plot_fits.png"), 60.0 * rtf)

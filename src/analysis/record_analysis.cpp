@@ -147,7 +147,7 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
   p.zeta_bias = R2 > 0.0 ? bias / R2 : 0.0;
   const double scale = M * g * A0 * wd;
   p.P_b_scaled = {p.P_b.value / scale, p.P_b.error / scale};
-  p.sigma_hat_zeta = {p.zeta.value * p.drive_omega_hat, p.zeta.error * p.drive_omega_hat};
+  p.sigma_hat = {p.zeta.value * p.drive_omega_hat, p.zeta.error * p.drive_omega_hat};
   const double sp = 2.0 * a.c / (M * g * A0 * A0 * wd * wd);
   p.sigma_hat_P_b = {p.P_b.value * sp, p.P_b.error * sp};
   // excess = k zeta^2 / E_K: d excess / d zeta = 2 k zeta / E_K (no division by zeta, which
@@ -776,7 +776,7 @@ std::pair<double, double> parse_band(const std::string& text) {
 
 nlohmann::json spectrum_json(const RecordAnalysis& a) {
   nlohmann::json j;
-  j["omega_hat"] = a.display.w;
+  j["w_hat"] = a.display.w;
   j["power"] = a.display.P;
   j["error"] = a.display.P_err;
   j["count"] = a.display.count;
@@ -804,7 +804,6 @@ std::string model_message(const BandFit& b) {
 nlohmann::json to_json(const RecordAnalysis& a) {
   using nlohmann::json;
   json j;
-  const auto put = [&j](const std::string& key, const core::Estimate& e) { core::put_estimate(j, key, e); };
   j["ok"] = a.ok;
   if (!a.message.empty()) j["message"] = a.message;
   if (a.end) {  // what the producer said of the stream's end
@@ -830,20 +829,9 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   j["lost_samples"] = a.lost_samples;
   j["unverified_samples"] = a.unverified_samples;
   j["repeated_samples"] = a.repeated_samples;
-  put("E_K", a.E_K);
-  put("Z_mean", a.Z_mean);
-  put("Z_var", a.Z_var);
-  put("K_CM", a.K_CM);
-  j["c"] = a.c;
-  j["kT"] = a.kT;
+  core::put_keys(j, a, kRecordEstimates, a.dimension);  // no x in 1D
+  core::put_keys(j, a, kRecordValues, a.dimension);
   core::put_steady_state(j, a.steady);
-  if (a.dimension == 2) {  // no x in 1D
-    put("E_K_x", a.E_K_x);
-    put("E_K_z", a.E_K_z);
-  } else if (a.dimension == 3) {
-    put("E_K_xy", a.E_K_x);  // x and y together
-    put("E_K_z", a.E_K_z);
-  }
   json fits = json::array();
   for (const BandFit& b : a.fits) {
     json f;
@@ -851,7 +839,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     f["band_fitted"] = {b.lo, b.hi_fitted};  // the upper edge cut to the Nyquist frequency
     f["ok"] = b.free.ok;
     f["message"] = b.free.ok ? std::string() : b.free.message;  // why this band has no fit
-    for_each_estimate(b, [&f](const char* key, const core::Estimate& e) { core::put_estimate(f, key, e); });
+    core::put_keys(f, b, kBandEstimates, a.dimension);
     f["ordinates"] = b.free.ordinates;
     f["gof_chi2_per_dof"] = b.free.gof_chi2_per_dof;
     f["gof_p_value"] = b.free.gof_p_value;
@@ -864,32 +852,35 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   }
   j["fits"] = fits;
   if (!a.fits.empty()) {  // the first band's fit at the top level
-    for (const char* k : {"mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "amplitude_err",
-                          "fdr_ratio", "fdr_ratio_err", "gof_chi2_per_dof", "gof_p_value", "model_ok", "model_message"})
-      j[k] = fits[0][k];
+    for (const core::EstimateKey<BandFit>& k : kBandEstimates)
+      for (const std::string& key : {std::string(k.name), std::string(k.name) + "_err"}) j[key] = fits[0][key];
+    for (const char* k : {"gof_chi2_per_dof", "gof_p_value", "model_ok", "model_message"}) j[k] = fits[0][k];
   }
   if (a.plate) {
-    const PlateAnalysis& p = *a.plate;
-    put("zeta", p.zeta);
-    put("theta", p.theta);
-    put("P_b", p.P_b);
-    put("P_b_scaled", p.P_b_scaled);
-    j["zeta_bias_correction"] = p.zeta_bias;
-    put("sigma_hat", p.sigma_hat_zeta);
-    put("sigma_hat_P_b", p.sigma_hat_P_b);
-    j["drive_omega_hat"] = p.drive_omega_hat;
-    j["A0_omega_over_c"] = p.A0_omega_over_c;
-    put("K_CM_over_E_K", p.K_CM_over_E_K);
-    put("K_CM_over_E_K_model", p.K_CM_over_E_K_model);
+    core::put_keys(j, *a.plate, kPlateEstimates, a.dimension);
+    core::put_keys(j, *a.plate, kPlateValues, a.dimension);
   }
   if (a.thermal) {
-    const ThermalAnalysis& t = *a.thermal;
-    put("K_CM_over_kT_half", t.K_CM_over_kT_half);
-    put("K_CM_over_Kz", t.K_CM_over_Kz);
-    if (t.lambda > 0.0) j["lambda"] = t.lambda, j["lambda_c"] = t.lambda_c;
-    j["kcm_rescale"] = t.kcm_rescale;
+    core::put_keys(j, *a.thermal, kThermalEstimates, a.dimension);
+    core::put_keys(j, *a.thermal, kThermalValues, a.dimension);
   }
   return j;
+}
+
+std::string key_table() {
+  std::string t = "| key | unit | scenes | meaning |\n|---|---|---|---|\n";
+  core::key_rows(t, core::kRunEstimates, true);
+  core::key_rows(t, core::kRunPlateEstimates, true);
+  core::key_rows(t, core::kRunPlateValues, false);
+  t += "\n| key | unit | scenes | meaning |\n|---|---|---|---|\n";
+  core::key_rows(t, kRecordEstimates, true);
+  core::key_rows(t, kRecordValues, false);
+  core::key_rows(t, kBandEstimates, true, "fits[i].");
+  core::key_rows(t, kPlateEstimates, true);
+  core::key_rows(t, kPlateValues, false);
+  core::key_rows(t, kThermalEstimates, true);
+  core::key_rows(t, kThermalValues, false);
+  return t;
 }
 
 }  // namespace granular_langevin::analysis

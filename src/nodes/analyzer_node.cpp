@@ -143,7 +143,7 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
     feed(record, msg);
     if (record.end && record.com_end() > record.end->samples) {
       // The end came first and counted fewer samples than the stream has since given: not this stream's.
-      ++health_.bad_messages;
+      ++health_.rejected_messages;
       ROS_ERROR("analyzer: rejected a /stream_end of %llu samples: the stream has given %llu",
                 static_cast<unsigned long long>(record.end->samples),
                 static_cast<unsigned long long>(record.com_end()));
@@ -153,7 +153,7 @@ void AnalyzerNode::guarded(std::size_t k, const Msg& msg) {
     usage_.last_data = std::chrono::steady_clock::now();
     if (!usage_.have_data) usage_.first_data = usage_.last_data, usage_.have_data = true;
   } catch (const std::exception& e) {  // any of them: a node never dies of its input
-    ++health_.bad_messages;
+    ++health_.rejected_messages;
     ROS_ERROR_THROTTLE(5.0, "analyzer: skipped a bad telemetry message: %s", e.what());
   }
 }
@@ -165,7 +165,7 @@ bool AnalyzerNode::status_believable(std::uint64_t samples) {
   if (!session_.have_scenes()) return true;
   const double most = double(session_.replicas()) * double(core::SampleStream::samples_of(session_.record(0).scene()));
   if (double(samples) <= most) return true;
-  ++health_.bad_messages;
+  ++health_.rejected_messages;
   ROS_ERROR_THROTTLE(5.0,
                      "analyzer: rejected a /status: samples = %llu, more than %zu replicas of this scene make (%.0f)",
                      static_cast<unsigned long long>(samples), session_.replicas(), most);
@@ -190,7 +190,7 @@ void AnalyzerNode::on_stream_end(std::size_t k, const StreamEnd& msg) {
   // batches, which travel on other connections, so more than have come is fine.)
   const double most = session_.has_scene(k) ? double(core::SampleStream::samples_of(record.scene())) : kNoBound;
   if (msg.samples < record.com_end() || double(msg.samples) > most) {
-    ++health_.bad_messages;
+    ++health_.rejected_messages;
     ROS_ERROR_THROTTLE(5.0,
                        "analyzer: rejected a /stream_end: samples = %llu, where %llu have come and the scene "
                        "makes at most %.0f",
@@ -260,7 +260,7 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
     }
     if (first_scene && !status_believable(health_.produced)) health_.produced = 0;
   } catch (const std::exception& e) {  // SceneError, or whatever a malformed message raises
-    ++health_.bad_messages;
+    ++health_.rejected_messages;
     ROS_ERROR("analyzer: the scene message does not validate: %s", e.what());
   }
 }
@@ -328,14 +328,14 @@ void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status)
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "analyses failed (see the log)");
   else if (h.steady == 0)
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "not a steady state (see steady_note)");
-  else if (h.bad_messages > 0)
+  else if (h.rejected_messages > 0)
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "bad messages rejected");
   else if (session_.gaps() > 0)
     status.summary(diagnostic_msgs::DiagnosticStatus::WARN, "samples lost in gaps");
   else
     status.summary(diagnostic_msgs::DiagnosticStatus::OK, session_.have_scenes() ? "analysing" : "waiting for /scene");
   status.add("steady", h.steady == 1 ? "true" : h.steady == 0 ? "false" : "unknown");
-  status.add("rejected_messages", h.bad_messages);
+  status.add("rejected_messages", h.rejected_messages);
   status.add("failed_analyses", h.failed_analyses);
   status.add("replicas", session_.replicas());
   status.add("gaps", session_.gaps());
@@ -431,13 +431,13 @@ void AnalyzerNode::publish(const analysis::RecordAnalysis& whole, const FitProgr
     out_.spectrogram.publish(img);
   }
   if (whole.plate && out_.plate_fit) {
-    PlateFit p = plate_fit_message(*whole.plate);
+    PlateFit p = plate_fit_message(*whole.plate, whole.dimension);
     p.replicas = static_cast<uint32_t>(whole.replicas);
     p.header.stamp = stamp;
     out_.plate_fit.publish(p);
   }
   if (whole.thermal && out_.thermal_fit) {
-    ThermalFit t = thermal_fit_message(*whole.thermal);
+    ThermalFit t = thermal_fit_message(*whole.thermal, whole.dimension);
     t.replicas = static_cast<uint32_t>(whole.replicas);
     t.header.stamp = stamp;
     out_.thermal_fit.publish(t);
@@ -459,8 +459,7 @@ void AnalyzerNode::publish(const analysis::RecordAnalysis& whole, const FitProgr
 
 void AnalyzerNode::write_summary(const analysis::RecordAnalysis& whole, const nlohmann::json& used) const {
   nlohmann::json j = analysis::to_json(whole);
-  j["bad_messages"] = health_.bad_messages;
-  j["rejected_messages"] = health_.bad_messages;  // the same count, under the name diagnostics use
+  j["rejected_messages"] = health_.rejected_messages;
   j["failed_analyses"] = health_.failed_analyses;
   // Every sample the simulator made, counted once: received, lost in a gap, or not (yet)
   // arrived after the newest one received (the stream's end, cut off by a stall).

@@ -484,7 +484,7 @@ void SimulatorNode::publish_status(bool force) {
   s.Z = lead.last.Z;
   s.V_z = lead.last.V_z;
   s.E_K = lead.last.E_K;
-  s.real_time_factor = segments_.warming || segments_.closed ? 0.0 : pacer_.achieved_rate(lead.time, now);
+  s.achieved_real_time_factor = segments_.warming || segments_.closed ? 0.0 : pacer_.achieved_rate(lead.time, now);
   s.events = static_cast<uint64_t>(fleet_->total_events());
   s.events_per_second = double(fleet_->total_events() - events_start_) / wall;
   s.energy_residual = lead.energy_residual;
@@ -504,10 +504,10 @@ void SimulatorNode::publish_status(bool force) {
                         : segments_.closed ? " (segment ended: waiting for a change)"
                         : paused_          ? " (paused)"
                                            : "";
-    ROS_INFO("simulator: t = %.8g, %llu samples%s, real_time_factor %.4g, %.4g events/s%s", s.sim_time,
+    ROS_INFO("simulator: t = %.8g, %llu samples%s, achieved_real_time_factor %.4g, %.4g events/s%s", s.sim_time,
              static_cast<unsigned long long>(s.samples),
              params_.replicas > 1 ? (" of " + std::to_string(params_.replicas) + " replicas").c_str() : "",
-             s.real_time_factor, s.events_per_second, state);
+             s.achieved_real_time_factor, s.events_per_second, state);
   }
   PlateStatus p;
   if (io_.plate_status) {
@@ -631,7 +631,7 @@ void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
   else
     status.summary(diagnostic_msgs::DiagnosticStatus::OK, "running");
   status.add("replicas", params_.replicas);
-  status.add("real_time_factor", pacer_.achieved_rate(lead.time, now));
+  status.add("achieved_real_time_factor", pacer_.achieved_rate(lead.time, now));
   status.add("events_per_second", double(fleet_->total_events() - events_start_) / wall);
   status.add("energy_residual", lead.energy_residual);
   status.add("collapsed", collapsed);
@@ -673,7 +673,7 @@ std::string SimulatorNode::summary_json() const {
   // Rates over the streamed part only (the warm-up ran before the clock started); events of
   // every replica, the simulated time of one.
   j["events_per_wall_second"] = double(fleet_->total_events() - events_start_) / wall;
-  j["real_time_factor"] = pacer_.achieved_rate(lead().time());
+  j["achieved_real_time_factor"] = pacer_.achieved_rate(lead().time());
   j["telemetry_messages"] = messages;
   j["interrupted"] = core::stop_requested().load();            // a signal or rosnode kill ended the stream
   core::put_engine_usage(j, fleet_->snapshot(0).usage, wall);  // the lead engine's thread

@@ -10,29 +10,38 @@
 namespace granular_langevin::ros_wrappers {
 
 namespace {
-void put(double& value, double& error, const core::Estimate& e) { value = e.value, error = e.error; }  // X, X_err
-
-// Where LangevinFit keeps each estimate analysis::for_each_estimate names (the list the JSON
-// walks too): a listed estimate without a field fails here, not silently.
-struct FitFields {
-  const char* name;
-  double LangevinFit::*value;
-  double LangevinFit::*error;
-};
-constexpr FitFields kFitFields[] = {{"mu_hat", &LangevinFit::mu_hat, &LangevinFit::mu_hat_err},
-                                    {"omega_hat", &LangevinFit::omega_hat, &LangevinFit::omega_hat_err},
-                                    {"amplitude", &LangevinFit::amplitude, &LangevinFit::amplitude_err},
-                                    {"fdr_ratio", &LangevinFit::fdr_ratio, &LangevinFit::fdr_ratio_err},
-                                    {"mu_hat_fdt", &LangevinFit::mu_hat_fdt, &LangevinFit::mu_hat_fdt_err},
-                                    {"omega_hat_fdt", &LangevinFit::omega_hat_fdt, &LangevinFit::omega_hat_fdt_err}};
-
-void put_band(LangevinFit& m, const analysis::BandFit& b) {
-  analysis::for_each_estimate(b, [&](const char* name, const core::Estimate& e) {
-    for (const FitFields& f : kFitFields)
-      if (std::strcmp(f.name, name) == 0) return put(m.*f.value, m.*f.error, e);
-    throw std::logic_error(std::string("LangevinFit has no field for the estimate ") + name);
-  });
-}
+// Where each message keeps the schema's keys (record_analysis.hpp).
+using core::MessageField;
+constexpr MessageField<LangevinFit> kFitFields[] = {
+    {"mu_hat", &LangevinFit::mu_hat, &LangevinFit::mu_hat_err},
+    {"omega_hat", &LangevinFit::omega_hat, &LangevinFit::omega_hat_err},
+    {"amplitude", &LangevinFit::amplitude, &LangevinFit::amplitude_err},
+    {"fdr_ratio", &LangevinFit::fdr_ratio, &LangevinFit::fdr_ratio_err},
+    {"mu_hat_fdt", &LangevinFit::mu_hat_fdt, &LangevinFit::mu_hat_fdt_err},
+    {"omega_hat_fdt", &LangevinFit::omega_hat_fdt, &LangevinFit::omega_hat_fdt_err}};
+// The moments a fit rests on (LangevinFit carries no per-component E_K).
+constexpr MessageField<LangevinFit> kFitMomentFields[] = {{"E_K", &LangevinFit::E_K, &LangevinFit::E_K_err},
+                                                          {"K_CM", &LangevinFit::K_CM, &LangevinFit::K_CM_err},
+                                                          {"Z_mean", &LangevinFit::Z_mean, &LangevinFit::Z_mean_err},
+                                                          {"Z_var", &LangevinFit::Z_var, &LangevinFit::Z_var_err}};
+constexpr MessageField<PlateFit> kPlateFields[] = {
+    {"zeta", &PlateFit::zeta, &PlateFit::zeta_err},
+    {"theta", &PlateFit::theta, &PlateFit::theta_err},
+    {"P_b", &PlateFit::P_b, &PlateFit::P_b_err},
+    {"P_b_scaled", &PlateFit::P_b_scaled, &PlateFit::P_b_scaled_err},
+    {"sigma_hat", &PlateFit::sigma_hat, &PlateFit::sigma_hat_err},
+    {"sigma_hat_P_b", &PlateFit::sigma_hat_P_b, &PlateFit::sigma_hat_P_b_err},
+    {"K_CM_over_E_K", &PlateFit::K_CM_over_E_K, &PlateFit::K_CM_over_E_K_err},
+    {"K_CM_over_E_K_model", &PlateFit::K_CM_over_E_K_model, &PlateFit::K_CM_over_E_K_model_err},
+    {"zeta_bias_correction", &PlateFit::zeta_bias_correction, nullptr},
+    {"drive_omega_hat", &PlateFit::drive_omega_hat, nullptr},
+    {"A0_omega_over_c", &PlateFit::A0_omega_over_c, nullptr}};
+constexpr MessageField<ThermalFit> kThermalFields[] = {
+    {"K_CM_over_kT_half", &ThermalFit::K_CM_over_kT_half, &ThermalFit::K_CM_over_kT_half_err},
+    {"K_CM_over_Kz", &ThermalFit::K_CM_over_Kz, &ThermalFit::K_CM_over_Kz_err},
+    {"lambda", &ThermalFit::lambda, nullptr},
+    {"lambda_c", &ThermalFit::lambda_c, nullptr},
+    {"kcm_rescale", &ThermalFit::kcm_rescale, nullptr}};
 
 // What a first fit of the first band takes where the record cannot forecast it [c/g]: the
 // shipped scenes' first fits came at 20-180 c/g.
@@ -60,12 +69,9 @@ std::optional<LangevinFit> fit_message(const analysis::RecordAnalysis& a, std::s
   m.gaps = a.gaps;
   m.lost_samples = a.lost_samples;
   m.c = a.c;
-  put(m.E_K, m.E_K_err, a.E_K);
-  put(m.K_CM, m.K_CM_err, a.K_CM);
-  put(m.Z_mean, m.Z_mean_err, a.Z_mean);
-  put(m.Z_var, m.Z_var_err, a.Z_var);
+  core::put_fields(m, a, analysis::kRecordEstimates, kFitMomentFields, a.dimension, false);
   m.band_lo = b.lo, m.band_hi = b.hi;
-  put_band(m, b);
+  core::put_fields(m, b, analysis::kBandEstimates, kFitFields, a.dimension);
   m.gof_chi2_per_dof = b.free.gof_chi2_per_dof;
   m.gof_p_value = b.free.gof_p_value;
   const std::optional<bool> model = b.free.model_ok();
@@ -140,26 +146,17 @@ std::string duration_text(double seconds) {
   return text;
 }
 
-PlateFit plate_fit_message(const analysis::PlateAnalysis& p) {
+PlateFit plate_fit_message(const analysis::PlateAnalysis& p, int dimension) {
   PlateFit m;
-  put(m.zeta, m.zeta_err, p.zeta);
-  put(m.theta, m.theta_err, p.theta);
-  put(m.P_b, m.P_b_err, p.P_b);
-  put(m.P_b_scaled, m.P_b_scaled_err, p.P_b_scaled);
-  put(m.sigma_hat, m.sigma_hat_err, p.sigma_hat_zeta);
-  put(m.sigma_hat_P_b, m.sigma_hat_P_b_err, p.sigma_hat_P_b);
-  m.drive_omega_hat = p.drive_omega_hat;
-  m.A0_omega_over_c = p.A0_omega_over_c;
-  put(m.K_CM_over_E_K, m.K_CM_over_E_K_err, p.K_CM_over_E_K);
-  put(m.K_CM_over_E_K_model, m.K_CM_over_E_K_model_err, p.K_CM_over_E_K_model);
+  core::put_fields(m, p, analysis::kPlateEstimates, kPlateFields, dimension);
+  core::put_fields(m, p, analysis::kPlateValues, kPlateFields, dimension);
   return m;
 }
 
-ThermalFit thermal_fit_message(const analysis::ThermalAnalysis& t) {
+ThermalFit thermal_fit_message(const analysis::ThermalAnalysis& t, int dimension) {
   ThermalFit m;
-  put(m.K_CM_over_kT_half, m.K_CM_over_kT_half_err, t.K_CM_over_kT_half);
-  put(m.K_CM_over_Kz, m.K_CM_over_Kz_err, t.K_CM_over_Kz);
-  m.lambda = t.lambda, m.lambda_c = t.lambda_c;
+  core::put_fields(m, t, analysis::kThermalEstimates, kThermalFields, dimension);
+  core::put_fields(m, t, analysis::kThermalValues, kThermalFields, dimension);
   return m;
 }
 
@@ -187,14 +184,14 @@ Spectrum spectrum_message(const analysis::RecordAnalysis& a, std::size_t max_ord
     w /= double(e - k), P /= double(e - k);
     m.omega.push_back(w);
     m.power.push_back(P);
-    m.omega_hat.push_back(w * c_over_g);
+    m.w_hat.push_back(w * c_over_g);
     m.power_scaled.push_back(P / a.psd_scale);
   }
   const analysis::BinnedSpectrum grid = display_grid(a);
-  m.grid_omega_hat = grid.w;
+  m.grid_w_hat = grid.w;
   m.grid_power = grid.P;
   m.grid_count.assign(grid.count.begin(), grid.count.end());
-  m.display_omega_hat = a.display.w;
+  m.display_w_hat = a.display.w;
   m.display_power = a.display.P;
   m.display_error = a.display.P_err;
   m.display_count.assign(a.display.count.begin(), a.display.count.end());

@@ -402,7 +402,7 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path, std:
   nlohmann::json j = core::stream_summary(stream, wall);
   core::put_engine_usage(j, core::this_thread_usage() - usage0, wall);
   j["bag"] = path;
-  j["messages"] = bag.telemetry_messages();
+  j["bag_messages"] = bag.telemetry_messages();
   j["bag_samples"] = bag.written_samples();  // whole in the bag, each batch in a closed chunk
   j["bag_complete"] = bag.error().empty();
   if (!bag.error().empty()) j["bag_error"] = bag.error();

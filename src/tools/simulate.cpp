@@ -110,7 +110,7 @@ int main(int argc, char** argv) {
     }
     if (write_failed) {  // the summary above still says what the bag holds
       std::cerr << "simulate: --bag " << bag << ": " << j.value("bag_error", std::string("write failed"))
-                << "; the stream stopped there. The bag holds " << j.value("messages", 0) << " whole batches ("
+                << "; the stream stopped there. The bag holds " << j.value("bag_messages", 0) << " whole batches ("
                 << j.value("bag_samples", 0) << " samples): `rosbag reindex " << bag << "` makes them readable\n";
       return 1;
     }

@@ -5,9 +5,13 @@
 
 #include <unsupported/Eigen/MatrixFunctions>
 
+#include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <complex>
 #include <limits>
+#include <thread>
+#include <vector>
 
 #include "granular_langevin/analysis/langevin.hpp"
 #include "granular_langevin/analysis/periodogram.hpp"
@@ -27,6 +31,22 @@ struct Regime {
 const Regime kRegimes[] = {{"paper", 2.0, 1.5}, {"fig11", 0.6, 1.5}, {"critical", 3.0, 1.5}, {"overdamped", 8.0, 1.5}};
 
 an::LangevinParams params(const Regime& r) { return {r.mu, r.Omega, 2.0 * r.mu}; }
+
+// f(0) ... f(n - 1) on every core, in index order: the calibrations' replicas are independent
+// and each makes its own record, so the suite's longest tests use both CI cores.
+template <class F>
+auto for_replicas(int n, F f) {
+  std::vector<decltype(f(0))> out(static_cast<std::size_t>(n));
+  std::atomic<int> next{0};
+  const auto work = [&] {
+    for (int k; (k = next++) < n;) out[static_cast<std::size_t>(k)] = f(k);
+  };
+  std::vector<std::thread> threads(std::max(1u, std::thread::hardware_concurrency()) - 1);
+  for (std::thread& t : threads) t = std::thread(work);
+  work();
+  for (std::thread& t : threads) t.join();
+  return out;
+}
 
 }  // namespace
 
@@ -206,12 +226,13 @@ TEST(WhittleFit, RecoversTheParametersWithHonestErrorBarsInEveryRegime) {
   for (const Regime& r : kRegimes) {
     double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0}, reported[3] = {0, 0, 0};
     int inside = 0;
-    for (int k = 0; k < replicas; ++k) {
+    const std::vector<an::WhittleFit> fits = for_replicas(replicas, [&](int k) {
       const an::SyntheticRecord rec = an::simulate_langevin(params(r), dt, n, 100 + k);
-      const an::Periodogram p = an::periodogram(rec.Z.data(), n, dt);
       an::WhittleOptions o;
       o.w_lo = 0.0, o.w_hi = 8.0;
-      const an::WhittleFit f = an::whittle_fit(p, {}, o, {1.0, 1.0, 1.0});
+      return an::whittle_fit(an::periodogram(rec.Z.data(), n, dt), {}, o, {1.0, 1.0, 1.0});
+    });
+    for (const an::WhittleFit& f : fits) {
       ASSERT_TRUE(f.ok) << r.name << ": " << f.message;
       const double v[3] = {f.params.mu, f.params.Omega, f.params.A};
       const double e[3] = {f.mu_err, f.Omega_err, f.A_err};
@@ -245,9 +266,11 @@ TEST(WhittleFit, GoodnessOfFitIsOneForTheModelAndLargeWhenTheModelIsWrong) {
   for (const Regime& r : kRegimes) {
     const int replicas = 40;
     double sum = 0.0, worst = 0.0;
-    for (int k = 0; k < replicas; ++k) {
+    const std::vector<an::WhittleFit> fits = for_replicas(replicas, [&](int k) {
       const an::SyntheticRecord rec = an::simulate_langevin(params(r), dt, n, 4000 + k);
-      const an::WhittleFit f = an::whittle_fit(an::periodogram(rec.Z.data(), n, dt), {}, o, {1.0, 1.0, 1.0});
+      return an::whittle_fit(an::periodogram(rec.Z.data(), n, dt), {}, o, {1.0, 1.0, 1.0});
+    });
+    for (const an::WhittleFit& f : fits) {
       ASSERT_TRUE(f.ok) << r.name << ": " << f.message;
       sum += f.gof_chi2_per_dof;
       worst = std::max(worst, f.gof_chi2_per_dof);
@@ -805,8 +828,8 @@ TEST(WhittleFit, ErrorBarsAreTheScatterInEveryRegimeAndBand) {
     const std::size_t n = static_cast<std::size_t>(c.T / dt);
     double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0}, rep[3] = {0, 0, 0};
     int good = 0;
-    for (int k = 0; k < replicas; ++k) {
-      const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, seed++);
+    const std::vector<an::WhittleFit> fits = for_replicas(replicas, [&](int k) {
+      const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, seed + std::uint64_t(k));
       double mz = 0.0, vz = 0.0, vv = 0.0;
       for (double z : r.Z) mz += z / double(n);
       for (std::size_t j = 0; j < n; ++j) vz += (r.Z[j] - mz) * (r.Z[j] - mz), vv += r.V[j] * r.V[j];
@@ -814,7 +837,11 @@ TEST(WhittleFit, ErrorBarsAreTheScatterInEveryRegimeAndBand) {
       const an::Periodogram p = an::periodogram(r.Z.data(), an::fft_length(n - 1), dt, c.hann, r.V.data());
       an::WhittleOptions o;
       o.w_lo = c.lo, o.w_hi = c.hi;
-      const an::WhittleFit f = an::whittle_fit(p, {}, o, {Omega0, Omega0, 2.0 * Omega0 * vv / double(n)});
+      return an::whittle_fit(p, {}, o, {Omega0, Omega0, 2.0 * Omega0 * vv / double(n)});
+    });
+    seed += replicas;
+    for (int k = 0; k < replicas; ++k) {
+      const an::WhittleFit& f = fits[std::size_t(k)];
       if (!f.ok) continue;
       ++good;
       const double v[3] = {f.params.mu, f.params.Omega, f.params.A}, e[3] = {f.mu_err, f.Omega_err, f.A_err};

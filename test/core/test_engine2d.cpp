@@ -164,7 +164,7 @@ TEST(Floor2D, ElasticDisksConserveEnergyAndPxOver1e7Events) {
   EXPECT_LT(std::abs(engine.momentum_x() - P0), 1e-9);
   EXPECT_LT(std::abs(engine.energy_residual()), 1e-9);
   EXPECT_GT(engine.min_gap(), -1e-9);
-  EXPECT_GT(engine.min_plate_clearance(), -1e-9);
+  EXPECT_GT(engine.min_wall_clearance(), -1e-9);
 }
 
 // A box 200 d wide: its dense rows hold ~199 columns in several stores each, so disks move
@@ -179,7 +179,7 @@ TEST(Floor2D, WideBoxConservesEnergyAndPxAcrossStores) {
   EXPECT_LT(std::abs(engine.momentum_x() - P0), 1e-9);
   EXPECT_LT(std::abs(engine.energy_residual()), 1e-9);
   EXPECT_GT(engine.min_gap(), -1e-9);
-  EXPECT_GT(engine.min_plate_clearance(), -1e-9);
+  EXPECT_GT(engine.min_wall_clearance(), -1e-9);
 }
 
 // ---- Periodic images: collisions across many widths are not missed ---------------------------

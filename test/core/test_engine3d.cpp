@@ -112,7 +112,7 @@ TEST(Floor3D, ElasticSpheresConserveEnergyAndMomentumOver3e6Events) {
   EXPECT_LT(std::abs(e.momentum_x() - px), 1e-9 * std::sqrt(20.0 * s.N));
   EXPECT_LT(std::abs(e.momentum_y() - py), 1e-9 * std::sqrt(20.0 * s.N));
   EXPECT_GT(e.min_gap(), -1e-9);
-  EXPECT_GT(e.min_plate_clearance(), -1e-9);
+  EXPECT_GT(e.min_wall_clearance(), -1e-9);
   EXPECT_GT(e.tallies().pair_collisions, 750'000);
 }
 

@@ -96,7 +96,7 @@ class Cli(unittest.TestCase):
         parts = one["replica_summaries"]
         self.assertNotEqual(parts[0]["c"], parts[1]["c"])
         self.assertAlmostEqual(one["c"], sum(p["c"] for p in parts) / 3, delta=1e-12 * one["c"])
-        self.assertAlmostEqual(one["omega_hat"], sum(p["omega_hat"] for p in parts) / 3, delta=1e-12 * one["c"])
+        self.assertAlmostEqual(one["drive_omega_hat"], sum(p["drive_omega_hat"] for p in parts) / 3, delta=1e-12 * one["c"])
         self.assertEqual(one["min_separation"], min(p["min_separation"] for p in parts))
         self.assertEqual(abs(one["energy_residual"]), max(abs(p["energy_residual"]) for p in parts))
         self.assertEqual(one["N"], 100)
@@ -414,8 +414,8 @@ class Cli(unittest.TestCase):
         self.assertIn("rosbag reindex " + bag, r.stderr)
         summary = json.loads(r.stdout)  # the summary is still printed
         self.assertFalse(summary["bag_complete"])
-        self.assertGreaterEqual(summary["messages"], 2)
-        self.assertEqual(summary["bag_samples"], 4096 * summary["messages"])
+        self.assertGreaterEqual(summary["bag_messages"], 2)
+        self.assertEqual(summary["bag_samples"], 4096 * summary["bag_messages"])
         self.assertEqual(self.reindexed_samples(bag), summary["bag_samples"])
         # The node, paced (small batches every 50 wall ms), goes on streaming after its bag fails.
         bag, out = os.path.join(self.tmp, "full_node.bag"), os.path.join(self.tmp, "full_node.json")

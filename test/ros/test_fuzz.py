@@ -17,6 +17,7 @@ import tempfile
 import threading
 import time
 import unittest
+from concurrent.futures import ThreadPoolExecutor
 
 import dynamic_reconfigure.client
 import rosbag
@@ -75,6 +76,12 @@ def run(args, timeout=HANG_SECONDS, shell_prefix=""):
     except subprocess.TimeoutExpired:
         return None
     return r.returncode, r.stdout.decode(errors="replace"), r.stderr.decode(errors="replace")
+
+
+def run_all(commands, shell_prefix):
+    """run() of each argument list, two at a time (the CI machine's cores), in their order."""
+    with ThreadPoolExecutor(max_workers=max(1, min(2, os.cpu_count() or 1))) as pool:
+        return list(pool.map(lambda args: run(args, shell_prefix=shell_prefix), commands))
 
 
 def judge(case, result, tool, clean_codes=(0,)):
@@ -189,6 +196,7 @@ class Fuzz(unittest.TestCase):
 
     def test_scenes(self):
         rng = random.Random(self.rng.random())
+        cases = []
         for k in range(CASES["scenes"]):
             text = self.mutated_scene(rng)
             # Bounded runs: a valid mutant must finish, so a hang is a defect, not a long run.
@@ -200,8 +208,10 @@ class Fuzz(unittest.TestCase):
             with open(path, "w", encoding="latin-1") as f:
                 f.write(text)
             limits = ["--duration", "50"] if rng.random() < 0.5 else []
-            r = run([self.simulate(), path, "--json"] + limits, shell_prefix="ulimit -v 8000000; ")
-            outcome, detail = judge("scene %d (%r)" % (k, text[-160:]), r, "simulate")
+            cases.append(("scene %d (%r)" % (k, text[-160:]), [self.simulate(), path, "--json"] + limits))
+        results = run_all([args for _, args in cases], shell_prefix="ulimit -v 8000000; ")
+        for (case, _), r in zip(cases, results):
+            outcome, detail = judge(case, r, "simulate")
             self.record("scene files", outcome, detail)
         self.assertFalse([f for f in self.failures if f[0] == "scene files"], self.failures)
 
@@ -241,6 +251,7 @@ class Fuzz(unittest.TestCase):
     # ---- damaged bags -----------------------------------------------------------------------
     def test_damaged_bags(self):
         rng = random.Random(self.rng.random())
+        cases = []
         for k in range(CASES["bags"]):
             source = rng.choice(self.bags)
             data = bytearray(open(source, "rb").read())
@@ -283,8 +294,10 @@ class Fuzz(unittest.TestCase):
             path = os.path.join(self.tmp, "damaged%d.bag" % k)
             with open(path, "wb") as f:
                 f.write(data)
-            # An address-space ulimit: a damaged length that asks for gigabytes fails as a crash.
-            r = run([self.analyze_bag(), path, "--json"], shell_prefix="ulimit -v 3000000; ")
+            cases.append((k, kind, source, path))
+        # An address-space ulimit: a damaged length that asks for gigabytes fails as a crash.
+        results = run_all([[self.analyze_bag(), c[3], "--json"] for c in cases], shell_prefix="ulimit -v 3000000; ")
+        for (k, kind, source, path), r in zip(cases, results):
             outcome, detail = judge("bag %d (kind %d)" % (k, kind), r, "analyze_bag", clean_codes=(0, 3))
             if outcome == "ran":  # damage that changes nothing analysed (an unused index field)
                 result = json.loads(r[1])

@@ -23,7 +23,7 @@ from sensor_msgs.msg import Image
 from granular_langevin.msg import FitProgress, LangevinFit, SceneInfo, SimStatus, Spectrum, StreamEnd
 
 # Scalar field paths for rqt_plot (README, docs/ros.md), by launch file.
-PATHS = {"vibrated_1d.launch": ["/status/Z", "/status/real_time_factor", "/status/events_per_second",
+PATHS = {"vibrated_1d.launch": ["/status/Z", "/status/achieved_real_time_factor", "/status/events_per_second",
                                 "/plate_status/power", "/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat",
                                 "/analyzer/progress/seconds_to_fit", "/analyzer/progress/needed_c_over_g",
                                 "/analyzer/plate_fit/sigma_hat", "/analyzer/plate_fit/zeta"],
@@ -120,7 +120,7 @@ class Live(unittest.TestCase):
         self.assertGreater(seen[-1].seconds_to_fit, 3600.0)
         self.check_paths(topics, PATHS["vibrated_1d.launch"])
         # At rtf 10 the record grows to a spectrum: its fixed grid and the rolling image.
-        spectra = Watch("/analyzer/spectrum", Spectrum, lambda m: (list(m.grid_omega_hat), list(m.grid_power)))
+        spectra = Watch("/analyzer/spectrum", Spectrum, lambda m: (list(m.grid_w_hat), list(m.grid_power)))
         images = Watch("/analyzer/spectrogram", Image, lambda m: (m.width, m.height, m.encoding, bytes(m.data)))
         self.launch("vibrated_1d.launch", 10.0, 10.0, self.check_rates(10.0), extra=(spectra, images))
         grids = [v for _, v in spectra.since(0)]

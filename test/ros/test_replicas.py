@@ -163,8 +163,8 @@ class Replicas(unittest.TestCase):
             self.assertTrue(counts[1], "replica 1 published nothing")
             self.assertLess(abs(t0 - t1), 10 * 0.5 + 5.0, (t0, t1))
             last = status[-1]
-            self.assertGreater(last.real_time_factor, 5.0)
-            self.assertLess(last.real_time_factor, 15.0)
+            self.assertGreater(last.achieved_real_time_factor, 5.0)
+            self.assertLess(last.achieved_real_time_factor, 15.0)
             self.assertTrue(any(f.replicas == 2 for f in fits), [f.replicas for f in fits])
             self.assertTrue(any(f.replicas == 2 for f in plate_fits), [f.replicas for f in plate_fits])
             topics = [name for name, _ in rospy.get_published_topics()]

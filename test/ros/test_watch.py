@@ -78,7 +78,7 @@ class Watch(unittest.TestCase):
             while not status.all() and time.time() - t0 < 60:
                 time.sleep(0.1)
             time.sleep(2.0)
-            rtf = status.all()[-1][1].real_time_factor
+            rtf = status.all()[-1][1].achieved_real_time_factor
             png = os.path.join(tempfile.mkdtemp(prefix="gl_watch_"), "rqt_plot.png")
             view = rqt_plot_check(75.0 - (time.time() - t0), paths, png, 60.0 * rtf)
         finally:

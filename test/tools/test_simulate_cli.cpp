@@ -73,7 +73,8 @@ TEST(SimulateCli, ThermalSceneLeavesOutPlateFields) {
   const Result r = run("config/scenes/thermal_1d_equilibrium.yaml --duration 1000 --json");
   ASSERT_EQ(r.status, 0) << r.out;
   const auto j = nlohmann::json::parse(r.out);
-  for (const char* key : {"zeta", "theta", "P_b", "Gamma", "omega_hat", "E_K_x", "events_per_free_time"})
+  for (const char* key :
+       {"zeta", "theta", "P_b", "Gamma", "omega_hat", "drive_omega_hat", "E_K_x", "events_per_free_time"})
     EXPECT_FALSE(j.contains(key)) << key;
   EXPECT_TRUE(j.contains("E_K"));
 }
@@ -88,7 +89,8 @@ TEST(SimulateCli, ThermalWall2DSceneReportsComponentsAndLambdaButNoPlate) {
   // A dilute fluid: far below the jammed 1e3 (docs/cli.md).
   EXPECT_GT(j["events_per_free_time"].get<double>(), 0.0);
   EXPECT_LT(j["events_per_free_time"].get<double>(), 1.0);
-  for (const char* key : {"zeta", "theta", "P_b", "Gamma", "omega_hat"}) EXPECT_FALSE(j.contains(key)) << key;
+  for (const char* key : {"zeta", "theta", "P_b", "Gamma", "omega_hat", "drive_omega_hat"})
+    EXPECT_FALSE(j.contains(key)) << key;
   EXPECT_EQ(j["dimension"], 2);
   // lambda = (sqrt(pi)/2) (N/L_hat) sqrt(1 - r^2) with N = 200, L_hat = 10, r = 0.999.
   EXPECT_NEAR(j["lambda"].get<double>(), 0.5 * std::sqrt(M_PI) * 20.0 * std::sqrt(1 - 0.999 * 0.999), 1e-12);
@@ -303,7 +305,7 @@ TEST(SimulateCli, ASceneInOtherUnitsGivesTheSameDimensionlessSummary) {
   EXPECT_TRUE(close(p["Z_mean"].get<double>(), q["Z_mean"].get<double>() / d, 1e-9))
       << p["Z_mean"] << " " << q["Z_mean"];
   for (const char* key : {"min_separation", "max_height", "position_resolution", "zeta", "theta", "P_b_scaled",
-                          "omega_hat", "A0_omega_over_c"})
+                          "drive_omega_hat", "A0_omega_over_c"})
     EXPECT_TRUE(close(p[key].get<double>(), q[key].get<double>(), 1e-9)) << key << ": " << p[key] << " vs " << q[key];
 }
 

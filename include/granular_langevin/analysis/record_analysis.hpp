@@ -180,13 +180,14 @@ struct BandFit {
   core::Estimate fdr_ratio;                  // I / (2 M mu kT): 1 when the FDT holds
 };
 
-// A band fit's estimates by the names they have in JSON (X and X_err) and in LangevinFit: the
-// one list the JSON writer walks.
-template <class F>
-void for_each_estimate(const BandFit& b, F&& f) {
-  f("mu_hat", b.mu_hat), f("omega_hat", b.omega_hat), f("amplitude", b.amplitude), f("fdr_ratio", b.fdr_ratio);
-  f("mu_hat_fdt", b.mu_hat_fdt), f("omega_hat_fdt", b.omega_hat_fdt);
-}
+// A band fit's estimates: the one list its JSON, LangevinFit and the key table walk.
+inline constexpr core::EstimateKey<BandFit> kBandEstimates[] = {
+    {"mu_hat", &BandFit::mu_hat, "g/c", core::Scenes::All, "friction of the Langevin fit"},
+    {"omega_hat", &BandFit::omega_hat, "g/c", core::Scenes::All, "its restoring frequency Omega-hat"},
+    {"amplitude", &BandFit::amplitude, "1", core::Scenes::All, "noise intensity A-hat = (I / M^2) N / (c g)"},
+    {"fdr_ratio", &BandFit::fdr_ratio, "1", core::Scenes::All, "I / (2 M mu kT): 1 when the FDT holds"},
+    {"mu_hat_fdt", &BandFit::mu_hat_fdt, "g/c", core::Scenes::All, "friction with the amplitude fixed by kT"},
+    {"omega_hat_fdt", &BandFit::omega_hat_fdt, "g/c", core::Scenes::All, "its restoring frequency"}};
 
 struct PlateAnalysis {
   double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) sum (Z - Zbar) {sin, cos} phase [length]
@@ -194,7 +195,7 @@ struct PlateAnalysis {
   double drive_omega_hat = 0.0, A0_omega_over_c = 0.0;
   core::Estimate zeta, theta, P_b, P_b_scaled;
   double zeta_bias = 0.0;              // 4 S(omega)/T subtracted from (A0 zeta)^2, relative
-  core::Estimate sigma_hat_zeta;       // zeta omega-hat (leading order)
+  core::Estimate sigma_hat;            // zeta drive-omega-hat (leading order)
   core::Estimate sigma_hat_P_b;        // 2 P_b c / (M g A0^2 omega^2)
   core::Estimate K_CM_over_E_K;        // measured: batch means of the ratio itself (K_CM and E_K move together)
   core::Estimate K_CM_over_E_K_model;  // 1 + N m (A0 zeta w)^2 / (4 E_K), its error from zeta's and E_K's
@@ -208,6 +209,33 @@ struct ThermalAnalysis {
   // display spectrum times this factor is to be compared with mu-hat / D-hat.
   double kcm_rescale = 1.0;
 };
+
+inline constexpr core::EstimateKey<PlateAnalysis> kPlateEstimates[] = {
+    {"zeta", &PlateAnalysis::zeta, "1", core::Scenes::Plate,
+     "COM response amplitude over A0 (lock-in, bias subtracted)"},
+    {"theta", &PlateAnalysis::theta, "rad", core::Scenes::Plate, "COM response phase"},
+    {"P_b", &PlateAnalysis::P_b, "energy/time", core::Scenes::Plate, "power the plate injects"},
+    {"P_b_scaled", &PlateAnalysis::P_b_scaled, "1", core::Scenes::Plate, "P_b / (M g A0 omega)"},
+    {"sigma_hat", &PlateAnalysis::sigma_hat, "1", core::Scenes::Plate, "zeta drive_omega_hat (the paper's 1.5)"},
+    {"sigma_hat_P_b", &PlateAnalysis::sigma_hat_P_b, "1", core::Scenes::Plate, "2 P_b c / (M g A0^2 omega^2)"},
+    {"K_CM_over_E_K", &PlateAnalysis::K_CM_over_E_K, "1", core::Scenes::Plate, "measured, batch means of the ratio"},
+    {"K_CM_over_E_K_model", &PlateAnalysis::K_CM_over_E_K_model, "1", core::Scenes::Plate,
+     "1 + N m (A0 zeta omega)^2 / (4 E_K)"}};
+inline constexpr core::ValueKey<PlateAnalysis> kPlateValues[] = {
+    {"zeta_bias_correction", &PlateAnalysis::zeta_bias, "1", core::Scenes::Plate,
+     "4 S(omega) / T subtracted from (A0 zeta)^2, relative"},
+    {"drive_omega_hat", &PlateAnalysis::drive_omega_hat, "1", core::Scenes::Plate, "the drive's omega c / g"},
+    {"A0_omega_over_c", &PlateAnalysis::A0_omega_over_c, "1", core::Scenes::Plate, "A0 omega / c"}};
+inline constexpr core::EstimateKey<ThermalAnalysis> kThermalEstimates[] = {
+    {"K_CM_over_kT_half", &ThermalAnalysis::K_CM_over_kT_half, "1", core::Scenes::ThermalWall,
+     "K_CM / (kT / 2), kT = 2 E_K / dimension"},
+    {"K_CM_over_Kz", &ThermalAnalysis::K_CM_over_Kz, "1", core::Scenes::ThermalWall, "K_CM / (m mean v_z^2 / 2)"}};
+inline constexpr core::ValueKey<ThermalAnalysis> kThermalValues[] = {
+    {"lambda", &ThermalAnalysis::lambda, "1", core::Scenes::TwoD,
+     "thermal wall: (sqrt(pi)/2) (N / L-hat) sqrt(1 - r^2)"},
+    {"lambda_c", &ThermalAnalysis::lambda_c, "1", core::Scenes::TwoD, "its critical value 1.0656859208"},
+    {"kcm_rescale", &ThermalAnalysis::kcm_rescale, "1", core::Scenes::ThermalWall,
+     "m c^2 / (4 K_CM): the display spectrum's factor to mu-hat / D-hat"}};
 
 struct RecordAnalysis {
   bool ok = false;
@@ -237,6 +265,22 @@ struct RecordAnalysis {
   // 0 once it fits, NaN where the failure says nothing of the length (record_factor).
   double needed_sim_time = std::numeric_limits<double>::quiet_NaN();
 };
+
+// The moments every record reports, and its scales.
+inline constexpr core::EstimateKey<RecordAnalysis> kRecordEstimates[] = {
+    {"E_K", &RecordAnalysis::E_K, "energy", core::Scenes::All, "kinetic energy per particle, all components"},
+    {"E_K_x", &RecordAnalysis::E_K_x, "energy", core::Scenes::TwoD, "its horizontal part"},
+    {"E_K_xy", &RecordAnalysis::E_K_x, "energy", core::Scenes::ThreeD, "its horizontal part, x and y together"},
+    {"E_K_z", &RecordAnalysis::E_K_z, "energy", core::Scenes::TwoOrThreeD, "its vertical part"},
+    {"Z_mean", &RecordAnalysis::Z_mean, "length", core::Scenes::All, "mean COM height"},
+    {"Z_var", &RecordAnalysis::Z_var, "length^2", core::Scenes::All, "variance of the COM height"},
+    {"K_CM", &RecordAnalysis::K_CM, "energy", core::Scenes::All, "COM kinetic energy (M/2) mean V_z^2"}};
+inline constexpr core::ValueKey<RecordAnalysis> kRecordValues[] = {
+    {"c", &RecordAnalysis::c, "length/time", core::Scenes::All, "thermal speed sqrt(2 E_K / m)"},
+    {"kT", &RecordAnalysis::kT, "energy", core::Scenes::All, "granular temperature 2 E_K / dimension"}};
+
+// The key tables of simulate --json and analyze_bag --json as docs/cli.md shows them (markdown).
+std::string key_table();
 
 RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions& options);
 

@@ -53,7 +53,7 @@ class AnalyzerNode {
   };
   // What the diagnostics and the summary say of the input and the analyses.
   struct Health {
-    std::uint64_t bad_messages = 0;  // rejected: logged and skipped
+    std::uint64_t rejected_messages = 0;  // logged and skipped
     std::uint64_t failed_analyses = 0;
     bool refused = false;          // the last analysis refused a collapsed stream
     int steady = -1;               // the last analysis's steady-state verdict (LangevinFit.steady)

@@ -32,8 +32,8 @@ FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressCo
 // "T = 7.3 c/g of ~170 needed: ~8 h at this pace; real_time_factor 500 gives it in ~60 s. "
 std::string forecast_text(const FitProgress& m, const ProgressContext& context);
 std::string duration_text(double seconds);  // "45 s", "12 min", "8 h", "3 days"
-PlateFit plate_fit_message(const analysis::PlateAnalysis& p);
-ThermalFit thermal_fit_message(const analysis::ThermalAnalysis& t);
+PlateFit plate_fit_message(const analysis::PlateAnalysis& p, int dimension);
+ThermalFit thermal_fit_message(const analysis::ThermalAnalysis& t, int dimension);
 // The fixed display grid of the Spectrum message, in decades of w-hat.
 inline constexpr int kGridLowDecade = -3, kGridHighDecade = 3, kGridBinsPerDecade = 10;
 // The analysis's spectrum on that grid (every bin NaN for a record too short to analyse).

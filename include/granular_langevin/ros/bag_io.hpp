@@ -87,7 +87,7 @@ class TelemetryBag {
 };
 
 // Streams the whole scene (or until `stop` turns true: the bag is closed and stays readable).
-// Returns the stream summary plus "bag" and "messages"; `early_stop`, if given, gets
+// Returns the stream summary plus "bag" and "bag_messages"; `early_stop`, if given, gets
 // core::early_stop_note of the stream (empty unless the engine stopped before the end), and
 // `jammed` core::jammed_note (empty unless a 2D run ended nearly jammed).
 // Throws std::invalid_argument naming the path if no bag can be written there.

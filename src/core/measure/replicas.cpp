@@ -77,10 +77,10 @@ nlohmann::json merge_summaries(const std::vector<nlohmann::json>& parts) {
   // figures, the fleet's for wall time, and the mean for the rest (c, the drive's omega-hat
   // and the like), so that no merged key is replica 0's alone. Constants stay as they are.
   enum class Pool { Min, Max, MaxAbs, Mean };
-  const std::map<std::string, Pool> pooled = {{"min_separation", Pool::Min},      {"min_wall_clearance", Pool::Min},
-                                              {"min_plate_clearance", Pool::Min}, {"max_height", Pool::Max},
-                                              {"position_resolution", Pool::Max}, {"wall_seconds", Pool::Max},
-                                              {"energy_residual", Pool::MaxAbs},  {"snap_energy", Pool::MaxAbs}};
+  const std::map<std::string, Pool> pooled = {{"min_separation", Pool::Min}, {"min_wall_clearance", Pool::Min},
+                                              {"max_height", Pool::Max},     {"position_resolution", Pool::Max},
+                                              {"wall_seconds", Pool::Max},   {"energy_residual", Pool::MaxAbs},
+                                              {"snap_energy", Pool::MaxAbs}};
   for (const auto& [key, value] : parts.front().items()) {
     if (!value.is_number_float() || parts.front().contains(key + "_err") ||
         (key.size() > 4 && key.substr(key.size() - 4) == "_err"))

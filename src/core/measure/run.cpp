@@ -154,7 +154,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono
   out.stop_reason = engine.stop_reason();
   out.energy_residual = engine.energy_residual();
   out.min_separation = (scene.diameter + engine.min_gap()) / scene.diameter;
-  out.min_wall_clearance = engine.min_plate_clearance() / scene.diameter;
+  out.min_wall_clearance = engine.min_wall_clearance() / scene.diameter;
   out.max_height = engine.max_height() / scene.diameter;
 
   const Values total = observe(out.moments, out.tallies, engine.z_shift(), scene);
@@ -201,7 +201,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono
     p.P_b_scaled = est(kPbScaled);
     p.lockin_X = total[kLockX];
     p.lockin_Y = total[kLockY];
-    p.omega_hat = scene.boundary.omega * out.c / scene.gravity;
+    p.drive_omega_hat = scene.boundary.omega * out.c / scene.gravity;
     p.A0_omega_over_c = scene.boundary.amplitude * scene.boundary.omega / out.c;
     out.plate = p;
   }
@@ -265,7 +265,6 @@ double RunSummary::position_resolution() const {  // max_height is in d already
 nlohmann::json to_json(const RunSummary& s) {
   using nlohmann::json;
   json j;
-  const auto put = [&j](const std::string& key, const Estimate& e) { put_estimate(j, key, e); };
   j["dimension"] = s.scene.dimension;
   j["N"] = s.scene.N;
   j["restitution"] = s.scene.restitution;
@@ -282,11 +281,9 @@ nlohmann::json to_json(const RunSummary& s) {
   j["collapsed"] = s.collapsed;
   j["stop_reason"] = to_string(s.stop_reason);
   j["blocks"] = s.blocks_completed;
-  put("E_K", s.E_K);
+  put_keys(j, s, kRunEstimates, s.scene.dimension);
   if (s.scene.dimension == 2) {
     j["L_hat"] = s.scene.width / s.scene.diameter;
-    put("E_K_x", s.E_K_x);
-    put("E_K_z", s.E_K_z);
     j["events_per_free_time"] = s.recent_events_per_free_time;  // jammed above kJammedRate
     if (s.scene.boundary.type == BoundaryType::ThermalWall) {
       j["Lambda"] = s.scene.boundary.temperature / (s.scene.mass * s.scene.gravity * s.scene.diameter);
@@ -296,25 +293,15 @@ nlohmann::json to_json(const RunSummary& s) {
   } else if (s.scene.dimension == 3) {
     j["L_hat_x"] = s.scene.width / s.scene.diameter;
     j["L_hat_y"] = s.scene.depth / s.scene.diameter;
-    put("E_K_xy", s.E_K_x);  // x and y together
-    put("E_K_z", s.E_K_z);
     j["events_per_free_time"] = s.recent_events_per_free_time;
     if (s.scene.boundary.type == BoundaryType::ThermalWall)
       j["Lambda"] = s.scene.boundary.temperature / (s.scene.mass * s.scene.gravity * s.scene.diameter);
   }
-  put("Z_mean", s.Z_mean);
-  put("Z_var", s.Z_var);
-  put("K_CM", s.K_CM);
-  put("wall_force", s.wall_force);
   if (const std::optional<bool> balanced = wall_force_balanced(s))
     j["wall_force_balanced"] = *balanced;
   else
     j["wall_force_balanced"] = nullptr;
   put_steady_state(j, s.steady);
-  put("pair_flux", s.pair_flux);
-  put("energy_input_rate", s.energy_input_rate);
-  put("dissipation_rate", s.dissipation_rate);
-  put("virial_residual", s.virial_residual);
   j["c"] = s.c;
   j["energy_residual"] = s.energy_residual;
   j["snap_energy"] = s.tallies.snap_energy;
@@ -325,13 +312,8 @@ nlohmann::json to_json(const RunSummary& s) {
   if (s.plate) {
     const PlateSummary& p = *s.plate;
     j["Gamma"] = s.scene.boundary.Gamma;
-    put("zeta", p.zeta);
-    j["zeta_bias_correction"] = p.zeta_bias;
-    put("theta", p.theta);
-    put("P_b", p.P_b);
-    put("P_b_scaled", p.P_b_scaled);
-    j["omega_hat"] = p.omega_hat;
-    j["A0_omega_over_c"] = p.A0_omega_over_c;
+    put_keys(j, p, kRunPlateEstimates, s.scene.dimension);
+    put_keys(j, p, kRunPlateValues, s.scene.dimension);
   }
   if (s.profile) {
     j["profile"] = s.profile->to_json(s.scene);

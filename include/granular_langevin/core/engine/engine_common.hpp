@@ -210,10 +210,10 @@ class EventLoop {
   double Z() const { return integ_.Z(now_); }
   double z_shift() const { return integ_.shift(); }  // reference height of the moments [length]
   double V() const { return integ_.V(now_); }
-  double K() const { return integ_.K(now_); }      // total kinetic energy, O(1) [energy]
-  double K_x() const { return integ_.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
-  double min_gap() const { return min_gap_; }      // smallest pair gap (centre distance minus d) seen [length]
-  double min_plate_clearance() const { return min_clear_; }  // particle bottom minus wall [length]
+  double K() const { return integ_.K(now_); }               // total kinetic energy, O(1) [energy]
+  double K_x() const { return integ_.K_x(now_); }           // its horizontal part (0 in 1D) [energy]
+  double min_gap() const { return min_gap_; }               // smallest pair gap (centre distance minus d) seen [length]
+  double min_wall_clearance() const { return min_clear_; }  // particle bottom minus wall [length]
   // Highest centre seen [length]: positions carry a round-off of a few ulps of this, which
   // bounds how well gaps and clearances can be resolved.
   double max_height() const { return max_height_; }

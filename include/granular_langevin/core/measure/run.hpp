@@ -13,6 +13,7 @@
 #include "granular_langevin/core/measure/com_integrals.hpp"
 #include "granular_langevin/core/measure/estimate.hpp"
 #include "granular_langevin/core/measure/height_profile.hpp"
+#include "granular_langevin/core/measure/schema.hpp"
 #include "granular_langevin/core/measure/steady_state.hpp"
 #include "granular_langevin/core/physics.hpp"
 #include "granular_langevin/core/platform/thread_usage.hpp"
@@ -26,7 +27,7 @@ struct PlateSummary {
   Estimate theta;                         // COM response phase [rad]
   Estimate P_b;                           // plate power sum J v0 / T [energy/time]
   Estimate P_b_scaled;                    // P_b / (M g A0 omega)
-  double omega_hat = 0.0;                 // omega c / g
+  double drive_omega_hat = 0.0;           // the drive's omega c / g
   double A0_omega_over_c = 0.0;           // A0 omega / c
   double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) int (Z - Zbar) {sin, cos} omega t dt [length]
 };
@@ -73,6 +74,32 @@ struct RunSummary {
   double Z_start = 0.0, V_start = 0.0, Z_end = 0.0, V_end = 0.0;
   double phase_start = 0.0, phase_end = 0.0;
 };
+
+// simulate --json's keys: the exact event integrals' averages, each with its batch-means error.
+inline constexpr EstimateKey<RunSummary> kRunEstimates[] = {
+    {"E_K", &RunSummary::E_K, "energy", Scenes::All, "kinetic energy per particle, all components"},
+    {"E_K_x", &RunSummary::E_K_x, "energy", Scenes::TwoD, "its horizontal part"},
+    {"E_K_xy", &RunSummary::E_K_x, "energy", Scenes::ThreeD, "its horizontal part, x and y together"},
+    {"E_K_z", &RunSummary::E_K_z, "energy", Scenes::TwoOrThreeD, "its vertical part"},
+    {"Z_mean", &RunSummary::Z_mean, "length", Scenes::All, "mean COM height"},
+    {"Z_var", &RunSummary::Z_var, "length^2", Scenes::All, "variance of the COM height"},
+    {"K_CM", &RunSummary::K_CM, "energy", Scenes::All, "COM kinetic energy (M/2) mean V_z^2"},
+    {"wall_force", &RunSummary::wall_force, "force", Scenes::All, "mean force of the bottom (M g when steady)"},
+    {"pair_flux", &RunSummary::pair_flux, "force", Scenes::All, "pair impulse per time"},
+    {"energy_input_rate", &RunSummary::energy_input_rate, "energy/time", Scenes::All, "energy the bottom gives"},
+    {"dissipation_rate", &RunSummary::dissipation_rate, "energy/time", Scenes::All, "energy the collisions lose"},
+    {"virial_residual", &RunSummary::virial_residual, "1", Scenes::All,
+     "(2 K_z - M g Z + virials) / (M g Z), time means: 0 when steady"}};
+inline constexpr EstimateKey<PlateSummary> kRunPlateEstimates[] = {
+    {"zeta", &PlateSummary::zeta, "1", Scenes::Plate, "COM response amplitude over A0 (lock-in, bias subtracted)"},
+    {"theta", &PlateSummary::theta, "rad", Scenes::Plate, "COM response phase"},
+    {"P_b", &PlateSummary::P_b, "energy/time", Scenes::Plate, "power the plate injects"},
+    {"P_b_scaled", &PlateSummary::P_b_scaled, "1", Scenes::Plate, "P_b / (M g A0 omega)"}};
+inline constexpr ValueKey<PlateSummary> kRunPlateValues[] = {
+    {"zeta_bias_correction", &PlateSummary::zeta_bias, "1", Scenes::Plate,
+     "Var X + Var Y subtracted from X^2 + Y^2, relative"},
+    {"drive_omega_hat", &PlateSummary::drive_omega_hat, "1", Scenes::Plate, "the drive's omega c / g"},
+    {"A0_omega_over_c", &PlateSummary::A0_omega_over_c, "1", Scenes::Plate, "A0 omega / c"}};
 
 struct RunOptions {
   // > 0: every sample interval of the scene (SampleStream's default when 0) the centre heights

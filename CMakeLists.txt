@@ -157,6 +157,7 @@ if(CATKIN_ENABLE_TESTING)
     test/core/test_batch_means.cpp
     test/core/test_steady_state.cpp
     test/core/test_density_cells.cpp
+    test/core/test_replicas.cpp
     WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_core granular_langevin_core gtest_main)
 

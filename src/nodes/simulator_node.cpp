@@ -646,9 +646,11 @@ void SimulatorNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status
 std::string SimulatorNode::summary_json() const {
   const double wall = pacer_.streamed_wall();
   std::vector<nlohmann::json> parts;
+  std::vector<core::StreamSummary> streams;
   std::uint64_t messages = 0;
   for (const auto& r : outlets_) {
-    nlohmann::json p = core::stream_summary(fleet_->stream(r->index), wall);
+    streams.push_back(core::stream_summary(fleet_->stream(r->index), wall));
+    nlohmann::json p = core::to_json(streams.back());
     messages += r->messages.load();
     if (r->bag) {
       p["bag"] = r->bag_path;
@@ -660,7 +662,7 @@ std::string SimulatorNode::summary_json() const {
     }
     parts.push_back(std::move(p));
   }
-  nlohmann::json j = core::merge_summaries(parts);
+  nlohmann::json j = core::fleet_summary(core::to_json(core::merge_streams(streams)), parts);
   if (params_.replicas > 1) {
     bool complete = true;
     nlohmann::json bags = nlohmann::json::array();

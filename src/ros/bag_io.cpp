@@ -342,7 +342,8 @@ bool failed_write(const TelemetryBag& bag) { return !bag.error().empty(); }
 }  // namespace
 
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path, std::size_t samples_per_message,
-                         const std::atomic<bool>& stop, std::string* early_stop, std::string* jammed, bool overwrite) {
+                         const std::atomic<bool>& stop, std::string* early_stop, std::string* jammed, bool overwrite,
+                         core::StreamSummary* summary) {
   const auto wall0 = std::chrono::steady_clock::now();
   const core::ThreadUsage usage0 = core::this_thread_usage();
   // Opened before the warm-up: a bad path (or a disk too small) fails at once.
@@ -399,7 +400,9 @@ nlohmann::json write_bag(const core::Scene& scene, const std::string& path, std:
   } catch (const rosbag::BagException&) {  // the index did not fit: error() says so below
   }
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  nlohmann::json j = core::stream_summary(stream, wall);
+  const core::StreamSummary typed = core::stream_summary(stream, wall);
+  if (summary) *summary = typed;
+  nlohmann::json j = core::to_json(typed);
   core::put_engine_usage(j, core::this_thread_usage() - usage0, wall);
   j["bag"] = path;
   j["bag_messages"] = bag.telemetry_messages();

@@ -1,5 +1,5 @@
 // simulate --replicas K: K independent replicas of one scene on T threads. Without --bag their
-// run summaries merged (core::merge_summaries); with --bag OUT.bag, one bag per replica
+// run summaries merged (core::merge_runs); with --bag OUT.bag, one bag per replica
 // (OUT_r0.bag, OUT_r1.bag, ...) and, under "analysis", the merged analysis of those bags:
 // analyze_bag OUT_r0.bag OUT_r1.bag ... prints the same.
 #pragma once
@@ -24,6 +24,8 @@ namespace granular_langevin::tools {
 inline int run_replicas(const core::Scene& scene, int replicas, int threads, const std::string& bag, bool overwrite,
                         std::size_t samples_per_message, bool json) {
   std::vector<nlohmann::json> parts(static_cast<std::size_t>(replicas));
+  std::vector<core::RunSummary> runs(parts.size());        // without --bag
+  std::vector<core::StreamSummary> streams(parts.size());  // with it
   std::vector<std::string> paths;
   for (int k = 0; !bag.empty() && k < replicas; ++k) paths.push_back(core::replica_path(bag, k));
   // Every bag's path judged before any work: a refusal of one must not leave the others written.
@@ -51,10 +53,12 @@ inline int run_replicas(const core::Scene& scene, int replicas, int threads, con
       core::Scene s = scene;
       s.seed = core::replica_seed(scene.seed, k);
       if (bag.empty()) {
-        parts[std::size_t(k)] = core::to_json(core::run_scene(s));
+        runs[std::size_t(k)] = core::run_scene(s);
+        parts[std::size_t(k)] = core::to_json(runs[std::size_t(k)]);
       } else {
-        parts[std::size_t(k)] = ros_wrappers::write_bag(s, paths[std::size_t(k)], samples_per_message,
-                                                        core::stop_requested(), nullptr, nullptr, overwrite);
+        parts[std::size_t(k)] =
+            ros_wrappers::write_bag(s, paths[std::size_t(k)], samples_per_message, core::stop_requested(), nullptr,
+                                    nullptr, overwrite, &streams[std::size_t(k)]);
       }
     });
   } catch (const std::invalid_argument& e) {  // a bag that cannot be written there
@@ -67,7 +71,8 @@ inline int run_replicas(const core::Scene& scene, int replicas, int threads, con
     std::cerr << "simulate: " << e.what() << "\n";
     return 1;
   }
-  nlohmann::json j = core::merge_summaries(parts);
+  nlohmann::json j = core::fleet_summary(
+      bag.empty() ? core::to_json(core::merge_runs(runs)) : core::to_json(core::merge_streams(streams)), parts);
   j["wall_seconds"] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   j["threads"] = threads;
   bool complete = true;

@@ -89,13 +89,14 @@ class TelemetryBag {
 // Streams the whole scene (or until `stop` turns true: the bag is closed and stays readable).
 // Returns the stream summary plus "bag" and "bag_messages"; `early_stop`, if given, gets
 // core::early_stop_note of the stream (empty unless the engine stopped before the end), and
-// `jammed` core::jammed_note (empty unless a 2D run ended nearly jammed).
+// `jammed` core::jammed_note (empty unless a 2D run ended nearly jammed), `summary` the stream's
+// summary typed (for pooling replicas).
 // Throws std::invalid_argument naming the path if no bag can be written there.
 // A write failure (disk full) ends the stream early: the summary then has bag_complete false
 // and bag_error, and messages / bag_samples count what is whole in the file.
 nlohmann::json write_bag(const core::Scene& scene, const std::string& path, std::size_t samples_per_message,
                          const std::atomic<bool>& stop, std::string* early_stop = nullptr,
-                         std::string* jammed = nullptr, bool overwrite = false);
+                         std::string* jammed = nullptr, bool overwrite = false, core::StreamSummary* summary = nullptr);
 
 // Throws std::runtime_error with a clear message: unreadable bag, no scene, no telemetry, a
 // wrong message type on a telemetry topic, or a non-finite sample.

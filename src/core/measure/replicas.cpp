@@ -4,10 +4,11 @@
 #include <atomic>
 #include <cmath>
 #include <exception>
-#include <map>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <thread>
+#include <type_traits>
 
 #include <sched.h>
 
@@ -52,81 +53,145 @@ void for_each_replica(int count, int threads, const std::function<void(int)>& jo
   if (failure) std::rethrow_exception(failure);
 }
 
-nlohmann::json merge_summaries(const std::vector<nlohmann::json>& parts) {
-  using nlohmann::json;
-  if (parts.size() == 1) return parts.front();
-  json j = parts.front();
+Estimate pool_estimates(const std::vector<Estimate>& parts) {
+  double sum = 0.0, var = 0.0;
+  for (const Estimate& e : parts) sum += e.value, var += e.error * e.error;
   const double K = double(parts.size());
-  for (const auto& [key, value] : parts.front().items()) {
-    if (!value.is_number() || !parts.front().contains(key + "_err")) continue;
-    double sum = 0.0, var = 0.0;
-    for (const json& p : parts) {
-      sum += p.value(key, 0.0);
-      const json& e = p[key + "_err"];
-      var += e.is_number() ? e.get<double>() * e.get<double>() : std::nan("");
-    }
-    j[key] = sum / K;
-    j[key + "_err"] = std::sqrt(var) / K;
-  }
-  for (const char* key : {"events", "collisions"}) {
-    long long total = 0;
-    for (const json& p : parts) total += p.value(key, 0LL);
-    j[key] = total;
-  }
-  // The other numbers each replica measured: the worst of them for the audit and resolution
-  // figures, the fleet's for wall time, and the mean for the rest (c, the drive's omega-hat
-  // and the like), so that no merged key is replica 0's alone. Constants stay as they are.
-  enum class Pool { Min, Max, MaxAbs, Mean };
-  const std::map<std::string, Pool> pooled = {{"min_separation", Pool::Min}, {"min_wall_clearance", Pool::Min},
-                                              {"max_height", Pool::Max},     {"position_resolution", Pool::Max},
-                                              {"wall_seconds", Pool::Max},   {"energy_residual", Pool::MaxAbs},
-                                              {"snap_energy", Pool::MaxAbs}};
-  for (const auto& [key, value] : parts.front().items()) {
-    if (!value.is_number_float() || parts.front().contains(key + "_err") ||
-        (key.size() > 4 && key.substr(key.size() - 4) == "_err"))
-      continue;
-    const bool constant =
-        std::all_of(parts.begin(), parts.end(), [&](const json& p) { return p.value(key, json()) == value; });
-    if (constant) continue;
-    const auto it = pooled.find(key);
-    const Pool how = it == pooled.end() ? Pool::Mean : it->second;
-    double acc = how == Pool::Mean ? 0.0 : value.get<double>();
-    for (const json& p : parts) {
-      if (!p.contains(key) || !p[key].is_number()) continue;
-      const double x = p[key].get<double>();
-      if (how == Pool::Min)
-        acc = std::min(acc, x);
-      else if (how == Pool::Max)
-        acc = std::max(acc, x);
-      else if (how == Pool::MaxAbs)
-        acc = std::abs(x) > std::abs(acc) ? x : acc;
-      else
-        acc += x / K;
-    }
-    j[key] = acc;
-  }
-  bool collapsed = false, known = true, steady = true;
-  json seeds = json::array();
-  for (const json& p : parts) {
-    collapsed |= p.value("collapsed", false);
-    if (!p.contains("steady") || p["steady"].is_null())
+  return {sum / K, std::sqrt(var) / K};
+}
+
+namespace {
+// Each replica's `member` of `parts`, by a projection.
+template <class T, class F>
+auto each(const std::vector<T>& parts, F get) {
+  std::vector<std::decay_t<decltype(get(parts.front()))>> out;
+  for (const T& p : parts) out.push_back(get(p));
+  return out;
+}
+
+double mean(const std::vector<double>& x) {
+  double s = 0.0;
+  for (double v : x) s += v;
+  return s / double(x.size());
+}
+
+double max_abs(const std::vector<double>& x) {
+  return *std::max_element(x.begin(), x.end(), [](double a, double b) { return std::abs(a) < std::abs(b); });
+}
+
+template <class R, std::size_t N>
+void pool_keys(R& out, const std::vector<R>& parts, const EstimateKey<R> (&keys)[N]) {
+  for (const EstimateKey<R>& k : keys)
+    out.*k.member = pool_estimates(each(parts, [&](const R& p) { return p.*k.member; }));
+}
+
+template <class R, std::size_t N>
+void pool_keys(R& out, const std::vector<R>& parts, const ValueKey<R> (&keys)[N]) {
+  for (const ValueKey<R>& k : keys) out.*k.member = mean(each(parts, [&](const R& p) { return p.*k.member; }));
+}
+
+std::optional<Estimate> pool_optional(const std::vector<std::optional<Estimate>>& parts) {
+  std::vector<Estimate> have;
+  for (const auto& p : parts)
+    if (p) have.push_back(*p);
+  if (have.size() != parts.size()) return std::nullopt;  // a replica without it: none merged
+  return pool_estimates(have);
+}
+
+StopReason first_stop(const std::vector<StopReason>& reasons) {
+  for (StopReason r : reasons)
+    if (r != StopReason::None) return r;
+  return StopReason::None;
+}
+}  // namespace
+
+SteadyState merge_steady(const std::vector<SteadyState>& parts) {
+  SteadyState m;
+  bool known = true, steady = true;
+  for (std::size_t k = 0; k < parts.size(); ++k) {
+    if (!parts[k].steady) {
       known = false;
-    else
-      steady &= p["steady"].get<bool>();
-    seeds.push_back(p["seed"]);
-  }
-  j["collapsed"] = collapsed;
-  j["steady"] = !steady ? json(false) : known ? json(true) : json(nullptr);
-  j["steady_note"] = "";
-  for (std::size_t k = 0; k < parts.size(); ++k)
-    if (parts[k].contains("steady") && parts[k]["steady"].is_boolean() && !parts[k]["steady"].get<bool>()) {
-      j["steady_note"] = "replica " + std::to_string(k) + ": " + parts[k].value("steady_note", std::string());
-      break;
+    } else if (!*parts[k].steady) {
+      if (steady) m.note = "replica " + std::to_string(k) + ": " + parts[k].note;
+      steady = false;
     }
-  j["replicas"] = parts.size();
-  j["seeds"] = seeds;
-  j["replica_summaries"] = parts;
-  return j;
+  }
+  m.steady = !steady ? std::optional<bool>(false) : known ? std::optional<bool>(true) : std::nullopt;
+  m.E_K_drift = pool_estimates(each(parts, [](const SteadyState& s) { return s.E_K_drift; }));
+  m.Z_drift = pool_estimates(each(parts, [](const SteadyState& s) { return s.Z_drift; }));
+  m.Z_var_drift = pool_optional(each(parts, [](const SteadyState& s) { return s.Z_var_drift; }));
+  m.V2_drift = pool_optional(each(parts, [](const SteadyState& s) { return s.V2_drift; }));
+  m.imbalance = pool_optional(each(parts, [](const SteadyState& s) { return s.imbalance; }));
+  return m;
+}
+
+RunSummary merge_runs(const std::vector<RunSummary>& runs) {
+  if (runs.size() == 1) return runs.front();
+  RunSummary m = runs.front();
+  pool_keys(m, runs, kRunEstimates);
+  m.events = m.collisions = 0;
+  for (const RunSummary& r : runs) m.events += r.events, m.collisions += r.collisions;
+  m.collapsed = false;
+  for (const RunSummary& r : runs) m.collapsed = m.collapsed || r.collapsed;
+  m.stop_reason = first_stop(each(runs, [](const RunSummary& r) { return r.stop_reason; }));
+  m.steady = merge_steady(each(runs, [](const RunSummary& r) { return r.steady; }));
+  m.c = mean(each(runs, [](const RunSummary& r) { return r.c; }));
+  m.recent_events_per_free_time = mean(each(runs, [](const RunSummary& r) { return r.recent_events_per_free_time; }));
+  m.wall_seconds = 0.0;
+  m.engine_usage = {};
+  for (const RunSummary& r : runs) {  // the mean engine thread's usage over the longest wall time
+    m.wall_seconds = std::max(m.wall_seconds, r.wall_seconds);
+    m.engine_usage.cpu_seconds += r.engine_usage.cpu_seconds / double(runs.size());
+    m.engine_usage.involuntary_switches += r.engine_usage.involuntary_switches / (long long)runs.size();
+    m.engine_usage.voluntary_switches += r.engine_usage.voluntary_switches / (long long)runs.size();
+  }
+  m.energy_residual = max_abs(each(runs, [](const RunSummary& r) { return r.energy_residual; }));
+  m.tallies.snap_energy = max_abs(each(runs, [](const RunSummary& r) { return r.tallies.snap_energy; }));
+  for (const RunSummary& r : runs) {
+    m.blocks_completed = std::min(m.blocks_completed, r.blocks_completed);  // what every replica averaged
+    m.end_time = std::max(m.end_time, r.end_time);
+    m.min_separation = std::min(m.min_separation, r.min_separation);
+    m.min_wall_clearance = std::min(m.min_wall_clearance, r.min_wall_clearance);
+    m.max_height = std::max(m.max_height, r.max_height);
+  }
+  if (m.plate) {
+    std::vector<PlateSummary> plates;
+    for (const RunSummary& r : runs) plates.push_back(r.plate.value());  // one scene: every replica has it
+    pool_keys(*m.plate, plates, kRunPlateEstimates);
+    pool_keys(*m.plate, plates, kRunPlateValues);
+    m.plate->lockin_X = mean(each(plates, [](const PlateSummary& p) { return p.lockin_X; }));
+    m.plate->lockin_Y = mean(each(plates, [](const PlateSummary& p) { return p.lockin_Y; }));
+  }
+  return m;
+}
+
+StreamSummary merge_streams(const std::vector<StreamSummary>& streams) {
+  if (streams.size() == 1) return streams.front();
+  StreamSummary m = streams.front();
+  m.events = m.collisions = 0;
+  m.collapsed = false;
+  for (const StreamSummary& s : streams) {
+    m.events += s.events, m.collisions += s.collisions;
+    m.collapsed = m.collapsed || s.collapsed;
+    m.wall_seconds = std::max(m.wall_seconds, s.wall_seconds);
+    m.samples = std::min(m.samples, s.samples);  // the samples every replica has
+  }
+  m.sim_time = mean(each(streams, [](const StreamSummary& s) { return s.sim_time; }));
+  m.events_per_free_time = mean(each(streams, [](const StreamSummary& s) { return s.events_per_free_time; }));
+  m.stop_reason = first_stop(each(streams, [](const StreamSummary& s) { return s.stop_reason; }));
+  m.energy_residual = max_abs(each(streams, [](const StreamSummary& s) { return s.energy_residual; }));
+  m.steady = merge_steady(each(streams, [](const StreamSummary& s) { return s.steady; }));
+  return m;
+}
+
+nlohmann::json fleet_summary(nlohmann::json merged, const std::vector<nlohmann::json>& parts) {
+  if (parts.size() == 1) return parts.front();
+  nlohmann::json seeds = nlohmann::json::array();
+  for (const nlohmann::json& p : parts) seeds.push_back(p["seed"]);
+  merged["replicas"] = parts.size();
+  merged["seeds"] = seeds;
+  merged["replica_summaries"] = parts;
+  return merged;
 }
 
 }  // namespace granular_langevin::core

@@ -313,25 +313,41 @@ std::string collapse_refusal(const StreamEnd& end, const std::string& option) {
   return os.str();
 }
 
-nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds) {
-  const Scene& s = stream.scene();
+StreamSummary stream_summary(const SampleStream& stream, double wall_seconds) {
+  StreamSummary s;
+  s.scene = stream.scene();
+  s.samples = stream.next_index();
+  s.sample_interval = stream.interval();
+  s.sim_time = stream.time();
+  s.events = stream.events();
+  s.collisions = stream.collisions();
+  s.wall_seconds = wall_seconds;
+  s.collapsed = stream.collapsed();
+  s.events_per_free_time = stream.recent_events_per_free_time();
+  s.stop_reason = stream.stop_reason();
+  s.energy_residual = stream.energy_residual();
+  s.steady = stream.steady();
+  return s;
+}
+
+nlohmann::json to_json(const StreamSummary& s) {
   nlohmann::json j;
-  j["dimension"] = s.dimension;
-  j["N"] = s.N;
-  j["boundary"] = to_string(s.boundary.type);
-  j["seed"] = s.seed;
-  j["samples"] = stream.next_index();
-  j["sample_interval"] = stream.interval();
-  j["sim_time"] = stream.time();
-  j["events"] = stream.events();
-  j["collisions"] = stream.collisions();
-  j["wall_seconds"] = wall_seconds;
-  j["events_per_wall_second"] = wall_seconds > 0.0 ? double(stream.events()) / wall_seconds : 0.0;
-  j["collapsed"] = stream.collapsed();
-  if (s.dimension >= 2) j["events_per_free_time"] = stream.recent_events_per_free_time();
-  j["stop_reason"] = to_string(stream.stop_reason());
-  j["energy_residual"] = stream.energy_residual();
-  put_steady_state(j, stream.steady());
+  j["dimension"] = s.scene.dimension;
+  j["N"] = s.scene.N;
+  j["boundary"] = to_string(s.scene.boundary.type);
+  j["seed"] = s.scene.seed;
+  j["samples"] = s.samples;
+  j["sample_interval"] = s.sample_interval;
+  j["sim_time"] = s.sim_time;
+  j["events"] = s.events;
+  j["collisions"] = s.collisions;
+  j["wall_seconds"] = s.wall_seconds;
+  j["events_per_wall_second"] = s.wall_seconds > 0.0 ? double(s.events) / s.wall_seconds : 0.0;
+  j["collapsed"] = s.collapsed;
+  if (s.scene.dimension >= 2) j["events_per_free_time"] = s.events_per_free_time;
+  j["stop_reason"] = to_string(s.stop_reason);
+  j["energy_residual"] = s.energy_residual;
+  put_steady_state(j, s.steady);
   return j;
 }
 

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "granular_langevin/core/measure/run.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
 
 namespace granular_langevin::core {
 
@@ -26,10 +27,21 @@ int default_replica_threads(int replicas);
 // exception any job throws is rethrown once all have ended.
 void for_each_replica(int count, int threads, const std::function<void(int)>& job);
 
-// One summary of K replicas of one scene and duration: every estimate X the mean of theirs,
-// X_err the error of that mean from theirs (independent replicas: sqrt(sum err^2) / K); events
-// and collisions summed; steady only if every replica is (null if any cannot tell); collapsed
-// if any did. The replicas' own summaries under "replica_summaries", their seeds under "seeds".
-nlohmann::json merge_summaries(const std::vector<nlohmann::json>& replicas);
+// Replicas of one scene and duration pooled, typed: every estimate the mean of theirs with the
+// error of that mean (independent replicas: sqrt(sum err^2) / K); events and collisions summed;
+// steady only if every replica is (unknown if any cannot tell), its note the first unsteady
+// replica's; collapsed if any did; the worst of the audit and resolution figures, the longest
+// wall time, and the mean of every other number that differs between replicas (c, the drive's
+// omega-hat), so no merged number is replica 0's alone. The totals the tests check identities
+// on (moments, tallies but snap_energy, the profile) stay replica 0's.
+RunSummary merge_runs(const std::vector<RunSummary>& runs);
+StreamSummary merge_streams(const std::vector<StreamSummary>& streams);
+SteadyState merge_steady(const std::vector<SteadyState>& parts);
+Estimate pool_estimates(const std::vector<Estimate>& parts);
+
+// The summary K replicas print: the merged one's JSON, with "replicas", their "seeds" and
+// their own summaries (`parts`, in replica order) under "replica_summaries"; one replica's is
+// its own summary.
+nlohmann::json fleet_summary(nlohmann::json merged, const std::vector<nlohmann::json>& parts);
 
 }  // namespace granular_langevin::core

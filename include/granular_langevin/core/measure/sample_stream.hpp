@@ -109,9 +109,22 @@ class SampleStream {
   std::uint64_t block_first(int b) const;  // the first sample index of block b
 };
 
-// What a streamed run did: scene identity, samples, events, stop, audit, steady state;
-// wall_seconds is the caller's measure of the streaming time.
-nlohmann::json stream_summary(const SampleStream& stream, double wall_seconds);
+// What a streamed run did: scene identity, samples, events, stop, audit, steady state.
+struct StreamSummary {
+  Scene scene;
+  std::uint64_t samples = 0;     // produced
+  double sample_interval = 0.0;  // [time]
+  double sim_time = 0.0;         // the engine's clock at the end [time]
+  long long events = 0, collisions = 0;
+  double wall_seconds = 0.0;  // the caller's measure of the streaming time [s]
+  bool collapsed = false;
+  double events_per_free_time = 0.0;  // recent, 2D and 3D
+  StopReason stop_reason = StopReason::None;
+  double energy_residual = 0.0;
+  SteadyState steady;
+};
+StreamSummary stream_summary(const SampleStream& stream, double wall_seconds);
+nlohmann::json to_json(const StreamSummary& s);
 
 // How a stream ended, as its bag and its latched topic carry it to every consumer.
 struct StreamEnd {

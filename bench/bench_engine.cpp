@@ -175,7 +175,34 @@ void BM_Bed3D(benchmark::State& state) {
   state.counters["layers"] = engine.layers();
 }
 
+// The periodic elastic box other hard-sphere codes run (N spheres at packing fraction phi,
+// kT = 1): the comparison with them is per collision.
+void BM_Box3D(benchmark::State& state) {
+  const long N = state.range(0);
+  const double phi = double(state.range(1)) / 100.0;
+  core::Scene s;
+  s.dimension = 3, s.N = N, s.restitution = 1.0, s.duration = 1e300, s.initial_temperature = 1.0;
+  s.boundary.type = core::BoundaryType::Floor;
+  const double L = std::cbrt(double(N) * M_PI / (6.0 * phi));
+  s.width = s.depth = L;
+  core::Engine3D engine(s, L);
+  engine.advance_to(20.0);  // the lattice melted: ~20 collisions a sphere at phi 0.3
+  const long long events0 = engine.events(), collisions0 = engine.collisions();
+  const core::Engine3D::WorkCounts w0 = engine.work();
+  for (auto _ : state) engine.step();
+  const double events = double(engine.events() - events0);
+  const double collisions = double(engine.collisions() - collisions0);
+  const core::Engine3D::WorkCounts& w = engine.work();
+  state.counters["events_per_s"] = benchmark::Counter(events, benchmark::Counter::kIsRate);
+  state.counters["collisions_per_s"] = benchmark::Counter(collisions, benchmark::Counter::kIsRate);
+  state.counters["crossings_per_collision"] = double(w.cell_crossings - w0.cell_crossings) / collisions;
+  state.counters["pair_tests_per_event"] = double(w.pair_tests - w0.pair_tests) / events;
+  state.counters["stale_per_event"] = double(w.stale - w0.stale) / events;
+}
+
 }  // namespace
+
+BENCHMARK(BM_Box3D)->ArgNames({"N", "phi_pct"})->Args({4000, 30})->Iterations(4000000)->Unit(benchmark::kMillisecond);
 
 BENCHMARK(BM_Bed3D)
     ->ArgNames({"N", "plate"})

@@ -43,16 +43,19 @@ constexpr double kInf = std::numeric_limits<double>::infinity();
 double brute_contact(const core::Engine3D& e, long i, long j) {
   const double dvx = e.vx(i) - e.vx(j), dvy = e.vy(i) - e.vy(j), dvz = e.vz(i) - e.vz(j);
   double best = kInf;
+  const int images_z = e.box_height() > 0.0 ? 3 : 0;
   for (int kx = -3; kx <= 3; ++kx)
-    for (int ky = -3; ky <= 3; ++ky) {
-      const double dx = e.x(i) - e.x(j) + kx * e.width(), dy = e.y(i) - e.y(j) + ky * e.depth(), dz = e.z(i) - e.z(j);
-      const double b = dx * dvx + dy * dvy + dz * dvz;
-      if (!(b < 0.0)) continue;
-      const double v2 = dvx * dvx + dvy * dvy + dvz * dvz, rr = dx * dx + dy * dy + dz * dz - 1.0;
-      const double disc = b * b - v2 * rr;
-      if (disc < 0.0) continue;
-      best = std::min(best, std::max(0.0, (-b - std::sqrt(disc)) / v2));
-    }
+    for (int ky = -3; ky <= 3; ++ky)
+      for (int kz = -images_z; kz <= images_z; ++kz) {
+        const double dx = e.x(i) - e.x(j) + kx * e.width(), dy = e.y(i) - e.y(j) + ky * e.depth(),
+                     dz = e.z(i) - e.z(j) + kz * e.box_height();
+        const double b = dx * dvx + dy * dvy + dz * dvz;
+        if (!(b < 0.0)) continue;
+        const double v2 = dvx * dvx + dvy * dvy + dvz * dvz, rr = dx * dx + dy * dy + dz * dz - 1.0;
+        const double disc = b * b - v2 * rr;
+        if (disc < 0.0) continue;
+        best = std::min(best, std::max(0.0, (-b - std::sqrt(disc)) / v2));
+      }
   return best;
 }
 
@@ -61,7 +64,8 @@ double brute_contact(const core::Engine3D& e, long i, long j) {
 struct Velocities {
   std::vector<double> vx, vy, u;
   explicit Velocities(const core::Engine3D& e) {
-    for (long i = 0; i < e.N(); ++i) vx.push_back(e.vx(i)), vy.push_back(e.vy(i)), u.push_back(e.vz(i) + e.time());
+    const double g = e.box_height() > 0.0 ? 0.0 : 1.0;
+    for (long i = 0; i < e.N(); ++i) vx.push_back(e.vx(i)), vy.push_back(e.vy(i)), u.push_back(e.vz(i) + g * e.time());
   }
 };
 
@@ -118,16 +122,11 @@ TEST(Floor3D, ElasticSpheresConserveEnergyAndMomentumOver3e6Events) {
 
 // ---- Against brute force: every pair collision when and only when free flight says --------
 
-TEST(Engine3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
-  // From checkpoints of a moderately dense inelastic gas on a plate: until a sphere's own event
-  // (a wall or pair collision) changes its path, each pair collision the engine processes is at
-  // the pair's brute-force contact time (every image, every pair), and no untouched pair's
-  // contact is passed over.
-  core::Scene s = scene_3d(60, 4.0, core::BoundaryType::VibratingPlate, 0.9, 1e300);
-  s.boundary.Gamma = 4.0, s.boundary.omega = 1.0, s.boundary.amplitude = 4.0;
-  s.initial_temperature = 64.0;
-  core::Engine3D e(s);
-  e.advance_to(50.0);
+namespace {
+// From 200 checkpoints: until a sphere's own event changes its path, each pair collision the
+// engine processes is at the pair's brute-force contact time (every image, every pair), and no
+// untouched pair's contact is passed over. Returns the collisions so checked.
+long long check_against_brute_force(core::Engine3D& e) {
   long long checked = 0;
   for (int checkpoint = 0; checkpoint < 200; ++checkpoint) {
     e.advance_to(e.time() + 0.37);
@@ -139,7 +138,7 @@ TEST(Engine3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
     std::vector<bool> touched(N, false);
     for (int k = 0; k < 40; ++k) {
       const Velocities before(e);
-      ASSERT_NE(e.step(), core::EventKind::Stopped);
+      EXPECT_NE(e.step(), core::EventKind::Stopped);
       const double t = e.time();
       const Velocities after(e);
       std::vector<long> changed;
@@ -150,7 +149,7 @@ TEST(Engine3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
       for (long i = 0; i < N; ++i)
         for (long j = i + 1; j < N; ++j)
           if (!touched[i] && !touched[j] && !(changed.size() == 2 && changed[0] == i && changed[1] == j)) {
-            ASSERT_GT(T[i][j], t - 1e-9) << "missed " << i << "-" << j << " at checkpoint " << checkpoint;
+            EXPECT_GT(T[i][j], t - 1e-9) << "missed " << i << "-" << j << " at checkpoint " << checkpoint;
           }
       if (changed.size() == 2 && !touched[changed[0]] && !touched[changed[1]]) {
         EXPECT_NEAR(T[changed[0]][changed[1]], t, 1e-9 * std::max(1.0, t)) << checkpoint;
@@ -159,7 +158,30 @@ TEST(Engine3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
       for (long i : changed) touched[i] = true;
     }
   }
-  EXPECT_GT(checked, 1000);
+  return checked;
+}
+}  // namespace
+
+TEST(Engine3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
+  // From checkpoints of a moderately dense inelastic gas on a plate: until a sphere's own event
+  // (a wall or pair collision) changes its path, each pair collision the engine processes is at
+  // the pair's brute-force contact time (every image, every pair), and no untouched pair's
+  // contact is passed over.
+  core::Scene s = scene_3d(60, 4.0, core::BoundaryType::VibratingPlate, 0.9, 1e300);
+  s.boundary.Gamma = 4.0, s.boundary.omega = 1.0, s.boundary.amplitude = 4.0;
+  s.initial_temperature = 64.0;
+  core::Engine3D e(s);
+  e.advance_to(50.0);
+  EXPECT_GT(check_against_brute_force(e), 1000);
+  EXPECT_GT(e.min_gap(), -1e-9);
+}
+
+TEST(Box3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
+  core::Scene s = scene_3d(60, 5.0, core::BoundaryType::Floor, 1.0, 1e300);
+  s.initial_temperature = 1.0;
+  core::Engine3D e(s, 5.0);  // phi = 0.25
+  e.advance_to(5.0);
+  EXPECT_GT(check_against_brute_force(e), 1000);
   EXPECT_GT(e.min_gap(), -1e-9);
 }
 
@@ -220,5 +242,44 @@ TEST(Scene3D, KeysAndRangesAreChecked) {
       const std::string what = e.what();
       EXPECT_TRUE(what.find("L_hat") != std::string::npos || what.find("depth") != std::string::npos) << what;
     }
+  }
+}
+
+// ---- The periodic elastic box: the hard-sphere fluid's equation of state and collision rate --
+
+// The pressure through the collision virial, P / (n kT) = 1 + (virial / 3 T) / (N kT), and the
+// collision rate per sphere through the count, 4 n d^2 g(d) sqrt(pi kT / m) (Enskog with the
+// true contact value g(d) = (Z - 1) / (4 phi) is exact for hard spheres): against
+// Carnahan-Starling to its known accuracy (it runs low by up to ~0.5 % here), and tighter
+// against Kolafa's equation of state, accurate to ~0.05 % in this range. Energy and momentum
+// stay exact, no pair overlaps.
+TEST(Box3D, PressureAndCollisionRateAreTheHardSphereFluids) {
+  const long N = 2000;
+  for (const double phi : {0.1, 0.2, 0.3, 0.4, 0.45}) {
+    const double L = std::cbrt(double(N) * M_PI / (6.0 * phi)), n = 6.0 * phi / M_PI, q = 1.0 - phi;
+    const double Z_cs = (1.0 + phi + phi * phi - phi * phi * phi) / (q * q * q);
+    const double Z_kolafa = (1.0 + phi + phi * phi - 2.0 / 3.0 * phi * phi * phi * (1.0 + phi)) / (q * q * q);
+    const double g_kolafa = (Z_kolafa - 1.0) / (4.0 * phi);
+    core::Scene s = scene_3d(N, L, core::BoundaryType::Floor, 1.0, 1e300);
+    s.initial_temperature = 1.0;
+    core::Engine3D e(s, L);
+    const double px = e.momentum_x(), py = e.momentum_y();
+    e.advance_to(30.0 / (1.0 + 10.0 * phi));  // melted: tens of collisions a sphere
+    const double t0 = e.time(), W0 = e.collision_virial();
+    const long long C0 = e.collisions();
+    const double T = 1.2e6 / (double(N) * 4.0 * n * g_kolafa * std::sqrt(M_PI));
+    e.advance_to(t0 + T);  // ~6e5 collisions
+    const double kT = 2.0 * e.kinetic_energy() / (3.0 * double(N));
+    const double Z = 1.0 + (e.collision_virial() - W0) / (3.0 * T * double(N) * kT);
+    const double rate = 2.0 * double(e.collisions() - C0) / (double(N) * T);
+    const double enskog = 4.0 * n * g_kolafa * std::sqrt(M_PI * kT);
+    EXPECT_NEAR(Z / Z_cs, 1.0, 0.006) << "phi " << phi << ": Z " << Z;
+    EXPECT_NEAR(Z / Z_kolafa, 1.0, 0.003) << "phi " << phi << ": Z " << Z;
+    EXPECT_NEAR(rate / enskog, 1.0, 0.003) << "phi " << phi;
+    EXPECT_LT(std::abs(e.energy_residual()), 1e-10);
+    EXPECT_LT(std::abs(e.momentum_x() - px) + std::abs(e.momentum_y() - py), 1e-9 * std::sqrt(double(N)));
+    EXPECT_GT(e.min_gap(), -1e-9);
+    std::printf("box phi %.2f: Z %.4f (CS %.4f, Kolafa %.4f), rate / Enskog(Kolafa g) %.4f, %lld collisions\n", phi, Z,
+                Z_cs, Z_kolafa, rate / enskog, e.collisions() - C0);
   }
 }

@@ -13,12 +13,14 @@ constexpr double kNever = EventTree::kNever;
 constexpr double kCellMargin = 1e-6;
 }  // namespace
 
-Engine3D::Engine3D(const Scene& scene)
-    : EventLoop(scene), Lx_(scene.width), Ly_(scene.depth), tree_(static_cast<int>(scene.N)) {
+Engine3D::Engine3D(const Scene& scene, double box_height)
+    : EventLoop(scene), Lx_(scene.width), Ly_(scene.depth), Lz_(box_height), tree_(static_cast<int>(scene.N)) {
   if (scene.dimension != 3 || !(Lx_ >= 3.0 * d_) || !(Ly_ >= 3.0 * d_))
     throw SceneError("Engine3D needs a 3D scene with width and depth >= 3 diameters");
   body_.resize(N_);
-  plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0.0, 0, true, Due::Wall});
+  if (Lz_ < 0.0 || (Lz_ > 0.0 && !(Lz_ >= 3.0 * d_)))
+    throw SceneError("Engine3D: a periodic box needs a height >= 3 diameters");
+  plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0.0, 0.0, 0, true, Due::Wall});
   count_.assign(N_, 0);
   next_.assign(N_, -1), prev_.assign(N_, -1), cell_.assign(N_, -1);
   cx_.assign(N_, 0), cy_.assign(N_, 0), cz_.assign(N_, 0);
@@ -49,9 +51,10 @@ Engine3D::Engine3D(const Scene& scene)
     mean_vx += b.vx / double(N_), mean_vy += b.vy / double(N_);
   }
   for (auto& b : body_) b.vx -= mean_vx, b.vy -= mean_vy;
+  if (Lz_ > 0.0) place_in_box(init, v_th);
 
   rebase_every_ = std::max<long long>(1 << 16, 8LL * N_);
-  rebase_after_ = plate_ ? 4.0 * plate_->period() : v_th / g_;
+  rebase_after_ = Lz_ > 0.0 ? box_time() : plate_ ? 4.0 * plate_->period() : v_th / g_;
   energy_0_ = total_energy();
   rebase();
 }
@@ -68,7 +71,31 @@ double Engine3D::y(long i) const { return wrapped(body_[i].y0 + body_[i].vy * no
 
 double Engine3D::z(long i) const {
   const Body& b = body_[i];
-  return b.z0 + now_ * (b.u - 0.5 * g_ * now_);
+  const double z = b.z0 + now_ * (b.u - 0.5 * g_ * now_);
+  return Lz_ > 0.0 ? wrapped(z, Lz_) : z;
+}
+
+void Engine3D::place_in_box(Rng& init, double v_th) {
+  // A cubic lattice as fine as fills the box, Maxwellian velocities with no net momentum.
+  g_ = 0.0;
+  const long side = static_cast<long>(std::ceil(std::cbrt(double(N_))));
+  const double ax = Lx_ / double(side), ay = Ly_ / double(side), az = Lz_ / double(side);
+  if (!(std::min({ax, ay, az}) > d_)) throw SceneError("Engine3D: the box is too full for a lattice start");
+  double mean[3] = {0.0, 0.0, 0.0};
+  for (long i = 0; i < N_; ++i) {
+    Body& b = body_[i];
+    b.x0 = (double(i % side) + 0.5) * ax;
+    b.y0 = (double((i / side) % side) + 0.5) * ay;
+    b.z0 = (double(i / (side * side)) + 0.5) * az;
+    b.vx = v_th * standard_normal(init), b.vy = v_th * standard_normal(init), b.u = v_th * standard_normal(init);
+    mean[0] += b.vx / double(N_), mean[1] += b.vy / double(N_), mean[2] += b.u / double(N_);
+  }
+  for (auto& b : body_) b.vx -= mean[0], b.vy -= mean[1], b.u -= mean[2];
+}
+
+double Engine3D::box_time() const {  // a box's time scale: d / c
+  const double K = kinetic_energy();
+  return K > 0.0 ? d_ / std::sqrt(2.0 * K / (double(N_) * m_)) : 1.0;
 }
 
 double Engine3D::kinetic_energy() const {
@@ -83,7 +110,8 @@ double Engine3D::kinetic_energy() const {
 
 double Engine3D::total_energy() const {
   double U = 0.0;
-  for (long i = 0; i < N_; ++i) U += m_ * g_ * z(i);
+  if (g_ > 0.0)
+    for (long i = 0; i < N_; ++i) U += m_ * g_ * z(i);
   return kinetic_energy() + U;
 }
 
@@ -103,6 +131,7 @@ double Engine3D::momentum_y() const {
 // Cells
 
 int Engine3D::layer_of_height(double z) const {
+  if (Lz_ > 0.0) return std::min(nz_ - 1, static_cast<int>(z / hz_));
   if (!(z >= z_base_ + hz_)) return 0;
   const double k = std::floor((z - z_base_) / hz_);
   return k >= double(nz_ - 1) ? nz_ - 1 : static_cast<int>(k);
@@ -132,15 +161,12 @@ void Engine3D::recut_cells() {
   nx_ = std::max(3, static_cast<int>(Lx_ / (d_ * (1.0 + kCellMargin))));
   ny_ = std::max(3, static_cast<int>(Ly_ / (d_ * (1.0 + kCellMargin))));
   wx_ = Lx_ / double(nx_), wy_ = Ly_ / double(ny_);
-  std::vector<double> h(N_);
-  for (long i = 0; i < N_; ++i) h[i] = z(i);
-  const std::size_t q = std::min<std::size_t>(N_ - 1, static_cast<std::size_t>(N_ - N_ / 8));
-  std::nth_element(h.begin(), h.begin() + std::ptrdiff_t(q), h.end());
-  z_base_ = bottom_.lowest();
-  hz_ = d_ * (1.0 + kCellMargin);
-  const double reach = std::max(h[q] - z_base_, hz_);
-  const double most_layers = std::max(2.0, 2.0 * double(N_) / double(nx_ * ny_));
-  nz_ = static_cast<int>(std::clamp(std::ceil(reach / hz_) + 1.0, 2.0, most_layers));
+  if (Lz_ > 0.0) {  // a box: layers as the columns
+    nz_ = std::max(3, static_cast<int>(Lz_ / (d_ * (1.0 + kCellMargin))));
+    hz_ = Lz_ / double(nz_), z_base_ = 0.0;
+  } else {
+    cut_layers();
+  }
   head_.assign(std::size_t(nx_) * std::size_t(ny_) * std::size_t(nz_), -1);
   for (long i = 0; i < N_; ++i) {
     const int cx = std::min(nx_ - 1, static_cast<int>(x(i) / wx_));
@@ -151,11 +177,27 @@ void Engine3D::recut_cells() {
   }
 }
 
+void Engine3D::cut_layers() {
+  std::vector<double> h(N_);
+  for (long i = 0; i < N_; ++i) h[i] = z(i);
+  const std::size_t q = std::min<std::size_t>(N_ - 1, static_cast<std::size_t>(N_ - N_ / 8));
+  std::nth_element(h.begin(), h.begin() + std::ptrdiff_t(q), h.end());
+  z_base_ = bottom_.lowest();
+  hz_ = d_ * (1.0 + kCellMargin);
+  const double reach = std::max(h[q] - z_base_, hz_);
+  const double most_layers = std::max(2.0, 2.0 * double(N_) / double(nx_ * ny_));
+  nz_ = static_cast<int>(std::clamp(std::ceil(reach / hz_) + 1.0, 2.0, most_layers));
+}
+
 // ---------------------------------------------------------------------------------------------
 // Predictions
 
 void Engine3D::predict_wall(int i) {
   Plan& p = plan_[i];
+  if (Lz_ > 0.0) {
+    p.t_wall = kNever, p.wall_exact = true;
+    return;
+  }
   const double h0 = z(i) - 0.5 * d_, v = vz(i);
   if (plate_) {
     const Plate::ImpactPlan plan = plate_->plan_impact(h0, v, phase_at(now_));
@@ -174,12 +216,14 @@ void Engine3D::predict_cell(int i) {
   const double zi = z(i), v = vz(i);
   double best = kNever;
   std::int8_t exit = -1;
-  if (k + 1 < nz_) {  // up through the layer's top, if the apex lies above it
+  if (Lz_ > 0.0) {
+    // a box: the layer edges are as the columns' (below)
+  } else if (k + 1 < nz_) {  // up through the layer's top, if the apex lies above it
     const double h = layer_lo(k + 1) - zi;
     const double disc = v * v - 2.0 * g_ * h;
     if (v > 0.0 && disc > 0.0) best = h <= 0.0 ? 0.0 : 2.0 * h / (v + std::sqrt(disc)), exit = 0;
   }
-  if (exit != 0 && k > 0) best = fall_time(zi - layer_lo(k), v, g_), exit = 1;
+  if (Lz_ <= 0.0 && exit != 0 && k > 0) best = fall_time(zi - layer_lo(k), v, g_), exit = 1;
   // x and y edges from the unwrapped coordinate (x0 stays within one L of the cell's column).
   const auto edge = [&](double x0, double vel, int col, double w, int cols, double L, std::int8_t up,
                         std::int8_t down) {
@@ -191,6 +235,7 @@ void Engine3D::predict_cell(int i) {
   };
   edge(b.x0, b.vx, cx_[i], wx_, nx_, Lx_, 2, 3);
   edge(b.y0, b.vy, cy_[i], wy_, ny_, Ly_, 4, 5);
+  if (Lz_ > 0.0) edge(b.z0, b.u, k, hz_, nz_, Lz_, 0, 1);
   p.t_cell = now_ + best;
   p.cell_exit = exit;
 }
@@ -221,7 +266,8 @@ void Engine3D::predict_pairs(int i, int face) {
   if (face >= 0 && !keep && p.partner >= 0) face = -1;  // the old best is gone: look everywhere
   double best = keep ? std::max(0.0, p.t_pair - t) : kNever;
   int partner = keep ? p.partner : -1;
-  double best_sx = keep ? p.shift_x : 0.0, best_sy = keep ? p.shift_y : 0.0, best_s = best;
+  double best_sx = keep ? p.shift_x : 0.0, best_sy = keep ? p.shift_y : 0.0, best_sz = keep ? p.shift_z : 0.0;
+  double best_s = best;
   // The new face of a crossing: one offset fixed at +-1 on its axis (z: 0 up, 1 down).
   const int fz = face == 0   ? 1
                  : face == 1 ? -1
@@ -234,8 +280,14 @@ void Engine3D::predict_pairs(int i, int face) {
                              : 2;
   for (int dzl = -1; dzl <= 1; ++dzl) {
     if (fz != 2 && dzl != fz) continue;
-    const int cz = cz_[i] + dzl;
-    if (cz < 0 || cz >= nz_) continue;
+    int cz = cz_[i] + dzl;
+    double sz = 0.0;  // a box's layer image shift
+    if (Lz_ > 0.0) {
+      if (cz < 0) cz += nz_, sz = -Lz_;
+      if (cz >= nz_) cz -= nz_, sz = Lz_;
+    } else if (cz < 0 || cz >= nz_) {
+      continue;
+    }
     for (int dyc = -1; dyc <= 1; ++dyc) {
       if (fy != 2 && dyc != fy) continue;
       int cy = cy_[i] + dyc;
@@ -253,7 +305,8 @@ void Engine3D::predict_pairs(int i, int face) {
           ++work_.pair_tests;
           const Body& b = body_[j];
           const double dvx = a.vx - b.vx, dvy = a.vy - b.vy, dvz = a.u - b.u;
-          const double dx = xi - (b.x0 + b.vx * t + sx), dy = yi - (b.y0 + b.vy * t + sy), dz = zi - (b.z0 + b.u * t);
+          const double dx = xi - (b.x0 + b.vx * t + sx), dy = yi - (b.y0 + b.vy * t + sy),
+                       dz = zi - (b.z0 + b.u * t + sz);
           const double bb = dx * dvx + dy * dvy + dz * dvz;
           if (!(bb < 0.0)) continue;  // receding
           const double rr = dx * dx + dy * dy + dz * dz - d2;
@@ -261,7 +314,7 @@ void Engine3D::predict_pairs(int i, int face) {
           const double disc = contact_discriminant(dx, dy, dz, dvx, dvy, dvz, d2);
           if (disc < 0.0) continue;  // passes by
           const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(disc) - bb);
-          if (s < best) best = s, best_s = s, partner = j, best_sx = sx, best_sy = sy;
+          if (s < best) best = s, best_s = s, partner = j, best_sx = sx, best_sy = sy, best_sz = sz;
         }
       }
     }
@@ -269,18 +322,19 @@ void Engine3D::predict_pairs(int i, int face) {
   if (keep && partner == p.partner && best_s == std::max(0.0, p.t_pair - t)) return;  // the old best stands
   p.partner = partner;
   p.partner_count = partner < 0 ? 0 : count_[partner];
-  p.shift_x = best_sx, p.shift_y = best_sy;
-  p.t_pair = partner < 0 ? kNever : t + refine_contact(i, partner, best_sx, best_sy, best_s);
+  p.shift_x = best_sx, p.shift_y = best_sy, p.shift_z = best_sz;
+  p.t_pair = partner < 0 ? kNever : t + refine_contact(i, partner, best_sx, best_sy, best_sz, best_s);
 }
 
-double Engine3D::refine_contact(int i, int j, double sx, double sy, double s) const {
+double Engine3D::refine_contact(int i, int j, double sx, double sy, double sz, double s) const {
   // One Newton step on |dr|^2 = d^2 at the predicted time, evaluated as pair_collision will
   // (as in 2D): the contact is then exact to the coordinates' round-off.
   if (!(s > 0.0)) return s;
   const Body& a = body_[i];
   const Body& b = body_[j];
   const double tc = now_ + s, dvx = a.vx - b.vx, dvy = a.vy - b.vy, dvz = a.u - b.u;
-  const double dx = (a.x0 - b.x0 - sx) + dvx * tc, dy = (a.y0 - b.y0 - sy) + dvy * tc, dz = (a.z0 - b.z0) + dvz * tc;
+  const double dx = (a.x0 - b.x0 - sx) + dvx * tc, dy = (a.y0 - b.y0 - sy) + dvy * tc,
+               dz = (a.z0 - b.z0 - sz) + dvz * tc;
   const double slope = 2.0 * (dx * dvx + dy * dvy + dz * dvz);
   return slope < 0.0 ? std::max(0.0, s - (dx * dx + dy * dy + dz * dz - d_ * d_) / slope) : s;
 }
@@ -319,7 +373,7 @@ EventKind Engine3D::process_next_event(double until) {
   Plan& p = plan_[i];
   switch (p.due) {
     case Due::Pair:
-      pair_collision(i, p.partner, p.shift_x, p.shift_y);
+      pair_collision(i, p.partner, p.shift_x, p.shift_y, p.shift_z);
       break;
     case Due::Cell:
       cell_crossing(i);
@@ -343,12 +397,12 @@ EventKind Engine3D::process_next_event(double until) {
   return kind;
 }
 
-void Engine3D::pair_collision(int i, int j, double sx, double sy) {
+void Engine3D::pair_collision(int i, int j, double sx, double sy, double sz) {
   Body& a = body_[i];
   Body& b = body_[j];
   const double t = now_;
   const double dvx = a.vx - b.vx, dvy = a.vy - b.vy, dvz = a.u - b.u;
-  const double dx = (a.x0 - b.x0 - sx) + dvx * t, dy = (a.y0 - b.y0 - sy) + dvy * t, dz = (a.z0 - b.z0) + dvz * t;
+  const double dx = (a.x0 - b.x0 - sx) + dvx * t, dy = (a.y0 - b.y0 - sy) + dvy * t, dz = (a.z0 - b.z0 - sz) + dvz * t;
   const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
   if (dist - d_ < min_gap_) min_gap_ = dist - d_;
   const double nx = dx / dist, ny = dy / dist, nz = dz / dist;  // the actual separation
@@ -365,7 +419,8 @@ void Engine3D::pair_collision(int i, int j, double sx, double sy) {
     const double loss = 0.25 * m_ * (1.0 - r * r) * vn * vn;
     tallies_.pair_loss += loss;
     tallies_.pair_impulse -= m_ * delta;
-    tallies_.pair_virial -= dz * m_ * jz;  // (z_j - z_i) J_{j,z}
+    tallies_.pair_virial -= dz * m_ * jz;    // (z_j - z_i) J_{j,z}
+    collision_virial_ -= m_ * delta * dist;  // r_ij . Delta p_i = -m delta |r_ij|
     ++tallies_.pair_collisions;
     integ_.add_loss(loss, t);
     const double kh_after = a.vx * a.vx + a.vy * a.vy + b.vx * b.vx + b.vy * b.vy;
@@ -409,11 +464,11 @@ void Engine3D::cell_crossing(int i) {
   ++work_.cell_crossings;
   Body& b = body_[i];
   switch (plan_[i].cell_exit) {
-    case 0:
-      ++cz_[i];
+    case 0:  // up (a box wraps it as x and y)
+      if (++cz_[i] == nz_) cz_[i] = 0, b.z0 -= Lz_, plan_[i].shift_z -= Lz_, ++count_[i];
       break;
     case 1:
-      --cz_[i];
+      if (--cz_[i] < 0) cz_[i] = nz_ - 1, b.z0 += Lz_, plan_[i].shift_z += Lz_, ++count_[i];
       break;
     // Through x = L (or 0, y likewise): wrapped, so the partner's image in the sphere's own plan
     // moves with it, and partners that planned against the old image are invalidated.
@@ -450,8 +505,9 @@ void Engine3D::check_invariants() {
   for (long i = 0; i < N_; ++i) {
     const Body& a = body_[i];
     const double xi = a.x0 + a.vx * t, yi = a.y0 + a.vy * t, zi = a.z0 + a.u * t;
-    for (int dzl = -1; dzl <= 1; ++dzl) {
-      const int cz = cz_[i] + dzl;
+    for (int dzl = -1; dzl <= (Lz_ > 0.0 && nz_ < 3 ? 0 : 1); ++dzl) {
+      int cz = cz_[i] + dzl;
+      if (Lz_ > 0.0) cz = (cz + nz_) % nz_;
       if (cz < 0 || cz >= nz_) continue;
       for (int dyc = -1; dyc <= 1; ++dyc)
         for (int dxc = -1; dxc <= 1; ++dxc) {
@@ -461,12 +517,14 @@ void Engine3D::check_invariants() {
             const Body& b = body_[j];
             double dx = xi - (b.x0 + b.vx * t), dy = yi - (b.y0 + b.vy * t);
             dx -= Lx_ * std::round(dx / Lx_), dy -= Ly_ * std::round(dy / Ly_);  // the nearest image
-            const double dz = zi - (b.z0 + b.u * t);
+            double dz = zi - (b.z0 + b.u * t);
+            if (Lz_ > 0.0) dz -= Lz_ * std::round(dz / Lz_);
             min_gap_ = std::min(min_gap_, std::sqrt(dx * dx + dy * dy + dz * dz) - d_);
           }
         }
     }
   }
+  if (Lz_ > 0.0) return;  // no bottom
   const double wall = plate_ ? plate_->height(phase_at(now_)) : 0.0;
   for (long i = 0; i < N_; ++i) {
     const double zi = z(i);
@@ -500,7 +558,7 @@ void Engine3D::rebase() {
     Body& b = body_[i];
     const double xi = x(i), yi = y(i);  // into [0, L); every prediction is renewed below
     const double zi = z(i), v = vz(i);
-    apex = std::max(apex, zi + (v > 0.0 ? 0.5 * v * v / g_ : 0.0));
+    apex = std::max(apex, zi + (v > 0.0 && g_ > 0.0 ? 0.5 * v * v / g_ : 0.0));
     b.u = v + g_ * t_new;
     b.x0 = xi - b.vx * t_new;
     b.y0 = yi - b.vy * t_new;
@@ -515,8 +573,8 @@ void Engine3D::rebase() {
   if (detector_.end_interval(interval_events > 0 ? events_per_free_time : 0.0, interval_time, c))
     stop_ = StopReason::Collapsed;
   interval_speed_ = c;
-  double c_over_g = c / g_;
-  if (!(c_over_g > 0.0)) c_over_g = rebase_after_;  // all at rest: keep the previous scale
+  double c_over_g = Lz_ > 0.0 ? 100.0 * box_time() : c / g_;  // a box: 100 free-flight times
+  if (!(c_over_g > 0.0)) c_over_g = rebase_after_;            // all at rest: keep the previous scale
   detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
   detector_.scale_to(N_);
   rebase_after_ = now_ + (plate_ ? std::max(4.0 * plate_->period(), c_over_g) : c_over_g);

@@ -14,6 +14,9 @@
 //    plate. A sphere stays in its cell until its next cell event, so the spheres that can touch
 //    it before then are those of the 27 cells around it, each with its own periodic shift.
 //    Wrapping x or y back into [0, L) bumps the sphere's collision counter (its images moved).
+//  - A periodic box (box_height > 0): z periodic too, no gravity and no bottom, layers as the
+//    columns; the reference fluid for the equation of state and the collision rate, and the
+//    benchmark other hard-sphere codes run.
 #pragma once
 
 #include <cstdint>
@@ -37,7 +40,9 @@ class Engine3D : public EventLoop<Engine3D> {
   static constexpr double kBytesPerParticle = 600.0;
   static constexpr const char* kParticles = "3D spheres";
   static constexpr int kDimension = 3;
-  explicit Engine3D(const Scene& scene);
+  // box_height > 0 [length]: a periodic box L_x x L_y x box_height without gravity or bottom
+  // (the scene's gravity and boundary are not used); the spheres start on a cubic lattice.
+  explicit Engine3D(const Scene& scene, double box_height = 0.0);
 
   // Place sphere i at (x, y, z) [length] with velocity (vx, vy, vz) [length/time] now (tests,
   // scripted starts); the caller keeps the spheres apart and above the bottom.
@@ -46,8 +51,12 @@ class Engine3D : public EventLoop<Engine3D> {
   Tallies tallies() const { return tallies_; }
   double wall_work() const { return tallies_.wall_work; }
 
-  double width() const { return Lx_; }  // L_x [length]
-  double depth() const { return Ly_; }  // L_y [length]
+  double width() const { return Lx_; }       // L_x [length]
+  double depth() const { return Ly_; }       // L_y [length]
+  double box_height() const { return Lz_; }  // L_z of a periodic box, 0 otherwise [length]
+  // Sum over pair collisions of r_ij . Delta p_i (> 0): the collision virial, so that in a box
+  // P V = (2/3) <K> + virial / (3 T) over a stretch T [length momentum].
+  double collision_virial() const { return collision_virial_; }
 
   double x(long i) const;  // in [0, L_x) [length]
   double y(long i) const;  // in [0, L_y) [length]
@@ -82,12 +91,12 @@ class Engine3D : public EventLoop<Engine3D> {
   };
   enum class Due : std::uint8_t { Pair, Cell, Wall, WallCheck };
   struct Plan {
-    double t_pair, t_cell, t_wall;  // local times
-    int partner;                    // -1: none
-    std::uint32_t partner_count;    // partner's collision counter at prediction
-    double shift_x, shift_y;        // of the partner's image [length]
-    std::int8_t cell_exit;          // 0 up, 1 down, 2 +x, 3 -x, 4 +y, 5 -y
-    bool wall_exact;                // false: t_wall is a lower bound (plate), check then
+    double t_pair, t_cell, t_wall;     // local times
+    int partner;                       // -1: none
+    std::uint32_t partner_count;       // partner's collision counter at prediction
+    double shift_x, shift_y, shift_z;  // of the partner's image [length]
+    std::int8_t cell_exit;             // 0 up, 1 down, 2 +x, 3 -x, 4 +y, 5 -y
+    bool wall_exact;                   // false: t_wall is a lower bound (plate), check then
     Due due;
   };
 
@@ -97,13 +106,13 @@ class Engine3D : public EventLoop<Engine3D> {
   // Best pair of sphere i over its 27 neighbour cells, or (face = a cell exit, 0-5) over the 9
   // new ones a crossing through that face brought, the old best kept if still valid.
   void predict_pairs(int i, int face = -1);
-  double refine_contact(int i, int j, double sx, double sy, double s) const;
+  double refine_contact(int i, int j, double sx, double sy, double sz, double s) const;
   void predict_cell(int i);
   void predict_wall(int i);
   void schedule(int i);
   void predict_all(int i) { predict_wall(i), predict_cell(i), predict_pairs(i), schedule(i); }
 
-  void pair_collision(int i, int j, double sx, double sy);
+  void pair_collision(int i, int j, double sx, double sy, double sz);
   void wall_collision(int i);
   void cell_crossing(int i);
 
@@ -114,13 +123,18 @@ class Engine3D : public EventLoop<Engine3D> {
   void insert(int i, int cell);
   void remove(int i);
   void recut_cells();  // columns and layers from the current heights, every sphere re-filed
+  void cut_layers();   // layers d high up to where 7/8 of the spheres are
+  void place_in_box(Rng& init, double v_th);
+  double box_time() const;
   void rebase();
   void resync_integrals();
   void check_invariants();  // overlap and clearance over neighbour pairs (at rebases)
 
   static constexpr double kInf = std::numeric_limits<double>::infinity();
 
-  double Lx_, Ly_;  // periodic widths [length]
+  double Lx_, Ly_;   // periodic widths [length]
+  double Lz_ = 0.0;  // periodic height of a box; 0: unbounded, with gravity and a bottom [length]
+  double collision_virial_ = 0.0;
   std::vector<Body> body_;
   std::vector<Plan> plan_;
   std::vector<std::uint32_t> count_;  // collision counters (and wraps)

@@ -853,7 +853,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
   j["fits"] = fits;
   if (!a.fits.empty()) {  // the first band's fit at the top level
     for (const core::EstimateKey<BandFit>& k : kBandEstimates)
-      for (const std::string& key : {std::string(k.name), std::string(k.name) + "_err"}) j[key] = fits[0][key];
+      for (const std::string& key : {std::string(k.key.name), std::string(k.key.name) + "_err"}) j[key] = fits[0][key];
     for (const char* k : {"gof_chi2_per_dof", "gof_p_value", "model_ok", "model_message"}) j[k] = fits[0][k];
   }
   if (a.plate) {
@@ -870,6 +870,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
 std::string key_table() {
   std::string t = "| key | unit | scenes | meaning |\n|---|---|---|---|\n";
   core::key_rows(t, core::kRunEstimates, true);
+  core::key_rows(t, core::kRunValues, false);
   core::key_rows(t, core::kRunPlateEstimates, true);
   core::key_rows(t, core::kRunPlateValues, false);
   t += "\n| key | unit | scenes | meaning |\n|---|---|---|---|\n";

@@ -4,6 +4,7 @@
 
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -34,8 +35,8 @@ std::set<std::string> float_fields(const std::string& msg) {
 template <class Key, std::size_t N>
 void add_names(std::set<std::string>& names, const Key (&keys)[N], bool estimates) {
   for (const Key& k : keys) {
-    names.insert(k.name);
-    if (estimates) names.insert(std::string(k.name) + "_err");
+    names.insert(k.key.name);
+    if (estimates) names.insert(std::string(k.key.name) + "_err");
   }
 }
 }  // namespace
@@ -77,6 +78,26 @@ TEST(Schema, KeyTableInDocsIsTheDeclaredOne) {
       << ga::key_table();
 }
 
+// A name two results report (simulate --json's and analyze_bag's E_K, zeta, ...) is one
+// declared key, so the two cannot mean different things.
+TEST(Schema, EachNameIsOneKeyAcrossEveryResult) {
+  std::map<std::string, const gc::Key*> seen;
+  int shared = 0;
+  const auto check = [&](const auto& table) {
+    for (const auto& entry : table) {
+      const auto [it, fresh] = seen.emplace(entry.key.name, &entry.key);
+      if (!fresh) {
+        ++shared;
+        EXPECT_EQ(it->second, &entry.key) << entry.key.name << " is declared twice";
+      }
+    }
+  };
+  check(gc::kRunEstimates), check(gc::kRunValues), check(gc::kRunPlateEstimates), check(gc::kRunPlateValues);
+  check(ga::kRecordEstimates), check(ga::kRecordValues), check(ga::kBandEstimates), check(ga::kPlateEstimates);
+  check(ga::kPlateValues), check(ga::kThermalEstimates), check(ga::kThermalValues);
+  EXPECT_GE(shared, 14);  // the moments, the plate's response and power, the drive, c
+}
+
 TEST(Schema, JsonHasEachKeyOfItsSceneAndNoOther) {
   ga::RecordAnalysis a;
   a.dimension = 2;
@@ -84,14 +105,14 @@ TEST(Schema, JsonHasEachKeyOfItsSceneAndNoOther) {
   a.fits.resize(1);
   const nlohmann::json j = ga::to_json(a);
   for (const auto& k : ga::kRecordEstimates)
-    EXPECT_EQ(j.contains(std::string(k.name) + "_err"), gc::reported_in(k.scenes, 2)) << k.name;
-  for (const auto& k : ga::kPlateEstimates) EXPECT_TRUE(j.contains(std::string(k.name) + "_err")) << k.name;
-  for (const auto& k : ga::kPlateValues) EXPECT_TRUE(j.contains(k.name)) << k.name;
+    EXPECT_EQ(j.contains(std::string(k.key.name) + "_err"), gc::reported_in(k.key.scenes, 2)) << k.key.name;
+  for (const auto& k : ga::kPlateEstimates) EXPECT_TRUE(j.contains(std::string(k.key.name) + "_err")) << k.key.name;
+  for (const auto& k : ga::kPlateValues) EXPECT_TRUE(j.contains(k.key.name)) << k.key.name;
   for (const auto& k : ga::kBandEstimates) {
-    EXPECT_TRUE(j["fits"][0].contains(std::string(k.name) + "_err")) << k.name;
-    EXPECT_TRUE(j.contains(k.name)) << "the first band's " << k.name << " at the top level";
+    EXPECT_TRUE(j["fits"][0].contains(std::string(k.key.name) + "_err")) << k.key.name;
+    EXPECT_TRUE(j.contains(k.key.name)) << "the first band's " << k.key.name << " at the top level";
   }
-  for (const auto& k : ga::kThermalValues) EXPECT_FALSE(j.contains(k.name)) << "a plate record with " << k.name;
+  for (const auto& k : ga::kThermalValues) EXPECT_FALSE(j.contains(k.key.name)) << "a plate record with " << k.key.name;
   EXPECT_FALSE(j.contains("E_K_xy"));
   a.dimension = 3;
   EXPECT_TRUE(ga::to_json(a).contains("E_K_xy"));

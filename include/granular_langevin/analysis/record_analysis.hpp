@@ -182,12 +182,9 @@ struct BandFit {
 
 // A band fit's estimates: the one list its JSON, LangevinFit and the key table walk.
 inline constexpr core::EstimateKey<BandFit> kBandEstimates[] = {
-    {"mu_hat", &BandFit::mu_hat, "g/c", core::Scenes::All, "friction of the Langevin fit"},
-    {"omega_hat", &BandFit::omega_hat, "g/c", core::Scenes::All, "its restoring frequency Omega-hat"},
-    {"amplitude", &BandFit::amplitude, "1", core::Scenes::All, "noise intensity A-hat = (I / M^2) N / (c g)"},
-    {"fdr_ratio", &BandFit::fdr_ratio, "1", core::Scenes::All, "I / (2 M mu kT): 1 when the FDT holds"},
-    {"mu_hat_fdt", &BandFit::mu_hat_fdt, "g/c", core::Scenes::All, "friction with the amplitude fixed by kT"},
-    {"omega_hat_fdt", &BandFit::omega_hat_fdt, "g/c", core::Scenes::All, "its restoring frequency"}};
+    {core::keys::mu_hat, &BandFit::mu_hat},         {core::keys::omega_hat, &BandFit::omega_hat},
+    {core::keys::amplitude, &BandFit::amplitude},   {core::keys::fdr_ratio, &BandFit::fdr_ratio},
+    {core::keys::mu_hat_fdt, &BandFit::mu_hat_fdt}, {core::keys::omega_hat_fdt, &BandFit::omega_hat_fdt}};
 
 struct PlateAnalysis {
   double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) sum (Z - Zbar) {sin, cos} phase [length]
@@ -211,31 +208,25 @@ struct ThermalAnalysis {
 };
 
 inline constexpr core::EstimateKey<PlateAnalysis> kPlateEstimates[] = {
-    {"zeta", &PlateAnalysis::zeta, "1", core::Scenes::Plate,
-     "COM response amplitude over A0 (lock-in, bias subtracted)"},
-    {"theta", &PlateAnalysis::theta, "rad", core::Scenes::Plate, "COM response phase"},
-    {"P_b", &PlateAnalysis::P_b, "energy/time", core::Scenes::Plate, "power the plate injects"},
-    {"P_b_scaled", &PlateAnalysis::P_b_scaled, "1", core::Scenes::Plate, "P_b / (M g A0 omega)"},
-    {"sigma_hat", &PlateAnalysis::sigma_hat, "1", core::Scenes::Plate, "zeta drive_omega_hat (the paper's 1.5)"},
-    {"sigma_hat_P_b", &PlateAnalysis::sigma_hat_P_b, "1", core::Scenes::Plate, "2 P_b c / (M g A0^2 omega^2)"},
-    {"K_CM_over_E_K", &PlateAnalysis::K_CM_over_E_K, "1", core::Scenes::Plate, "measured, batch means of the ratio"},
-    {"K_CM_over_E_K_model", &PlateAnalysis::K_CM_over_E_K_model, "1", core::Scenes::Plate,
-     "1 + N m (A0 zeta omega)^2 / (4 E_K)"}};
+    {core::keys::zeta, &PlateAnalysis::zeta},
+    {core::keys::theta, &PlateAnalysis::theta},
+    {core::keys::P_b, &PlateAnalysis::P_b},
+    {core::keys::P_b_scaled, &PlateAnalysis::P_b_scaled},
+    {core::keys::sigma_hat, &PlateAnalysis::sigma_hat},
+    {core::keys::sigma_hat_P_b, &PlateAnalysis::sigma_hat_P_b},
+    {core::keys::K_CM_over_E_K, &PlateAnalysis::K_CM_over_E_K},
+    {core::keys::K_CM_over_E_K_model, &PlateAnalysis::K_CM_over_E_K_model}};
 inline constexpr core::ValueKey<PlateAnalysis> kPlateValues[] = {
-    {"zeta_bias_correction", &PlateAnalysis::zeta_bias, "1", core::Scenes::Plate,
-     "4 S(omega) / T subtracted from (A0 zeta)^2, relative"},
-    {"drive_omega_hat", &PlateAnalysis::drive_omega_hat, "1", core::Scenes::Plate, "the drive's omega c / g"},
-    {"A0_omega_over_c", &PlateAnalysis::A0_omega_over_c, "1", core::Scenes::Plate, "A0 omega / c"}};
+    {core::keys::zeta_bias_correction, &PlateAnalysis::zeta_bias},
+    {core::keys::drive_omega_hat, &PlateAnalysis::drive_omega_hat},
+    {core::keys::A0_omega_over_c, &PlateAnalysis::A0_omega_over_c}};
 inline constexpr core::EstimateKey<ThermalAnalysis> kThermalEstimates[] = {
-    {"K_CM_over_kT_half", &ThermalAnalysis::K_CM_over_kT_half, "1", core::Scenes::ThermalWall,
-     "K_CM / (kT / 2), kT = 2 E_K / dimension"},
-    {"K_CM_over_Kz", &ThermalAnalysis::K_CM_over_Kz, "1", core::Scenes::ThermalWall, "K_CM / (m mean v_z^2 / 2)"}};
+    {core::keys::K_CM_over_kT_half, &ThermalAnalysis::K_CM_over_kT_half},
+    {core::keys::K_CM_over_Kz, &ThermalAnalysis::K_CM_over_Kz}};
 inline constexpr core::ValueKey<ThermalAnalysis> kThermalValues[] = {
-    {"lambda", &ThermalAnalysis::lambda, "1", core::Scenes::TwoD,
-     "thermal wall: (sqrt(pi)/2) (N / L-hat) sqrt(1 - r^2)"},
-    {"lambda_c", &ThermalAnalysis::lambda_c, "1", core::Scenes::TwoD, "its critical value 1.0656859208"},
-    {"kcm_rescale", &ThermalAnalysis::kcm_rescale, "1", core::Scenes::ThermalWall,
-     "m c^2 / (4 K_CM): the display spectrum's factor to mu-hat / D-hat"}};
+    {core::keys::lambda, &ThermalAnalysis::lambda},
+    {core::keys::lambda_c, &ThermalAnalysis::lambda_c},
+    {core::keys::kcm_rescale, &ThermalAnalysis::kcm_rescale}};
 
 struct RecordAnalysis {
   bool ok = false;
@@ -268,16 +259,12 @@ struct RecordAnalysis {
 
 // The moments every record reports, and its scales.
 inline constexpr core::EstimateKey<RecordAnalysis> kRecordEstimates[] = {
-    {"E_K", &RecordAnalysis::E_K, "energy", core::Scenes::All, "kinetic energy per particle, all components"},
-    {"E_K_x", &RecordAnalysis::E_K_x, "energy", core::Scenes::TwoD, "its horizontal part"},
-    {"E_K_xy", &RecordAnalysis::E_K_x, "energy", core::Scenes::ThreeD, "its horizontal part, x and y together"},
-    {"E_K_z", &RecordAnalysis::E_K_z, "energy", core::Scenes::TwoOrThreeD, "its vertical part"},
-    {"Z_mean", &RecordAnalysis::Z_mean, "length", core::Scenes::All, "mean COM height"},
-    {"Z_var", &RecordAnalysis::Z_var, "length^2", core::Scenes::All, "variance of the COM height"},
-    {"K_CM", &RecordAnalysis::K_CM, "energy", core::Scenes::All, "COM kinetic energy (M/2) mean V_z^2"}};
-inline constexpr core::ValueKey<RecordAnalysis> kRecordValues[] = {
-    {"c", &RecordAnalysis::c, "length/time", core::Scenes::All, "thermal speed sqrt(2 E_K / m)"},
-    {"kT", &RecordAnalysis::kT, "energy", core::Scenes::All, "granular temperature 2 E_K / dimension"}};
+    {core::keys::E_K, &RecordAnalysis::E_K},       {core::keys::E_K_x, &RecordAnalysis::E_K_x},
+    {core::keys::E_K_xy, &RecordAnalysis::E_K_x},  {core::keys::E_K_z, &RecordAnalysis::E_K_z},
+    {core::keys::Z_mean, &RecordAnalysis::Z_mean}, {core::keys::Z_var, &RecordAnalysis::Z_var},
+    {core::keys::K_CM, &RecordAnalysis::K_CM}};
+inline constexpr core::ValueKey<RecordAnalysis> kRecordValues[] = {{core::keys::c, &RecordAnalysis::c},
+                                                                   {core::keys::kT, &RecordAnalysis::kT}};
 
 // The key tables of simulate --json and analyze_bag --json as docs/cli.md shows them (markdown).
 std::string key_table();

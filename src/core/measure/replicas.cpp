@@ -135,7 +135,7 @@ RunSummary merge_runs(const std::vector<RunSummary>& runs) {
   for (const RunSummary& r : runs) m.collapsed = m.collapsed || r.collapsed;
   m.stop_reason = first_stop(each(runs, [](const RunSummary& r) { return r.stop_reason; }));
   m.steady = merge_steady(each(runs, [](const RunSummary& r) { return r.steady; }));
-  m.c = mean(each(runs, [](const RunSummary& r) { return r.c; }));
+  pool_keys(m, runs, kRunValues);
   m.recent_events_per_free_time = mean(each(runs, [](const RunSummary& r) { return r.recent_events_per_free_time; }));
   m.wall_seconds = 0.0;
   m.engine_usage = {};

@@ -302,7 +302,7 @@ nlohmann::json to_json(const RunSummary& s) {
   else
     j["wall_force_balanced"] = nullptr;
   put_steady_state(j, s.steady);
-  j["c"] = s.c;
+  put_keys(j, s, kRunValues, s.scene.dimension);
   j["energy_residual"] = s.energy_residual;
   j["snap_energy"] = s.tallies.snap_energy;
   j["min_separation"] = s.min_separation;

@@ -13,7 +13,7 @@
 #include "granular_langevin/core/measure/com_integrals.hpp"
 #include "granular_langevin/core/measure/estimate.hpp"
 #include "granular_langevin/core/measure/height_profile.hpp"
-#include "granular_langevin/core/measure/schema.hpp"
+#include "granular_langevin/core/measure/keys.hpp"
 #include "granular_langevin/core/measure/steady_state.hpp"
 #include "granular_langevin/core/physics.hpp"
 #include "granular_langevin/core/platform/thread_usage.hpp"
@@ -76,30 +76,26 @@ struct RunSummary {
 };
 
 // simulate --json's keys: the exact event integrals' averages, each with its batch-means error.
-inline constexpr EstimateKey<RunSummary> kRunEstimates[] = {
-    {"E_K", &RunSummary::E_K, "energy", Scenes::All, "kinetic energy per particle, all components"},
-    {"E_K_x", &RunSummary::E_K_x, "energy", Scenes::TwoD, "its horizontal part"},
-    {"E_K_xy", &RunSummary::E_K_x, "energy", Scenes::ThreeD, "its horizontal part, x and y together"},
-    {"E_K_z", &RunSummary::E_K_z, "energy", Scenes::TwoOrThreeD, "its vertical part"},
-    {"Z_mean", &RunSummary::Z_mean, "length", Scenes::All, "mean COM height"},
-    {"Z_var", &RunSummary::Z_var, "length^2", Scenes::All, "variance of the COM height"},
-    {"K_CM", &RunSummary::K_CM, "energy", Scenes::All, "COM kinetic energy (M/2) mean V_z^2"},
-    {"wall_force", &RunSummary::wall_force, "force", Scenes::All, "mean force of the bottom (M g when steady)"},
-    {"pair_flux", &RunSummary::pair_flux, "force", Scenes::All, "pair impulse per time"},
-    {"energy_input_rate", &RunSummary::energy_input_rate, "energy/time", Scenes::All, "energy the bottom gives"},
-    {"dissipation_rate", &RunSummary::dissipation_rate, "energy/time", Scenes::All, "energy the collisions lose"},
-    {"virial_residual", &RunSummary::virial_residual, "1", Scenes::All,
-     "(2 K_z - M g Z + virials) / (M g Z), time means: 0 when steady"}};
-inline constexpr EstimateKey<PlateSummary> kRunPlateEstimates[] = {
-    {"zeta", &PlateSummary::zeta, "1", Scenes::Plate, "COM response amplitude over A0 (lock-in, bias subtracted)"},
-    {"theta", &PlateSummary::theta, "rad", Scenes::Plate, "COM response phase"},
-    {"P_b", &PlateSummary::P_b, "energy/time", Scenes::Plate, "power the plate injects"},
-    {"P_b_scaled", &PlateSummary::P_b_scaled, "1", Scenes::Plate, "P_b / (M g A0 omega)"}};
-inline constexpr ValueKey<PlateSummary> kRunPlateValues[] = {
-    {"zeta_bias_correction", &PlateSummary::zeta_bias, "1", Scenes::Plate,
-     "Var X + Var Y subtracted from X^2 + Y^2, relative"},
-    {"drive_omega_hat", &PlateSummary::drive_omega_hat, "1", Scenes::Plate, "the drive's omega c / g"},
-    {"A0_omega_over_c", &PlateSummary::A0_omega_over_c, "1", Scenes::Plate, "A0 omega / c"}};
+inline constexpr EstimateKey<RunSummary> kRunEstimates[] = {{keys::E_K, &RunSummary::E_K},
+                                                            {keys::E_K_x, &RunSummary::E_K_x},
+                                                            {keys::E_K_xy, &RunSummary::E_K_x},
+                                                            {keys::E_K_z, &RunSummary::E_K_z},
+                                                            {keys::Z_mean, &RunSummary::Z_mean},
+                                                            {keys::Z_var, &RunSummary::Z_var},
+                                                            {keys::K_CM, &RunSummary::K_CM},
+                                                            {keys::wall_force, &RunSummary::wall_force},
+                                                            {keys::pair_flux, &RunSummary::pair_flux},
+                                                            {keys::energy_input_rate, &RunSummary::energy_input_rate},
+                                                            {keys::dissipation_rate, &RunSummary::dissipation_rate},
+                                                            {keys::virial_residual, &RunSummary::virial_residual}};
+inline constexpr ValueKey<RunSummary> kRunValues[] = {{keys::c, &RunSummary::c}};
+inline constexpr EstimateKey<PlateSummary> kRunPlateEstimates[] = {{keys::zeta, &PlateSummary::zeta},
+                                                                   {keys::theta, &PlateSummary::theta},
+                                                                   {keys::P_b, &PlateSummary::P_b},
+                                                                   {keys::P_b_scaled, &PlateSummary::P_b_scaled}};
+inline constexpr ValueKey<PlateSummary> kRunPlateValues[] = {{keys::zeta_bias_correction, &PlateSummary::zeta_bias},
+                                                             {keys::drive_omega_hat, &PlateSummary::drive_omega_hat},
+                                                             {keys::A0_omega_over_c, &PlateSummary::A0_omega_over_c}};
 
 struct RunOptions {
   // > 0: every sample interval of the scene (SampleStream's default when 0) the centre heights

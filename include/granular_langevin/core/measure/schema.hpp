@@ -1,7 +1,5 @@
-// A result's keys declared once, next to the struct that holds them: the name its JSON key,
-// message field and console label share (an estimate X also has X_err), the member, its unit,
-// the scenes that report it and what it is. JSON writers, message builders, replica pooling
-// and the key table in docs/cli.md all walk these lists, so no key is written by hand twice.
+// A result's keys bound to the struct that holds them (each key declared once, keys.hpp). JSON writers, message
+// builders, replica pooling and the key table in docs/cli.md all walk these lists, so no key is written by hand twice.
 #pragma once
 
 #include <nlohmann/json.hpp>
@@ -49,44 +47,50 @@ inline bool reported_in(Scenes s, int dimension) {
   }
 }
 
-// An estimate: JSON X and X_err, message fields X and X_err.
-template <class R>
-struct EstimateKey {
+// A key: the name its JSON key, message field and console label share (an estimate X also
+// has X_err), its unit, the scenes that report it and what it is. Every key is declared once,
+// in keys.hpp.
+struct Key {
   const char* name;
-  Estimate R::*member;
   const char* unit;  // in the scene's units ("1": dimensionless; hatted: scaled by c and g)
   Scenes scenes;
   const char* meaning;
 };
 
-// A number without an error bar (a constant of the scene or a derived scale).
+// An estimate of a result R: JSON X and X_err, message fields X and X_err.
+template <class R>
+struct EstimateKey {
+  const Key& key;
+  Estimate R::*member;
+};
+
+// A number of R without an error bar (a constant of the scene or a derived scale).
 template <class R>
 struct ValueKey {
-  const char* name;
+  const Key& key;
   double R::*member;
-  const char* unit;
-  Scenes scenes;
-  const char* meaning;
 };
 
 template <class R, std::size_t N>
 void put_keys(nlohmann::json& j, const R& r, const EstimateKey<R> (&keys)[N], int dimension) {
   for (const EstimateKey<R>& k : keys)
-    if (reported_in(k.scenes, dimension)) put_estimate(j, k.name, r.*k.member);
+    if (reported_in(k.key.scenes, dimension)) put_estimate(j, k.key.name, r.*k.member);
 }
 
 template <class R, std::size_t N>
 void put_keys(nlohmann::json& j, const R& r, const ValueKey<R> (&keys)[N], int dimension) {
   for (const ValueKey<R>& k : keys)
-    if (reported_in(k.scenes, dimension)) j[k.name] = r.*k.member;
+    if (reported_in(k.key.scenes, dimension)) j[k.key.name] = r.*k.member;
 }
 
 // The key table's rows, "| `prefix name` ± `_err` | unit | scenes | meaning |" (values lack "± `_err`").
-template <class Key, std::size_t N>
-void key_rows(std::string& out, const Key (&keys)[N], bool estimates, const char* prefix = "") {
-  for (const Key& k : keys)
+template <class Entry, std::size_t N>
+void key_rows(std::string& out, const Entry (&keys)[N], bool estimates, const char* prefix = "") {
+  for (const auto& entry : keys) {
+    const Key& k = entry.key;
     out += std::string("| `") + prefix + k.name + "`" + (estimates ? " ± `_err`" : "") + " | " + k.unit + " | " +
            to_string(k.scenes) + " | " + k.meaning + " |\n";
+  }
 }
 
 // A message's fields for a result's keys: the builders walk the schema and look each key up
@@ -113,14 +117,14 @@ void put_fields(M& m, const R& r, const EstimateKey<R> (&keys)[N], const Message
   if (!every_key)
     for (const MessageField<M>& f : fields) {
       bool known = false;
-      for (const EstimateKey<R>& k : keys) known = known || std::string(k.name) == f.name;
+      for (const EstimateKey<R>& k : keys) known = known || std::string(k.key.name) == f.name;
       if (!known) throw std::logic_error(std::string("message field for an unknown key ") + f.name);
     }
   for (const EstimateKey<R>& k : keys) {
-    if (!reported_in(k.scenes, dimension)) continue;
-    const MessageField<M>* f = find_field(fields, k.name);
+    if (!reported_in(k.key.scenes, dimension)) continue;
+    const MessageField<M>* f = find_field(fields, k.key.name);
     if (!f || !f->error) {
-      if (every_key) throw std::logic_error(std::string("the message has no field for the estimate ") + k.name);
+      if (every_key) throw std::logic_error(std::string("the message has no field for the estimate ") + k.key.name);
       continue;
     }
     m.*(f->value) = (r.*k.member).value;
@@ -131,9 +135,9 @@ void put_fields(M& m, const R& r, const EstimateKey<R> (&keys)[N], const Message
 template <class M, class R, std::size_t N, std::size_t K>
 void put_fields(M& m, const R& r, const ValueKey<R> (&keys)[N], const MessageField<M> (&fields)[K], int dimension) {
   for (const ValueKey<R>& k : keys) {
-    if (!reported_in(k.scenes, dimension)) continue;
-    const MessageField<M>* f = find_field(fields, k.name);
-    if (!f) throw std::logic_error(std::string("the message has no field for the value ") + k.name);
+    if (!reported_in(k.key.scenes, dimension)) continue;
+    const MessageField<M>* f = find_field(fields, k.key.name);
+    if (!f) throw std::logic_error(std::string("the message has no field for the value ") + k.key.name);
     m.*(f->value) = r.*k.member;
   }
 }

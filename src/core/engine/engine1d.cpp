@@ -135,7 +135,7 @@ void Engine1D::predict_all() {
 
 EventKind Engine1D::process_next_event(double /*until*/) {
   const double t = tree_.min_time();
-  if (!(t < kNever) || detector_.step(t - now_)) {
+  if (!(t < kNever) || obs_.detector.step(t - now_)) {
     stop_ = StopReason::Collapsed;  // no finite event left, or events piling up at one instant
     return EventKind::Stopped;
   }
@@ -160,7 +160,7 @@ void Engine1D::pair_collision(int i) {
     // the end of its own chattering series on the stack: it joins it (or, were the plate about
     // to let go, leaves at the lock speed), as rod 0 does on the plate; otherwise it knocks
     // the whole stack loose and the collisions run down the column as free rods.
-    if (r_ * (v(i) - v(i + 1)) < lock_speed_) {  // its rebound would be below it
+    if (restitution_.plain() * (v(i) - v(i + 1)) < lock_speed_) {  // its rebound would be below it
       join_riding_stack();
       predict_range_around(i);
       return;
@@ -171,7 +171,7 @@ void Engine1D::pair_collision(int i) {
   const double ui = u_[i], uj = u_[i + 1];
   const double w = ui - uj;
   const double gap = (b_[i + 1] - b_[i] - d_) - w * t;
-  if (gap < min_gap_) min_gap_ = gap;
+  obs_.gap(gap);
   if (w > 0.0) {
     const double r = restitution_(i, i + 1, t);
     const double delta = 0.5 * (1.0 + r) * w;
@@ -180,11 +180,7 @@ void Engine1D::pair_collision(int i) {
     b_[i] += delta * t;
     b_[i + 1] = b_[i] + d_ + (u_[i] - u_[i + 1]) * t;  // snap to contact
     const double loss = 0.25 * m_ * (1.0 - r * r) * w * w;
-    tallies_.pair_loss += loss;
-    tallies_.pair_impulse += m_ * delta;
-    tallies_.snap_energy -= m_ * g_ * gap;
-    ++tallies_.pair_collisions;
-    integ_.add_loss(loss, t);
+    obs_.pair<false>({t, loss, m_ * delta, 0.0, -(m_ * g_ * gap), 0.0});
   }
   predict_range_around(i);
 }
@@ -228,7 +224,7 @@ EventKind Engine1D::boundary_collision() {
 void Engine1D::wall_impact(double z_wall, double wall_velocity) {
   const double zc = z_wall + 0.5 * d_;  // rod centre at contact
   const double clearance = z(0) - zc;
-  if (clearance < min_clear_) min_clear_ = clearance;
+  obs_.clearance(clearance);
   const double vin = v(0);
   // Contact found with the rod not approaching: round-off of the gap, which near the end of a
   // chattering series (gap ~ w^2 / 2 (g + a), below the plate height's own round-off once w is
@@ -247,14 +243,11 @@ void Engine1D::wall_impact(double z_wall, double wall_velocity) {
     lock = support_can_carry();
     vout = wall_velocity + (lock ? 0.0 : lock_speed_);
   }
-  integ_.advance_to(now_);
-  const double J = m_ * (vout - vin);
-  const double dK = 0.5 * m_ * (vout * vout - vin * vin);
-  tally_wall_impact(tallies_, m_, g_, vin, vout, zc, wall_velocity, clearance);
-  if (vout > 0.0) max_height_ = std::max(max_height_, zc + 0.5 * vout * vout / g_);  // apex
-  check_resolution(max_height_, d_);
+  const WallRecord impact{now_, vin, vout, zc, wall_velocity, clearance};
+  obs_.wall(impact);
+  check_resolution(obs_.max_height, d_);
   set_rod(0, zc, vout);
-  integ_.add_jump(J, dK);
+  obs_.wall_jump(impact);
   if (lock) start_riding();
   predict_boundary();
   if (N_ > 1) predict_pair(0);
@@ -301,13 +294,12 @@ void Engine1D::join_riding_stack() {
   // 0's contact, which keeps the energy audit, the mean force and the virial closed).
   const bool join = support_can_carry();
   const double vout = vp + (join ? 0.0 : lock_speed_);
-  integ_.advance_to(now_);
-  const double J = m_ * (vout - vin);
-  if (zin - top < min_gap_) min_gap_ = zin - top;
-  tally_wall_push(tallies_, m_, g_, vin, vout, z(0), vp, zin - top);
-  tallies_.pair_impulse += double(k) * J;
-  ++tallies_.pair_collisions;  // a completely inelastic one, with the top of the stack
-  integ_.add_jump(J, 0.5 * m_ * (vout * vout - vin * vin));
+  const WallRecord push{now_, vin, vout, z(0), vp, zin - top};
+  obs_.gap(zin - top);
+  obs_.wall(push, true);
+  obs_.tallies.pair_impulse += double(k) * (m_ * (vout - vin));
+  ++obs_.tallies.pair_collisions;  // a completely inelastic one, with the top of the stack
+  obs_.wall_jump(push);
   set_rod(static_cast<int>(k), top, vout);
   if (join) {
     ++riding_;
@@ -333,11 +325,11 @@ void Engine1D::credit_locked_interval() {
     plate_virial = g_ * A0 * int_sin - A0 * A0 * w * w * int_sin2 - 0.5 * d_ * A0 * w * w * int_sin;
   }
   const double impulse = m_ * (vw - v_lock) + m_ * g_ * duration;  // on one rod
-  tallies_.wall_input += k * (E - lock_energy_);
-  tallies_.wall_work += k * (E - lock_energy_);
-  tallies_.wall_impulse += k * impulse;
-  tallies_.pair_impulse += 0.5 * k * (k - 1.0) * impulse;
-  tallies_.wall_virial += k * m_ * (plate_virial + 0.5 * d_ * g_ * duration);
+  obs_.tallies.wall_input += k * (E - lock_energy_);
+  obs_.tallies.wall_work += k * (E - lock_energy_);
+  obs_.tallies.wall_impulse += k * impulse;
+  obs_.tallies.pair_impulse += 0.5 * k * (k - 1.0) * impulse;
+  obs_.tallies.wall_virial += k * m_ * (plate_virial + 0.5 * d_ * g_ * duration);
   lock_time_ = now_;  // the rest of the ride is credited from here
   lock_energy_ = E;
 }
@@ -356,7 +348,7 @@ void Engine1D::release_stack() {
 }
 
 void Engine1D::resync_integrals() {
-  integ_.advance_to(now_);
+  obs_.integ.advance_to(now_);
   double sum_z = 0.0, P = 0.0, K = 0.0;
   for (long i = riding_; i < N_; ++i) {
     const double vi = v(i);
@@ -367,11 +359,11 @@ void Engine1D::resync_integrals() {
   // The riding rods' mean heights, (i + 1/2) d above the plate's mean; their sinusoid is added
   // by the integrals.
   sum_z += 0.5 * double(riding_) * double(riding_) * d_;
-  integ_.reset_state(now_, sum_z, P, K, static_cast<int>(riding_));
+  obs_.integ.reset_state(now_, sum_z, P, K, static_cast<int>(riding_));
 }
 
 void Engine1D::rebase() {
-  integ_.advance_to(now_);
+  obs_.integ.advance_to(now_);
   const double offset = clock_.fold(now_);
   std::vector<double>& zs = scratch_z_;
   std::vector<double>& vs = scratch_v_;
@@ -384,18 +376,18 @@ void Engine1D::rebase() {
   restitution_.fold(offset);
 
   // Invariants, checked here rather than per event: no overlap, no rod below the bottom.
-  for (long i = 0; i + 1 < N_; ++i) min_gap_ = std::min(min_gap_, zs[i + 1] - zs[i] - d_);
+  for (long i = 0; i + 1 < N_; ++i) obs_.min_gap = std::min(obs_.min_gap, zs[i + 1] - zs[i] - d_);
   const double bottom = plate_ ? plate_->height(phase_at(now_)) : 0.0;
-  min_clear_ = std::min(min_clear_, zs[0] - 0.5 * d_ - bottom);
-  max_height_ = std::max(max_height_, zs[N_ - 1]);
-  check_resolution(max_height_, d_);
+  obs_.min_clear = std::min(obs_.min_clear, zs[0] - 0.5 * d_ - bottom);
+  obs_.max_height = std::max(obs_.max_height, zs[N_ - 1]);
+  check_resolution(obs_.max_height, d_);
 
   double K = 0.0;
   for (long i = 0; i < N_; ++i) K += 0.5 * m_ * vs[i] * vs[i];
   double c_over_g = std::sqrt(2.0 * K / (N_ * m_)) / g_;
   if (!(c_over_g > 0.0)) c_over_g = rebase_after_;  // a column at rest: use the boundary's scale
-  detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
-  detector_.scale_to(N_);
+  obs_.detector.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
+  obs_.detector.scale_to(N_);
   // Next rebase after about c/g (at least four plate periods): the free-fall frame's g t^2 / 2
   // then stays below the column's own height scale c^2 / g, and a hot sparse column (few
   // events per period) does not pay an O(N) rebase per event.
@@ -410,8 +402,8 @@ void Engine1D::rebase() {
 void Engine1D::set_particle(long i, double z, double v) {
   if (i < riding_) release_stack();
   set_rod(static_cast<int>(i), z, v);
-  Tallies life = tallies_before_averaging_;
-  life += tallies_;
+  Tallies life = obs_.tallies_before_averaging;
+  life += obs_.tallies;
   energy_0_ = total_energy() - life.energy_gain();
   resync_integrals();
   predict_all();
@@ -419,7 +411,7 @@ void Engine1D::set_particle(long i, double z, double v) {
 
 Tallies Engine1D::tallies() {
   credit_locked_interval();
-  Tallies t = tallies_;
+  Tallies t = obs_.tallies;
   t.pair_virial = d_ * t.pair_impulse;  // in 1D every pair contact is exactly d apart
   return t;
 }

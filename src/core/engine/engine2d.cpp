@@ -300,7 +300,7 @@ EventKind Engine2D::process_next_event(double until) {
   }
   const int i = tree_.min_slot();
   const double t = tree_.min_time();
-  if (!(t < kNever) || detector_.step(t - now_)) {
+  if (!(t < kNever) || obs_.detector.step(t - now_)) {
     stop_ = StopReason::Collapsed;  // no finite event left, or events piling up at one instant
     return EventKind::Stopped;
   }
@@ -346,11 +346,11 @@ void Engine2D::pair_collision(int i, int j, double shift) {
   const double dvx = a.vx - b.vx, dvz = a.u - b.u;
   const double dx = (a.x0 - b.x0 - shift) + dvx * t, dz = (a.z0 - b.z0) + dvz * t;
   const double dist = std::sqrt(dx * dx + dz * dz);
-  if (dist - d_ < min_gap_) min_gap_ = dist - d_;
+  obs_.gap(dist - d_);
   const double nx = dx / dist, nz = dz / dist;  // the actual separation, not r_ij / d
   const double vn = dvx * nx + dvz * nz;
   if (vn < 0.0) {
-    detector_.impact(vn);
+    obs_.detector.impact(vn);
     const double r = restitution_(i, j, t);
     const double delta = 0.5 * (1.0 + r) * vn;      // < 0
     const double jx = delta * nx, jz = delta * nz;  // velocity change of j (i gets minus)
@@ -358,12 +358,8 @@ void Engine2D::pair_collision(int i, int j, double shift) {
     a.vx -= jx, a.u -= jz, b.vx += jx, b.u += jz;
     a.x0 += jx * t, a.z0 += jz * t, b.x0 -= jx * t, b.z0 -= jz * t;  // positions at t unchanged
     const double loss = 0.25 * m_ * (1.0 - r * r) * vn * vn;
-    tallies_.pair_loss += loss;
-    tallies_.pair_impulse -= m_ * delta;
-    tallies_.pair_virial -= dz * m_ * jz;  // (z_j - z_i) J_{j,z}
-    ++tallies_.pair_collisions;
-    integ_.add_loss(loss, t);
-    integ_.add_kx_change(0.5 * m_ * (a.vx * a.vx + b.vx * b.vx - kx_before), t);
+    // (z_j - z_i) J_{j,z} = -dz m jz
+    obs_.pair<true>({t, loss, -(m_ * delta), -(dz * m_ * jz), 0.0, 0.5 * m_ * (a.vx * a.vx + b.vx * b.vx - kx_before)});
     ++count_[i], ++count_[j];
     mirror(i);
     mirror(j);
@@ -381,7 +377,7 @@ void Engine2D::wall_collision(int i) {
   }
   const double zc = z_wall + 0.5 * d_;  // centre at contact
   const double clearance = z(i) - zc;
-  if (clearance < min_clear_) min_clear_ = clearance;
+  obs_.clearance(clearance);
   const double vin = vz(i);
   if (!(vin < v_wall)) {  // not approaching (round-off): nothing happens
     predict_wall(i);
@@ -389,15 +385,14 @@ void Engine2D::wall_collision(int i) {
     return;
   }
   const double vout = bottom_.rebound(vin, v_wall);
-  integ_.advance_to(now_);
-  tally_wall_impact(tallies_, m_, g_, vin, vout, zc, v_wall, clearance);
-  if (vout > 0.0) max_height_ = std::max(max_height_, zc + 0.5 * vout * vout / g_);  // apex
-  check_resolution(max_height_, d_);
+  const WallRecord impact{now_, vin, vout, zc, v_wall, clearance};
+  obs_.wall(impact);
+  check_resolution(obs_.max_height, d_);
   Body& b = body_[i];
   b.u = vout + g_ * now_;
   b.z0 = zc - now_ * (b.u - 0.5 * g_ * now_);  // snapped onto contact
   mirror(i);
-  integ_.add_jump(m_ * (vout - vin), 0.5 * m_ * (vout * vout - vin * vin));
+  obs_.wall_jump(impact);
   ++count_[i];
   predict_all(i);
 }
@@ -465,20 +460,20 @@ void Engine2D::check_invariants() {
         double dx = xi - (b.x0 + b.vx * t + span.shift);
         if (span.sweep) dx -= L_ * std::round(dx / L_);  // the nearest image
         const double dz = zi - (b.z0 + b.u * t);
-        min_gap_ = std::min(min_gap_, std::sqrt(dx * dx + dz * dz) - d_);
+        obs_.min_gap = std::min(obs_.min_gap, std::sqrt(dx * dx + dz * dz) - d_);
       }
     }
   }
   const double wall = plate_ ? plate_->height(phase_at(now_)) : 0.0;
   for (long i = 0; i < N_; ++i) {
     const double zi = z(i);
-    min_clear_ = std::min(min_clear_, zi - 0.5 * d_ - wall);
-    max_height_ = std::max(max_height_, zi);
+    obs_.min_clear = std::min(obs_.min_clear, zi - 0.5 * d_ - wall);
+    obs_.max_height = std::max(obs_.max_height, zi);
   }
 }
 
 void Engine2D::resync_integrals() {
-  integ_.advance_to(now_);
+  obs_.integ.advance_to(now_);
   double sum_z = 0.0, P = 0.0, K = 0.0, Kx = 0.0;
   for (long i = 0; i < N_; ++i) {
     const double v = vz(i), w = body_[i].vx;
@@ -487,11 +482,11 @@ void Engine2D::resync_integrals() {
     K += 0.5 * m_ * (v * v + w * w);
     Kx += 0.5 * m_ * w * w;
   }
-  integ_.reset_state(now_, sum_z, P, K, 0, Kx);
+  obs_.integ.reset_state(now_, sum_z, P, K, 0, Kx);
 }
 
 void Engine2D::rebase() {
-  integ_.advance_to(now_);
+  obs_.integ.advance_to(now_);
   const long long interval_events = events_ - events_at_rebase_;
   const double interval_time = now_ - interval_start_;  // local, before the fold [time]
   const double offset = clock_.fold(now_);
@@ -513,13 +508,13 @@ void Engine2D::rebase() {
   const double c = std::sqrt(2.0 * kinetic_energy() / (N_ * m_));  // thermal speed [length/time]
   // The interval since the last rebase: a cluster grinding to a halt (collapse_detector.hpp).
   const double events_per_free_time = double(interval_events) * d_ / (double(N_) * interval_time * interval_speed_);
-  if (detector_.end_interval(interval_events > 0 ? events_per_free_time : 0.0, interval_time, c))
+  if (obs_.detector.end_interval(interval_events > 0 ? events_per_free_time : 0.0, interval_time, c))
     stop_ = StopReason::Collapsed;
   interval_speed_ = c;
   double c_over_g = c / g_;
   if (!(c_over_g > 0.0)) c_over_g = rebase_after_;  // all at rest: keep the previous scale
-  detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
-  detector_.scale_to(N_);
+  obs_.detector.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
+  obs_.detector.scale_to(N_);
   // Next rebase after about c/g (at least four plate periods), as in 1D: g t^2 / 2 stays
   // below the gas's own height scale c^2 / g.
   rebase_after_ = now_ + (plate_ ? std::max(4.0 * plate_->period(), c_over_g) : c_over_g);
@@ -539,8 +534,8 @@ void Engine2D::set_particle(long i, double x, double z, double vx, double vz) {
   b.x0 = x - vx * now_;
   b.z0 = z - now_ * (b.u - 0.5 * g_ * now_);
   ++count_[i];
-  Tallies life = tallies_before_averaging_;
-  life += tallies_;
+  Tallies life = obs_.tallies_before_averaging;
+  life += obs_.tallies;
   energy_0_ = total_energy() - life.energy_gain();
   rebase();
 }

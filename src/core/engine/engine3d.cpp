@@ -363,7 +363,7 @@ EventKind Engine3D::process_next_event(double until) {
   }
   const int i = tree_.min_slot();
   const double t = tree_.min_time();
-  if (!(t < kNever) || detector_.step(t - now_)) {
+  if (!(t < kNever) || obs_.detector.step(t - now_)) {
     stop_ = StopReason::Collapsed;
     return EventKind::Stopped;
   }
@@ -404,11 +404,11 @@ void Engine3D::pair_collision(int i, int j, double sx, double sy, double sz) {
   const double dvx = a.vx - b.vx, dvy = a.vy - b.vy, dvz = a.u - b.u;
   const double dx = (a.x0 - b.x0 - sx) + dvx * t, dy = (a.y0 - b.y0 - sy) + dvy * t, dz = (a.z0 - b.z0 - sz) + dvz * t;
   const double dist = std::sqrt(dx * dx + dy * dy + dz * dz);
-  if (dist - d_ < min_gap_) min_gap_ = dist - d_;
+  obs_.gap(dist - d_);
   const double nx = dx / dist, ny = dy / dist, nz = dz / dist;  // the actual separation
   const double vn = dvx * nx + dvy * ny + dvz * nz;
   if (vn < 0.0) {
-    detector_.impact(vn);
+    obs_.detector.impact(vn);
     const double r = restitution_(i, j, t);
     const double delta = 0.5 * (1.0 + r) * vn;                       // < 0
     const double jx = delta * nx, jy = delta * ny, jz = delta * nz;  // velocity change of j (i: minus)
@@ -417,14 +417,10 @@ void Engine3D::pair_collision(int i, int j, double sx, double sy, double sz) {
     a.x0 += jx * t, a.y0 += jy * t, a.z0 += jz * t;  // positions at t unchanged
     b.x0 -= jx * t, b.y0 -= jy * t, b.z0 -= jz * t;
     const double loss = 0.25 * m_ * (1.0 - r * r) * vn * vn;
-    tallies_.pair_loss += loss;
-    tallies_.pair_impulse -= m_ * delta;
-    tallies_.pair_virial -= dz * m_ * jz;    // (z_j - z_i) J_{j,z}
     collision_virial_ -= m_ * delta * dist;  // r_ij . Delta p_i = -m delta |r_ij|
-    ++tallies_.pair_collisions;
-    integ_.add_loss(loss, t);
     const double kh_after = a.vx * a.vx + a.vy * a.vy + b.vx * b.vx + b.vy * b.vy;
-    integ_.add_kx_change(0.5 * m_ * (kh_after - kh_before), t);  // the horizontal part: x and y
+    // (z_j - z_i) J_{j,z} = -dz m jz; the horizontal part is x and y
+    obs_.pair<true>({t, loss, -(m_ * delta), -(dz * m_ * jz), 0.0, 0.5 * m_ * (kh_after - kh_before)});
     ++count_[i], ++count_[j];
   }
   predict_all(i);
@@ -440,7 +436,7 @@ void Engine3D::wall_collision(int i) {
   }
   const double zc = z_wall + 0.5 * d_;
   const double clearance = z(i) - zc;
-  if (clearance < min_clear_) min_clear_ = clearance;
+  obs_.clearance(clearance);
   const double vin = vz(i);
   if (!(vin < v_wall)) {  // not approaching (round-off): nothing happens
     predict_wall(i);
@@ -448,14 +444,13 @@ void Engine3D::wall_collision(int i) {
     return;
   }
   const double vout = bottom_.rebound(vin, v_wall);
-  integ_.advance_to(now_);
-  tally_wall_impact(tallies_, m_, g_, vin, vout, zc, v_wall, clearance);
-  if (vout > 0.0) max_height_ = std::max(max_height_, zc + 0.5 * vout * vout / g_);  // apex
-  check_resolution(max_height_, d_);
+  const WallRecord impact{now_, vin, vout, zc, v_wall, clearance};
+  obs_.wall(impact);
+  check_resolution(obs_.max_height, d_);
   Body& b = body_[i];
   b.u = vout + g_ * now_;
   b.z0 = zc - now_ * (b.u - 0.5 * g_ * now_);  // snapped onto contact
-  integ_.add_jump(m_ * (vout - vin), 0.5 * m_ * (vout * vout - vin * vin));
+  obs_.wall_jump(impact);
   ++count_[i];
   predict_all(i);
 }
@@ -519,7 +514,7 @@ void Engine3D::check_invariants() {
             dx -= Lx_ * std::round(dx / Lx_), dy -= Ly_ * std::round(dy / Ly_);  // the nearest image
             double dz = zi - (b.z0 + b.u * t);
             if (Lz_ > 0.0) dz -= Lz_ * std::round(dz / Lz_);
-            min_gap_ = std::min(min_gap_, std::sqrt(dx * dx + dy * dy + dz * dz) - d_);
+            obs_.min_gap = std::min(obs_.min_gap, std::sqrt(dx * dx + dy * dy + dz * dz) - d_);
           }
         }
     }
@@ -528,13 +523,13 @@ void Engine3D::check_invariants() {
   const double wall = plate_ ? plate_->height(phase_at(now_)) : 0.0;
   for (long i = 0; i < N_; ++i) {
     const double zi = z(i);
-    min_clear_ = std::min(min_clear_, zi - 0.5 * d_ - wall);
-    max_height_ = std::max(max_height_, zi);
+    obs_.min_clear = std::min(obs_.min_clear, zi - 0.5 * d_ - wall);
+    obs_.max_height = std::max(obs_.max_height, zi);
   }
 }
 
 void Engine3D::resync_integrals() {
-  integ_.advance_to(now_);
+  obs_.integ.advance_to(now_);
   double sum_z = 0.0, P = 0.0, K = 0.0, Kh = 0.0;
   for (long i = 0; i < N_; ++i) {
     const Body& b = body_[i];
@@ -544,11 +539,11 @@ void Engine3D::resync_integrals() {
     K += 0.5 * m_ * (v * v + h);
     Kh += 0.5 * m_ * h;
   }
-  integ_.reset_state(now_, sum_z, P, K, 0, Kh);
+  obs_.integ.reset_state(now_, sum_z, P, K, 0, Kh);
 }
 
 void Engine3D::rebase() {
-  integ_.advance_to(now_);
+  obs_.integ.advance_to(now_);
   const long long interval_events = events_ - events_at_rebase_;
   const double interval_time = now_ - interval_start_;
   const double offset = clock_.fold(now_);
@@ -570,13 +565,13 @@ void Engine3D::rebase() {
 
   const double c = std::sqrt(2.0 * kinetic_energy() / (N_ * m_));  // thermal speed [length/time]
   const double events_per_free_time = double(interval_events) * d_ / (double(N_) * interval_time * interval_speed_);
-  if (detector_.end_interval(interval_events > 0 ? events_per_free_time : 0.0, interval_time, c))
+  if (obs_.detector.end_interval(interval_events > 0 ? events_per_free_time : 0.0, interval_time, c))
     stop_ = StopReason::Collapsed;
   interval_speed_ = c;
   double c_over_g = Lz_ > 0.0 ? 100.0 * box_time() : c / g_;  // a box: 100 free-flight times
   if (!(c_over_g > 0.0)) c_over_g = rebase_after_;            // all at rest: keep the previous scale
-  detector_.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
-  detector_.scale_to(N_);
+  obs_.detector.set_time_scale(plate_ ? std::min(plate_->period(), c_over_g) : c_over_g);
+  obs_.detector.scale_to(N_);
   rebase_after_ = now_ + (plate_ ? std::max(4.0 * plate_->period(), c_over_g) : c_over_g);
 
   recut_cells();
@@ -595,8 +590,8 @@ void Engine3D::set_particle(long i, double x, double y, double z, double vx, dou
   b.y0 = y - vy * now_;
   b.z0 = z - now_ * (b.u - 0.5 * g_ * now_);
   ++count_[i];
-  Tallies life = tallies_before_averaging_;
-  life += tallies_;
+  Tallies life = obs_.tallies_before_averaging;
+  life += obs_.tallies;
   energy_0_ = total_energy() - life.energy_gain();
   rebase();
 }

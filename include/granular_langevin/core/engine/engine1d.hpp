@@ -36,7 +36,7 @@ class Engine1D : public EventLoop<Engine1D> {
   Tallies tallies();    // since start_averaging(), a ride in progress credited
   double wall_work() {  // tallies().wall_work without the copy (read per sample)
     if (riding_) credit_locked_interval();
-    return tallies_.wall_work;
+    return obs_.tallies.wall_work;
   }
 
   bool locked() const { return riding_ > 0; }

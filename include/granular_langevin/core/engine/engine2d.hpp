@@ -55,8 +55,7 @@ class Engine2D : public EventLoop<Engine2D> {
   // starts); the caller keeps the disks apart and above the bottom. Re-cuts the cells.
   void set_particle(long i, double x, double z, double vx, double vz);
 
-  Tallies tallies() const { return tallies_; }
-  double wall_work() const { return tallies_.wall_work; }
+  double wall_work() const { return obs_.tallies.wall_work; }
 
   double width() const { return L_; }  // L [length]
 
@@ -72,7 +71,7 @@ class Engine2D : public EventLoop<Engine2D> {
   double momentum_x() const;      // total P_x, conserved exactly by every event [momentum]
 
   // Events per disk per free-flight time d / c lately (CollapseDetector): ~1-100 in a fluid.
-  double recent_events_per_free_time() const { return detector_.recent_events_per_free_time(); }
+  double recent_events_per_free_time() const { return obs_.detector.recent_events_per_free_time(); }
 
   // Where the work goes (benchmarks): cell crossings, stale predictions renewed, pair tests,
   // cell re-cuts, and the current grid.

@@ -48,8 +48,7 @@ class Engine3D : public EventLoop<Engine3D> {
   // scripted starts); the caller keeps the spheres apart and above the bottom.
   void set_particle(long i, double x, double y, double z, double vx, double vy, double vz);
 
-  Tallies tallies() const { return tallies_; }
-  double wall_work() const { return tallies_.wall_work; }
+  double wall_work() const { return obs_.tallies.wall_work; }
 
   double width() const { return Lx_; }       // L_x [length]
   double depth() const { return Ly_; }       // L_y [length]
@@ -70,7 +69,7 @@ class Engine3D : public EventLoop<Engine3D> {
   double momentum_y() const;
 
   // Events per sphere per free-flight time d / c lately (CollapseDetector).
-  double recent_events_per_free_time() const { return detector_.recent_events_per_free_time(); }
+  double recent_events_per_free_time() const { return obs_.detector.recent_events_per_free_time(); }
 
   // Where the work goes (benchmarks): cell crossings, stale predictions renewed, pair tests,
   // and the current grid.

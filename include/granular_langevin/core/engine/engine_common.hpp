@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "granular_langevin/core/engine/collapse_detector.hpp"
+#include "granular_langevin/core/engine/observers.hpp"
 #include "granular_langevin/core/engine/plate.hpp"
 #include "granular_langevin/core/engine/random.hpp"
 #include "granular_langevin/core/engine/tallies.hpp"
@@ -118,6 +119,7 @@ class PairRestitution {
     if (s.tc > 0.0) last_.assign(s.N, -std::numeric_limits<double>::infinity());
   }
   // For particles i and j colliding at local time t, which becomes the last collision of both.
+  double plain() const { return r_; }  // the scene's r, before the TC model
   double operator()(long i, long j, double t) {
     if (last_.empty()) return r_;
     const double r = t - last_[i] < tc_ || t - last_[j] < tc_ ? 1.0 : r_;
@@ -175,31 +177,31 @@ class EventLoop {
   StopReason stop_reason() const { return stop_; }
   long long events() const { return events_; }
   long long collisions() const {  // pair + wall collisions
-    return tallies_before_averaging_.pair_collisions + tallies_.pair_collisions +
-           tallies_before_averaging_.wall_collisions + tallies_.wall_collisions;
+    return obs_.tallies_before_averaging.pair_collisions + obs_.tallies.pair_collisions +
+           obs_.tallies_before_averaging.wall_collisions + obs_.tallies.wall_collisions;
   }
 
   // Averaging: zero the moments and tallies and take Z(now) as the reference height.
   void start_averaging() {
     self().credit_work_in_progress();
-    integ_.advance_to(now_);
-    integ_.clear();
-    integ_.set_shift(Z());
-    tallies_before_averaging_ += tallies_;
-    tallies_ = Tallies{};
+    obs_.integ.advance_to(now_);
+    obs_.integ.clear();
+    obs_.integ.set_shift(Z());
+    obs_.tallies_before_averaging += obs_.tallies;
+    obs_.tallies = Tallies{};
   }
   ComMoments moments() {  // integrals since start_averaging(), up to now
-    integ_.advance_to(now_);
-    return integ_.moments();
+    obs_.integ.advance_to(now_);
+    return obs_.integ.moments();
   }
   // false: no moments (a sample stream reads the state at its samples); moments() stays zero.
-  void keep_moments(bool on) { integ_.keep_moments(on); }
+  void keep_moments(bool on) { obs_.integ.keep_moments(on); }
   // Energy audit over the whole run: (E_now - E_0) - (wall input - pair loss + snap), relative
   // to the largest of |E_0|, |E_now|, the input and the loss. Round-off level when all is well.
   double energy_residual() {
     self().credit_work_in_progress();
-    Tallies life = tallies_before_averaging_;
-    life += tallies_;
+    Tallies life = obs_.tallies_before_averaging;
+    life += obs_.tallies;
     return audit_residual(energy_0_, self().total_energy(), life);
   }
 
@@ -207,17 +209,18 @@ class EventLoop {
   const Scene& scene() const { return scene_; }
   const Plate* plate() const { return plate_; }
   double plate_phase() const { return phase_at(now_); }  // omega t mod 2 pi [rad], 0 without a plate
-  double Z() const { return integ_.Z(now_); }
-  double z_shift() const { return integ_.shift(); }  // reference height of the moments [length]
-  double V() const { return integ_.V(now_); }
-  double K() const { return integ_.K(now_); }               // total kinetic energy, O(1) [energy]
-  double K_x() const { return integ_.K_x(now_); }           // its horizontal part (0 in 1D) [energy]
-  double min_gap() const { return min_gap_; }               // smallest pair gap (centre distance minus d) seen [length]
-  double min_wall_clearance() const { return min_clear_; }  // particle bottom minus wall [length]
+  double Z() const { return obs_.integ.Z(now_); }
+  double z_shift() const { return obs_.integ.shift(); }  // reference height of the moments [length]
+  double V() const { return obs_.integ.V(now_); }
+  double K() const { return obs_.integ.K(now_); }      // total kinetic energy, O(1) [energy]
+  double K_x() const { return obs_.integ.K_x(now_); }  // its horizontal part (0 in 1D) [energy]
+  double min_gap() const { return obs_.min_gap; }      // smallest pair gap (centre distance minus d) seen [length]
+  double min_wall_clearance() const { return obs_.min_clear; }  // particle bottom minus wall [length]
   // Highest centre seen [length]: positions carry a round-off of a few ulps of this, which
   // bounds how well gaps and clearances can be resolved.
-  double max_height() const { return max_height_; }
-  bool collapsed() const { return detector_.collapsed(); }
+  double max_height() const { return obs_.max_height; }
+  bool collapsed() const { return obs_.detector.collapsed(); }
+  Tallies tallies() const { return obs_.tallies; }  // since start_averaging()
 
  protected:
   // Runs before Derived allocates its per-particle arrays: an N that cannot fit is refused.
@@ -227,13 +230,10 @@ class EventLoop {
         m_(scene.mass),
         d_(scene.diameter),
         g_(scene.gravity),
-        r_(scene.restitution),
         bottom_(scene),
         plate_(bottom_.plate()),
         restitution_(scene),
-        integ_(scene.N, scene.mass, scene.gravity,
-               scene.boundary.type == BoundaryType::VibratingPlate ? scene.boundary.omega : 0.0,
-               scene.boundary.amplitude),
+        obs_(scene),
         scene_(scene),
         max_events_(scene.max_events),
         max_wall_seconds_(scene.max_wall_seconds),
@@ -252,22 +252,19 @@ class EventLoop {
   double now_ = 0.0;  // local time [time]
   LocalClock clock_;
   long long events_ = 0, events_at_rebase_ = 0;
-  Tallies tallies_, tallies_before_averaging_;
   StopReason stop_ = StopReason::None;
 
-  long N_;
-  double m_, d_, g_, r_;  // mass [mass], diameter [length], gravity [length/time^2], restitution
+  const long N_;
+  const double m_, d_;  // mass [mass], diameter [length]
+  double g_;            // gravity [length/time^2] (0 in a periodic box)
   Bottom bottom_;
   const Plate* plate_;  // the bottom's plate, or null
   PairRestitution restitution_;
   long long rebase_every_ = 0;  // events between rebases
   double rebase_after_ = 0.0;   // local time that forces a rebase [time]
-  ComIntegrals integ_;
-  double energy_0_ = 0.0;  // total energy at the start, the audit's reference [energy]
-  double min_gap_ = std::numeric_limits<double>::infinity(), min_clear_ = std::numeric_limits<double>::infinity();
-  double max_height_ = 0.0;
-  CollapseDetector detector_;
-  Scene scene_;  // last: the event loop's hot members above share cache lines
+  Observers obs_;               // integrals, tallies, audit extremes, collapse detector
+  double energy_0_ = 0.0;       // total energy at the start, the audit's reference [energy]
+  Scene scene_;                 // last: the event loop's hot members above share cache lines
 
   // Called with each new record height (an apex at launch, the top at a rebase) [length].
   void check_resolution(double height, double diameter) {
@@ -295,27 +292,6 @@ class EventLoop {
 inline double resolvable_rebound_speed(double g, double Gamma, double reach) {
   constexpr double kGapUlps = 64.0;
   return std::sqrt(2.0 * g * (1.0 + Gamma) * kGapUlps * std::numeric_limits<double>::epsilon() * reach);
-}
-
-// Tally the bottom wall changing a particle's (normal) velocity from vin to vout, with the
-// centre of the particle touching the wall at z_contact and the wall moving at wall_velocity.
-// The particle was snapped onto contact from `clearance` above it (a few ulps), which moved
-// m g clearance. In 1D the push may reach it through a riding stack.
-inline void tally_wall_push(Tallies& t, double m, double g, double vin, double vout, double z_contact,
-                            double wall_velocity, double clearance) {
-  const double J = m * (vout - vin);
-  t.wall_input += 0.5 * m * (vout * vout - vin * vin);
-  t.wall_impulse += J;
-  t.wall_work += J * wall_velocity;
-  t.wall_virial += z_contact * J;
-  t.snap_energy -= m * g * clearance;
-}
-
-// The same for one impact on the wall, which it counts.
-inline void tally_wall_impact(Tallies& t, double m, double g, double vin, double vout, double z_contact,
-                              double wall_velocity, double clearance) {
-  tally_wall_push(t, m, g, vin, vout, z_contact, wall_velocity, clearance);
-  ++t.wall_collisions;
 }
 
 }  // namespace granular_langevin::core

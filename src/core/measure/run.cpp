@@ -10,9 +10,6 @@
 #include <sstream>
 #include <vector>
 
-#include "granular_langevin/core/engine/engine1d.hpp"
-#include "granular_langevin/core/engine/engine2d.hpp"
-#include "granular_langevin/core/engine/engine3d.hpp"
 #include "granular_langevin/core/measure/batch_means.hpp"
 #include "granular_langevin/core/measure/sample_stream.hpp"
 
@@ -84,37 +81,34 @@ Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
   return {total, batch_means_error(means).error};
 }
 
-// Warm-up, blocks, summary: the same for both engines (they share this interface).
-template <class Engine>
-RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono::steady_clock::time_point wall0,
+// Warm-up, blocks, summary: the run is a stream (the same engine, warm-up and stops as every
+// streamed run) whose exact event integrals are read at the blocks' ends and whose samples
+// pass unread.
+RunSummary run_stream(const Scene& scene, const RunOptions& options, std::chrono::steady_clock::time_point wall0,
                       const ThreadUsage& usage0) {
-  Engine engine(scene);
+  SampleStream stream(scene, nullptr, /*exact_integrals=*/true);
   RunSummary out;
   out.scene = scene;
   if (options.profile_bin > 0.0)
     out.profile.emplace(options.profile_bin, HeightProfile::max_bins_for(scene.blocks, memory_limit_bytes()));
-  const double frame_interval =
-      scene.sample_interval > 0.0 ? scene.sample_interval : SampleStream::default_interval(scene);
+  const double frame_interval = stream.interval();
   long long frame = 0;
-  std::vector<double> heights(out.profile ? static_cast<std::size_t>(engine.N()) : 0);
   // Averaging-time advance, stopping at each profile frame on the way.
   const auto advance = [&](double t_end) {
     while (out.profile) {
       const double t_frame = scene.warmup + double(frame + 1) * frame_interval;
       if (t_frame > t_end) break;
-      if (!engine.advance_to(t_frame)) return false;
-      for (long i = 0; i < engine.N(); ++i) heights[std::size_t(i)] = engine.z(i);
-      out.profile->add_frame(heights);
+      if (!stream.run_to(t_frame)) return false;
+      out.profile->add_frame(stream.particles().z);
       ++frame;
     }
-    return engine.advance_to(t_end);
+    return stream.run_to(t_end);
   };
 
-  bool running = engine.advance_to(scene.warmup);
-  engine.start_averaging();
-  out.Z_start = engine.Z();
-  out.V_start = engine.V();
-  out.phase_start = engine.plate_phase();
+  bool running = stream.stop_reason() == StopReason::None;  // the warm-up ran to its end
+  out.Z_start = stream.Z();
+  out.V_start = stream.V();
+  out.phase_start = stream.plate_phase();
 
   std::vector<Values> block_values;
   ComMoments previous_moments;
@@ -124,40 +118,37 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono
     if (out.profile) out.profile->start_block();
     running = advance(scene.warmup + k * block);
     if (!running) break;  // a block cut short (collapse, limits) is not averaged
-    const ComMoments m = engine.moments();
-    const Tallies t = engine.tallies();
-    block_values.push_back(observe(m - previous_moments, t - previous_tallies, engine.z_shift(), scene));
+    const ComMoments m = stream.moments();
+    const Tallies t = stream.tallies();
+    block_values.push_back(observe(m - previous_moments, t - previous_tallies, stream.z_shift(), scene));
     previous_moments = m;
     previous_tallies = t;
   }
   out.blocks_completed = static_cast<int>(block_values.size());
   out.moments = previous_moments;
   out.tallies = previous_tallies;
-  out.Z_end = engine.Z();
-  out.V_end = engine.V();
-  out.phase_end = engine.plate_phase();
+  out.Z_end = stream.Z();
+  out.V_end = stream.V();
+  out.phase_end = stream.plate_phase();
   if (out.profile) {
-    for (long i = 0; i < engine.N(); ++i) {
-      out.final_z.push_back(engine.z(i));
-      if constexpr (Engine::kDimension >= 2) out.final_x.push_back(engine.x(i));
-      if constexpr (Engine::kDimension == 3) out.final_y.push_back(engine.y(i));
-    }
+    ParticleStates last = stream.particles();
+    out.final_z = std::move(last.z), out.final_x = std::move(last.x), out.final_y = std::move(last.y);
   }
 
   out.wall_seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   out.engine_usage = this_thread_usage() - usage0;
   out.sim_time = out.moments.time;
-  out.end_time = engine.time();
-  out.events = engine.events();
-  out.collisions = engine.collisions();
-  out.collapsed = engine.collapsed();
-  out.stop_reason = engine.stop_reason();
-  out.energy_residual = engine.energy_residual();
-  out.min_separation = (scene.diameter + engine.min_gap()) / scene.diameter;
-  out.min_wall_clearance = engine.min_wall_clearance() / scene.diameter;
-  out.max_height = engine.max_height() / scene.diameter;
+  out.end_time = stream.time();
+  out.events = stream.events();
+  out.collisions = stream.collisions();
+  out.collapsed = stream.collapsed();
+  out.stop_reason = stream.stop_reason();
+  out.energy_residual = stream.energy_residual();
+  out.min_separation = (scene.diameter + stream.min_gap()) / scene.diameter;
+  out.min_wall_clearance = stream.min_wall_clearance() / scene.diameter;
+  out.max_height = stream.max_height() / scene.diameter;
 
-  const Values total = observe(out.moments, out.tallies, engine.z_shift(), scene);
+  const Values total = observe(out.moments, out.tallies, stream.z_shift(), scene);
   const auto est = [&](int k) { return with_error(total[k], block_values, k); };
   out.E_K = est(kEK);
   if (scene.dimension >= 2) {  // in 3D the horizontal part is x and y together
@@ -183,7 +174,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono
   steady.stored_energy = scene.N * total[kEK] + scene.N * scene.mass * scene.gravity * total[kZmean];
   out.steady = steady_state(steady);
   out.c = std::sqrt(2.0 * total[kEK] / scene.mass);
-  out.recent_events_per_free_time = engine.recent_events_per_free_time();
+  out.recent_events_per_free_time = stream.recent_events_per_free_time();
   if (scene.boundary.type == BoundaryType::VibratingPlate) {
     PlateSummary p;
     p.zeta = est(kZeta);
@@ -213,9 +204,7 @@ RunSummary run_engine(const Scene& scene, const RunOptions& options, std::chrono
 RunSummary run_scene(const Scene& scene, const RunOptions& options) {
   const auto wall0 = std::chrono::steady_clock::now();
   const ThreadUsage usage0 = this_thread_usage();
-  if (scene.dimension == 3) return run_engine<Engine3D>(scene, options, wall0, usage0);
-  if (scene.dimension == 2) return run_engine<Engine2D>(scene, options, wall0, usage0);
-  return run_engine<Engine1D>(scene, options, wall0, usage0);
+  return run_stream(scene, options, wall0, usage0);
 }
 
 std::string early_stop_note(const RunSummary& s) {

@@ -33,6 +33,15 @@ class SampleStream::Engine {
   virtual StopReason stop_reason() const = 0;
   virtual double energy_residual() = 0;
   virtual ParticleStates particles() const = 0;
+  virtual ComMoments moments() = 0;
+  virtual Tallies tallies() = 0;
+  virtual double z_shift() const = 0;
+  virtual double Z() const = 0;
+  virtual double V() const = 0;
+  virtual double plate_phase() const = 0;
+  virtual double min_gap() const = 0;
+  virtual double min_wall_clearance() const = 0;
+  virtual double max_height() const = 0;
 };
 
 namespace {
@@ -40,8 +49,8 @@ namespace {
 template <class E>
 class EngineOf final : public SampleStream::Engine {
  public:
-  // The samples are the stream's whole output, so the engine's exact time integrals are off.
-  explicit EngineOf(const Scene& s) : e_(s), N_(double(s.N)) { e_.keep_moments(false); }
+  // Without exact_integrals the samples are the stream's whole output: the integrals are off.
+  EngineOf(const Scene& s, bool exact_integrals) : e_(s), N_(double(s.N)) { e_.keep_moments(exact_integrals); }
   bool advance_to(double t) override { return e_.advance_to(t); }
   void watch(const std::atomic<bool>* a, const std::atomic<bool>* b) override { e_.watch(a, b); }
   void start_averaging() override { e_.start_averaging(); }
@@ -77,6 +86,15 @@ class EngineOf final : public SampleStream::Engine {
   double recent_events_per_free_time() const override { return e_.recent_events_per_free_time(); }
   StopReason stop_reason() const override { return e_.stop_reason(); }
   double energy_residual() override { return e_.energy_residual(); }
+  ComMoments moments() override { return e_.moments(); }
+  Tallies tallies() override { return e_.tallies(); }
+  double z_shift() const override { return e_.z_shift(); }
+  double Z() const override { return e_.Z(); }
+  double V() const override { return e_.V(); }
+  double plate_phase() const override { return e_.plate_phase(); }
+  double min_gap() const override { return e_.min_gap(); }
+  double min_wall_clearance() const override { return e_.min_wall_clearance(); }
+  double max_height() const override { return e_.max_height(); }
   ParticleStates particles() const override {
     ParticleStates p;
     p.t = e_.time();
@@ -145,15 +163,19 @@ void SampleStream::require_memory(const Scene& s, int copies) {
   }
 }
 
-SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop) : scene_(scene) {
+SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop, bool exact_integrals) : scene_(scene) {
   interval_ = interval_of(scene);
-  last_ = samples_of(scene) - 1;  // a stream too long to count is refused before the engine
+  // A stream too long to count is refused before the engine; a batch run (exact integrals, its
+  // samples passed unread) counts none, so its duration is the scene's to choose.
+  last_ = exact_integrals
+              ? static_cast<std::uint64_t>(std::min(std::floor(scene.duration / interval_) + 1.0, kMaxSamples)) - 1
+              : samples_of(scene) - 1;
   if (scene.dimension == 3)
-    engine_ = std::make_unique<EngineOf<Engine3D>>(scene);
+    engine_ = std::make_unique<EngineOf<Engine3D>>(scene, exact_integrals);
   else if (scene.dimension == 2)
-    engine_ = std::make_unique<EngineOf<Engine2D>>(scene);
+    engine_ = std::make_unique<EngineOf<Engine2D>>(scene, exact_integrals);
   else
-    engine_ = std::make_unique<EngineOf<Engine1D>>(scene);
+    engine_ = std::make_unique<EngineOf<Engine1D>>(scene, exact_integrals);
   channels_.horizontal = scene.dimension >= 2;
   channels_.plate = scene.boundary.type == BoundaryType::VibratingPlate;
   // The engine sees a stop request within a few thousand events, however slowly time moves.
@@ -203,6 +225,23 @@ bool SampleStream::advance_to(double t) {
 }
 
 Sample SampleStream::current() const { return engine_->current(); }
+
+bool SampleStream::run_to(double t) {
+  if (interrupted_ || engine_->stop_reason() != StopReason::None) return false;
+  const bool running = engine_->advance_to(t);
+  next_ += samples_due_by(engine_->time());  // passed unread
+  return running;
+}
+
+ComMoments SampleStream::moments() { return engine_->moments(); }
+Tallies SampleStream::tallies() { return engine_->tallies(); }
+double SampleStream::z_shift() const { return engine_->z_shift(); }
+double SampleStream::Z() const { return engine_->Z(); }
+double SampleStream::V() const { return engine_->V(); }
+double SampleStream::plate_phase() const { return engine_->plate_phase(); }
+double SampleStream::min_gap() const { return engine_->min_gap(); }
+double SampleStream::min_wall_clearance() const { return engine_->min_wall_clearance(); }
+double SampleStream::max_height() const { return engine_->max_height(); }
 
 std::uint64_t SampleStream::samples_due_by(double t) const {
   if (!(t >= scene_.warmup)) return 0;

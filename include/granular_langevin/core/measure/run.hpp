@@ -104,7 +104,9 @@ struct RunOptions {
   double profile_bin = 0.0;
 };
 
-RunSummary run_scene(const Scene& scene, const RunOptions& options = {});  // 1D or 2D by dimension
+// The scene as a stream (SampleStream with its exact integrals on, samples passed unread),
+// averaged block by block from the exact event integrals.
+RunSummary run_scene(const Scene& scene, const RunOptions& options = {});
 
 nlohmann::json to_json(const RunSummary& summary);
 

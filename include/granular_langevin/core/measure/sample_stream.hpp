@@ -46,7 +46,10 @@ class SampleStream {
   // Builds the scene's engine and runs its warm-up (the first sample is at t = warmup). A
   // `stop` that turns true during the warm-up ends it there: the stream is then done, with no
   // samples (interrupted_in_warmup()).
-  explicit SampleStream(const Scene& scene, const std::atomic<bool>* stop = nullptr);
+  // exact_integrals: the engine also keeps its exact event integrals of the COM (the batch
+  // run's averages, run.hpp), read through the exact-integral accessors below; off, the
+  // samples are the stream's whole output and the engine does not pay for them.
+  explicit SampleStream(const Scene& scene, const std::atomic<bool>* stop = nullptr, bool exact_integrals = false);
   ~SampleStream();
   SampleStream(SampleStream&&) noexcept;
   SampleStream& operator=(SampleStream&&) noexcept;
@@ -83,6 +86,23 @@ class SampleStream {
   void watch(const std::atomic<bool>* a, const std::atomic<bool>* b = nullptr);
   Sample current() const;
   std::uint64_t samples_due_by(double t) const;  // samples at times <= t not yet produced
+  // A consumer of the exact integrals only (a batch run): the engine runs to t, the samples at
+  // times <= t pass unread (they are not in steady(), whose blocks are the samples'). Stopping
+  // or not at sample times changes no event. false once the engine stopped.
+  bool run_to(double t);
+
+  // The exact integrals and audit (a stream made with exact_integrals), as the engine has them:
+  // moments and tallies since the warm-up, the moments' reference height, the COM now, the
+  // plate phase, the smallest pair gap and wall clearance and the highest height seen.
+  ComMoments moments();
+  Tallies tallies();
+  double z_shift() const;  // [length]
+  double Z() const;        // [length]
+  double V() const;        // [length/time]
+  double plate_phase() const;
+  double min_gap() const;             // [length]
+  double min_wall_clearance() const;  // [length]
+  double max_height() const;          // [length]
 
   double time() const;  // simulated time the engine has reached [time]
   long long events() const;

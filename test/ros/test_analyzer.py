@@ -18,7 +18,7 @@ import rostest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_msgs.msg import String
 
-from granular_langevin.msg import ComTelemetry, FitProgress, PlateTelemetry, SceneInfo, SimStatus, StreamEnd
+from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo, SimStatus, StreamEnd
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 KEYS = ["samples", "mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "E_K",
@@ -231,8 +231,6 @@ class Analyzer(unittest.TestCase):
                 if "rejected_messages" in values and "robust" in st.name:
                     rejected.append((st.level, int(values["rejected_messages"])))
         diagnostics = rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics)
-        ingested = []  # samples the analyzer's analyses have seen
-        progress = rospy.Subscriber("/robust/analyzer/progress", FitProgress, lambda m: ingested.append(m.samples))
         status_pub = rospy.Publisher("/robust/status", SimStatus, queue_size=10)
         end_pub = rospy.Publisher("/robust/stream_end", StreamEnd, queue_size=10)
         env = dict(os.environ, ROS_NAMESPACE="robust")
@@ -282,11 +280,6 @@ class Analyzer(unittest.TestCase):
                 if topic != "/scene":
                     pubs[topic].publish(m)
                     time.sleep(0.05)
-            # The end travels apart from the telemetry, which the analyzer ingests on its own
-            # thread: it is "fewer than have come" only once samples have come.
-            deadline = time.time() + 20
-            while time.time() < deadline and not any(n > 0 for n in ingested):
-                time.sleep(0.1)
             end_pub.publish(StreamEnd(stop_reason="collapse", collapsed=True, samples=1))
             bad += [("/stream_end", None)] * 2
             time.sleep(3.0)
@@ -297,7 +290,6 @@ class Analyzer(unittest.TestCase):
         self.assertTrue(alive, "the analyzer died: " + log[-2000:])
         self.assertEqual(node.returncode, 0, log[-2000:])
         diagnostics.unregister()
-        progress.unregister()
         result = json.load(open(out))
         self.assertEqual(result["rejected_messages"], len(bad), log[-3000:])
         self.assertLess(result["produced_samples"], 10 ** 15)

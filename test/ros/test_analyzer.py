@@ -282,7 +282,12 @@ class Analyzer(unittest.TestCase):
                     time.sleep(0.05)
             end_pub.publish(StreamEnd(stop_reason="collapse", collapsed=True, samples=1))
             bad += [("/stream_end", None)] * 2
+            # Until the diagnostics count every rejection (the last end travels on its own
+            # connection and may be judged seconds later), at most 20 s.
+            deadline = time.time() + 20
             time.sleep(3.0)
+            while time.time() < deadline and not any(n >= len(bad) for _, n in rejected):
+                time.sleep(0.2)
             alive = node.poll() is None
         finally:
             node.send_signal(signal.SIGINT)

@@ -275,10 +275,18 @@ std::string console_line(const analysis::RecordAnalysis& a, const FitProgress& p
     const std::string why = a.refused ? a.message : a.message.substr(0, a.message.find(':'));
     std::snprintf(line + n, sizeof line - std::size_t(n), "no fit yet: %s(%s)", forecast.c_str(), why.c_str());
   } else {
+    // The band's headline estimates under their schema names, as /analyzer/fit and the JSON have them.
     const analysis::BandFit& b = a.fits[0];
-    std::snprintf(line + n, sizeof line - std::size_t(n),
-                  "T = %.4g c/g: mu_hat %.4g +- %.2g, Omega_hat %.4g +- %.2g (band %g:%g)%s", a.sim_time_c_over_g,
-                  b.mu_hat.value, b.mu_hat.error, b.omega_hat.value, b.omega_hat.error, b.lo, b.hi,
+    std::string estimates;
+    for (const auto& k : analysis::kBandEstimates) {
+      if (&k.key != &core::keys::mu_hat && &k.key != &core::keys::omega_hat) continue;
+      char one[96];
+      std::snprintf(one, sizeof one, "%s%s %.4g +- %.2g", estimates.empty() ? "" : ", ", k.key.name,
+                    (b.*k.member).value, (b.*k.member).error);
+      estimates += one;
+    }
+    std::snprintf(line + n, sizeof line - std::size_t(n), "T = %.4g c/g: %s (band %g:%g)%s", a.sim_time_c_over_g,
+                  estimates.c_str(), b.lo, b.hi,
                   b.free.model_ok().value_or(true) ? "" : "; the Langevin model is rejected here (see model_note)");
   }
   return line;

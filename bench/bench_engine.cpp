@@ -85,15 +85,13 @@ core::Scene thermal_2d_scene(long N, double r, double L_hat = 10.0) {
   return s;
 }
 
-void run_thermal_2d(benchmark::State& state, const core::Scene& scene, double warmup) {
-  core::Engine2D engine(scene);
-  engine.advance_to(warmup);
-  if (engine.collapsed()) {
-    state.SkipWithError("inelastic collapse during warm-up (flagged by the engine)");
-    return;
-  }
+// Steps a 2D or 3D engine for the benchmark's iterations (a stop ends them with its reason) and
+// reports the counters they share: events and collisions per second, crossings per collision,
+// pair tests and stale renewals per event. Returns the work counts the run started from.
+template <class Engine>
+typename Engine::WorkCounts step_and_count(benchmark::State& state, Engine& engine) {
   const long long events0 = engine.events(), collisions0 = engine.collisions();
-  const core::Engine2D::WorkCounts w0 = engine.work();
+  const typename Engine::WorkCounts w0 = engine.work();
   for (auto _ : state) {
     if (engine.step() == core::EventKind::Stopped) {
       state.SkipWithError(("stopped: " + std::string(core::to_string(engine.stop_reason()))).c_str());
@@ -102,12 +100,24 @@ void run_thermal_2d(benchmark::State& state, const core::Scene& scene, double wa
   }
   const double events = double(engine.events() - events0);
   const double collisions = double(engine.collisions() - collisions0);
-  const core::Engine2D::WorkCounts& w = engine.work();
+  const typename Engine::WorkCounts& w = engine.work();
   state.counters["events_per_s"] = benchmark::Counter(events, benchmark::Counter::kIsRate);
   state.counters["collisions_per_s"] = benchmark::Counter(collisions, benchmark::Counter::kIsRate);
   state.counters["crossings_per_collision"] = double(w.cell_crossings - w0.cell_crossings) / collisions;
   state.counters["pair_tests_per_event"] = double(w.pair_tests - w0.pair_tests) / events;
   state.counters["stale_per_event"] = double(w.stale - w0.stale) / events;
+  return w0;
+}
+
+void run_thermal_2d(benchmark::State& state, const core::Scene& scene, double warmup) {
+  core::Engine2D engine(scene);
+  engine.advance_to(warmup);
+  if (engine.collapsed()) {
+    state.SkipWithError("inelastic collapse during warm-up (flagged by the engine)");
+    return;
+  }
+  const core::Engine2D::WorkCounts w0 = step_and_count(state, engine);
+  const core::Engine2D::WorkCounts& w = engine.work();
   state.counters["recuts"] = double(w.recuts - w0.recuts);
   state.counters["cells"] = engine.cells();
   state.counters["stores"] = engine.stores();
@@ -156,22 +166,7 @@ void BM_Bed3D(benchmark::State& state) {
     state.SkipWithError("inelastic collapse during warm-up (flagged by the engine)");
     return;
   }
-  const long long events0 = engine.events(), collisions0 = engine.collisions();
-  const core::Engine3D::WorkCounts w0 = engine.work();
-  for (auto _ : state) {
-    if (engine.step() == core::EventKind::Stopped) {
-      state.SkipWithError(("stopped: " + std::string(core::to_string(engine.stop_reason()))).c_str());
-      break;
-    }
-  }
-  const double events = double(engine.events() - events0);
-  const double collisions = double(engine.collisions() - collisions0);
-  const core::Engine3D::WorkCounts& w = engine.work();
-  state.counters["events_per_s"] = benchmark::Counter(events, benchmark::Counter::kIsRate);
-  state.counters["collisions_per_s"] = benchmark::Counter(collisions, benchmark::Counter::kIsRate);
-  state.counters["crossings_per_collision"] = double(w.cell_crossings - w0.cell_crossings) / collisions;
-  state.counters["pair_tests_per_event"] = double(w.pair_tests - w0.pair_tests) / events;
-  state.counters["stale_per_event"] = double(w.stale - w0.stale) / events;
+  step_and_count(state, engine);
   state.counters["layers"] = engine.layers();
 }
 
@@ -187,17 +182,7 @@ void BM_Box3D(benchmark::State& state) {
   s.width = s.depth = L;
   core::Engine3D engine(s, L);
   engine.advance_to(20.0);  // the lattice melted: ~20 collisions a sphere at phi 0.3
-  const long long events0 = engine.events(), collisions0 = engine.collisions();
-  const core::Engine3D::WorkCounts w0 = engine.work();
-  for (auto _ : state) engine.step();
-  const double events = double(engine.events() - events0);
-  const double collisions = double(engine.collisions() - collisions0);
-  const core::Engine3D::WorkCounts& w = engine.work();
-  state.counters["events_per_s"] = benchmark::Counter(events, benchmark::Counter::kIsRate);
-  state.counters["collisions_per_s"] = benchmark::Counter(collisions, benchmark::Counter::kIsRate);
-  state.counters["crossings_per_collision"] = double(w.cell_crossings - w0.cell_crossings) / collisions;
-  state.counters["pair_tests_per_event"] = double(w.pair_tests - w0.pair_tests) / events;
-  state.counters["stale_per_event"] = double(w.stale - w0.stale) / events;
+  step_and_count(state, engine);
 }
 
 }  // namespace

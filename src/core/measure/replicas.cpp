@@ -141,10 +141,13 @@ RunSummary merge_runs(const std::vector<RunSummary>& runs) {
   m.engine_usage = {};
   for (const RunSummary& r : runs) {  // the mean engine thread's usage over the longest wall time
     m.wall_seconds = std::max(m.wall_seconds, r.wall_seconds);
-    m.engine_usage.cpu_seconds += r.engine_usage.cpu_seconds / double(runs.size());
-    m.engine_usage.involuntary_switches += r.engine_usage.involuntary_switches / (long long)runs.size();
-    m.engine_usage.voluntary_switches += r.engine_usage.voluntary_switches / (long long)runs.size();
+    m.engine_usage.cpu_seconds += r.engine_usage.cpu_seconds;
+    m.engine_usage.involuntary_switches += r.engine_usage.involuntary_switches;
+    m.engine_usage.voluntary_switches += r.engine_usage.voluntary_switches;
   }
+  const long long K = static_cast<long long>(runs.size());
+  m.engine_usage.cpu_seconds /= double(K);
+  m.engine_usage.involuntary_switches /= K, m.engine_usage.voluntary_switches /= K;
   m.energy_residual = max_abs(each(runs, [](const RunSummary& r) { return r.energy_residual; }));
   m.tallies.snap_energy = max_abs(each(runs, [](const RunSummary& r) { return r.tallies.snap_energy; }));
   for (const RunSummary& r : runs) {

@@ -121,7 +121,7 @@ void AnalyzerNode::subscribe(std::size_t k) {
   const auto on = [this, k](auto tag) {
     using Msg = decltype(tag);
     return boost::function<void(const boost::shared_ptr<Msg const>&)>(
-        [this, k](const boost::shared_ptr<Msg const>& m) { guarded(k, *m); });
+        [this, k](const boost::shared_ptr<Msg const>& m) { on_telemetry(k, m); });
   };
   // Deeper than the one latched message: every scene message that comes is judged and counted.
   s.scene = nh.subscribe<SceneInfo>(kSceneTopic, 16, [this, k](const SceneInfo::ConstPtr& m) { on_scene(k, *m); });
@@ -132,6 +132,21 @@ void AnalyzerNode::subscribe(std::size_t k) {
   s.horizontal = nh.subscribe<HorizontalTelemetry>(kHorizontalTopic, kTelemetryQueue, on(HorizontalTelemetry()));
   s.stream_end =
       nh.subscribe<StreamEnd>(kStreamEndTopic, 4, [this, k](const StreamEnd::ConstPtr& m) { on_stream_end(k, *m); });
+}
+
+template <class Msg>
+void AnalyzerNode::on_telemetry(std::size_t k, const boost::shared_ptr<Msg const>& msg) {
+  std::deque<std::function<void()>>& held = sources_[k].before_scene;
+  // Bounded as a subscription's queue: beyond it, the oldest is judged without the scene.
+  if (!session_.has_scene(k)) {
+    held.push_back([this, k, msg] { guarded(k, *msg); });
+    if (held.size() <= kTelemetryQueue) return;
+    const std::function<void()> oldest = std::move(held.front());
+    held.pop_front();
+    oldest();
+    return;
+  }
+  guarded(k, *msg);
 }
 
 // A bad message (NaN, wrong lengths, a scene that does not validate) is reported and
@@ -259,7 +274,10 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
       if (scene.dimension < 2) source.horizontal.shutdown();
     }
     if (first_scene && !status_believable(health_.produced)) health_.produced = 0;
-  } catch (const std::exception& e) {  // SceneError, or whatever a malformed message raises
+    const std::deque<std::function<void()>> held = std::move(source.before_scene);
+    source.before_scene.clear();
+    for (const auto& judge : held) judge();  // in the order they came
+  } catch (const std::exception& e) {        // SceneError, or whatever a malformed message raises
     ++health_.rejected_messages;
     ROS_ERROR("analyzer: the scene message does not validate: %s", e.what());
   }

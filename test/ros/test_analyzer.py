@@ -263,12 +263,18 @@ class Analyzer(unittest.TestCase):
             for topic, m in bad[:2]:
                 pubs[topic].publish(m)
                 time.sleep(0.3)
+            # Batches before the scene are held and judged when it comes: a t_first of 1e20 is
+            # wrong only for the scene's times. The others come after it.
+            for topic, m in bad[3:5]:
+                pubs[topic].publish(m)
+                time.sleep(0.1)
             # A status that claims more samples than the scene's whole stream, before or after
             # the scene (the order of two topics is not kept): rejected either way.
             status_pub.publish(SimStatus(samples=10 ** 15))
+            time.sleep(0.3)
             pubs["/scene"].publish(scene)
             time.sleep(0.5)
-            for topic, m in bad[2:]:
+            for topic, m in bad[2:3] + bad[5:]:
                 pubs[topic].publish(m)
                 time.sleep(0.1)
             bad.append(("/status", None))

@@ -13,6 +13,7 @@
 
 #include <chrono>
 #include <deque>
+#include <functional>
 #include <string>
 
 #include "granular_langevin/AnalyzerKnobsConfig.h"
@@ -44,6 +45,9 @@ class AnalyzerNode {
   // One replica's subscriptions (its record is the session's record k).
   struct Source {
     ros::Subscriber scene, com, plate, horizontal, stream_end;
+    // Telemetry that came before its scene (another connection may overtake the scene's), held
+    // to be judged against the scene when it comes: without it a batch's times cannot be checked.
+    std::deque<std::function<void()>> before_scene;
   };
   // What the node publishes: the first band's fit on ~fit, band k's on ~band<k>_fit (advertised
   // as bands come), the scene kind's own fit (plate or thermal wall, advertised with the scene).
@@ -79,6 +83,8 @@ class AnalyzerNode {
   void on_stream_end(std::size_t k, const StreamEnd& msg);
   template <class Msg>
   void guarded(std::size_t k, const Msg& msg);
+  template <class Msg>
+  void on_telemetry(std::size_t k, const boost::shared_ptr<Msg const>& msg);  // held until the scene, then guarded
   void analyze();
   void analyze_guarded();  // analyze(), an exception logged and counted
   void publish(const analysis::RecordAnalysis& whole, const FitProgress& progress, const ros::Time& stamp);

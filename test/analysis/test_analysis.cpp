@@ -13,6 +13,7 @@
 #include <thread>
 #include <vector>
 
+#include "../core/test_support.hpp"
 #include "granular_langevin/analysis/langevin.hpp"
 #include "granular_langevin/analysis/periodogram.hpp"
 #include "granular_langevin/analysis/record_analysis.hpp"
@@ -20,6 +21,7 @@
 
 namespace an = granular_langevin::analysis;
 namespace core = granular_langevin::core;
+using core::testing::for_replicas;
 
 namespace {
 
@@ -31,22 +33,6 @@ struct Regime {
 const Regime kRegimes[] = {{"paper", 2.0, 1.5}, {"fig11", 0.6, 1.5}, {"critical", 3.0, 1.5}, {"overdamped", 8.0, 1.5}};
 
 an::LangevinParams params(const Regime& r) { return {r.mu, r.Omega, 2.0 * r.mu}; }
-
-// f(0) ... f(n - 1) on every core, in index order: the calibrations' replicas are independent
-// and each makes its own record, so the suite's longest tests use both CI cores.
-template <class F>
-auto for_replicas(int n, F f) {
-  std::vector<decltype(f(0))> out(static_cast<std::size_t>(n));
-  std::atomic<int> next{0};
-  const auto work = [&] {
-    for (int k; (k = next++) < n;) out[static_cast<std::size_t>(k)] = f(k);
-  };
-  std::vector<std::thread> threads(std::max(1u, std::thread::hardware_concurrency()) - 1);
-  for (std::thread& t : threads) t = std::thread(work);
-  work();
-  for (std::thread& t : threads) t.join();
-  return out;
-}
 
 }  // namespace
 

@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <complex>
+#include <vector>
 
 #include "granular_langevin/core/engine/engine1d.hpp"
 #include "granular_langevin/core/engine/random.hpp"
@@ -112,17 +113,44 @@ TEST(Vibrated1D, SteadyStateIdentities) {
     expect_clean(r, what);
 
     // P_b from the lock-in quadrature Y plus the boundary term equals the impulse sum (3.2).
+    // Y is the lock-in by parts (from V_z), so the boundary term has no Z in it.
     const double M = N, A0 = Gamma, w = 1.0, T = r.sim_time;
-    const double Zbar = r.Z_mean.value;
-    const auto boundary = [&](double Z, double V, double phase) {
-      return M * V * A0 * w * std::cos(phase) + M * (Z - Zbar) * A0 * w * w * std::sin(phase) +
-             M * A0 * std::sin(phase);
+    const auto boundary = [&](double /*Z*/, double V, double phase) {
+      return M * V * A0 * w * std::cos(phase) + M * A0 * std::sin(phase);
     };
     const double Pb_lockin =
         -0.5 * M * w * w * w * A0 * r.plate->lockin_Y +
         (boundary(r.Z_end, r.V_end, r.phase_end) - boundary(r.Z_start, r.V_start, r.phase_start)) / T;
     EXPECT_NEAR(Pb_lockin, r.plate->P_b.value, 1e-9 * r.plate->P_b.value) << what;
   }
+}
+
+// The lock-in's error bars against the scatter of independent runs of the Fig. 3 scene. The
+// lock-in of Z itself carries an end term [Z e^{i omega t}] / T from the column's slow
+// wandering (Var Z ~ 4e6 d^2 here), and its blocks' end terms telescope: block errors then
+// claimed 6-7 times the scatter. By parts, from V_z, both go.
+TEST(Vibrated1D, ZetaAndThetaErrorsAreTheScatterOfIndependentRuns) {
+  const int replicas = 32;
+  const std::vector<core::RunSummary> runs = core::testing::for_replicas(replicas, [](int k) {
+    core::Scene s = plate_scene(100, 0.99, 160.0, 2e5);
+    s.seed = std::uint64_t(k) + 1;
+    return core::run_scene(s);
+  });
+  const auto calibration = [&](auto value) {
+    double mean = 0.0, mean_err = 0.0, ss = 0.0;
+    for (const auto& r : runs) mean += value(r).value / replicas, mean_err += value(r).error / replicas;
+    for (const auto& r : runs) ss += (value(r).value - mean) * (value(r).value - mean);
+    return mean_err / std::sqrt(ss / (replicas - 1));  // reported over scatter
+  };
+  // The scatter of 32 runs is itself uncertain by 1/sqrt(62) = 13 %.
+  const double zeta = calibration([](const core::RunSummary& r) { return r.plate->zeta; });
+  const double theta = calibration([](const core::RunSummary& r) { return r.plate->theta; });
+  EXPECT_GT(zeta, 0.7);
+  EXPECT_LT(zeta, 1.5);
+  EXPECT_GT(theta, 0.7);
+  EXPECT_LT(theta, 1.5);
+  RecordProperty("zeta_error_over_scatter", std::to_string(zeta));
+  RecordProperty("theta_error_over_scatter", std::to_string(theta));
 }
 
 TEST(Vibrated1D, ElasticFloorConservesEnergyOver1e8Collisions) {

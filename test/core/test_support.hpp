@@ -3,9 +3,13 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <string>
+#include <thread>
+#include <vector>
 
 #include "granular_langevin/core/measure/run.hpp"
 
@@ -63,6 +67,22 @@ inline RunSummary expect_completes_or_flagged(const Scene& s, const std::string&
   }
   expect_clean(r, what);
   return r;
+}
+
+// f(0) ... f(n - 1) on every core, in index order: the calibrations' replicas are independent
+// and each makes its own record, so the suite's longest tests use both CI cores.
+template <class F>
+auto for_replicas(int n, F f) {
+  std::vector<decltype(f(0))> out(static_cast<std::size_t>(n));
+  std::atomic<int> next{0};
+  const auto work = [&] {
+    for (int k; (k = next++) < n;) out[static_cast<std::size_t>(k)] = f(k);
+  };
+  std::vector<std::thread> threads(std::max(1u, std::thread::hardware_concurrency()) - 1);
+  for (std::thread& t : threads) t = std::thread(work);
+  work();
+  for (std::thread& t : threads) t.join();
+  return out;
 }
 
 }  // namespace granular_langevin::core::testing

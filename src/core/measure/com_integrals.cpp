@@ -11,8 +11,7 @@ ComMoments& ComMoments::operator-=(const ComMoments& o) {
   V2 -= o.V2;
   K -= o.K;
   Kx -= o.Kx;
-  Z_phasor -= o.Z_phasor;
-  phasor -= o.phasor;
+  V_phasor -= o.V_phasor;
   return *this;
 }
 
@@ -90,21 +89,20 @@ void ComIntegrals::advance_to(double t) {
       std::complex<double> J[3], J2[3];
       exp_moments(omega_, D, J);
       const std::complex<double> E = std::polar(1.0, omega_ * t_ref_);
-      const std::complex<double> poly = E * (c0 * J[0] + c1 * J[1] + c2 * J[2]);
-      I.Z_phasor += poly;
-      I.phasor += E * J[0];
+      const std::complex<double> dpoly = E * (c1 * J[0] + 2.0 * c2 * J[1]);  // int V e^{i theta}
+      I.V_phasor += dpoly;
       if (n_locked_) {
+        const std::complex<double> poly = E * (c0 * J[0] + c1 * J[1] + c2 * J[2]);  // int (Z - shift) e^{i theta}
         const double a = n_locked_ * A0_ / double(N_);
         exp_moments(2.0 * omega_, D, J2);
         const std::complex<double> E2 = E * E * J2[0];  // int e^{2 i theta}
         const double sin2 = 0.5 * D - 0.5 * E2.real();  // int sin^2 theta
         const double cos2 = 0.5 * D + 0.5 * E2.real();  // int cos^2 theta
-        const std::complex<double> dpoly = E * (c1 * J[0] + 2.0 * c2 * J[1]);
         I.Z += a * (E * J[0]).imag();
         I.Z2 += 2.0 * a * poly.imag() + a * a * sin2;
         I.V2 += 2.0 * a * omega_ * dpoly.real() + a * a * omega_ * omega_ * cos2;
         I.K += n_locked_ * 0.5 * m_ * A0_ * A0_ * omega_ * omega_ * cos2;
-        I.Z_phasor += a * (E2 - D) / std::complex<double>(0.0, 2.0);  // int sin(theta) e^{i theta}
+        I.V_phasor += 0.5 * a * omega_ * (E2 + D);  // int a omega cos(theta) e^{i theta}
       }
     }
   }

@@ -31,8 +31,6 @@ enum Obs {
   kInput,
   kDiss,
   kVirial,
-  kZeta,
-  kTheta,
   kPb,
   kPbScaled,
   kLockX,
@@ -63,12 +61,9 @@ Values observe(const ComMoments& I, const Tallies& T, double shift, const Scene&
   x[kVirial] = (2.0 * (I.K - I.Kx) / t - M * g * x[kZmean] + (T.wall_virial + T.pair_virial) / t) / (M * g * x[kZmean]);
   if (s.boundary.type == BoundaryType::VibratingPlate) {
     const double A0 = s.boundary.amplitude, w = s.boundary.omega;
-    const double X = 2.0 / t * (I.Z_phasor.imag() - dz * I.phasor.imag());
-    const double Y = 2.0 / t * (I.Z_phasor.real() - dz * I.phasor.real());
-    x[kLockX] = X;
-    x[kLockY] = Y;
-    x[kZeta] = std::hypot(X, Y) / A0;
-    x[kTheta] = std::atan2(Y, X);
+    // X = (2/T) int (Z - Zbar) sin wt dt by parts, less the end term (docs/physics.md §3.2).
+    x[kLockX] = 2.0 / (w * t) * I.V_phasor.real();
+    x[kLockY] = -2.0 / (w * t) * I.V_phasor.imag();
     x[kPb] = T.wall_work / t;
     x[kPbScaled] = x[kPb] / (M * g * A0 * w);
   }
@@ -79,6 +74,28 @@ Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
   std::vector<double> means(blocks.size());
   for (std::size_t b = 0; b < blocks.size(); ++b) means[b] = blocks[b][k];
   return {total, batch_means_error(means).error};
+}
+
+// zeta and theta from the whole-run lock-in (X, Y) and the blocks' pieces of it: their parts
+// along the response and across it give the amplitude's and the phase's errors, which differ
+// (the bed's slow changes move the phase more than the amplitude). The noise bias
+// E[X^2 + Y^2] = (A0 zeta)^2 + Var X + Var Y (docs/physics.md §3.2) is subtracted.
+void lockin_response(PlateSummary& p, double X, double Y, const std::vector<Values>& blocks, double A0) {
+  const double R2 = X * X + Y * Y, R = std::sqrt(R2);
+  std::vector<double> along(blocks.size()), across(blocks.size()), bx(blocks.size()), by(blocks.size());
+  for (std::size_t b = 0; b < blocks.size(); ++b) {
+    bx[b] = blocks[b][kLockX], by[b] = blocks[b][kLockY];
+    along[b] = R > 0.0 ? (bx[b] * X + by[b] * Y) / R : bx[b];
+    across[b] = R > 0.0 ? (by[b] * X - bx[b] * Y) / R : by[b];
+  }
+  p.lockin_X = X, p.lockin_Y = Y;
+  p.zeta = {R / A0, batch_means_error(along).error / A0};
+  p.theta = {std::atan2(Y, X), R > 0.0 ? batch_means_error(across).error / R : kNaN};
+  const double sx = batch_means_error(bx).error, sy = batch_means_error(by).error;
+  if (std::isnan(sx) || std::isnan(sy)) return;  // fewer than 2 blocks: no errors, no bias
+  const double bias = sx * sx + sy * sy;
+  p.zeta.value = std::sqrt(std::max(0.0, R2 - bias)) / A0;
+  p.zeta_bias = R2 > 0.0 ? bias / R2 : 0.0;
 }
 
 // Warm-up, blocks, summary: the run is a stream (the same engine, warm-up and stops as every
@@ -177,21 +194,9 @@ RunSummary run_stream(const Scene& scene, const RunOptions& options, std::chrono
   out.recent_events_per_free_time = stream.recent_events_per_free_time();
   if (scene.boundary.type == BoundaryType::VibratingPlate) {
     PlateSummary p;
-    p.zeta = est(kZeta);
-    // Noise bias: E[X^2 + Y^2] = (A0 zeta)^2 + Var X + Var Y (docs/physics.md §3.2: 4 S(omega) / T),
-    // with the variances of the whole-record X and Y from their batch-means errors.
-    const Estimate X = est(kLockX), Y = est(kLockY);
-    if (!std::isnan(X.error) && !std::isnan(Y.error)) {  // fewer than 2 blocks: no errors, no bias
-      const double R2 = X.value * X.value + Y.value * Y.value;
-      p.zeta_bias = X.error * X.error + Y.error * Y.error;
-      p.zeta.value = std::sqrt(std::max(0.0, R2 - p.zeta_bias)) / scene.boundary.amplitude;
-      p.zeta_bias = R2 > 0.0 ? p.zeta_bias / R2 : 0.0;
-    }
-    p.theta = est(kTheta);
+    lockin_response(p, total[kLockX], total[kLockY], block_values, scene.boundary.amplitude);
     p.P_b = est(kPb);
     p.P_b_scaled = est(kPbScaled);
-    p.lockin_X = total[kLockX];
-    p.lockin_Y = total[kLockY];
     p.drive_omega_hat = scene.boundary.omega * out.c / scene.gravity;
     p.A0_omega_over_c = scene.boundary.amplitude * scene.boundary.omega / out.c;
     out.plate = p;

@@ -2,8 +2,9 @@
 //
 // Pair collisions conserve momentum, so between two *boundary* events Z(t) is one parabola and
 // the total kinetic energy K(t) is a parabola minus the step losses of the pair collisions in
-// between. The integrals of Z, Z^2, V_z^2, K and the lock-in integral of Z e^{i omega t} are
+// between. The integrals of Z, Z^2, V_z^2 and K are
 // therefore closed-form and updated only at boundary events; a pair collision costs two adds.
+// So is the lock-in integral of V_z e^{i omega t}.
 // A particle riding a vibrating plate (locked) adds a sinusoid, also integrated in closed form.
 #pragma once
 
@@ -13,14 +14,15 @@ namespace granular_langevin::core {
 
 // Running integrals over time; differences of two snapshots give one block's integrals.
 struct ComMoments {
-  double time = 0.0;                // integrated time [time]
-  double Z = 0.0;                   // int (Z - shift) dt
-  double Z2 = 0.0;                  // int (Z - shift)^2 dt
-  double V2 = 0.0;                  // int V_z^2 dt
-  double K = 0.0;                   // int K dt, total kinetic energy (all components)
-  double Kx = 0.0;                  // int K_x dt, its horizontal part (2D; 0 in 1D)
-  std::complex<double> Z_phasor{};  // int (Z - shift) e^{i omega t} dt   (plate scenes only)
-  std::complex<double> phasor{};    // int e^{i omega t} dt                 (plate scenes only)
+  double time = 0.0;  // integrated time [time]
+  double Z = 0.0;     // int (Z - shift) dt
+  double Z2 = 0.0;    // int (Z - shift)^2 dt
+  double V2 = 0.0;    // int V_z^2 dt
+  double K = 0.0;     // int K dt, total kinetic energy (all components)
+  double Kx = 0.0;    // int K_x dt, its horizontal part (2D; 0 in 1D)
+  // int V_z e^{i omega t} dt (plate scenes only): the lock-in by parts, free of the end term
+  // [Z e^{i omega t}] whose slow wandering of Z no block or record length averages away.
+  std::complex<double> V_phasor{};
 
   ComMoments& operator-=(const ComMoments& o);
 };

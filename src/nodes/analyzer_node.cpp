@@ -343,6 +343,7 @@ std::uint64_t AnalyzerNode::samples_behind() const {
 }
 
 void AnalyzerNode::diagnose(diagnostic_updater::DiagnosticStatusWrapper& status) {
+  usage_.last_diagnostics = std::chrono::steady_clock::now();
   const Health& h = health_;
   if (!h.missing_replicas.empty())
     status.summary(diagnostic_msgs::DiagnosticStatus::ERROR, "replicas missing:" + h.missing_replicas);
@@ -424,6 +425,7 @@ void AnalyzerNode::analyze() {
   health_.steady = steady;
   publish(whole, progress, stamp);
   if (!summary_file_.empty()) write_summary(whole, used);
+  health_.summarised_rejections = health_.rejected_messages;
   usage_.analysis_cpu += core::this_thread_usage().cpu_seconds - cpu0;
   ++usage_.analyses;
 }
@@ -549,6 +551,9 @@ int AnalyzerNode::run() {
     if (session_.restarted()) ROS_INFO("analyzer: a new segment (reset): the record starts again");
     const double idle = std::chrono::duration<double>(now - usage_.last_data).count();
     if (session_.due(now, idle)) analyze_guarded();
+    // On wall time, not the updater's ROS time: a paused or absent /clock must not silence
+    // what the input did since the last analysis (a rejected message).
+    if (now - usage_.last_diagnostics >= std::chrono::seconds(1)) updater_.force_update();
   }
   // Asked to stop: feed what is queued or still in the sockets, then analyse it all once
   // more (published and in the summary file) before roscpp shuts down.
@@ -560,7 +565,10 @@ int AnalyzerNode::run() {
   }
   // Also when a stream ended too short to analyse (a run stopped before its first samples):
   // the summary file then says why ("fewer than 64 samples") instead of not being there.
-  if (session_.have_scenes() && (!session_.analysed_all() || usage_.analyses == 0)) analyze_guarded();
+  // And when a message was rejected after the last analysis: the summary counts it too.
+  if (session_.have_scenes() &&
+      (!session_.analysed_all() || usage_.analyses == 0 || health_.rejected_messages != health_.summarised_rejections))
+    analyze_guarded();
   if (session_.have_scenes()) ROS_INFO("analyzer: final: %s", last_line_.c_str());
   if (!session_.have_scenes() && !health_.missing_replicas.empty() && !summary_file_.empty()) {
     analysis::RecordAnalysis none;  // the summary says why there is no analysis

@@ -18,7 +18,7 @@ import rostest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_msgs.msg import String
 
-from granular_langevin.msg import ComTelemetry, PlateTelemetry, SceneInfo, SimStatus, StreamEnd
+from granular_langevin.msg import ComTelemetry, FitProgress, PlateTelemetry, SceneInfo, SimStatus, StreamEnd
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 KEYS = ["samples", "mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "E_K",
@@ -231,6 +231,8 @@ class Analyzer(unittest.TestCase):
                 if "rejected_messages" in values and "robust" in st.name:
                     rejected.append((st.level, int(values["rejected_messages"])))
         diagnostics = rospy.Subscriber("/diagnostics", DiagnosticArray, on_diagnostics)
+        analysed = set()  # record lengths the analyzer's analyses reported
+        progress = rospy.Subscriber("/robust/analyzer/progress", FitProgress, lambda m: analysed.add(m.samples))
         status_pub = rospy.Publisher("/robust/status", SimStatus, queue_size=10)
         end_pub = rospy.Publisher("/robust/stream_end", StreamEnd, queue_size=10)
         env = dict(os.environ, ROS_NAMESPACE="robust")
@@ -286,12 +288,17 @@ class Analyzer(unittest.TestCase):
                 if topic != "/scene":
                     pubs[topic].publish(m)
                     time.sleep(0.05)
+            # The last end after the last analysis: no analysis follows it, yet the diagnostics
+            # (on wall time, whatever /clock does) and the summary at shutdown must count it.
+            total = sum(len(m.Z) for t, m in messages if t == "/telemetry/com")
+            deadline = time.time() + 30
+            while time.time() < deadline and total not in analysed:
+                time.sleep(0.1)
+            self.assertIn(total, analysed)
+            time.sleep(0.5)
             end_pub.publish(StreamEnd(stop_reason="collapse", collapsed=True, samples=1))
             bad += [("/stream_end", None)] * 2
-            # Until the diagnostics count every rejection (the last end travels on its own
-            # connection and may be judged seconds later), at most 20 s.
             deadline = time.time() + 20
-            time.sleep(3.0)
             while time.time() < deadline and not any(n >= len(bad) for _, n in rejected):
                 time.sleep(0.2)
             alive = node.poll() is None
@@ -301,6 +308,7 @@ class Analyzer(unittest.TestCase):
         self.assertTrue(alive, "the analyzer died: " + log[-2000:])
         self.assertEqual(node.returncode, 0, log[-2000:])
         diagnostics.unregister()
+        progress.unregister()
         result = json.load(open(out))
         self.assertEqual(result["rejected_messages"], len(bad), log[-3000:])
         self.assertLess(result["produced_samples"], 10 ** 15)

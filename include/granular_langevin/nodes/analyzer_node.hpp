@@ -57,7 +57,8 @@ class AnalyzerNode {
   };
   // What the diagnostics and the summary say of the input and the analyses.
   struct Health {
-    std::uint64_t rejected_messages = 0;  // logged and skipped
+    std::uint64_t rejected_messages = 0;      // logged and skipped
+    std::uint64_t summarised_rejections = 0;  // rejected_messages as the summary file last said
     std::uint64_t failed_analyses = 0;
     bool refused = false;          // the last analysis refused a collapsed stream
     int steady = -1;               // the last analysis's steady-state verdict (LangevinFit.steady)
@@ -74,6 +75,7 @@ class AnalyzerNode {
     double analysis_cpu = 0.0;  // [s]
     std::uint64_t analyses = 0;
     std::chrono::steady_clock::time_point first_data, last_data;
+    std::chrono::steady_clock::time_point last_diagnostics;  // published at least once a wall second
     bool have_data = false;
   };
   void subscribe(std::size_t k);

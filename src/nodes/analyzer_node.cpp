@@ -265,11 +265,11 @@ void AnalyzerNode::on_scene(std::size_t k, const SceneInfo& msg) {
     if (first_of_replica) {
       // Only the channels the scene has: no plate fit in a thermal-wall scene, no x in 1D.
       if (scene.boundary.type == core::BoundaryType::VibratingPlate) {
-        if (!out_.plate_fit) out_.plate_fit = pnh_.advertise<PlateFit>("plate_fit", 10);
+        if (!out_.plate_fit) out_.plate_fit = pnh_.advertise<PlateFit>("plate_fit", 10, /*latch=*/true);
       } else {
         source.plate.shutdown();
         if (scene.boundary.type == core::BoundaryType::ThermalWall && !out_.thermal_fit)
-          out_.thermal_fit = pnh_.advertise<ThermalFit>("thermal_fit", 10);
+          out_.thermal_fit = pnh_.advertise<ThermalFit>("thermal_fit", 10, /*latch=*/true);
       }
       if (scene.dimension < 2) source.horizontal.shutdown();
     }
@@ -440,9 +440,11 @@ void AnalyzerNode::publish(const analysis::RecordAnalysis& whole, const FitProgr
       out_.fit.publish(*fit);
       continue;
     }
+    // Latched: advertised with its first fit, which would otherwise go out before any
+    // subscriber has connected (the final analysis's, after a short run).
     while (out_.band_fits.size() < k)
       out_.band_fits.push_back(
-          pnh_.advertise<LangevinFit>("band" + std::to_string(out_.band_fits.size() + 2) + "_fit", 10));
+          pnh_.advertise<LangevinFit>("band" + std::to_string(out_.band_fits.size() + 2) + "_fit", 10, /*latch=*/true));
     out_.band_fits[k - 1].publish(*fit);
   }
   // The spectrogram's column is kept whoever listens (one per analysis, cheap); the arrays and

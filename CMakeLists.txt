@@ -48,6 +48,7 @@ add_library(granular_langevin_core
   src/core/engine/density_cells.cpp
   src/core/measure/run.cpp
   src/core/measure/batch_means.cpp
+  src/core/measure/lockin.cpp
   src/core/measure/sample_stream.cpp
   src/core/measure/height_profile.cpp
   src/core/platform/batch_pipe.cpp

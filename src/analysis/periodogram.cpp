@@ -70,7 +70,7 @@ std::size_t fft_length(std::size_t n, std::size_t multiple_of) {
   return best * multiple_of;
 }
 
-Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, const double* v, DftRange* keep) {
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, const double* v) {
   Periodogram out;
   out.dt = dt;
   out.n = n;
@@ -104,11 +104,6 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
   for (std::size_t k = 0; k <= n / 2; ++k) {
     out.w[k] = 2.0 * M_PI * double(k) / (double(n) * dt);
     out.P[k] = scale * (spec[k][0] * spec[k][0] + spec[k][1] * spec[k][1]);
-  }
-  if (keep != nullptr) {
-    keep->X.clear();
-    keep->q = scale;
-    for (std::size_t k = keep->lo; k <= std::min(keep->hi, n / 2); ++k) keep->X.emplace_back(spec[k][0], spec[k][1]);
   }
   if (v != nullptr) {
     const double dZ = x[0] - x[n], dV = v[0] - v[n];

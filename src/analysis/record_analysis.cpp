@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "granular_langevin/core/measure/batch_means.hpp"
+#include "granular_langevin/core/measure/lockin.hpp"
 #include "granular_langevin/core/platform/huge_pages.hpp"
 
 namespace granular_langevin::analysis {
@@ -137,14 +138,10 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
   const double A0 = s.boundary.amplitude, wd = s.boundary.omega;
   p.drive_omega_hat = wd * a.c / g;
   p.A0_omega_over_c = A0 * wd / a.c;
-  // T of the lock-in: the periodogram's samples (all replicas' when merged).
-  const double X = p.lockin_X, Y = p.lockin_Y, T = double(a.spectrum.n) * a.spectrum.segments * a.dt;
-  const double R2 = X * X + Y * Y, bias = 4.0 * p.S_drive / T;
-  const double amp = std::sqrt(std::max(0.0, R2 - bias));
-  const double amp_err = std::sqrt(2.0 * p.S_drive / T);
-  p.zeta = {amp / A0, amp_err / A0};
-  p.theta = {std::atan2(Y, X), amp > 0.0 ? amp_err / amp : kNaN};
-  p.zeta_bias = R2 > 0.0 ? bias / R2 : 0.0;
+  // zeta less the noise's bias (its error and theta's came with the lock-in).
+  const double R2 = p.lockin_X * p.lockin_X + p.lockin_Y * p.lockin_Y;
+  p.zeta.value = std::sqrt(std::max(0.0, R2 - p.lockin_noise)) / A0;
+  p.zeta_bias = R2 > 0.0 ? p.lockin_noise / R2 : 0.0;
   const double scale = M * g * A0 * wd;
   p.P_b_scaled = {p.P_b.value / scale, p.P_b.error / scale};
   p.sigma_hat = {p.zeta.value * p.drive_omega_hat, p.zeta.error * p.drive_omega_hat};
@@ -475,9 +472,7 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
     a.message = too_few("", n, 64);
     return false;
   }
-  double lockin[2];
-  StreamAccumulator::DriveOrdinates drive;
-  a.spectrum = acc.spectrum(length, lockin, &drive);
+  a.spectrum = acc.spectrum(length);
   const std::size_t pp = acc.per_period();
   if (a.spectrum.n < 64) {
     const std::size_t need = (64 + pp - 1) / pp * pp;
@@ -536,20 +531,13 @@ bool measure(const StreamAccumulator& acc, const core::Scene& s, double t_first,
   };
   if (plate) {
     PlateAnalysis p;
-    // Lock-in (docs/physics.md §3.2) over the periodogram's own samples, bias-corrected with the
-    // noise PSD at the drive: from the ordinates around its bin of those samples' periodogram
-    // as one stretch (at high drive frequencies that noise is mostly end leakage, which the
-    // lock-in shares with that stretch, not with each segment).
-    p.lockin_X = lockin[0], p.lockin_Y = lockin[1];
-    const long kd = std::lround(s.boundary.omega / dw);
-    double S_d = 0.0;
-    int used = 0;
-    for (long q = 2; q <= StreamAccumulator::kDriveNeighbours; ++q)
-      for (const long k : {kd - q, kd + q}) {
-        const long i = k - long(drive.lo);
-        if (k > 0 && k < long(K) && !a.excluded[k] && i >= 0 && i < long(drive.P.size())) S_d += drive.P[i], ++used;
-      }
-    p.S_drive = used ? S_d / used : 0.0;
+    // Lock-in by parts over every sample (docs/physics.md §3.2), with errors along and across
+    // the response from the complete blocks' pieces.
+    p.lockin_X = acc.lockin_X(t), p.lockin_Y = acc.lockin_Y(t);
+    std::vector<double> bx, by;
+    for (const MomentSums& b : acc.blocks()) bx.push_back(acc.lockin_X(b)), by.push_back(acc.lockin_Y(b));
+    const core::LockinResponse response = core::lockin_response(p.lockin_X, p.lockin_Y, bx, by, s.boundary.amplitude);
+    p.zeta = response.zeta, p.theta = response.theta, p.lockin_noise = response.noise;
     // Plate power from the cumulative work, with batch-means errors.
     p.P_b =
         block_estimate(acc, t, [dt](const MomentSums& b) { return (b.work_last - b.work_first) / ((b.n - 1.0) * dt); });
@@ -684,11 +672,16 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   a.spectrum.segments = static_cast<int>(S);
   if (a.plate) {
     PlateAnalysis& pl = *a.plate;
-    pl.lockin_X = pl.lockin_Y = pl.S_drive = 0.0;
+    // The replicas' lock-ins by their samples (each covers all its own), the noise as pool's errors.
+    pl.lockin_X = pl.lockin_Y = pl.lockin_noise = 0.0;
     for (std::size_t r = 0; r < parts.size(); ++r) {
       const PlateAnalysis& q = *parts[r].plate;
-      pl.lockin_X += ws[r] * q.lockin_X, pl.lockin_Y += ws[r] * q.lockin_Y, pl.S_drive += ws[r] * q.S_drive;
+      pl.lockin_X += w[r] * q.lockin_X, pl.lockin_Y += w[r] * q.lockin_Y,
+          pl.lockin_noise += w[r] * w[r] * q.lockin_noise;
     }
+    pl.zeta.error = pool([](const RecordAnalysis& p) { return p.plate->zeta; }).error;
+    pl.theta = {std::atan2(pl.lockin_Y, pl.lockin_X),
+                pool([](const RecordAnalysis& p) { return p.plate->theta; }).error};
     pl.P_b = pool([](const RecordAnalysis& p) { return p.plate->P_b; });
     pl.K_CM_over_E_K = pool([](const RecordAnalysis& p) { return p.plate->K_CM_over_E_K; });
   }
@@ -712,6 +705,24 @@ RecordAnalysis merge_replicas(const std::vector<RecordAnalysis>& parts, const co
   return a;
 }
 }  // namespace
+
+void stream_into(core::SampleStream& stream, SampleRecord& record, std::size_t batch) {
+  std::vector<core::Sample> samples;
+  std::vector<double> Z, V, EK, EKx, phase, work;
+  while (!stream.done()) {
+    samples.clear();
+    const std::uint64_t first = stream.next_index();
+    stream.produce(batch, samples);
+    if (samples.empty()) break;
+    Z.clear(), V.clear(), EK.clear(), EKx.clear(), phase.clear(), work.clear();
+    for (const core::Sample& x : samples)
+      Z.push_back(x.Z), V.push_back(x.V_z), EK.push_back(x.E_K), EKx.push_back(x.E_K_x), phase.push_back(x.plate_phase),
+          work.push_back(x.plate_work);
+    record.append_com(first, samples.front().t, stream.interval(), Z, V, EK);
+    if (record.has_plate()) record.append_plate(first, phase, work);
+    if (record.has_horizontal()) record.append_horizontal(first, EKx);
+  }
+}
 
 RecordAnalysis analyze_replicas(const std::vector<SampleRecord>& records, const AnalysisOptions& opt) {
   if (records.empty()) throw std::invalid_argument("no records");

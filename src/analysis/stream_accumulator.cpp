@@ -15,21 +15,6 @@ constexpr std::uint64_t kDecideEvery = 1024;
 // long against the COM's correlation.
 constexpr double kMinSegmentSamples = 256.0;
 
-// Over the first n samples: their mean Z, sum (Z - mean) {sin, cos} phase, sum {sin, cos} phase.
-struct LockinSums {
-  double mean = 0.0, zs = 0.0, zc = 0.0, s = 0.0, c = 0.0;
-};
-LockinSums lockin_sums(const std::vector<double>& Z, const std::vector<double>& phase, std::size_t n) {
-  LockinSums r;
-  for (std::size_t j = 0; j < n; ++j) r.mean += Z[j];
-  r.mean /= double(n);
-  for (std::size_t j = 0; j < n; ++j) {
-    const double sn = std::sin(phase[j]), cs = std::cos(phase[j]), z = Z[j] - r.mean;
-    r.zs += z * sn, r.zc += z * cs, r.s += sn, r.c += cs;
-  }
-  return r;
-}
-
 void erase_front(std::vector<double>& v, std::size_t n) {
   v.erase(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(std::min(n, v.size())));
 }
@@ -39,6 +24,7 @@ void MomentSums::add(const MomentSums& o) {
   if (n == 0.0) work_first = o.work_first;
   if (o.n > 0.0) work_last = o.work_last;
   n += o.n, E_K += o.E_K, E_K_x += o.E_K_x, Z += o.Z, Z2 += o.Z2, V += o.V, V2 += o.V2;
+  lock += o.lock, lock_n += o.lock_n;
 }
 
 StreamAccumulator::StreamAccumulator(const core::Scene& scene, double dt, const StreamOptions& options,
@@ -54,6 +40,8 @@ StreamAccumulator::StreamAccumulator(const core::Scene& scene, double dt, const 
     // the drive and its harmonics sit on ordinates.
     const double m = scene.boundary.period() / dt;
     if (std::abs(m - std::round(m)) < 1e-9 * m) per_period_ = static_cast<std::size_t>(std::llround(m));
+    half_step_ = 0.5 * scene.boundary.omega * dt;
+    step_ = std::polar(1.0, 2.0 * half_step_);
   }
   if (options_.segment_length > 0) {
     const std::size_t L = fft_length(options_.segment_length, per_period_);
@@ -97,12 +85,19 @@ void StreamAccumulator::add(const double* Z, const double* V, const double* E_K,
     }
     if (E_K_x)
       for (std::size_t k = j; k < j + m; ++k) b.E_K_x += E_K_x[k];
+    if (phase)
+      for (std::size_t k = j; k < j + m; ++k) {
+        if (have_last_) b.lock += (Z[k] - last_Z_) * last_turn_, b.lock_n += 1.0;
+        const std::uint64_t index = count_ + (k - j);
+        last_turn_ =
+            index % kDecideEvery == 0 || !have_last_ ? std::polar(1.0, phase[k] + half_step_) : last_turn_ * step_;
+        last_Z_ = Z[k], have_last_ = true;
+      }
     if (work) b.work_last = work[j + m - 1];
     b.n += double(m);
     count_ += m;
     Z_.insert(Z_.end(), Z + j, Z + j + m);
     V_.insert(V_.end(), V + j, V + j + m);
-    if (phase) phase_.insert(phase_.end(), phase + j, phase + j + m);
     j += m;
     if (static_cast<std::size_t>(open_.n) == block_length_) close_block();
     if (deciding && count_ % kDecideEvery == 0) decide_segment_length();
@@ -136,66 +131,22 @@ void StreamAccumulator::decide_segment_length() {
   if (L >= 64 && Z_.size() >= L + 1) plan_->length = L;
 }
 
-DftRange StreamAccumulator::drive_range(std::size_t n) const {
-  DftRange r;
-  if (scene_.boundary.type != core::BoundaryType::VibratingPlate || n < 2) return r;
-  const long kd = std::lround(scene_.boundary.omega * double(n) * dt_ / (2.0 * M_PI));
-  r.lo = static_cast<std::size_t>(std::max(1L, kd - kDriveNeighbours));
-  r.hi = static_cast<std::size_t>(std::max(1L, kd + kDriveNeighbours));
-  return r;
-}
-
 void StreamAccumulator::close_segment() {
   const std::size_t L = plan_->length;
-  if (segments_ == 0) drive_range_ = drive_range(L);
-  DftRange keep = drive_range_;
-  const bool plate = scene_.boundary.type == core::BoundaryType::VibratingPlate;  // a drive to keep
-  const Periodogram p = periodogram(Z_.data(), L, dt_, options_.hann, V_.data(), plate ? &keep : nullptr);
-  if (drive_X_.empty()) drive_X_.assign(keep.X.size(), 0.0);
-  for (std::size_t k = 0; k < keep.X.size(); ++k) drive_X_[k] += keep.X[k];
-  drive_range_.q = keep.q;
+  const Periodogram p = periodogram(Z_.data(), L, dt_, options_.hann, V_.data());
   if (segments_ == 0)
     sum_ = p;
   else
     accumulate(sum_, p, 1.0);
-  if (!phase_.empty()) {
-    // On whole periods the drive is ordinate kd, and the lock-in is the transform there turned by
-    // the segment's first phase: sum (Z - mean) e^{i phase_j} = e^{i phase_0} conj(X_kd), and
-    // sum sin, sum cos vanish. A sin and cos per sample were an eighth of analyze_bag's time.
-    const std::size_t kd = per_period_ > 1 ? L / per_period_ : 0;
-    LockinSums l;
-    if (kd > 0 && !options_.hann && kd >= keep.lo && kd - keep.lo < keep.X.size()) {
-      for (std::size_t j = 0; j < L; ++j) l.mean += Z_[j];
-      l.mean /= double(L);
-      const std::complex<double> turned = std::polar(1.0, phase_[0]) * std::conj(keep.X[kd - keep.lo]);
-      l.zs = turned.imag(), l.zc = turned.real();
-    } else {
-      l = lockin_sums(Z_, phase_, L);
-    }
-    lock_zs_ += l.zs, lock_zc_ += l.zc, lock_s_ += l.s, lock_c_ += l.c, lock_ms_ += l.mean * l.s;
-    lock_mc_ += l.mean * l.c, lock_m_ += l.mean;
-  }
   ++segments_;
-  erase_front(Z_, L), erase_front(V_, L), erase_front(phase_, L);
+  erase_front(Z_, L), erase_front(V_, L);
 }
 
-Periodogram StreamAccumulator::spectrum(std::size_t length, double lockin[2], DriveOrdinates* drive) const {
-  lockin[0] = lockin[1] = 0.0;
-  if (drive) *drive = DriveOrdinates{};
+Periodogram StreamAccumulator::spectrum(std::size_t length) const {
   if (segments_ > 0) {
     Periodogram out = sum_;
-    const double S = double(segments_);
-    accumulate(out, out, 1.0 / S - 1.0);
+    accumulate(out, out, 1.0 / double(segments_) - 1.0);
     out.segments = segments_;
-    // The record's mean is the segments' (equal lengths): sum (Z - mean) sin = sum over
-    // segments of their centred sums plus (mean_s - mean) sum sin.
-    const double mean = lock_m_ / S, scale = 2.0 / (S * double(plan_->length));
-    lockin[0] = scale * (lock_zs_ + lock_ms_ - mean * lock_s_);
-    lockin[1] = scale * (lock_zc_ + lock_mc_ - mean * lock_c_);
-    if (drive && !drive_X_.empty()) {
-      drive->lo = drive_range_.lo;
-      for (const std::complex<double>& X : drive_X_) drive->P.push_back(drive_range_.q / S * std::norm(X));
-    }
     return out;
   }
   if (Z_.size() < 2) return Periodogram{};
@@ -203,18 +154,17 @@ Periodogram StreamAccumulator::spectrum(std::size_t length, double lockin[2], Dr
   if (length > 0) n = std::min(n, length);
   n = fft_length(n, per_period_);
   if (n < 2) return Periodogram{};
-  DftRange keep = drive_range(n);
-  const bool plate = scene_.boundary.type == core::BoundaryType::VibratingPlate;
-  Periodogram out = periodogram(Z_.data(), n, dt_, options_.hann, V_.data(), plate ? &keep : nullptr);
-  if (drive && !keep.X.empty()) {
-    drive->lo = keep.lo;
-    for (const std::complex<double>& X : keep.X) drive->P.push_back(keep.q * std::norm(X));
-  }
-  if (!phase_.empty()) {
-    const LockinSums l = lockin_sums(Z_, phase_, n);
-    lockin[0] = l.zs * 2.0 / double(n), lockin[1] = l.zc * 2.0 / double(n);
-  }
-  return out;
+  return periodogram(Z_.data(), n, dt_, options_.hann, V_.data());
+}
+
+// By parts, sum_j (Z_j - Zbar) e^{i phase_j} less its end term is the differences' sum over
+// 2 i sin(w dt / 2) (docs/physics.md §3.2), and (X, Y) = (2/n) (Im, Re) of it.
+double StreamAccumulator::lockin_X(const MomentSums& m) const {
+  return m.lock_n > 0.0 ? m.lock.real() / (std::sin(half_step_) * m.lock_n) : std::nan("");
+}
+
+double StreamAccumulator::lockin_Y(const MomentSums& m) const {
+  return m.lock_n > 0.0 ? -m.lock.imag() / (std::sin(half_step_) * m.lock_n) : std::nan("");
 }
 
 }  // namespace granular_langevin::analysis

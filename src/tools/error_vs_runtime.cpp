@@ -75,20 +75,7 @@ int main(int argc, char** argv) {
         core::SampleStream stream(s);
         an::SampleRecord rec;
         rec.set_scene(s);
-        std::vector<core::Sample> batch;
-        while (!stream.done()) {
-          batch.clear();
-          const std::uint64_t first = stream.next_index();
-          stream.produce(65536, batch);
-          std::vector<double> Z, V, EK, EKx, ph, w;
-          for (const auto& x : batch)
-            Z.push_back(x.Z), V.push_back(x.V_z), EK.push_back(x.E_K), EKx.push_back(x.E_K_x),
-                ph.push_back(x.plate_phase), w.push_back(x.plate_work);
-          if (batch.empty()) break;
-          rec.append_com(first, batch.front().t, stream.interval(), Z, V, EK);
-          if (rec.has_plate()) rec.append_plate(first, ph, w);
-          if (rec.has_horizontal()) rec.append_horizontal(first, EKx);
-        }
+        an::stream_into(stream, rec);
         const an::RecordAnalysis a = an::analyze_record(rec, an::AnalysisOptions{});
         runs[k].wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
         runs[k].e = estimates(a);

@@ -382,7 +382,9 @@ TEST(RecordAnalysis, ADriveWithoutFluctuationsIsNotFittedAsADampingRegime) {
   EXPECT_NE(a.message.find("no fluctuation in this band"), std::string::npos) << a.message;
   for (const an::BandFit& f : a.fits) EXPECT_FALSE(f.free.ok || f.fdt.ok);
   ASSERT_TRUE(a.plate.has_value());
-  EXPECT_NEAR(a.plate->zeta.value, 1.0, 1e-9);  // the response is still measured: the plate's own
+  // The response is still measured: the plate's own, to the O(1/n) end term of a lock-in by parts
+  // over n - 1 sample intervals, one short of whole periods.
+  EXPECT_NEAR(a.plate->zeta.value, 1.0, 2.0 / double(n));
 }
 
 TEST(SampleRecord, GapsAreCountedAndRestartTheRecord) {
@@ -503,8 +505,7 @@ an::SampleRecord fed(const core::Scene& s, const an::AnalysisOptions& o, const a
 }  // namespace
 
 // The streamed analysis is the in-memory one with the same segmentation: the Bartlett mean of the
-// segments' periodograms (and end states), the moments of all samples, the lock-in over the
-// segments' samples, to round-off.
+// segments' periodograms (and end states), the moments and the lock-in of all samples, to round-off.
 TEST(StreamAccumulator, EqualsTheInMemoryBartlettAnalysisToRoundOff) {
   const double dt = 2.0 * M_PI / 3.0 / 16.0;  // 16 samples per period of the drive below
   const std::size_t n = 40001, L = 4096;
@@ -536,17 +537,36 @@ TEST(StreamAccumulator, EqualsTheInMemoryBartlettAnalysisToRoundOff) {
   EXPECT_NEAR(a.Z_mean.value, mean, 1e-12);
   EXPECT_NEAR(a.Z_var.value, var, 1e-10 * var);
   EXPECT_NEAR(a.K_CM.value, 0.5 * v2, 1e-12 * v2);
-  // Lock-in over the segments' samples, about their mean.
-  double zbar = 0.0, X = 0.0, Y = 0.0;
-  for (std::size_t j = 0; j < S * L; ++j) zbar += r.Z[j] / double(S * L);
-  for (std::size_t j = 0; j < S * L; ++j)
-    X += (r.Z[j] - zbar) * std::sin(phase[j]) * 2.0 / double(S * L),
-        Y += (r.Z[j] - zbar) * std::cos(phase[j]) * 2.0 / double(S * L);
+  // Lock-in by parts over every sample: the differences of Z at the half-way phases.
+  const double half = 0.5 * plate.boundary.omega * dt;
+  std::complex<double> D{};
+  for (std::size_t j = 1; j < n; ++j) D += (r.Z[j] - r.Z[j - 1]) * std::polar(1.0, phase[j - 1] + half);
+  const double X = D.real() / (std::sin(half) * double(n - 1)), Y = -D.imag() / (std::sin(half) * double(n - 1));
   ASSERT_TRUE(a.plate);
   EXPECT_NEAR(a.plate->lockin_X, X, 1e-12);
   EXPECT_NEAR(a.plate->lockin_Y, Y, 1e-12);
   // P_b from the work's ends over the whole stream.
   EXPECT_NEAR(a.plate->P_b.value, (r.Z[n - 1] - r.Z[0]) / (double(n - 1) * dt), 1e-12);
+}
+
+// The record analysis's lock-in errors against the scatter of independent Fig. 3 runs. The Z
+// lock-in's end term made the scatter; one noise PSD for amplitude and phase claimed 2.3 times
+// zeta's scatter and 0.59 of theta's.
+TEST(RecordAnalysis, ZetaAndThetaErrorsAreTheScatterOfIndependentRuns) {
+  const int replicas = 24;
+  const std::vector<an::PlateAnalysis> runs = for_replicas(replicas, [](int k) {
+    core::Scene s = core::testing::plate_scene(100, 0.99, 160.0, 2e5);
+    s.seed = std::uint64_t(k) + 1;
+    core::SampleStream stream(s);
+    an::SampleRecord record;
+    record.set_scene(s);
+    an::stream_into(stream, record);
+    return *an::analyze_record(record, an::AnalysisOptions{}).plate;
+  });
+  std::vector<core::Estimate> zetas, thetas;
+  for (const an::PlateAnalysis& p : runs) zetas.push_back(p.zeta), thetas.push_back(p.theta);
+  core::testing::expect_honest_errors(zetas, "zeta");
+  core::testing::expect_honest_errors(thetas, "theta");
 }
 
 // Any batching of one stream (and either channel first) gives the same numbers, bit for bit:

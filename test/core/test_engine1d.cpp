@@ -136,21 +136,10 @@ TEST(Vibrated1D, ZetaAndThetaErrorsAreTheScatterOfIndependentRuns) {
     s.seed = std::uint64_t(k) + 1;
     return core::run_scene(s);
   });
-  const auto calibration = [&](auto value) {
-    double mean = 0.0, mean_err = 0.0, ss = 0.0;
-    for (const auto& r : runs) mean += value(r).value / replicas, mean_err += value(r).error / replicas;
-    for (const auto& r : runs) ss += (value(r).value - mean) * (value(r).value - mean);
-    return mean_err / std::sqrt(ss / (replicas - 1));  // reported over scatter
-  };
-  // The scatter of 32 runs is itself uncertain by 1/sqrt(62) = 13 %.
-  const double zeta = calibration([](const core::RunSummary& r) { return r.plate->zeta; });
-  const double theta = calibration([](const core::RunSummary& r) { return r.plate->theta; });
-  EXPECT_GT(zeta, 0.7);
-  EXPECT_LT(zeta, 1.5);
-  EXPECT_GT(theta, 0.7);
-  EXPECT_LT(theta, 1.5);
-  RecordProperty("zeta_error_over_scatter", std::to_string(zeta));
-  RecordProperty("theta_error_over_scatter", std::to_string(theta));
+  std::vector<core::Estimate> zetas, thetas;
+  for (const core::RunSummary& r : runs) zetas.push_back(r.plate->zeta), thetas.push_back(r.plate->theta);
+  core::testing::expect_honest_errors(zetas, "zeta");
+  core::testing::expect_honest_errors(thetas, "theta");
 }
 
 TEST(Vibrated1D, ElasticFloorConservesEnergyOver1e8Collisions) {

@@ -85,4 +85,23 @@ auto for_replicas(int n, F f) {
   return out;
 }
 
+// The mean reported error of independent runs over their scatter (1 when the errors are honest;
+// the scatter of R runs is itself uncertain by 1 / sqrt(2 (R - 1))).
+inline double error_over_scatter(const std::vector<Estimate>& runs) {
+  const double R = double(runs.size());
+  double mean = 0.0, mean_err = 0.0, ss = 0.0;
+  for (const Estimate& e : runs) mean += e.value / R, mean_err += e.error / R;
+  for (const Estimate& e : runs) ss += (e.value - mean) * (e.value - mean);
+  return mean_err / std::sqrt(ss / (R - 1.0));
+}
+
+// Independent runs' errors are honest: their mean over the runs' scatter within [0.7, 1.5]
+// (wide enough for the scatter's own uncertainty at 24 runs and more), recorded as a property.
+inline void expect_honest_errors(const std::vector<Estimate>& runs, const std::string& name) {
+  const double ratio = error_over_scatter(runs);
+  EXPECT_GT(ratio, 0.7) << name;
+  EXPECT_LT(ratio, 1.5) << name;
+  ::testing::Test::RecordProperty(name + "_error_over_scatter", std::to_string(ratio));
+}
+
 }  // namespace granular_langevin::core::testing

@@ -36,14 +36,7 @@ std::size_t fft_length(std::size_t n, std::size_t multiple_of = 1);
 // Hann taper optional (then scaled so that a white spectrum keeps its level). With the
 // velocity v (v = dx/dt), also the end states: x[n] and v[n] must then exist, one sample past
 // the n transformed.
-// The transform's raw values X_k for k in [lo, hi] (clipped to the ordinates), kept when asked.
-struct DftRange {
-  std::size_t lo = 0, hi = 0;
-  std::vector<std::complex<double>> X;  // X[k - lo]; P_k = q |X_k|^2 with q = dt / (n * taper power)
-  double q = 0.0;
-};
-Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false, const double* v = nullptr,
-                        DftRange* keep = nullptr);
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false, const double* v = nullptr);
 // Bartlett: the mean of the periodograms of `segments` consecutive non-overlapping segments of
 // n / segments samples each (less variance per ordinate, coarser frequency grid).
 Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann = false,

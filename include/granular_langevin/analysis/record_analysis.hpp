@@ -187,11 +187,11 @@ inline constexpr core::EstimateKey<BandFit> kBandEstimates[] = {
     {core::keys::mu_hat_fdt, &BandFit::mu_hat_fdt}, {core::keys::omega_hat_fdt, &BandFit::omega_hat_fdt}};
 
 struct PlateAnalysis {
-  double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) sum (Z - Zbar) {sin, cos} phase [length]
-  double S_drive = 0.0;                   // noise PSD at the drive, from the nearby ordinates
+  double lockin_X = 0.0, lockin_Y = 0.0;  // (2/T) sum (Z - Zbar) {sin, cos} phase, by parts [length]
+  double lockin_noise = 0.0;              // Var X + Var Y, from the blocks' pieces [length^2]
   double drive_omega_hat = 0.0, A0_omega_over_c = 0.0;
   core::Estimate zeta, theta, P_b, P_b_scaled;
-  double zeta_bias = 0.0;              // 4 S(omega)/T subtracted from (A0 zeta)^2, relative
+  double zeta_bias = 0.0;              // lockin_noise subtracted from (A0 zeta)^2, relative
   core::Estimate sigma_hat;            // zeta drive-omega-hat (leading order)
   core::Estimate sigma_hat_P_b;        // 2 P_b c / (M g A0^2 omega^2)
   core::Estimate K_CM_over_E_K;        // measured: batch means of the ratio itself (K_CM and E_K move together)
@@ -270,6 +270,10 @@ inline constexpr core::ValueKey<RecordAnalysis> kRecordValues[] = {{core::keys::
 std::string key_table();
 
 RecordAnalysis analyze_record(const SampleRecord& record, const AnalysisOptions& options);
+
+// Every sample `stream` makes into `record` (its scene already the stream's), in batches of
+// `batch` samples as the simulator node sends them: a scene's record without a bag.
+void stream_into(core::SampleStream& stream, SampleRecord& record, std::size_t batch = 65536);
 
 // Replicas of one scene (seeds differ) analysed as one record: moments pooled with weights by
 // their samples, the periodograms' segments (one length, SegmentPlan) averaged ordinate by

@@ -1,10 +1,9 @@
 // The analysis of a sample stream in memory that does not grow with it (docs/analysis.md
 // section 11). Moments go into batch-means blocks that merge pairwise as the stream doubles;
 // the COM periodogram is the Bartlett mean over segments of one length, each transformed as it
-// completes (its ordinates, end-state moments and lock-in sums added in and the samples let
-// go). Until the first segment completes, the samples are held and analysed as one segment,
-// so a short live record fits as early as a whole-record periodogram would. Hand-written: the
-// segment sums are the product's own estimators (end-corrected likelihood, lock-in).
+// completes (its ordinates and end-state moments added in and the samples let go). Until the first segment completes,
+// the samples are held and analysed as one segment, so a short live record fits as early as a whole-record periodogram
+// would. Hand-written: the segment sums are the product's own estimators (end-corrected likelihood, lock-in).
 #pragma once
 
 #include <complex>
@@ -36,7 +35,7 @@ struct StreamOptions {
 // Ordinates below the lowest band edge an automatic segment holds: the fit then resolves the
 // band's low end as finely as the spectrum's features (widths ~ mu-hat ~ 1) need, with room.
 constexpr double kOrdinatesBelowBand = 8.0;
-// Longest automatic segment [samples]: bounds the held samples (three channels) and the
+// Longest automatic segment [samples]: bounds the held samples (two channels) and the
 // transform's buffers when a band edge is near zero.
 constexpr std::size_t kMaxSegmentSamples = std::size_t(1) << 21;
 
@@ -45,6 +44,10 @@ struct MomentSums {
   double n = 0.0;
   double E_K = 0.0, E_K_x = 0.0, Z = 0.0, Z2 = 0.0, V = 0.0, V2 = 0.0;  // Z about the stream's first Z
   double work_first = 0.0, work_last = 0.0;                             // cumulative plate work at the stretch's ends
+  // Lock-in by parts (docs/physics.md §3.2): sum of (Z_j - Z_{j-1}) e^{i (phase_{j-1} + w dt / 2)}
+  // over the stretch's samples j that follow another [length], and how many (plate scenes).
+  std::complex<double> lock{};
+  double lock_n = 0.0;
   void add(const MomentSums& o);
 };
 
@@ -73,23 +76,17 @@ class StreamAccumulator {
 
   // The Bartlett mean over the complete segments (segments() > 0), or, before the first, the
   // held samples as one segment of at most `length` samples (fft_length, whole periods; 0: all
-  // held). `lockin` gets (2/T) sum (Z - Zbar) {sin, cos} phase over the same samples, and
-  // `drive` (on a plate) the ordinates around the drive of the periodogram of all those samples
-  // as one stretch: on the segments' grid the whole stretch's transform is the sum of theirs
-  // (whole periods), and the lock-in's noise is that stretch's, whose end leakage is one
-  // segment's over the number of segments.
-  struct DriveOrdinates {
-    std::size_t lo = 0;     // ordinate index of P[0] on the spectrum's grid
-    std::vector<double> P;  // [x^2 time]
-  };
-  Periodogram spectrum(std::size_t length, double lockin[2], DriveOrdinates* drive = nullptr) const;
-  static constexpr long kDriveNeighbours = 21;  // ordinates each side of the drive kept
+  // held).
+  Periodogram spectrum(std::size_t length) const;
+  // The lock-in (X, Y) [length] of a stretch's sums: (2/n) sum (Z - Zbar) {sin, cos} phase
+  // without its end term, from the differences of Z (NaN with none).
+  double lockin_X(const MomentSums& m) const;
+  double lockin_Y(const MomentSums& m) const;
 
  private:
   void close_block();
   void decide_segment_length();
-  void close_segment();                       // the first segment_length() held samples, and the one after as its end
-  DftRange drive_range(std::size_t n) const;  // around the drive for a stretch of n samples
+  void close_segment();  // the first segment_length() held samples, and the one after as its end
   core::Scene scene_;
   double dt_ = 0.0;
   StreamOptions options_;
@@ -102,16 +99,17 @@ class StreamAccumulator {
   std::vector<MomentSums> blocks_;
   MomentSums open_;
   std::size_t block_length_ = 1;
-  // The open segment's samples (Z, V; the phase on a plate) from its first on.
-  std::vector<double> Z_, V_, phase_;
+  // The open segment's samples (Z, V) from its first on.
+  std::vector<double> Z_, V_;
   Periodogram sum_;  // sums over the complete segments (P, end-state moments)
   int segments_ = 0;
-  // Lock-in over the complete segments: sum (Z - Zbar_s) {sin, cos} phase, sum {sin, cos} phase,
-  // and sum Zbar_s {sin, cos} phase and sum Zbar_s, per segment s, so that the record's own mean
-  // comes in at the end.
-  DftRange drive_range_;                       // the drive's neighbourhood on the segments' grid
-  std::vector<std::complex<double>> drive_X_;  // sum over segments of their transforms there
-  double lock_zs_ = 0.0, lock_zc_ = 0.0, lock_s_ = 0.0, lock_c_ = 0.0, lock_ms_ = 0.0, lock_mc_ = 0.0, lock_m_ = 0.0;
+  // The lock-in's last sample: its Z and e^{i (phase + w dt / 2)}, turned by e^{i w dt} a sample
+  // and set from the phase itself every kDecideEvery samples (at sample positions: any batching
+  // gives the same sums; a sin and cos per sample would cost an eighth of analyze_bag's time).
+  bool have_last_ = false;
+  double last_Z_ = 0.0;
+  std::complex<double> last_turn_{}, step_{};
+  double half_step_ = 0.0;  // w dt / 2 [rad]
 };
 
 }  // namespace granular_langevin::analysis

@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "granular_langevin/core/measure/batch_means.hpp"
+#include "granular_langevin/core/measure/lockin.hpp"
 #include "granular_langevin/core/measure/sample_stream.hpp"
 
 namespace granular_langevin::core {
@@ -70,32 +71,15 @@ Values observe(const ComMoments& I, const Tallies& T, double shift, const Scene&
   return x;
 }
 
-Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
-  std::vector<double> means(blocks.size());
-  for (std::size_t b = 0; b < blocks.size(); ++b) means[b] = blocks[b][k];
-  return {total, batch_means_error(means).error};
+// Quantity k of each block, in time order.
+std::vector<double> column(const std::vector<Values>& blocks, int k) {
+  std::vector<double> out(blocks.size());
+  for (std::size_t b = 0; b < blocks.size(); ++b) out[b] = blocks[b][k];
+  return out;
 }
 
-// zeta and theta from the whole-run lock-in (X, Y) and the blocks' pieces of it: their parts
-// along the response and across it give the amplitude's and the phase's errors, which differ
-// (the bed's slow changes move the phase more than the amplitude). The noise bias
-// E[X^2 + Y^2] = (A0 zeta)^2 + Var X + Var Y (docs/physics.md §3.2) is subtracted.
-void lockin_response(PlateSummary& p, double X, double Y, const std::vector<Values>& blocks, double A0) {
-  const double R2 = X * X + Y * Y, R = std::sqrt(R2);
-  std::vector<double> along(blocks.size()), across(blocks.size()), bx(blocks.size()), by(blocks.size());
-  for (std::size_t b = 0; b < blocks.size(); ++b) {
-    bx[b] = blocks[b][kLockX], by[b] = blocks[b][kLockY];
-    along[b] = R > 0.0 ? (bx[b] * X + by[b] * Y) / R : bx[b];
-    across[b] = R > 0.0 ? (by[b] * X - bx[b] * Y) / R : by[b];
-  }
-  p.lockin_X = X, p.lockin_Y = Y;
-  p.zeta = {R / A0, batch_means_error(along).error / A0};
-  p.theta = {std::atan2(Y, X), R > 0.0 ? batch_means_error(across).error / R : kNaN};
-  const double sx = batch_means_error(bx).error, sy = batch_means_error(by).error;
-  if (std::isnan(sx) || std::isnan(sy)) return;  // fewer than 2 blocks: no errors, no bias
-  const double bias = sx * sx + sy * sy;
-  p.zeta.value = std::sqrt(std::max(0.0, R2 - bias)) / A0;
-  p.zeta_bias = R2 > 0.0 ? bias / R2 : 0.0;
+Estimate with_error(double total, const std::vector<Values>& blocks, int k) {
+  return {total, batch_means_error(column(blocks, k)).error};
 }
 
 // Warm-up, blocks, summary: the run is a stream (the same engine, warm-up and stops as every
@@ -194,7 +178,12 @@ RunSummary run_stream(const Scene& scene, const RunOptions& options, std::chrono
   out.recent_events_per_free_time = stream.recent_events_per_free_time();
   if (scene.boundary.type == BoundaryType::VibratingPlate) {
     PlateSummary p;
-    lockin_response(p, total[kLockX], total[kLockY], block_values, scene.boundary.amplitude);
+    p.lockin_X = total[kLockX], p.lockin_Y = total[kLockY];
+    const LockinResponse response = lockin_response(p.lockin_X, p.lockin_Y, column(block_values, kLockX),
+                                                    column(block_values, kLockY), scene.boundary.amplitude);
+    p.zeta = response.zeta, p.theta = response.theta;
+    const double R2 = p.lockin_X * p.lockin_X + p.lockin_Y * p.lockin_Y;
+    p.zeta_bias = R2 > 0.0 ? response.noise / R2 : 0.0;
     p.P_b = est(kPb);
     p.P_b_scaled = est(kPbScaled);
     p.drive_omega_hat = scene.boundary.omega * out.c / scene.gravity;

@@ -104,7 +104,8 @@ lines += ["## How to read it", "",
           " the run alone, sees fluctuations that the run holds only a few times. From 8e3 time"
           " units on, the 32 lag-1-corrected blocks gave 0.81-1.03 of the scatter (E_K and Z)."
           " Trust the replica scatter for the shortest runs.",
-          "- zeta converges faster than 1/sqrt(T) at short runs because its noise bias 4 S(omega)/T,"
-          " subtracted in the mean, still inflates single runs; P_b, from the impulse sum, is the"
-          " cheapest estimate of all.", ""]
+          "- zeta comes from the lock-in by parts (docs/physics.md section 3.2): the lock-in of Z"
+          " itself also carries the column's slow wandering at the record's two ends, which"
+          " dominated its scatter at every length here and made it fall faster than 1/sqrt(T)."
+          " P_b, from the impulse sum, and zeta are the cheapest estimates of all.", ""]
 open("%s/error_vs_runtime.md" % docs, "w").write("\n".join(lines) + "\n")

@@ -23,6 +23,9 @@ constexpr double kNoBound = std::numeric_limits<double>::infinity();
 // The queue bounds what a node that falls behind holds: past it roscpp drops the oldest batches,
 // which the record counts as a gap.
 constexpr uint32_t kTelemetryQueue = 20000;
+// Telemetry held for a scene not yet come [messages]: only what overtook the scene's own message,
+// so a few; a stream whose scenes never validate must not pile its batches up in memory.
+constexpr std::size_t kHeldBeforeScene = 64;
 // Longest wait for a message before the loop looks at its clocks (the duty budget's end, the
 // idle timeout) [wall s]: bounds how late an analysis that is due without new data runs.
 constexpr double kWaitSeconds = 0.02;
@@ -137,10 +140,10 @@ void AnalyzerNode::subscribe(std::size_t k) {
 template <class Msg>
 void AnalyzerNode::on_telemetry(std::size_t k, const boost::shared_ptr<Msg const>& msg) {
   std::deque<std::function<void()>>& held = sources_[k].before_scene;
-  // Bounded as a subscription's queue: beyond it, the oldest is judged without the scene.
+  // Bounded: beyond it, the oldest is judged without the scene.
   if (!session_.has_scene(k)) {
     held.push_back([this, k, msg] { guarded(k, *msg); });
-    if (held.size() <= kTelemetryQueue) return;
+    if (held.size() <= kHeldBeforeScene) return;
     const std::function<void()> oldest = std::move(held.front());
     held.pop_front();
     oldest();

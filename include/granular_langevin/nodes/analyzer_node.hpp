@@ -46,7 +46,7 @@ class AnalyzerNode {
   struct Source {
     ros::Subscriber scene, com, plate, horizontal, stream_end;
     // Telemetry that came before its scene (another connection may overtake the scene's), held
-    // to be judged against the scene when it comes: without it a batch's times cannot be checked.
+    // (a few) to be judged against the scene when it comes: without it a batch's times cannot be checked.
     std::deque<std::function<void()>> before_scene;
   };
   // What the node publishes: the first band's fit on ~fit, band k's on ~band<k>_fit (advertised

@@ -187,7 +187,15 @@ void BM_Box3D(benchmark::State& state) {
 
 }  // namespace
 
-BENCHMARK(BM_Box3D)->ArgNames({"N", "phi_pct"})->Args({4000, 30})->Iterations(4000000)->Unit(benchmark::kMillisecond);
+// N = 4000 is the comparison's; 1e3 to 1e5, the cost per collision against N.
+BENCHMARK(BM_Box3D)
+    ->ArgNames({"N", "phi_pct"})
+    ->Args({4000, 30})
+    ->Args({1000, 30})
+    ->Args({10000, 30})
+    ->Args({100000, 30})
+    ->Iterations(4000000)
+    ->Unit(benchmark::kMillisecond);
 
 BENCHMARK(BM_Bed3D)
     ->ArgNames({"N", "plate"})

@@ -317,9 +317,12 @@ class Analyzer(unittest.TestCase):
         self.assertIn((DiagnosticStatus.WARN, len(bad)), rejected)
 
     def test_a_stalled_analyzer_counts_every_sample_once(self):
-        # SIGSTOP for 8 s mid-stream: the publisher's queues overflow and drop batches, and the
+        # SIGSTOP mid-stream until the simulator has made more than its publisher queues hold
+        # (4e6 samples) twice over, at least 8 s: they overflow and drop batches, and the
         # stream may end before the analyzer wakes. It used to end with 72 % of the samples
         # missing and "gaps 0, lost_samples 0", or a lost count 13 times the whole stream.
+        made = [0]
+        status = rospy.Subscriber("/status", SimStatus, lambda m: made.__setitem__(0, m.samples))
         out, sim = os.path.join(self.tmp, "stalled.json"), os.path.join(self.tmp, "stalled_sim.json")
         launch = subprocess.Popen(["roslaunch", "granular_langevin", "vibrated_1d.launch", "real_time_factor:=0", "duration:=1.2e7",
                                    "analysis_file:=" + out, "summary_file:=" + sim],
@@ -336,10 +339,14 @@ class Analyzer(unittest.TestCase):
             self.assertIsNotNone(pid)
             time.sleep(1.0)
             os.kill(pid, signal.SIGSTOP)
+            at_stop, stopped = made[0], time.time()
             time.sleep(8.0)
+            while made[0] < at_stop + 8000000 and time.time() < stopped + 60:  # a slow machine
+                time.sleep(0.2)
             os.kill(pid, signal.SIGCONT)
         finally:
             log = launch.communicate(timeout=300)[0]
+            status.unregister()
         streamed, analysed = json.load(open(sim)), json.load(open(out))
         produced = streamed["samples"]
         self.assertEqual(analysed["produced_samples"], produced, log[-2000:])

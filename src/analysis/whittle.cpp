@@ -101,10 +101,12 @@ class Objective {
   }
 
   // d ln S_j / d theta for every block (column j, central differences) and the model S_j itself.
+  // S is proportional to A, so d ln S / d ln A = 1 exactly; the others' central difference of
+  // ln S is taken as (S+ - S-) / ((S+ + S-) h), equal to O(h^2) and free of logarithms.
   void log_gradients(const Eigen::VectorXd& th, Eigen::MatrixXd& dl, std::vector<double>& S_j) const {
-    const int m = dim();
+    const int m = dim(), differenced = o_.fdt_kappa ? m : m - 1;
     std::vector<AliasedPsd> plus, minus;
-    for (int a = 0; a < m; ++a) {
+    for (int a = 0; a < differenced; ++a) {
       Eigen::VectorXd t = th;
       t(a) += kStep;
       plus.emplace_back(params(t), d_.dt, d_.record_length);
@@ -116,8 +118,11 @@ class Objective {
     S_j.resize(d_.w.size());
     for (std::size_t j = 0; j < d_.w.size(); ++j) {
       S_j[j] = d_.model(S, j);
-      for (int a = 0; a < m; ++a)
-        dl(a, Eigen::Index(j)) = std::log(d_.model(plus[a], j) / d_.model(minus[a], j)) / (2 * kStep);
+      for (int a = 0; a < differenced; ++a) {
+        const double up = d_.model(plus[std::size_t(a)], j), down = d_.model(minus[std::size_t(a)], j);
+        dl(a, Eigen::Index(j)) = (up - down) / ((up + down) * kStep);
+      }
+      if (differenced < m) dl(m - 1, Eigen::Index(j)) = 1.0;
     }
   }
 

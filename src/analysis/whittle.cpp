@@ -34,7 +34,8 @@ constexpr double kQuadraticRise[2] = {1.0, 4.0};
 constexpr double kResolvedRise = 8.0;
 constexpr int kProfileIterations = 30;
 // The band's edges as limits: a parameter is also held this factor beyond each edge.
-constexpr double kEdgeFactor = 3.0;  // steps of a profile's refit (see the limit tests)
+constexpr double kEdgeFactor = 3.0;
+constexpr double kIdentificationMargin = 1.0;  // [standard errors], see the limit tests  // steps of a profile's refit (see the limit tests)
 
 using cd = std::complex<double>;
 
@@ -528,17 +529,28 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded, 
       if (x > band_lo / kEdgeFactor) limits.push_back({band_lo / kEdgeFactor, "a value below the band"});
       if (x < band_hi * kEdgeFactor) limits.push_back({band_hi * kEdgeFactor, "a value above the band"});
       for (const Limit& limit : limits) {
-        const Objective profile(d, options, Held{a, std::log(limit.value)});
+        // The question is put to the ordinates the model expects, not to this record's: asked of
+        // the record, it passes the replicas whose noise happens to resolve the parameter, and
+        // those are the ones that lie beyond the truth. The model is taken kIdentificationMargin
+        // standard errors towards the limit (the others following along the covariance), so
+        // that a fit whose confidence region reaches where the band cannot tell is refused.
+        const double toward = limit.value < x ? -1.0 : 1.0;
+        const Eigen::VectorXd th_c =
+            th + toward * kIdentificationMargin * fit.cov_log.col(a) / std::sqrt(fit.cov_log(a, a));
+        const AliasedPsd S_c(f.params(th_c), d.dt, d.record_length);
+        Data expected = d;
+        for (std::size_t j = 0; j < d.w.size(); ++j) expected.P[j] = d.model(S_c, j);
+        const double floor = Objective(expected, options).value(th_c);
+        const Objective profile(expected, options, Held{a, std::log(limit.value)});
         // The error bar claims |x - held| / sigma standard errors to there (to a limit at
         // infinity, any number: then kResolvedRise).
         const bool infinite = limit.value > x * (kRunawayFactor / 2);
-        const double z = std::abs(x - limit.value) / errors[a];
+        const double z = std::max(0.0, std::abs(x - limit.value) / errors[a] - kIdentificationMargin);
         const double needed = infinite ? kResolvedRise : std::min(kResolvedRise, 0.25 * z * z);
         // A profile that stays above the bar for kProfileIterations steps is taken as above it:
         // those that fall below (a band that cannot tell) get there within a few.
-        const Optimum o =
-            scoring(profile, profile.theta(fit.params), kProfileIterations, best.value + needed * inflation);
-        const double rise = (o.value - best.value) / inflation;
+        const Optimum o = scoring(profile, profile.theta(f.params(th_c)), kProfileIterations, floor + needed * inflation);
+        const double rise = (o.value - floor) / inflation;
         if (rise > needed) continue;
         fit.ok = false;
         // The rise grows as the record; a bar set by z grows with it too, so at least a

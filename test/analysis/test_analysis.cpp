@@ -34,6 +34,21 @@ const Regime kRegimes[] = {{"paper", 2.0, 1.5}, {"fig11", 0.6, 1.5}, {"critical"
 
 an::LangevinParams params(const Regime& r) { return {r.mu, r.Omega, 2.0 * r.mu}; }
 
+// An exact record of the model fitted as analyze_record fits it: moment start, end states, free
+// fit in the band lo:hi.
+an::WhittleFit fit_exact_record(const an::LangevinParams& truth, double dt, std::size_t n, std::uint64_t seed,
+                                double lo, double hi, bool hann) {
+  const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, seed);
+  double mz = 0.0, vz = 0.0, vv = 0.0;
+  for (double z : r.Z) mz += z / double(n);
+  for (std::size_t j = 0; j < n; ++j) vz += (r.Z[j] - mz) * (r.Z[j] - mz), vv += r.V[j] * r.V[j];
+  const double Omega0 = std::sqrt(vv / vz);
+  const an::Periodogram p = an::periodogram(r.Z.data(), an::fft_length(n - 1), dt, hann, r.V.data());
+  an::WhittleOptions o;
+  o.w_lo = lo, o.w_hi = hi;
+  return an::whittle_fit(p, {}, o, {Omega0, Omega0, 2.0 * Omega0 * vv / double(n)});
+}
+
 }  // namespace
 
 TEST(LangevinModel, PropagatorIsTheMatrixExponentialInEveryRegime) {
@@ -834,17 +849,8 @@ TEST(WhittleFit, ErrorBarsAreTheScatterInEveryRegimeAndBand) {
     const std::size_t n = static_cast<std::size_t>(c.T / dt);
     double s[3] = {0, 0, 0}, s2[3] = {0, 0, 0}, rep[3] = {0, 0, 0};
     int good = 0;
-    const std::vector<an::WhittleFit> fits = for_replicas(replicas, [&](int k) {
-      const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, seed + std::uint64_t(k));
-      double mz = 0.0, vz = 0.0, vv = 0.0;
-      for (double z : r.Z) mz += z / double(n);
-      for (std::size_t j = 0; j < n; ++j) vz += (r.Z[j] - mz) * (r.Z[j] - mz), vv += r.V[j] * r.V[j];
-      const double Omega0 = std::sqrt(vv / vz);
-      const an::Periodogram p = an::periodogram(r.Z.data(), an::fft_length(n - 1), dt, c.hann, r.V.data());
-      an::WhittleOptions o;
-      o.w_lo = c.lo, o.w_hi = c.hi;
-      return an::whittle_fit(p, {}, o, {Omega0, Omega0, 2.0 * Omega0 * vv / double(n)});
-    });
+    const std::vector<an::WhittleFit> fits = for_replicas(
+        replicas, [&](int k) { return fit_exact_record(truth, dt, n, seed + std::uint64_t(k), c.lo, c.hi, c.hann); });
     seed += replicas;
     for (int k = 0; k < replicas; ++k) {
       const an::WhittleFit& f = fits[std::size_t(k)];
@@ -869,6 +875,51 @@ TEST(WhittleFit, ErrorBarsAreTheScatterInEveryRegimeAndBand) {
       EXPECT_LE(ratio, 1.25) << c.name << ", parameter " << a;
       EXPECT_LT(std::abs(mean - t[a]), 4.0 * sd / std::sqrt(good)) << c.name << ", bias of parameter " << a;
     }
+  }
+}
+
+// At the edge of identification a band refuses some records and keeps others. The decision
+// must not pick the lucky ones: the fits kept are unbiased to within a quarter of their error
+// (allowing the mean's own standard error), or the band is refused for (nearly) every record.
+// Regimes: an overdamped corner just below the band, a strongly overdamped one far below it, each
+// at two lengths, a band far above the resonance, and the first at a length that resolves it.
+TEST(WhittleFit, FitsKeptAtTheEdgeOfIdentificationAreUnbiased) {
+  struct Case {
+    const char* name;
+    double mu, Omega, dt, T, lo, hi;
+  };
+  const Case cases[] = {{"corner just below 0.2:8, T 2000", 5.0, 0.8, 0.05, 2000, 0.2, 8.0},
+                        {"corner just below 0.2:8, T 8000", 5.0, 0.8, 0.05, 8000, 0.2, 8.0},
+                        {"mu 30 in 0.05:25, T 2000", 30.0, 1.0, 0.05, 2000, 0.05, 25.0},
+                        {"mu 30 in 0.05:25, T 8000", 30.0, 1.0, 0.05, 8000, 0.05, 25.0},
+                        {"30:Nyquist, T 4000", 0.6, 1.2, 0.05, 4000, 30.0, 62.8},
+                        {"corner just below 0.2:8, T 32000", 5.0, 0.8, 0.05, 32000, 0.2, 8.0}};
+  const int replicas = 60;
+  std::uint64_t seed = 90000;
+  for (const Case& c : cases) {
+    const an::LangevinParams truth{c.mu, c.Omega, 2.0 * c.mu};
+    const std::size_t n = static_cast<std::size_t>(c.T / c.dt);
+    const std::vector<an::WhittleFit> fits = for_replicas(
+        replicas, [&](int k) { return fit_exact_record(truth, c.dt, n, seed + std::uint64_t(k), c.lo, c.hi, false); });
+    seed += replicas;
+    int kept = 0;
+    double z[2] = {0, 0};
+    for (const an::WhittleFit& f : fits) {
+      if (!f.ok) continue;
+      ++kept;
+      const double zk[2] = {(f.params.mu - truth.mu) / f.mu_err, (f.params.Omega - truth.Omega) / f.Omega_err};
+      for (int a = 0; a < 2; ++a) {
+        z[a] += zk[a];
+        EXPECT_LT(std::abs(zk[a]), 4.0) << c.name << ": kept mu = " << f.params.mu << " +- " << f.mu_err
+                                        << ", Omega = " << f.params.Omega << " +- " << f.Omega_err;
+      }
+    }
+    std::printf("%s: %d of %d kept, mean z of mu %.3f, of Omega %.3f\n", c.name, kept, replicas,
+                kept ? z[0] / kept : 0.0, kept ? z[1] / kept : 0.0);
+    RecordProperty(std::string(c.name) + " kept", kept);
+    if (kept <= 2) continue;  // refused for (nearly) every record
+    for (int a = 0; a < 2; ++a)
+      EXPECT_LT(std::abs(z[a] / kept), 0.25 + 1.0 / std::sqrt(double(kept))) << c.name << ", parameter " << a;
   }
 }
 

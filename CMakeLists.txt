@@ -72,6 +72,7 @@ add_library(granular_langevin_analysis
   src/analysis/langevin.cpp
   src/analysis/periodogram.cpp
   src/analysis/whittle.cpp
+  src/analysis/gle.cpp
   src/analysis/record_analysis.cpp
   src/analysis/stream_accumulator.cpp
   src/analysis/live_session.cpp
@@ -168,7 +169,7 @@ if(CATKIN_ENABLE_TESTING)
   add_dependencies(test_tools simulate)
   target_compile_definitions(test_tools PRIVATE SIMULATE_EXE="$<TARGET_FILE:simulate>")
 
-  catkin_add_gtest(test_analysis test/analysis/test_analysis.cpp test/analysis/test_live_session.cpp test/analysis/test_schema.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
+  catkin_add_gtest(test_analysis test/analysis/test_analysis.cpp test/analysis/test_gle.cpp test/analysis/test_live_session.cpp test/analysis/test_schema.cpp WORKING_DIRECTORY ${PROJECT_SOURCE_DIR})
   target_link_libraries(test_analysis granular_langevin_analysis gtest_main)
 
   # ---- rostests: the nodes over a real roscore ----

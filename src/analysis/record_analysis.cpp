@@ -807,8 +807,10 @@ std::string model_message(const BandFit& b) {
   char text[400];
   std::snprintf(text, sizeof text,
                 "the Markovian Langevin model is rejected in this band (chi^2/dof = %.3g over %d dof, p = %.2g < %g): "
-                "its estimates are those of the model spectrum nearest the band's, and their errors the model's",
-                b.free.gof_chi2_per_dof, b.free.gof_dof, b.free.gof_p_value, kModelP);
+                "its estimates are those of the model spectrum nearest the band's, %s",
+                b.free.gof_chi2_per_dof, b.free.gof_dof, b.free.gof_p_value, kModelP,
+                b.free.misspecified_errors ? "with misspecification-robust errors of those values"
+                                           : "and their errors the model's (tapered: no robust errors)");
   return text;
 }
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
+#include <functional>
 #include <cstdio>
 #include <limits>
 #include <sstream>
@@ -215,45 +216,63 @@ OrdinateCovariance ordinate_covariance(const Data& d, const std::vector<std::siz
   return cov;
 }
 
-// Under the model each ordinate over S has mean 1, so a group's mean ratio R_g over its
-// ordinates has variance Var_g (from the ordinates' covariances: 1 / N_g when independent), and
-// sum_g (R_g - 1)^2 / Var_g is chi^2 with (groups - parameters) degrees of freedom. Log-spaced
-// groups, so that a misfit in the few low-frequency ordinates (a low-frequency excess) weighs
-// like one near the peak or in the tail.
-// `dof` receives the degrees of freedom (0 with too few groups).
-double gof_chi2_per_dof(const Data& d, const std::vector<double>& S_j, const OrdinateCovariance* cov, int parameters,
-                        int& dof) {
-  const double lo = std::log(d.w.front()), span = std::log(d.w.back()) - lo;
-  const auto group = [&](std::size_t j) {
-    return span > 0.0 ? std::min(kGofGroups - 1, static_cast<int>((std::log(d.w[j]) - lo) / span * kGofGroups)) : 0;
-  };
-  std::vector<double> sum(kGofGroups, 0.0), count(kGofGroups, 0.0), var(kGofGroups, 0.0);
-  for (std::size_t j = 0; j < d.w.size(); ++j) {
-    sum[group(j)] += d.n[j] * d.P[j] / S_j[j];
-    count[group(j)] += d.n[j];
-  }
-  if (cov) {  // sum over pairs within a group of Cov(P_k, P_l) / (S S), per segment
-    const std::size_t m = cov->c[0].size();
-    std::vector<int> g_of(m);
-    for (std::size_t i = 0; i < m; ++i) g_of[i] = group(d.block[i]);
-    for (std::size_t i = 0; i < m; ++i) {
-      var[g_of[i]] += cov->c[0][i];
-      for (std::size_t L = 1; L <= 2; ++L)
-        if (i + L < m && g_of[i + L] == g_of[i]) var[g_of[i]] += 2.0 * cov->c[L][i];
-    }
-  }
+// The group of each frequency: kGofGroups log-spaced groups over [w.front(), w.back()], so that a
+// misfit in the few low-frequency ordinates (a low-frequency excess) weighs like one near the
+// peak or in the tail.
+std::vector<int> gof_groups(const std::vector<double>& w) {
+  const double lo = std::log(w.front()), span = std::log(w.back()) - lo;
+  std::vector<int> g(w.size(), 0);
+  if (span > 0.0)
+    for (std::size_t j = 0; j < w.size(); ++j)
+      g[j] = std::min(kGofGroups - 1, static_cast<int>((std::log(w[j]) - lo) / span * kGofGroups));
+  return g;
+}
+
+// chi^2 per dof of the groups' mean ratios R_g (sum / count) against 1, with variances var_g.
+double grouped_chi2(const std::vector<double>& sum, const std::vector<double>& count,
+                    const std::vector<double>& var, int parameters, int& dof) {
   double chi2 = 0.0;
   int groups = 0;
-  for (int g = 0; g < kGofGroups; ++g) {
+  for (std::size_t g = 0; g < sum.size(); ++g) {
     if (count[g] == 0.0) continue;
     const double R = sum[g] / count[g];
-    // count is ordinates x segments, and the covariances are per segment.
-    const double v = cov ? var[g] * d.segments / (count[g] * count[g]) : 1.0 / count[g];
-    chi2 += (R - 1.0) * (R - 1.0) / v;
+    chi2 += (R - 1.0) * (R - 1.0) / var[g];
     ++groups;
   }
   dof = std::max(0, groups - parameters);
   return dof > 0 ? chi2 / dof : std::numeric_limits<double>::quiet_NaN();
+}
+
+// Under the model each ordinate over S has mean 1, so a group's mean ratio R_g over its
+// ordinates has variance Var_g (from the ordinates' covariances: 1 / N_g when independent), and
+// sum_g (R_g - 1)^2 / Var_g is chi^2 with (groups - parameters) degrees of freedom.
+// `dof` receives the degrees of freedom (0 with too few groups).
+double gof_chi2_per_dof(const Data& d, const std::vector<double>& S_j, const OrdinateCovariance* cov, int parameters,
+                        int& dof) {
+  if (!cov) {
+    std::vector<double> ratio(d.w.size());
+    for (std::size_t j = 0; j < d.w.size(); ++j) ratio[j] = d.P[j] / S_j[j];
+    return analysis::gof_chi2_per_dof(d.w, d.n, ratio, parameters, dof);
+  }
+  const std::vector<int> group = gof_groups(d.w);
+  std::vector<double> sum(kGofGroups, 0.0), count(kGofGroups, 0.0), var(kGofGroups, 0.0);
+  for (std::size_t j = 0; j < d.w.size(); ++j) {
+    sum[group[j]] += d.n[j] * d.P[j] / S_j[j];
+    count[group[j]] += d.n[j];
+  }
+  // Sum over pairs within a group of Cov(P_k, P_l) / (S S), per segment.
+  const std::size_t m = cov->c[0].size();
+  std::vector<int> g_of(m);
+  for (std::size_t i = 0; i < m; ++i) g_of[i] = group[d.block[i]];
+  for (std::size_t i = 0; i < m; ++i) {
+    var[g_of[i]] += cov->c[0][i];
+    for (std::size_t L = 1; L <= 2; ++L)
+      if (i + L < m && g_of[i + L] == g_of[i]) var[g_of[i]] += 2.0 * cov->c[L][i];
+  }
+  // count is ordinates x segments, and the covariances are per segment.
+  for (int g = 0; g < kGofGroups; ++g)
+    if (count[g] > 0.0) var[g] *= d.segments / (count[g] * count[g]);
+  return grouped_chi2(sum, count, var, parameters, dof);
 }
 
 std::string format(const char* fmt, double a, double b = 0.0, double c = 0.0, double e = 0.0) {
@@ -262,7 +281,63 @@ std::string format(const char* fmt, double a, double b = 0.0, double c = 0.0, do
   return text;
 }
 
+// Where the model is rejected, the estimates are the Whittle projection's, and their errors are
+// those of the pseudo-true values it converges to: the sandwich H^-1 J H^-1, with H the observed
+// curvature of -ln L (its expectation is the Fisher matrix only where E P = S) and J the
+// variance of the score, sum_j n_j f_j^2 / S_j^2 u_j u_j^T, each block's f_j^2 estimated
+// without bias by P_j^2 n_j / (n_j + 1) (a mean of n_j exponentials of mean f_j).
+void sandwich_for_misspecification(const Objective& f, const Data& d, const Eigen::VectorXd& th, WhittleFit& fit) {
+  constexpr double h = 1e-3;  // step of the gradient's differences in the log-parameters
+  const int m = f.dim();
+  Eigen::MatrixXd H(m, m), F;
+  Eigen::VectorXd g_up, g_down;
+  for (int a = 0; a < m; ++a) {
+    Eigen::VectorXd t = th;
+    t(a) += h;
+    f.gradient_fisher(t, g_up, F);
+    t(a) -= 2 * h;
+    f.gradient_fisher(t, g_down, F);
+    H.col(a) = (g_up - g_down) / (2 * h);
+  }
+  H = 0.5 * (H + H.transpose()).eval();
+  Eigen::MatrixXd dl;
+  std::vector<double> S_j;
+  f.log_gradients(th, dl, S_j);
+  Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, m);
+  for (std::size_t j = 0; j < d.w.size(); ++j) {
+    const double ratio = d.P[j] / S_j[j];
+    J += d.n[j] * d.n[j] / (d.n[j] + 1.0) * ratio * ratio * dl.col(Eigen::Index(j)) * dl.col(Eigen::Index(j)).transpose();
+  }
+  const Eigen::LLT<Eigen::MatrixXd> llt(H);
+  if (llt.info() != Eigen::Success) {
+    fit.ok = false;
+    fit.message = "the rejected model's nearest spectrum is no minimum of -ln L here (its curvature is not positive)";
+    return;
+  }
+  const Eigen::MatrixXd H_inv = H.inverse();
+  fit.cov_log = H_inv * J * H_inv;
+  fit.misspecified_errors = true;
+  fit.mu_err = fit.params.mu * std::sqrt(fit.cov_log(0, 0));
+  fit.Omega_err = fit.params.Omega * std::sqrt(fit.cov_log(1, 1));
+  fit.A_err = m == 3 ? fit.params.A * std::sqrt(fit.cov_log(2, 2)) : fit.mu_err * (fit.params.A / fit.params.mu);
+}
+
 }  // namespace
+
+double gof_chi2_per_dof(const std::vector<double>& w, const std::vector<double>& n, const std::vector<double>& ratio,
+                        int parameters, int& dof) {
+  const std::vector<int> group = gof_groups(w);
+  std::vector<double> sum(kGofGroups, 0.0), count(kGofGroups, 0.0), var(kGofGroups, 0.0);
+  for (std::size_t j = 0; j < w.size(); ++j) sum[group[j]] += n[j] * ratio[j], count[group[j]] += n[j];
+  for (int g = 0; g < kGofGroups; ++g)
+    if (count[g] > 0.0) var[g] = 1.0 / count[g];
+  return grouped_chi2(sum, count, var, parameters, dof);
+}
+
+double gof_p_value(double chi2_per_dof, int dof) {
+  if (dof <= 0 || !std::isfinite(chi2_per_dof)) return std::numeric_limits<double>::quiet_NaN();
+  return boost::math::gamma_q(0.5 * dof, 0.5 * chi2_per_dof * dof);
+}
 
 // With z = e^{-i w dt},
 // Phi the propagator and den = det(1 - z Phi) = 1 - tr z + det z^2, the first row of
@@ -462,8 +537,7 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded, 
   fit.Omega_err = fit.params.Omega * std::sqrt(fit.cov_log(1, 1));
   fit.A_err = m == 3 ? fit.params.A * std::sqrt(fit.cov_log(2, 2)) : fit.mu_err * *options.fdt_kappa;
   fit.gof_chi2_per_dof = gof_chi2_per_dof(d, S_j, cov ? &*cov : nullptr, m, fit.gof_dof);
-  if (fit.gof_dof > 0 && std::isfinite(fit.gof_chi2_per_dof))
-    fit.gof_p_value = boost::math::gamma_q(0.5 * fit.gof_dof, 0.5 * fit.gof_chi2_per_dof * fit.gof_dof);
+  fit.gof_p_value = gof_p_value(fit.gof_chi2_per_dof, fit.gof_dof);
   if (!fit.ok) return fit;
 
   // A fit is a measurement only where its error bars mean what they say.
@@ -587,7 +661,33 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded, 
           "corner Omega^2 / mu, so a band reaching past mu also separates them",
           fit.params.mu);
   }
+  if (fit.ok && !d.hann && fit.model_ok() == std::optional<bool>(false)) sandwich_for_misspecification(f, d, th, fit);
   return fit;
+}
+
+LangevinParams whittle_projection(const std::function<double(double)>& psd, double dt, const WhittleOptions& options,
+                                  const LangevinParams& start) {
+  // The band as a fine grid of unit ordinates whose values are the true spectrum: -ln L is then
+  // the Whittle divergence of the model from it (up to a constant), whose minimum a fit of an
+  // ever longer record approaches.
+  constexpr std::size_t kGrid = 20000;
+  Data d;
+  d.dt = dt;
+  const double lo = std::max(options.w_lo, 1e-12), hi = std::min(options.w_hi, M_PI / dt);
+  for (std::size_t k = 0; k < kGrid; ++k) {
+    const double w = lo + (hi - lo) * (double(k) + 0.5) / double(kGrid);
+    d.w.push_back(w);
+    d.P.push_back(psd(w));
+    d.n.push_back(1.0);
+    d.phase.push_back(AliasedPsd::Phase::of(w, dt));
+  }
+  const Objective f(d, options);
+  Optimum best;
+  for (const double factor : {1.0, 0.25, 4.0}) {
+    const Optimum o = scoring(f, f.theta({start.mu * factor, start.Omega, start.A * factor}));
+    if (o.value < best.value) best = o;
+  }
+  return f.params(best.th);
 }
 
 }  // namespace granular_langevin::analysis

@@ -34,11 +34,9 @@ const Regime kRegimes[] = {{"paper", 2.0, 1.5}, {"fig11", 0.6, 1.5}, {"critical"
 
 an::LangevinParams params(const Regime& r) { return {r.mu, r.Omega, 2.0 * r.mu}; }
 
-// An exact record of the model fitted as analyze_record fits it: moment start, end states, free
-// fit in the band lo:hi.
-an::WhittleFit fit_exact_record(const an::LangevinParams& truth, double dt, std::size_t n, std::uint64_t seed,
-                                double lo, double hi, bool hann) {
-  const an::SyntheticRecord r = an::simulate_langevin(truth, dt, n, seed);
+// A record fitted as analyze_record fits it: moment start, end states, free fit in the band lo:hi.
+an::WhittleFit fit_record(const an::SyntheticRecord& r, double dt, double lo, double hi, bool hann) {
+  const std::size_t n = r.Z.size();
   double mz = 0.0, vz = 0.0, vv = 0.0;
   for (double z : r.Z) mz += z / double(n);
   for (std::size_t j = 0; j < n; ++j) vz += (r.Z[j] - mz) * (r.Z[j] - mz), vv += r.V[j] * r.V[j];
@@ -47,6 +45,11 @@ an::WhittleFit fit_exact_record(const an::LangevinParams& truth, double dt, std:
   an::WhittleOptions o;
   o.w_lo = lo, o.w_hi = hi;
   return an::whittle_fit(p, {}, o, {Omega0, Omega0, 2.0 * Omega0 * vv / double(n)});
+}
+
+an::WhittleFit fit_exact_record(const an::LangevinParams& truth, double dt, std::size_t n, std::uint64_t seed,
+                                double lo, double hi, bool hann) {
+  return fit_record(an::simulate_langevin(truth, dt, n, seed), dt, lo, hi, hann);
 }
 
 }  // namespace
@@ -920,6 +923,55 @@ TEST(WhittleFit, FitsKeptAtTheEdgeOfIdentificationAreUnbiased) {
     if (kept <= 2) continue;  // refused for (nearly) every record
     for (int a = 0; a < 2; ++a)
       EXPECT_LT(std::abs(z[a] / kept), 0.25 + 1.0 / std::sqrt(double(kept))) << c.name << ", parameter " << a;
+  }
+}
+
+// Where the model is wrong the fit is the Whittle projection, and its errors must be those of
+// the values the projection converges to. A COM that is a resonance over a slow overdamped
+// excess (two independent Langevin processes summed: no Markov model of Z, V): the model is
+// rejected, and the robust errors are the scatter about the pseudo-true values, which come from
+// the exact spectrum (the model's own errors claimed 0.71 of Omega's scatter here).
+TEST(WhittleFit, ARejectedModelsErrorsAreTheScatterAboutItsPseudoTrueValues) {
+  const double dt = 0.1, lo = 0.2, hi = 8.0;
+  const std::size_t n = 1 << 16;
+  const an::LangevinParams resonance{0.5, 1.5, 1.0}, slow{1.0, 0.3, 0.2};
+  const an::AliasedPsd S1(resonance, dt, 0), S2(slow, dt, 0);
+  an::WhittleOptions o;
+  o.w_lo = lo, o.w_hi = hi;
+  const an::LangevinParams pseudo = an::whittle_projection([&](double w) { return S1(w) + S2(w); }, dt, o, resonance);
+  const int replicas = 120;
+  const std::vector<an::WhittleFit> fits = for_replicas(replicas, [&](int k) {
+    an::SyntheticRecord r = an::simulate_langevin(resonance, dt, n, 5000 + std::uint64_t(k));
+    const an::SyntheticRecord s = an::simulate_langevin(slow, dt, n, 6000 + std::uint64_t(k));
+    for (std::size_t j = 0; j < n; ++j) r.Z[j] += s.Z[j], r.V[j] += s.V[j];
+    return fit_record(r, dt, lo, hi, false);
+  });
+  std::vector<core::Estimate> mu, Omega, A;
+  for (const an::WhittleFit& f : fits) {
+    ASSERT_TRUE(f.ok) << f.message;
+    if (!f.misspecified_errors) continue;
+    mu.push_back({f.params.mu, f.mu_err}), Omega.push_back({f.params.Omega, f.Omega_err});
+    A.push_back({f.params.A, f.A_err});
+  }
+  const auto bias = [](const std::vector<core::Estimate>& runs, double truth) {
+    double mean = 0.0, err = 0.0;
+    for (const core::Estimate& e : runs) mean += e.value / double(runs.size()), err += e.error / double(runs.size());
+    return (mean - truth) / err;
+  };
+  std::printf("pseudo-true mu %.4f Omega %.4f A %.4f; %zu of %d rejected; error/scatter %.3f %.3f %.3f; "
+              "bias/error %.3f %.3f %.3f\n",
+              pseudo.mu, pseudo.Omega, pseudo.A, mu.size(), replicas, core::testing::error_over_scatter(mu),
+              core::testing::error_over_scatter(Omega), core::testing::error_over_scatter(A), bias(mu, pseudo.mu),
+              bias(Omega, pseudo.Omega), bias(A, pseudo.A));
+  ASSERT_GE(mu.size(), std::size_t(replicas - 2));  // the model is rejected in (nearly) every record
+  const std::pair<const std::vector<core::Estimate>*, double> checks[] = {
+      {&mu, pseudo.mu}, {&Omega, pseudo.Omega}, {&A, pseudo.A}};
+  for (const auto& [runs, truth] : checks) {
+    const double ratio = core::testing::error_over_scatter(*runs);
+    EXPECT_GT(ratio, 0.8);
+    EXPECT_LT(ratio, 1.25);
+    // A quarter of the error, and twice the mean's own standard error (0.18 here).
+    EXPECT_LT(std::abs(bias(*runs, truth)), 0.25 + 2.0 / std::sqrt(double(runs->size())));
   }
 }
 

@@ -17,6 +17,7 @@
 #include <Eigen/Dense>
 
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <optional>
 #include <string>
@@ -66,12 +67,15 @@ struct WhittleFit {
   double gof_p_value = std::numeric_limits<double>::quiet_NaN();
   // The Markovian Langevin model describes the band (nullopt: too few groups to tell). Where it
   // does not, the parameters are those of the model spectrum nearest the band's (the Whittle
-  // projection) and their errors are what the model would give, not errors of a true value.
+  // projection), with errors of the pseudo-true values (misspecified_errors) untapered.
   // No verdict without a fit that stands (ok), and none on too few groups.
   std::optional<bool> model_ok() const {
     if (!ok || !std::isfinite(gof_p_value)) return std::nullopt;
     return gof_p_value >= kModelP;
   }
+  // Where the model is rejected (untapered): the errors are the misspecification-robust
+  // sandwich's, errors of the pseudo-true values (whittle_projection of the true spectrum).
+  bool misspecified_errors = false;
   // A failed fit's rough forecast: how many times this record's length the check that failed
   // needs, from how its measure grows with the record (ordinates and -ln L rises grow as T,
   // log errors fall as T^-1/2); NaN where the failure says nothing of the length.
@@ -85,5 +89,18 @@ std::vector<double> end_corrected(const Periodogram& p, const std::vector<std::s
 
 WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded, const WhittleOptions& options,
                        const LangevinParams& start);
+
+// The goodness of fit of independent block means (untapered): ratio[j] the mean ordinate over
+// the model in block j of n[j] ordinates at w[j] (ascending); the groups as WhittleFit's.
+double gof_chi2_per_dof(const std::vector<double>& w, const std::vector<double>& n, const std::vector<double>& ratio,
+                        int parameters, int& dof);
+// P(chi^2 >= chi2_per_dof * dof) with dof degrees of freedom; NaN without any.
+double gof_p_value(double chi2_per_dof, int dof);
+
+// The pseudo-true values: the parameters whose model spectrum is nearest psd(w) (the true PSD of
+// the sampled process, [length^2 time]) in the band by the Whittle divergence, which free fits of
+// ever longer records of that process approach. Equal to the truth where the model holds.
+LangevinParams whittle_projection(const std::function<double(double)>& psd, double dt, const WhittleOptions& options,
+                                  const LangevinParams& start);
 
 }  // namespace granular_langevin::analysis

@@ -1,0 +1,94 @@
+// The generalised Langevin equation (gle.hpp) against exact results: its sampled PSD is the sum
+// of its autocovariances, a record of the Markovian model has no memory to find, and records of
+// the GLE itself are fitted with honest errors and tell it from the Markovian model.
+#include <gtest/gtest.h>
+
+#include <unsupported/Eigen/MatrixFunctions>
+
+#include <cmath>
+#include <vector>
+
+#include "../core/test_support.hpp"
+#include "granular_langevin/analysis/gle.hpp"
+#include "granular_langevin/analysis/periodogram.hpp"
+
+namespace an = granular_langevin::analysis;
+namespace core = granular_langevin::core;
+using core::testing::for_replicas;
+
+namespace {
+// A resonance over a slow memory, as the Fig. 3 COM's spectrum looks (units c = g = 1).
+const an::GleParams kMemory{1.5, 0.6, 1.2, 4.0, 1.5, 0.0};
+an::GleParams with_fdt2(an::GleParams p) {
+  p.B = p.A * p.gamma1 / (p.gamma0 * p.tau * p.tau);
+  return p;
+}
+}  // namespace
+
+// S(w) = dt sum_k C(k dt) e^{-i w k dt}, C(k dt) = [Phi^k C]_zz: summed directly to convergence.
+TEST(Gle, SampledPsdIsTheSumOfTheAutocovariances) {
+  const an::GleParams p = with_fdt2(kMemory);
+  const double dt = 0.1;
+  const Eigen::Matrix3d Phi = (an::gle_drift(p) * dt).exp(), C = an::gle_stationary_covariance(p);
+  // The Lyapunov equation holds.
+  const Eigen::Matrix3d M = an::gle_drift(p);
+  Eigen::Matrix3d Q = Eigen::Matrix3d::Zero();
+  Q(1, 1) = p.A, Q(2, 2) = p.B;
+  EXPECT_LT((M * C + C * M.transpose() + Q).cwiseAbs().maxCoeff(), 1e-12);
+  const an::GlePsd S(p, dt);
+  for (const double w : {0.05, 0.5, 1.5, 4.0, 30.0}) {
+    double sum = C(0, 0);
+    Eigen::Matrix3d power = Eigen::Matrix3d::Identity();
+    for (int k = 1; k < 20000; ++k) {
+      power = power * Phi;
+      sum += 2.0 * (power * C)(0, 0) * std::cos(w * k * dt);
+    }
+    EXPECT_NEAR(S(w), dt * sum, 1e-9 * std::abs(dt * sum)) << "w = " << w;
+  }
+  // Without memory it is the Langevin model's.
+  const an::GleParams markov{1.5, 0.8, 0.0, 1.0, 1.6, 0.0};
+  const an::AliasedPsd L({0.8, 1.5, 1.6}, dt, 0);
+  for (const double w : {0.05, 1.5, 30.0}) EXPECT_NEAR(an::GlePsd(markov, dt)(w), L(w), 1e-10 * L(w));
+}
+
+// Exact GLE records: their variance of Z is the stationary one, the fit's errors are the scatter,
+// and the likelihood ratio rejects the Markovian model; exact Langevin records do not.
+TEST(Gle, FitsOfExactRecordsAreHonestAndTheLikelihoodRatioFindsTheMemory) {
+  const double dt = 0.1, lo = 0.05, hi = 8.0;
+  const std::size_t n = 1 << 17;
+  const an::GleParams truth = with_fdt2(kMemory);
+  const int replicas = 30;
+  const std::vector<an::GleComparison> fits = for_replicas(replicas, [&](int k) {
+    const an::SyntheticRecord r = an::simulate_gle(truth, dt, n, 300 + std::uint64_t(k));
+    return an::compare_gle(an::periodogram(r.Z.data(), n, dt), lo, hi, {1.0, 1.5, 2.0});
+  });
+  const double t[5] = {std::log(truth.Omega), std::log(truth.gamma0), std::log(truth.gamma1), std::log(truth.tau),
+                       std::log(truth.A)};
+  std::vector<std::vector<core::Estimate>> runs(5);
+  int rejected = 0;
+  for (const an::GleComparison& c : fits) {
+    ASSERT_TRUE(c.gle.ok) << c.gle.message;
+    rejected += c.lr_p_value < 1e-3;
+    for (int a = 0; a < 5; ++a) runs[a].push_back({c.gle.theta(a), std::sqrt(c.gle.cov(a, a))});
+  }
+  const char* names[5] = {"ln Omega", "ln gamma0", "ln gamma1", "ln tau", "ln A"};
+  for (int a = 0; a < 5; ++a) {
+    double mean = 0.0, err = 0.0;
+    for (const core::Estimate& e : runs[a]) mean += e.value / replicas, err += e.error / replicas;
+    std::printf("%-9s truth %.4f mean %.4f error %.4f error/scatter %.3f\n", names[a], t[a], mean, err,
+                core::testing::error_over_scatter(runs[a]));
+    core::testing::expect_honest_errors(runs[a], names[a]);
+    EXPECT_LT(std::abs(mean - t[a]), 4.0 * err / std::sqrt(double(replicas))) << names[a];
+  }
+  EXPECT_EQ(rejected, replicas);
+  int kept = 0;
+  for (int k = 0; k < replicas; ++k) {
+    const an::SyntheticRecord r = an::simulate_langevin({0.8, 1.5, 1.6}, dt, n, 700 + std::uint64_t(k));
+    const an::GleComparison c = an::compare_gle(an::periodogram(r.Z.data(), n, dt), lo, hi, {1.0, 1.5, 2.0});
+    kept += c.lr_p_value >= 1e-3;
+    std::printf("null %d: LR %.2f markov nll %.3f ok %d gle ok %d  gamma1 %.3g tau %.3g  mu %.4f\n", k, c.lr,
+                c.markov.neg_log_likelihood, c.markov.ok, c.gle.ok, c.gle_params.gamma1, c.gle_params.tau,
+                c.markov_params.gamma0);
+  }
+  EXPECT_GE(kept, replicas - 1);
+}

@@ -26,7 +26,7 @@ struct Blocks {
   std::vector<double> w, P, n;  // mean frequency, mean ordinate, ordinates x segments
 };
 
-Blocks blocks_of(const Periodogram& p, double lo, double hi) {
+Blocks blocks_of(const Periodogram& p, const std::vector<bool>& excluded, double lo, double hi) {
   Blocks b;
   std::size_t k = 1;
   while (k + 1 < p.w.size() && p.w[k] < lo) ++k;
@@ -35,7 +35,11 @@ Blocks blocks_of(const Periodogram& p, double lo, double hi) {
     const double end = p.w[k] * std::exp(width);
     double w = 0.0, P = 0.0;
     std::size_t count = 0;
-    for (; k + 1 < p.w.size() && p.w[k] <= hi && (count == 0 || p.w[k] < end); ++k, ++count) w += p.w[k], P += p.P[k];
+    for (; k + 1 < p.w.size() && p.w[k] <= hi && (count == 0 || p.w[k] < end); ++k) {
+      if (k < excluded.size() && excluded[k]) continue;
+      w += p.w[k], P += p.P[k], ++count;
+    }
+    if (count == 0) continue;
     b.w.push_back(w / double(count));
     b.P.push_back(P / double(count));
     b.n.push_back(double(count) * p.segments);
@@ -88,7 +92,7 @@ Eigen::Matrix3d gle_stationary_covariance(const GleParams& p) {
   Eigen::Matrix<double, 9, 9> K = Eigen::Matrix<double, 9, 9>::Zero();
   for (int i = 0; i < 3; ++i)
     for (int j = 0; j < 3; ++j) {
-      K.block<3, 3>(3 * j, 3 * j) += (i == j ? 1.0 : 0.0) * M;  // I (x) M
+      K.block<3, 3>(3 * j, 3 * j) += (i == j ? 1.0 : 0.0) * M;               // I (x) M
       K.block<3, 3>(3 * i, 3 * j) += M(i, j) * Eigen::Matrix3d::Identity();  // M (x) I
     }
   Eigen::Matrix<double, 9, 1> q = Eigen::Matrix<double, 9, 1>::Zero();
@@ -98,20 +102,35 @@ Eigen::Matrix3d gle_stationary_covariance(const GleParams& p) {
   return 0.5 * (C + C.transpose());
 }
 
-GlePsd::GlePsd(const GleParams& p, double dt) : dt_(dt), Phi_((gle_drift(p) * dt).exp()) {
+GlePsd::GlePsd(const GleParams& p, double dt, std::size_t record_length) : dt_(dt), Phi_((gle_drift(p) * dt).exp()) {
   const Eigen::Matrix3d C = gle_stationary_covariance(p);
   PhiC0_ = Phi_ * C.col(0);
   c00_ = C(0, 0);
+  if (record_length > 0) {
+    // Phi^n by squaring (see AliasedPsd), and (1 - Phi^n) C's first column.
+    Eigen::Matrix3d power = Eigen::Matrix3d::Identity(), base = Phi_;
+    for (std::size_t n = record_length; n > 0; n >>= 1) {
+      if (n & 1) power = power * base;
+      base = base * base;
+    }
+    end_ = (Eigen::Matrix3d::Identity() - power) * C.col(0);
+    inv_n_ = 1.0 / double(record_length);
+  }
 }
 
 double GlePsd::operator()(double w) const {
   using cd = std::complex<double>;
   const cd z = std::polar(1.0, -w * dt_);
-  const Eigen::Matrix3cd R = Eigen::Matrix3cd::Identity() - z * Phi_.cast<cd>();
-  // [(1 - z Phi)^-1 z Phi C]_{z z}: the first row of the inverse times z Phi C e_z.
-  const Eigen::Vector3cd x = R.inverse().row(0).transpose();
-  const cd s = z * (x.transpose() * PhiC0_.cast<cd>())(0);
-  return dt_ * (c00_ + 2.0 * s.real());
+  const Eigen::Matrix3cd R_inv = (Eigen::Matrix3cd::Identity() - z * Phi_.cast<cd>()).inverse();
+  // [(1 - z Phi)^-1 z Phi C]_zz: the first row of the inverse times z Phi C e_z.
+  double s = c00_ + 2.0 * (z * (R_inv.row(0) * PhiC0_.cast<cd>())(0)).real();
+  if (inv_n_ > 0.0) {
+    // An n-sample record's expected periodogram at its Fourier frequencies (z^n = 1):
+    // less (2 / n) Re[z Phi (1 - z Phi)^-2 (1 - Phi^n) C]_zz, as for the Langevin model.
+    const Eigen::Vector3cd v = R_inv * (R_inv * end_.cast<cd>());
+    s -= 2.0 * inv_n_ * (z * (Phi_.row(0).cast<cd>() * v)(0)).real();
+  }
+  return dt_ * s;
 }
 
 SyntheticRecord simulate_gle(const GleParams& p, double dt, std::size_t n, std::uint64_t seed) {
@@ -138,10 +157,10 @@ SyntheticRecord simulate_gle(const GleParams& p, double dt, std::size_t n, std::
   return r;
 }
 
-SpectralFit spectral_fit(const Periodogram& p, double lo, double hi, const SpectralModel& model,
-                         const std::vector<Eigen::VectorXd>& starts) {
+SpectralFit spectral_fit(const Periodogram& p, const std::vector<bool>& excluded, double lo, double hi,
+                         const SpectralModel& model, const std::vector<Eigen::VectorXd>& starts) {
   SpectralFit fit;
-  const Blocks b = blocks_of(p, lo, hi);
+  const Blocks b = blocks_of(p, excluded, lo, hi);
   for (double n : b.n) fit.ordinates += std::size_t(n / p.segments);
   if (b.w.size() < 12) {
     fit.message = "fewer than 12 blocks of ordinates in the band";
@@ -210,7 +229,8 @@ SpectralFit spectral_fit(const Periodogram& p, double lo, double hi, const Spect
       std::vector<double> S_t;
       log_gradients(b, model, t, dl_t, S_t);
       g[side] = Eigen::VectorXd::Zero(m);
-      for (std::size_t j = 0; j < b.w.size(); ++j) g[side] += b.n[j] * (1.0 - b.P[j] / S_t[j]) * dl_t.col(Eigen::Index(j));
+      for (std::size_t j = 0; j < b.w.size(); ++j)
+        g[side] += b.n[j] * (1.0 - b.P[j] / S_t[j]) * dl_t.col(Eigen::Index(j));
     }
     H.col(a) = (g[0] - g[1]) / (2 * h);
   }
@@ -219,8 +239,13 @@ SpectralFit spectral_fit(const Periodogram& p, double lo, double hi, const Spect
   fit.cov_robust = llt.info() == Eigen::Success ? Eigen::MatrixXd(H.inverse() * J * H.inverse()) : fit.cov;
   fit.gof_chi2_per_dof = gof_chi2_per_dof(b.w, b.n, ratio, int(m), fit.gof_dof);
   fit.gof_p_value = gof_p_value(fit.gof_chi2_per_dof, fit.gof_dof);
-  fit.ok = fit.cov.allFinite();
-  if (!fit.ok) fit.message = "the covariance is not finite";
+  // As for the Langevin fits (whittle.hpp): an error above kMaxLogError in a log-parameter is no
+  // measurement (a memory too fast or too weak for the band to see).
+  const double worst = fit.cov.diagonal().cwiseMax(0.0).cwiseSqrt().maxCoeff();
+  fit.ok = fit.cov.allFinite() && worst <= kMaxLogError;
+  if (!fit.ok)
+    fit.message = "weakly identified: a log-parameter's error is " + std::to_string(worst) +
+                  " (a measurement needs < 1/3): the band does not fix every parameter";
   return fit;
 }
 
@@ -232,21 +257,23 @@ GleParams gle_params(const Eigen::VectorXd& th) {
   return p;
 }
 
-GleComparison compare_gle(const Periodogram& p, double lo, double hi, const LangevinParams& start) {
+GleComparison compare_gle(const Periodogram& p, const std::vector<bool>& excluded, double lo, double hi,
+                          const LangevinParams& start) {
   GleComparison c;
   const double dt = p.dt;
-  const SpectralModel markov = [dt](const Eigen::VectorXd& th) {
-    const AliasedPsd S({std::exp(th(1)), std::exp(th(0)), std::exp(th(2))}, dt, 0);
+  const std::size_t n = p.n;  // each segment's expected periodogram, end effects included
+  const SpectralModel markov = [dt, n](const Eigen::VectorXd& th) {
+    const AliasedPsd S({std::exp(th(1)), std::exp(th(0)), std::exp(th(2))}, dt, n);
     return std::function<double(double)>([S](double w) { return S(w); });
   };
   Eigen::VectorXd m0(3);
   m0 << std::log(start.Omega), std::log(start.mu), std::log(start.A);
-  c.markov = spectral_fit(p, lo, hi, markov, {m0});
+  c.markov = spectral_fit(p, excluded, lo, hi, markov, {m0});
   if (!c.markov.ok) return c;
   const Eigen::VectorXd& mt = c.markov.theta;
   c.markov_params = {std::exp(mt(0)), std::exp(mt(1)), 0.0, 1.0, std::exp(mt(2)), 0.0};
-  const SpectralModel gle = [dt](const Eigen::VectorXd& th) {
-    const GlePsd S(gle_params(th), dt);
+  const SpectralModel gle = [dt, n](const Eigen::VectorXd& th) {
+    const GlePsd S(gle_params(th), dt, n);
     return std::function<double(double)>([S](double w) { return S(w); });
   };
   // Starts: the Markovian fit itself (a memory too weak to matter), and with a memory of a
@@ -261,7 +288,7 @@ GleComparison compare_gle(const Periodogram& p, double lo, double hi, const Lang
     t << std::log(Om), std::log(0.7 * g0), std::log(0.3 * g0), std::log(tau), std::log(0.7 * A);
     starts.push_back(t);
   }
-  c.gle = spectral_fit(p, lo, hi, gle, starts);
+  c.gle = spectral_fit(p, excluded, lo, hi, gle, starts);
   if (!std::isfinite(c.gle.neg_log_likelihood)) return c;
   // The ratio needs only the likelihoods: where the memory vanishes its time is not identified
   // (the GLE fit is then not ok) but its likelihood is the Markovian one's.

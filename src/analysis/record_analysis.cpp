@@ -62,6 +62,8 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
       b.fdt = whittle_fit(a.spectrum, a.excluded, constrained, start);
     }
     b.hi_fitted = w.w_hi * c_over_g;
+    b.c_over_g = c_over_g;
+    if (opt.gle) b.gle = compare_gle(a.spectrum, a.excluded, w.w_lo, w.w_hi, b.free.ok ? b.free.params : start);
     // A resonance or damping rate above the Nyquist frequency is nothing the sampling resolves:
     // the fit found a shape in the band's tail, not the COM's oscillator.
     for (WhittleFit* f : {&b.free, &b.fdt}) {
@@ -814,6 +816,34 @@ std::string model_message(const BandFit& b) {
   return text;
 }
 
+// The GLE comparison in scaled units (rates times c/g, times over c/g), each value with its
+// error: the sandwich's where the GLE too is rejected by its goodness of fit.
+nlohmann::json gle_json(const GleComparison& c, double c_over_g) {
+  nlohmann::json j;
+  j["ok"] = c.gle.ok;
+  j["message"] = c.gle.ok ? std::string() : c.gle.message;
+  j["lr"] = c.lr;
+  j["lr_p_value"] = c.lr_p_value;
+  j["markov_gof_chi2_per_dof"] = c.markov.gof_chi2_per_dof;
+  j["gof_chi2_per_dof"] = c.gle.gof_chi2_per_dof;
+  j["gof_p_value"] = c.gle.gof_p_value;
+  const bool robust = !(c.gle.gof_p_value >= kModelP);
+  j["errors"] = robust ? "sandwich" : "model";
+  if (!c.gle.ok) return j;
+  const Eigen::MatrixXd& cov = robust ? c.gle.cov_robust : c.gle.cov;
+  const GleParams& p = c.gle_params;
+  const double values[4] = {p.Omega * c_over_g, p.gamma0 * c_over_g, p.gamma1 * c_over_g, p.tau / c_over_g};
+  const char* keys[4] = {"omega_hat", "gamma0_hat", "gamma1_hat", "tau_hat"};
+  for (int i = 0; i < 4; ++i) {
+    j[keys[i]] = values[i];
+    j[std::string(keys[i]) + "_err"] = values[i] * std::sqrt(cov(i, i));
+  }
+  // mu(w) = gamma0 + gamma1 / (1 + w^2 tau^2): at w -> 0, and at the resonance.
+  j["mu_hat_at_zero"] = (p.gamma0 + p.gamma1) * c_over_g;
+  j["mu_hat_at_resonance"] = p.mu_at(p.Omega) * c_over_g;
+  return j;
+}
+
 nlohmann::json to_json(const RecordAnalysis& a) {
   using nlohmann::json;
   json j;
@@ -861,6 +891,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     const std::optional<bool> model = b.free.model_ok();
     f["model_ok"] = model ? json(*model) : json(nullptr);
     f["model_message"] = model_message(b);
+    if (b.gle) f["gle"] = gle_json(*b.gle, b.c_over_g);
     fits.push_back(f);
   }
   j["fits"] = fits;

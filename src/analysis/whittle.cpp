@@ -5,8 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <complex>
-#include <functional>
 #include <cstdio>
+#include <functional>
 #include <limits>
 #include <sstream>
 #include <vector>
@@ -36,7 +36,8 @@ constexpr double kResolvedRise = 8.0;
 constexpr int kProfileIterations = 30;
 // The band's edges as limits: a parameter is also held this factor beyond each edge.
 constexpr double kEdgeFactor = 3.0;
-constexpr double kIdentificationMargin = 1.0;  // [standard errors], see the limit tests  // steps of a profile's refit (see the limit tests)
+constexpr double kIdentificationMargin =
+    1.0;  // [standard errors], see the limit tests  // steps of a profile's refit (see the limit tests)
 
 using cd = std::complex<double>;
 
@@ -229,8 +230,8 @@ std::vector<int> gof_groups(const std::vector<double>& w) {
 }
 
 // chi^2 per dof of the groups' mean ratios R_g (sum / count) against 1, with variances var_g.
-double grouped_chi2(const std::vector<double>& sum, const std::vector<double>& count,
-                    const std::vector<double>& var, int parameters, int& dof) {
+double grouped_chi2(const std::vector<double>& sum, const std::vector<double>& count, const std::vector<double>& var,
+                    int parameters, int& dof) {
   double chi2 = 0.0;
   int groups = 0;
   for (std::size_t g = 0; g < sum.size(); ++g) {
@@ -306,7 +307,8 @@ void sandwich_for_misspecification(const Objective& f, const Data& d, const Eige
   Eigen::MatrixXd J = Eigen::MatrixXd::Zero(m, m);
   for (std::size_t j = 0; j < d.w.size(); ++j) {
     const double ratio = d.P[j] / S_j[j];
-    J += d.n[j] * d.n[j] / (d.n[j] + 1.0) * ratio * ratio * dl.col(Eigen::Index(j)) * dl.col(Eigen::Index(j)).transpose();
+    J += d.n[j] * d.n[j] / (d.n[j] + 1.0) * ratio * ratio * dl.col(Eigen::Index(j)) *
+         dl.col(Eigen::Index(j)).transpose();
   }
   const Eigen::LLT<Eigen::MatrixXd> llt(H);
   if (llt.info() != Eigen::Success) {
@@ -623,7 +625,8 @@ WhittleFit whittle_fit(const Periodogram& p, const std::vector<bool>& excluded, 
         const double needed = infinite ? kResolvedRise : std::min(kResolvedRise, 0.25 * z * z);
         // A profile that stays above the bar for kProfileIterations steps is taken as above it:
         // those that fall below (a band that cannot tell) get there within a few.
-        const Optimum o = scoring(profile, profile.theta(f.params(th_c)), kProfileIterations, floor + needed * inflation);
+        const Optimum o =
+            scoring(profile, profile.theta(f.params(th_c)), kProfileIterations, floor + needed * inflation);
         const double rise = (o.value - floor) / inflation;
         if (rise > needed) continue;
         fit.ok = false;

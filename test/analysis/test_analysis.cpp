@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "../core/test_support.hpp"
+#include "granular_langevin/analysis/gle.hpp"
 #include "granular_langevin/analysis/langevin.hpp"
 #include "granular_langevin/analysis/periodogram.hpp"
 #include "granular_langevin/analysis/record_analysis.hpp"
@@ -958,11 +959,12 @@ TEST(WhittleFit, ARejectedModelsErrorsAreTheScatterAboutItsPseudoTrueValues) {
     for (const core::Estimate& e : runs) mean += e.value / double(runs.size()), err += e.error / double(runs.size());
     return (mean - truth) / err;
   };
-  std::printf("pseudo-true mu %.4f Omega %.4f A %.4f; %zu of %d rejected; error/scatter %.3f %.3f %.3f; "
-              "bias/error %.3f %.3f %.3f\n",
-              pseudo.mu, pseudo.Omega, pseudo.A, mu.size(), replicas, core::testing::error_over_scatter(mu),
-              core::testing::error_over_scatter(Omega), core::testing::error_over_scatter(A), bias(mu, pseudo.mu),
-              bias(Omega, pseudo.Omega), bias(A, pseudo.A));
+  std::printf(
+      "pseudo-true mu %.4f Omega %.4f A %.4f; %zu of %d rejected; error/scatter %.3f %.3f %.3f; "
+      "bias/error %.3f %.3f %.3f\n",
+      pseudo.mu, pseudo.Omega, pseudo.A, mu.size(), replicas, core::testing::error_over_scatter(mu),
+      core::testing::error_over_scatter(Omega), core::testing::error_over_scatter(A), bias(mu, pseudo.mu),
+      bias(Omega, pseudo.Omega), bias(A, pseudo.A));
   ASSERT_GE(mu.size(), std::size_t(replicas - 2));  // the model is rejected in (nearly) every record
   const std::pair<const std::vector<core::Estimate>*, double> checks[] = {
       {&mu, pseudo.mu}, {&Omega, pseudo.Omega}, {&A, pseudo.A}};
@@ -1282,4 +1284,32 @@ TEST(RecordAnalysis, TheModelCheckPassesTheModelAndRejectsTwoResonances) {
   const nlohmann::json j = an::to_json(a);
   EXPECT_EQ(j["fits"][0]["model_ok"], false);
   EXPECT_EQ(j["model_ok"], false);
+}
+
+// analyze_record with the GLE asked for: each band's JSON carries its gle object, the memory of
+// an exact GLE record found in the scaled units the Markovian fit uses (c = g = 1 here); not
+// asked for, no band has one.
+TEST(RecordAnalysis, TheGleIsFittedInEveryBandOnlyWhenAskedFor) {
+  const double dt = 0.1;
+  const std::size_t n = 1 << 17;
+  const an::GleParams truth{1.5, 0.6, 1.2, 4.0, 1.5, 1.5 * 1.2 / (0.6 * 16.0)};
+  an::SyntheticRecord r = an::simulate_gle(truth, dt, n, 41);
+  for (double& z : r.Z) z += 10.0;
+  an::SampleRecord rec;
+  rec.set_scene(unit_thermal_scene());
+  rec.append_com(0, 0.0, dt, r.Z, r.V, std::vector<double>(n, 0.5));
+  an::AnalysisOptions o;
+  o.bands = {{0.05, 8.0}, {0.2, 8.0}};
+  EXPECT_FALSE(an::to_json(an::analyze_record(rec, o))["fits"][0].contains("gle"));
+  o.gle = true;
+  const nlohmann::json j = an::to_json(an::analyze_record(rec, o));
+  ASSERT_EQ(j["fits"].size(), 2u);
+  for (const auto& f : j["fits"]) ASSERT_TRUE(f.contains("gle")) << f.dump();
+  const nlohmann::json& g = j["fits"][0]["gle"];
+  ASSERT_TRUE(g["ok"].get<bool>()) << g.dump();
+  EXPECT_LT(g["lr_p_value"].get<double>(), 1e-3);
+  EXPECT_NEAR(g["tau_hat"].get<double>(), truth.tau, 4.0 * g["tau_hat_err"].get<double>());
+  EXPECT_NEAR(g["gamma1_hat"].get<double>(), truth.gamma1, 4.0 * g["gamma1_hat_err"].get<double>());
+  EXPECT_NEAR(g["mu_hat_at_zero"].get<double>(), truth.gamma0 + truth.gamma1, 0.5);
+  EXPECT_EQ(g["errors"], "model");  // the GLE describes its own record
 }

@@ -60,7 +60,7 @@ TEST(Gle, FitsOfExactRecordsAreHonestAndTheLikelihoodRatioFindsTheMemory) {
   const int replicas = 30;
   const std::vector<an::GleComparison> fits = for_replicas(replicas, [&](int k) {
     const an::SyntheticRecord r = an::simulate_gle(truth, dt, n, 300 + std::uint64_t(k));
-    return an::compare_gle(an::periodogram(r.Z.data(), n, dt), lo, hi, {1.0, 1.5, 2.0});
+    return an::compare_gle(an::periodogram(r.Z.data(), n, dt), {}, lo, hi, {1.0, 1.5, 2.0});
   });
   const double t[5] = {std::log(truth.Omega), std::log(truth.gamma0), std::log(truth.gamma1), std::log(truth.tau),
                        std::log(truth.A)};
@@ -81,14 +81,33 @@ TEST(Gle, FitsOfExactRecordsAreHonestAndTheLikelihoodRatioFindsTheMemory) {
     EXPECT_LT(std::abs(mean - t[a]), 4.0 * err / std::sqrt(double(replicas))) << names[a];
   }
   EXPECT_EQ(rejected, replicas);
-  int kept = 0;
-  for (int k = 0; k < replicas; ++k) {
+  const std::vector<an::GleComparison> nulls = for_replicas(replicas, [&](int k) {
     const an::SyntheticRecord r = an::simulate_langevin({0.8, 1.5, 1.6}, dt, n, 700 + std::uint64_t(k));
-    const an::GleComparison c = an::compare_gle(an::periodogram(r.Z.data(), n, dt), lo, hi, {1.0, 1.5, 2.0});
-    kept += c.lr_p_value >= 1e-3;
-    std::printf("null %d: LR %.2f markov nll %.3f ok %d gle ok %d  gamma1 %.3g tau %.3g  mu %.4f\n", k, c.lr,
-                c.markov.neg_log_likelihood, c.markov.ok, c.gle.ok, c.gle_params.gamma1, c.gle_params.tau,
-                c.markov_params.gamma0);
-  }
+    return an::compare_gle(an::periodogram(r.Z.data(), n, dt), {}, lo, hi, {1.0, 1.5, 2.0});
+  });
+  int kept = 0;
+  for (const an::GleComparison& c : nulls) kept += c.lr_p_value >= 1e-3;
   EXPECT_GE(kept, replicas - 1);
+}
+
+// The finite-record form is the mean periodogram: against the Langevin model's own (no memory)
+// and, with memory, the Fejer-weighted sum of the autocovariances.
+TEST(Gle, FiniteRecordPsdIsTheExpectedPeriodogram) {
+  const double dt = 0.1;
+  const std::size_t n = 512;
+  const an::AliasedPsd L({0.8, 1.5, 1.6}, dt, n);
+  const an::GleParams markov{1.5, 0.8, 0.0, 1.0, 1.6, 0.0};
+  const an::GleParams p = with_fdt2(kMemory);
+  const Eigen::Matrix3d Phi = (an::gle_drift(p) * dt).exp(), C = an::gle_stationary_covariance(p);
+  for (const std::size_t k : {1u, 3u, 40u, 200u}) {
+    const double w = 2.0 * M_PI * double(k) / (double(n) * dt);
+    EXPECT_NEAR(an::GlePsd(markov, dt, n)(w), L(w), 1e-9 * L(w)) << k;
+    double sum = C(0, 0);
+    Eigen::Matrix3d power = Eigen::Matrix3d::Identity();
+    for (std::size_t j = 1; j < n; ++j) {
+      power = power * Phi;
+      sum += 2.0 * (1.0 - double(j) / double(n)) * (power * C)(0, 0) * std::cos(w * double(j) * dt);
+    }
+    EXPECT_NEAR(an::GlePsd(p, dt, n)(w), dt * sum, 1e-9 * dt * sum) << k;
+  }
 }

@@ -45,10 +45,12 @@ Eigen::Matrix3d gle_drift(const GleParams& p);
 Eigen::Matrix3d gle_stationary_covariance(const GleParams& p);
 
 // Exact PSD of the samples Z(j dt) of an infinite record (two-sided, angular, as periodogram.hpp):
-// dt [C + 2 Re((1 - z Phi)^-1 z Phi C)]_zz with z = e^{-i w dt} and Phi = exp(M dt).
+// dt [C + 2 Re((1 - z Phi)^-1 z Phi C)]_zz with z = e^{-i w dt} and Phi = exp(M dt); with
+// record_length n > 0, the expected periodogram of an n-sample record at its Fourier
+// frequencies (the end effect, as AliasedPsd has it).
 class GlePsd {
  public:
-  GlePsd(const GleParams& p, double dt);
+  GlePsd(const GleParams& p, double dt, std::size_t record_length = 0);
   double operator()(double w) const;
 
  private:
@@ -56,19 +58,21 @@ class GlePsd {
   Eigen::Matrix3d Phi_;
   Eigen::Vector3d PhiC0_;  // Phi C e_z
   double c00_;
+  Eigen::Vector3d end_ = Eigen::Vector3d::Zero();  // (1 - Phi^n) C e_z
+  double inv_n_ = 0.0;
 };
 
 // An exact record of the embedding at spacing dt, started in its stationary state; Z and V.
 SyntheticRecord simulate_gle(const GleParams& p, double dt, std::size_t n, std::uint64_t seed);
 
-// Whittle fit of a spectral model with log-parameters theta to the band lo:hi of a periodogram
-// (untapered, end effects neglected: a long record's). The band's ordinates are averaged in
+// Whittle fit of a spectral model with log-parameters theta to the band lo:hi of an untapered
+// periodogram (the model is each segment's expected periodogram). The band's ordinates are averaged in
 // log-spaced blocks narrow enough that the model is its value at each block's mean frequency.
 struct SpectralFit {
   bool ok = false;
   std::string message;
-  Eigen::VectorXd theta;             // fitted log-parameters
-  Eigen::MatrixXd cov, cov_robust;   // their covariance: inverse Fisher, and the sandwich
+  Eigen::VectorXd theta;            // fitted log-parameters
+  Eigen::MatrixXd cov, cov_robust;  // their covariance: inverse Fisher, and the sandwich
   double neg_log_likelihood = std::numeric_limits<double>::quiet_NaN();
   double gof_chi2_per_dof = std::numeric_limits<double>::quiet_NaN();
   int gof_dof = 0;
@@ -77,8 +81,9 @@ struct SpectralFit {
 };
 // model(theta) returns the model PSD at w for those parameters.
 using SpectralModel = std::function<std::function<double(double)>(const Eigen::VectorXd&)>;
-SpectralFit spectral_fit(const Periodogram& p, double lo, double hi, const SpectralModel& model,
-                         const std::vector<Eigen::VectorXd>& starts);
+// Ordinates k with excluded[k] (the drive and its aliases) are left out.
+SpectralFit spectral_fit(const Periodogram& p, const std::vector<bool>& excluded, double lo, double hi,
+                         const SpectralModel& model, const std::vector<Eigen::VectorXd>& starts);
 
 // The GLE's and the Markovian model's fits in one band, and the likelihood ratio between them.
 struct GleComparison {
@@ -88,7 +93,8 @@ struct GleComparison {
   // chi^2 with 2 dof (gamma1, tau): approximate, as tau is not identified at gamma1 = 0.
   double lr_p_value = std::numeric_limits<double>::quiet_NaN();
 };
-GleComparison compare_gle(const Periodogram& p, double lo, double hi, const LangevinParams& start);
+GleComparison compare_gle(const Periodogram& p, const std::vector<bool>& excluded, double lo, double hi,
+                          const LangevinParams& start);
 
 // From the GLE fit's log-parameters ln(Omega, gamma0, gamma1, tau, A), B by the FDT of the second kind.
 GleParams gle_params(const Eigen::VectorXd& theta);

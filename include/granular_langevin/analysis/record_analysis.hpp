@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "granular_langevin/analysis/gle.hpp"
 #include "granular_langevin/analysis/periodogram.hpp"
 #include "granular_langevin/analysis/stream_accumulator.hpp"
 #include "granular_langevin/analysis/whittle.hpp"
@@ -40,6 +41,9 @@ struct AnalysisOptions {
   // A stream that ended in collapse is refused (RecordAnalysis::refused) unless this is set:
   // then the samples before the collapse are analysed.
   bool before_collapse = false;
+  // Also fit the generalised Langevin equation (gle.hpp) in every band, and its likelihood
+  // ratio against the Markovian model: the fits[i].gle object.
+  bool gle = false;
   StreamOptions stream() const;  // what the samples' accumulation needs of these
 };
 
@@ -178,6 +182,8 @@ struct BandFit {
   core::Estimate amplitude;                  // A-hat = A N / (c g)
   core::Estimate mu_hat_fdt, omega_hat_fdt;  // the FDT-constrained fit's
   core::Estimate fdr_ratio;                  // I / (2 M mu kT): 1 when the FDT holds
+  std::optional<GleComparison> gle;          // with AnalysisOptions::gle (physical units)
+  double c_over_g = 0.0;                     // the record's scale of time [time]
 };
 
 // A band fit's estimates: the one list its JSON, LangevinFit and the key table walk.

@@ -368,10 +368,10 @@ TEST(SimulateCli, ReplicasRunningAtOnceMustFitTogether) {
   EXPECT_NE(two.out.find("for each of the 2 replicas that run at once"), std::string::npos) << two.out;
 }
 
-// The memory check's named maximum runs: under a 1 GB address limit, the N it allows (1D rods and
-// 2D disks) builds its engine and streams, where an estimate 25 % low died of std::bad_alloc.
+// The memory check's named maximum runs: under a 1 GB address limit, the N it allows (1D rods,
+// 2D disks and 3D spheres) builds its engine and streams, where an estimate 25 % low died of std::bad_alloc.
 TEST(SimulateCli, TheNamedMaximumRunsUnderAnAddressLimit) {
-  for (const char* kind : {"dimension: 1\n", "dimension: 2\nL_hat: 1000\n"}) {
+  for (const char* kind : {"dimension: 1\n", "dimension: 2\nL_hat: 1000\n", "dimension: 3\nL_hat: 1000\n"}) {
     const auto scene_with = [kind](long N) {
       return write_scene("named_maximum.yaml", std::string(kind) + "N: " + std::to_string(N) +
                                                    "\nrestitution: 0.9\nduration: 1\nwarmup: 0\nmax_events: 1000\n"

@@ -36,8 +36,10 @@ namespace granular_langevin::core {
 
 class Engine3D : public EventLoop<Engine3D> {
  public:
-  // Memory held per particle at its peak, the event tree and cells included [bytes].
-  static constexpr double kBytesPerParticle = 600.0;
+  // Memory held per particle at its peak, the event tree and cells included [bytes]: the peak
+  // grows by about 150 bytes a sphere from 1e6 to 5e6, and the N this allows under a 1 GB
+  // address limit runs (gtest SimulateCli.TheNamedMaximumRunsUnderAnAddressLimit).
+  static constexpr double kBytesPerParticle = 200.0;
   static constexpr const char* kParticles = "3D spheres";
   static constexpr int kDimension = 3;
   // box_height > 0 [length]: a periodic box L_x x L_y x box_height without gravity or bottom

@@ -17,6 +17,9 @@ namespace {
 constexpr std::size_t kBlocks = 1500;  // log-spaced blocks across a band, at most
 constexpr double kStep = 1e-5;         // finite-difference step in the log-parameters
 constexpr int kMaxIterations = 300;
+constexpr int kProfileIterations = 30;  // a limit's refit: those that fall below the bar do so within a few
+constexpr double kLimitFactor = 1e3;    // a parameter's limits 0 and infinity, as held in the limit tests
+constexpr double kResolvedRise = 8.0;   // -ln L's rise at 4 standard errors of a Gaussian likelihood
 
 // A block's model is the PSD at its mean frequency: blocks at most this wide in ln w, so that
 // a resonance of quality Q < 1 / kBlockWidth is resolved.
@@ -76,6 +79,36 @@ void log_gradients(const Blocks& b, const SpectralModel& model, const Eigen::Vec
       dl(a, j) = (u - d) / ((u + d) * kStep);
     }
   }
+}
+
+// Fisher scoring with step halving from th: at most max_iterations steps, and none once -ln L
+// is below stop_below (a question already answered). The optimum and -ln L there.
+std::pair<Eigen::VectorXd, double> scoring(const Blocks& b, const SpectralModel& model, Eigen::VectorXd th,
+                                           int max_iterations,
+                                           double stop_below = -std::numeric_limits<double>::infinity()) {
+  const auto value = [&](const Eigen::VectorXd& t) { return neg_log_likelihood(b, model(t)); };
+  const Eigen::VectorXd n = Eigen::Map<const Eigen::VectorXd>(b.n.data(), Eigen::Index(b.n.size()));
+  Eigen::MatrixXd dl, F;
+  std::vector<double> S_j;
+  double f = value(th);
+  for (int it = 0; it < max_iterations && std::isfinite(f) && !(f < stop_below); ++it) {
+    log_gradients(b, model, th, dl, S_j);
+    Eigen::VectorXd g = Eigen::VectorXd::Zero(th.size());
+    for (std::size_t j = 0; j < b.w.size(); ++j) g += b.n[j] * (1.0 - b.P[j] / S_j[j]) * dl.col(Eigen::Index(j));
+    F = dl * n.asDiagonal() * dl.transpose();
+    // A little Levenberg damping: a memory that the band cannot see leaves F near singular.
+    F.diagonal() *= 1.0 + 1e-9;
+    const Eigen::VectorXd step = F.ldlt().solve(-g);
+    if (!step.allFinite()) break;
+    double lambda = 1.0, trial = value(th + step);
+    for (int h = 0; h < 40 && !(trial <= f); ++h) lambda *= 0.5, trial = value(th + lambda * step);
+    if (!(trial <= f)) break;
+    th += lambda * step;
+    const double gain = f - trial;
+    f = trial;
+    if (lambda * step.norm() < 1e-9 || gain < 1e-12 * std::abs(f)) break;
+  }
+  return {th, f};
 }
 
 }  // namespace
@@ -158,7 +191,8 @@ SyntheticRecord simulate_gle(const GleParams& p, double dt, std::size_t n, std::
 }
 
 SpectralFit spectral_fit(const Periodogram& p, const std::vector<bool>& excluded, double lo, double hi,
-                         const SpectralModel& model, const std::vector<Eigen::VectorXd>& starts) {
+                         const SpectralModel& model, const std::vector<Eigen::VectorXd>& starts,
+                         const std::vector<std::pair<int, std::string>>& resolved) {
   SpectralFit fit;
   const Blocks b = blocks_of(p, excluded, lo, hi);
   for (double n : b.n) fit.ordinates += std::size_t(n / p.segments);
@@ -166,32 +200,10 @@ SpectralFit spectral_fit(const Periodogram& p, const std::vector<bool>& excluded
     fit.message = "fewer than 12 blocks of ordinates in the band";
     return fit;
   }
-  const auto value = [&](const Eigen::VectorXd& th) { return neg_log_likelihood(b, model(th)); };
   Eigen::VectorXd best_th;
   double best = std::numeric_limits<double>::infinity();
-  Eigen::MatrixXd dl, F;
-  std::vector<double> S_j;
-  for (Eigen::VectorXd th : starts) {
-    // Fisher scoring with step halving.
-    double f = value(th);
-    for (int it = 0; it < kMaxIterations && std::isfinite(f); ++it) {
-      log_gradients(b, model, th, dl, S_j);
-      Eigen::VectorXd g = Eigen::VectorXd::Zero(th.size());
-      for (std::size_t j = 0; j < b.w.size(); ++j) g += b.n[j] * (1.0 - b.P[j] / S_j[j]) * dl.col(Eigen::Index(j));
-      F = dl * Eigen::VectorXd(Eigen::Map<const Eigen::VectorXd>(b.n.data(), Eigen::Index(b.n.size()))).asDiagonal() *
-          dl.transpose();
-      // A little Levenberg damping: a memory that the band cannot see leaves F near singular.
-      F.diagonal() *= 1.0 + 1e-9;
-      const Eigen::VectorXd step = F.ldlt().solve(-g);
-      if (!step.allFinite()) break;
-      double lambda = 1.0, trial = value(th + step);
-      for (int h = 0; h < 40 && !(trial <= f); ++h) lambda *= 0.5, trial = value(th + lambda * step);
-      if (!(trial <= f)) break;
-      th += lambda * step;
-      const double gain = f - trial;
-      f = trial;
-      if (lambda * step.norm() < 1e-9 || gain < 1e-12 * std::abs(f)) break;
-    }
+  for (const Eigen::VectorXd& start : starts) {
+    const auto [th, f] = scoring(b, model, start, kMaxIterations);
     if (f < best) best = f, best_th = th;
   }
   if (!std::isfinite(best)) {
@@ -200,6 +212,8 @@ SpectralFit spectral_fit(const Periodogram& p, const std::vector<bool>& excluded
   }
   fit.theta = best_th;
   fit.neg_log_likelihood = best;
+  Eigen::MatrixXd dl, F;
+  std::vector<double> S_j;
   log_gradients(b, model, best_th, dl, S_j);
   const Eigen::Index m = best_th.size();
   F = Eigen::MatrixXd::Zero(m, m);
@@ -243,9 +257,36 @@ SpectralFit spectral_fit(const Periodogram& p, const std::vector<bool>& excluded
   // measurement (a memory too fast or too weak for the band to see).
   const double worst = fit.cov.diagonal().cwiseMax(0.0).cwiseSqrt().maxCoeff();
   fit.ok = fit.cov.allFinite() && worst <= kMaxLogError;
-  if (!fit.ok)
+  if (!fit.ok) {
     fit.message = "weakly identified: a log-parameter's error is " + std::to_string(worst) +
                   " (a measurement needs < 1/3): the band does not fix every parameter";
+    return fit;
+  }
+  // Each parameter in `resolved` held at 1000 times less and more, the others refitted, must
+  // raise -ln L by kResolvedRise, as the Langevin fit's limit tests ask (whittle.cpp): a curvature
+  // can look firm on a degenerate optimum (a long memory standing in for the spring, Omega -> 0).
+  for (const auto& limit_test : resolved) {
+    const Eigen::Index a = limit_test.first;  // not a structured binding: a lambda captures it
+    const std::string& name = limit_test.second;
+    for (const double side : {-1.0, 1.0}) {
+      const double held = best_th(a) + side * std::log(kLimitFactor);
+      const SpectralModel profile = [&](const Eigen::VectorXd& others) {
+        Eigen::VectorXd t(m);
+        for (Eigen::Index i = 0, k = 0; i < m; ++i) t(i) = i == a ? held : others(k++);
+        return model(t);
+      };
+      Eigen::VectorXd start(m - 1);
+      for (Eigen::Index i = 0, k = 0; i < m; ++i)
+        if (i != a) start(k++) = best_th(i);
+      const double rise = scoring(b, profile, start, kProfileIterations, best + kResolvedRise).second - best;
+      if (rise > kResolvedRise) continue;
+      fit.ok = false;
+      fit.message = name + " not resolved from " + (side < 0 ? "0" : "infinity") + ": held 1000 times " +
+                    (side < 0 ? "less" : "more") + ", -ln L rises by only " + std::to_string(rise) +
+                    " (a resolved value needs > 8)";
+      return fit;
+    }
+  }
   return fit;
 }
 
@@ -268,7 +309,7 @@ GleComparison compare_gle(const Periodogram& p, const std::vector<bool>& exclude
   };
   Eigen::VectorXd m0(3);
   m0 << std::log(start.Omega), std::log(start.mu), std::log(start.A);
-  c.markov = spectral_fit(p, excluded, lo, hi, markov, {m0});
+  c.markov = spectral_fit(p, excluded, lo, hi, markov, {m0}, {});
   if (!c.markov.ok) return c;
   const Eigen::VectorXd& mt = c.markov.theta;
   c.markov_params = {std::exp(mt(0)), std::exp(mt(1)), 0.0, 1.0, std::exp(mt(2)), 0.0};
@@ -288,7 +329,7 @@ GleComparison compare_gle(const Periodogram& p, const std::vector<bool>& exclude
     t << std::log(Om), std::log(0.7 * g0), std::log(0.3 * g0), std::log(tau), std::log(0.7 * A);
     starts.push_back(t);
   }
-  c.gle = spectral_fit(p, excluded, lo, hi, gle, starts);
+  c.gle = spectral_fit(p, excluded, lo, hi, gle, starts, {{0, "Omega"}, {3, "tau"}});
   if (!std::isfinite(c.gle.neg_log_likelihood)) return c;
   // The ratio needs only the likelihoods: where the memory vanishes its time is not identified
   // (the GLE fit is then not ok) but its likelihood is the Markovian one's.

@@ -33,11 +33,14 @@ constexpr double kQuadraticRise[2] = {1.0, 4.0};
 // A parameter counts as resolved from a limit when holding it there raises -ln L by more than
 // this: 8 is the rise at 4 standard errors of a Gaussian likelihood.
 constexpr double kResolvedRise = 8.0;
-constexpr int kProfileIterations = 30;
+constexpr int kProfileIterations = 30;  // steps of a profile's refit (see the limit tests)
 // The band's edges as limits: a parameter is also held this factor beyond each edge.
 constexpr double kEdgeFactor = 3.0;
-constexpr double kIdentificationMargin =
-    1.0;  // [standard errors], see the limit tests  // steps of a profile's refit (see the limit tests)
+// How far towards a limit the model is taken to ask whether a parameter is resolved from it
+// [standard errors] (see the limit tests). Asking the same rise from there makes the test
+// stricter than 4 sigma at the fit; asking 4 - margin sigma instead kept the edge regimes'
+// lucky records (10 of 60 at mu 5, Omega 0.8, T 8000, their Omega 1.35 errors high).
+constexpr double kIdentificationMargin = 1.0;
 
 using cd = std::complex<double>;
 

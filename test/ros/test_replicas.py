@@ -121,8 +121,9 @@ class Replicas(unittest.TestCase):
         for key in offline:
             if key in merged:
                 self.assertEqual(merged[key], offline[key], key)
-        # Twice the data: each error bar ~1/sqrt(2) of one replica's.
-        one = [self.analyze(b) for b in singles]
+        # Twice the data: each error bar ~1/sqrt(2) of one replica's (the first band's: one
+        # replica is too short for 0.5:20 to resolve Omega from 0 in every seed).
+        one = [self.analyze(b, "--band", "0.2:8") for b in singles]
         for key in ("mu_hat", "omega_hat"):
             single = math.sqrt(sum(a[key + "_err"] ** 2 for a in one) / 2)
             ratio = merged[key + "_err"] / single

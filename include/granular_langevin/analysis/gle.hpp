@@ -23,6 +23,7 @@
 #include <functional>
 #include <limits>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "granular_langevin/analysis/langevin.hpp"
@@ -81,9 +82,12 @@ struct SpectralFit {
 };
 // model(theta) returns the model PSD at w for those parameters.
 using SpectralModel = std::function<std::function<double(double)>(const Eigen::VectorXd&)>;
-// Ordinates k with excluded[k] (the drive and its aliases) are left out.
+// Ordinates k with excluded[k] (the drive and its aliases) are left out; the log-parameters
+// listed in `resolved` (index, name) must be told from 0 and infinity (held 1000 times less and
+// more).
 SpectralFit spectral_fit(const Periodogram& p, const std::vector<bool>& excluded, double lo, double hi,
-                         const SpectralModel& model, const std::vector<Eigen::VectorXd>& starts);
+                         const SpectralModel& model, const std::vector<Eigen::VectorXd>& starts,
+                         const std::vector<std::pair<int, std::string>>& resolved);
 
 // The GLE's and the Markovian model's fits in one band, and the likelihood ratio between them.
 struct GleComparison {

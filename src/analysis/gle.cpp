@@ -81,6 +81,13 @@ void log_gradients(const Blocks& b, const SpectralModel& model, const Eigen::Vec
   }
 }
 
+// The gradient of -ln L, sum_j n_j (1 - P_j / S_j) d ln S_j / d theta, from log_gradients' output.
+Eigen::VectorXd score(const Blocks& b, const Eigen::MatrixXd& dl, const std::vector<double>& S_j) {
+  Eigen::VectorXd g = Eigen::VectorXd::Zero(dl.rows());
+  for (std::size_t j = 0; j < b.w.size(); ++j) g += b.n[j] * (1.0 - b.P[j] / S_j[j]) * dl.col(Eigen::Index(j));
+  return g;
+}
+
 // Fisher scoring with step halving from th: at most max_iterations steps, and none once -ln L
 // is below stop_below (a question already answered). The optimum and -ln L there.
 std::pair<Eigen::VectorXd, double> scoring(const Blocks& b, const SpectralModel& model, Eigen::VectorXd th,
@@ -93,8 +100,7 @@ std::pair<Eigen::VectorXd, double> scoring(const Blocks& b, const SpectralModel&
   double f = value(th);
   for (int it = 0; it < max_iterations && std::isfinite(f) && !(f < stop_below); ++it) {
     log_gradients(b, model, th, dl, S_j);
-    Eigen::VectorXd g = Eigen::VectorXd::Zero(th.size());
-    for (std::size_t j = 0; j < b.w.size(); ++j) g += b.n[j] * (1.0 - b.P[j] / S_j[j]) * dl.col(Eigen::Index(j));
+    const Eigen::VectorXd g = score(b, dl, S_j);
     F = dl * n.asDiagonal() * dl.transpose();
     // A little Levenberg damping: a memory that the band cannot see leaves F near singular.
     F.diagonal() *= 1.0 + 1e-9;
@@ -242,9 +248,7 @@ SpectralFit spectral_fit(const Periodogram& p, const std::vector<bool>& excluded
       Eigen::MatrixXd dl_t;
       std::vector<double> S_t;
       log_gradients(b, model, t, dl_t, S_t);
-      g[side] = Eigen::VectorXd::Zero(m);
-      for (std::size_t j = 0; j < b.w.size(); ++j)
-        g[side] += b.n[j] * (1.0 - b.P[j] / S_t[j]) * dl_t.col(Eigen::Index(j));
+      g[side] = score(b, dl_t, S_t);
     }
     H.col(a) = (g[0] - g[1]) / (2 * h);
   }

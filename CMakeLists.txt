@@ -135,7 +135,7 @@ install(DIRECTORY include/granular_langevin/ DESTINATION ${CATKIN_GLOBAL_INCLUDE
 install(DIRECTORY config launch DESTINATION ${CATKIN_PACKAGE_SHARE_DESTINATION})
 # The Python tools, with the package they import beside them (it finds the binaries and the
 # scenes through the ROS environment when installed).
-catkin_install_python(PROGRAMS scripts/reproduce scripts/plot_spectrum scripts/bench_replicas scripts/bench_analysis scripts/replay_bag
+catkin_install_python(PROGRAMS scripts/reproduce scripts/plot_spectrum scripts/live_plot scripts/bench_replicas scripts/bench_analysis scripts/replay_bag
                       DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION})
 install(DIRECTORY scripts/granular_scripts DESTINATION ${CATKIN_PACKAGE_BIN_DESTINATION}
         PATTERN "__pycache__" EXCLUDE)

@@ -17,6 +17,7 @@
   <arg name="bag" default="auto" doc="the bag's path; auto = granular_langevin_DATE_TIME.bag in $ROS_HOME"/>
   <arg name="overwrite" default="false" doc="let the bag and summary files replace existing files"/>
   <arg name="rviz" default="false" doc="open RViz with config/rviz/granular.rviz"/>
+  <arg name="plot" default="false" doc="open rqt_plot on the fits, a wall minute of the stream in view (rosrun granular_langevin live_plot)"/>
   <arg name="summary_file" default="none" doc="the simulator's final JSON summary; none = no file"/>
   <arg name="analyzer" default="true" doc="run the analyzer beside the simulator"/>
   <arg name="analysis_file" default="none" doc="the analyzer's latest result as JSON; none = no file"/>
@@ -86,5 +87,6 @@
 
   <node if="$(arg rviz)" pkg="rviz" type="rviz" name="rviz"
         args="-d $(find granular_langevin)/config/rviz/granular.rviz"/>
+  <node if="$(arg plot)" pkg="granular_langevin" type="live_plot" name="live_plot"/>
   </group>
 </launch>

@@ -1,5 +1,5 @@
 <!-- A lab-sized bed in SI units (config/scenes/vibrated_2d_lab.yaml) at real time: its COM oscillates about once a second.
-     roslaunch granular_langevin vibrated_2d_lab.launch [scene:=...] [real_time_factor:=0] [replicas:=K] [record:=true bag:=OUT.bag] [rviz:=true]
+     roslaunch granular_langevin vibrated_2d_lab.launch [scene:=...] [real_time_factor:=0] [replicas:=K] [record:=true bag:=OUT.bag] [rviz:=true] [plot:=true]
      Every arg: roslaunch's ros-args option lists them (simulation.launch says what each is). -->
 <launch>
   <arg name="scene" default="$(find granular_langevin)/config/scenes/vibrated_2d_lab.yaml" doc="scene YAML (config/scenes/*.yaml)"/>
@@ -16,6 +16,7 @@
   <arg name="bag" default="auto" doc="the bag's path; auto = granular_langevin_DATE_TIME.bag in $ROS_HOME"/>
   <arg name="overwrite" default="false" doc="let the bag and summary files replace existing files"/>
   <arg name="rviz" default="false" doc="open RViz with config/rviz/granular.rviz"/>
+  <arg name="plot" default="false" doc="open rqt_plot on the fits, a wall minute of the stream in view (rosrun granular_langevin live_plot)"/>
   <arg name="summary_file" default="none" doc="the simulator's final JSON summary; none = no file"/>
   <arg name="analyzer" default="true" doc="run the analyzer beside the simulator"/>
   <arg name="analysis_file" default="none" doc="the analyzer's latest result as JSON; none = no file"/>

@@ -2,6 +2,7 @@
 shared tools, through test/ros/rqt_plot_check.py) on the fits and on /status/Z of the default
 launch, the analyzer's spectrogram image, and the console with its pause, resume, reset and new
 physics lines. scripts/watch_screenshots runs it."""
+import json
 import os
 import subprocess
 import sys
@@ -36,6 +37,17 @@ def rqt_plot(rqt, seconds, paths, png, x_width):
     return subprocess.Popen(["/usr/bin/python3", check, "--seconds", str(seconds), "--x-width", str(x_width),
                              "--png", png] + paths,
                             env=rqt_env(rqt), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
+
+
+def live_plot(rqt, seconds, paths, png, minutes=1.0):
+    """rqt_gui on the perspective live_plot writes for `paths` (x range `minutes` wall minutes of
+    the stream), as `roslaunch ... plot:=true` opens it; it saves `png` after `seconds`."""
+    made = subprocess.run(["rosrun", "granular_langevin", "live_plot", "--print", "--minutes", str(minutes)] + paths,
+                          stdout=subprocess.PIPE, text=True, check=True)
+    perspective = json.loads(made.stdout.splitlines()[-1])["perspective"]
+    check = os.path.join(REPO, "test", "ros", "rqt_plot_check.py")
+    return subprocess.Popen(["/usr/bin/python3", check, "--seconds", str(seconds), "--perspective", perspective,
+                             "--png", png], env=rqt_env(rqt), stdout=subprocess.PIPE, stderr=subprocess.DEVNULL, text=True)
 
 
 def save_image(topic, png, timeout=30.0):
@@ -73,9 +85,9 @@ def main(out, rqt):
         from granular_langevin.msg import FitProgress, SimStatus
         rospy.wait_for_message("/analyzer/progress", FitProgress, timeout=60)
         rtf = rospy.wait_for_message("/status", SimStatus, timeout=30).achieved_real_time_factor
-        # The x range a user sets as the manual says: a minute of the stream; /status/Z 20 s.
-        fits = rqt_plot(rqt, 70, ["/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat", "/analyzer/plate_fit/sigma_hat"],
-                        os.path.join(out, "rqt_plot_fits.png"), 60.0 * rtf)
+        # The fits as plot:=true shows them; /status/Z with the x range set by hand to 20 s.
+        fits = live_plot(rqt, 70, ["/analyzer/fit/mu_hat", "/analyzer/fit/omega_hat", "/analyzer/plate_fit/sigma_hat"],
+                         os.path.join(out, "rqt_plot_fits.png"))
         com = rqt_plot(rqt, 30, ["/status/Z"], os.path.join(out, "rqt_plot_status_z.png"), 20.0 * rtf)
         print(com.communicate()[0].strip().splitlines()[-1])
         print(fits.communicate()[0].strip().splitlines()[-1])

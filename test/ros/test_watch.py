@@ -1,12 +1,13 @@
 #!/usr/bin/python3
 """A person's first minute and the knobs' edges: the default launch (no arguments) paces the
 Fig. 3 scene at the physics' speed, its first fitted mu-hat comes within 60 wall s of roslaunch,
-the real rqt_plot (the shared tools' source trees, set up as its Plot plugin, the x range set
-as the manual says) shows the mu-hat, Omega-hat and sigma-hat curves inside its view, every knob value out of range is refused by name while the stream goes
+the real rqt_gui on the perspective live_plot writes (what plot:=true opens; the shared tools'
+source trees) shows the mu-hat, Omega-hat and sigma-hat curves inside a wall minute's view, every knob value out of range is refused by name while the stream goes
 on, a collapsing change ends its segment only, and the clock never goes back."""
 import json
 import math
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -45,15 +46,19 @@ class Seen:
             return list(self.items)
 
 
-def rqt_plot_check(seconds, paths, png, x_width):
-    """The shared rqt trees' rqt_plot widgets on `paths` for `seconds`, the x range set to
-    `x_width` time units as the manual says: their JSON verdict."""
+def live_plot_check(seconds, paths, png):
+    """live_plot's perspective for `paths`, and the shared rqt trees' rqt_gui on it for
+    `seconds`: the perspective's window and the plot's JSON verdict."""
+    made = subprocess.run(["rosrun", "granular_langevin", "live_plot", "--print"] + paths, stdout=subprocess.PIPE,
+                          stderr=subprocess.PIPE, text=True, timeout=180)
+    assert made.returncode == 0, made.stderr[-2000:]
+    written = json.loads(made.stdout.splitlines()[-1])
     r = subprocess.run(["/usr/bin/python3", os.path.join(HERE, "rqt_plot_check.py"), "--seconds", str(seconds),
-                        "--x-width", str(x_width), "--png", png] + paths, env=watch.rqt_env(RQT), stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                       text=True, timeout=seconds + 120)
+                        "--perspective", written["perspective"], "--png", png], env=watch.rqt_env(RQT),
+                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, timeout=seconds + 120)
     lines = [l for l in r.stdout.splitlines() if l.startswith("{")]
     assert lines, "rqt_plot_check printed nothing: " + r.stderr[-2000:]
-    return json.loads(lines[-1])
+    return written, json.loads(lines[-1])
 
 
 class Watch(unittest.TestCase):
@@ -73,14 +78,9 @@ class Watch(unittest.TestCase):
             # is up, which the analyzer's first progress shows (~plate_fit exists from then on).
             while not progress.all() and time.time() - t0 < 60:
                 time.sleep(0.1)
-            # The manual: the x axis is simulated time; set its range to a minute of the stream,
-            # 60 x the real_time_factor the simulator reports.
-            while not status.all() and time.time() - t0 < 60:
-                time.sleep(0.1)
-            time.sleep(2.0)
-            rtf = status.all()[-1][1].achieved_real_time_factor
+            # The x axis is simulated time: live_plot sets its range to a wall minute of the stream.
             png = os.path.join(tempfile.mkdtemp(prefix="gl_watch_"), "rqt_plot.png")
-            view = rqt_plot_check(75.0 - (time.time() - t0), paths, png, 60.0 * rtf)
+            written, view = live_plot_check(75.0 - (time.time() - t0), paths, png)
         finally:
             for s in (fits, progress, status, clock):
                 s.sub.unregister()
@@ -107,7 +107,12 @@ class Watch(unittest.TestCase):
         self.assertLess(period, 2.0)
         # What rqt_plot showed: each curve finite and its newest value inside the view, which
         # is not the [0, 1] fallback and not stretched far beyond the values.
+        self.assertNotIn("error", view)
         self.assertEqual(sorted(view["curves"]), sorted(paths), view)  # rqt_plot took every path
+        # The window is a wall minute: 60 x the pace the stream kept, within the pace's jitter.
+        rtfs = [m.achieved_real_time_factor for _, m in status.all() if m.achieved_real_time_factor > 0]
+        self.assertAlmostEqual(written["x_width"] / (60.0 * statistics.median(rtfs)), 1.0, delta=0.05)
+        self.assertAlmostEqual(view["xlim"][1] - view["xlim"][0], written["x_width"], delta=1e-6 * written["x_width"])
         for path, c in view["curves"].items():
             self.assertGreater(c["points"], 0, (path, view))
             self.assertGreaterEqual(c["in_window"], 2, (path, view))  # a line, not a point off screen

@@ -21,6 +21,18 @@ def thermal_2d_scene(N, r, duration, warmup):
             "warmup": warmup, "boundary": {"type": "thermal_wall", "Lambda": 1000}}
 
 
+def thermal_3d_scene(r, duration, warmup):
+    # config/scenes/thermal_3d.yaml's bed: 1000 spheres on a 10 x 10 base, ten monolayers.
+    return {"dimension": 3, "N": 1000, "L_hat": 10, "restitution": r, "duration": duration,
+            "warmup": warmup, "boundary": {"type": "thermal_wall", "Lambda": 100}}
+
+
+def vibrated_3d_scene(N, r, Gamma, duration, warmup):
+    # config/scenes/vibrated_3d.yaml's plate (omega = 1, elastic plate) under N spheres.
+    return {"dimension": 3, "N": N, "L_hat": 10, "restitution": r, "duration": duration, "warmup": warmup,
+            "boundary": {"type": "vibrating_plate", "Gamma": Gamma, "omega": 1.0, "restitution": 1.0}}
+
+
 def replicas_of(scene, replicas):
     """A spectrum point: `replicas` independent runs of the scene, made by one simulate process
     (--replicas: replica 0 is seed 1, replica k the seed simulate derives from it)."""
@@ -69,12 +81,21 @@ def grids(quick, long_runs=None, replicas=None):
               for r in ([0.999, 0.99] if quick else [0.9999, 0.9995, 0.999, 0.998, 0.995, 0.99])]
     R = replicas or (2 if quick else 4)
     fig7 = spectra_2d(quick, long_runs, R, elastic=False)
+    # 3D: a warm-up of 2e3 settles the r = 0.999 bed (its c/g is ~10 time units).
+    T3 = 1.0e4 if long_runs else 2.0e3
+    rs3 = [0.999, 0.99, 0.98] if quick else [0.999, 0.995, 0.99, 0.985, 0.98]
+    thermal3 = [replicas_of(thermal_3d_scene(r, T3, 2.0e3), R) for r in rs3]
+    plate3 = [replicas_of(vibrated_3d_scene(N, r, 40, T3, 2.0e3), R)
+              for N, r in ([(1000, 0.95), (500, 0.95)] if quick else [(1000, 0.95), (500, 0.95), (1000, 0.98)])]
     return {"1": sweep1, "2": sweep1, "5": fig5, "8": sweep2, "9": sweep2,
             "4": spectra_1d(quick, long_runs, R), "6": spectra_2d(quick, long_runs, R, elastic=True),
-            "7": fig7, "11": fig7, "10": profiles_2d(quick, long_runs)}
+            "7": fig7, "11": fig7, "10": profiles_2d(quick, long_runs),
+            "3d-4": plate3, "3d-9": thermal3, "3d-11": thermal3}
 
 
-FIGURES = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "10", "11")
+# The paper's eleven, then 3D analogues of Fig. 4 (the plate), Fig. 9 (K_CM / (kT/2) and mu-hat
+# against the inelasticity on the thermal wall) and Fig. 11 (those spectra rescaled by K_CM).
+FIGURES = ("1", "2", "3", "4", "5", "6", "7", "8", "9", "10", "11", "3d-4", "3d-9", "3d-11")
 
 
-SPECTRUM_FIGURES = ("4", "6", "7", "11")
+SPECTRUM_FIGURES = ("4", "6", "7", "11", "3d-4", "3d-9", "3d-11")

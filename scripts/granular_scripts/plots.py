@@ -128,11 +128,15 @@ def lorentzian(w, mu, om, amp):
     return [amp / ((om * om - x * x) ** 2 + (mu * x) ** 2) for x in w]
 
 
+PAPER_SPECTRA = ("4", "6", "7", "11")  # the paper's figures, drawn with its curves
+
+
 def fig_spectra(res, out, figure):
     """Figs. 4, 6, 7: log-binned scaled spectra I_CM / (c^5 / N g^3) of several points, merged
-    over their replicas; Fig. 11: Fig. 7's spectra rescaled by 4 (c/g)^3 K_CM / M."""
+    over their replicas; Fig. 11: Fig. 7's spectra rescaled by 4 (c/g)^3 K_CM / M. The 3D
+    analogues (3d-4, 3d-11) have no paper curve: each point's own fit in the first band is drawn."""
     fig, ax = plt.subplots(figsize=(6.4, 4.8))
-    key = "power_kcm" if figure == "11" else "power"
+    key = "power_kcm" if figure in ("11", "3d-11") else "power"
     w_all = []
     for r in sorted(res, key=lambda r: (r["scene"]["N"], -r["scene"]["restitution"])):
         sp = r["spectrum"]
@@ -145,22 +149,57 @@ def fig_spectra(res, out, figure):
             point_label(r["scene"]), r["replicas"], f0["mu_hat"], f0["mu_hat_err"], f0["omega_hat"], f0["omega_hat_err"])
         if "lambda" in r:
             lab += ", $\\lambda$ = %.2f" % r["lambda"]
-        ax.errorbar(w, P, yerr=e, fmt="o", ms=2.5, lw=0.7, label=lab)
+        bars = ax.errorbar(w, P, yerr=e, fmt="o", ms=2.5, lw=0.7, label=lab)
+        if figure not in PAPER_SPECTRA:
+            band = [x for x in w if f0["band"][0] <= x <= f0["band"][1]]
+            rescale = (P[len(P) // 2] / sp["power"][len(P) // 2]) if sp["power"][len(P) // 2] else 1.0
+            ax.plot(band, [v * rescale for v in lorentzian(band, f0["mu_hat"], f0["omega_hat"], f0["amplitude"])],
+                    "-", lw=1, color=bars[0].get_color())
     w = sorted(set(w_all))
-    one_d = figure == "4"
-    # 1D: amplitude 2 mu-hat (Eq. pscmhsc); 2D: mu-hat (Eq. pscmhsc-2d and -2d_2)
-    ax.plot(w, lorentzian(w, 2.0, 1.5, (2.0 if one_d else 1.0) * 2.0), "k-", lw=1.5,
-            label="paper: $\\hat\\mu$ = 2.0, $\\hat\\Omega$ = 1.5")
+    if figure in PAPER_SPECTRA:
+        one_d = figure == "4"
+        # 1D: amplitude 2 mu-hat (Eq. pscmhsc); 2D: mu-hat (Eq. pscmhsc-2d and -2d_2)
+        ax.plot(w, lorentzian(w, 2.0, 1.5, (2.0 if one_d else 1.0) * 2.0), "k-", lw=1.5,
+                label="paper: $\\hat\\mu$ = 2.0, $\\hat\\Omega$ = 1.5")
     if figure == "11":
         ax.plot(w, lorentzian(w, 0.6, 1.5, 0.6), "k--", lw=1.5, label="paper: $\\hat\\mu$ = 0.6, $\\hat\\Omega$ = 1.5")
     ax.set_xscale("log"), ax.set_yscale("log")
     ax.set_xlabel("$\\hat\\omega' = \\omega' c/g$")
-    ax.set_ylabel("$I_{CM} / [4 (c/g)^3 \\bar K_{CM} / M]$" if figure == "11" else "$I_{CM} / (c^5 / N g^3)$")
+    ax.set_ylabel("$I_{CM} / [4 (c/g)^3 \\bar K_{CM} / M]$" if key == "power_kcm" else "$I_{CM} / (c^5 / N g^3)$")
     title = {"4": "Fig. 4: 1D scaled COM spectra", "6": "Fig. 6: 2D, nearly elastic ($\\Lambda$ = 1000, $\\hat L$ = 10)",
              "7": "Fig. 7: 2D, large inelasticity ($\\Lambda$ = 1000, $\\hat L$ = 10)",
-             "11": "Fig. 11: Fig. 7 rescaled by $\\bar K_{CM}$, Eq. (pscmhsc-2d_2)"}[figure]
+             "11": "Fig. 11: Fig. 7 rescaled by $\\bar K_{CM}$, Eq. (pscmhsc-2d_2)",
+             "3d-4": "3D spheres on a plate ($\\Gamma$ = 40, $\\hat L$ = 10): scaled COM spectra, fits 0.2-8",
+             "3d-11": "3D thermal wall ($\\Lambda$ = 100, $\\hat L$ = 10): spectra rescaled by $\\bar K_{CM}$, fits 0.2-8"}[figure]
     ax.set_title(title, fontsize=9)
     ax.legend(fontsize=6)
+    fig.tight_layout(), fig.savefig(out, dpi=110)
+
+
+def lambda_3d(scene):
+    """N / L-hat^2 sqrt(1 - r^2): monolayers times the inelasticity, the 3D counterpart of the
+    2D lambda (a label for the sweep, not a claimed collapse variable)."""
+    return scene["N"] / scene["L_hat"] ** 2 * math.sqrt(1.0 - scene["restitution"] ** 2)
+
+
+def fig3d_9(res, out):
+    """3D thermal wall: K_CM / (kT/2) (kT = 2 E_K / 3) and mu-hat in both default bands against
+    the 3D lambda, merged over each point's replicas."""
+    fig, (top, low) = plt.subplots(2, 1, figsize=(6, 6.4), sharex=True)
+    rs = sorted(res, key=lambda r: lambda_3d(r["scene"]))
+    lam = [lambda_3d(r["scene"]) for r in rs]
+    top.errorbar(lam, [r["K_CM_over_kT_half"] for r in rs], yerr=[r["K_CM_over_kT_half_err"] for r in rs],
+                 fmt="o-", ms=3, label="N = 1000, $\\hat L$ = 10, $\\Lambda$ = 100")
+    top.axhline(1.0, color="k", lw=0.8, ls="--", label="equipartition")
+    top.set_yscale("log"), top.set_ylabel("$\\bar K_{CM} / (k_B T / 2)$, $k_B T = 2 E_K / 3$")
+    top.legend(fontsize=7)
+    for k in range(len(rs[0]["fits"]) if rs else 0):
+        band = rs[0]["fits"][k]["band"]
+        low.errorbar(lam, [r["fits"][k]["mu_hat"] for r in rs], yerr=[r["fits"][k]["mu_hat_err"] for r in rs],
+                     fmt="o-", ms=3, label="$\\hat\\mu$, band %g-%g" % (band[0], band[1]))
+    low.set_xscale("log"), low.set_xlabel("$N / \\hat L^2 \\sqrt{1 - r^2}$")
+    low.set_ylabel("$\\hat\\mu$"), low.legend(fontsize=7)
+    top.set_title("3D thermal wall: equipartition and friction against inelasticity", fontsize=9)
     fig.tight_layout(), fig.savefig(out, dpi=110)
 
 

@@ -121,6 +121,14 @@ class Reproduce(unittest.TestCase):
         self.assertEqual(r.returncode, 0, r.stderr)
         self.assertEqual(r.stdout.count("not in the store yet"), 4, r.stdout)
         self.assertEqual(set(os.listdir(store)), before)  # nothing was run
+        # The 3D figures' grids (3 thermal-wall points, 2 plate points quick), none stored yet:
+        # named, nothing drawn, nothing run.
+        r = reproduce(["3d-9", "3d-4"], tmp, "--stored")
+        self.assertEqual(r.returncode, 0, r.stderr)
+        self.assertEqual(r.stdout.count("not in the store yet"), 5, r.stdout)
+        self.assertEqual(r.stdout.count("nothing rendered"), 2, r.stdout)
+        self.assertFalse(glob.glob(os.path.join(tmp, "fig3d-*")))
+        self.assertEqual(set(os.listdir(store)), before)
         # Fig. 10 again from the store (nothing re-runs), for its plotted values
         points = os.path.join(tmp, "fig10.json")
         r = reproduce(["10"], tmp, "--points", points)

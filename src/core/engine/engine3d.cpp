@@ -268,56 +268,87 @@ void Engine3D::predict_pairs(int i, int face) {
   int partner = keep ? p.partner : -1;
   double best_sx = keep ? p.shift_x : 0.0, best_sy = keep ? p.shift_y : 0.0, best_sz = keep ? p.shift_z : 0.0;
   double best_s = best;
-  // The new face of a crossing: one offset fixed at +-1 on its axis (z: 0 up, 1 down).
-  const int fz = face == 0   ? 1
-                 : face == 1 ? -1
-                             : 2,
-            fx = face == 2   ? 1
-                 : face == 3 ? -1
-                             : 2,
-            fy = face == 4   ? 1
-                 : face == 5 ? -1
-                             : 2;
-  for (int dzl = -1; dzl <= 1; ++dzl) {
-    if (fz != 2 && dzl != fz) continue;
-    int cz = cz_[i] + dzl;
-    double sz = 0.0;  // a box's layer image shift
-    if (Lz_ > 0.0) {
-      if (cz < 0) cz += nz_, sz = -Lz_;
-      if (cz >= nz_) cz -= nz_, sz = Lz_;
-    } else if (cz < 0 || cz >= nz_) {
-      continue;
+  // The cells to search: all 27 around the sphere, or the 9 a crossing through `face` brought
+  // next to it (one offset fixed at +-1 on its axis; z: 0 up, 1 down).
+  const int x_lo = face == 2 ? 1 : -1, x_hi = face == 3 ? -1 : 1;
+  const int y_lo = face == 4 ? 1 : -1, y_hi = face == 5 ? -1 : 1;
+  const int z_lo = face == 0 ? 1 : -1, z_hi = face == 1 ? -1 : 1;
+  // Pass 1 takes each cell's first sphere without a branch on whether there is one: most of the
+  // cells are empty or hold one sphere, which no branch predictor can guess, and the missed
+  // guesses, not the tests, were most of a search's time. Then the rest of each list (a second
+  // sphere in a cell is the rare case), then the tests.
+  // Per axis, the neighbour cells' coordinates and periodic image shifts [length] for offsets
+  // -1, 0, +1; a candidate keeps its offsets as one code (x | y << 2 | z << 4).
+  int col_x[3], col_y[3], lay_z[3];
+  double shift_x[3], shift_y[3], shift_z[3];
+  bool layer_ok[3];
+  for (int o = 0; o < 3; ++o) {
+    int cx = cx_[i] + o - 1, cy = cy_[i] + o - 1, cz = cz_[i] + o - 1;
+    shift_x[o] = cx < 0 ? -Lx_ : cx >= nx_ ? Lx_ : 0.0;
+    shift_y[o] = cy < 0 ? -Ly_ : cy >= ny_ ? Ly_ : 0.0;
+    col_x[o] = cx < 0 ? cx + nx_ : cx >= nx_ ? cx - nx_ : cx;
+    col_y[o] = cy < 0 ? cy + ny_ : cy >= ny_ ? cy - ny_ : cy;
+    if (Lz_ > 0.0) {  // a box's layers wrap as the columns
+      shift_z[o] = cz < 0 ? -Lz_ : cz >= nz_ ? Lz_ : 0.0;
+      lay_z[o] = cz < 0 ? cz + nz_ : cz >= nz_ ? cz - nz_ : cz, layer_ok[o] = true;
+    } else {
+      shift_z[o] = 0.0, lay_z[o] = cz, layer_ok[o] = cz >= 0 && cz < nz_;
     }
-    for (int dyc = -1; dyc <= 1; ++dyc) {
-      if (fy != 2 && dyc != fy) continue;
-      int cy = cy_[i] + dyc;
-      double sy = 0.0;  // the neighbour column's image shift
-      if (cy < 0) cy += ny_, sy = -Ly_;
-      if (cy >= ny_) cy -= ny_, sy = Ly_;
-      for (int dxc = -1; dxc <= 1; ++dxc) {
-        if (fx != 2 && dxc != fx) continue;
-        int cx = cx_[i] + dxc;
-        double sx = 0.0;
-        if (cx < 0) cx += nx_, sx = -Lx_;
-        if (cx >= nx_) cx -= nx_, sx = Lx_;
-        for (int j = head_[cell_of(cx, cy, cz)]; j >= 0; j = next_[j]) {
-          if (j == i) continue;
-          ++work_.pair_tests;
-          const Body& b = body_[j];
-          const double dvx = a.vx - b.vx, dvy = a.vy - b.vy, dvz = a.u - b.u;
-          const double dx = xi - (b.x0 + b.vx * t + sx), dy = yi - (b.y0 + b.vy * t + sy),
-                       dz = zi - (b.z0 + b.u * t + sz);
-          const double bb = dx * dvx + dy * dvy + dz * dvz;
-          if (!(bb < 0.0)) continue;  // receding
-          const double rr = dx * dx + dy * dy + dz * dz - d2;
-          if (!(rr < -2.0 * bb * best)) continue;  // its lower bound cannot beat the best
-          const double disc = contact_discriminant(dx, dy, dz, dvx, dvy, dvz, d2);
-          if (disc < 0.0) continue;  // passes by
-          const double s = rr <= 0.0 ? 0.0 : rr / (std::sqrt(disc) - bb);
-          if (s < best) best = s, best_s = s, partner = j, best_sx = sx, best_sy = sy, best_sz = sz;
-        }
+  }
+  int n = 0;
+  if (candidates_.size() < 27) candidates_.resize(64);
+  Candidate* cand = candidates_.data();
+  for (int dzl = z_lo; dzl <= z_hi; ++dzl) {
+    if (!layer_ok[dzl + 1]) continue;
+    for (int dyc = y_lo; dyc <= y_hi; ++dyc) {
+      const int row = (lay_z[dzl + 1] * ny_ + col_y[dyc + 1]) * nx_;
+      const int code_yz = (dyc + 1) << 2 | (dzl + 1) << 4;
+      for (int dxc = x_lo; dxc <= x_hi; ++dxc) {
+        const int h = head_[row + col_x[dxc + 1]];
+        cand[n] = {h, code_yz | (dxc + 1)};
+        n += h >= 0 ? 1 : 0;
       }
     }
+  }
+  for (int m = 0, heads = n; m < heads; ++m)
+    for (int j = next_[cand[m].j]; j >= 0; j = next_[j]) {
+      if (n + 1 >= static_cast<int>(candidates_.size())) {
+        candidates_.resize(2 * candidates_.size());
+        cand = candidates_.data();
+      }
+      cand[n++] = {j, cand[m].cell};
+    }
+  // The receding ones and those whose lower bound rr / (-2 b) cannot beat the best so far are
+  // dropped without a branch each (kept in place only if they may hit), then the few left are
+  // tested against the best as it falls.
+  struct Relative {
+    double sx, sy, sz, dx, dy, dz, dvx, dvy, dvz, bb, rr;  // image shift, separation, velocity, dr.dv, |dr|^2 - d^2
+  };
+  const auto relative = [&](const Candidate& c) {
+    const Body& b = body_[c.j];
+    Relative r;
+    r.sx = shift_x[c.cell & 3], r.sy = shift_y[c.cell >> 2 & 3], r.sz = shift_z[c.cell >> 4];
+    r.dvx = a.vx - b.vx, r.dvy = a.vy - b.vy, r.dvz = a.u - b.u;
+    r.dx = xi - (b.x0 + b.vx * t + r.sx), r.dy = yi - (b.y0 + b.vy * t + r.sy), r.dz = zi - (b.z0 + b.u * t + r.sz);
+    r.bb = r.dx * r.dvx + r.dy * r.dvy + r.dz * r.dvz;
+    r.rr = r.dx * r.dx + r.dy * r.dy + r.dz * r.dz - d2;
+    return r;
+  };
+  int kept = 0;
+  for (int m = 0; m < n; ++m) {
+    const Relative r = relative(cand[m]);
+    const bool may_hit = (r.bb < 0.0) & (r.rr < -2.0 * r.bb * best) & (cand[m].j != i);
+    cand[kept] = cand[m];
+    kept += may_hit ? 1 : 0;
+  }
+  work_.pair_tests += n - (face < 0 ? 1 : 0);  // a full search met the sphere itself in its own cell
+  for (int m = 0; m < kept; ++m) {
+    const Relative r = relative(cand[m]);
+    if (!(r.rr < -2.0 * r.bb * best)) continue;  // its lower bound cannot beat the best
+    const double disc = contact_discriminant(r.dx, r.dy, r.dz, r.dvx, r.dvy, r.dvz, d2);
+    if (disc < 0.0) continue;  // passes by
+    const double s = r.rr <= 0.0 ? 0.0 : r.rr / (std::sqrt(disc) - r.bb);
+    if (s < best) best = s, best_s = s, partner = cand[m].j, best_sx = r.sx, best_sy = r.sy, best_sz = r.sz;
   }
   if (keep && partner == p.partner && best_s == std::max(0.0, p.t_pair - t)) return;  // the old best stands
   p.partner = partner;

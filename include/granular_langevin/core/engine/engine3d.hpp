@@ -150,6 +150,10 @@ class Engine3D : public EventLoop<Engine3D> {
   double interval_start_ = 0.0;  // local time of the last rebase [time]
   double interval_speed_ = 0.0;  // thermal speed c then [length/time]
   WorkCounts work_;
+  struct Candidate {
+    int j, cell;  // a sphere (or -1), and its cell's offsets (x | y << 2 | z << 4, each 0-2: -1..+1)
+  };
+  std::vector<Candidate> candidates_;  // predict_pairs' scratch, kept for its capacity
 };
 
 }  // namespace granular_langevin::core

@@ -73,6 +73,7 @@ add_library(granular_langevin_analysis
   src/analysis/periodogram.cpp
   src/analysis/whittle.cpp
   src/analysis/gle.cpp
+  src/analysis/partial.cpp
   src/analysis/record_analysis.cpp
   src/analysis/stream_accumulator.cpp
   src/analysis/live_session.cpp

@@ -189,8 +189,9 @@ SyntheticRecord simulate_gle(const GleParams& p, double dt, std::size_t n, std::
   SyntheticRecord r;
   r.Z.resize(n);
   r.V.resize(n);
+  r.Y.resize(n);
   for (std::size_t j = 0; j < n; ++j) {
-    r.Z[j] = x(0), r.V[j] = x(1);
+    r.Z[j] = x(0), r.V[j] = x(1), r.Y[j] = x(2);
     x = Phi * x + L * normals();
   }
   return r;

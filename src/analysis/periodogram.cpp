@@ -70,30 +70,42 @@ std::size_t fft_length(std::size_t n, std::size_t multiple_of) {
   return best * multiple_of;
 }
 
-Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, const double* v) {
+namespace {
+// x less its mean, Hann-tapered or not, into the workspace's input; the taper's mean power.
+double load_segment(const double* x, std::size_t n, bool hann, double* in) {
+  double mean = 0.0;
+  for (std::size_t j = 0; j < n; ++j) mean += x[j];
+  mean /= double(n);
+  if (!hann) {
+    for (std::size_t j = 0; j < n; ++j) in[j] = x[j] - mean;
+    return 1.0;
+  }
+  double s2 = 0.0;
+  for (std::size_t j = 0; j < n; ++j) {
+    const double h = 0.5 - 0.5 * std::cos(2.0 * M_PI * double(j) / double(n));
+    in[j] = (x[j] - mean) * h;
+    s2 += h * h;
+  }
+  return s2 / double(n);
+}
+}  // namespace
+
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, const double* v, const double* e) {
   Periodogram out;
   out.dt = dt;
   out.n = n;
   out.hann = hann;
   if (n < 2) return out;
-  double mean = 0.0;
-  for (std::size_t j = 0; j < n; ++j) mean += x[j];
-  mean /= double(n);
   workspace.prepare(n);
-  double* in = workspace.in;
   fftw_complex* spec = workspace.out;
-  double window_power = 1.0;
-  if (hann) {
-    double s2 = 0.0;
-    for (std::size_t j = 0; j < n; ++j) {
-      const double h = 0.5 - 0.5 * std::cos(2.0 * M_PI * double(j) / double(n));
-      in[j] = (x[j] - mean) * h;
-      s2 += h * h;
-    }
-    window_power = s2 / double(n);
-  } else {
-    for (std::size_t j = 0; j < n; ++j) in[j] = x[j] - mean;
+  std::vector<std::complex<double>> E;  // e's transform, taken first: the workspace then takes x's
+  if (e != nullptr) {
+    load_segment(e, n, false, workspace.in);
+    fftw_execute(workspace.plan);
+    E.resize(n / 2 + 1);
+    for (std::size_t k = 0; k <= n / 2; ++k) E[k] = {spec[k][0], spec[k][1]};
   }
+  const double window_power = load_segment(x, n, hann, workspace.in);
   fftw_execute(workspace.plan);
   for (auto* v : {&out.w, &out.P}) {
     v->reserve(n / 2 + 1);
@@ -104,6 +116,27 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
   for (std::size_t k = 0; k <= n / 2; ++k) {
     out.w[k] = 2.0 * M_PI * double(k) / (double(n) * dt);
     out.P[k] = scale * (spec[k][0] * spec[k][0] + spec[k][1] * spec[k][1]);
+  }
+  if (e != nullptr) {
+    // The periodic Hann taper in frequency: X_h,k = X_k / 2 - (X_{k-1} + X_{k+1}) / 4, with the
+    // real input's X_{-k} = conj(X_k); x's own coefficients are tapered already with `hann`.
+    const std::size_t K = n / 2 + 1;
+    const auto at = [&](const auto& X, long k) -> std::complex<double> {
+      if (k < 0) return std::conj(X(-k));
+      if (std::size_t(k) >= K) return std::conj(X(long(n) - k));
+      return X(k);
+    };
+    const auto raw_x = [&](long k) { return std::complex<double>(spec[k][0], spec[k][1]); };
+    const auto raw_e = [&](long k) { return E[std::size_t(k)]; };
+    const auto tapered = [&](const auto& X, long k) { return 0.5 * at(X, k) - 0.25 * (at(X, k - 1) + at(X, k + 1)); };
+    const double q = dt / (double(n) * 0.375);  // the periodic Hann's mean power is 3/8 (scale's, with hann)
+    out.P_xx_h.resize(K), out.P_ee_h.resize(K), out.P_xe_h.resize(K);
+    for (std::size_t k = 0; k < K; ++k) {
+      const std::complex<double> xh = hann ? raw_x(long(k)) : tapered(raw_x, long(k)), eh = tapered(raw_e, long(k));
+      out.P_xx_h[k] = q * std::norm(xh);
+      out.P_ee_h[k] = q * std::norm(eh);
+      out.P_xe_h[k] = q * xh * std::conj(eh);
+    }
   }
   if (v != nullptr) {
     const double dZ = x[0] - x[n], dV = v[0] - v[n];
@@ -120,15 +153,16 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
   return out;
 }
 
-Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann, const double* v) {
-  if (segments <= 1) return periodogram(x, n, dt, hann, v);
+Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann, const double* v,
+                                 const double* e) {
+  if (segments <= 1) return periodogram(x, n, dt, hann, v, e);
   const std::size_t m = n / std::size_t(segments);
   const double w = 1.0 / segments;
-  Periodogram sum = periodogram(x, m, dt, hann, v);
+  Periodogram sum = periodogram(x, m, dt, hann, v, e);
   accumulate(sum, sum, w - 1.0);  // scaled to its weight
   for (int s = 1; s < segments; ++s) {
     const std::size_t at = std::size_t(s) * m;
-    accumulate(sum, periodogram(x + at, m, dt, hann, v ? v + at : nullptr), w);
+    accumulate(sum, periodogram(x + at, m, dt, hann, v ? v + at : nullptr, e ? e + at : nullptr), w);
   }
   sum.segments = segments;
   return sum;
@@ -136,6 +170,10 @@ Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int 
 
 void accumulate(Periodogram& sum, const Periodogram& other, double w) {
   for (std::size_t k = 0; k < sum.P.size(); ++k) sum.P[k] += w * other.P[k];
+  if (sum.has_cross() && !other.has_cross())  // no second channel in one
+    sum.P_xx_h.clear(), sum.P_ee_h.clear(), sum.P_xe_h.clear();
+  for (std::size_t k = 0; k < sum.P_ee_h.size(); ++k)
+    sum.P_xx_h[k] += w * other.P_xx_h[k], sum.P_ee_h[k] += w * other.P_ee_h[k], sum.P_xe_h[k] += w * other.P_xe_h[k];
   if (!sum.has_end_states()) return;
   if (!other.has_end_states()) {  // a record without velocities: no end-state moments at all
     sum.X_dZ.clear(), sum.X_dV.clear();

@@ -63,7 +63,9 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
     }
     b.hi_fitted = w.w_hi * c_over_g;
     b.c_over_g = c_over_g;
+    b.amplitude_scale = N / (a.c * g);
     if (opt.gle) b.gle = compare_gle(a.spectrum, a.excluded, w.w_lo, w.w_hi, b.free.ok ? b.free.params : start);
+    if (opt.partial) b.partial = fit_partial(a.spectrum, a.excluded, w.w_lo, w.w_hi, b.free.ok ? b.free.params : start);
     // A resonance or damping rate above the Nyquist frequency is nothing the sampling resolves:
     // the fit found a shape in the band's tail, not the COM's oscillator.
     for (WhittleFit* f : {&b.free, &b.fdt}) {
@@ -79,7 +81,7 @@ void fit_spectrum(RecordAnalysis& a, const core::Scene& s, const AnalysisOptions
     }
     b.mu_hat.value = b.free.params.mu * c_over_g, b.mu_hat.error = b.free.mu_err * c_over_g;
     b.omega_hat.value = b.free.params.Omega * c_over_g, b.omega_hat.error = b.free.Omega_err * c_over_g;
-    b.amplitude.value = b.free.params.A * N / (a.c * g), b.amplitude.error = b.free.A_err * N / (a.c * g);
+    b.amplitude.value = b.free.params.A * b.amplitude_scale, b.amplitude.error = b.free.A_err * b.amplitude_scale;
     b.mu_hat_fdt.value = b.fdt.params.mu * c_over_g, b.mu_hat_fdt.error = b.fdt.mu_err * c_over_g;
     b.omega_hat_fdt.value = b.fdt.params.Omega * c_over_g, b.omega_hat_fdt.error = b.fdt.Omega_err * c_over_g;
     b.fdr_ratio.value = b.free.params.A * M / (2.0 * b.free.params.mu * a.kT);
@@ -163,6 +165,7 @@ void plate_derived(PlateAnalysis& p, const RecordAnalysis& a, const core::Scene&
 StreamOptions AnalysisOptions::stream() const {
   StreamOptions o;
   o.blocks = blocks, o.hann = hann, o.segment_length = segment_length;
+  o.cross_E_K = partial;
   o.lowest_band = 0.0;
   for (const auto& [lo, hi] : bands)
     if (lo > 0.0 && (o.lowest_band == 0.0 || lo < o.lowest_band)) o.lowest_band = lo;
@@ -816,8 +819,24 @@ std::string model_message(const BandFit& b) {
   return text;
 }
 
-// The GLE comparison in scaled units (rates times c/g, times over c/g), each value with its
-// error: the sandwich's where the GLE too is rejected by its goodness of fit.
+// A spectral fit's goodness of fit and, if it is ok, its values (those of its log-parameters
+// 0, 1, ..., in scaled units) each with its error: the sandwich's where the goodness of fit
+// rejects the fit's own model.
+void put_spectral_fit(nlohmann::json& j, const SpectralFit& fit,
+                      const std::vector<std::pair<const char*, double>>& values) {
+  j["gof_chi2_per_dof"] = fit.gof_chi2_per_dof;
+  j["gof_p_value"] = fit.gof_p_value;
+  const bool robust = !(fit.gof_p_value >= kModelP);
+  j["errors"] = robust ? "sandwich" : "model";
+  if (!fit.ok) return;
+  const Eigen::MatrixXd& cov = robust ? fit.cov_robust : fit.cov;
+  for (std::size_t i = 0; i < values.size(); ++i) {
+    j[values[i].first] = values[i].second;
+    j[std::string(values[i].first) + "_err"] = values[i].second * std::sqrt(cov(Eigen::Index(i), Eigen::Index(i)));
+  }
+}
+
+// The GLE comparison in scaled units (rates times c/g, times over c/g).
 nlohmann::json gle_json(const GleComparison& c, double c_over_g) {
   nlohmann::json j;
   j["ok"] = c.gle.ok;
@@ -825,22 +844,30 @@ nlohmann::json gle_json(const GleComparison& c, double c_over_g) {
   j["lr"] = c.lr;
   j["lr_p_value"] = c.lr_p_value;
   j["markov_gof_chi2_per_dof"] = c.markov.gof_chi2_per_dof;
-  j["gof_chi2_per_dof"] = c.gle.gof_chi2_per_dof;
-  j["gof_p_value"] = c.gle.gof_p_value;
-  const bool robust = !(c.gle.gof_p_value >= kModelP);
-  j["errors"] = robust ? "sandwich" : "model";
-  if (!c.gle.ok) return j;
-  const Eigen::MatrixXd& cov = robust ? c.gle.cov_robust : c.gle.cov;
   const GleParams& p = c.gle_params;
-  const double values[4] = {p.Omega * c_over_g, p.gamma0 * c_over_g, p.gamma1 * c_over_g, p.tau / c_over_g};
-  const char* keys[4] = {"omega_hat", "gamma0_hat", "gamma1_hat", "tau_hat"};
-  for (int i = 0; i < 4; ++i) {
-    j[keys[i]] = values[i];
-    j[std::string(keys[i]) + "_err"] = values[i] * std::sqrt(cov(i, i));
-  }
+  put_spectral_fit(j, c.gle,
+                   {{"omega_hat", p.Omega * c_over_g},
+                    {"gamma0_hat", p.gamma0 * c_over_g},
+                    {"gamma1_hat", p.gamma1 * c_over_g},
+                    {"tau_hat", p.tau / c_over_g}});
+  if (!c.gle.ok) return j;
   // mu(w) = gamma0 + gamma1 / (1 + w^2 tau^2): at w -> 0, and at the resonance.
   j["mu_hat_at_zero"] = (p.gamma0 + p.gamma1) * c_over_g;
   j["mu_hat_at_resonance"] = p.mu_at(p.Omega) * c_over_g;
+  return j;
+}
+
+// The partial spectrum's Langevin fit in the band's scaled units (as the band's own fit).
+nlohmann::json partial_json(const PartialFit& f, double c_over_g, double amplitude_scale) {
+  nlohmann::json j;
+  j["ok"] = f.fit.ok;
+  j["message"] = f.fit.ok ? std::string() : f.message;
+  j["segments"] = f.segments;
+  j["coherence"] = f.coherence;
+  put_spectral_fit(j, f.fit,  // theta = ln(Omega, mu, A)
+                   {{"omega_hat", f.params.Omega * c_over_g},
+                    {"mu_hat", f.params.mu * c_over_g},
+                    {"amplitude", f.params.A * amplitude_scale}});
   return j;
 }
 
@@ -892,6 +919,7 @@ nlohmann::json to_json(const RecordAnalysis& a) {
     f["model_ok"] = model ? json(*model) : json(nullptr);
     f["model_message"] = model_message(b);
     if (b.gle) f["gle"] = gle_json(*b.gle, b.c_over_g);
+    if (b.partial) f["partial"] = partial_json(*b.partial, b.c_over_g, b.amplitude_scale);
     fits.push_back(f);
   }
   j["fits"] = fits;

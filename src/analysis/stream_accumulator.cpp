@@ -98,6 +98,7 @@ void StreamAccumulator::add(const double* Z, const double* V, const double* E_K,
     count_ += m;
     Z_.insert(Z_.end(), Z + j, Z + j + m);
     V_.insert(V_.end(), V + j, V + j + m);
+    if (options_.cross_E_K) E_.insert(E_.end(), E_K + j, E_K + j + m);
     j += m;
     if (static_cast<std::size_t>(open_.n) == block_length_) close_block();
     if (deciding && count_ % kDecideEvery == 0) decide_segment_length();
@@ -133,13 +134,15 @@ void StreamAccumulator::decide_segment_length() {
 
 void StreamAccumulator::close_segment() {
   const std::size_t L = plan_->length;
-  const Periodogram p = periodogram(Z_.data(), L, dt_, options_.hann, V_.data());
+  const Periodogram p =
+      periodogram(Z_.data(), L, dt_, options_.hann, V_.data(), options_.cross_E_K ? E_.data() : nullptr);
   if (segments_ == 0)
     sum_ = p;
   else
     accumulate(sum_, p, 1.0);
   ++segments_;
   erase_front(Z_, L), erase_front(V_, L);
+  if (options_.cross_E_K) erase_front(E_, L);
 }
 
 Periodogram StreamAccumulator::spectrum(std::size_t length) const {
@@ -154,7 +157,7 @@ Periodogram StreamAccumulator::spectrum(std::size_t length) const {
   if (length > 0) n = std::min(n, length);
   n = fft_length(n, per_period_);
   if (n < 2) return Periodogram{};
-  return periodogram(Z_.data(), n, dt_, options_.hann, V_.data());
+  return periodogram(Z_.data(), n, dt_, options_.hann, V_.data(), options_.cross_E_K ? E_.data() : nullptr);
 }
 
 // By parts, sum_j (Z_j - Zbar) e^{i phase_j} less its end term is the differences' sum over

@@ -30,10 +30,13 @@ int main(int argc, char** argv) {
   app.add_flag("--json", json, "print one JSON object");
   app.add_flag("--hann", hann, "Hann taper before the periodogram (less leakage at high frequency)");
   app.add_flag("--spectrum", spectrum, "include the log-binned display spectrum (key spectrum)");
-  bool before_collapse = false, gle = false;
+  bool before_collapse = false, gle = false, partial = false;
   app.add_flag("--gle", gle,
                "also fit the generalised Langevin equation (one exponential memory) in every band, with its "
                "likelihood ratio against the Markovian fit (key fits[i].gle)");
+  app.add_flag("--partial", partial,
+               "also fit the Langevin model in every band to the part of Z that E_K does not explain (the partial "
+               "spectrum of Z given E_K; key fits[i].partial)");
   app.add_flag("--before-collapse", before_collapse,
                "analyse a stream that ended in inelastic collapse (the samples before it; refused by default)");
   if (const int status = granular_langevin::tools::parse_arguments(app, argc, argv); status >= 0) return status;
@@ -51,6 +54,7 @@ int main(int argc, char** argv) {
     options.segment_length = static_cast<std::size_t>(segment_length);
     options.before_collapse = before_collapse;
     options.gle = gle;
+    options.partial = partial;
     const an::RecordAnalysis a = granular_langevin::ros_wrappers::analyze_bags(paths, options);
     if (a.refused) {
       std::cerr << "analyze_bag: " << a.message << "\n";

@@ -1313,3 +1313,52 @@ TEST(RecordAnalysis, TheGleIsFittedInEveryBandOnlyWhenAskedFor) {
   EXPECT_NEAR(g["mu_hat_at_zero"].get<double>(), truth.gamma0 + truth.gamma1, 0.5);
   EXPECT_EQ(g["errors"], "model");  // the GLE describes its own record
 }
+
+// The partial spectrum through the record's path (stream accumulator, segments, JSON): only when
+// asked; on a record whose E_K follows the slow force, the oscillator's own Omega and mu; and the
+// same numbers whether the samples come at once or in batches.
+TEST(RecordAnalysis, ThePartialFitIsTheOscillatorsOwnAndStreamsAsItAnalysesWhole) {
+  const double dt = 0.05;
+  const std::size_t n = 1 << 17;
+  const an::GleParams truth{1.5, 2.0, 0.0, 4.0, 1.0, 3.0 / 16.0};
+  an::SyntheticRecord r = an::simulate_gle(truth, dt, n, 43);
+  for (double& z : r.Z) z += 10.0;
+  std::vector<double> E_K(n);  // c = g = 1 on average; the force seen through the bed's energy
+  for (std::size_t k = 0; k < n; ++k) E_K[k] = 0.5 + 0.01 * r.Y[k];
+  an::AnalysisOptions o;
+  o.bands = {{0.2, 8.0}};
+  const auto analyse = [&](std::size_t batch) {
+    an::SampleRecord rec;
+    rec.set_scene(unit_thermal_scene());
+    rec.configure(o, nullptr, true);  // what the accumulation needs of the options, as analyze_bag sets it
+    for (std::size_t at = 0; at < n; at += batch) {
+      const std::size_t m = std::min(batch, n - at);
+      rec.append_com(at, double(at) * dt, dt, std::vector<double>(r.Z.begin() + at, r.Z.begin() + at + m),
+                     std::vector<double>(r.V.begin() + at, r.V.begin() + at + m),
+                     std::vector<double>(E_K.begin() + at, E_K.begin() + at + m));
+    }
+    return an::to_json(an::analyze_record(rec, o));
+  };
+  EXPECT_FALSE(analyse(n)["fits"][0].contains("partial"));
+  o.partial = true;
+  const nlohmann::json whole = analyse(n);
+  const nlohmann::json& p = whole["fits"][0]["partial"];
+  ASSERT_TRUE(p["ok"].get<bool>()) << p.dump();
+  EXPECT_GE(p["segments"].get<int>(), 8);
+  EXPECT_NEAR(p["omega_hat"].get<double>(), truth.Omega, 4.0 * p["omega_hat_err"].get<double>()) << p.dump();
+  EXPECT_NEAR(p["mu_hat"].get<double>(), truth.gamma0, 4.0 * p["mu_hat_err"].get<double>()) << p.dump();
+  // Z's coherence with the force is S_YY / (A + S_YY), S_YY = B tau^2 / (1 + w^2 tau^2); its
+  // Bartlett estimate from m segments reads (1 - c)^2 / m high.
+  const double m = p["segments"].get<double>(), T = 2.0 * M_PI / (whole["segment_length"].get<double>() * dt);
+  double expected = 0.0;
+  int count = 0;
+  for (double w = T; w <= 8.0; w += T) {
+    if (w < 0.2) continue;
+    const double S = truth.B * truth.tau * truth.tau / (1.0 + w * w * truth.tau * truth.tau), c = S / (truth.A + S);
+    expected += c + (1.0 - c) * (1.0 - c) / m, ++count;
+  }
+  EXPECT_NEAR(p["coherence"].get<double>(), expected / count, 0.02) << expected / count;
+  EXPECT_EQ(p["errors"], "model");
+  EXPECT_LT(whole["fits"][0]["gof_p_value"].get<double>(), 1e-3);  // the Markovian model of Z alone is rejected
+  EXPECT_EQ(analyse(4099)["fits"][0]["partial"], p);
+}

@@ -10,6 +10,7 @@
 
 #include "../core/test_support.hpp"
 #include "granular_langevin/analysis/gle.hpp"
+#include "granular_langevin/analysis/partial.hpp"
 #include "granular_langevin/analysis/periodogram.hpp"
 
 namespace an = granular_langevin::analysis;
@@ -110,4 +111,65 @@ TEST(Gle, FiniteRecordPsdIsTheExpectedPeriodogram) {
     }
     EXPECT_NEAR(an::GlePsd(p, dt, n)(w), dt * sum, 1e-9 * dt * sum) << k;
   }
+}
+
+// The partial spectrum (partial.hpp) on exact records of a COM driven by a white noise and by a
+// slow coloured force it can see: the GLE embedding without memory (gamma1 = 0) and with Y's
+// noise free, so that Y is an Ornstein-Uhlenbeck force, as the bed's kinetic energy is to the
+// COM. The Markovian model of Z alone is rejected; the one of Z given Y is the oscillator's own,
+// (Omega, gamma0, A), with honest errors.
+TEST(Partial, TheLangevinFitOfZGivenTheSlowForceIsTheOscillatorsOwn) {
+  const double dt = 0.05, lo = 0.2, hi = 8.0;
+  const std::size_t segment = 4096, m = 32, n = segment * m;
+  const an::GleParams truth{1.5, 2.0, 0.0, 4.0, 1.0, 3.0 / 16.0};  // the force's share at w -> 0: 3 A
+  const int replicas = 60;
+  struct Both {
+    an::PartialFit partial;
+    double markov_p;
+  };
+  const std::vector<Both> fits = for_replicas(replicas, [&](int k) {
+    const an::SyntheticRecord r = an::simulate_gle(truth, dt, n, 900 + std::uint64_t(k));
+    const an::Periodogram p = an::averaged_periodogram(r.Z.data(), n, dt, int(m), false, nullptr, r.Y.data());
+    const an::LangevinParams start{1.5, 1.5, 2.0};
+    const an::GleComparison plain = an::compare_gle(p, {}, lo, hi, start);
+    return Both{an::fit_partial(p, {}, lo, hi, start), plain.markov.gof_p_value};
+  });
+  // theta = ln(Omega, mu, A)
+  const double t[3] = {std::log(truth.Omega), std::log(truth.gamma0), std::log(truth.A)};
+  std::vector<std::vector<core::Estimate>> runs(3);
+  int rejected = 0, model_rejects_partial = 0;
+  for (const Both& b : fits) {
+    ASSERT_TRUE(b.partial.fit.ok) << b.partial.message;
+    EXPECT_EQ(b.partial.segments, int(m));
+    rejected += b.markov_p < 1e-3;
+    model_rejects_partial += b.partial.fit.gof_p_value < 1e-3;
+    for (int a = 0; a < 3; ++a) runs[a].push_back({b.partial.fit.theta(a), std::sqrt(b.partial.fit.cov(a, a))});
+  }
+  const char* names[3] = {"ln Omega", "ln mu", "ln A"};
+  for (int a = 0; a < 3; ++a) {
+    double mean = 0.0, err = 0.0;
+    for (const core::Estimate& e : runs[a]) mean += e.value / replicas, err += e.error / replicas;
+    std::printf("%-9s truth %.4f mean %.4f error %.4f error/scatter %.3f\n", names[a], t[a], mean, err,
+                core::testing::error_over_scatter(runs[a]));
+    core::testing::expect_honest_errors(runs[a], names[a]);
+    // unbiased to within a quarter of an error, with the replicas' own uncertainty of the mean
+    EXPECT_LT(std::abs(mean - t[a]), (0.25 + 2.0 / std::sqrt(double(replicas))) * err) << names[a];
+  }
+  std::printf("Markovian fit of Z rejected in %d of %d; the partial fit's gof rejects %d\n", rejected, replicas,
+              model_rejects_partial);
+  EXPECT_GE(rejected, replicas * 9 / 10);
+  EXPECT_LE(model_rejects_partial, 2);
+}
+
+// Without a second channel, or with too few segments, there is no partial fit, and it says why.
+TEST(Partial, NeedsTheSecondChannelAndEnoughSegments) {
+  const an::SyntheticRecord r = an::simulate_gle({1.5, 2.0, 0.0, 4.0, 1.0, 0.2}, 0.05, 1 << 14, 5);
+  const an::Periodogram none = an::averaged_periodogram(r.Z.data(), r.Z.size(), 0.05, 16);
+  EXPECT_FALSE(an::fit_partial(none, {}, 0.2, 8.0, {1.5, 1.5, 1.0}).fit.ok);
+  EXPECT_TRUE(an::partial_periodogram(none).P.empty());
+  const an::Periodogram few = an::averaged_periodogram(r.Z.data(), r.Z.size(), 0.05, 4, false, nullptr, r.Y.data());
+  const an::PartialFit f = an::fit_partial(few, {}, 0.2, 8.0, {1.5, 1.5, 1.0});
+  EXPECT_FALSE(f.fit.ok);
+  EXPECT_NE(f.message.find(">= 8 periodogram segments"), std::string::npos) << f.message;
+  EXPECT_EQ(an::partial_periodogram(few).segments, 3);
 }

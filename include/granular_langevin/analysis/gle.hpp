@@ -63,7 +63,7 @@ class GlePsd {
   double inv_n_ = 0.0;
 };
 
-// An exact record of the embedding at spacing dt, started in its stationary state; Z and V.
+// An exact record of the embedding at spacing dt, started in its stationary state; Z, V and Y.
 SyntheticRecord simulate_gle(const GleParams& p, double dt, std::size_t n, std::uint64_t seed);
 
 // Whittle fit of a spectral model with log-parameters theta to the band lo:hi of an untapered

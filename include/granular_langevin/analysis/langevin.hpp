@@ -59,6 +59,7 @@ class AliasedPsd {
 // Exact synthetic record of Z - Zbar (and V) sampled at dt, from the stationary state.
 struct SyntheticRecord {
   std::vector<double> Z, V;
+  std::vector<double> Y;  // a GLE embedding's auxiliary variable (gle.hpp); empty for the Langevin model
 };
 SyntheticRecord simulate_langevin(const LangevinParams& p, double dt, std::size_t n, std::uint64_t seed);
 

@@ -25,6 +25,13 @@ struct Periodogram {
   std::vector<std::complex<double>> X_dZ, X_dV;
   double dZdZ = 0.0, dZdV = 0.0, dVdV = 0.0;
   bool has_end_states() const { return !X_dZ.empty(); }
+  // With a second channel e (the kinetic energy E_K): the Hann-tapered periodograms of x and of
+  // e and their cross periodogram q_h X_h,k conj(E_h,k), whatever the taper of P (the partial
+  // spectrum they make has no end-state correction, and the taper keeps the end effect's leakage
+  // out of it); empty without one.
+  std::vector<double> P_xx_h, P_ee_h;
+  std::vector<std::complex<double>> P_xe_h;
+  bool has_cross() const { return !P_ee_h.empty(); }
 };
 
 // The largest length <= n that is `multiple_of` times a product of 2, 3, 5 and 7, or 0 if
@@ -36,11 +43,13 @@ std::size_t fft_length(std::size_t n, std::size_t multiple_of = 1);
 // Hann taper optional (then scaled so that a white spectrum keeps its level). With the
 // velocity v (v = dx/dt), also the end states: x[n] and v[n] must then exist, one sample past
 // the n transformed.
-Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false, const double* v = nullptr);
+// With e, also the Hann-tapered cross periodograms with e (e's mean removed).
+Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann = false, const double* v = nullptr,
+                        const double* e = nullptr);
 // Bartlett: the mean of the periodograms of `segments` consecutive non-overlapping segments of
 // n / segments samples each (less variance per ordinate, coarser frequency grid).
 Periodogram averaged_periodogram(const double* x, std::size_t n, double dt, int segments, bool hann = false,
-                                 const double* v = nullptr);
+                                 const double* v = nullptr, const double* e = nullptr);
 // Adds `other` (same length and taper) into `sum` with weight w: P and the end-state moments,
 // so that means over segments and replicas are one operation.
 void accumulate(Periodogram& sum, const Periodogram& other, double w);

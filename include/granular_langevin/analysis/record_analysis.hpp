@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "granular_langevin/analysis/gle.hpp"
+#include "granular_langevin/analysis/partial.hpp"
 #include "granular_langevin/analysis/periodogram.hpp"
 #include "granular_langevin/analysis/stream_accumulator.hpp"
 #include "granular_langevin/analysis/whittle.hpp"
@@ -44,6 +45,9 @@ struct AnalysisOptions {
   // Also fit the generalised Langevin equation (gle.hpp) in every band, and its likelihood
   // ratio against the Markovian model: the fits[i].gle object.
   bool gle = false;
+  // Also the cross periodogram of Z with E_K, and the Langevin model fitted in every band to the
+  // part of Z that E_K does not explain (partial.hpp): the fits[i].partial object.
+  bool partial = false;
   StreamOptions stream() const;  // what the samples' accumulation needs of these
 };
 
@@ -183,7 +187,9 @@ struct BandFit {
   core::Estimate mu_hat_fdt, omega_hat_fdt;  // the FDT-constrained fit's
   core::Estimate fdr_ratio;                  // I / (2 M mu kT): 1 when the FDT holds
   std::optional<GleComparison> gle;          // with AnalysisOptions::gle (physical units)
+  std::optional<PartialFit> partial;         // with AnalysisOptions::partial (physical units)
   double c_over_g = 0.0;                     // the record's scale of time [time]
+  double amplitude_scale = 0.0;              // A-hat per A: N / (c g) [time^3 / length^2]
 };
 
 // A band fit's estimates: the one list its JSON, LangevinFit and the key table walk.

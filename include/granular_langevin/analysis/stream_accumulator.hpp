@@ -30,6 +30,7 @@ struct StreamOptions {
   bool hann = false;               // Hann taper per segment
   std::size_t segment_length = 0;  // samples; 0: from the lowest band edge (auto_segment_samples)
   double lowest_band = 0.2;        // the fits' lowest band edge [omega-hat], for the auto length
+  bool cross_E_K = false;          // also E_K's periodogram and its cross periodogram with Z
 };
 
 // Ordinates below the lowest band edge an automatic segment holds: the fit then resolves the
@@ -99,8 +100,8 @@ class StreamAccumulator {
   std::vector<MomentSums> blocks_;
   MomentSums open_;
   std::size_t block_length_ = 1;
-  // The open segment's samples (Z, V) from its first on.
-  std::vector<double> Z_, V_;
+  // The open segment's samples (Z, V, and E_K with cross_E_K) from its first on.
+  std::vector<double> Z_, V_, E_;
   Periodogram sum_;  // sums over the complete segments (P, end-state moments)
   int segments_ = 0;
   // The lock-in's last sample: its Z and e^{i (phase + w dt / 2)}, turned by e^{i w dt} a sample

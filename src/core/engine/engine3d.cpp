@@ -53,7 +53,9 @@ Engine3D::Engine3D(const Scene& scene, double box_height)
   for (auto& b : body_) b.vx -= mean_vx, b.vy -= mean_vy;
   if (Lz_ > 0.0) place_in_box(init, v_th);
 
-  rebase_every_ = std::max<long long>(1 << 16, 8LL * N_);
+  // A box has no fall to re-origin and no layers to re-cut: its rebases (each re-files and
+  // re-predicts every sphere and checks every neighbour pair) need come only a quarter as often.
+  rebase_every_ = std::max<long long>(1 << 16, (Lz_ > 0.0 ? 32LL : 8LL) * N_);
   rebase_after_ = Lz_ > 0.0 ? box_time() : plate_ ? 4.0 * plate_->period() : v_th / g_;
   energy_0_ = total_energy();
   rebase();

@@ -17,9 +17,7 @@ namespace {
 constexpr std::size_t kBlocks = 1500;  // log-spaced blocks across a band, at most
 constexpr double kStep = 1e-5;         // finite-difference step in the log-parameters
 constexpr int kMaxIterations = 300;
-constexpr int kProfileIterations = 30;  // a limit's refit: those that fall below the bar do so within a few
-constexpr double kLimitFactor = 1e3;    // a parameter's limits 0 and infinity, as held in the limit tests
-constexpr double kResolvedRise = 8.0;   // -ln L's rise at 4 standard errors of a Gaussian likelihood
+constexpr double kLimitFactor = 1e3;  // a parameter's limits 0 and infinity, as held in the limit tests
 
 // A block's model is the PSD at its mean frequency: blocks at most this wide in ln w, so that
 // a resonance of quality Q < 1 / kBlockWidth is resolved.

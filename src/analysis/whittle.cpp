@@ -30,10 +30,6 @@ constexpr double kBlockLogSpread = 0.05;
 // The rise of -ln L two standard errors out along a principal axis that still counts as
 // quadratic (2 exactly for a Gaussian likelihood).
 constexpr double kQuadraticRise[2] = {1.0, 4.0};
-// A parameter counts as resolved from a limit when holding it there raises -ln L by more than
-// this: 8 is the rise at 4 standard errors of a Gaussian likelihood.
-constexpr double kResolvedRise = 8.0;
-constexpr int kProfileIterations = 30;  // steps of a profile's refit (see the limit tests)
 // The band's edges as limits: a parameter is also held this factor beyond each edge.
 constexpr double kEdgeFactor = 3.0;
 // How far towards a limit the model is taken to ask whether a parameter is resolved from it

@@ -24,6 +24,21 @@ an::GleParams with_fdt2(an::GleParams p) {
   p.B = p.A * p.gamma1 / (p.gamma0 * p.tau * p.tau);
   return p;
 }
+
+// Each log-parameter's replicas: errors honest against their scatter, and the mean within
+// `bias_errors` mean errors of the truth.
+void expect_calibrated(const std::vector<std::vector<core::Estimate>>& runs, const double* truth,
+                       const char* const* names, double bias_errors) {
+  for (std::size_t a = 0; a < runs.size(); ++a) {
+    const double replicas = double(runs[a].size());
+    double mean = 0.0, err = 0.0;
+    for (const core::Estimate& e : runs[a]) mean += e.value / replicas, err += e.error / replicas;
+    std::printf("%-9s truth %.4f mean %.4f error %.4f error/scatter %.3f\n", names[a], truth[a], mean, err,
+                core::testing::error_over_scatter(runs[a]));
+    core::testing::expect_honest_errors(runs[a], names[a]);
+    EXPECT_LT(std::abs(mean - truth[a]), bias_errors * err) << names[a];
+  }
+}
 }  // namespace
 
 // S(w) = dt sum_k C(k dt) e^{-i w k dt}, C(k dt) = [Phi^k C]_zz: summed directly to convergence.
@@ -73,14 +88,7 @@ TEST(Gle, FitsOfExactRecordsAreHonestAndTheLikelihoodRatioFindsTheMemory) {
     for (int a = 0; a < 5; ++a) runs[a].push_back({c.gle.theta(a), std::sqrt(c.gle.cov(a, a))});
   }
   const char* names[5] = {"ln Omega", "ln gamma0", "ln gamma1", "ln tau", "ln A"};
-  for (int a = 0; a < 5; ++a) {
-    double mean = 0.0, err = 0.0;
-    for (const core::Estimate& e : runs[a]) mean += e.value / replicas, err += e.error / replicas;
-    std::printf("%-9s truth %.4f mean %.4f error %.4f error/scatter %.3f\n", names[a], t[a], mean, err,
-                core::testing::error_over_scatter(runs[a]));
-    core::testing::expect_honest_errors(runs[a], names[a]);
-    EXPECT_LT(std::abs(mean - t[a]), 4.0 * err / std::sqrt(double(replicas))) << names[a];
-  }
+  expect_calibrated(runs, t, names, 4.0 / std::sqrt(double(replicas)));
   EXPECT_EQ(rejected, replicas);
   const std::vector<an::GleComparison> nulls = for_replicas(replicas, [&](int k) {
     const an::SyntheticRecord r = an::simulate_langevin({0.8, 1.5, 1.6}, dt, n, 700 + std::uint64_t(k));
@@ -146,15 +154,8 @@ TEST(Partial, TheLangevinFitOfZGivenTheSlowForceIsTheOscillatorsOwn) {
     for (int a = 0; a < 3; ++a) runs[a].push_back({b.partial.fit.theta(a), std::sqrt(b.partial.fit.cov(a, a))});
   }
   const char* names[3] = {"ln Omega", "ln mu", "ln A"};
-  for (int a = 0; a < 3; ++a) {
-    double mean = 0.0, err = 0.0;
-    for (const core::Estimate& e : runs[a]) mean += e.value / replicas, err += e.error / replicas;
-    std::printf("%-9s truth %.4f mean %.4f error %.4f error/scatter %.3f\n", names[a], t[a], mean, err,
-                core::testing::error_over_scatter(runs[a]));
-    core::testing::expect_honest_errors(runs[a], names[a]);
-    // unbiased to within a quarter of an error, with the replicas' own uncertainty of the mean
-    EXPECT_LT(std::abs(mean - t[a]), (0.25 + 2.0 / std::sqrt(double(replicas))) * err) << names[a];
-  }
+  // unbiased to within a quarter of an error, with the replicas' own uncertainty of the mean
+  expect_calibrated(runs, t, names, 0.25 + 2.0 / std::sqrt(double(replicas)));
   std::printf("Markovian fit of Z rejected in %d of %d; the partial fit's gof rejects %d\n", rejected, replicas,
               model_rejects_partial);
   EXPECT_GE(rejected, replicas * 9 / 10);

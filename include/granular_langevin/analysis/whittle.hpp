@@ -42,6 +42,10 @@ struct WhittleOptions {
 // A fit's reported standard error in a log-parameter above this is no measurement: the
 // likelihood is then too far from Gaussian for an error bar to mean what it says.
 constexpr double kMaxLogError = 1.0 / 3.0;
+// A parameter counts as resolved from a limit when holding it there raises -ln L by more than
+// this: 8 is the rise at 4 standard errors of a Gaussian likelihood.
+constexpr double kResolvedRise = 8.0;
+constexpr int kProfileIterations = 30;  // steps of a limit test's refit: those below the bar fall within a few
 // The goodness of fit's p-value below which the model is rejected in a band: one band in a
 // thousand of a process the model describes.
 constexpr double kModelP = 1e-3;

@@ -47,6 +47,7 @@ add_library(granular_langevin_core
   src/core/engine/engine3d.cpp
   src/core/engine/density_cells.cpp
   src/core/measure/run.cpp
+  src/core/measure/hard_sphere_box.cpp
   src/core/measure/batch_means.cpp
   src/core/measure/lockin.cpp
   src/core/measure/sample_stream.cpp

@@ -177,10 +177,10 @@ void BM_Box3D(benchmark::State& state) {
   const double phi = double(state.range(1)) / 100.0;
   core::Scene s;
   s.dimension = 3, s.N = N, s.restitution = 1.0, s.duration = 1e300, s.initial_temperature = 1.0;
-  s.boundary.type = core::BoundaryType::Floor;
+  s.boundary.type = core::BoundaryType::PeriodicBox;
   const double L = std::cbrt(double(N) * M_PI / (6.0 * phi));
-  s.width = s.depth = L;
-  core::Engine3D engine(s, L);
+  s.width = s.depth = s.boundary.height = L;
+  core::Engine3D engine(s);
   engine.advance_to(20.0);  // the lattice melted: ~20 collisions a sphere at phi 0.3
   step_and_count(state, engine);
 }

@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "granular_langevin/core/measure/batch_means.hpp"
+#include "granular_langevin/core/measure/hard_sphere_box.hpp"
 #include "granular_langevin/core/measure/lockin.hpp"
 #include "granular_langevin/core/platform/huge_pages.hpp"
 
@@ -945,6 +946,8 @@ std::string key_table() {
   core::key_rows(t, core::kRunValues, false);
   core::key_rows(t, core::kRunPlateEstimates, true);
   core::key_rows(t, core::kRunPlateValues, false);
+  core::key_rows(t, core::kBoxEstimates, true);
+  core::key_rows(t, core::kBoxValues, false);
   t += "\n| key | unit | scenes | meaning |\n|---|---|---|---|\n";
   core::key_rows(t, kRecordEstimates, true);
   core::key_rows(t, kRecordValues, false);

@@ -23,6 +23,8 @@ const char* to_string(BoundaryType type) {
       return "thermal_wall";
     case BoundaryType::Floor:
       return "floor";
+    case BoundaryType::PeriodicBox:
+      return "periodic_box";
   }
   return "?";
 }
@@ -157,7 +159,7 @@ std::string unresolved(const std::string& scale, double scale_over_d) {
 BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
   MapReader b(top.child("boundary"), "boundary", top.source());
   BoundarySpec spec;
-  const std::string type = b.text("type", {"vibrating_plate", "thermal_wall", "floor"});
+  const std::string type = b.text("type", {"vibrating_plate", "thermal_wall", "floor", "periodic_box"});
   const double g = scene.gravity;
   if (type == "vibrating_plate") {
     spec.type = BoundaryType::VibratingPlate;
@@ -204,6 +206,25 @@ BoundarySpec read_boundary(MapReader& top, const Scene& scene) {
       os << "gives Lambda = k T0 / (m g d) = " << height << "; allowed from " << kLeastLambda;
       b.fail(lambda > 0.0 ? "Lambda" : "temperature", os.str());
     }
+  } else if (type == "periodic_box") {
+    spec.type = BoundaryType::PeriodicBox;
+    if (scene.dimension != 3) b.fail("type", "= 'periodic_box' is a 3D scene's (dimension: 3)");
+    if (b.has("height") == b.has("packing_fraction"))
+      b.fail("height", "/ packing_fraction: a periodic box needs exactly one (L_z, or phi = N pi d^3 / (6 V))");
+    // L_z >= 3 d, as the base: the cell grid's 27 neighbours are then distinct cells.
+    spec.height = b.real("height", 0.0, 3.0 * scene.diameter, kResolvedHeight * scene.diameter);
+    const double phi = b.real("packing_fraction", 0.0, 0.0, kMaxPackingFraction, true, false);
+    const double sphere = M_PI * std::pow(scene.diameter, 3) / 6.0;  // [length^3]
+    if (phi > 0.0) spec.height = double(scene.N) * sphere / (phi * scene.width * scene.depth);
+    const double packing = double(scene.N) * sphere / (spec.height * scene.width * scene.depth);
+    const char* key = phi > 0.0 ? "packing_fraction" : "height";
+    std::ostringstream os;
+    if (!(spec.height >= 3.0 * scene.diameter && spec.height <= kResolvedHeight * scene.diameter))
+      os << "makes L_z = " << spec.height / scene.diameter << " d with this base and N; allowed [3, " << kResolvedHeight
+         << "] d";
+    else if (packing > kMaxPackingFraction)
+      os << "makes phi = " << packing << " with this base and N; allowed up to " << kMaxPackingFraction;
+    if (!os.str().empty()) b.fail(key, os.str());
   } else {
     spec.type = BoundaryType::Floor;
     spec.restitution = b.real("restitution", 1.0, 0.0, 1.0, true, false);
@@ -263,6 +284,13 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   }
   s.boundary = read_boundary(top, s);
   top.reject_unknown();  // so width / L_hat in a 1D scene are named as unknown there
+  if (s.boundary.type == BoundaryType::PeriodicBox && s.restitution != 1.0) {
+    // Inelastic spheres in a box cool without end: no steady state to average.
+    std::ostringstream os;
+    os << source << ": 'restitution' = " << s.restitution
+       << " is not allowed in a periodic box (elastic: inelastic spheres there only cool); allowed range [1, 1]";
+    throw SceneError(os.str());
+  }
   if (s.dimension >= 2 && s.boundary.type == BoundaryType::VibratingPlate && s.boundary.restitution != 1.0) {
     // A particle pressed onto the plate with e_w < 1 chatters; riding the plate is modelled in 1D only.
     throw SceneError(source + ": 'boundary.restitution' = " + std::to_string(s.boundary.restitution) +
@@ -282,6 +310,7 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
         break;
       }
       case BoundaryType::Floor:
+      case BoundaryType::PeriodicBox:  // the box's kT is conserved, and its unit
         s.initial_temperature = s.mass * s.gravity * s.diameter;
         break;
     }
@@ -323,6 +352,9 @@ std::string scene_to_yaml(const Scene& s) {
       break;
     case BoundaryType::Floor:
       out << YAML::Key << "restitution" << YAML::Value << s.boundary.restitution;
+      break;
+    case BoundaryType::PeriodicBox:
+      out << YAML::Key << "height" << YAML::Value << s.boundary.height;
       break;
   }
   out << YAML::EndMap << YAML::EndMap;

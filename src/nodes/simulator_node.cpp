@@ -794,6 +794,8 @@ void SimulatorNode::serve_knobs() {
     case core::BoundaryType::Floor:
       serve(io_.floor_knobs, FloorKnobsConfig::__getDefault__());
       break;
+    case core::BoundaryType::PeriodicBox:  // refused with the scene: no stream to run
+      break;
   }
 }
 

@@ -5,9 +5,12 @@
 #include <CLI/CLI.hpp>
 
 #include <iostream>
+#include <sstream>
 #include <stdexcept>
+#include <utility>
 
 #include "cli_support.hpp"
+#include "granular_langevin/core/measure/hard_sphere_box.hpp"
 #include "granular_langevin/core/measure/replicas.hpp"
 #include "granular_langevin/core/measure/run.hpp"
 #include "granular_langevin/core/platform/output_file.hpp"
@@ -66,6 +69,36 @@ int main(int argc, char** argv) {
   if (duration > 0.0) scene.duration = duration;
   if (seed >= 0) scene.seed = static_cast<std::uint64_t>(seed);
 
+  const auto print = [json](const nlohmann::json& j) {
+    if (json) {
+      std::cout << j.dump() << "\n";
+    } else {
+      for (const auto& [key, value] : j.items()) std::cout << key << ": " << value << "\n";
+    }
+  };
+  if (scene.boundary.type == core::BoundaryType::PeriodicBox) {
+    const std::pair<bool, const char*> stream_options[] = {
+        {!bag.empty(), "--bag"}, {profile_bin > 0.0, "--profile"}, {replicas > 1, "--replicas"}};
+    for (const auto& [given, option] : stream_options)
+      if (given) {
+        std::cerr << "simulate: " << option
+                  << ": not for a periodic_box scene (it has no centre of mass to stream, profile or merge)\n";
+        return 2;
+      }
+    try {
+      const core::BoxSummary summary = core::run_box(scene);
+      std::ostringstream what;
+      what << summary.blocks_completed << " of " << scene.blocks << " averaging blocks complete";
+      if (const std::string note = core::early_stop_note(summary.stop_reason, summary.end_time, scene, what.str());
+          !note.empty())
+        std::cerr << "simulate: " << note << "\n";
+      print(core::to_json(summary));
+    } catch (const core::ConfigError& e) {
+      std::cerr << "simulate: " << e.what() << "\n";
+      return 2;
+    }
+    return 0;
+  }
   if (replicas > 1) {
     if (profile_bin > 0.0) {
       std::cerr << "simulate: --profile: with one replica only (--replicas " << replicas << ")\n";
@@ -103,11 +136,7 @@ int main(int argc, char** argv) {
     }
     if (!jammed.empty()) std::cerr << "simulate: " << jammed << "\n";
     if (!early_stop.empty()) std::cerr << "simulate: " << early_stop << "\n";
-    if (json) {
-      std::cout << j.dump() << "\n";
-    } else {
-      for (const auto& [key, value] : j.items()) std::cout << key << ": " << value << "\n";
-    }
+    print(j);
     if (write_failed) {  // the summary above still says what the bag holds
       std::cerr << "simulate: --bag " << bag << ": " << j.value("bag_error", std::string("write failed"))
                 << "; the stream stopped there. The bag holds " << j.value("bag_messages", 0) << " whole batches ("

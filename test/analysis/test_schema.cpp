@@ -11,6 +11,7 @@
 #include <string>
 
 #include "granular_langevin/analysis/record_analysis.hpp"
+#include "granular_langevin/core/measure/hard_sphere_box.hpp"
 
 namespace ga = granular_langevin::analysis;
 namespace gc = granular_langevin::core;
@@ -93,6 +94,7 @@ TEST(Schema, EachNameIsOneKeyAcrossEveryResult) {
     }
   };
   check(gc::kRunEstimates), check(gc::kRunValues), check(gc::kRunPlateEstimates), check(gc::kRunPlateValues);
+  check(gc::kBoxEstimates), check(gc::kBoxValues);
   check(ga::kRecordEstimates), check(ga::kRecordValues), check(ga::kBandEstimates), check(ga::kPlateEstimates);
   check(ga::kPlateValues), check(ga::kThermalEstimates), check(ga::kThermalValues);
   EXPECT_GE(shared, 14);  // the moments, the plate's response and power, the drive, c

@@ -5,11 +5,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <sstream>
 #include <utility>
 #include <vector>
 
 #include "granular_langevin/core/engine/engine3d.hpp"
+#include "granular_langevin/core/measure/hard_sphere_box.hpp"
 #include "granular_langevin/core/measure/run.hpp"
+#include "granular_langevin/core/measure/sample_stream.hpp"
 #include "test_support.hpp"
 
 namespace core = granular_langevin::core;
@@ -177,9 +180,10 @@ TEST(Engine3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
 }
 
 TEST(Box3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
-  core::Scene s = scene_3d(60, 5.0, core::BoundaryType::Floor, 1.0, 1e300);
+  core::Scene s = scene_3d(60, 5.0, core::BoundaryType::PeriodicBox, 1.0, 1e300);
+  s.boundary.height = 5.0;  // phi = 0.25
   s.initial_temperature = 1.0;
-  core::Engine3D e(s, 5.0);  // phi = 0.25
+  core::Engine3D e(s);
   e.advance_to(5.0);
   EXPECT_GT(check_against_brute_force(e), 1000);
   EXPECT_GT(e.min_gap(), -1e-9);
@@ -249,37 +253,94 @@ TEST(Scene3D, KeysAndRangesAreChecked) {
 
 // The pressure through the collision virial, P / (n kT) = 1 + (virial / 3 T) / (N kT), and the
 // collision rate per sphere through the count, 4 n d^2 g(d) sqrt(pi kT / m) (Enskog with the
-// true contact value g(d) = (Z - 1) / (4 phi) is exact for hard spheres): against
-// Carnahan-Starling to its known accuracy (it runs low by up to ~0.5 % here), and tighter
-// against Kolafa's equation of state, accurate to ~0.05 % in this range. Energy and momentum
-// stay exact, no pair overlaps.
+// true contact value g(d) = (Z - 1) / (4 phi) is exact for hard spheres), as a periodic_box
+// scene reports them: against Carnahan-Starling to its known accuracy (it runs low by up to
+// ~0.5 % here), and tighter against Kolafa's equation of state, accurate to ~0.05 % in this
+// range, with error bars that cover the scatter of the blocks. Energy stays exact, no pair
+// overlaps; the total momentum stays 0 (a direct engine on the same scene).
 TEST(Box3D, PressureAndCollisionRateAreTheHardSphereFluids) {
   const long N = 2000;
   for (const double phi : {0.1, 0.2, 0.3, 0.4, 0.45}) {
-    const double L = std::cbrt(double(N) * M_PI / (6.0 * phi)), n = 6.0 * phi / M_PI, q = 1.0 - phi;
-    const double Z_cs = (1.0 + phi + phi * phi - phi * phi * phi) / (q * q * q);
-    const double Z_kolafa = (1.0 + phi + phi * phi - 2.0 / 3.0 * phi * phi * phi * (1.0 + phi)) / (q * q * q);
-    const double g_kolafa = (Z_kolafa - 1.0) / (4.0 * phi);
-    core::Scene s = scene_3d(N, L, core::BoundaryType::Floor, 1.0, 1e300);
-    s.initial_temperature = 1.0;
-    core::Engine3D e(s, L);
-    const double px = e.momentum_x(), py = e.momentum_y();
-    e.advance_to(30.0 / (1.0 + 10.0 * phi));  // melted: tens of collisions a sphere
-    const double t0 = e.time(), W0 = e.collision_virial();
-    const long long C0 = e.collisions();
-    const double T = 1.2e6 / (double(N) * 4.0 * n * g_kolafa * std::sqrt(M_PI));
-    e.advance_to(t0 + T);  // ~6e5 collisions
-    const double kT = 2.0 * e.kinetic_energy() / (3.0 * double(N));
-    const double Z = 1.0 + (e.collision_virial() - W0) / (3.0 * T * double(N) * kT);
-    const double rate = 2.0 * double(e.collisions() - C0) / (double(N) * T);
-    const double enskog = 4.0 * n * g_kolafa * std::sqrt(M_PI * kT);
-    EXPECT_NEAR(Z / Z_cs, 1.0, 0.006) << "phi " << phi << ": Z " << Z;
-    EXPECT_NEAR(Z / Z_kolafa, 1.0, 0.003) << "phi " << phi << ": Z " << Z;
-    EXPECT_NEAR(rate / enskog, 1.0, 0.003) << "phi " << phi;
-    EXPECT_LT(std::abs(e.energy_residual()), 1e-10);
-    EXPECT_LT(std::abs(e.momentum_x() - px) + std::abs(e.momentum_y() - py), 1e-9 * std::sqrt(double(N)));
-    EXPECT_GT(e.min_gap(), -1e-9);
-    std::printf("box phi %.2f: Z %.4f (CS %.4f, Kolafa %.4f), rate / Enskog(Kolafa g) %.4f, %lld collisions\n", phi, Z,
-                Z_cs, Z_kolafa, rate / enskog, e.collisions() - C0);
+    const double L = std::cbrt(double(N) * M_PI / (6.0 * phi));
+    const double g_kolafa = (core::kolafa(phi) - 1.0) / (4.0 * phi), n = 6.0 * phi / M_PI;
+    std::ostringstream yaml;
+    yaml.precision(17);
+    yaml << "dimension: 3\nN: " << N << "\nrestitution: 1\nL_hat: " << L << "\nwarmup: " << 30.0 / (1.0 + 10.0 * phi)
+         << "\nduration: " << 1.2e6 / (double(N) * 4.0 * n * g_kolafa * std::sqrt(M_PI))  // ~6e5 collisions
+         << "\nboundary: {type: periodic_box, packing_fraction: " << phi << "}\n";
+    const core::Scene s = core::load_scene_yaml(yaml.str());
+    EXPECT_NEAR(s.boundary.height, L, 1e-9 * L);
+    const core::BoxSummary r = core::run_box(s);
+    ASSERT_EQ(r.blocks_completed, s.blocks);
+    EXPECT_NEAR(r.packing_fraction, phi, 1e-12);
+    const double Z = r.compressibility.value, rate = r.collision_rate.value;
+    EXPECT_NEAR(Z / r.compressibility_cs, 1.0, 0.006) << "phi " << phi << ": Z " << Z;
+    EXPECT_NEAR(Z / r.compressibility_kolafa, 1.0, 0.003) << "phi " << phi << ": Z " << Z;
+    EXPECT_NEAR(rate / r.collision_rate_enskog, 1.0, 0.003) << "phi " << phi;
+    // The error bars are real and small enough that the comparisons above mean something.
+    EXPECT_GT(r.compressibility.error, 0.0);
+    EXPECT_LT(r.compressibility.error, 0.002 * Z);
+    EXPECT_GT(r.collision_rate.error, 0.0);
+    EXPECT_LT(r.collision_rate.error, 0.002 * rate);
+    EXPECT_LT(std::abs(r.energy_residual), 1e-10);
+    EXPECT_GT(r.min_separation, 1.0 - 1e-9);
+    std::printf(
+        "box phi %.2f: Z %.4f +- %.4f (CS %.4f, Kolafa %.4f), rate / Enskog(Kolafa g) %.4f +- %.4f, %lld "
+        "collisions\n",
+        phi, Z, r.compressibility.error, r.compressibility_cs, r.compressibility_kolafa, rate / r.collision_rate_enskog,
+        r.collision_rate.error / r.collision_rate_enskog, r.collisions);
+  }
+}
+
+TEST(Box3D, MomentumStaysZero) {
+  core::Scene s = core::load_scene_yaml(
+      "dimension: 3\nN: 2000\nrestitution: 1\nL_hat: 16\nduration: 20\n"
+      "boundary: {type: periodic_box, packing_fraction: 0.4}\n");
+  core::Engine3D e(s);
+  e.advance_to(20.0);
+  EXPECT_GT(e.collisions(), 100000);
+  double p[3] = {0.0, 0.0, 0.0};
+  for (long i = 0; i < e.N(); ++i) p[0] += e.vx(i), p[1] += e.vy(i), p[2] += e.vz(i);
+  EXPECT_LT(std::abs(p[0]) + std::abs(p[1]) + std::abs(p[2]), 1e-9 * std::sqrt(double(e.N())));
+  EXPECT_GT(e.min_gap(), -1e-9);
+}
+
+TEST(Box3D, SceneKeysAndRangesAreChecked) {
+  const std::string base = "N: 1000\nrestitution: 1\nL_hat: 10\nduration: 1\n";
+  const core::Scene a = core::load_scene_yaml("dimension: 3\n" + base + "boundary: {type: periodic_box, height: 20}\n");
+  EXPECT_EQ(a.boundary.height, 20.0);
+  EXPECT_EQ(core::load_scene_yaml(core::scene_to_yaml(a)).boundary.height, 20.0);
+  EXPECT_EQ(a.initial_temperature, 1.0);  // m g d: the box's unit
+  // Each bad scene names its key.
+  const std::pair<std::string, const char*> bad[] = {
+      {"dimension: 2\n" + base + "boundary: {type: periodic_box, height: 20}\n", "boundary.type"},
+      {"dimension: 3\n" + base + "boundary: {type: periodic_box}\n", "boundary.height"},
+      {"dimension: 3\n" + base + "boundary: {type: periodic_box, height: 20, packing_fraction: 0.3}\n",
+       "boundary.height"},
+      {"dimension: 3\n" + base + "boundary: {type: periodic_box, height: 2}\n", "boundary.height"},
+      {"dimension: 3\n" + base + "boundary: {type: periodic_box, packing_fraction: 0.6}\n",
+       "boundary.packing_fraction"},
+      {"dimension: 3\n" + base + "boundary: {type: periodic_box, packing_fraction: 0}\n", "boundary.packing_fraction"},
+      {"dimension: 3\nN: 10\nrestitution: 1\nL_hat: 10\nduration: 1\n"
+       "boundary: {type: periodic_box, packing_fraction: 0.5}\n",
+       "boundary.packing_fraction"},  // L_z = 0.1 d
+      {"dimension: 3\nN: 1000\nrestitution: 0.9\nL_hat: 10\nduration: 1\n"
+       "boundary: {type: periodic_box, height: 20}\n",
+       "'restitution'"},
+      {"dimension: 3\n" + base + "boundary: {type: periodic_box, height: 20, Lambda: 3}\n", "boundary.Lambda"}};
+  for (const auto& [yaml, key] : bad) {
+    try {
+      core::load_scene_yaml(yaml);
+      ADD_FAILURE() << yaml;
+    } catch (const core::SceneError& e) {
+      EXPECT_NE(std::string(e.what()).find(key), std::string::npos) << e.what();
+    }
+  }
+  // A box has no stream: the sample stream (the nodes, bags, analyses) refuses it by name.
+  try {
+    core::SampleStream stream(a, nullptr);
+    ADD_FAILURE() << "a periodic box streamed";
+  } catch (const core::SceneError& e) {
+    EXPECT_NE(std::string(e.what()).find("periodic_box"), std::string::npos) << e.what();
   }
 }

@@ -79,6 +79,33 @@ TEST(SimulateCli, ThermalSceneLeavesOutPlateFields) {
   EXPECT_TRUE(j.contains("E_K"));
 }
 
+// The shipped periodic box: its pressure and collision rate against the hard-sphere fluid's, and
+// nothing of a bed (no centre of mass, wall or plate keys); the stream options it has no use
+// for are refused by name, exit 2.
+TEST(SimulateCli, PeriodicBoxReportsTheFluidsPressureAndNothingOfABed) {
+  const Result r = run("config/scenes/box_3d.yaml --duration 40 --json", Stream::Out);
+  ASSERT_EQ(r.status, 0) << r.out;
+  const auto j = nlohmann::json::parse(r.out);
+  EXPECT_EQ(j["boundary"], "periodic_box");
+  EXPECT_NEAR(j["packing_fraction"].get<double>(), 0.3, 1e-12);
+  EXPECT_NEAR(j["L_hat_z"].get<double>(), 19.11, 0.01);
+  const double Z = j["compressibility"], Z_err = j["compressibility_err"], kolafa = j["compressibility_kolafa"];
+  EXPECT_NEAR(Z, kolafa, 5.0 * Z_err + 0.001 * kolafa);
+  EXPECT_NEAR(j["collision_rate"].get<double>() / j["collision_rate_enskog"].get<double>(), 1.0,
+              5.0 * j["collision_rate_err"].get<double>() / j["collision_rate_enskog"].get<double>() + 0.001);
+  EXPECT_NEAR(j["kT"].get<double>(), 1.0, 0.05);
+  EXPECT_LT(std::abs(j["energy_residual"].get<double>()), 1e-10);
+  for (const char* key : {"Z_mean", "K_CM", "wall_force", "virial_residual", "zeta", "Lambda", "steady", "c"})
+    EXPECT_FALSE(j.contains(key)) << key;
+  for (const char* option : {"--bag box.bag", "--profile 0.5", "--replicas 2"}) {
+    const Result refused = run(std::string("config/scenes/box_3d.yaml --duration 1 ") + option, Stream::Err);
+    EXPECT_EQ(refused.status, 2) << option;
+    EXPECT_NE(refused.out.find(std::string(option).substr(0, std::string(option).find(' '))), std::string::npos)
+        << refused.out;
+    EXPECT_NE(refused.out.find("periodic_box"), std::string::npos) << refused.out;
+  }
+}
+
 TEST(SimulateCli, ThermalWall2DSceneReportsComponentsAndLambdaButNoPlate) {
   const Result r = run("config/scenes/thermal_2d_fig6.yaml --duration 200 --json");
   ASSERT_EQ(r.status, 0) << r.out;

@@ -19,7 +19,9 @@ struct SceneError : ConfigError {
   using ConfigError::ConfigError;
 };
 
-enum class BoundaryType { VibratingPlate, ThermalWall, Floor };
+// PeriodicBox: 3D only, z periodic too, no gravity and no bottom: the elastic hard-sphere fluid
+// whose pressure and collision rate check the engine against its equations of state.
+enum class BoundaryType { VibratingPlate, ThermalWall, Floor, PeriodicBox };
 
 // Positions carry round-off of a few ulps of the largest coordinate (overlaps of 1.5e-5 d were
 // seen at heights ~1e11 d; RunSummary's position_resolution counts 64 ulps). At this many d,
@@ -39,6 +41,9 @@ constexpr double kLargestUnit = 1e30;
 constexpr long long kMaxSeed = 1LL << 53;
 // The coldest thermal wall, as Lambda = k T0 / (m g d). [dimensionless]
 constexpr double kLeastLambda = 1e-6;
+// The densest periodic box a scene may ask for (the fluid freezes above 0.494; the start is an
+// FCC lattice, which may refuse a box whose shape fits it worse). [dimensionless]
+constexpr double kMaxPackingFraction = 0.55;
 
 const char* to_string(BoundaryType type);
 
@@ -52,6 +57,8 @@ struct BoundarySpec {
   double restitution = 1.0;  // dimensionless, (0, 1]
   // thermal_wall: k_B T0 of the wall [energy]; Lambda = k_B T0 / (m g d) is the same thing.
   double temperature = 0.0;
+  // periodic_box: its height L_z (scene key height, or packing_fraction with the base) [length].
+  double height = 0.0;
 
   double period() const;  // plate period 2 pi / omega [time]; 0 without a plate
 };

@@ -13,8 +13,12 @@ constexpr double kNever = EventTree::kNever;
 constexpr double kCellMargin = 1e-6;
 }  // namespace
 
-Engine3D::Engine3D(const Scene& scene, double box_height)
-    : EventLoop(scene), Lx_(scene.width), Ly_(scene.depth), Lz_(box_height), tree_(static_cast<int>(scene.N)) {
+Engine3D::Engine3D(const Scene& scene)
+    : EventLoop(scene),
+      Lx_(scene.width),
+      Ly_(scene.depth),
+      Lz_(scene.boundary.type == BoundaryType::PeriodicBox ? scene.boundary.height : 0.0),
+      tree_(static_cast<int>(scene.N)) {
   if (scene.dimension != 3 || !(Lx_ >= 3.0 * d_) || !(Ly_ >= 3.0 * d_))
     throw SceneError("Engine3D needs a 3D scene with width and depth >= 3 diameters");
   body_.resize(N_);
@@ -78,17 +82,29 @@ double Engine3D::z(long i) const {
 }
 
 void Engine3D::place_in_box(Rng& init, double v_th) {
-  // A cubic lattice as fine as fills the box, Maxwellian velocities with no net momentum.
+  // An FCC lattice (four sites a cell) of cells as near cubic as the box's sides allow, filled in
+  // order; Maxwellian velocities with no net momentum. It fits to phi ~0.7 where a cubic one
+  // stops at 0.52 less its rounding.
   g_ = 0.0;
-  const long side = static_cast<long>(std::ceil(std::cbrt(double(N_))));
-  const double ax = Lx_ / double(side), ay = Ly_ / double(side), az = Lz_ / double(side);
-  if (!(std::min({ax, ay, az}) > d_)) throw SceneError("Engine3D: the box is too full for a lattice start");
+  const double cell = std::cbrt(4.0 * Lx_ * Ly_ * Lz_ / double(N_));  // [length]
+  const long nx = std::max(1L, static_cast<long>(std::ceil(Lx_ / cell)));
+  const long ny = std::max(1L, static_cast<long>(std::ceil(Ly_ / cell)));
+  const long nz = std::max(1L, (N_ + 4 * nx * ny - 1) / (4 * nx * ny));
+  const double ax = Lx_ / double(nx), ay = Ly_ / double(ny), az = Lz_ / double(nz);
+  // Nearest sites: half a face diagonal; with one cell on an axis, also its own image a side away.
+  const double nearest = std::min({0.5 * std::hypot(ax, ay), 0.5 * std::hypot(ay, az), 0.5 * std::hypot(ax, az),
+                                   nx == 1 ? ax : kInf, ny == 1 ? ay : kInf, nz == 1 ? az : kInf});
+  if (!(nearest > d_ * (1.0 + 1e-9)))
+    throw SceneError("'boundary.packing_fraction' / 'height': the box is too full for its FCC start (nearest sites " +
+                     std::to_string(nearest / d_) + " d apart); a lower packing fraction or a box nearer a cube fits");
+  constexpr double kSite[4][3] = {{0.25, 0.25, 0.25}, {0.75, 0.75, 0.25}, {0.75, 0.25, 0.75}, {0.25, 0.75, 0.75}};
   double mean[3] = {0.0, 0.0, 0.0};
   for (long i = 0; i < N_; ++i) {
+    const long c = i / 4, s = i % 4;
     Body& b = body_[i];
-    b.x0 = (double(i % side) + 0.5) * ax;
-    b.y0 = (double((i / side) % side) + 0.5) * ay;
-    b.z0 = (double(i / (side * side)) + 0.5) * az;
+    b.x0 = (double(c % nx) + kSite[s][0]) * ax;
+    b.y0 = (double((c / nx) % ny) + kSite[s][1]) * ay;
+    b.z0 = (double(c / (nx * ny)) + kSite[s][2]) * az;
     b.vx = v_th * standard_normal(init), b.vy = v_th * standard_normal(init), b.u = v_th * standard_normal(init);
     mean[0] += b.vx / double(N_), mean[1] += b.vy / double(N_), mean[2] += b.u / double(N_);
   }

@@ -245,25 +245,31 @@ double RunSummary::position_resolution() const {  // max_height is in d already
          std::max(max_height, scene.boundary.amplitude / scene.diameter);
 }
 
+void put_run_header(nlohmann::json& j, const Scene& scene, const RunTimes& t) {
+  j["dimension"] = scene.dimension;
+  j["N"] = scene.N;
+  j["restitution"] = scene.restitution;
+  j["boundary"] = to_string(scene.boundary.type);
+  j["seed"] = scene.seed;
+  j["sim_time"] = t.sim_time;
+  j["warmup"] = scene.warmup;
+  j["end_time"] = t.end_time;
+  j["wall_seconds"] = t.wall_seconds;
+  j["events"] = t.events;
+  j["collisions"] = t.collisions;
+  j["events_per_wall_second"] = t.wall_seconds > 0.0 ? double(t.events) / t.wall_seconds : 0.0;
+  put_engine_usage(j, t.engine_usage, t.wall_seconds);
+  j["stop_reason"] = to_string(t.stop_reason);
+  j["blocks"] = t.blocks_completed;
+}
+
 nlohmann::json to_json(const RunSummary& s) {
   using nlohmann::json;
   json j;
-  j["dimension"] = s.scene.dimension;
-  j["N"] = s.scene.N;
-  j["restitution"] = s.scene.restitution;
-  j["boundary"] = to_string(s.scene.boundary.type);
-  j["seed"] = s.scene.seed;
-  j["sim_time"] = s.sim_time;
-  j["warmup"] = s.scene.warmup;
-  j["end_time"] = s.end_time;
-  j["wall_seconds"] = s.wall_seconds;
-  j["events"] = s.events;
-  j["collisions"] = s.collisions;
-  j["events_per_wall_second"] = s.wall_seconds > 0.0 ? double(s.events) / s.wall_seconds : 0.0;
-  put_engine_usage(j, s.engine_usage, s.wall_seconds);
+  put_run_header(j, s.scene,
+                 {s.sim_time, s.end_time, s.wall_seconds, s.engine_usage, s.events, s.collisions, s.stop_reason,
+                  s.blocks_completed});
   j["collapsed"] = s.collapsed;
-  j["stop_reason"] = to_string(s.stop_reason);
-  j["blocks"] = s.blocks_completed;
   put_keys(j, s, kRunEstimates, s.scene.dimension);
   if (s.scene.dimension == 2) {
     j["L_hat"] = s.scene.width / s.scene.diameter;

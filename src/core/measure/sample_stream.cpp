@@ -164,6 +164,10 @@ void SampleStream::require_memory(const Scene& s, int copies) {
 }
 
 SampleStream::SampleStream(const Scene& scene, const std::atomic<bool>* stop, bool exact_integrals) : scene_(scene) {
+  if (scene.boundary.type == BoundaryType::PeriodicBox)
+    throw SceneError(
+        "'boundary.type' = 'periodic_box' has no centre of mass to stream or analyse: `simulate "
+        "SCENE.yaml` runs it and reports its pressure and collision rate");
   interval_ = interval_of(scene);
   // A stream too long to count is refused before the engine; a batch run (exact integrals, its
   // samples passed unread) counts none, so its duration is the scene's to choose.

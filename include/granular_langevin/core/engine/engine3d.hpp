@@ -42,9 +42,9 @@ class Engine3D : public EventLoop<Engine3D> {
   static constexpr double kBytesPerParticle = 200.0;
   static constexpr const char* kParticles = "3D spheres";
   static constexpr int kDimension = 3;
-  // box_height > 0 [length]: a periodic box L_x x L_y x box_height without gravity or bottom
-  // (the scene's gravity and boundary are not used); the spheres start on a cubic lattice.
-  explicit Engine3D(const Scene& scene, double box_height = 0.0);
+  // A periodic_box scene: L_x x L_y x height periodic, without gravity or bottom (the scene's
+  // gravity sets only its units); the spheres start on an FCC lattice.
+  explicit Engine3D(const Scene& scene);
 
   // Place sphere i at (x, y, z) [length] with velocity (vx, vy, vz) [length/time] now (tests,
   // scripted starts); the caller keeps the spheres apart and above the bottom.

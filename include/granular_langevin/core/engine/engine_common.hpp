@@ -88,6 +88,8 @@ class Bottom {
       case BoundaryType::Floor:
         floor_e_ = b.restitution;
         break;
+      case BoundaryType::PeriodicBox:  // no bottom
+        break;
     }
   }
 

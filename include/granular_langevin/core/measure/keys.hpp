@@ -49,5 +49,13 @@ inline constexpr Key kcm_rescale{"kcm_rescale", "1", Scenes::ThermalWall,
                                  "m c^2 / (4 K_CM): the display spectrum's factor to mu-hat / D-hat"};
 inline constexpr Key c{"c", "length/time", Scenes::All, "thermal speed sqrt(2 E_K / m)"};
 inline constexpr Key kT{"kT", "energy", Scenes::All, "granular temperature 2 E_K / dimension"};
+inline constexpr Key packing_fraction{"packing_fraction", "1", Scenes::Box, "phi = N pi d^3 / (6 V)"};
+inline constexpr Key compressibility{"compressibility", "1", Scenes::Box, "P / (n kT) through the collision virial"};
+inline constexpr Key compressibility_cs{"compressibility_cs", "1", Scenes::Box, "Carnahan-Starling's at phi"};
+inline constexpr Key compressibility_kolafa{"compressibility_kolafa", "1", Scenes::Box,
+                                            "Kolafa's at phi (to ~0.05 % below 0.5)"};
+inline constexpr Key collision_rate{"collision_rate", "1/time", Scenes::Box, "pair collisions per sphere per time"};
+inline constexpr Key collision_rate_enskog{"collision_rate_enskog", "1/time", Scenes::Box,
+                                           "4 n d^2 g(d) sqrt(pi kT / m), g(d) Kolafa's"};
 
 }  // namespace granular_langevin::core::keys

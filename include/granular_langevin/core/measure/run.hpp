@@ -110,6 +110,17 @@ RunSummary run_scene(const Scene& scene, const RunOptions& options = {});
 
 nlohmann::json to_json(const RunSummary& summary);
 
+// What every batch run's JSON opens with (simulate's and the periodic box's): the scene's
+// identity, its times and counts.
+struct RunTimes {
+  double sim_time, end_time, wall_seconds;  // [time], [time], [s]
+  ThreadUsage engine_usage;
+  long long events, collisions;
+  StopReason stop_reason;
+  int blocks_completed;
+};
+void put_run_header(nlohmann::json& j, const Scene& scene, const RunTimes& times);
+
 // For a run that stopped before the end of its duration (collapse, max_events,
 // max_wall_seconds): one line saying where it stopped and what its averages rest on, since a
 // block cut short is not averaged; empty when the run went to its end.

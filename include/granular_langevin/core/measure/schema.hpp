@@ -14,7 +14,7 @@ namespace granular_langevin::core {
 
 // Which scenes report a key. Plate and ThermalWall keys live in a struct only those scenes
 // have, so only the dimension is tested where they are written.
-enum class Scenes { All, Plate, ThermalWall, TwoD, ThreeD, TwoOrThreeD };
+enum class Scenes { All, Plate, ThermalWall, TwoD, ThreeD, TwoOrThreeD, Box };
 
 inline const char* to_string(Scenes s) {
   switch (s) {
@@ -30,6 +30,8 @@ inline const char* to_string(Scenes s) {
       return "3D";
     case Scenes::TwoOrThreeD:
       return "2D, 3D";
+    case Scenes::Box:
+      return "periodic box";
   }
   return "?";
 }

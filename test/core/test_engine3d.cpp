@@ -6,6 +6,7 @@
 #include <cmath>
 #include <limits>
 #include <sstream>
+#include <string>
 #include <utility>
 #include <vector>
 
@@ -164,6 +165,100 @@ long long check_against_brute_force(core::Engine3D& e) {
   return checked;
 }
 }  // namespace
+
+namespace {
+// The earliest pair contact from the engine's state now, by brute force over every pair's nearest
+// image: exact for a contact nearer than half a side (the colliding image is then the nearest
+// one), which `resolved` says.
+struct Contact {
+  double dt = kInf;  // from now [time]
+  long i = -1, j = -1;
+  bool resolved = true;
+};
+
+Contact earliest_contact(const core::Engine3D& e) {
+  const long N = e.N();
+  const double Lx = e.width(), Ly = e.depth(), Lz = e.box_height();
+  std::vector<double> x(N), y(N), z(N), vx(N), vy(N), vz(N);
+  for (long i = 0; i < N; ++i)
+    x[i] = e.x(i), y[i] = e.y(i), z[i] = e.z(i), vx[i] = e.vx(i), vy[i] = e.vy(i), vz[i] = e.vz(i);
+  Contact c;
+  double reach = 0.0;  // the earliest contact's separation now
+  for (long i = 0; i < N; ++i)
+    for (long j = i + 1; j < N; ++j) {
+      double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
+      dx -= Lx * std::round(dx / Lx), dy -= Ly * std::round(dy / Ly);
+      if (Lz > 0.0) dz -= Lz * std::round(dz / Lz);
+      const double ux = vx[i] - vx[j], uy = vy[i] - vy[j], uz = vz[i] - vz[j];
+      const double b = dx * ux + dy * uy + dz * uz;
+      if (!(b < 0.0)) continue;
+      const double v2 = ux * ux + uy * uy + uz * uz, rr = dx * dx + dy * dy + dz * dz;
+      const double disc = b * b - v2 * (rr - 1.0);
+      if (disc < 0.0) continue;
+      const double t = std::max(0.0, (-b - std::sqrt(disc)) / v2);
+      if (t < c.dt) c = {t, i, j, true}, reach = std::sqrt(rr);
+    }
+  const double half = 0.5 * std::min({Lx, Ly, Lz > 0.0 ? Lz : kInf});
+  c.resolved = !(c.dt < kInf) || reach < half;
+  return c;
+}
+
+// Every event of `events`: none comes later than the brute force's earliest pair contact, and
+// each pair collision is that contact, at its time, between its two spheres. Returns the pair
+// collisions so checked.
+long long check_every_event_against_brute_force(core::Engine3D& e, long long events) {
+  long long pairs = 0, late = 0, wrong = 0, unresolved = 0;
+  std::string first;
+  for (long long k = 0; k < events; ++k) {
+    const Contact c = earliest_contact(e);
+    unresolved += !c.resolved;
+    const double t0 = e.time();
+    const double before[2] = {c.i >= 0 ? e.vx(c.i) : 0.0, c.j >= 0 ? e.vx(c.j) : 0.0};
+    const core::EventKind kind = e.step();
+    if (kind == core::EventKind::Stopped) {
+      ADD_FAILURE() << "stopped after " << k << " events: " << core::to_string(e.stop_reason());
+      break;
+    }
+    const double t = e.time(), tol = 1e-9 * (1.0 + std::abs(t));
+    if (t > t0 + c.dt + tol) {
+      if (late++ == 0)
+        first = "event " + std::to_string(k) + " at t = " + std::to_string(t) + " after the contact of " +
+                std::to_string(c.i) + "-" + std::to_string(c.j) + " at " + std::to_string(t0 + c.dt);
+    }
+    if (kind == core::EventKind::Pair) {
+      ++pairs;
+      const bool both = e.vx(c.i) != before[0] && e.vx(c.j) != before[1];
+      if (std::abs(t - (t0 + c.dt)) > tol || !both) {
+        if (wrong++ == 0 && first.empty())
+          first = "pair collision " + std::to_string(k) + " at t = " + std::to_string(t) + " is not the contact of " +
+                  std::to_string(c.i) + "-" + std::to_string(c.j) + " at " + std::to_string(t0 + c.dt);
+      }
+    }
+  }
+  EXPECT_EQ(late, 0) << first;
+  EXPECT_EQ(wrong, 0) << first;
+  // Those too far apart for it (a sphere in flight high above a dilute bed) are not checked.
+  EXPECT_LT(unresolved, events / 5) << "contacts too far for the nearest-image brute force";
+  std::printf("%lld events, %lld pair collisions, %lld beyond the nearest-image brute force\n", events, pairs,
+              unresolved);
+  return pairs;
+}
+}  // namespace
+
+// Over 1e6 events each, a dense inelastic bed on a plate and a periodic box: the cell grid's
+// next pair event is the O(N^2) search's.
+TEST(Engine3D, EveryEventOf1e6IsNoLaterThanTheBruteForcesNextContact) {
+  core::Scene bed = scene_3d(30, 4.0, core::BoundaryType::VibratingPlate, 0.9, 1e300);
+  bed.boundary.Gamma = 4.0, bed.boundary.omega = 1.0, bed.boundary.amplitude = 4.0;
+  bed.initial_temperature = 64.0;
+  core::Engine3D plate(bed);
+  EXPECT_GT(check_every_event_against_brute_force(plate, 1000000), 100000);
+  core::Scene box = scene_3d(30, 4.0, core::BoundaryType::PeriodicBox, 1.0, 1e300);
+  box.boundary.height = 4.0;  // phi = 0.25
+  box.initial_temperature = 1.0;
+  core::Engine3D fluid(box);
+  EXPECT_GT(check_every_event_against_brute_force(fluid, 1000000), 300000);
+}
 
 TEST(Engine3D, EveryCollisionIsTheOneBruteForceFindsFirst) {
   // From checkpoints of a moderately dense inelastic gas on a plate: until a sphere's own event

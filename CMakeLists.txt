@@ -23,7 +23,8 @@ pkg_check_modules(FFTW3 REQUIRED IMPORTED_TARGET fftw3)
 add_message_files(FILES
   ComTelemetry.msg HorizontalTelemetry.msg PlateTelemetry.msg
   SimStatus.msg PlateStatus.msg ParticleStates1D.msg ParticleStates2D.msg ParticleStates3D.msg SceneInfo.msg
-  Spectrum.msg LangevinFit.msg FitProgress.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg StreamEnd.msg)
+  Spectrum.msg LangevinFit.msg FitProgress.msg PlateFit.msg ThermalFit.msg BatchChecksum.msg StreamEnd.msg
+  PartialFit.msg)
 generate_messages(DEPENDENCIES std_msgs)
 # Knobs turned while a node runs (rqt_reconfigure, dynparam): one set per kind of scene.
 generate_dynamic_reconfigure_options(cfg/PlateKnobs.cfg cfg/WallKnobs.cfg cfg/FloorKnobs.cfg cfg/AnalyzerKnobs.cfg)

@@ -11,6 +11,7 @@
   <arg name="max_duty" default="0.25" doc="largest share of wall time in rolling analyses [0.01, 1]"/>
   <arg name="max_ordinates" default="65536" doc="raw spectrum arrays are block-averaged beyond this [16, 1e8]"/>
   <arg name="hann" default="false" doc="Hann taper before the periodogram (true/false)"/>
+  <arg name="partial" default="false" doc="also the Langevin fit of the part of Z that E_K does not explain, on ~partial_fit (true/false)"/>
   <arg name="segment_length" default="0" doc="samples per periodogram segment; 0 = from the lowest band edge (0 or [64, 16777216])"/>
   <arg name="before_collapse" default="false" doc="analyse a collapsed stream's samples (true/false)"/>
   <!-- clear_params: parameters an earlier launch left on the master go. -->
@@ -25,6 +26,7 @@
     <param name="max_duty" value="$(arg max_duty)" type="double"/>
     <param name="max_ordinates" value="$(arg max_ordinates)" type="int"/>
     <param name="hann" value="$(arg hann)" type="bool"/>
+    <param name="partial" value="$(arg partial)" type="bool"/>
     <param name="segment_length" value="$(arg segment_length)" type="int"/>
     <param name="before_collapse" value="$(arg before_collapse)" type="bool"/>
   </node>

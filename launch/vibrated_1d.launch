@@ -30,6 +30,7 @@
   <arg name="max_duty" default="0.25" doc="largest share of wall time in rolling analyses [0.01, 1]"/>
   <arg name="max_ordinates" default="65536" doc="raw spectrum arrays are block-averaged beyond this [16, 1e8]"/>
   <arg name="hann" default="false" doc="Hann taper before the periodogram (true/false)"/>
+  <arg name="partial" default="false" doc="also the Langevin fit of the part of Z that E_K does not explain, on ~partial_fit (true/false)"/>
   <arg name="segment_length" default="0" doc="samples per periodogram segment; 0 = from the lowest band edge (0 or [64, 16777216])"/>
   <arg name="before_collapse" default="false" doc="analyse a collapsed stream's samples (true/false)"/>
   <arg name="ns" default="/" doc="every node, topic and service under this namespace (its own clock there); / = the root"/>

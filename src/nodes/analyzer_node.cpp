@@ -67,6 +67,8 @@ analysis::LiveSession session_from(ros::NodeHandle& pnh) {
   // two-core machine slowed the simulator on the other (docs/performance.md).
   schedule.max_duty = number_param(pnh, "max_duty", 0.25, 0.01, 1.0);
   options.hann = bool_param(pnh, "hann", false);  // Hann taper before the periodogram
+  // Also the Langevin fit of the part of Z that E_K does not explain (~partial_fit).
+  options.partial = bool_param(pnh, "partial", false);
   // Samples per periodogram segment (0: from the lowest band edge, once the gas's c/g is known).
   options.segment_length = static_cast<std::size_t>(integer_param(pnh, "segment_length", 0, 0, 1 << 24));
   if (options.segment_length > 0 && options.segment_length < 64)
@@ -468,6 +470,12 @@ void AnalyzerNode::publish(const analysis::RecordAnalysis& whole, const FitProgr
     p.replicas = static_cast<uint32_t>(whole.replicas);
     p.header.stamp = stamp;
     out_.plate_fit.publish(p);
+  }
+  if (std::optional<PartialFit> p = partial_fit_message(whole)) {
+    // Latched, as the band fits: advertised with its first fit.
+    if (!out_.partial_fit) out_.partial_fit = pnh_.advertise<PartialFit>("partial_fit", 10, /*latch=*/true);
+    p->header.stamp = stamp;
+    out_.partial_fit.publish(*p);
   }
   if (whole.thermal && out_.thermal_fit) {
     ThermalFit t = thermal_fit_message(*whole.thermal, whole.dimension);

@@ -80,6 +80,26 @@ std::optional<LangevinFit> fit_message(const analysis::RecordAnalysis& a, std::s
   return m;
 }
 
+std::optional<PartialFit> partial_fit_message(const analysis::RecordAnalysis& a, std::size_t band) {
+  if (a.samples == 0 || band >= a.fits.size() || !a.fits[band].partial || !a.fits[band].partial->fit.ok)
+    return std::nullopt;
+  const analysis::BandFit& b = a.fits[band];
+  // Read off the JSON object, so that the message and analyze_bag cannot scale differently.
+  const nlohmann::json j = analysis::partial_json(*b.partial, b.c_over_g, b.amplitude_scale);
+  PartialFit m;
+  m.band = static_cast<uint32_t>(band + 1);
+  m.band_lo = b.lo, m.band_hi = b.hi;
+  m.segments = j.at("segments").get<uint32_t>();
+  m.coherence = j.at("coherence").get<double>();
+  m.mu_hat = j.at("mu_hat").get<double>(), m.mu_hat_err = j.at("mu_hat_err").get<double>();
+  m.omega_hat = j.at("omega_hat").get<double>(), m.omega_hat_err = j.at("omega_hat_err").get<double>();
+  m.amplitude = j.at("amplitude").get<double>(), m.amplitude_err = j.at("amplitude_err").get<double>();
+  m.gof_chi2_per_dof = j.at("gof_chi2_per_dof").get<double>();
+  m.gof_p_value = j.at("gof_p_value").get<double>();
+  m.errors = j.at("errors").get<std::string>();
+  return m;
+}
+
 FitProgress progress_message(const analysis::RecordAnalysis& a, const ProgressContext& context) {
   FitProgress m;
   m.samples = context.record_samples;

@@ -18,7 +18,7 @@ import rostest
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from std_msgs.msg import String
 
-from granular_langevin.msg import ComTelemetry, FitProgress, PlateTelemetry, SceneInfo, SimStatus, StreamEnd
+from granular_langevin.msg import ComTelemetry, FitProgress, PartialFit, PlateTelemetry, SceneInfo, SimStatus, StreamEnd
 
 SCENES = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "config", "scenes")
 KEYS = ["samples", "mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "E_K",
@@ -184,6 +184,40 @@ class Analyzer(unittest.TestCase):
                  "analysis_file:=" + out])
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
         self.assert_same(json.load(open(out)))
+
+    def test_replay_with_partial_publishes_the_partial_fit_analyze_bag_reports(self):
+        # The fit of the part of Z that E_K does not explain, live (~partial_fit and the analysis
+        # file) and offline (analyze_bag --partial): the same numbers.
+        # A quarter of the default segment: the cross spectra need 8 or more segments.
+        segment = str(self.offline["segment_length"] // 4)
+        r = run(["rosrun", "granular_langevin", "analyze_bag", self.bag, "--partial", "--segment-length", segment,
+                 "--json"])
+        self.assertIn(r.returncode, (0, 3), r.stderr)
+        offline = json.loads(r.stdout)["fits"][0]["partial"]
+        self.assertTrue(offline["ok"], offline)
+        got = []
+        sub = rospy.Subscriber("/analyzer/partial_fit", PartialFit, got.append)
+        out = os.path.join(self.tmp, "replay_partial.json")
+        r = run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + self.bag, "rate:=1e5", "partial:=true",
+                 "segment_length:=" + segment, "analysis_file:=" + out])
+        sub.unregister()
+        self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
+        live = json.load(open(out))["fits"][0]["partial"]
+        self.assertEqual(sorted(live), sorted(offline))
+        for k, v in offline.items():
+            a = live[k]
+            self.assertTrue(a == v or abs(a - v) <= 1e-12 * max(abs(a), abs(v)), "%s: %r vs %r" % (k, a, v))
+        self.assertTrue(got, "no ~partial_fit message")
+        m = got[-1]  # the final analysis's, as the file's
+        self.assertEqual((m.band, m.band_lo, m.band_hi), (1, 0.2, 8.0))
+        self.assertEqual((m.segments, m.errors), (live["segments"], live["errors"]))
+        for k in ("mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "amplitude_err", "coherence",
+                  "gof_chi2_per_dof", "gof_p_value"):
+            self.assertTrue(math.isclose(getattr(m, k), live[k], rel_tol=1e-12), "%s: %r vs %r" % (k, getattr(m, k), live[k]))
+        # Without the parameter, no such topic: no work for what the user did not ask.
+        out = os.path.join(self.tmp, "replay_plain.json")
+        run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + self.bag, "rate:=1e5", "analysis_file:=" + out])
+        self.assertNotIn("partial", json.load(open(out))["fits"][0])
 
     def test_two_producers_on_one_topic_set_are_refused_loudly(self):
         # Two simulators (or a replay beside a live run) on one topic set interleave two streams'

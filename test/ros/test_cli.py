@@ -511,6 +511,7 @@ class Cli(unittest.TestCase):
                                         ("_segment_length:=10", "segment_length"), ("_max_duty:=0", "max_duty"),
                                         ("_summary_file:=/nonexistent/a.json", "summary_file"),
                                         ("_segment_length:=-1", "segment_length"), ("_hann:=abc", "hann"),
+                                        ("_partial:=yes", "partial"),
                                         ("_window:=1000.5", "window")]):
             r = subprocess.run(["rosrun", "granular_langevin", "analyzer", "__name:=bad_analyzer%d" % k, arg],
                                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, timeout=60, text=True)

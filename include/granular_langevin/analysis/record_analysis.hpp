@@ -300,6 +300,9 @@ std::string replica_identity(core::Scene scene);
 // "LO:HI" in omega-hat, 0 <= LO < HI; throws std::invalid_argument naming the text.
 std::pair<double, double> parse_band(const std::string& text);
 nlohmann::json to_json(const RecordAnalysis& a);
+// A band's fit of the partial spectrum (fits[i].partial) in scaled units: hatted rates times
+// c_over_g [time], the amplitude times amplitude_scale.
+nlohmann::json partial_json(const PartialFit& f, double c_over_g, double amplitude_scale);
 // Why a band's numbers are not a true value's ("" where the model describes the band or it has no fit).
 std::string model_message(const BandFit& b);
 // The log-binned display spectrum (scaled) as JSON arrays, for plots.

@@ -52,7 +52,8 @@ class AnalyzerNode {
   // What the node publishes: the first band's fit on ~fit, band k's on ~band<k>_fit (advertised
   // as bands come), the scene kind's own fit (plate or thermal wall, advertised with the scene).
   struct Outputs {
-    ros::Publisher fit, window_fit, plate_fit, thermal_fit, progress, spectrum, window_spectrum, spectrogram;
+    ros::Publisher fit, window_fit, plate_fit, thermal_fit, partial_fit, progress, spectrum, window_spectrum,
+        spectrogram;
     std::vector<ros::Publisher> band_fits;
   };
   // What the diagnostics and the summary say of the input and the analyses.

@@ -3,6 +3,7 @@
 
 #include "granular_langevin/FitProgress.h"
 #include "granular_langevin/LangevinFit.h"
+#include "granular_langevin/PartialFit.h"
 #include "granular_langevin/PlateFit.h"
 #include "granular_langevin/Spectrum.h"
 #include "granular_langevin/ThermalFit.h"
@@ -18,6 +19,9 @@ namespace granular_langevin::ros_wrappers {
 // Band `band`'s fit (from 0), or nothing where that band has none: a fit message never
 // carries NaN in place of a fit.
 std::optional<LangevinFit> fit_message(const analysis::RecordAnalysis& a, std::size_t band = 0);
+// The same band's fit of the partial spectrum of Z given E_K (analysis option partial), where it
+// stands: its numbers are those of analyze_bag's fits[i].partial (partial_json).
+std::optional<PartialFit> partial_fit_message(const analysis::RecordAnalysis& a, std::size_t band = 0);
 
 // What the analyzer knows beside the analysis: the record as received, and its pace.
 struct ProgressContext {

@@ -102,6 +102,12 @@ AnalyzerNode::AnalyzerNode(ros::NodeHandle nh, ros::NodeHandle private_nh)
   out_.spectrum = pnh_.advertise<Spectrum>("spectrum", 2);
   out_.spectrogram = pnh_.advertise<sensor_msgs::Image>("spectrogram", 2);
   out_.window_spectrum = pnh_.advertise<Spectrum>("window_spectrum", 2);
+  // Every fit a user may plot is advertised from the start, since rqt_plot drops a field whose
+  // topic is not yet advertised; the later bands' and the partial fit are latched, each message
+  // going out with its fit.
+  for (std::size_t k = 1; k < session_.options().bands.size(); ++k)
+    out_.band_fits.push_back(pnh_.advertise<LangevinFit>("band" + std::to_string(k + 1) + "_fit", 10, /*latch=*/true));
+  if (session_.options().partial) out_.partial_fit = pnh_.advertise<PartialFit>("partial_fit", 10, /*latch=*/true);
   // Under ~knobs, as the simulator's: what the server writes is not read back as parameters.
   knobs_ =
       std::make_unique<dynamic_reconfigure::Server<AnalyzerKnobsConfig>>(knobs_mutex_, ros::NodeHandle(pnh_, "knobs"));
@@ -445,8 +451,8 @@ void AnalyzerNode::publish(const analysis::RecordAnalysis& whole, const FitProgr
       out_.fit.publish(*fit);
       continue;
     }
-    // Latched: advertised with its first fit, which would otherwise go out before any
-    // subscriber has connected (the final analysis's, after a short run).
+    // Latched: a fit that goes out before a subscriber has connected (the final analysis's,
+    // after a short run) still reaches it. A band the knobs added is advertised with its first fit.
     while (out_.band_fits.size() < k)
       out_.band_fits.push_back(
           pnh_.advertise<LangevinFit>("band" + std::to_string(out_.band_fits.size() + 2) + "_fit", 10, /*latch=*/true));
@@ -471,9 +477,7 @@ void AnalyzerNode::publish(const analysis::RecordAnalysis& whole, const FitProgr
     p.header.stamp = stamp;
     out_.plate_fit.publish(p);
   }
-  if (std::optional<PartialFit> p = partial_fit_message(whole)) {
-    // Latched, as the band fits: advertised with its first fit.
-    if (!out_.partial_fit) out_.partial_fit = pnh_.advertise<PartialFit>("partial_fit", 10, /*latch=*/true);
+  if (std::optional<PartialFit> p = partial_fit_message(whole); p && out_.partial_fit) {
     p->header.stamp = stamp;
     out_.partial_fit.publish(*p);
   }

@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <limits>
 #include <vector>
 
 #include "granular_langevin/core/engine/engine3d.hpp"
@@ -41,6 +42,9 @@ BoxSummary run_box(const Scene& scene) {
   const double kT = 2.0 * engine.kinetic_energy() / (3.0 * double(scene.N));
   out.kT = kT;
   std::vector<double> Z, rate;
+  // No block averaged (a stop in the warm-up or the first block): no number, not 0.
+  const double nan = std::numeric_limits<double>::quiet_NaN();
+  out.compressibility = out.collision_rate = {nan, nan};
   if (engine.advance_to(scene.warmup)) {
     const double block = scene.duration / scene.blocks;
     double t0 = engine.time(), W0 = engine.collision_virial();

@@ -187,8 +187,10 @@ Contact earliest_contact(const core::Engine3D& e) {
   for (long i = 0; i < N; ++i)
     for (long j = i + 1; j < N; ++j) {
       double dx = x[i] - x[j], dy = y[i] - y[j], dz = z[i] - z[j];
-      dx -= Lx * std::round(dx / Lx), dy -= Ly * std::round(dy / Ly);
-      if (Lz > 0.0) dz -= Lz * std::round(dz / Lz);
+      // Positions lie in [0, L): one image shift at most, without a division.
+      dx += dx > 0.5 * Lx ? -Lx : dx < -0.5 * Lx ? Lx : 0.0;
+      dy += dy > 0.5 * Ly ? -Ly : dy < -0.5 * Ly ? Ly : 0.0;
+      if (Lz > 0.0) dz += dz > 0.5 * Lz ? -Lz : dz < -0.5 * Lz ? Lz : 0.0;
       const double ux = vx[i] - vx[j], uy = vy[i] - vy[j], uz = vz[i] - vz[j];
       const double b = dx * ux + dy * uy + dz * uz;
       if (!(b < 0.0)) continue;

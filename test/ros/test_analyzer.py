@@ -183,7 +183,10 @@ class Analyzer(unittest.TestCase):
         r = run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + self.bag, "rate:=1e5",
                  "analysis_file:=" + out])
         self.assertTrue(os.path.isfile(out), r.stdout[-2000:])
-        self.assert_same(json.load(open(out)))
+        replayed = json.load(open(out))
+        self.assert_same(replayed)
+        # No partial fit unless asked (test_replay_with_partial_...): no work for what nobody asked.
+        self.assertNotIn("partial", replayed["fits"][0])
 
     def test_replay_with_partial_publishes_the_partial_fit_analyze_bag_reports(self):
         # The fit of the part of Z that E_K does not explain, live (~partial_fit and the analysis
@@ -214,10 +217,6 @@ class Analyzer(unittest.TestCase):
         for k in ("mu_hat", "mu_hat_err", "omega_hat", "omega_hat_err", "amplitude", "amplitude_err", "coherence",
                   "gof_chi2_per_dof", "gof_p_value"):
             self.assertTrue(math.isclose(getattr(m, k), live[k], rel_tol=1e-12), "%s: %r vs %r" % (k, getattr(m, k), live[k]))
-        # Without the parameter, no such topic: no work for what the user did not ask.
-        out = os.path.join(self.tmp, "replay_plain.json")
-        run(["roslaunch", "granular_langevin", "replay.launch", "bag:=" + self.bag, "rate:=1e5", "analysis_file:=" + out])
-        self.assertNotIn("partial", json.load(open(out))["fits"][0])
 
     def test_two_producers_on_one_topic_set_are_refused_loudly(self):
         # Two simulators (or a replay beside a live run) on one topic set interleave two streams'

@@ -284,12 +284,19 @@ Scene load_scene_yaml(const std::string& yaml_text, const std::string& source) {
   }
   s.boundary = read_boundary(top, s);
   top.reject_unknown();  // so width / L_hat in a 1D scene are named as unknown there
-  if (s.boundary.type == BoundaryType::PeriodicBox && s.restitution != 1.0) {
-    // Inelastic spheres in a box cool without end: no steady state to average.
+  if (s.boundary.type == BoundaryType::PeriodicBox) {
+    // Inelastic spheres in a box cool without end: no steady state to average. And what a box
+    // would not use is refused, not ignored.
     std::ostringstream os;
-    os << source << ": 'restitution' = " << s.restitution
-       << " is not allowed in a periodic box (elastic: inelastic spheres there only cool); allowed range [1, 1]";
-    throw SceneError(os.str());
+    if (s.restitution != 1.0)
+      os << "'restitution' = " << s.restitution
+         << " is not allowed in a periodic box (elastic: inelastic spheres there only cool); allowed range [1, 1]";
+    else if (s.tc != 0.0)
+      os << "'tc' = " << s.tc << " has no effect in an elastic periodic box; allowed: 0 (or leave it out)";
+    else if (s.sample_interval != 0.0)
+      os << "'sample_interval' = " << s.sample_interval
+         << " has no effect in a periodic box, which streams no samples; allowed: 0 (or leave it out)";
+    if (!os.str().empty()) throw SceneError(source + ": " + os.str());
   }
   if (s.dimension >= 2 && s.boundary.type == BoundaryType::VibratingPlate && s.boundary.restitution != 1.0) {
     // A particle pressed onto the plate with e_w < 1 chatters; riding the plate is modelled in 1D only.

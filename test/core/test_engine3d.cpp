@@ -424,6 +424,9 @@ TEST(Box3D, SceneKeysAndRangesAreChecked) {
       {"dimension: 3\nN: 1000\nrestitution: 0.9\nL_hat: 10\nduration: 1\n"
        "boundary: {type: periodic_box, height: 20}\n",
        "'restitution'"},
+      {"dimension: 3\n" + base + "tc: 1e-4\nboundary: {type: periodic_box, height: 20}\n", "'tc'"},
+      {"dimension: 3\n" + base + "sample_interval: 0.1\nboundary: {type: periodic_box, height: 20}\n",
+       "'sample_interval'"},
       {"dimension: 3\n" + base + "boundary: {type: periodic_box, height: 20, Lambda: 3}\n", "boundary.Lambda"}};
   for (const auto& [yaml, key] : bad) {
     try {

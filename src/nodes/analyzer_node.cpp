@@ -314,9 +314,23 @@ std::string console_line(const analysis::RecordAnalysis& a, const FitProgress& p
                     (b.*k.member).value, (b.*k.member).error);
       estimates += one;
     }
-    std::snprintf(line + n, sizeof line - std::size_t(n), "T = %.4g c/g: %s (band %g:%g)%s", a.sim_time_c_over_g,
+    // With `partial`: its mu-hat, or why it has none yet (it needs several segments).
+    std::string partial;
+    if (b.partial) {
+      const nlohmann::json j = analysis::partial_json(*b.partial, b.c_over_g, b.amplitude_scale);
+      char one[200];
+      if (b.partial->fit.ok)
+        std::snprintf(one, sizeof one, "; partial mu_hat %.4g +- %.2g", j.at("mu_hat").get<double>(),
+                      j.at("mu_hat_err").get<double>());
+      else
+        std::snprintf(one, sizeof one, "; partial: %s",
+                      b.partial->message.substr(0, b.partial->message.find(':')).c_str());
+      partial = one;
+    }
+    std::snprintf(line + n, sizeof line - std::size_t(n), "T = %.4g c/g: %s (band %g:%g)%s%s", a.sim_time_c_over_g,
                   estimates.c_str(), b.lo, b.hi,
-                  b.free.model_ok().value_or(true) ? "" : "; the Langevin model is rejected here (see model_note)");
+                  b.free.model_ok().value_or(true) ? "" : "; the Langevin model is rejected here (see model_note)",
+                  partial.c_str());
   }
   return line;
 }

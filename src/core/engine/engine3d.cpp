@@ -83,8 +83,8 @@ double Engine3D::z(long i) const {
 
 void Engine3D::place_in_box(Rng& init, double v_th) {
   // An FCC lattice (four sites a cell) of cells as near cubic as the box's sides allow, filled in
-  // order; Maxwellian velocities with no net momentum. It fits to phi ~0.7 where a cubic one
-  // stops at 0.52 less its rounding.
+  // order, since it fits far denser boxes than a cubic lattice; Maxwellian velocities with no
+  // net momentum.
   g_ = 0.0;
   const double cell = std::cbrt(4.0 * Lx_ * Ly_ * Lz_ / double(N_));  // [length]
   const long nx = std::max(1L, static_cast<long>(std::ceil(Lx_ / cell)));

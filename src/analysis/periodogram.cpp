@@ -129,7 +129,7 @@ Periodogram periodogram(const double* x, std::size_t n, double dt, bool hann, co
     const auto raw_x = [&](long k) { return std::complex<double>(spec[k][0], spec[k][1]); };
     const auto raw_e = [&](long k) { return E[std::size_t(k)]; };
     const auto tapered = [&](const auto& X, long k) { return 0.5 * at(X, k) - 0.25 * (at(X, k - 1) + at(X, k + 1)); };
-    const double q = dt / (double(n) * 0.375);  // the periodic Hann's mean power is 3/8 (scale's, with hann)
+    const double q = dt / (double(n) * kHannPower);
     out.P_xx_h.resize(K), out.P_ee_h.resize(K), out.P_xe_h.resize(K);
     for (std::size_t k = 0; k < K; ++k) {
       const std::complex<double> xh = hann ? raw_x(long(k)) : tapered(raw_x, long(k)), eh = tapered(raw_e, long(k));

@@ -20,9 +20,6 @@ constexpr int kMaxPasses = 12;           // end-state corrections: 2-4 until the
 constexpr double kPassTolerance = 0.01;  // change of every parameter between passes [its error]
 constexpr double kStep = 1e-5;           // finite-difference step in the log-parameters
 constexpr int kGofGroups = 10;           // log-spaced groups of the goodness-of-fit statistic
-// Hann: the DFT of the tapered record is X_k / 2 - (X_{k-1} + X_{k+1}) / 4, whose power is
-// 3/8 of the untapered one (the scale periodogram.cpp divides by).
-constexpr double kHannPower = 3.0 / 8.0;
 // A fit that ends this far outside its band (a factor on either side) walked off, not converged.
 constexpr double kRunawayFactor = 1e3;
 // The most ln S may vary across one block of ordinates (see build_blocks).

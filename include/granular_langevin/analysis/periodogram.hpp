@@ -9,6 +9,10 @@
 
 namespace granular_langevin::analysis {
 
+// The periodic Hann taper's mean power, which a tapered periodogram is divided by: its DFT is
+// X_k / 2 - (X_{k-1} + X_{k+1}) / 4.
+constexpr double kHannPower = 3.0 / 8.0;
+
 struct Periodogram {
   double dt = 0.0;        // sample spacing [time]
   std::size_t n = 0;      // samples per segment

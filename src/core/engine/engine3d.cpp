@@ -25,6 +25,7 @@ Engine3D::Engine3D(const Scene& scene)
   if (Lz_ < 0.0 || (Lz_ > 0.0 && !(Lz_ >= 3.0 * d_)))
     throw SceneError("Engine3D: a periodic box needs a height >= 3 diameters");
   plan_.assign(N_, Plan{kNever, kNever, kNever, -1, 0, 0.0, 0.0, 0.0, 0, true, Due::Wall});
+  candidates_.resize(64);  // room for the 27 cells' first spheres; predict_pairs doubles it as lists need
   count_.assign(N_, 0);
   next_.assign(N_, -1), prev_.assign(N_, -1), cell_.assign(N_, -1);
   cx_.assign(N_, 0), cy_.assign(N_, 0), cz_.assign(N_, 0);
@@ -314,7 +315,6 @@ void Engine3D::predict_pairs(int i, int face) {
     }
   }
   int n = 0;
-  if (candidates_.size() < 27) candidates_.resize(64);
   Candidate* cand = candidates_.data();
   for (int dzl = z_lo; dzl <= z_hi; ++dzl) {
     if (!layer_ok[dzl + 1]) continue;
